@@ -1,0 +1,116 @@
+// GPU structs. Each mirrors a #[repr(C)] struct in src/gpu/types.rs (named in its comment);
+// tests/gpu_layout.rs checks every offset and stride here against the Rust side.
+#ifndef LUCH_TYPES_GLSL
+#define LUCH_TYPES_GLSL
+
+// Rust: gpu::FrameParams (uniform, std140)
+struct FrameParams {
+    vec4 camera_origin;   // xyz; w = ray offset epsilon (scene units)
+    vec4 camera_forward;  // xyz unit; w = tan(half horizontal fov)
+    vec4 camera_right;    // xyz unit; w = tan(half vertical fov)
+    vec4 camera_up;       // xyz unit; w unused
+    vec4 background;      // rgb; w unused
+    vec4 ambient;         // rgb global ambient Ia; w unused
+    uint width;
+    uint height;
+    uint object_count;
+    uint light_count;
+    uint max_depth;
+    uint shadow_mode;
+    uint ray_capacity;
+    uint shadow_capacity;
+    float min_contribution;
+    uint output_encoding;
+    uint pixel_count;
+    uint pad0;
+};
+
+// Rust: gpu::GpuObject
+struct GpuObject {
+    vec4 a;          // sphere: center, radius; plane: unit normal, offset (n·p = offset); triangle: v0
+    vec4 b;          // triangle: v1
+    vec4 c;          // triangle: v2
+    uint kind;       // OBJECT_*
+    uint material;
+    uint pad0;
+    uint pad1;
+};
+
+// Rust: gpu::GpuMaterial
+struct GpuMaterial {
+    vec4 color_ambient;                // Od, ka
+    vec4 specular_color_diffuse;       // Os, kd
+    vec4 transmission_color_specular;  // Ot, ks
+    vec4 checker_color_size;           // second checker colour, cell size (0: no checker)
+    vec4 shininess_kr_kt_ior;          // n, kr, kt, index of refraction
+};
+
+// Rust: gpu::GpuLight
+struct GpuLight {
+    vec4 position;     // xyz; w unused
+    vec4 intensity;    // rgb = colour * intensity (Ip); w unused
+    vec4 attenuation;  // c0, c1, c2; w unused
+};
+
+// Rust: gpu::RayItem — one ray of a bounce queue.
+struct RayItem {
+    vec3 origin;
+    uint pixel;
+    vec3 direction;  // unit length
+    uint depth;
+    vec3 weight;     // product of kr / kt·Ot along the path from the camera
+    uint pad0;
+};
+
+// Rust: gpu::HitItem — closest hit of the ray at the same queue index.
+struct HitItem {
+    float t;         // distance along the ray; < 0 for a miss
+    uint object;
+    float u;
+    float v;
+};
+
+// Rust: gpu::ShadowRay — an unoccluded contribution waiting for its visibility test.
+struct ShadowRay {
+    vec3 origin;
+    uint pixel;
+    vec3 to_light;      // light position - origin: the light sits at t = 1
+    float pad0;
+    vec3 contribution;  // what reaches the pixel if nothing blocks the light
+    float pad1;
+};
+
+// Rust: gpu::QueueCounters
+struct QueueCounters {
+    uint ray_count[2];     // queue sizes, ping-pong by bounce & 1
+    uint shadow_count;
+    uint pad0;
+    uvec4 ray_dispatch;    // VkDispatchIndirectCommand for the bounce's ray kernels
+    uvec4 shadow_dispatch; // VkDispatchIndirectCommand for the shadow test
+};
+
+// Rust: gpu::BounceStats — per wave, per bounce.
+struct BounceStats {
+    uint rays;              // rays traced at this bounce
+    uint hits;
+    uint misses;
+    uint spawned;           // secondary rays asked for by this bounce's shading
+    uint cut_depth;         // ... not traced: past max_depth
+    uint cut_contribution;  // ... not traced: weight below min_contribution
+    uint dropped;           // ... lost: next queue full
+    uint shadow_rays;       // shadow rays queued
+    uint shadow_unoccluded; // shadow rays that reached their light (possibly filtered)
+    uint shadow_dropped;    // shadow rays lost: shadow queue full
+    uint pad0;
+    uint pad1;
+};
+
+// Rust: gpu::PushConstants
+struct PushConstants {
+    uint bounce;
+    uint wave_slot;
+    uint first_pixel;
+    uint pixel_count;
+};
+
+#endif

@@ -1,0 +1,24 @@
+#version 460
+// Stage: resolve the linear float film to 8-bit RGBA, sRGB-encoded (IEC 61966-2-1) or linear.
+#include "film.glsl"
+
+layout(local_size_x = WORKGROUP_SIZE) in;
+
+vec3 srgb_encode(vec3 c) {
+    c = clamp(c, 0.0, 1.0);
+    vec3 lo = 12.92 * c;
+    vec3 hi = 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055;
+    return mix(hi, lo, lessThanEqual(c, vec3(0.0031308)));
+}
+
+void main() {
+    // Grid-stride loop: an image may have more pixels than one dispatch has workgroups.
+    uint stride = gl_NumWorkGroups.x * WORKGROUP_SIZE;
+    for (uint pixel = gl_GlobalInvocationID.x; pixel < frame.pixel_count; pixel += stride) {
+        vec3 c = clamp(film_read(pixel), 0.0, 1.0);
+        if (frame.output_encoding == OUTPUT_SRGB) {
+            c = srgb_encode(c);
+        }
+        pixels[pixel] = packUnorm4x8(vec4(c, 1.0));
+    }
+}

@@ -1,0 +1,20 @@
+#version 460
+// Stage: shadow test. Each shadow ray adds its contribution when nothing opaque lies between
+// its origin and its light (filtered by transparent surfaces on the way, unless shadows are opaque).
+#include "film.glsl"
+#include "scene.glsl"
+
+layout(local_size_x = WORKGROUP_SIZE) in;
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= counters.shadow_count) {
+        return;
+    }
+    ShadowRay shadow = shadow_rays[i];
+    vec3 transmit = shadow_transmittance(shadow.origin, shadow.to_light);
+    if (max(transmit.r, max(transmit.g, transmit.b)) > 0.0) {
+        atomicAdd(stats[stats_index(pc.bounce)].shadow_unoccluded, 1u);
+        film_add(shadow.pixel, shadow.contribution * transmit);
+    }
+}

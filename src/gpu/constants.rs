@@ -1,0 +1,81 @@
+// Constants shared by the host and the kernels. build.rs `include!`s this file and hands every
+// entry of `SHADER_DEFINES` to shaderc as a macro, so no number is written twice.
+
+/// Invocations per workgroup of every one-dimensional kernel.
+pub const WORKGROUP_SIZE: u32 = 64;
+/// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
+pub const MAX_BOUNCES: u32 = 17;
+/// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
+pub const MAX_WAVES_PER_SUBMIT: u32 = 32;
+/// Fixed-point film: a channel value `v` is stored as `round(v * FILM_FIXED_SCALE)`.
+pub const FILM_FIXED_SCALE: u32 = 65536;
+/// Largest contribution one ray adds to one channel of the fixed-point film.
+pub const FILM_FIXED_MAX_CONTRIBUTION: u32 = 4096;
+
+pub const OBJECT_SPHERE: u32 = 0;
+pub const OBJECT_PLANE: u32 = 1;
+pub const OBJECT_TRIANGLE: u32 = 2;
+
+pub const SHADOWS_FILTERED: u32 = 0;
+pub const SHADOWS_OPAQUE: u32 = 1;
+
+pub const OUTPUT_SRGB: u32 = 0;
+pub const OUTPUT_LINEAR: u32 = 1;
+
+pub const BINDING_FRAME: u32 = 0;
+pub const BINDING_OBJECTS: u32 = 1;
+pub const BINDING_MATERIALS: u32 = 2;
+pub const BINDING_LIGHTS: u32 = 3;
+pub const BINDING_RAYS_IN: u32 = 4;
+pub const BINDING_RAYS_OUT: u32 = 5;
+pub const BINDING_HITS: u32 = 6;
+pub const BINDING_SHADOW_RAYS: u32 = 7;
+pub const BINDING_COUNTERS: u32 = 8;
+pub const BINDING_STATS: u32 = 9;
+pub const BINDING_FILM: u32 = 10;
+pub const BINDING_PIXELS: u32 = 11;
+/// Number of bindings in the one descriptor set layout all kernels share.
+pub const BINDING_COUNT: u32 = 12;
+
+/// Every constant above, as the macros the kernels see.
+pub const SHADER_DEFINES: &[(&str, u32)] = &[
+    ("WORKGROUP_SIZE", WORKGROUP_SIZE),
+    ("MAX_BOUNCES", MAX_BOUNCES),
+    ("MAX_WAVES_PER_SUBMIT", MAX_WAVES_PER_SUBMIT),
+    ("FILM_FIXED_SCALE", FILM_FIXED_SCALE),
+    ("FILM_FIXED_MAX_CONTRIBUTION", FILM_FIXED_MAX_CONTRIBUTION),
+    ("OBJECT_SPHERE", OBJECT_SPHERE),
+    ("OBJECT_PLANE", OBJECT_PLANE),
+    ("OBJECT_TRIANGLE", OBJECT_TRIANGLE),
+    ("SHADOWS_FILTERED", SHADOWS_FILTERED),
+    ("SHADOWS_OPAQUE", SHADOWS_OPAQUE),
+    ("OUTPUT_SRGB", OUTPUT_SRGB),
+    ("OUTPUT_LINEAR", OUTPUT_LINEAR),
+    ("BINDING_FRAME", BINDING_FRAME),
+    ("BINDING_OBJECTS", BINDING_OBJECTS),
+    ("BINDING_MATERIALS", BINDING_MATERIALS),
+    ("BINDING_LIGHTS", BINDING_LIGHTS),
+    ("BINDING_RAYS_IN", BINDING_RAYS_IN),
+    ("BINDING_RAYS_OUT", BINDING_RAYS_OUT),
+    ("BINDING_HITS", BINDING_HITS),
+    ("BINDING_SHADOW_RAYS", BINDING_SHADOW_RAYS),
+    ("BINDING_COUNTERS", BINDING_COUNTERS),
+    ("BINDING_STATS", BINDING_STATS),
+    ("BINDING_FILM", BINDING_FILM),
+    ("BINDING_PIXELS", BINDING_PIXELS),
+];
+
+/// Every kernel: (stage name, .comp file under glsl/, variant macros). A variant's SPIR-V is
+/// named `<stage><suffix>.spv`; the film-touching stages come with and without float atomics.
+pub const KERNEL_BUILDS: &[(&str, &str, &[(&str, &str)])] = &[
+    ("camera_rays", "", &[]),
+    ("prepare_bounce", "", &[]),
+    ("closest_hit", "", &[]),
+    ("shade", "", &[("FILM_FLOAT_ATOMICS", "0")]),
+    ("shade", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
+    ("prepare_shadows", "", &[]),
+    ("shadow_test", "", &[("FILM_FLOAT_ATOMICS", "0")]),
+    ("shadow_test", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
+    ("resolve_film", "", &[("FILM_FLOAT_ATOMICS", "0")]),
+    ("resolve_film", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
+];

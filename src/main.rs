@@ -1,0 +1,205 @@
+//! The `luch` command line: parse, call the library, print the error chain, exit 1.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use anyhow::{bail, Context as _};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use luch::render::{FilmAtomics, OutputEncoding, RenderOptions, Renderer};
+use luch::scene::{Scene, MAX_DEPTH_LIMIT};
+use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
+
+#[derive(Parser)]
+#[command(name = "luch", version, about = "A ray tracer whose every stage runs as a Vulkan compute kernel")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene file to a PNG.
+    Render(RenderArgs),
+    /// List every Vulkan device and mark the one `render` would choose.
+    Devices {
+        /// Device to mark as chosen: an index or a case-insensitive name substring.
+        #[arg(long)]
+        device: Option<String>,
+    },
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Scene file (TOML, see docs/scene-format.md).
+    scene: PathBuf,
+    /// Output PNG.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Image width in pixels (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    width: Option<u32>,
+    /// Image height in pixels (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    height: Option<u32>,
+    /// Deepest bounce traced, 0 for camera rays only (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=MAX_DEPTH_LIMIT as i64))]
+    max_depth: Option<u32>,
+    /// Smallest weight a secondary ray may carry, in [0, 1] (overrides the scene).
+    #[arg(long)]
+    min_contribution: Option<f32>,
+    /// Vulkan device: an index from `luch devices` or a name substring.
+    #[arg(long)]
+    device: Option<String>,
+    /// Run with the Vulkan validation layer; any validation message fails the render.
+    #[arg(long)]
+    validate: bool,
+    /// Write linear 8-bit values instead of sRGB-encoded ones.
+    #[arg(long)]
+    linear: bool,
+    /// How the film accumulates: fixed-point integer atomics or float atomics.
+    #[arg(long, value_enum, default_value_t = FilmArg::Fixed)]
+    film: FilmArg,
+    /// Pixels per wave (default: chosen from the device's limits).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    wave_size: Option<u32>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FilmArg {
+    Fixed,
+    Float,
+}
+
+fn selector(device: &Option<String>) -> DeviceSelector {
+    device.as_deref().map(DeviceSelector::parse).unwrap_or_default()
+}
+
+fn render(args: RenderArgs) -> anyhow::Result<()> {
+    if args.output.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("png")) != Some(true) {
+        bail!("output {}: only .png is supported", args.output.display());
+    }
+    let mut scene = Scene::load(&args.scene)?;
+    if let Some(w) = args.width {
+        scene.camera.width = w;
+    }
+    if let Some(h) = args.height {
+        scene.camera.height = h;
+    }
+    if let Some(d) = args.max_depth {
+        scene.render.max_depth = d;
+    }
+    if let Some(m) = args.min_contribution {
+        if !(0.0..=1.0).contains(&m) {
+            bail!("invalid --min-contribution {m}: must be in [0, 1]");
+        }
+        scene.render.min_contribution = m;
+    }
+    let context = Arc::new(Context::new(&ContextDesc {
+        device: selector(&args.device),
+        validation: if args.validate { Validation::Required } else { Validation::Off },
+    })?);
+    let options = RenderOptions {
+        film: match args.film {
+            FilmArg::Fixed => FilmAtomics::FixedPoint,
+            FilmArg::Float => FilmAtomics::Float,
+        },
+        encoding: if args.linear { OutputEncoding::Linear } else { OutputEncoding::Srgb },
+        wave_size: args.wave_size,
+    };
+    let renderer = Renderer::new(&context, &scene, options)?;
+    let frame = renderer.render()?;
+    let messages = context.validation_messages();
+    if !messages.is_empty() {
+        bail!("{} validation message(s); first: {}", messages.len(), messages[0]);
+    }
+    luch::output::write_png(&frame, &args.output)?;
+    println!(
+        "{}",
+        frame.stats.summary(&context.info.name, frame.width, frame.height)
+    );
+    Ok(())
+}
+
+fn devices(device: Option<String>) -> anyhow::Result<()> {
+    let devices = enumerate_devices()?;
+    let chosen = selector(&device).choose(&devices).ok().map(|d| d.index);
+    if devices.is_empty() {
+        bail!("no Vulkan device found; install a driver, e.g. `apt-get install mesa-vulkan-drivers` on Debian/Ubuntu");
+    }
+    for d in &devices {
+        let mark = if Some(d.index) == chosen { "*" } else { " " };
+        println!(
+            "{mark} {}: {} ({}), driver {}, Vulkan {}",
+            d.index,
+            d.name,
+            d.type_name(),
+            d.driver,
+            luch::vk::version_string(d.api_version)
+        );
+        println!(
+            "      maxStorageBufferRange {} MiB, maxUniformBufferRange {} KiB, push constants {} B, \
+             workgroups {:?} x {} invocations, subgroup {}, timestamps {}, float atomics {}",
+            d.max_storage_buffer_range >> 20,
+            d.max_uniform_buffer_range >> 10,
+            d.max_push_constants_size,
+            d.max_compute_workgroup_count,
+            d.max_compute_workgroup_invocations,
+            d.subgroup_size,
+            d.timestamp_period_ns
+                .map(|p| format!("{p} ns/tick"))
+                .unwrap_or_else(|| "none".into()),
+            if d.float_atomics { "yes" } else { "no" },
+        );
+        if let Some(reason) = d.unusable_reason() {
+            println!("      unusable: {reason}");
+        }
+    }
+    if chosen.is_none() {
+        selector(&device).choose(&devices).context("choosing a device")?;
+    }
+    Ok(())
+}
+
+/// Prints log records at warning level and above to stderr (validation messages among them).
+struct StderrLogger;
+
+impl log::Log for StderrLogger {
+    fn enabled(&self, metadata: &log::Metadata) -> bool {
+        metadata.level() <= log::Level::Warn
+    }
+    fn log(&self, record: &log::Record) {
+        if self.enabled(record.metadata()) {
+            eprintln!("{}: {}", record.level().as_str().to_lowercase(), record.args());
+        }
+    }
+    fn flush(&self) {}
+}
+
+fn main() -> ExitCode {
+    let _ = log::set_logger(&StderrLogger).map(|()| log::set_max_level(log::LevelFilter::Warn));
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            let text = e.to_string();
+            eprintln!("{}", text.lines().next().unwrap_or("error: invalid arguments"));
+            return ExitCode::FAILURE;
+        }
+    };
+    let result = match cli.command {
+        Command::Render(args) => render(args),
+        Command::Devices { device } => devices(device),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            ExitCode::FAILURE
+        }
+    }
+}

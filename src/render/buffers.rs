@@ -1,0 +1,173 @@
+//! The buffers of a frame: scene data (uploaded once), the ray queues, counters, statistics,
+//! film and pixels — sized from the scene, the wave size and the device's limits.
+
+use std::sync::Arc;
+
+use ash::vk;
+
+use crate::error::{Error, Result};
+use crate::gpu::{self, BounceStats, GpuLight, GpuMaterial, GpuObject, HitItem, QueueCounters, RayItem, ShadowRay};
+use crate::vk::{Buffer, BufferDesc, Context};
+
+/// Sizes of the wavefront's queues.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct QueueSizes {
+    /// Pixels per wave.
+    pub wave_size: u32,
+    /// Rays each of the two ray queues holds.
+    pub ray_capacity: u32,
+    /// Shadow rays the shadow queue holds.
+    pub shadow_capacity: u32,
+}
+
+/// Default pixels per wave: enough to fill a large GPU, small enough to keep queues in memory.
+pub const DEFAULT_WAVE_SIZE: u32 = 1 << 18;
+
+impl QueueSizes {
+    /// Chooses queue sizes for `pixels` pixels and `lights` lights within the device's limits.
+    pub fn new(context: &Context, pixels: u32, lights: u32, wave_size: Option<u32>) -> QueueSizes {
+        let info = &context.info;
+        let max_groups = info.max_compute_workgroup_count[0];
+        let dispatch_limit = max_groups.saturating_mul(gpu::WORKGROUP_SIZE);
+        let binding_limit = info.max_storage_buffer_range / std::mem::size_of::<RayItem>() as u32;
+        let limit = dispatch_limit.min(binding_limit).min(1 << 22);
+        let mut wave = wave_size.unwrap_or(DEFAULT_WAVE_SIZE).min(pixels).max(1);
+        wave = wave.min(limit / 2).max(1);
+        // Each ray spawns at most two: a wave's second bounce fits twice the wave.
+        let ray_capacity = (2 * wave).max(1 << 16).min(limit);
+        let shadow_capacity = ray_capacity.saturating_mul(lights.max(1)).min(limit).min(1 << 21);
+        // Every camera ray that hits can queue one shadow ray per light.
+        if lights > 0 && wave_size.is_none() {
+            wave = wave.min((shadow_capacity / lights).max(1));
+        }
+        QueueSizes {
+            wave_size: wave,
+            ray_capacity,
+            shadow_capacity,
+        }
+    }
+}
+
+/// Every buffer a frame binds, in binding order where they are bound.
+pub struct FrameBuffers {
+    pub frame: Buffer,
+    pub objects: Buffer,
+    pub materials: Buffer,
+    pub lights: Buffer,
+    pub rays_a: Buffer,
+    pub rays_b: Buffer,
+    pub hits: Buffer,
+    pub shadow_rays: Buffer,
+    pub counters: Buffer,
+    pub stats: Buffer,
+    pub film: Buffer,
+    pub pixels: Buffer,
+}
+
+fn storage() -> vk::BufferUsageFlags {
+    vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC
+}
+
+fn bytes_of<T>(count: u32) -> u64 {
+    count as u64 * std::mem::size_of::<T>() as u64
+}
+
+impl FrameBuffers {
+    pub fn new(
+        context: &Arc<Context>,
+        frame: &gpu::FrameParams,
+        objects: &[GpuObject],
+        materials: &[GpuMaterial],
+        lights: &[GpuLight],
+        sizes: QueueSizes,
+    ) -> Result<FrameBuffers> {
+        let pixels = frame.width as u64 * frame.height as u64;
+        let film_bytes = pixels * 12;
+        let limit = context.info.max_storage_buffer_range as u64;
+        if film_bytes > limit {
+            return Err(Error::Unsupported {
+                device: context.info.name.clone(),
+                msg: format!(
+                    "a {}x{} image needs a {} MiB film, above the device's maxStorageBufferRange of {} MiB",
+                    frame.width,
+                    frame.height,
+                    film_bytes.div_ceil(1 << 20),
+                    limit >> 20
+                ),
+            });
+        }
+        for (what, bytes) in [
+            ("objects", std::mem::size_of_val(objects)),
+            ("materials", std::mem::size_of_val(materials)),
+            ("lights", std::mem::size_of_val(lights)),
+        ] {
+            if bytes as u64 > limit {
+                return Err(Error::Unsupported {
+                    device: context.info.name.clone(),
+                    msg: format!("{bytes} bytes of {what} exceed maxStorageBufferRange ({limit})"),
+                });
+            }
+        }
+        let uniform = vk::BufferUsageFlags::UNIFORM_BUFFER;
+        let indirect = vk::BufferUsageFlags::INDIRECT_BUFFER;
+        Ok(FrameBuffers {
+            frame: Buffer::with_data(context, bytemuck::bytes_of(frame), uniform, "frame params")?,
+            objects: Buffer::with_data(context, bytemuck::cast_slice(objects), storage(), "objects")?,
+            materials: Buffer::with_data(context, bytemuck::cast_slice(materials), storage(), "materials")?,
+            lights: Buffer::with_data(context, bytemuck::cast_slice(lights), storage(), "lights")?,
+            rays_a: Buffer::new(
+                context,
+                BufferDesc::gpu_only(bytes_of::<RayItem>(sizes.ray_capacity), storage()),
+                "ray queue A",
+            )?,
+            rays_b: Buffer::new(
+                context,
+                BufferDesc::gpu_only(bytes_of::<RayItem>(sizes.ray_capacity), storage()),
+                "ray queue B",
+            )?,
+            hits: Buffer::new(
+                context,
+                BufferDesc::gpu_only(bytes_of::<HitItem>(sizes.ray_capacity), storage()),
+                "hits",
+            )?,
+            shadow_rays: Buffer::new(
+                context,
+                BufferDesc::gpu_only(bytes_of::<ShadowRay>(sizes.shadow_capacity), storage()),
+                "shadow queue",
+            )?,
+            counters: Buffer::new(
+                context,
+                BufferDesc::gpu_only(bytes_of::<QueueCounters>(1), storage() | indirect),
+                "queue counters",
+            )?,
+            stats: Buffer::new(
+                context,
+                BufferDesc::gpu_only(
+                    bytes_of::<BounceStats>(gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES),
+                    storage(),
+                ),
+                "bounce stats",
+            )?,
+            film: Buffer::new(context, BufferDesc::gpu_only(film_bytes, storage()), "film")?,
+            pixels: Buffer::new(context, BufferDesc::gpu_only(pixels * 4, storage()), "pixels")?,
+        })
+    }
+
+    /// The buffers in binding order (BINDING_* constants).
+    pub fn bindings(&self) -> [&Buffer; gpu::BINDING_COUNT as usize] {
+        [
+            &self.frame,
+            &self.objects,
+            &self.materials,
+            &self.lights,
+            &self.rays_a,
+            &self.rays_b,
+            &self.hits,
+            &self.shadow_rays,
+            &self.counters,
+            &self.stats,
+            &self.film,
+            &self.pixels,
+        ]
+    }
+}

@@ -1,0 +1,377 @@
+//! The wavefront renderer: per wave of pixels, camera rays → (closest hit → shade → shadow
+//! test) per bounce, chained on the GPU by indirect dispatch; then the film is resolved.
+//!
+//! A frame is recorded as one command buffer per batch of waves (up to MAX_WAVES_PER_SUBMIT),
+//! with no host round trip between bounces. A wave whose queues overflowed is detected from its
+//! statistics, its film pixels cleared, and it is traced again in two halves, so no ray is lost;
+//! a single-pixel wave that still overflows keeps its result and its drops are reported.
+
+mod buffers;
+mod pack;
+mod stages;
+mod stats;
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use ash::vk;
+
+pub use buffers::{QueueSizes, DEFAULT_WAVE_SIZE};
+pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
+pub use stages::Stage;
+pub use stats::FrameStats;
+
+use crate::error::Result;
+use crate::gpu::{self, BounceStats, HitItem, PushConstants, QueueCounters, RayItem};
+use crate::scene::Scene;
+use crate::vk::{host_read_barrier, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets, TimestampPool};
+use buffers::FrameBuffers;
+use stages::{Kernels, Recording, StageSpan};
+
+/// How the film accumulates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FilmAtomics {
+    /// Fixed-point integer atomics: any device, and the same bits for any order of adds.
+    #[default]
+    FixedPoint,
+    /// Float atomics (VK_EXT_shader_atomic_float); an error on devices without them.
+    Float,
+}
+
+/// How the linear film becomes 8-bit pixels.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OutputEncoding {
+    #[default]
+    Srgb,
+    Linear,
+}
+
+/// Renderer settings that are not part of the scene.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RenderOptions {
+    pub film: FilmAtomics,
+    pub encoding: OutputEncoding,
+    /// Pixels per wave; `None` chooses from the device's limits.
+    pub wave_size: Option<u32>,
+}
+
+/// A rendered frame.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major RGBA8, top row first.
+    pub rgba8: Vec<u8>,
+    /// The linear film, RGB per pixel.
+    pub film: Vec<[f32; 3]>,
+    pub stats: FrameStats,
+}
+
+/// A scene uploaded to a device, ready to render.
+pub struct Renderer {
+    // Field order is drop order: descriptor sets and pipelines before the buffers they use.
+    sets: DescriptorSets,
+    kernels: Kernels,
+    buffers: FrameBuffers,
+    frame: gpu::FrameParams,
+    sizes: QueueSizes,
+    options: RenderOptions,
+    context: Arc<Context>,
+}
+
+impl Renderer {
+    /// Uploads `scene` and builds the pipelines.
+    pub fn new(context: &Arc<Context>, scene: &Scene, options: RenderOptions) -> Result<Renderer> {
+        if options.film == FilmAtomics::Float && !context.float_atomics {
+            return Err(crate::Error::Unsupported {
+                device: context.info.name.clone(),
+                msg: "no float atomics (VK_EXT_shader_atomic_float shaderBufferFloat32AtomicAdd); \
+                      use the fixed-point film"
+                    .into(),
+            });
+        }
+        let c = &scene.camera;
+        let pixels = c.width as u64 * c.height as u64;
+        if c.width == 0 || c.height == 0 || pixels > u32::MAX as u64 / 4 {
+            return Err(crate::Error::InvalidArgument {
+                what: "image size",
+                msg: format!("{}x{}", c.width, c.height),
+            });
+        }
+        if let Some(0) = options.wave_size {
+            return Err(crate::Error::InvalidArgument {
+                what: "wave size",
+                msg: "must be at least 1".into(),
+            });
+        }
+        let sizes = QueueSizes::new(context, pixels as u32, scene.lights.len() as u32, options.wave_size);
+        let mut frame = pack::frame_params(scene);
+        frame.ray_capacity = sizes.ray_capacity;
+        frame.shadow_capacity = sizes.shadow_capacity;
+        frame.output_encoding = match options.encoding {
+            OutputEncoding::Srgb => gpu::OUTPUT_SRGB,
+            OutputEncoding::Linear => gpu::OUTPUT_LINEAR,
+        };
+        let buffers = FrameBuffers::new(
+            context,
+            &frame,
+            &pack::objects(scene),
+            &pack::materials(scene),
+            &pack::lights(scene),
+            sizes,
+        )?;
+        let kernels = Kernels::new(context, options.film == FilmAtomics::Float)?;
+        let sets = DescriptorSets::new(context, &kernels.layout, &buffers.bindings())?;
+        Ok(Renderer {
+            sets,
+            kernels,
+            buffers,
+            frame,
+            sizes,
+            options,
+            context: context.clone(),
+        })
+    }
+
+    /// The queue sizes chosen for this scene and device.
+    pub fn queue_sizes(&self) -> QueueSizes {
+        self.sizes
+    }
+
+    /// Renders the frame.
+    pub fn render(&self) -> Result<Frame> {
+        let started = std::time::Instant::now();
+        let pixel_count = self.frame.width * self.frame.height;
+        let mut pending: VecDeque<(u32, u32)> = (0..pixel_count)
+            .step_by(self.sizes.wave_size as usize)
+            .map(|first| (first, self.sizes.wave_size.min(pixel_count - first)))
+            .collect();
+        let mut stats = FrameStats::new(self.frame.max_depth);
+        let mut to_clear: Vec<(u32, u32)> = Vec::new();
+        let mut first_batch = true;
+        let stats_bytes = (gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES) as u64 * std::mem::size_of::<BounceStats>() as u64;
+        let stats_readback = Buffer::new(&self.context, BufferDesc::readback(stats_bytes), "bounce stats readback")?;
+        while !pending.is_empty() {
+            let batch: Vec<(u32, u32)> = (0..gpu::MAX_WAVES_PER_SUBMIT)
+                .map_while(|_| pending.pop_front())
+                .collect();
+            let spans_per_wave = 1 + 5 * (self.frame.max_depth + 1);
+            let mut timestamps = TimestampPool::new(&self.context, spans_per_wave * batch.len() as u32)?;
+            let recorder = CommandRecorder::begin(&self.context, "wavefront batch")?;
+            let cmd = recorder.cmd;
+            let device = &self.context.device;
+            if let Some(t) = timestamps.as_mut() {
+                t.reset(cmd);
+            }
+            // SAFETY: cmd is recording; the buffers are alive and sized for these ranges.
+            unsafe {
+                if first_batch {
+                    device.cmd_fill_buffer(cmd, self.buffers.film.handle, 0, vk::WHOLE_SIZE, 0);
+                }
+                for &(first, count) in &to_clear {
+                    device.cmd_fill_buffer(cmd, self.buffers.film.handle, first as u64 * 12, count as u64 * 12, 0);
+                }
+                device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
+            }
+            to_clear.clear();
+            first_batch = false;
+            crate::vk::compute_barrier(&self.context, cmd);
+            let mut spans = Vec::new();
+            let mut rec = Recording {
+                cmd,
+                kernels: &self.kernels,
+                sets: &self.sets,
+                counters: self.buffers.counters.handle,
+                timestamps: &mut timestamps,
+                spans: &mut spans,
+            };
+            for (slot, &(first, count)) in batch.iter().enumerate() {
+                self.record_wave(&mut rec, slot as u32, first, count);
+            }
+            // SAFETY: as above.
+            unsafe {
+                let region = [vk::BufferCopy::default().size(stats_bytes)];
+                device.cmd_copy_buffer(cmd, self.buffers.stats.handle, stats_readback.handle, &region);
+            }
+            host_read_barrier(&self.context, cmd);
+            recorder.submit_and_wait()?;
+            let times = match &timestamps {
+                Some(t) => t.read_ns()?,
+                None => Vec::new(),
+            };
+            stats.add_spans(&spans, &times);
+            let wave_stats: &[BounceStats] = bytemuck::cast_slice(stats_readback.read()?);
+            for (slot, &(first, count)) in batch.iter().enumerate() {
+                let per_bounce = &wave_stats[slot * gpu::MAX_BOUNCES as usize..][..gpu::MAX_BOUNCES as usize];
+                let overflowed = per_bounce.iter().any(|b| b.dropped > 0 || b.shadow_dropped > 0);
+                if overflowed && count > 1 {
+                    // Trace the wave again in halves, after clearing what it added to the film.
+                    stats.retried_waves += 1;
+                    to_clear.push((first, count));
+                    let half = count / 2;
+                    pending.push_front((first + half, count - half));
+                    pending.push_front((first, half));
+                } else {
+                    stats.waves += 1;
+                    stats.add_wave(per_bounce);
+                }
+            }
+        }
+        let (rgba8, film) = self.resolve(&mut stats)?;
+        stats.wall_seconds = started.elapsed().as_secs_f64();
+        Ok(Frame {
+            width: self.frame.width,
+            height: self.frame.height,
+            rgba8,
+            film,
+            stats,
+        })
+    }
+
+    fn record_wave(&self, rec: &mut Recording, slot: u32, first: u32, count: u32) {
+        let initial = QueueCounters {
+            ray_count: [count, 0],
+            ..Default::default()
+        };
+        // SAFETY: cmd is recording; the counters buffer holds one QueueCounters.
+        unsafe {
+            self.context
+                .device
+                .cmd_update_buffer(rec.cmd, self.buffers.counters.handle, 0, bytemuck::bytes_of(&initial))
+        };
+        crate::vk::compute_barrier(&self.context, rec.cmd);
+        let push = |bounce| PushConstants {
+            bounce,
+            wave_slot: slot,
+            first_pixel: first,
+            pixel_count: count,
+        };
+        rec.generate_camera_rays(push(0));
+        for bounce in 0..=self.frame.max_depth {
+            rec.prepare_bounce(push(bounce));
+            rec.intersect_closest(push(bounce));
+            rec.shade(push(bounce));
+            rec.prepare_shadows(push(bounce));
+            rec.trace_shadow_rays(push(bounce));
+        }
+    }
+
+    /// Resolves the film and reads back pixels and film.
+    fn resolve(&self, stats: &mut FrameStats) -> Result<(Vec<u8>, Vec<[f32; 3]>)> {
+        let pixel_count = self.frame.width * self.frame.height;
+        let pixel_bytes = pixel_count as u64 * 4;
+        let film_bytes = pixel_count as u64 * 12;
+        let pixels_readback = Buffer::new(&self.context, BufferDesc::readback(pixel_bytes), "pixels readback")?;
+        let film_readback = Buffer::new(&self.context, BufferDesc::readback(film_bytes), "film readback")?;
+        let recorder = CommandRecorder::begin(&self.context, "resolve film")?;
+        let mut timestamps = TimestampPool::new(&self.context, 1)?;
+        if let Some(t) = timestamps.as_mut() {
+            t.reset(recorder.cmd);
+        }
+        let mut spans: Vec<StageSpan> = Vec::new();
+        let mut rec = Recording {
+            cmd: recorder.cmd,
+            kernels: &self.kernels,
+            sets: &self.sets,
+            counters: self.buffers.counters.handle,
+            timestamps: &mut timestamps,
+            spans: &mut spans,
+        };
+        rec.resolve_film(
+            PushConstants {
+                pixel_count,
+                ..Default::default()
+            },
+            self.context.info.max_compute_workgroup_count[0],
+        );
+        // SAFETY: recording; buffers alive and large enough.
+        unsafe {
+            let device = &self.context.device;
+            device.cmd_copy_buffer(
+                recorder.cmd,
+                self.buffers.pixels.handle,
+                pixels_readback.handle,
+                &[vk::BufferCopy::default().size(pixel_bytes)],
+            );
+            device.cmd_copy_buffer(
+                recorder.cmd,
+                self.buffers.film.handle,
+                film_readback.handle,
+                &[vk::BufferCopy::default().size(film_bytes)],
+            );
+        }
+        host_read_barrier(&self.context, recorder.cmd);
+        recorder.submit_and_wait()?;
+        let times = match &timestamps {
+            Some(t) => t.read_ns()?,
+            None => Vec::new(),
+        };
+        stats.add_spans(&spans, &times);
+        let rgba8 = pixels_readback.read()?[..pixel_bytes as usize].to_vec();
+        let raw = &film_readback.read()?[..film_bytes as usize];
+        let film = match self.options.film {
+            FilmAtomics::Float => bytemuck::cast_slice::<u8, [f32; 3]>(raw).to_vec(),
+            FilmAtomics::FixedPoint => bytemuck::cast_slice::<u8, [u32; 3]>(raw)
+                .iter()
+                .map(|p| p.map(|v| v as f32 / gpu::FILM_FIXED_SCALE as f32))
+                .collect(),
+        };
+        Ok((rgba8, film))
+    }
+
+    /// Closest hits of arbitrary rays (through the closest_hit kernel), in input order.
+    pub fn intersect(&self, rays: &[RayItem]) -> Result<Vec<HitItem>> {
+        let mut out = Vec::with_capacity(rays.len());
+        for chunk in rays.chunks(self.sizes.ray_capacity as usize) {
+            let bytes = bytemuck::cast_slice::<RayItem, u8>(chunk);
+            let mut staging = Buffer::new(&self.context, BufferDesc::staging(bytes.len() as u64), "query rays staging")?;
+            staging.write(bytes)?;
+            let hit_bytes = (chunk.len() * std::mem::size_of::<HitItem>()) as u64;
+            let readback = Buffer::new(&self.context, BufferDesc::readback(hit_bytes), "query hits readback")?;
+            let recorder = CommandRecorder::begin(&self.context, "intersect rays")?;
+            let cmd = recorder.cmd;
+            let initial = QueueCounters {
+                ray_count: [chunk.len() as u32, 0],
+                ..Default::default()
+            };
+            // SAFETY: recording; buffers alive and large enough.
+            unsafe {
+                let device = &self.context.device;
+                device.cmd_copy_buffer(
+                    cmd,
+                    staging.handle,
+                    self.buffers.rays_a.handle,
+                    &[vk::BufferCopy::default().size(bytes.len() as u64)],
+                );
+                device.cmd_update_buffer(cmd, self.buffers.counters.handle, 0, bytemuck::bytes_of(&initial));
+                device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
+            }
+            crate::vk::compute_barrier(&self.context, cmd);
+            let mut timestamps = None;
+            let mut spans = Vec::new();
+            let mut rec = Recording {
+                cmd,
+                kernels: &self.kernels,
+                sets: &self.sets,
+                counters: self.buffers.counters.handle,
+                timestamps: &mut timestamps,
+                spans: &mut spans,
+            };
+            rec.prepare_bounce(PushConstants::default());
+            rec.intersect_closest(PushConstants::default());
+            // SAFETY: as above.
+            unsafe {
+                self.context.device.cmd_copy_buffer(
+                    cmd,
+                    self.buffers.hits.handle,
+                    readback.handle,
+                    &[vk::BufferCopy::default().size(hit_bytes)],
+                );
+            }
+            host_read_barrier(&self.context, cmd);
+            recorder.submit_and_wait()?;
+            out.extend_from_slice(bytemuck::cast_slice::<u8, HitItem>(&readback.read()?[..hit_bytes as usize]));
+        }
+        Ok(out)
+    }
+}

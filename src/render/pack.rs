@@ -1,0 +1,141 @@
+//! Packs a validated [`Scene`] into the GPU structs of src/gpu/types.rs.
+
+use glam::Vec3;
+
+use crate::gpu::{self, FrameParams, GpuLight, GpuMaterial, GpuObject};
+use crate::scene::{FovAxis, Scene, Shape, ShadowMode};
+
+/// Ray origins are pushed off surfaces by this fraction of the scene's extent.
+pub const RAY_EPSILON_SCALE: f32 = 1e-5;
+
+/// The camera's orthonormal basis and the tangents of its half angles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraBasis {
+    pub forward: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    pub tan_half_x: f32,
+    pub tan_half_y: f32,
+}
+
+impl CameraBasis {
+    pub fn new(scene: &Scene) -> CameraBasis {
+        let c = &scene.camera;
+        let forward = (c.look_at - c.position).normalize();
+        let right = forward.cross(c.up).normalize();
+        let up = right.cross(forward);
+        let aspect = c.width as f32 / c.height as f32;
+        let tan_half = (c.fov_degrees.to_radians() * 0.5).tan();
+        let (tan_half_x, tan_half_y) = match c.fov_axis {
+            FovAxis::Vertical => (tan_half * aspect, tan_half),
+            FovAxis::Horizontal => (tan_half, tan_half / aspect),
+        };
+        CameraBasis {
+            forward,
+            right,
+            up,
+            tan_half_x,
+            tan_half_y,
+        }
+    }
+
+    /// The unit direction of the camera ray through the centre of pixel (x, y), (0, 0) top-left;
+    /// the same formula as glsl/camera_rays.comp.
+    pub fn ray_direction(&self, x: u32, y: u32, width: u32, height: u32) -> Vec3 {
+        let sx = (2.0 * (x as f32 + 0.5) / width as f32 - 1.0) * self.tan_half_x;
+        let sy = (1.0 - 2.0 * (y as f32 + 0.5) / height as f32) * self.tan_half_y;
+        (self.forward + sx * self.right + sy * self.up).normalize()
+    }
+}
+
+fn v4(v: Vec3, w: f32) -> [f32; 4] {
+    [v.x, v.y, v.z, w]
+}
+
+pub fn objects(scene: &Scene) -> Vec<GpuObject> {
+    scene
+        .objects
+        .iter()
+        .map(|o| {
+            let mut g = GpuObject {
+                material: o.material,
+                ..Default::default()
+            };
+            match o.shape {
+                Shape::Sphere { center, radius } => {
+                    g.kind = gpu::OBJECT_SPHERE;
+                    g.a = v4(center, radius);
+                }
+                Shape::Plane { point, normal } => {
+                    g.kind = gpu::OBJECT_PLANE;
+                    g.a = v4(normal, normal.dot(point));
+                }
+                Shape::Triangle { vertices: [a, b, c] } => {
+                    g.kind = gpu::OBJECT_TRIANGLE;
+                    g.a = v4(a, 0.0);
+                    g.b = v4(b, 0.0);
+                    g.c = v4(c, 0.0);
+                }
+            }
+            g
+        })
+        .collect()
+}
+
+pub fn materials(scene: &Scene) -> Vec<GpuMaterial> {
+    scene
+        .materials
+        .iter()
+        .map(|m| {
+            let (color, checker) = match m.checker {
+                Some(c) => (c.colors[0], v4(c.colors[1], c.size)),
+                None => (m.color, [0.0; 4]),
+            };
+            GpuMaterial {
+                color_ambient: v4(color, m.ambient),
+                specular_color_diffuse: v4(m.specular_color, m.diffuse),
+                transmission_color_specular: v4(m.transmission_color, m.specular),
+                checker_color_size: checker,
+                shininess_kr_kt_ior: [m.shininess, m.reflectivity, m.transmissivity, m.ior],
+            }
+        })
+        .collect()
+}
+
+pub fn lights(scene: &Scene) -> Vec<GpuLight> {
+    scene
+        .lights
+        .iter()
+        .map(|l| GpuLight {
+            position: v4(l.position, 1.0),
+            intensity: v4(l.color * l.intensity, 0.0),
+            attenuation: [l.attenuation[0], l.attenuation[1], l.attenuation[2], 0.0],
+        })
+        .collect()
+}
+
+/// Frame constants; queue capacities and the output encoding are filled in by the renderer.
+pub fn frame_params(scene: &Scene) -> FrameParams {
+    let basis = CameraBasis::new(scene);
+    let c = &scene.camera;
+    FrameParams {
+        camera_origin: v4(c.position, RAY_EPSILON_SCALE * scene.scale()),
+        camera_forward: v4(basis.forward, basis.tan_half_x),
+        camera_right: v4(basis.right, basis.tan_half_y),
+        camera_up: v4(basis.up, 0.0),
+        background: v4(scene.background, 0.0),
+        ambient: v4(scene.ambient, 0.0),
+        width: c.width,
+        height: c.height,
+        object_count: scene.objects.len() as u32,
+        light_count: scene.lights.len() as u32,
+        max_depth: scene.render.max_depth,
+        shadow_mode: match scene.render.shadows {
+            ShadowMode::Filtered => gpu::SHADOWS_FILTERED,
+            ShadowMode::Opaque => gpu::SHADOWS_OPAQUE,
+        },
+        min_contribution: scene.render.min_contribution,
+        pixel_count: c.width * c.height,
+        ..Default::default()
+    }
+}

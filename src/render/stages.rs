@@ -1,0 +1,219 @@
+//! The wavefront stages, one host function each, recorded into a frame's command buffer.
+//! Every stage is one kernel (glsl/<stage>.comp), separated from the next by a compute barrier
+//! and bracketed by timestamp queries.
+
+use std::sync::Arc;
+
+use ash::vk;
+
+use crate::error::Result;
+use crate::gpu::{self, PushConstants};
+use crate::vk::{compute_barrier, ComputePipeline, Context, DescriptorSets, KernelLayout, TimestampPool};
+
+/// A wavefront stage; its name is its kernel's file name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Stage {
+    CameraRays,
+    PrepareBounce,
+    ClosestHit,
+    Shade,
+    PrepareShadows,
+    ShadowTest,
+    ResolveFilm,
+}
+
+impl Stage {
+    pub const ALL: [Stage; 7] = [
+        Stage::CameraRays,
+        Stage::PrepareBounce,
+        Stage::ClosestHit,
+        Stage::Shade,
+        Stage::PrepareShadows,
+        Stage::ShadowTest,
+        Stage::ResolveFilm,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::CameraRays => "camera_rays",
+            Stage::PrepareBounce => "prepare_bounce",
+            Stage::ClosestHit => "closest_hit",
+            Stage::Shade => "shade",
+            Stage::PrepareShadows => "prepare_shadows",
+            Stage::ShadowTest => "shadow_test",
+            Stage::ResolveFilm => "resolve_film",
+        }
+    }
+
+    /// Whether the kernel adds to the film, and so comes in a float-atomics variant.
+    fn touches_film(self) -> bool {
+        matches!(self, Stage::Shade | Stage::ShadowTest | Stage::ResolveFilm)
+    }
+
+    fn kernel_name(self, float_film: bool) -> &'static str {
+        match (self, float_film && self.touches_film()) {
+            (Stage::Shade, true) => "shade_float_film",
+            (Stage::ShadowTest, true) => "shadow_test_float_film",
+            (Stage::ResolveFilm, true) => "resolve_film_float_film",
+            (s, _) => s.name(),
+        }
+    }
+}
+
+/// GPU time of one dispatch.
+#[derive(Clone, Copy, Debug)]
+pub struct StageSpan {
+    pub stage: Stage,
+    pub bounce: u32,
+    timestamp: Option<u32>,
+}
+
+/// Every pipeline of the wavefront and what recording a stage needs.
+pub struct Kernels {
+    pipelines: Vec<ComputePipeline>,
+    pub layout: KernelLayout,
+    context: Arc<Context>,
+}
+
+/// How many workgroups a dispatch runs.
+enum Groups {
+    Direct(u32),
+    /// Read from the counters buffer at this byte offset.
+    Indirect(vk::Buffer, u64),
+}
+
+impl Kernels {
+    pub fn new(context: &Arc<Context>, float_film: bool) -> Result<Kernels> {
+        let layout = KernelLayout::new(context)?;
+        let pipelines = Stage::ALL
+            .iter()
+            .map(|s| ComputePipeline::new(context, &layout, s.kernel_name(float_film)))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Kernels {
+            pipelines,
+            layout,
+            context: context.clone(),
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn dispatch(
+        &self,
+        cmd: vk::CommandBuffer,
+        sets: &DescriptorSets,
+        timestamps: &mut Option<TimestampPool>,
+        spans: &mut Vec<StageSpan>,
+        stage: Stage,
+        push: PushConstants,
+        groups: Groups,
+    ) {
+        let device = &self.context.device;
+        let pipeline = &self.pipelines[stage as usize];
+        self.context
+            .begin_label(cmd, &format!("{} wave {} bounce {}", stage.name(), push.wave_slot, push.bounce));
+        let timestamp = timestamps.as_mut().and_then(|t| t.begin(cmd));
+        // SAFETY: cmd is recording; pipeline, layout and sets are alive and compatible.
+        unsafe {
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline.pipeline);
+            device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                self.layout.pipeline_layout,
+                0,
+                &[sets.sets[(push.bounce & 1) as usize]],
+                &[],
+            );
+            device.cmd_push_constants(
+                cmd,
+                self.layout.pipeline_layout,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            match groups {
+                Groups::Direct(x) => device.cmd_dispatch(cmd, x, 1, 1),
+                Groups::Indirect(buffer, offset) => device.cmd_dispatch_indirect(cmd, buffer, offset),
+            }
+        }
+        if let Some(t) = timestamps.as_mut() {
+            t.end(cmd, timestamp);
+        }
+        self.context.end_label(cmd);
+        compute_barrier(&self.context, cmd);
+        spans.push(StageSpan {
+            stage,
+            bounce: push.bounce,
+            timestamp,
+        });
+    }
+}
+
+/// What the stage functions record into.
+pub struct Recording<'a> {
+    pub cmd: vk::CommandBuffer,
+    pub kernels: &'a Kernels,
+    pub sets: &'a DescriptorSets,
+    pub counters: vk::Buffer,
+    pub timestamps: &'a mut Option<TimestampPool>,
+    pub spans: &'a mut Vec<StageSpan>,
+}
+
+const RAY_DISPATCH_OFFSET: u64 = std::mem::offset_of!(gpu::QueueCounters, ray_dispatch) as u64;
+const SHADOW_DISPATCH_OFFSET: u64 = std::mem::offset_of!(gpu::QueueCounters, shadow_dispatch) as u64;
+
+fn groups_for(n: u32) -> u32 {
+    n.div_ceil(gpu::WORKGROUP_SIZE)
+}
+
+impl Recording<'_> {
+    fn run(&mut self, stage: Stage, push: PushConstants, groups: Groups) {
+        self.kernels
+            .dispatch(self.cmd, self.sets, self.timestamps, self.spans, stage, push, groups);
+    }
+
+    /// One camera ray per pixel of the wave into the bounce-0 queue.
+    pub fn generate_camera_rays(&mut self, push: PushConstants) {
+        self.run(Stage::CameraRays, push, Groups::Direct(groups_for(push.pixel_count)));
+    }
+
+    /// Indirect arguments for the bounce's ray kernels; empties the queues the bounce fills.
+    pub fn prepare_bounce(&mut self, push: PushConstants) {
+        self.run(Stage::PrepareBounce, push, Groups::Direct(1));
+    }
+
+    /// Closest hit of every queued ray.
+    pub fn intersect_closest(&mut self, push: PushConstants) {
+        let groups = Groups::Indirect(self.counters, RAY_DISPATCH_OFFSET);
+        self.run(Stage::ClosestHit, push, groups);
+    }
+
+    /// Phong shading, misses, shadow rays and secondary rays.
+    pub fn shade(&mut self, push: PushConstants) {
+        let groups = Groups::Indirect(self.counters, RAY_DISPATCH_OFFSET);
+        self.run(Stage::Shade, push, groups);
+    }
+
+    /// Indirect arguments for the shadow test.
+    pub fn prepare_shadows(&mut self, push: PushConstants) {
+        self.run(Stage::PrepareShadows, push, Groups::Direct(1));
+    }
+
+    /// Visibility of every queued shadow ray; adds the unoccluded ones to the film.
+    pub fn trace_shadow_rays(&mut self, push: PushConstants) {
+        let groups = Groups::Indirect(self.counters, SHADOW_DISPATCH_OFFSET);
+        self.run(Stage::ShadowTest, push, groups);
+    }
+
+    /// Film to 8-bit pixels, over the whole image.
+    pub fn resolve_film(&mut self, push: PushConstants, max_groups: u32) {
+        let groups = groups_for(push.pixel_count).clamp(1, max_groups);
+        self.run(Stage::ResolveFilm, push, Groups::Direct(groups));
+    }
+}
+
+impl StageSpan {
+    /// The span's GPU time in nanoseconds, from the pool's results.
+    pub fn nanoseconds(&self, times: &[f64]) -> Option<f64> {
+        self.timestamp.and_then(|t| times.get(t as usize).copied())
+    }
+}

@@ -1,0 +1,206 @@
+//! The scene: camera, lights, Phong materials and objects, validated and ready to upload.
+//!
+//! `file.rs` reads the TOML scene format (docs/scene-format.md) into these types; every value
+//! here has been checked (finite, in range, non-degenerate), so later stages never re-check.
+
+mod file;
+
+use std::path::Path;
+
+use glam::Vec3;
+
+use crate::Result;
+
+/// The deepest ray tree the renderer supports (bounce 0 is the camera ray).
+pub const MAX_DEPTH_LIMIT: u32 = crate::gpu::MAX_BOUNCES - 1;
+
+/// A whole scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub camera: Camera,
+    /// Radiance of rays that leave the scene, linear RGB.
+    pub background: Vec3,
+    /// Global ambient light `Ia`, linear RGB.
+    pub ambient: Vec3,
+    pub lights: Vec<PointLight>,
+    /// Materials; an object refers to one by index.
+    pub materials: Vec<Material>,
+    /// `materials[i]` was declared as `[materials.<material_names[i]>]`.
+    pub material_names: Vec<String>,
+    pub objects: Vec<Object>,
+    pub render: RenderSettings,
+}
+
+/// A look-at pinhole camera in a right-handed, y-up world.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub position: Vec3,
+    pub look_at: Vec3,
+    pub up: Vec3,
+    /// Full opening angle in degrees along `fov_axis`.
+    pub fov_degrees: f32,
+    pub fov_axis: FovAxis,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Which image axis the field of view spans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FovAxis {
+    Vertical,
+    Horizontal,
+}
+
+/// How shadow rays treat transparent occluders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShadowMode {
+    /// Each transparent surface on the way filters the light by `kt·Ot` (as POV-Ray does).
+    Filtered,
+    /// Any surface on the way blocks the light.
+    Opaque,
+}
+
+/// Ray-tree limits and shadow behaviour.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Deepest bounce traced; 0 traces camera rays only.
+    pub max_depth: u32,
+    /// A secondary ray whose weight (largest channel) is below this is not spawned.
+    pub min_contribution: f32,
+    pub shadows: ShadowMode,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            max_depth: 5,
+            min_contribution: 1.0 / 256.0,
+            shadows: ShadowMode::Filtered,
+        }
+    }
+}
+
+/// A point light with distance attenuation `f_att = min(1, 1/(c0 + c1·d + c2·d²))`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointLight {
+    pub position: Vec3,
+    pub color: Vec3,
+    pub intensity: f32,
+    /// `[c0, c1, c2]`.
+    pub attenuation: [f32; 3],
+}
+
+/// The lecture's Phong material:
+/// `I = Ia·ka·Od + Σ f_att·Ip·[kd·Od·(N·L) + ks·Os·(R·V)^n] + kr·I_r + kt·Ot·I_t`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// `ka`
+    pub ambient: f32,
+    /// `kd`
+    pub diffuse: f32,
+    /// `Od`; replaced by the checker's colours when `checker` is set.
+    pub color: Vec3,
+    /// `ks`
+    pub specular: f32,
+    /// `Os`
+    pub specular_color: Vec3,
+    /// `n`
+    pub shininess: f32,
+    /// `kr`
+    pub reflectivity: f32,
+    /// `kt`
+    pub transmissivity: f32,
+    /// `Ot`
+    pub transmission_color: Vec3,
+    /// Index of refraction of the material's inside (outside is vacuum, 1.0).
+    pub ior: f32,
+    pub checker: Option<Checker>,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self {
+            ambient: 0.1,
+            diffuse: 0.9,
+            color: Vec3::ONE,
+            specular: 0.0,
+            specular_color: Vec3::ONE,
+            shininess: 32.0,
+            reflectivity: 0.0,
+            transmissivity: 0.0,
+            transmission_color: Vec3::ONE,
+            ior: 1.0,
+            checker: None,
+        }
+    }
+}
+
+/// A solid 3D checker used as `Od`: cells of edge `size` alternate between the two colours.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Checker {
+    pub colors: [Vec3; 2],
+    pub size: f32,
+}
+
+/// One object of the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Object {
+    pub shape: Shape,
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
+/// Object geometry in world space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    Sphere { center: Vec3, radius: f32 },
+    /// The infinite plane through `point` with unit `normal` (the front side).
+    Plane { point: Vec3, normal: Vec3 },
+    /// A triangle; its front side is the one from which the vertices run counter-clockwise.
+    Triangle { vertices: [Vec3; 3] },
+}
+
+impl Shape {
+    /// World-space bounds of a bounded shape; `None` for planes.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        match *self {
+            Shape::Sphere { center, radius } => {
+                Some((center - Vec3::splat(radius), center + Vec3::splat(radius)))
+            }
+            Shape::Plane { .. } => None,
+            Shape::Triangle { vertices: [a, b, c] } => Some((a.min(b).min(c), a.max(b).max(c))),
+        }
+    }
+}
+
+impl Scene {
+    /// Reads and validates a scene file.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|source| crate::Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Scene::from_toml(&text, path)
+    }
+
+    /// Parses and validates scene text; `path` is only used in error messages.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Scene> {
+        file::parse(text, path)
+    }
+
+    /// Distance scale of the scene: the extent of the bounded objects, the camera and the lights.
+    /// Ray offsets are taken relative to it so that tiny and huge scenes both work.
+    pub fn scale(&self) -> f32 {
+        let mut lo = self.camera.position;
+        let mut hi = self.camera.position;
+        for p in self.lights.iter().map(|l| l.position) {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+        for (a, b) in self.objects.iter().filter_map(|o| o.shape.bounds()) {
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        (hi - lo).max_element().max(1e-6)
+    }
+}

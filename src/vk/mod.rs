@@ -1,0 +1,15 @@
+//! The Vulkan layer: a headless compute context and RAII wrappers for what the renderer uses.
+
+mod buffer;
+mod commands;
+mod context;
+mod device_info;
+mod pipeline;
+mod timestamps;
+
+pub use buffer::{Buffer, BufferDesc};
+pub use commands::{compute_barrier, host_read_barrier, CommandRecorder};
+pub use context::{Context, ContextDesc, DeviceSelector, Validation};
+pub use device_info::{enumerate_devices, version_string, DeviceInfo};
+pub use pipeline::{ComputePipeline, DescriptorSets, KernelLayout};
+pub use timestamps::TimestampPool;

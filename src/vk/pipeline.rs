@@ -1,0 +1,199 @@
+//! Compute pipelines over the one descriptor-set layout all kernels share.
+
+use std::sync::Arc;
+
+use ash::vk;
+
+use super::{Buffer, Context};
+use crate::error::{Error, Result, VkContext};
+use crate::gpu;
+
+/// The descriptor-set layout (BINDING_* of src/gpu/constants.rs) and the pipeline layout with
+/// the push-constant range, shared by every kernel.
+pub struct KernelLayout {
+    pub set_layout: vk::DescriptorSetLayout,
+    pub pipeline_layout: vk::PipelineLayout,
+    context: Arc<Context>,
+}
+
+impl KernelLayout {
+    pub fn new(context: &Arc<Context>) -> Result<KernelLayout> {
+        let bindings: Vec<_> = (0..gpu::BINDING_COUNT)
+            .map(|b| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(b)
+                    .descriptor_type(descriptor_type(b))
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            })
+            .collect();
+        let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
+        let device = &context.device;
+        // SAFETY: valid create info on a live device.
+        let set_layout =
+            unsafe { device.create_descriptor_set_layout(&info, None) }.call("vkCreateDescriptorSetLayout")?;
+        let mut layout = KernelLayout {
+            set_layout,
+            pipeline_layout: vk::PipelineLayout::null(),
+            context: context.clone(),
+        };
+        context.set_name(set_layout, "wavefront descriptor set layout");
+        let push = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            .offset(0)
+            .size(std::mem::size_of::<gpu::PushConstants>() as u32)];
+        let set_layouts = [set_layout];
+        let info = vk::PipelineLayoutCreateInfo::default()
+            .set_layouts(&set_layouts)
+            .push_constant_ranges(&push);
+        // SAFETY: as above.
+        layout.pipeline_layout = unsafe { device.create_pipeline_layout(&info, None) }.call("vkCreatePipelineLayout")?;
+        context.set_name(layout.pipeline_layout, "wavefront pipeline layout");
+        Ok(layout)
+    }
+}
+
+impl Drop for KernelLayout {
+    fn drop(&mut self) {
+        // SAFETY: pipelines using the layout are dropped before it (owner's field order).
+        unsafe {
+            self.context.device.destroy_pipeline_layout(self.pipeline_layout, None);
+            self.context.device.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
+
+fn descriptor_type(binding: u32) -> vk::DescriptorType {
+    if binding == gpu::BINDING_FRAME {
+        vk::DescriptorType::UNIFORM_BUFFER
+    } else {
+        vk::DescriptorType::STORAGE_BUFFER
+    }
+}
+
+/// A descriptor pool holding the two ping-pong sets: set `b & 1` serves bounce `b`, with
+/// RAYS_IN and RAYS_OUT swapped between them.
+pub struct DescriptorSets {
+    pub sets: [vk::DescriptorSet; 2],
+    pool: vk::DescriptorPool,
+    context: Arc<Context>,
+}
+
+impl DescriptorSets {
+    /// `buffers[b]` is bound at binding `b` of set 0; set 1 swaps RAYS_IN and RAYS_OUT.
+    pub fn new(context: &Arc<Context>, layout: &KernelLayout, buffers: &[&Buffer]) -> Result<DescriptorSets> {
+        if buffers.len() != gpu::BINDING_COUNT as usize {
+            return Err(Error::InvalidArgument {
+                what: "descriptor bindings",
+                msg: format!("{} buffers for {} bindings", buffers.len(), gpu::BINDING_COUNT),
+            });
+        }
+        let device = &context.device;
+        let sizes = [
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::UNIFORM_BUFFER)
+                .descriptor_count(2),
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::STORAGE_BUFFER)
+                .descriptor_count(2 * (gpu::BINDING_COUNT - 1)),
+        ];
+        let info = vk::DescriptorPoolCreateInfo::default().max_sets(2).pool_sizes(&sizes);
+        // SAFETY: valid create info on a live device.
+        let pool = unsafe { device.create_descriptor_pool(&info, None) }.call("vkCreateDescriptorPool")?;
+        let mut owned = DescriptorSets {
+            sets: [vk::DescriptorSet::null(); 2],
+            pool,
+            context: context.clone(),
+        };
+        context.set_name(pool, "wavefront descriptor pool");
+        let layouts = [layout.set_layout; 2];
+        let alloc = vk::DescriptorSetAllocateInfo::default()
+            .descriptor_pool(pool)
+            .set_layouts(&layouts);
+        // SAFETY: the pool has room for both sets.
+        let sets = unsafe { device.allocate_descriptor_sets(&alloc) }.call("vkAllocateDescriptorSets")?;
+        owned.sets = [sets[0], sets[1]];
+        for (s, &set) in owned.sets.iter().enumerate() {
+            context.set_name(set, &format!("wavefront descriptor set {s}"));
+            let infos: Vec<[vk::DescriptorBufferInfo; 1]> = (0..gpu::BINDING_COUNT)
+                .map(|b| {
+                    let source = match (s, b) {
+                        (1, gpu::BINDING_RAYS_IN) => gpu::BINDING_RAYS_OUT,
+                        (1, gpu::BINDING_RAYS_OUT) => gpu::BINDING_RAYS_IN,
+                        _ => b,
+                    };
+                    [buffers[source as usize].descriptor()]
+                })
+                .collect();
+            let writes: Vec<_> = (0..gpu::BINDING_COUNT)
+                .map(|b| {
+                    vk::WriteDescriptorSet::default()
+                        .dst_set(set)
+                        .dst_binding(b)
+                        .descriptor_type(descriptor_type(b))
+                        .buffer_info(&infos[b as usize])
+                })
+                .collect();
+            // SAFETY: all buffers are alive; infos outlive the call.
+            unsafe { device.update_descriptor_sets(&writes, &[]) };
+        }
+        Ok(owned)
+    }
+}
+
+impl Drop for DescriptorSets {
+    fn drop(&mut self) {
+        // SAFETY: no submission using the sets is pending.
+        unsafe { self.context.device.destroy_descriptor_pool(self.pool, None) };
+    }
+}
+
+/// A compute pipeline made from one embedded kernel.
+pub struct ComputePipeline {
+    pub pipeline: vk::Pipeline,
+    pub name: &'static str,
+    context: Arc<Context>,
+}
+
+impl ComputePipeline {
+    /// Builds the pipeline of the kernel `name` (a SPIR-V name from build.rs).
+    pub fn new(context: &Arc<Context>, layout: &KernelLayout, name: &'static str) -> Result<ComputePipeline> {
+        let bytes = gpu::kernels::spirv(name).ok_or_else(|| Error::InvalidArgument {
+            what: "kernel",
+            msg: format!("no compiled kernel named {name}"),
+        })?;
+        let code = ash::util::read_spv(&mut std::io::Cursor::new(bytes)).map_err(|e| Error::InvalidArgument {
+            what: "kernel",
+            msg: format!("{name}: {e}"),
+        })?;
+        let device = &context.device;
+        let module_info = vk::ShaderModuleCreateInfo::default().code(&code);
+        // SAFETY: the code is SPIR-V compiled by build.rs.
+        let module = unsafe { device.create_shader_module(&module_info, None) }.call("vkCreateShaderModule")?;
+        context.set_name(module, name);
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module)
+            .name(c"main");
+        let info = [vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(layout.pipeline_layout)];
+        // SAFETY: module and layout are alive; the module may be destroyed after creation.
+        let result = unsafe { device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
+        unsafe { device.destroy_shader_module(module, None) };
+        let pipeline = result.map_err(|(_, e)| e).call("vkCreateComputePipelines")?[0];
+        context.set_name(pipeline, name);
+        Ok(ComputePipeline {
+            pipeline,
+            name,
+            context: context.clone(),
+        })
+    }
+}
+
+impl Drop for ComputePipeline {
+    fn drop(&mut self) {
+        // SAFETY: no submission using the pipeline is pending.
+        unsafe { self.context.device.destroy_pipeline(self.pipeline, None) };
+    }
+}
