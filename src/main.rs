@@ -64,6 +64,12 @@ struct RenderArgs {
     /// Pixels per wave (default: chosen from the device's limits).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     wave_size: Option<u32>,
+    /// Rays each ray queue holds (default: twice the wave size, at least 65536).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    ray_capacity: Option<u32>,
+    /// Shadow rays the shadow queue holds (default: ray capacity × lights, at most 2^21).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    shadow_capacity: Option<u32>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -107,6 +113,8 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         },
         encoding: if args.linear { OutputEncoding::Linear } else { OutputEncoding::Srgb },
         wave_size: args.wave_size,
+        ray_capacity: args.ray_capacity,
+        shadow_capacity: args.shadow_capacity,
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let frame = renderer.render()?;

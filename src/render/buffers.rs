@@ -7,6 +7,7 @@ use ash::vk;
 
 use crate::error::{Error, Result};
 use crate::gpu::{self, BounceStats, GpuLight, GpuMaterial, GpuObject, HitItem, QueueCounters, RayItem, ShadowRay};
+use super::RenderOptions;
 use crate::vk::{Buffer, BufferDesc, Context};
 
 /// Sizes of the wavefront's queues.
@@ -24,20 +25,27 @@ pub struct QueueSizes {
 pub const DEFAULT_WAVE_SIZE: u32 = 1 << 18;
 
 impl QueueSizes {
-    /// Chooses queue sizes for `pixels` pixels and `lights` lights within the device's limits.
-    pub fn new(context: &Context, pixels: u32, lights: u32, wave_size: Option<u32>) -> QueueSizes {
+    /// Chooses queue sizes for `pixels` pixels and `lights` lights within the device's limits;
+    /// explicit values in `options` win (clamped to those limits).
+    pub fn new(context: &Context, pixels: u32, lights: u32, options: &RenderOptions) -> QueueSizes {
         let info = &context.info;
         let max_groups = info.max_compute_workgroup_count[0];
         let dispatch_limit = max_groups.saturating_mul(gpu::WORKGROUP_SIZE);
         let binding_limit = info.max_storage_buffer_range / std::mem::size_of::<RayItem>() as u32;
         let limit = dispatch_limit.min(binding_limit).min(1 << 22);
-        let mut wave = wave_size.unwrap_or(DEFAULT_WAVE_SIZE).min(pixels).max(1);
-        wave = wave.min(limit / 2).max(1);
+        let mut wave = options.wave_size.unwrap_or(DEFAULT_WAVE_SIZE).min(pixels).clamp(1, limit / 2);
         // Each ray spawns at most two: a wave's second bounce fits twice the wave.
-        let ray_capacity = (2 * wave).max(1 << 16).min(limit);
-        let shadow_capacity = ray_capacity.saturating_mul(lights.max(1)).min(limit).min(1 << 21);
-        // Every camera ray that hits can queue one shadow ray per light.
-        if lights > 0 && wave_size.is_none() {
+        let ray_capacity = options
+            .ray_capacity
+            .unwrap_or((2 * wave).max(1 << 16))
+            .clamp(1, limit);
+        let shadow_capacity = options
+            .shadow_capacity
+            .unwrap_or(ray_capacity.saturating_mul(lights.max(1)).min(1 << 21))
+            .clamp(1, limit);
+        // Camera rays must fit their queue, and each one that hits queues a shadow ray per light.
+        wave = wave.min(ray_capacity);
+        if lights > 0 && options.wave_size.is_none() {
             wave = wave.min((shadow_capacity / lights).max(1));
         }
         QueueSizes {

@@ -53,6 +53,10 @@ pub struct RenderOptions {
     pub encoding: OutputEncoding,
     /// Pixels per wave; `None` chooses from the device's limits.
     pub wave_size: Option<u32>,
+    /// Rays each ray queue holds; `None` chooses from the wave size.
+    pub ray_capacity: Option<u32>,
+    /// Shadow rays the shadow queue holds; `None` chooses from the ray capacity and lights.
+    pub shadow_capacity: Option<u32>,
 }
 
 /// A rendered frame.
@@ -98,13 +102,19 @@ impl Renderer {
                 msg: format!("{}x{}", c.width, c.height),
             });
         }
-        if let Some(0) = options.wave_size {
-            return Err(crate::Error::InvalidArgument {
-                what: "wave size",
-                msg: "must be at least 1".into(),
-            });
+        for (what, value) in [
+            ("wave size", options.wave_size),
+            ("ray queue capacity", options.ray_capacity),
+            ("shadow queue capacity", options.shadow_capacity),
+        ] {
+            if value == Some(0) {
+                return Err(crate::Error::InvalidArgument {
+                    what,
+                    msg: "must be at least 1".into(),
+                });
+            }
         }
-        let sizes = QueueSizes::new(context, pixels as u32, scene.lights.len() as u32, options.wave_size);
+        let sizes = QueueSizes::new(context, pixels as u32, scene.lights.len() as u32, &options);
         let mut frame = pack::frame_params(scene);
         frame.ray_capacity = sizes.ray_capacity;
         frame.shadow_capacity = sizes.shadow_capacity;

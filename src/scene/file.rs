@@ -1694,6 +1694,25 @@ vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
         );
     }
 
+    /// The complete example in docs/scene-format.md is a valid scene.
+    #[test]
+    fn documented_example_parses() {
+        let doc = include_str!("../../docs/scene-format.md");
+        let example = doc
+            .split("## Complete example")
+            .nth(1)
+            .and_then(|rest| rest.split("```toml\n").nth(1))
+            .and_then(|rest| rest.split("```").next())
+            .expect("docs/scene-format.md has a complete example");
+        let s = parse_str(example).unwrap();
+        assert_eq!(s.objects.len(), 5);
+        assert_eq!(
+            s.material_names,
+            ["floor", "glass", "mirror", "red", "default"]
+        );
+        assert_eq!(s.objects[4].material, 4);
+    }
+
     #[test]
     fn line_col_counts_characters() {
         let text = "ä = 1\nbé = 2\n";
