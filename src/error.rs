@@ -8,7 +8,7 @@ use ash::vk;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The scene file could not be read from disk.
-    #[error("{path}: {source}")]
+    #[error("{}", path.display())]
     Io {
         path: PathBuf,
         #[source]

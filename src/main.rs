@@ -86,6 +86,12 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     if args.output.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("png")) != Some(true) {
         bail!("output {}: only .png is supported", args.output.display());
     }
+    let dir = args.output.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = dir {
+        if !dir.is_dir() {
+            bail!("output {}: directory {} does not exist", args.output.display(), dir.display());
+        }
+    }
     let mut scene = Scene::load(&args.scene)?;
     if let Some(w) = args.width {
         scene.camera.width = w;
@@ -193,9 +199,19 @@ fn main() -> ExitCode {
             let _ = e.print();
             return ExitCode::SUCCESS;
         }
+        Err(e) if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            eprintln!("error: no command given; see `luch --help`");
+            return ExitCode::FAILURE;
+        }
         Err(e) => {
+            // clap's message up to its usage block, on one line.
             let text = e.to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: invalid arguments"));
+            let message: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            eprintln!("{}", message.join(" "));
             return ExitCode::FAILURE;
         }
     };

@@ -92,18 +92,6 @@ impl FrameBuffers {
         let pixels = frame.width as u64 * frame.height as u64;
         let film_bytes = pixels * 12;
         let limit = context.info.max_storage_buffer_range as u64;
-        if film_bytes > limit {
-            return Err(Error::Unsupported {
-                device: context.info.name.clone(),
-                msg: format!(
-                    "a {}x{} image needs a {} MiB film, above the device's maxStorageBufferRange of {} MiB",
-                    frame.width,
-                    frame.height,
-                    film_bytes.div_ceil(1 << 20),
-                    limit >> 20
-                ),
-            });
-        }
         for (what, bytes) in [
             ("objects", std::mem::size_of_val(objects)),
             ("materials", std::mem::size_of_val(materials)),

@@ -96,10 +96,24 @@ impl Renderer {
         }
         let c = &scene.camera;
         let pixels = c.width as u64 * c.height as u64;
-        if c.width == 0 || c.height == 0 || pixels > u32::MAX as u64 / 4 {
+        let film_bytes = pixels * 12;
+        let limit = context.info.max_storage_buffer_range as u64;
+        if film_bytes > limit {
+            return Err(crate::Error::Unsupported {
+                device: context.info.name.clone(),
+                msg: format!(
+                    "a {}x{} image needs a {} MiB film, above the device's maxStorageBufferRange of {} MiB",
+                    c.width,
+                    c.height,
+                    film_bytes.div_ceil(1 << 20),
+                    limit >> 20
+                ),
+            });
+        }
+        if pixels == 0 {
             return Err(crate::Error::InvalidArgument {
                 what: "image size",
-                msg: format!("{}x{}", c.width, c.height),
+                msg: format!("{}x{} has no pixels", c.width, c.height),
             });
         }
         for (what, value) in [

@@ -167,7 +167,14 @@ fn create_instance(entry: &ash::Entry, validation: bool, debug_utils: bool) -> R
         .enabled_layer_names(&layers)
         .flags(flags);
     // SAFETY: all pointers in `info` live until the call returns.
-    unsafe { entry.create_instance(&info, None) }.call("vkCreateInstance")
+    match unsafe { entry.create_instance(&info, None) } {
+        Err(vk::Result::ERROR_INCOMPATIBLE_DRIVER) => Err(Error::NoDevice {
+            msg: "no Vulkan driver found; install one, e.g. `apt-get install mesa-vulkan-drivers` \
+                  (lavapipe, a CPU implementation) on Debian/Ubuntu"
+                .into(),
+        }),
+        result => result.call("vkCreateInstance"),
+    }
 }
 
 /// Messages the validation layer reported, shared with its callback.
