@@ -10,7 +10,8 @@ mod constants {
 }
 
 fn main() {
-    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    let root =
+        PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let glsl = root.join("glsl");
     let common = glsl.join("common");
@@ -31,7 +32,10 @@ fn main() {
         let source = std::fs::read_to_string(&source_path)
             .unwrap_or_else(|e| panic!("{}: {e}", source_path.display()));
         let mut options = shaderc::CompileOptions::new().expect("shaderc options");
-        options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_2 as u32);
+        options.set_target_env(
+            shaderc::TargetEnv::Vulkan,
+            shaderc::EnvVersion::Vulkan1_2 as u32,
+        );
         options.set_target_spirv(shaderc::SpirvVersion::V1_5);
         options.set_source_language(shaderc::SourceLanguage::GLSL);
         options.set_warnings_as_errors();
@@ -44,8 +48,8 @@ fn main() {
         let include_root = common.clone();
         options.set_include_callback(move |name, _kind, _from, _depth| {
             let path = include_root.join(name);
-            let content = std::fs::read_to_string(&path)
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+            let content =
+                std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
             Ok(shaderc::ResolvedInclude {
                 resolved_name: path.display().to_string(),
                 content,
@@ -55,8 +59,16 @@ fn main() {
         // The optimised module runs; the unoptimised one keeps the struct and member names that
         // tests/gpu_layout.rs reads to check every offset against the Rust structs.
         for (level, ext, list) in [
-            (shaderc::OptimizationLevel::Performance, "spv", &mut embedded),
-            (shaderc::OptimizationLevel::Zero, "layout.spv", &mut embedded_layout),
+            (
+                shaderc::OptimizationLevel::Performance,
+                "spv",
+                &mut embedded,
+            ),
+            (
+                shaderc::OptimizationLevel::Zero,
+                "layout.spv",
+                &mut embedded_layout,
+            ),
         ] {
             options.set_optimization_level(level);
             match compiler.compile_into_spirv(

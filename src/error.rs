@@ -42,7 +42,11 @@ pub enum Error {
     },
     /// GPU memory could not be allocated for a named resource.
     #[error("cannot allocate {name} ({size} bytes): {msg}")]
-    Allocation { name: String, size: u64, msg: String },
+    Allocation {
+        name: String,
+        size: u64,
+        msg: String,
+    },
     /// Writing the output image failed.
     #[error("cannot write {}: {msg}", path.display())]
     Output { path: PathBuf, msg: String },

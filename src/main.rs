@@ -12,7 +12,11 @@ use luch::scene::{Scene, MAX_DEPTH_LIMIT};
 use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
 
 #[derive(Parser)]
-#[command(name = "luch", version, about = "A ray tracer whose every stage runs as a Vulkan compute kernel")]
+#[command(
+    name = "luch",
+    version,
+    about = "A ray tracer whose every stage runs as a Vulkan compute kernel"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -79,17 +83,30 @@ enum FilmArg {
 }
 
 fn selector(device: &Option<String>) -> DeviceSelector {
-    device.as_deref().map(DeviceSelector::parse).unwrap_or_default()
+    device
+        .as_deref()
+        .map(DeviceSelector::parse)
+        .unwrap_or_default()
 }
 
 fn render(args: RenderArgs) -> anyhow::Result<()> {
-    if args.output.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("png")) != Some(true) {
+    if args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.eq_ignore_ascii_case("png"))
+        != Some(true)
+    {
         bail!("output {}: only .png is supported", args.output.display());
     }
     let dir = args.output.parent().filter(|p| !p.as_os_str().is_empty());
     if let Some(dir) = dir {
         if !dir.is_dir() {
-            bail!("output {}: directory {} does not exist", args.output.display(), dir.display());
+            bail!(
+                "output {}: directory {} does not exist",
+                args.output.display(),
+                dir.display()
+            );
         }
     }
     let mut scene = Scene::load(&args.scene)?;
@@ -110,14 +127,22 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     }
     let context = Arc::new(Context::new(&ContextDesc {
         device: selector(&args.device),
-        validation: if args.validate { Validation::Required } else { Validation::Off },
+        validation: if args.validate {
+            Validation::Required
+        } else {
+            Validation::Off
+        },
     })?);
     let options = RenderOptions {
         film: match args.film {
             FilmArg::Fixed => FilmAtomics::FixedPoint,
             FilmArg::Float => FilmAtomics::Float,
         },
-        encoding: if args.linear { OutputEncoding::Linear } else { OutputEncoding::Srgb },
+        encoding: if args.linear {
+            OutputEncoding::Linear
+        } else {
+            OutputEncoding::Srgb
+        },
         wave_size: args.wave_size,
         ray_capacity: args.ray_capacity,
         shadow_capacity: args.shadow_capacity,
@@ -126,12 +151,18 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     let frame = renderer.render()?;
     let messages = context.validation_messages();
     if !messages.is_empty() {
-        bail!("{} validation message(s); first: {}", messages.len(), messages[0]);
+        bail!(
+            "{} validation message(s); first: {}",
+            messages.len(),
+            messages[0]
+        );
     }
     luch::output::write_png(&frame, &args.output)?;
     println!(
         "{}",
-        frame.stats.summary(&context.info.name, frame.width, frame.height)
+        frame
+            .stats
+            .summary(&context.info.name, frame.width, frame.height)
     );
     Ok(())
 }
@@ -171,7 +202,9 @@ fn devices(device: Option<String>) -> anyhow::Result<()> {
         }
     }
     if chosen.is_none() {
-        selector(&device).choose(&devices).context("choosing a device")?;
+        selector(&device)
+            .choose(&devices)
+            .context("choosing a device")?;
     }
     Ok(())
 }
@@ -185,7 +218,11 @@ impl log::Log for StderrLogger {
     }
     fn log(&self, record: &log::Record) {
         if self.enabled(record.metadata()) {
-            eprintln!("{}: {}", record.level().as_str().to_lowercase(), record.args());
+            eprintln!(
+                "{}: {}",
+                record.level().as_str().to_lowercase(),
+                record.args()
+            );
         }
     }
     fn flush(&self) {}

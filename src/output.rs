@@ -23,9 +23,15 @@ pub fn write_png(frame: &Frame, path: &Path) -> Result<()> {
         .file_name()
         .ok_or_else(|| output("not a file path".into()))?
         .to_string_lossy();
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     if !dir.is_dir() {
-        return Err(output(format!("directory {} does not exist", dir.display())));
+        return Err(output(format!(
+            "directory {} does not exist",
+            dir.display()
+        )));
     }
     let temp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
     let result = image

@@ -6,7 +6,14 @@ use glam::DVec3;
 use crate::scene::{Object, Shape};
 
 /// Nearest intersection in (tmin, tmax) with a sphere.
-pub fn intersect_sphere(o: DVec3, d: DVec3, center: DVec3, radius: f64, tmin: f64, tmax: f64) -> Option<f64> {
+pub fn intersect_sphere(
+    o: DVec3,
+    d: DVec3,
+    center: DVec3,
+    radius: f64,
+    tmin: f64,
+    tmax: f64,
+) -> Option<f64> {
     let oc = o - center;
     let a = d.dot(d);
     let b = oc.dot(d);
@@ -22,7 +29,14 @@ pub fn intersect_sphere(o: DVec3, d: DVec3, center: DVec3, radius: f64, tmin: f6
 }
 
 /// Intersection in (tmin, tmax) with the plane `normal·p = offset`.
-pub fn intersect_plane(o: DVec3, d: DVec3, normal: DVec3, offset: f64, tmin: f64, tmax: f64) -> Option<f64> {
+pub fn intersect_plane(
+    o: DVec3,
+    d: DVec3,
+    normal: DVec3,
+    offset: f64,
+    tmin: f64,
+    tmax: f64,
+) -> Option<f64> {
     let denom = normal.dot(d);
     if denom == 0.0 {
         return None;
@@ -32,7 +46,13 @@ pub fn intersect_plane(o: DVec3, d: DVec3, normal: DVec3, offset: f64, tmin: f64
 }
 
 /// Intersection in (tmin, tmax) with a triangle: (t, u, v), barycentrics of v1 and v2.
-pub fn intersect_triangle(o: DVec3, d: DVec3, v: [DVec3; 3], tmin: f64, tmax: f64) -> Option<(f64, f64, f64)> {
+pub fn intersect_triangle(
+    o: DVec3,
+    d: DVec3,
+    v: [DVec3; 3],
+    tmin: f64,
+    tmax: f64,
+) -> Option<(f64, f64, f64)> {
     let e1 = v[1] - v[0];
     let e2 = v[2] - v[0];
     let p = d.cross(e2);
@@ -51,7 +71,9 @@ pub fn intersect_triangle(o: DVec3, d: DVec3, v: [DVec3; 3], tmin: f64, tmax: f6
 /// Nearest hit of one object in (tmin, tmax).
 pub fn intersect_object(object: &Object, o: DVec3, d: DVec3, tmin: f64, tmax: f64) -> Option<f64> {
     match object.shape {
-        Shape::Sphere { center, radius } => intersect_sphere(o, d, center.as_dvec3(), radius as f64, tmin, tmax),
+        Shape::Sphere { center, radius } => {
+            intersect_sphere(o, d, center.as_dvec3(), radius as f64, tmin, tmax)
+        }
         Shape::Plane { point, normal } => {
             let n = normal.as_dvec3();
             intersect_plane(o, d, n, n.dot(point.as_dvec3()), tmin, tmax)

@@ -22,7 +22,11 @@ fn structs_in(words: &[u32]) -> Vec<(String, SpirvStruct)> {
     let mut structs: Vec<(u32, usize)> = Vec::new();
     let mut array_of: HashMap<u32, u32> = HashMap::new();
     let string = |ws: &[u32]| -> String {
-        let bytes: Vec<u8> = ws.iter().flat_map(|w| w.to_le_bytes()).take_while(|&b| b != 0).collect();
+        let bytes: Vec<u8> = ws
+            .iter()
+            .flat_map(|w| w.to_le_bytes())
+            .take_while(|&b| b != 0)
+            .collect();
         String::from_utf8(bytes).unwrap()
     };
     let mut i = 5;
@@ -67,9 +71,15 @@ fn structs_in(words: &[u32]) -> Vec<(String, SpirvStruct)> {
                 .iter()
                 .find(|(_, &elem)| elem == id)
                 .and_then(|(arr, _)| strides.get(arr).copied());
-            let s = SpirvStruct { members, array_stride };
+            let s = SpirvStruct {
+                members,
+                array_stride,
+            };
             // glslang also declares an undecorated copy for function-local values: skip it.
-            s.members.iter().any(|(_, o)| *o != u32::MAX).then_some((name, s))
+            s.members
+                .iter()
+                .any(|(_, o)| *o != u32::MAX)
+                .then_some((name, s))
         })
         .collect()
 }
@@ -77,7 +87,10 @@ fn structs_in(words: &[u32]) -> Vec<(String, SpirvStruct)> {
 fn all_structs() -> HashMap<String, Vec<SpirvStruct>> {
     let mut all: HashMap<String, Vec<SpirvStruct>> = HashMap::new();
     for (_, bytes) in LAYOUT_SPIRV {
-        let words: Vec<u32> = bytes.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let words: Vec<u32> = bytes
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
         assert_eq!(words[0], 0x0723_0203, "SPIR-V magic");
         for (name, s) in structs_in(&words) {
             all.entry(name).or_default().push(s);
@@ -104,35 +117,141 @@ macro_rules! check_struct {
 fn gpu_structs_match_compiled_kernels() {
     let all = all_structs();
     let mut strided = 0;
-    check_struct!(all, FrameParams {
-        camera_origin, camera_forward, camera_right, camera_up, background, ambient, width, height,
-        object_count, light_count, max_depth, shadow_mode, ray_capacity, shadow_capacity,
-        min_contribution, output_encoding, pixel_count, pad0,
-    });
+    check_struct!(
+        all,
+        FrameParams {
+            camera_origin,
+            camera_forward,
+            camera_right,
+            camera_up,
+            background,
+            ambient,
+            width,
+            height,
+            object_count,
+            light_count,
+            max_depth,
+            shadow_mode,
+            ray_capacity,
+            shadow_capacity,
+            min_contribution,
+            output_encoding,
+            pixel_count,
+            pad0,
+        }
+    );
     // FrameParams is a uniform block member, never an array: its size is its last member's end.
     let frame = &all["FrameParams"][0];
-    assert_eq!(frame.members.last().unwrap().1 as usize + 4, size_of::<gpu::FrameParams>());
-    check_struct!(all, GpuObject { a, b, c, kind, material, pad0, pad1 });
-    check_struct!(all, GpuMaterial {
-        color_ambient, specular_color_diffuse, transmission_color_specular, checker_color_size,
-        shininess_kr_kt_ior,
-    });
-    check_struct!(all, GpuLight { position, intensity, attenuation });
-    check_struct!(all, RayItem { origin, pixel, direction, depth, weight, pad0 });
+    assert_eq!(
+        frame.members.last().unwrap().1 as usize + 4,
+        size_of::<gpu::FrameParams>()
+    );
+    check_struct!(
+        all,
+        GpuObject {
+            a,
+            b,
+            c,
+            kind,
+            material,
+            pad0,
+            pad1
+        }
+    );
+    check_struct!(
+        all,
+        GpuMaterial {
+            color_ambient,
+            specular_color_diffuse,
+            transmission_color_specular,
+            checker_color_size,
+            shininess_kr_kt_ior,
+        }
+    );
+    check_struct!(
+        all,
+        GpuLight {
+            position,
+            intensity,
+            attenuation
+        }
+    );
+    check_struct!(
+        all,
+        RayItem {
+            origin,
+            pixel,
+            direction,
+            depth,
+            weight,
+            pad0
+        }
+    );
     check_struct!(all, HitItem { t, object, u, v });
-    check_struct!(all, ShadowRay { origin, pixel, to_light, pad0, contribution, pad1 });
-    check_struct!(all, QueueCounters { ray_count, shadow_count, pad0, ray_dispatch, shadow_dispatch });
-    check_struct!(all, BounceStats {
-        rays, hits, misses, spawned, cut_depth, cut_contribution, dropped, shadow_rays,
-        shadow_unoccluded, shadow_dropped, pad0, pad1,
-    });
-    check_struct!(all, PushConstants { bounce, wave_slot, first_pixel, pixel_count });
-    for name in ["GpuObject", "GpuMaterial", "GpuLight", "RayItem", "HitItem", "ShadowRay", "BounceStats"] {
+    check_struct!(
+        all,
+        ShadowRay {
+            origin,
+            pixel,
+            to_light,
+            pad0,
+            contribution,
+            pad1
+        }
+    );
+    check_struct!(
+        all,
+        QueueCounters {
+            ray_count,
+            shadow_count,
+            pad0,
+            ray_dispatch,
+            shadow_dispatch
+        }
+    );
+    check_struct!(
+        all,
+        BounceStats {
+            rays,
+            hits,
+            misses,
+            spawned,
+            cut_depth,
+            cut_contribution,
+            dropped,
+            shadow_rays,
+            shadow_unoccluded,
+            shadow_dropped,
+            pad0,
+            pad1,
+        }
+    );
+    check_struct!(
+        all,
+        PushConstants {
+            bounce,
+            wave_slot,
+            first_pixel,
+            pixel_count
+        }
+    );
+    for name in [
+        "GpuObject",
+        "GpuMaterial",
+        "GpuLight",
+        "RayItem",
+        "HitItem",
+        "ShadowRay",
+        "BounceStats",
+    ] {
         if all[name].iter().any(|s| s.array_stride.is_some()) {
             strided += 1;
         }
     }
-    assert_eq!(strided, 7, "every array-of-struct binding checked for its stride");
+    assert_eq!(
+        strided, 7,
+        "every array-of-struct binding checked for its stride"
+    );
 }
 
 #[test]

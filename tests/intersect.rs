@@ -26,7 +26,11 @@ fn scene_with(objects: Vec<Object>) -> Scene {
 fn random_rays(rng: &mut Rng, n: usize) -> Vec<RayItem> {
     (0..n)
         .map(|i| {
-            let origin = if i % 7 == 0 { rng.vec3(-1.0, 1.0) } else { rng.vec3(-6.0, 6.0) };
+            let origin = if i % 7 == 0 {
+                rng.vec3(-1.0, 1.0)
+            } else {
+                rng.vec3(-6.0, 6.0)
+            };
             let target = rng.vec3(-1.5, 1.5);
             let mut d = (target - origin).normalize_or(Vec3::X);
             if i % 5 == 0 {
@@ -46,7 +50,11 @@ fn random_rays(rng: &mut Rng, n: usize) -> Vec<RayItem> {
 
 /// Compares GPU hits with the f64 reference. `ambiguous` says whether a ray passes so close to
 /// an edge or silhouette that f32 and f64 may legitimately disagree on hit versus miss.
-fn compare(scene: &Scene, rays: &[RayItem], ambiguous: impl Fn(DVec3, DVec3) -> bool) -> (usize, usize) {
+fn compare(
+    scene: &Scene,
+    rays: &[RayItem],
+    ambiguous: impl Fn(DVec3, DVec3) -> bool,
+) -> (usize, usize) {
     let Some(context) = common::context() else {
         return (0, 0);
     };
@@ -63,13 +71,29 @@ fn compare(scene: &Scene, rays: &[RayItem], ambiguous: impl Fn(DVec3, DVec3) -> 
         }
         compared += 1;
         match reference::closest_hit(&scene.objects, o, d) {
-            None => assert!(hit.t < 0.0, "GPU hit object {} at t={} where the reference misses: {ray:?}", hit.object, hit.t),
+            None => assert!(
+                hit.t < 0.0,
+                "GPU hit object {} at t={} where the reference misses: {ray:?}",
+                hit.object,
+                hit.t
+            ),
             Some((object, t)) => {
                 hit_count += 1;
-                assert!(hit.t >= 0.0, "GPU misses where the reference hits object {object} at t={t}: {ray:?}");
-                assert_eq!(hit.object as usize, object, "object for {ray:?} (t {} vs {t})", hit.t);
+                assert!(
+                    hit.t >= 0.0,
+                    "GPU misses where the reference hits object {object} at t={t}: {ray:?}"
+                );
+                assert_eq!(
+                    hit.object as usize, object,
+                    "object for {ray:?} (t {} vs {t})",
+                    hit.t
+                );
                 let tol = 1e-4 * t.max(1.0);
-                assert!((hit.t as f64 - t).abs() <= tol, "t {} vs reference {t} for {ray:?}", hit.t);
+                assert!(
+                    (hit.t as f64 - t).abs() <= tol,
+                    "t {} vs reference {t} for {ray:?}",
+                    hit.t
+                );
             }
         }
     }
@@ -81,7 +105,8 @@ fn sphere_ambiguous(center: DVec3, radius: f64) -> impl Fn(DVec3, DVec3) -> bool
         let oc = center - o;
         let closest = (oc - d * oc.dot(d)).length();
         // Grazing rays, and rays starting on the surface.
-        (closest - radius).abs() < 1e-4 * radius || ((o - center).length() - radius).abs() < 1e-4 * radius
+        (closest - radius).abs() < 1e-4 * radius
+            || ((o - center).length() - radius).abs() < 1e-4 * radius
     }
 }
 
@@ -95,10 +120,20 @@ fn spheres_match_reference() {
         material: 0,
     }]);
     let rays = random_rays(&mut rng, RAYS);
-    let (compared, hits) = compare(&scene, &rays, sphere_ambiguous(center.as_dvec3(), radius as f64));
+    let (compared, hits) = compare(
+        &scene,
+        &rays,
+        sphere_ambiguous(center.as_dvec3(), radius as f64),
+    );
     if compared > 0 {
-        assert!(compared >= RAYS * 99 / 100, "only {compared} unambiguous rays");
-        assert!(hits > RAYS / 4 && hits < RAYS * 9 / 10, "{hits} hits: rays should both hit and miss");
+        assert!(
+            compared >= RAYS * 99 / 100,
+            "only {compared} unambiguous rays"
+        );
+        assert!(
+            hits > RAYS / 4 && hits < RAYS * 9 / 10,
+            "{hits} hits: rays should both hit and miss"
+        );
     }
 }
 
@@ -114,17 +149,26 @@ fn planes_match_reference() {
     let rays = random_rays(&mut rng, RAYS);
     let n = normal.as_dvec3();
     let offset = n.dot(point.as_dvec3());
-    let (compared, hits) = compare(&scene, &rays, |o, d| n.dot(d).abs() < 1e-6 || (n.dot(o) - offset).abs() < 1e-5);
+    let (compared, hits) = compare(&scene, &rays, |o, d| {
+        n.dot(d).abs() < 1e-6 || (n.dot(o) - offset).abs() < 1e-5
+    });
     if compared > 0 {
         assert!(compared >= RAYS * 99 / 100);
-        assert!(hits > RAYS / 4 && hits < RAYS * 95 / 100, "{hits} hits: rays should both hit and miss");
+        assert!(
+            hits > RAYS / 4 && hits < RAYS * 95 / 100,
+            "{hits} hits: rays should both hit and miss"
+        );
     }
 }
 
 #[test]
 fn triangles_match_reference() {
     let mut rng = Rng(0x5eed_0003);
-    let v = [Vec3::new(-1.2, -0.8, 0.1), Vec3::new(1.3, -0.6, -0.4), Vec3::new(0.1, 1.4, 0.3)];
+    let v = [
+        Vec3::new(-1.2, -0.8, 0.1),
+        Vec3::new(1.3, -0.6, -0.4),
+        Vec3::new(0.1, 1.4, 0.3),
+    ];
     let scene = scene_with(vec![Object {
         shape: Shape::Triangle { vertices: v },
         material: 0,
@@ -143,7 +187,12 @@ fn triangles_match_reference() {
         let p = o + t * d;
         let area = |a: DVec3, b: DVec3, c: DVec3| (b - a).cross(c - a).dot(n);
         let total = area(vd[0], vd[1], vd[2]);
-        let bary = [area(p, vd[1], vd[2]), area(vd[0], p, vd[2]), area(vd[0], vd[1], p)].map(|a| a / total);
+        let bary = [
+            area(p, vd[1], vd[2]),
+            area(vd[0], p, vd[2]),
+            area(vd[0], vd[1], p),
+        ]
+        .map(|a| a / total);
         bary.iter().any(|b| b.abs() < 1e-5) || t.abs() < 1e-5
     });
     if compared > 0 {
@@ -169,7 +218,11 @@ fn nearest_of_many_objects_wins() {
         let c = rng.vec3(-2.0, 2.0);
         objects.push(Object {
             shape: Shape::Triangle {
-                vertices: [c + rng.vec3(-0.7, 0.7), c + rng.vec3(-0.7, 0.7), c + rng.vec3(-0.7, 0.7)],
+                vertices: [
+                    c + rng.vec3(-0.7, 0.7),
+                    c + rng.vec3(-0.7, 0.7),
+                    c + rng.vec3(-0.7, 0.7),
+                ],
             },
             material: 0,
         });
@@ -192,7 +245,9 @@ fn nearest_of_many_objects_wins() {
         ts.sort_by(f64::total_cmp);
         let near_tie = ts.windows(2).any(|w| w[1] - w[0] < 1e-3 * w[0].max(1.0));
         let grazes = objects.iter().any(|obj| match obj.shape {
-            Shape::Sphere { center, radius } => sphere_ambiguous(center.as_dvec3(), radius as f64)(o, d),
+            Shape::Sphere { center, radius } => {
+                sphere_ambiguous(center.as_dvec3(), radius as f64)(o, d)
+            }
             Shape::Triangle { vertices } => {
                 // Perturbing the ray slightly changes the answer.
                 let eps = DVec3::splat(2e-5);
@@ -205,7 +260,10 @@ fn nearest_of_many_objects_wins() {
         near_tie || grazes
     });
     if compared > 0 {
-        assert!(compared >= RAYS * 80 / 100, "only {compared} unambiguous rays");
+        assert!(
+            compared >= RAYS * 80 / 100,
+            "only {compared} unambiguous rays"
+        );
         assert!(hits > RAYS / 2, "{hits} hits");
     }
 }

@@ -7,12 +7,15 @@ mod common;
 use glam::{DVec3, Vec3};
 use luch::reference;
 use luch::render::{CameraBasis, FilmAtomics, Frame, OutputEncoding, RenderOptions};
-use luch::scene::{Scene, Shape};
+use luch::scene::Scene;
 
 fn pixel_ray(scene: &Scene, x: u32, y: u32) -> (DVec3, DVec3) {
     let basis = CameraBasis::new(scene);
     let c = &scene.camera;
-    (c.position.as_dvec3(), basis.ray_direction(x, y, c.width, c.height).as_dvec3())
+    (
+        c.position.as_dvec3(),
+        basis.ray_direction(x, y, c.width, c.height).as_dvec3(),
+    )
 }
 
 fn film(frame: &Frame, x: u32, y: u32) -> Vec3 {
@@ -27,7 +30,9 @@ fn line_distance(o: DVec3, d: DVec3, p: DVec3) -> f64 {
 
 #[test]
 fn sphere_silhouette_matches_projected_area() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let scene = common::scene(
         r#"
         ambient = [1, 1, 1]
@@ -56,12 +61,18 @@ fn sphere_silhouette_matches_projected_area() {
     let pixel_area = (2.0 * tan_half / 256.0) * (2.0 * tan_half / 256.0);
     let expected = std::f64::consts::PI * rho * rho / pixel_area;
     let error = (covered - expected).abs() / expected;
-    assert!(error < 0.01, "silhouette {covered} px, projected area {expected:.1} px ({:.3} %)", error * 100.0);
+    assert!(
+        error < 0.01,
+        "silhouette {covered} px, projected area {expected:.1} px ({:.3} %)",
+        error * 100.0
+    );
 }
 
 #[test]
 fn shadow_falls_where_geometry_puts_it() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let scene = common::scene(
         r#"
         ambient = [1, 1, 1]
@@ -97,7 +108,9 @@ fn shadow_falls_where_geometry_puts_it() {
     for y in 0..120 {
         for x in 0..160 {
             let (o, d) = pixel_ray(&scene, x, y);
-            let Some((0, t)) = reference::closest_hit(&scene.objects, o, d) else { continue };
+            let Some((0, t)) = reference::closest_hit(&scene.objects, o, d) else {
+                continue;
+            };
             if line_distance(o, d, center) < radius * 1.02 {
                 continue; // near the sphere's silhouette
             }
@@ -121,19 +134,32 @@ fn shadow_falls_where_geometry_puts_it() {
             }
         }
     }
-    assert!(shadowed > 100 && lit > 1000, "{shadowed} shadowed, {lit} lit pixels predicted");
+    assert!(
+        shadowed > 100 && lit > 1000,
+        "{shadowed} shadowed, {lit} lit pixels predicted"
+    );
     if !wrong.is_empty() {
         let path = common::save_debug_image("shadow_mismatch", 160, 120, |x, y| {
             let v = (film(&frame, x, y).x.min(1.0) * 255.0) as u8;
-            if wrong.iter().any(|w| w.0 == x && w.1 == y) { [255, 0, 0] } else { [v, v, v] }
+            if wrong.iter().any(|w| w.0 == x && w.1 == y) {
+                [255, 0, 0]
+            } else {
+                [v, v, v]
+            }
         });
-        panic!("{} pixels disagree with the predicted shadow (first {:?}); see {path}", wrong.len(), wrong[0]);
+        panic!(
+            "{} pixels disagree with the predicted shadow (first {:?}); see {path}",
+            wrong.len(),
+            wrong[0]
+        );
     }
 }
 
 #[test]
 fn mirror_shows_the_reflected_colour() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let scene = common::scene(
         r#"
         background = [0.1, 0.2, 0.3]
@@ -170,21 +196,40 @@ fn mirror_shows_the_reflected_colour() {
     for y in 0..96 {
         for x in 0..128 {
             let (o, d) = pixel_ray(&scene, x, y);
-            let Some((0, t)) = reference::closest_hit(&scene.objects, o, d) else { continue };
+            let Some((0, t)) = reference::closest_hit(&scene.objects, o, d) else {
+                continue;
+            };
             let p = o + t * d;
             let r = DVec3::new(d.x, -d.y, d.z);
-            if (line_distance(p, r, center) - 1.0).abs() < 0.01 || line_distance(o, d, center) < 1.01 {
+            if (line_distance(p, r, center) - 1.0).abs() < 0.01
+                || line_distance(o, d, center) < 1.01
+            {
                 continue; // the reflection's silhouette, or the sphere itself in front
             }
-            let sees_red = reference::intersect_sphere(p, r, center, 1.0, 1e-9, f64::INFINITY).is_some();
-            let expected = if sees_red { Vec3::new(0.8, 0.0, 0.0) } else { 0.8 * Vec3::new(0.1, 0.2, 0.3) };
+            let sees_red =
+                reference::intersect_sphere(p, r, center, 1.0, 1e-9, f64::INFINITY).is_some();
+            let expected = if sees_red {
+                Vec3::new(0.8, 0.0, 0.0)
+            } else {
+                0.8 * Vec3::new(0.1, 0.2, 0.3)
+            };
             let got = film(&frame, x, y);
-            assert!((got - expected).abs().max_element() < 1e-3, "pixel ({x}, {y}): {got} expected {expected}");
+            assert!(
+                (got - expected).abs().max_element() < 1e-3,
+                "pixel ({x}, {y}): {got} expected {expected}"
+            );
             checked += 1;
-            if sees_red { red += 1 } else { sky += 1 }
+            if sees_red {
+                red += 1
+            } else {
+                sky += 1
+            }
         }
     }
-    assert!(red > 200 && sky > 200 && checked > 3000, "{red} red, {sky} sky of {checked}");
+    assert!(
+        red > 200 && sky > 200 && checked > 3000,
+        "{red} red, {sky} sky of {checked}"
+    );
 }
 
 const GLASS_WALL: &str = r#"
@@ -229,7 +274,9 @@ const GLASS_WALL: &str = r#"
 
 #[test]
 fn glass_sphere_flips_what_lies_behind_it() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let without = common::scene(GLASS_WALL);
     let with = common::scene(&format!(
         "{GLASS_WALL}\n[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1.0\nmaterial = \"glass\"\n"
@@ -238,17 +285,30 @@ fn glass_sphere_flips_what_lies_behind_it() {
     let lens = common::render(&context, &with, RenderOptions::default());
     // The sphere covers about ±24 pixels around the centre row; sample inside and well outside.
     for (x, y) in [(64, 50), (60, 54), (70, 46)] {
-        assert!(film(&plain, x, y).x > 0.9, "red above the split without glass");
+        assert!(
+            film(&plain, x, y).x > 0.9,
+            "red above the split without glass"
+        );
         let through = film(&lens, x, y);
-        assert!(through.z > 0.9 && through.x < 0.1, "({x}, {y}) through the glass sees {through}, not the blue below");
+        assert!(
+            through.z > 0.9 && through.x < 0.1,
+            "({x}, {y}) through the glass sees {through}, not the blue below"
+        );
     }
     for (x, y) in [(64, 78), (60, 74)] {
         assert!(film(&plain, x, y).z > 0.9);
         let through = film(&lens, x, y);
-        assert!(through.x > 0.9 && through.z < 0.1, "({x}, {y}) through the glass sees {through}, not the red above");
+        assert!(
+            through.x > 0.9 && through.z < 0.1,
+            "({x}, {y}) through the glass sees {through}, not the red above"
+        );
     }
     for (x, y) in [(64, 10), (5, 64), (64, 120)] {
-        assert_eq!(film(&plain, x, y), film(&lens, x, y), "outside the sphere nothing changes at ({x}, {y})");
+        assert_eq!(
+            film(&plain, x, y),
+            film(&lens, x, y),
+            "outside the sphere nothing changes at ({x}, {y})"
+        );
     }
 }
 
@@ -273,7 +333,9 @@ const MIRROR_BALL: &str = r#"
 
 #[test]
 fn max_depth_and_min_contribution_change_ray_counts_as_predicted() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let mut scene = common::scene(MIRROR_BALL);
     let pixels = 64 * 64;
     let predicted_hits = (0..64)
@@ -288,12 +350,22 @@ fn max_depth_and_min_contribution_change_ray_counts_as_predicted() {
     let deep = common::render(&context, &scene, RenderOptions::default()).stats;
     let b0 = deep.bounces[0];
     // f32 and f64 may disagree on a silhouette pixel or two.
-    assert!(b0.hits.abs_diff(predicted_hits) <= 2, "{} hits, {predicted_hits} predicted", b0.hits);
+    assert!(
+        b0.hits.abs_diff(predicted_hits) <= 2,
+        "{} hits, {predicted_hits} predicted",
+        b0.hits
+    );
     assert_eq!((b0.rays, b0.hits + b0.misses), (pixels, pixels));
-    assert_eq!((b0.spawned, b0.cut_depth, b0.cut_contribution), (b0.hits, 0, 0));
+    assert_eq!(
+        (b0.spawned, b0.cut_depth, b0.cut_contribution),
+        (b0.hits, 0, 0)
+    );
     let b1 = deep.bounces[1];
     // A lone convex mirror never sees itself: every reflected ray escapes.
-    assert_eq!((b1.rays, b1.hits, b1.misses, b1.spawned), (b0.hits, 0, b0.hits, 0));
+    assert_eq!(
+        (b1.rays, b1.hits, b1.misses, b1.spawned),
+        (b0.hits, 0, b0.hits, 0)
+    );
 
     scene.render.max_depth = 0;
     let shallow = common::render(&context, &scene, RenderOptions::default()).stats;
@@ -303,7 +375,10 @@ fn max_depth_and_min_contribution_change_ray_counts_as_predicted() {
     scene.render.max_depth = 1;
     scene.render.min_contribution = 0.6; // above the mirror's kr = 0.5
     let cut = common::render(&context, &scene, RenderOptions::default()).stats;
-    assert_eq!((cut.bounces[0].cut_contribution, cut.bounces[1].rays), (b0.hits, 0));
+    assert_eq!(
+        (cut.bounces[0].cut_contribution, cut.bounces[1].rays),
+        (b0.hits, 0)
+    );
 }
 
 fn whitted(width: u32, height: u32, max_depth: u32) -> Scene {
@@ -317,7 +392,9 @@ fn whitted(width: u32, height: u32, max_depth: u32) -> Scene {
 
 #[test]
 fn rays_are_conserved_across_bounces() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let shallow = common::render(&context, &whitted(192, 108, 2), RenderOptions::default()).stats;
     let deep = common::render(&context, &whitted(192, 108, 5), RenderOptions::default()).stats;
     for stats in [&shallow, &deep] {
@@ -328,13 +405,21 @@ fn rays_are_conserved_across_bounces() {
             assert!(b.shadow_unoccluded <= b.shadow_rays);
             let traced_next = stats.bounces.get(d + 1).map_or(0, |n| n.rays);
             // Spawned = traced at the next bounce (hit + missed) + cut off.
-            assert_eq!(b.spawned, traced_next + b.cut_depth + b.cut_contribution, "bounce {d}");
+            assert_eq!(
+                b.spawned,
+                traced_next + b.cut_depth + b.cut_contribution,
+                "bounce {d}"
+            );
         }
     }
     // A deeper limit leaves the shallower bounces as they were...
     for d in 0..=2 {
         let (s, t) = (shallow.bounces[d], deep.bounces[d]);
-        assert_eq!((s.rays, s.hits, s.misses, s.spawned), (t.rays, t.hits, t.misses, t.spawned), "bounce {d}");
+        assert_eq!(
+            (s.rays, s.hits, s.misses, s.spawned),
+            (t.rays, t.hits, t.misses, t.spawned),
+            "bounce {d}"
+        );
     }
     // ...and what the shallow render cut at its last bounce is what the deep one traced next.
     assert_eq!(shallow.bounces[2].cut_depth, deep.bounces[3].rays);
@@ -344,7 +429,9 @@ fn rays_are_conserved_across_bounces() {
 
 #[test]
 fn queue_overflow_retraces_waves_without_losing_rays() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let scene = whitted(96, 54, 4);
     let normal = common::render(&context, &scene, RenderOptions::default());
     let tiny = RenderOptions {
@@ -354,7 +441,10 @@ fn queue_overflow_retraces_waves_without_losing_rays() {
         ..Default::default()
     };
     let squeezed = common::render(&context, &scene, tiny);
-    assert!(squeezed.stats.retried_waves > 0, "tiny queues must overflow");
+    assert!(
+        squeezed.stats.retried_waves > 0,
+        "tiny queues must overflow"
+    );
     assert_eq!(squeezed.stats.dropped(), 0);
     assert_eq!(squeezed.stats.bounces, normal.stats.bounces);
     // Fixed-point film: the same rays give the same bits in any order.
@@ -364,7 +454,9 @@ fn queue_overflow_retraces_waves_without_losing_rays() {
 
 #[test]
 fn rays_that_cannot_fit_are_counted_as_dropped() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     // Two lights and room for one shadow ray: even a one-pixel wave overflows.
     let scene = whitted(8, 6, 2);
     let options = RenderOptions {
@@ -378,11 +470,16 @@ fn rays_that_cannot_fit_are_counted_as_dropped() {
 
 #[test]
 fn fixed_point_film_is_deterministic_and_agrees_with_float_atomics() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let scene = whitted(160, 90, 4);
     let a = common::render(&context, &scene, RenderOptions::default());
     let b = common::render(&context, &scene, RenderOptions::default());
-    assert_eq!(a.film, b.film, "fixed-point film must be bit-identical between runs");
+    assert_eq!(
+        a.film, b.film,
+        "fixed-point film must be bit-identical between runs"
+    );
     if !context.float_atomics {
         eprintln!("note: device has no float atomics; float film not compared");
         return;
@@ -404,7 +501,9 @@ fn fixed_point_film_is_deterministic_and_agrees_with_float_atomics() {
 
 #[test]
 fn srgb_and_linear_encodings_follow_the_film() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     let scene = whitted(64, 36, 3);
     let srgb = common::render(&context, &scene, RenderOptions::default());
     let linear = common::render(
@@ -417,14 +516,21 @@ fn srgb_and_linear_encodings_follow_the_film() {
     );
     let encode = |c: f32| {
         let c = c.clamp(0.0, 1.0);
-        if c <= 0.0031308 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
+        if c <= 0.0031308 {
+            12.92 * c
+        } else {
+            1.055 * c.powf(1.0 / 2.4) - 0.055
+        }
     };
     for (i, p) in srgb.film.iter().enumerate() {
-        for ch in 0..3 {
+        for (ch, &value) in p.iter().enumerate() {
             let s = srgb.rgba8[4 * i + ch] as f32;
             let l = linear.rgba8[4 * i + ch] as f32;
-            assert!((s - encode(p[ch]) * 255.0).abs() <= 1.0, "sRGB pixel {i}");
-            assert!((l - p[ch].clamp(0.0, 1.0) * 255.0).abs() <= 1.0, "linear pixel {i}");
+            assert!((s - encode(value) * 255.0).abs() <= 1.0, "sRGB pixel {i}");
+            assert!(
+                (l - value.clamp(0.0, 1.0) * 255.0).abs() <= 1.0,
+                "linear pixel {i}"
+            );
         }
         assert_eq!(srgb.rgba8[4 * i + 3], 255);
     }
@@ -432,7 +538,9 @@ fn srgb_and_linear_encodings_follow_the_film() {
 
 #[test]
 fn camera_sees_objects_where_the_reference_does() {
-    let Some(context) = common::context() else { return };
+    let Some(context) = common::context() else {
+        return;
+    };
     // Ambient-only materials make each object's pixels a known flat colour.
     let mut scene = whitted(96, 54, 0);
     scene.ambient = Vec3::ONE;
@@ -460,6 +568,8 @@ fn camera_sees_objects_where_the_reference_does() {
             }
         }
     }
-    let _ = Shape::Plane { point: Vec3::ZERO, normal: Vec3::Y };
-    assert!(agree as f64 >= 0.999 * total as f64, "{agree} of {total} pixels agree with the reference");
+    assert!(
+        agree as f64 >= 0.999 * total as f64,
+        "{agree} of {total} pixels agree with the reference"
+    );
 }

@@ -65,9 +65,16 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_PIXELS", BINDING_PIXELS),
 ];
 
+/// One compiled kernel: (stage name, SPIR-V name suffix, variant macros).
+pub type KernelBuild = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, &'static str)],
+);
+
 /// Every kernel: (stage name, .comp file under glsl/, variant macros). A variant's SPIR-V is
 /// named `<stage><suffix>.spv`; the film-touching stages come with and without float atomics.
-pub const KERNEL_BUILDS: &[(&str, &str, &[(&str, &str)])] = &[
+pub const KERNEL_BUILDS: &[KernelBuild] = &[
     ("camera_rays", "", &[]),
     ("prepare_bounce", "", &[]),
     ("closest_hit", "", &[]),
@@ -77,5 +84,9 @@ pub const KERNEL_BUILDS: &[(&str, &str, &[(&str, &str)])] = &[
     ("shadow_test", "", &[("FILM_FLOAT_ATOMICS", "0")]),
     ("shadow_test", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
     ("resolve_film", "", &[("FILM_FLOAT_ATOMICS", "0")]),
-    ("resolve_film", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
+    (
+        "resolve_film",
+        "_float_film",
+        &[("FILM_FLOAT_ATOMICS", "1")],
+    ),
 ];

@@ -12,6 +12,9 @@ pub mod kernels {
 
     /// The optimised SPIR-V of a kernel by its name (`shade`, `shade_float_film`, ...).
     pub fn spirv(name: &str) -> Option<&'static [u8]> {
-        SPIRV.iter().find(|(n, _)| *n == name).map(|(_, bytes)| *bytes)
+        SPIRV
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, bytes)| *bytes)
     }
 }

@@ -5,9 +5,11 @@ use std::sync::Arc;
 
 use ash::vk;
 
-use crate::error::{Error, Result};
-use crate::gpu::{self, BounceStats, GpuLight, GpuMaterial, GpuObject, HitItem, QueueCounters, RayItem, ShadowRay};
 use super::RenderOptions;
+use crate::error::{Error, Result};
+use crate::gpu::{
+    self, BounceStats, GpuLight, GpuMaterial, GpuObject, HitItem, QueueCounters, RayItem, ShadowRay,
+};
 use crate::vk::{Buffer, BufferDesc, Context};
 
 /// Sizes of the wavefront's queues.
@@ -33,7 +35,11 @@ impl QueueSizes {
         let dispatch_limit = max_groups.saturating_mul(gpu::WORKGROUP_SIZE);
         let binding_limit = info.max_storage_buffer_range / std::mem::size_of::<RayItem>() as u32;
         let limit = dispatch_limit.min(binding_limit).min(1 << 22);
-        let mut wave = options.wave_size.unwrap_or(DEFAULT_WAVE_SIZE).min(pixels).clamp(1, limit / 2);
+        let mut wave = options
+            .wave_size
+            .unwrap_or(DEFAULT_WAVE_SIZE)
+            .min(pixels)
+            .clamp(1, limit / 2);
         // Each ray spawns at most two: a wave's second bounce fits twice the wave.
         let ray_capacity = options
             .ray_capacity
@@ -73,7 +79,9 @@ pub struct FrameBuffers {
 }
 
 fn storage() -> vk::BufferUsageFlags {
-    vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC
+    vk::BufferUsageFlags::STORAGE_BUFFER
+        | vk::BufferUsageFlags::TRANSFER_DST
+        | vk::BufferUsageFlags::TRANSFER_SRC
 }
 
 fn bytes_of<T>(count: u32) -> u64 {
@@ -108,8 +116,18 @@ impl FrameBuffers {
         let indirect = vk::BufferUsageFlags::INDIRECT_BUFFER;
         Ok(FrameBuffers {
             frame: Buffer::with_data(context, bytemuck::bytes_of(frame), uniform, "frame params")?,
-            objects: Buffer::with_data(context, bytemuck::cast_slice(objects), storage(), "objects")?,
-            materials: Buffer::with_data(context, bytemuck::cast_slice(materials), storage(), "materials")?,
+            objects: Buffer::with_data(
+                context,
+                bytemuck::cast_slice(objects),
+                storage(),
+                "objects",
+            )?,
+            materials: Buffer::with_data(
+                context,
+                bytemuck::cast_slice(materials),
+                storage(),
+                "materials",
+            )?,
             lights: Buffer::with_data(context, bytemuck::cast_slice(lights), storage(), "lights")?,
             rays_a: Buffer::new(
                 context,
@@ -145,7 +163,11 @@ impl FrameBuffers {
                 "bounce stats",
             )?,
             film: Buffer::new(context, BufferDesc::gpu_only(film_bytes, storage()), "film")?,
-            pixels: Buffer::new(context, BufferDesc::gpu_only(pixels * 4, storage()), "pixels")?,
+            pixels: Buffer::new(
+                context,
+                BufferDesc::gpu_only(pixels * 4, storage()),
+                "pixels",
+            )?,
         })
     }
 

@@ -24,7 +24,9 @@ pub use stats::FrameStats;
 use crate::error::Result;
 use crate::gpu::{self, BounceStats, HitItem, PushConstants, QueueCounters, RayItem};
 use crate::scene::Scene;
-use crate::vk::{host_read_barrier, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets, TimestampPool};
+use crate::vk::{
+    host_read_barrier, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets, TimestampPool,
+};
 use buffers::FrameBuffers;
 use stages::{Kernels, Recording, StageSpan};
 
@@ -173,14 +175,20 @@ impl Renderer {
         let mut stats = FrameStats::new(self.frame.max_depth);
         let mut to_clear: Vec<(u32, u32)> = Vec::new();
         let mut first_batch = true;
-        let stats_bytes = (gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES) as u64 * std::mem::size_of::<BounceStats>() as u64;
-        let stats_readback = Buffer::new(&self.context, BufferDesc::readback(stats_bytes), "bounce stats readback")?;
+        let stats_bytes = (gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES) as u64
+            * std::mem::size_of::<BounceStats>() as u64;
+        let stats_readback = Buffer::new(
+            &self.context,
+            BufferDesc::readback(stats_bytes),
+            "bounce stats readback",
+        )?;
         while !pending.is_empty() {
             let batch: Vec<(u32, u32)> = (0..gpu::MAX_WAVES_PER_SUBMIT)
                 .map_while(|_| pending.pop_front())
                 .collect();
             let spans_per_wave = 1 + 5 * (self.frame.max_depth + 1);
-            let mut timestamps = TimestampPool::new(&self.context, spans_per_wave * batch.len() as u32)?;
+            let mut timestamps =
+                TimestampPool::new(&self.context, spans_per_wave * batch.len() as u32)?;
             let recorder = CommandRecorder::begin(&self.context, "wavefront batch")?;
             let cmd = recorder.cmd;
             let device = &self.context.device;
@@ -193,7 +201,13 @@ impl Renderer {
                     device.cmd_fill_buffer(cmd, self.buffers.film.handle, 0, vk::WHOLE_SIZE, 0);
                 }
                 for &(first, count) in &to_clear {
-                    device.cmd_fill_buffer(cmd, self.buffers.film.handle, first as u64 * 12, count as u64 * 12, 0);
+                    device.cmd_fill_buffer(
+                        cmd,
+                        self.buffers.film.handle,
+                        first as u64 * 12,
+                        count as u64 * 12,
+                        0,
+                    );
                 }
                 device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
             }
@@ -215,7 +229,12 @@ impl Renderer {
             // SAFETY: as above.
             unsafe {
                 let region = [vk::BufferCopy::default().size(stats_bytes)];
-                device.cmd_copy_buffer(cmd, self.buffers.stats.handle, stats_readback.handle, &region);
+                device.cmd_copy_buffer(
+                    cmd,
+                    self.buffers.stats.handle,
+                    stats_readback.handle,
+                    &region,
+                );
             }
             host_read_barrier(&self.context, cmd);
             recorder.submit_and_wait()?;
@@ -226,8 +245,11 @@ impl Renderer {
             stats.add_spans(&spans, &times);
             let wave_stats: &[BounceStats] = bytemuck::cast_slice(stats_readback.read()?);
             for (slot, &(first, count)) in batch.iter().enumerate() {
-                let per_bounce = &wave_stats[slot * gpu::MAX_BOUNCES as usize..][..gpu::MAX_BOUNCES as usize];
-                let overflowed = per_bounce.iter().any(|b| b.dropped > 0 || b.shadow_dropped > 0);
+                let per_bounce =
+                    &wave_stats[slot * gpu::MAX_BOUNCES as usize..][..gpu::MAX_BOUNCES as usize];
+                let overflowed = per_bounce
+                    .iter()
+                    .any(|b| b.dropped > 0 || b.shadow_dropped > 0);
                 if overflowed && count > 1 {
                     // Trace the wave again in halves, after clearing what it added to the film.
                     stats.retried_waves += 1;
@@ -259,9 +281,12 @@ impl Renderer {
         };
         // SAFETY: cmd is recording; the counters buffer holds one QueueCounters.
         unsafe {
-            self.context
-                .device
-                .cmd_update_buffer(rec.cmd, self.buffers.counters.handle, 0, bytemuck::bytes_of(&initial))
+            self.context.device.cmd_update_buffer(
+                rec.cmd,
+                self.buffers.counters.handle,
+                0,
+                bytemuck::bytes_of(&initial),
+            )
         };
         crate::vk::compute_barrier(&self.context, rec.cmd);
         let push = |bounce| PushConstants {
@@ -285,8 +310,16 @@ impl Renderer {
         let pixel_count = self.frame.width * self.frame.height;
         let pixel_bytes = pixel_count as u64 * 4;
         let film_bytes = pixel_count as u64 * 12;
-        let pixels_readback = Buffer::new(&self.context, BufferDesc::readback(pixel_bytes), "pixels readback")?;
-        let film_readback = Buffer::new(&self.context, BufferDesc::readback(film_bytes), "film readback")?;
+        let pixels_readback = Buffer::new(
+            &self.context,
+            BufferDesc::readback(pixel_bytes),
+            "pixels readback",
+        )?;
+        let film_readback = Buffer::new(
+            &self.context,
+            BufferDesc::readback(film_bytes),
+            "film readback",
+        )?;
         let recorder = CommandRecorder::begin(&self.context, "resolve film")?;
         let mut timestamps = TimestampPool::new(&self.context, 1)?;
         if let Some(t) = timestamps.as_mut() {
@@ -348,10 +381,18 @@ impl Renderer {
         let mut out = Vec::with_capacity(rays.len());
         for chunk in rays.chunks(self.sizes.ray_capacity as usize) {
             let bytes = bytemuck::cast_slice::<RayItem, u8>(chunk);
-            let mut staging = Buffer::new(&self.context, BufferDesc::staging(bytes.len() as u64), "query rays staging")?;
+            let mut staging = Buffer::new(
+                &self.context,
+                BufferDesc::staging(bytes.len() as u64),
+                "query rays staging",
+            )?;
             staging.write(bytes)?;
             let hit_bytes = (chunk.len() * std::mem::size_of::<HitItem>()) as u64;
-            let readback = Buffer::new(&self.context, BufferDesc::readback(hit_bytes), "query hits readback")?;
+            let readback = Buffer::new(
+                &self.context,
+                BufferDesc::readback(hit_bytes),
+                "query hits readback",
+            )?;
             let recorder = CommandRecorder::begin(&self.context, "intersect rays")?;
             let cmd = recorder.cmd;
             let initial = QueueCounters {
@@ -367,7 +408,12 @@ impl Renderer {
                     self.buffers.rays_a.handle,
                     &[vk::BufferCopy::default().size(bytes.len() as u64)],
                 );
-                device.cmd_update_buffer(cmd, self.buffers.counters.handle, 0, bytemuck::bytes_of(&initial));
+                device.cmd_update_buffer(
+                    cmd,
+                    self.buffers.counters.handle,
+                    0,
+                    bytemuck::bytes_of(&initial),
+                );
                 device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
             }
             crate::vk::compute_barrier(&self.context, cmd);
@@ -394,7 +440,9 @@ impl Renderer {
             }
             host_read_barrier(&self.context, cmd);
             recorder.submit_and_wait()?;
-            out.extend_from_slice(bytemuck::cast_slice::<u8, HitItem>(&readback.read()?[..hit_bytes as usize]));
+            out.extend_from_slice(bytemuck::cast_slice::<u8, HitItem>(
+                &readback.read()?[..hit_bytes as usize],
+            ));
         }
         Ok(out)
     }

@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use crate::gpu::{self, FrameParams, GpuLight, GpuMaterial, GpuObject};
-use crate::scene::{FovAxis, Scene, Shape, ShadowMode};
+use crate::scene::{FovAxis, Scene, ShadowMode, Shape};
 
 /// Ray origins are pushed off surfaces by this fraction of the scene's extent.
 pub const RAY_EPSILON_SCALE: f32 = 1e-5;
@@ -70,7 +70,9 @@ pub fn objects(scene: &Scene) -> Vec<GpuObject> {
                     g.kind = gpu::OBJECT_PLANE;
                     g.a = v4(normal, normal.dot(point));
                 }
-                Shape::Triangle { vertices: [a, b, c] } => {
+                Shape::Triangle {
+                    vertices: [a, b, c],
+                } => {
                     g.kind = gpu::OBJECT_TRIANGLE;
                     g.a = v4(a, 0.0);
                     g.b = v4(b, 0.0);

@@ -8,7 +8,9 @@ use ash::vk;
 
 use crate::error::Result;
 use crate::gpu::{self, PushConstants};
-use crate::vk::{compute_barrier, ComputePipeline, Context, DescriptorSets, KernelLayout, TimestampPool};
+use crate::vk::{
+    compute_barrier, ComputePipeline, Context, DescriptorSets, KernelLayout, TimestampPool,
+};
 
 /// A wavefront stage; its name is its kernel's file name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -109,8 +111,15 @@ impl Kernels {
     ) {
         let device = &self.context.device;
         let pipeline = &self.pipelines[stage as usize];
-        self.context
-            .begin_label(cmd, &format!("{} wave {} bounce {}", stage.name(), push.wave_slot, push.bounce));
+        self.context.begin_label(
+            cmd,
+            &format!(
+                "{} wave {} bounce {}",
+                stage.name(),
+                push.wave_slot,
+                push.bounce
+            ),
+        );
         let timestamp = timestamps.as_mut().and_then(|t| t.begin(cmd));
         // SAFETY: cmd is recording; pipeline, layout and sets are alive and compatible.
         unsafe {
@@ -132,7 +141,9 @@ impl Kernels {
             );
             match groups {
                 Groups::Direct(x) => device.cmd_dispatch(cmd, x, 1, 1),
-                Groups::Indirect(buffer, offset) => device.cmd_dispatch_indirect(cmd, buffer, offset),
+                Groups::Indirect(buffer, offset) => {
+                    device.cmd_dispatch_indirect(cmd, buffer, offset)
+                }
             }
         }
         if let Some(t) = timestamps.as_mut() {
@@ -159,7 +170,8 @@ pub struct Recording<'a> {
 }
 
 const RAY_DISPATCH_OFFSET: u64 = std::mem::offset_of!(gpu::QueueCounters, ray_dispatch) as u64;
-const SHADOW_DISPATCH_OFFSET: u64 = std::mem::offset_of!(gpu::QueueCounters, shadow_dispatch) as u64;
+const SHADOW_DISPATCH_OFFSET: u64 =
+    std::mem::offset_of!(gpu::QueueCounters, shadow_dispatch) as u64;
 
 fn groups_for(n: u32) -> u32 {
     n.div_ceil(gpu::WORKGROUP_SIZE)
@@ -167,13 +179,24 @@ fn groups_for(n: u32) -> u32 {
 
 impl Recording<'_> {
     fn run(&mut self, stage: Stage, push: PushConstants, groups: Groups) {
-        self.kernels
-            .dispatch(self.cmd, self.sets, self.timestamps, self.spans, stage, push, groups);
+        self.kernels.dispatch(
+            self.cmd,
+            self.sets,
+            self.timestamps,
+            self.spans,
+            stage,
+            push,
+            groups,
+        );
     }
 
     /// One camera ray per pixel of the wave into the bounce-0 queue.
     pub fn generate_camera_rays(&mut self, push: PushConstants) {
-        self.run(Stage::CameraRays, push, Groups::Direct(groups_for(push.pixel_count)));
+        self.run(
+            Stage::CameraRays,
+            push,
+            Groups::Direct(groups_for(push.pixel_count)),
+        );
     }
 
     /// Indirect arguments for the bounce's ray kernels; empties the queues the bounce fills.

@@ -108,7 +108,10 @@ impl FrameStats {
             self.mrays_per_second()
         );
         if self.retried_waves > 0 {
-            line += &format!(" | {} waves retraced after queue overflow", self.retried_waves);
+            line += &format!(
+                " | {} waves retraced after queue overflow",
+                self.retried_waves
+            );
         }
         if self.dropped() > 0 {
             line += &format!(" | {} rays DROPPED (queue overflow)", self.dropped());

@@ -153,11 +153,19 @@ pub struct Object {
 /// Object geometry in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shape {
-    Sphere { center: Vec3, radius: f32 },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
     /// The infinite plane through `point` with unit `normal` (the front side).
-    Plane { point: Vec3, normal: Vec3 },
+    Plane {
+        point: Vec3,
+        normal: Vec3,
+    },
     /// A triangle; its front side is the one from which the vertices run counter-clockwise.
-    Triangle { vertices: [Vec3; 3] },
+    Triangle {
+        vertices: [Vec3; 3],
+    },
 }
 
 impl Shape {
@@ -168,7 +176,9 @@ impl Shape {
                 Some((center - Vec3::splat(radius), center + Vec3::splat(radius)))
             }
             Shape::Plane { .. } => None,
-            Shape::Triangle { vertices: [a, b, c] } => Some((a.min(b).min(c), a.max(b).max(c))),
+            Shape::Triangle {
+                vertices: [a, b, c],
+            } => Some((a.min(b).min(c), a.max(b).max(c))),
         }
     }
 }

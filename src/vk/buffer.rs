@@ -104,9 +104,11 @@ impl Buffer {
             }
         };
         // SAFETY: memory and offset come from the allocator for these requirements.
-        if let Err(result) =
-            unsafe { context.device.bind_buffer_memory(handle, allocation.memory(), allocation.offset()) }
-        {
+        if let Err(result) = unsafe {
+            context
+                .device
+                .bind_buffer_memory(handle, allocation.memory(), allocation.offset())
+        } {
             // SAFETY: the buffer is unused.
             unsafe { context.device.destroy_buffer(handle, None) };
             if let Ok(mut guard) = context.allocator.lock() {
@@ -130,14 +132,26 @@ impl Buffer {
     }
 
     /// A GPU-only buffer filled with `data` through a staging copy (waits for the copy).
-    pub fn with_data(context: &Arc<Context>, data: &[u8], usage: vk::BufferUsageFlags, name: &str) -> Result<Buffer> {
+    pub fn with_data(
+        context: &Arc<Context>,
+        data: &[u8],
+        usage: vk::BufferUsageFlags,
+        name: &str,
+    ) -> Result<Buffer> {
         let buffer = Buffer::new(
             context,
-            BufferDesc::gpu_only(data.len() as u64, usage | vk::BufferUsageFlags::TRANSFER_DST),
+            BufferDesc::gpu_only(
+                data.len() as u64,
+                usage | vk::BufferUsageFlags::TRANSFER_DST,
+            ),
             name,
         )?;
         if !data.is_empty() {
-            let mut staging = Buffer::new(context, BufferDesc::staging(data.len() as u64), &format!("{name} staging"))?;
+            let mut staging = Buffer::new(
+                context,
+                BufferDesc::staging(data.len() as u64),
+                &format!("{name} staging"),
+            )?;
             staging.write(data)?;
             let recorder = CommandRecorder::begin(context, &format!("upload {name}"))?;
             let region = [vk::BufferCopy::default().size(data.len() as u64)];

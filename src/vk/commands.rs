@@ -22,7 +22,8 @@ impl CommandRecorder {
             .queue_family_index(context.queue_family)
             .flags(vk::CommandPoolCreateFlags::TRANSIENT);
         // SAFETY: valid create info on a live device.
-        let pool = unsafe { device.create_command_pool(&pool_info, None) }.call("vkCreateCommandPool")?;
+        let pool =
+            unsafe { device.create_command_pool(&pool_info, None) }.call("vkCreateCommandPool")?;
         // Owned from here: dropping the recorder destroys the pool (and the buffer in it).
         let mut recorder = CommandRecorder {
             cmd: vk::CommandBuffer::null(),
@@ -34,11 +35,13 @@ impl CommandRecorder {
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(1);
         // SAFETY: the pool is alive.
-        let cmd = unsafe { device.allocate_command_buffers(&alloc_info) }.call("vkAllocateCommandBuffers")?[0];
+        let cmd = unsafe { device.allocate_command_buffers(&alloc_info) }
+            .call("vkAllocateCommandBuffers")?[0];
         recorder.cmd = cmd;
         context.set_name(pool, name);
         context.set_name(cmd, name);
-        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        let begin = vk::CommandBufferBeginInfo::default()
+            .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
         // SAFETY: freshly allocated command buffer.
         unsafe { device.begin_command_buffer(cmd, &begin) }.call("vkBeginCommandBuffer")?;
         Ok(recorder)
@@ -49,7 +52,9 @@ impl CommandRecorder {
         let device = &self.context.device;
         // SAFETY: the buffer is recording; the fence is waited before this returns.
         unsafe {
-            device.end_command_buffer(self.cmd).call("vkEndCommandBuffer")?;
+            device
+                .end_command_buffer(self.cmd)
+                .call("vkEndCommandBuffer")?;
             let fence = device
                 .create_fence(&vk::FenceCreateInfo::default(), None)
                 .call("vkCreateFence")?;
@@ -58,7 +63,11 @@ impl CommandRecorder {
             let result = device
                 .queue_submit(self.context.queue, &submit, fence)
                 .call("vkQueueSubmit")
-                .and_then(|_| device.wait_for_fences(&[fence], true, u64::MAX).call("vkWaitForFences"));
+                .and_then(|_| {
+                    device
+                        .wait_for_fences(&[fence], true, u64::MAX)
+                        .call("vkWaitForFences")
+                });
             device.destroy_fence(fence, None);
             result
         }

@@ -65,8 +65,12 @@ impl DeviceSelector {
         let chosen = chosen.ok_or_else(|| Error::NoDevice {
             msg: match self {
                 DeviceSelector::Auto => format!("no usable Vulkan device (found {names})"),
-                DeviceSelector::Index(i) => format!("no Vulkan device with index {i} (found {names})"),
-                DeviceSelector::Name(n) => format!("no Vulkan device whose name contains {n:?} (found {names})"),
+                DeviceSelector::Index(i) => {
+                    format!("no Vulkan device with index {i} (found {names})")
+                }
+                DeviceSelector::Name(n) => {
+                    format!("no Vulkan device whose name contains {n:?} (found {names})")
+                }
             },
         })?;
         if let Some(reason) = chosen.unusable_reason() {
@@ -140,7 +144,11 @@ fn layer_available(entry: &ash::Entry, name: &CStr) -> bool {
         .unwrap_or(false)
 }
 
-fn create_instance(entry: &ash::Entry, validation: bool, debug_utils: bool) -> Result<ash::Instance> {
+fn create_instance(
+    entry: &ash::Entry,
+    validation: bool,
+    debug_utils: bool,
+) -> Result<ash::Instance> {
     let app_name = CString::new("luch").unwrap_or_default();
     let app = vk::ApplicationInfo::default()
         .application_name(&app_name)
@@ -240,7 +248,8 @@ impl Context {
                 })
             }
         };
-        let debug_utils_available = instance_extension_available(&entry, ash::ext::debug_utils::NAME);
+        let debug_utils_available =
+            instance_extension_available(&entry, ash::ext::debug_utils::NAME);
         let instance = create_instance(&entry, validation, debug_utils_available)?;
         // From here on a failure must destroy what exists; `Partial` does that.
         let mut partial = Partial {
@@ -255,7 +264,8 @@ impl Context {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
             let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
                 .message_severity(
-                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
                 )
                 .message_type(
                     vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
@@ -272,17 +282,20 @@ impl Context {
         }
 
         // SAFETY: the instance is alive.
-        let handles = unsafe { instance.enumerate_physical_devices() }.call("vkEnumeratePhysicalDevices")?;
+        let handles =
+            unsafe { instance.enumerate_physical_devices() }.call("vkEnumeratePhysicalDevices")?;
         let devices: Vec<DeviceInfo> = handles
             .iter()
             .enumerate()
             .map(|(i, &h)| describe(&instance, i, h))
             .collect();
         let info = desc.device.choose(&devices)?.clone();
-        let queue_family = info.compute_queue_family.ok_or_else(|| Error::Unsupported {
-            device: info.name.clone(),
-            msg: "no compute queue".into(),
-        })?;
+        let queue_family = info
+            .compute_queue_family
+            .ok_or_else(|| Error::Unsupported {
+                device: info.name.clone(),
+                msg: "no compute queue".into(),
+            })?;
 
         let priorities = [1.0f32];
         let queue_info = [vk::DeviceQueueCreateInfo::default()
@@ -305,7 +318,8 @@ impl Context {
             device_info = device_info.push_next(&mut atomic_float);
         }
         // SAFETY: the physical device belongs to this instance; pointers live through the call.
-        let device = unsafe { instance.create_device(info.handle, &device_info, None) }.call("vkCreateDevice")?;
+        let device = unsafe { instance.create_device(info.handle, &device_info, None) }
+            .call("vkCreateDevice")?;
         // SAFETY: family and index exist, as requested above.
         let queue = unsafe { device.get_device_queue(queue_family, 0) };
         let allocator = Allocator::new(&AllocatorCreateDesc {
@@ -325,7 +339,8 @@ impl Context {
                 msg: e.to_string(),
             }
         })?;
-        let debug_utils = debug_utils_available.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+        let debug_utils =
+            debug_utils_available.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
         partial.disarm();
         let context = Context {
             info,
@@ -377,7 +392,11 @@ impl Context {
 
     /// Every validation message so far.
     pub fn validation_messages(&self) -> Vec<String> {
-        self.message_log.messages.lock().map(|m| m.clone()).unwrap_or_default()
+        self.message_log
+            .messages
+            .lock()
+            .map(|m| m.clone())
+            .unwrap_or_default()
     }
 
     /// Waits until the device has finished all work.

@@ -45,7 +45,9 @@ impl DeviceInfo {
 
     /// Why luch cannot use this device, if it cannot.
     pub fn unusable_reason(&self) -> Option<String> {
-        if vk::api_version_major(self.api_version) == 1 && vk::api_version_minor(self.api_version) < 2 {
+        if vk::api_version_major(self.api_version) == 1
+            && vk::api_version_minor(self.api_version) < 2
+        {
             return Some(format!("Vulkan {} < 1.2", version_string(self.api_version)));
         }
         if self.compute_queue_family.is_none() {
@@ -75,7 +77,11 @@ pub fn version_string(v: u32) -> String {
     )
 }
 
-pub(crate) fn describe(instance: &ash::Instance, index: usize, handle: vk::PhysicalDevice) -> DeviceInfo {
+pub(crate) fn describe(
+    instance: &ash::Instance,
+    index: usize,
+    handle: vk::PhysicalDevice,
+) -> DeviceInfo {
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
     let mut props2 = vk::PhysicalDeviceProperties2::default()
@@ -85,7 +91,8 @@ pub(crate) fn describe(instance: &ash::Instance, index: usize, handle: vk::Physi
     unsafe { instance.get_physical_device_properties2(handle, &mut props2) };
     let props = props2.properties;
     let mut atomic_float = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default();
-    let has_atomic_float_ext = has_device_extension(instance, handle, ash::ext::shader_atomic_float::NAME);
+    let has_atomic_float_ext =
+        has_device_extension(instance, handle, ash::ext::shader_atomic_float::NAME);
     if has_atomic_float_ext {
         let mut features2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut atomic_float);
         // SAFETY: as above.
@@ -122,13 +129,18 @@ pub(crate) fn describe(instance: &ash::Instance, index: usize, handle: vk::Physi
         subgroup_size: subgroup.subgroup_size,
         timestamp_period_ns,
         timestamp_valid_bits: compute.map(|(_, f)| f.timestamp_valid_bits).unwrap_or(0),
-        float_atomics: has_atomic_float_ext && atomic_float.shader_buffer_float32_atomic_add == vk::TRUE,
+        float_atomics: has_atomic_float_ext
+            && atomic_float.shader_buffer_float32_atomic_add == vk::TRUE,
         compute_queue_family: compute.map(|(i, _)| i as u32),
         handle,
     }
 }
 
-pub(crate) fn has_device_extension(instance: &ash::Instance, handle: vk::PhysicalDevice, name: &CStr) -> bool {
+pub(crate) fn has_device_extension(
+    instance: &ash::Instance,
+    handle: vk::PhysicalDevice,
+    name: &CStr,
+) -> bool {
     // SAFETY: handle comes from this instance.
     unsafe { instance.enumerate_device_extension_properties(handle) }
         .map(|exts| exts.iter().any(|e| e.extension_name_as_c_str() == Ok(name)))
@@ -137,7 +149,11 @@ pub(crate) fn has_device_extension(instance: &ash::Instance, handle: vk::Physica
 
 fn cstr_field(chars: &[std::ffi::c_char]) -> String {
     // SAFETY: Vulkan fixed-size name arrays are NUL-terminated within their length.
-    let bytes: Vec<u8> = chars.iter().take_while(|&&c| c != 0).map(|&c| c as u8).collect();
+    let bytes: Vec<u8> = chars
+        .iter()
+        .take_while(|&&c| c != 0)
+        .map(|&c| c as u8)
+        .collect();
     String::from_utf8_lossy(&bytes).into_owned()
 }
 
@@ -145,7 +161,8 @@ fn cstr_field(chars: &[std::ffi::c_char]) -> String {
 pub fn enumerate_devices() -> Result<Vec<DeviceInfo>> {
     let context = super::context::InstanceOnly::new()?;
     // SAFETY: the instance is alive for the duration of the call.
-    let handles = unsafe { context.instance.enumerate_physical_devices() }.call("vkEnumeratePhysicalDevices")?;
+    let handles = unsafe { context.instance.enumerate_physical_devices() }
+        .call("vkEnumeratePhysicalDevices")?;
     Ok(handles
         .into_iter()
         .enumerate()

@@ -30,8 +30,8 @@ impl KernelLayout {
         let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
         let device = &context.device;
         // SAFETY: valid create info on a live device.
-        let set_layout =
-            unsafe { device.create_descriptor_set_layout(&info, None) }.call("vkCreateDescriptorSetLayout")?;
+        let set_layout = unsafe { device.create_descriptor_set_layout(&info, None) }
+            .call("vkCreateDescriptorSetLayout")?;
         let mut layout = KernelLayout {
             set_layout,
             pipeline_layout: vk::PipelineLayout::null(),
@@ -47,7 +47,8 @@ impl KernelLayout {
             .set_layouts(&set_layouts)
             .push_constant_ranges(&push);
         // SAFETY: as above.
-        layout.pipeline_layout = unsafe { device.create_pipeline_layout(&info, None) }.call("vkCreatePipelineLayout")?;
+        layout.pipeline_layout =
+            unsafe { device.create_pipeline_layout(&info, None) }.call("vkCreatePipelineLayout")?;
         context.set_name(layout.pipeline_layout, "wavefront pipeline layout");
         Ok(layout)
     }
@@ -57,8 +58,12 @@ impl Drop for KernelLayout {
     fn drop(&mut self) {
         // SAFETY: pipelines using the layout are dropped before it (owner's field order).
         unsafe {
-            self.context.device.destroy_pipeline_layout(self.pipeline_layout, None);
-            self.context.device.destroy_descriptor_set_layout(self.set_layout, None);
+            self.context
+                .device
+                .destroy_pipeline_layout(self.pipeline_layout, None);
+            self.context
+                .device
+                .destroy_descriptor_set_layout(self.set_layout, None);
         }
     }
 }
@@ -81,11 +86,19 @@ pub struct DescriptorSets {
 
 impl DescriptorSets {
     /// `buffers[b]` is bound at binding `b` of set 0; set 1 swaps RAYS_IN and RAYS_OUT.
-    pub fn new(context: &Arc<Context>, layout: &KernelLayout, buffers: &[&Buffer]) -> Result<DescriptorSets> {
+    pub fn new(
+        context: &Arc<Context>,
+        layout: &KernelLayout,
+        buffers: &[&Buffer],
+    ) -> Result<DescriptorSets> {
         if buffers.len() != gpu::BINDING_COUNT as usize {
             return Err(Error::InvalidArgument {
                 what: "descriptor bindings",
-                msg: format!("{} buffers for {} bindings", buffers.len(), gpu::BINDING_COUNT),
+                msg: format!(
+                    "{} buffers for {} bindings",
+                    buffers.len(),
+                    gpu::BINDING_COUNT
+                ),
             });
         }
         let device = &context.device;
@@ -97,9 +110,12 @@ impl DescriptorSets {
                 .ty(vk::DescriptorType::STORAGE_BUFFER)
                 .descriptor_count(2 * (gpu::BINDING_COUNT - 1)),
         ];
-        let info = vk::DescriptorPoolCreateInfo::default().max_sets(2).pool_sizes(&sizes);
+        let info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(2)
+            .pool_sizes(&sizes);
         // SAFETY: valid create info on a live device.
-        let pool = unsafe { device.create_descriptor_pool(&info, None) }.call("vkCreateDescriptorPool")?;
+        let pool =
+            unsafe { device.create_descriptor_pool(&info, None) }.call("vkCreateDescriptorPool")?;
         let mut owned = DescriptorSets {
             sets: [vk::DescriptorSet::null(); 2],
             pool,
@@ -111,7 +127,8 @@ impl DescriptorSets {
             .descriptor_pool(pool)
             .set_layouts(&layouts);
         // SAFETY: the pool has room for both sets.
-        let sets = unsafe { device.allocate_descriptor_sets(&alloc) }.call("vkAllocateDescriptorSets")?;
+        let sets =
+            unsafe { device.allocate_descriptor_sets(&alloc) }.call("vkAllocateDescriptorSets")?;
         owned.sets = [sets[0], sets[1]];
         for (s, &set) in owned.sets.iter().enumerate() {
             context.set_name(set, &format!("wavefront descriptor set {s}"));
@@ -157,19 +174,26 @@ pub struct ComputePipeline {
 
 impl ComputePipeline {
     /// Builds the pipeline of the kernel `name` (a SPIR-V name from build.rs).
-    pub fn new(context: &Arc<Context>, layout: &KernelLayout, name: &'static str) -> Result<ComputePipeline> {
+    pub fn new(
+        context: &Arc<Context>,
+        layout: &KernelLayout,
+        name: &'static str,
+    ) -> Result<ComputePipeline> {
         let bytes = gpu::kernels::spirv(name).ok_or_else(|| Error::InvalidArgument {
             what: "kernel",
             msg: format!("no compiled kernel named {name}"),
         })?;
-        let code = ash::util::read_spv(&mut std::io::Cursor::new(bytes)).map_err(|e| Error::InvalidArgument {
-            what: "kernel",
-            msg: format!("{name}: {e}"),
+        let code = ash::util::read_spv(&mut std::io::Cursor::new(bytes)).map_err(|e| {
+            Error::InvalidArgument {
+                what: "kernel",
+                msg: format!("{name}: {e}"),
+            }
         })?;
         let device = &context.device;
         let module_info = vk::ShaderModuleCreateInfo::default().code(&code);
         // SAFETY: the code is SPIR-V compiled by build.rs.
-        let module = unsafe { device.create_shader_module(&module_info, None) }.call("vkCreateShaderModule")?;
+        let module = unsafe { device.create_shader_module(&module_info, None) }
+            .call("vkCreateShaderModule")?;
         context.set_name(module, name);
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
@@ -179,9 +203,12 @@ impl ComputePipeline {
             .stage(stage)
             .layout(layout.pipeline_layout)];
         // SAFETY: module and layout are alive; the module may be destroyed after creation.
-        let result = unsafe { device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
+        let result =
+            unsafe { device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
         unsafe { device.destroy_shader_module(module, None) };
-        let pipeline = result.map_err(|(_, e)| e).call("vkCreateComputePipelines")?[0];
+        let pipeline = result
+            .map_err(|(_, e)| e)
+            .call("vkCreateComputePipelines")?[0];
         context.set_name(pipeline, name);
         Ok(ComputePipeline {
             pipeline,

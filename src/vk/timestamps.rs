@@ -32,14 +32,19 @@ impl TimestampPool {
             .query_type(vk::QueryType::TIMESTAMP)
             .query_count(capacity);
         // SAFETY: valid create info on a live device.
-        let pool = unsafe { context.device.create_query_pool(&info, None) }.call("vkCreateQueryPool")?;
+        let pool =
+            unsafe { context.device.create_query_pool(&info, None) }.call("vkCreateQueryPool")?;
         context.set_name(pool, "stage timestamps");
         Ok(Some(TimestampPool {
             pool,
             capacity,
             used: 0,
             period_ns: period as f64,
-            valid_mask: if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 },
+            valid_mask: if bits >= 64 {
+                u64::MAX
+            } else {
+                (1u64 << bits) - 1
+            },
             context: context.clone(),
         }))
     }
@@ -47,7 +52,11 @@ impl TimestampPool {
     /// Resets every query; recorded before the first span.
     pub fn reset(&mut self, cmd: vk::CommandBuffer) {
         // SAFETY: cmd is recording; the pool is alive.
-        unsafe { self.context.device.cmd_reset_query_pool(cmd, self.pool, 0, self.capacity) };
+        unsafe {
+            self.context
+                .device
+                .cmd_reset_query_pool(cmd, self.pool, 0, self.capacity)
+        };
         self.used = 0;
     }
 
@@ -59,9 +68,12 @@ impl TimestampPool {
         let span = self.used / 2;
         // SAFETY: cmd is recording; the query was reset.
         unsafe {
-            self.context
-                .device
-                .cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, self.pool, self.used)
+            self.context.device.cmd_write_timestamp(
+                cmd,
+                vk::PipelineStageFlags::TOP_OF_PIPE,
+                self.pool,
+                self.used,
+            )
         };
         self.used += 2;
         Some(span)
@@ -101,7 +113,8 @@ impl TimestampPool {
         Ok(raw
             .chunks_exact(2)
             .map(|pair| {
-                let ticks = (pair[1] & self.valid_mask).wrapping_sub(pair[0] & self.valid_mask) & self.valid_mask;
+                let ticks = (pair[1] & self.valid_mask).wrapping_sub(pair[0] & self.valid_mask)
+                    & self.valid_mask;
                 ticks as f64 * self.period_ns
             })
             .collect())

@@ -18,7 +18,11 @@ pub fn in_ci() -> bool {
 pub fn context() -> Option<Arc<Context>> {
     let desc = ContextDesc {
         device: DeviceSelector::Auto,
-        validation: if in_ci() { Validation::Required } else { Validation::IfInstalled },
+        validation: if in_ci() {
+            Validation::Required
+        } else {
+            Validation::IfInstalled
+        },
     };
     match Context::new(&desc) {
         Ok(c) => Some(Arc::new(c)),
@@ -33,7 +37,12 @@ pub fn context() -> Option<Arc<Context>> {
 /// Fails the test on any validation message.
 pub fn assert_no_validation_messages(context: &Context) {
     let messages = context.validation_messages();
-    assert!(messages.is_empty(), "{} validation messages:\n{}", messages.len(), messages.join("\n"));
+    assert!(
+        messages.is_empty(),
+        "{} validation messages:\n{}",
+        messages.len(),
+        messages.join("\n")
+    );
 }
 
 pub fn scene(text: &str) -> Scene {
@@ -49,7 +58,12 @@ pub fn render(context: &Arc<Context>, scene: &Scene, options: RenderOptions) -> 
 }
 
 /// Writes an image next to the test binary's target dir for inspection when a comparison fails.
-pub fn save_debug_image(name: &str, width: u32, height: u32, rgb: impl Fn(u32, u32) -> [u8; 3]) -> String {
+pub fn save_debug_image(
+    name: &str,
+    width: u32,
+    height: u32,
+    rgb: impl Fn(u32, u32) -> [u8; 3],
+) -> String {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
     let path = dir.join(format!("{name}.png"));
     let img = image::RgbImage::from_fn(width, height, |x, y| image::Rgb(rgb(x, y)));
