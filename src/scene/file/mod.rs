@@ -1,0 +1,488 @@
+//! Reads the TOML scene format (docs/scene-format.md) into a validated [`Scene`].
+//!
+//! Every problem in a file becomes one [`Error::Scene`] with the line and column of the
+//! offending value (or key, or table) and a message that starts with the field's dotted path,
+//! e.g. `objects[2].radius: must be > 0, got -1`.
+//!
+//! The file is read in two steps:
+//!
+//! 1. serde turns the text into a small tree ([`Node`]) that keeps the byte position of every
+//!    key and array element. Its visitors accept anything TOML can hold, so the only errors
+//!    left to this step are TOML syntax errors.
+//! 2. The tree is checked field by field: unknown fields, missing fields, wrong types, wrong
+//!    array lengths, non-finite numbers, ranges, and the cross-field rules (look_at differs
+//!    from position, up is not parallel to the view, materials exist, triangles have area).
+//!
+//! Derived `Deserialize` structs with `#[serde(deny_unknown_fields)]` are not used because the
+//! errors serde produces for them name neither the table nor the array index (`unknown field
+//! "radiu"` or `invalid type: string, expected f64` without saying where in `objects` it is),
+//! internally tagged enums (the objects' `type`) lose all position information, and
+//! `toml::Spanned` fails on tables that have no span of their own (dotted keys, implicit
+//! parent tables). Checking the tree by hand gives every message its path and position, and
+//! unknown fields are still errors everywhere.
+
+use std::path::Path;
+
+use glam::{DVec3, Vec3};
+
+use super::{
+    Camera, Checker, FovAxis, Material, Object, PointLight, RenderSettings, Scene, ShadowMode,
+    Shape, MAX_DEPTH_LIMIT,
+};
+use crate::Result;
+
+mod fields;
+use fields::*;
+
+/// Name under which the built-in default material is listed when an object needs it.
+const DEFAULT_MATERIAL: &str = "default";
+
+/// Parses and validates the scene in `text`; `path` is only used in error messages.
+pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
+    let cx = Cx { text, path };
+    let root: RootNode = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
+    let mut top = Fields {
+        cx: &cx,
+        path: String::new(),
+        at: 0,
+        entries: match root.0 {
+            Node::Table(entries) => entries,
+            // The document root is always a table; this arm only keeps the code total.
+            other => return Err(cx.error(0, format!("expected a table, got {}", other.kind()))),
+        },
+    };
+    top.reject_unknown(
+        &[
+            "background",
+            "ambient",
+            "camera",
+            "render",
+            "lights",
+            "materials",
+            "objects",
+        ],
+        "the scene",
+    )?;
+
+    let background = top.take("background").map(Field::color).transpose()?;
+    let ambient = top.take("ambient").map(Field::color).transpose()?;
+    let camera = match top.take("camera") {
+        Some(field) => camera(field.table()?)?,
+        None => {
+            return Err(cx.error(
+                0,
+                "camera: required table is missing (add a [camera] section)",
+            ))
+        }
+    };
+    let render = top
+        .take("render")
+        .map(|f| f.table().and_then(render))
+        .transpose()?;
+    let lights = match top.take("lights") {
+        Some(field) => field
+            .tables()?
+            .into_iter()
+            .map(light)
+            .collect::<Result<Vec<_>>>()?,
+        None => Vec::new(),
+    };
+    let (mut material_names, mut materials) = match top.take("materials") {
+        Some(field) => field
+            .table()?
+            .into_fields()
+            .into_iter()
+            .map(|(name, field)| Ok((name, material(field.table()?)?)))
+            .collect::<Result<Vec<_>>>()?
+            .into_iter()
+            .unzip(),
+        None => (Vec::new(), Vec::new()),
+    };
+    let parsed = match top.take("objects") {
+        Some(field) => field
+            .tables()?
+            .into_iter()
+            .map(object)
+            .collect::<Result<Vec<_>>>()?,
+        None => Vec::new(),
+    };
+
+    // Objects without a material (or naming "default" explicitly) use the built-in default,
+    // unless the file defines its own `[materials.default]`.
+    let defined = material_names.join(", ");
+    let wants_default = parsed
+        .iter()
+        .any(|(_, m)| m.as_ref().is_none_or(|m| m.name == DEFAULT_MATERIAL));
+    if wants_default && !material_names.iter().any(|n| n == DEFAULT_MATERIAL) {
+        material_names.push(DEFAULT_MATERIAL.to_owned());
+        materials.push(Material::default());
+    }
+    let mut objects = Vec::with_capacity(parsed.len());
+    for (shape, reference) in parsed {
+        let name = reference
+            .as_ref()
+            .map_or(DEFAULT_MATERIAL, |m| m.name.as_str());
+        let index = material_names.iter().position(|n| n == name);
+        let material = match (index, reference) {
+            (Some(index), _) => index,
+            (None, Some(m)) => {
+                let known = if defined.is_empty() {
+                    "no materials are defined".to_owned()
+                } else {
+                    format!("defined: {defined}")
+                };
+                return Err(cx.error(
+                    m.at,
+                    format!("{}: unknown material {:?} ({known})", m.path, m.name),
+                ));
+            }
+            // The default material was appended above whenever an object lacks a reference.
+            (None, None) => return Err(cx.error(0, "internal error: default material missing")),
+        };
+        let material =
+            u32::try_from(material).map_err(|_| cx.error(0, "materials: too many materials"))?;
+        objects.push(Object { shape, material });
+    }
+
+    Ok(Scene {
+        camera,
+        background: background.unwrap_or(Vec3::ZERO),
+        ambient: ambient.unwrap_or(Vec3::ZERO),
+        lights,
+        materials,
+        material_names,
+        objects,
+        render: render.unwrap_or_default(),
+    })
+}
+
+fn camera(mut t: Fields<'_>) -> Result<Camera> {
+    t.reject_unknown(
+        &[
+            "position", "look_at", "up", "fov", "fov_axis", "width", "height",
+        ],
+        "[camera]",
+    )?;
+    let position = t.require("position")?.vec3()?;
+    let look_at_field = t.require("look_at")?;
+    let look_at_at = look_at_field.at;
+    let look_at = look_at_field.vec3()?;
+    let up_field = t.take("up");
+    let up_at = up_field.as_ref().map(|f| f.at);
+    let up = up_field.map(Field::vec3).transpose()?.unwrap_or(Vec3::Y);
+    let fov_degrees = t
+        .take("fov")
+        .map(|f| f.number_where("in (0, 180)", |x| x > 0.0 && x < 180.0))
+        .transpose()?
+        .unwrap_or(45.0);
+    let fov_axis = t
+        .take("fov_axis")
+        .map(|f| {
+            f.choice(
+                "fov axis",
+                &[
+                    ("vertical", FovAxis::Vertical),
+                    ("horizontal", FovAxis::Horizontal),
+                ],
+            )
+        })
+        .transpose()?
+        .unwrap_or(FovAxis::Vertical);
+    let width = t.take("width").map(Field::size).transpose()?.unwrap_or(640);
+    let height = t
+        .take("height")
+        .map(Field::size)
+        .transpose()?
+        .unwrap_or(480);
+
+    let cx = t.cx;
+    let view = look_at - position;
+    if view == Vec3::ZERO {
+        return Err(cx.error(
+            look_at_at,
+            format!("camera.look_at: equals camera.position ({})", V(position)),
+        ));
+    }
+    // The renderer normalises the view direction in f32, so that must work.
+    let Some(dir) = view.try_normalize() else {
+        return Err(cx.error(
+            look_at_at,
+            "camera.look_at: too close to or too far from camera.position to give a view direction",
+        ));
+    };
+    let Some(up) = normalize(up) else {
+        let at = up_at.unwrap_or(t.at);
+        return Err(cx.error(at, format!("camera.up: must not be zero, got {}", V(up))));
+    };
+    // |dir × up| is the sine of the angle between two unit vectors: this is the relative
+    // tolerance |a × b| < 1e-6·|a|·|b|.
+    if dir.cross(up).length() < 1e-6 {
+        return Err(match up_at {
+            Some(at) => cx.error(
+                at,
+                format!(
+                    "camera.up: parallel to the view direction from camera.position to \
+                     camera.look_at ({})",
+                    V(dir)
+                ),
+            ),
+            None => cx.error(
+                look_at_at,
+                "camera.look_at: the view direction is parallel to camera.up (default \
+                 [0, 1, 0]); set camera.up to another direction",
+            ),
+        });
+    }
+    Ok(Camera {
+        position,
+        look_at,
+        up,
+        fov_degrees,
+        fov_axis,
+        width,
+        height,
+    })
+}
+
+fn render(mut t: Fields<'_>) -> Result<RenderSettings> {
+    t.reject_unknown(&["max_depth", "min_contribution", "shadows"], "[render]")?;
+    let defaults = RenderSettings::default();
+    let max_depth = match t.take("max_depth") {
+        // The bounds fit in u32, so the conversion cannot fail once the range check passed.
+        Some(f) => u32::try_from(f.integer(0, i64::from(MAX_DEPTH_LIMIT))?).unwrap_or(0),
+        None => defaults.max_depth,
+    };
+    let min_contribution = t
+        .take("min_contribution")
+        .map(|f| f.number_where("in [0, 1]", |x| (0.0..=1.0).contains(&x)))
+        .transpose()?
+        .unwrap_or(defaults.min_contribution);
+    let shadows = t
+        .take("shadows")
+        .map(|f| {
+            f.choice(
+                "shadow mode",
+                &[
+                    ("filtered", ShadowMode::Filtered),
+                    ("opaque", ShadowMode::Opaque),
+                ],
+            )
+        })
+        .transpose()?
+        .unwrap_or(defaults.shadows);
+    Ok(RenderSettings {
+        max_depth,
+        min_contribution,
+        shadows,
+    })
+}
+
+fn light(mut t: Fields<'_>) -> Result<PointLight> {
+    t.reject_unknown(
+        &["position", "color", "intensity", "attenuation"],
+        "a light",
+    )?;
+    let position = t.require("position")?.vec3()?;
+    let color = t.take("color").map(Field::color).transpose()?;
+    let intensity = t.take("intensity").map(Field::non_negative).transpose()?;
+    let attenuation = match t.take("attenuation") {
+        Some(f) => {
+            let (at, path) = (f.at, f.path.clone());
+            let c = f.color()?;
+            if c == Vec3::ZERO {
+                return Err(t.cx.error(
+                    at,
+                    format!("{path}: must not be all zero (f_att = 1/(c0 + c1·d + c2·d²))"),
+                ));
+            }
+            c.to_array()
+        }
+        None => [1.0, 0.0, 0.0],
+    };
+    Ok(PointLight {
+        position,
+        color: color.unwrap_or(Vec3::ONE),
+        intensity: intensity.unwrap_or(1.0),
+        attenuation,
+    })
+}
+
+fn material(mut t: Fields<'_>) -> Result<Material> {
+    t.reject_unknown(
+        &[
+            "ambient",
+            "diffuse",
+            "color",
+            "specular",
+            "specular_color",
+            "shininess",
+            "reflectivity",
+            "transmissivity",
+            "transmission_color",
+            "ior",
+            "checker",
+        ],
+        "a material",
+    )?;
+    let d = Material::default();
+    let mut scalar = |key: &str, default: f32, rule: &str, ok: fn(f32) -> bool| {
+        t.take(key)
+            .map(|f| f.number_where(rule, ok))
+            .transpose()
+            .map(|v| v.unwrap_or(default))
+    };
+    let unit = |x: f32| (0.0..=1.0).contains(&x);
+    let ambient = scalar("ambient", d.ambient, ">= 0", |x| x >= 0.0)?;
+    let diffuse = scalar("diffuse", d.diffuse, ">= 0", |x| x >= 0.0)?;
+    let specular = scalar("specular", d.specular, ">= 0", |x| x >= 0.0)?;
+    let shininess = scalar("shininess", d.shininess, ">= 0", |x| x >= 0.0)?;
+    let reflectivity = scalar("reflectivity", d.reflectivity, "in [0, 1]", unit)?;
+    let transmissivity = scalar("transmissivity", d.transmissivity, "in [0, 1]", unit)?;
+    let ior = scalar("ior", d.ior, "> 0", |x| x > 0.0)?;
+    let mut color = |key: &str, default: Vec3| {
+        t.take(key)
+            .map(Field::color)
+            .transpose()
+            .map(|v| v.unwrap_or(default))
+    };
+    let color_d = color("color", d.color)?;
+    let specular_color = color("specular_color", d.specular_color)?;
+    let transmission_color = color("transmission_color", d.transmission_color)?;
+    let checker = t
+        .take("checker")
+        .map(|f| f.table().and_then(checker))
+        .transpose()?;
+    Ok(Material {
+        ambient,
+        diffuse,
+        color: color_d,
+        specular,
+        specular_color,
+        shininess,
+        reflectivity,
+        transmissivity,
+        transmission_color,
+        ior,
+        checker,
+    })
+}
+
+fn checker(mut t: Fields<'_>) -> Result<Checker> {
+    t.reject_unknown(&["colors", "size"], "a checker")?;
+    let colors = t.require("colors")?.elements(2, "2 colours")?;
+    let mut pair = [Vec3::ZERO; 2];
+    for (slot, f) in pair.iter_mut().zip(colors) {
+        *slot = f.color()?;
+    }
+    let size = t
+        .take("size")
+        .map(|f| f.number_where("> 0", |x| x > 0.0))
+        .transpose()?
+        .unwrap_or(1.0);
+    Ok(Checker { colors: pair, size })
+}
+
+/// An object's `material = "name"`, resolved once all materials are known.
+struct MaterialRef {
+    name: String,
+    path: String,
+    at: usize,
+}
+
+fn object(mut t: Fields<'_>) -> Result<(Shape, Option<MaterialRef>)> {
+    #[derive(Clone, Copy)]
+    enum Kind {
+        Sphere,
+        Plane,
+        Triangle,
+    }
+    // Unknown fields first: a misspelt `type` should be reported as such, not as missing.
+    t.reject_unknown(
+        &[
+            "type", "center", "radius", "point", "normal", "vertices", "material",
+        ],
+        "an object",
+    )?;
+    let kind = t.require("type")?.choice(
+        "object type",
+        &[
+            ("sphere", Kind::Sphere),
+            ("plane", Kind::Plane),
+            ("triangle", Kind::Triangle),
+        ],
+    )?;
+    let (fields, owner): (&[&str], _) = match kind {
+        Kind::Sphere => (&["type", "center", "radius", "material"], "a sphere"),
+        Kind::Plane => (&["type", "point", "normal", "material"], "a plane"),
+        Kind::Triangle => (&["type", "vertices", "material"], "a triangle"),
+    };
+    t.reject_unknown(fields, owner)?;
+    let shape = match kind {
+        Kind::Sphere => Shape::Sphere {
+            center: t.require("center")?.vec3()?,
+            radius: t.require("radius")?.number_where("> 0", |x| x > 0.0)?,
+        },
+        Kind::Plane => {
+            let point = t.require("point")?.vec3()?;
+            let f = t.require("normal")?;
+            let (at, path) = (f.at, f.path.clone());
+            let normal = f.vec3()?;
+            let Some(normal) = normalize(normal) else {
+                return Err(t
+                    .cx
+                    .error(at, format!("{path}: must not be zero, got {}", V(normal))));
+            };
+            Shape::Plane { point, normal }
+        }
+        Kind::Triangle => {
+            let f = t.require("vertices")?;
+            let (at, path) = (f.at, f.path.clone());
+            let mut vertices = [Vec3::ZERO; 3];
+            for (slot, v) in vertices.iter_mut().zip(f.elements(3, "3 vertices")?) {
+                *slot = v.vec3()?;
+            }
+            if degenerate(vertices) {
+                return Err(t.cx.error(
+                    at,
+                    format!("{path}: degenerate triangle (its vertices coincide or lie on a line)"),
+                ));
+            }
+            Shape::Triangle { vertices }
+        }
+    };
+    let material = match t.take("material") {
+        Some(f) => Some(MaterialRef {
+            name: f.string()?.to_owned(),
+            path: f.path,
+            at: f.at,
+        }),
+        None => None,
+    };
+    Ok((shape, material))
+}
+
+/// Normalises `v` after scaling it by its largest component, so that vectors whose squared
+/// length under- or overflows f32 still normalise; `None` only for the zero vector.
+fn normalize(v: Vec3) -> Option<Vec3> {
+    let scale = v.abs().max_element();
+    if scale > 0.0 {
+        (v / scale).try_normalize()
+    } else {
+        None
+    }
+}
+
+/// Whether a triangle has (numerically) no area: twice its area is small next to the square
+/// of its longest edge. Computed in f64 so that huge or tiny coordinates don't overflow.
+fn degenerate([a, b, c]: [Vec3; 3]) -> bool {
+    let (a, b, c) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
+    let longest = (b - a)
+        .length_squared()
+        .max((c - b).length_squared())
+        .max((a - c).length_squared());
+    let twice_area = DVec3::cross(b - a, c - a).length();
+    twice_area <= 1e-6 * longest
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,698 @@
+//! Tests of the scene reader: a full scene, defaults, and every kind of bad input.
+
+use super::*;
+use crate::Error;
+
+const FULL: &str = r#"
+background = [0.1, 0.2, 0.5]
+ambient = [0.2, 0.2, 0.2]
+
+[camera]
+position = [0, 1, 5]
+look_at = [0, 0.5, 0]
+fov = 60
+fov_axis = "horizontal"
+width = 320
+
+[render]
+max_depth = 8
+shadows = "opaque"
+
+[[lights]]
+position = [5, 10, 5]
+intensity = 0.5
+attenuation = [1, 0.1, 0]
+
+[[lights]]
+position = [-5, 10, 5]
+color = [1, 0.5, 0.25]
+
+[materials.glass]
+diffuse = 0.1
+transmissivity = 0.9
+ior = 1.5
+
+[materials.floor]
+checker = { colors = [[1, 1, 1], [0, 0, 0]], size = 0.5 }
+
+[[objects]]
+type = "sphere"
+center = [0, 1, 0]
+radius = 1.0
+material = "glass"
+
+[[objects]]
+type = "plane"
+point = [0, 0, 0]
+normal = [0, 2, 0]
+material = "floor"
+
+[[objects]]
+type = "triangle"
+vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+"#;
+
+/// The smallest valid scene (3 lines, ending inside `[camera]`); bad inputs append to it.
+const MINIMAL: &str = "[camera]\nposition = [0, 1, 5]\nlook_at = [0, 0, 0]\n";
+
+fn parse_str(text: &str) -> Result<Scene> {
+    parse(text, Path::new("test.toml"))
+}
+
+/// `MINIMAL` followed by `extra`, which starts on line 4.
+fn with(extra: &str) -> String {
+    format!("{MINIMAL}{extra}")
+}
+
+/// `MINIMAL` and one object with the given fields, which start on line 5.
+fn with_object(fields: &str) -> String {
+    with(&format!("[[objects]]\n{fields}"))
+}
+
+/// Parses `text`, expecting a scene error; returns its line, column and message.
+fn fail(text: &str) -> (usize, usize, String) {
+    match parse_str(text) {
+        Err(Error::Scene {
+            path,
+            line,
+            col,
+            msg,
+        }) => {
+            assert_eq!(path, Path::new("test.toml"));
+            assert!(!msg.contains('\n'), "multi-line message: {msg:?}");
+            (line, col, msg)
+        }
+        Err(other) => panic!("expected a scene error, got {other}"),
+        Ok(_) => panic!("expected an error for:\n{text}"),
+    }
+}
+
+/// Asserts that `text` fails on `line` with a message containing each of `parts`.
+#[track_caller]
+fn fails_at(text: &str, line: usize, parts: &[&str]) {
+    let (l, c, msg) = fail(text);
+    assert_eq!(l, line, "wrong line ({l}:{c}) for {msg:?}");
+    for part in parts {
+        assert!(msg.contains(part), "{msg:?} lacks {part:?}");
+    }
+}
+
+#[test]
+fn full_scene() {
+    let s = parse_str(FULL).unwrap();
+    assert_eq!(s.background, Vec3::new(0.1, 0.2, 0.5));
+    assert_eq!(s.ambient, Vec3::splat(0.2));
+    let camera = Camera {
+        position: Vec3::new(0.0, 1.0, 5.0),
+        look_at: Vec3::new(0.0, 0.5, 0.0),
+        up: Vec3::Y,
+        fov_degrees: 60.0,
+        fov_axis: FovAxis::Horizontal,
+        width: 320,
+        height: 480,
+    };
+    assert_eq!(s.camera, camera);
+    let render = RenderSettings {
+        max_depth: 8,
+        min_contribution: 1.0 / 256.0,
+        shadows: ShadowMode::Opaque,
+    };
+    assert_eq!(s.render, render);
+    let light = |position, color, intensity, attenuation| PointLight {
+        position,
+        color,
+        intensity,
+        attenuation,
+    };
+    assert_eq!(
+        s.lights,
+        [
+            light(Vec3::new(5.0, 10.0, 5.0), Vec3::ONE, 0.5, [1.0, 0.1, 0.0]),
+            light(
+                Vec3::new(-5.0, 10.0, 5.0),
+                Vec3::new(1.0, 0.5, 0.25),
+                1.0,
+                [1.0, 0.0, 0.0]
+            ),
+        ]
+    );
+    // User materials sorted by name, then the default one for the triangle.
+    assert_eq!(s.material_names, ["floor", "glass", "default"]);
+    let checker = Checker {
+        colors: [Vec3::ONE, Vec3::ZERO],
+        size: 0.5,
+    };
+    let floor = Material {
+        checker: Some(checker),
+        ..Material::default()
+    };
+    let glass = Material {
+        diffuse: 0.1,
+        transmissivity: 0.9,
+        ior: 1.5,
+        ..Material::default()
+    };
+    assert_eq!(s.materials, [floor, glass, Material::default()]);
+    let sphere = Shape::Sphere {
+        center: Vec3::Y,
+        radius: 1.0,
+    };
+    // The normal was given as [0, 2, 0].
+    let plane = Shape::Plane {
+        point: Vec3::ZERO,
+        normal: Vec3::Y,
+    };
+    let triangle = Shape::Triangle {
+        vertices: [Vec3::ZERO, Vec3::X, Vec3::Y],
+    };
+    let object = |shape, material| Object { shape, material };
+    assert_eq!(
+        s.objects,
+        [object(sphere, 1), object(plane, 0), object(triangle, 2)]
+    );
+}
+
+#[test]
+fn minimal_scene_uses_defaults() {
+    let s = parse_str(MINIMAL).unwrap();
+    assert_eq!((s.background, s.ambient), (Vec3::ZERO, Vec3::ZERO));
+    assert_eq!(s.camera.up, Vec3::Y);
+    assert_eq!(s.camera.fov_degrees, 45.0);
+    assert_eq!(s.camera.fov_axis, FovAxis::Vertical);
+    assert_eq!((s.camera.width, s.camera.height), (640, 480));
+    assert_eq!(s.render, RenderSettings::default());
+    assert!(s.lights.is_empty() && s.objects.is_empty());
+    assert!(s.materials.is_empty() && s.material_names.is_empty());
+}
+
+#[test]
+fn default_material() {
+    let sphere = "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n";
+    // The user's own "default" is used instead of the built-in one.
+    let s = parse_str(&with(&format!(
+        "[materials.default]\ndiffuse = 0.5\n[[objects]]\n{sphere}"
+    )))
+    .unwrap();
+    assert_eq!(s.material_names, ["default"]);
+    assert_eq!(s.materials[0].diffuse, 0.5);
+    assert_eq!(s.objects[0].material, 0);
+    // Naming "default" without defining it picks the built-in one.
+    let s = parse_str(&with_object(&format!("{sphere}material = \"default\"\n"))).unwrap();
+    assert_eq!(s.material_names, ["default"]);
+    assert_eq!(s.materials, [Material::default()]);
+    // Nothing is appended when every object names a material.
+    let s = parse_str(&with(&format!(
+        "[materials.red]\n[[objects]]\n{sphere}material = \"red\"\n"
+    )))
+    .unwrap();
+    assert_eq!(s.material_names, ["red"]);
+}
+
+#[test]
+fn inline_tables_and_dotted_keys() {
+    let text = "camera.position = [0, 1, 5]\n\
+                camera.look_at = [0, 0, 0]\n\
+                materials.red.color = [1, 0, 0]\n\
+                objects = [{ type = \"sphere\", center = [0, 0, 0], radius = 2, \
+                material = \"red\" }]\n";
+    let s = parse_str(text).unwrap();
+    assert_eq!(s.material_names, ["red"]);
+    assert_eq!(s.materials[0].color, Vec3::X);
+    assert_eq!(s.objects[0].material, 0);
+    // Positions inside inline tables point at the value.
+    let text = "objects = [{ type = \"sphere\", center = [0, 0, 0], radius = -2 }]\n";
+    let (line, col, msg) = fail(&format!("{text}{MINIMAL}"));
+    assert_eq!((line, col), (1, 60));
+    assert_eq!(msg, "objects[0].radius: must be > 0, got -2");
+}
+
+#[test]
+fn tiny_up_and_normal_are_normalised() {
+    let text = with(
+        "up = [0, 1e-30, 0]\n[[objects]]\ntype = \"plane\"\npoint = [0, 0, 0]\n\
+         normal = [1e-30, 0, 0]\n",
+    );
+    let s = parse_str(&text).unwrap();
+    assert_eq!(s.camera.up, Vec3::Y);
+    let plane = Shape::Plane {
+        point: Vec3::ZERO,
+        normal: Vec3::X,
+    };
+    assert_eq!(s.objects[0].shape, plane);
+}
+
+#[test]
+fn syntax_errors() {
+    fails_at(&with("fov = 45 deg\n"), 4, &["invalid TOML"]);
+    // An unclosed array is noticed where the next line fails to continue it.
+    let text = "[camera]\nposition = [0, 1, 5\nlook_at = [0, 0, 0]\n";
+    fails_at(text, 3, &["invalid TOML"]);
+    fails_at("[camera]\nposition = \n", 2, &["TOML"]);
+    fails_at(&with("fov = 1\nfov = 2\n"), 5, &["duplicate key `fov`"]);
+}
+
+#[test]
+fn unknown_fields() {
+    fails_at(
+        &format!("colour = [1, 1, 1]\n{MINIMAL}"),
+        1,
+        &["colour: unknown field (the scene has: background, ambient, camera"],
+    );
+    fails_at(
+        &with("fov_angle = 40\n"),
+        4,
+        &["camera.fov_angle: unknown field"],
+    );
+    fails_at(
+        &with("[camera.lens]\nf = 1\n"),
+        4,
+        &["camera.lens: unknown field"],
+    );
+    fails_at(
+        &with("[render]\nbounces = 3\n"),
+        5,
+        &["render.bounces: unknown field"],
+    );
+    fails_at(
+        &with("[[lights]]\nposition = [0, 0, 0]\ncolour = [1, 1, 1]\n"),
+        6,
+        &["lights[0].colour: unknown field"],
+    );
+    fails_at(
+        &with("[materials.m]\nrefraction = 1\n"),
+        5,
+        &["materials.m.refraction: unknown field"],
+    );
+    fails_at(
+        &with("[materials.m]\nchecker = { colors = [[1, 1, 1], [0, 0, 0]], scale = 2 }\n"),
+        5,
+        &["materials.m.checker.scale: unknown field"],
+    );
+}
+
+#[test]
+fn unknown_field_in_object() {
+    let text = with(
+        "[[objects]]\ntype = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 1, 0]\n\
+         [[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nnormal = [0, 1, 0]\n",
+    );
+    fails_at(
+        &text,
+        12,
+        &["objects[1].normal: unknown field (a sphere has: "],
+    );
+    let text = with_object("type = \"sphere\"\ncentre = [0, 0, 0]\nradius = 1\n");
+    fails_at(&text, 6, &["objects[0].centre: unknown field"]);
+    // A misspelt `type` is reported as unknown rather than `type` as missing.
+    let text = with_object("typ = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n");
+    fails_at(&text, 5, &["objects[0].typ: unknown field"]);
+}
+
+#[test]
+fn unknown_object_type() {
+    fails_at(
+        &with_object("type = \"cube\"\n"),
+        5,
+        &[r#"objects[0].type: unknown object type "cube" (expected "sphere", "plane" or "#],
+    );
+    fails_at(
+        &with_object("center = [0, 0, 0]\n"),
+        4,
+        &["objects[0].type: required field is missing"],
+    );
+}
+
+#[test]
+fn unknown_material() {
+    let text = with(
+        "[materials.floor]\n[materials.glass]\n[materials.mirror]\n[[objects]]\n\
+         type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"glas\"\n",
+    );
+    let (line, col, msg) = fail(&text);
+    assert_eq!((line, col), (11, 12));
+    let expected =
+        r#"objects[0].material: unknown material "glas" (defined: floor, glass, mirror)"#;
+    assert_eq!(msg, expected);
+    let text = with_object("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nmaterial = \"x\"\n");
+    fails_at(
+        &text,
+        8,
+        &["unknown material \"x\" (no materials are defined)"],
+    );
+}
+
+#[test]
+fn bad_radius() {
+    let sphere = |r: &str| {
+        with_object(&format!(
+            "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = {r}\n"
+        ))
+    };
+    let (line, col, msg) = fail(&sphere("-1"));
+    assert_eq!((line, col), (7, 10));
+    assert_eq!(msg, "objects[0].radius: must be > 0, got -1");
+    fails_at(&sphere("0"), 7, &["objects[0].radius: must be > 0, got 0"]);
+    fails_at(
+        &sphere("\"big\""),
+        7,
+        &["objects[0].radius: expected a number, got a string"],
+    );
+}
+
+#[test]
+fn non_finite_numbers() {
+    let (line, col, msg) = fail("[camera]\nposition = [0, nan, 5]\nlook_at = [0, 0, 0]\n");
+    assert_eq!((line, col), (2, 16));
+    assert_eq!(msg, "camera.position[1]: must be a finite number, got nan");
+    fails_at(
+        &with("[[lights]]\nposition = [0, 0, 0]\nintensity = inf\n"),
+        6,
+        &["lights[0].intensity: must be a finite number, got inf"],
+    );
+    fails_at(
+        &with("fov = -inf\n"),
+        4,
+        &["camera.fov: must be a finite number, got -inf"],
+    );
+    // Finite in TOML (f64) but not in the renderer's f32.
+    let text = "[camera]\nposition = [0, 0, 1e39]\nlook_at = [0, 0, 0]\n";
+    fails_at(text, 2, &["camera.position[2]: 1e39 is out of range"]);
+}
+
+#[test]
+fn zero_normal() {
+    let text = with_object("type = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 0]\n");
+    fails_at(
+        &text,
+        7,
+        &["objects[0].normal: must not be zero, got [0, 0, 0]"],
+    );
+}
+
+#[test]
+fn camera_geometry() {
+    fails_at(
+        &with("up = [0, 0, 0]\n"),
+        4,
+        &["camera.up: must not be zero"],
+    );
+    fails_at(
+        "[camera]\nposition = [0, 1, 5]\nlook_at = [0, 1, 5]\n",
+        3,
+        &["camera.look_at: equals camera.position ([0, 1, 5])"],
+    );
+    // Looking straight down with the default up.
+    fails_at(
+        "[camera]\nposition = [0, 5, 0]\nlook_at = [0, 0, 0]\n",
+        3,
+        &["camera.look_at: the view direction is parallel to camera.up"],
+    );
+    fails_at(
+        "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nup = [0, 0, -2]\n",
+        4,
+        &["camera.up: parallel to the view direction"],
+    );
+    // Nearly but not quite parallel is fine.
+    let text = "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\nup = [0, 0.001, 1]\n";
+    assert!(parse_str(text).is_ok());
+    fails_at(
+        &with("fov = 180\n"),
+        4,
+        &["camera.fov: must be in (0, 180), got 180"],
+    );
+    fails_at(
+        &with("fov = 0\n"),
+        4,
+        &["camera.fov: must be in (0, 180), got 0"],
+    );
+    fails_at(
+        &with("fov_axis = \"diagonal\"\n"),
+        4,
+        &[
+            r#"camera.fov_axis: unknown fov axis "diagonal""#,
+            r#"(expected "vertical" or "#,
+        ],
+    );
+}
+
+#[test]
+fn bad_integers() {
+    fails_at(
+        &with("width = 0\n"),
+        4,
+        &["camera.width: must be >= 1, got 0"],
+    );
+    fails_at(
+        &with("height = 480.5\n"),
+        4,
+        &["camera.height: must be an integer, got 480.5"],
+    );
+    fails_at(
+        &with("width = 1e3\n"),
+        4,
+        &["camera.width: must be an integer, got 1000"],
+    );
+    fails_at(
+        &with("[render]\nmax_depth = 17\n"),
+        5,
+        &["render.max_depth: must be <= 16, got 17"],
+    );
+    fails_at(
+        &with("[render]\nmax_depth = -1\n"),
+        5,
+        &["render.max_depth: must be >= 0"],
+    );
+}
+
+#[test]
+fn render_settings() {
+    fails_at(
+        &with("[render]\nmin_contribution = 2\n"),
+        5,
+        &["render.min_contribution: must be in [0, 1], got 2"],
+    );
+    fails_at(
+        &with("[render]\nshadows = \"soft\"\n"),
+        5,
+        &[r#"render.shadows: unknown shadow mode "soft" (expected "filtered" or "opaque")"#],
+    );
+}
+
+#[test]
+fn material_ranges() {
+    fails_at(
+        &with("[materials.mirror]\nreflectivity = 1.5\n"),
+        5,
+        &["materials.mirror.reflectivity: must be in [0, 1], got 1.5"],
+    );
+    fails_at(
+        &with("[materials.m]\ntransmissivity = -0.1\n"),
+        5,
+        &["materials.m.transmissivity: must be in [0, 1], got -0.1"],
+    );
+    fails_at(
+        &with("[materials.m]\nior = 0\n"),
+        5,
+        &["materials.m.ior: must be > 0"],
+    );
+    fails_at(
+        &with("[materials.m]\nshininess = -1\n"),
+        5,
+        &["materials.m.shininess: must be >= 0"],
+    );
+    fails_at(
+        &with("[materials.m]\ncolor = [1, -0.5, 1]\n"),
+        5,
+        &["materials.m.color[1]: must be >= 0, got -0.5"],
+    );
+    fails_at(
+        &with("[materials.\"my mat\"]\nchecker = { colors = [[1, 1, 1], [0, 0, 0]], size = 0 }\n"),
+        5,
+        &["materials.\"my mat\".checker.size: must be > 0"],
+    );
+    fails_at(
+        &with("[materials.m]\nchecker = { colors = [[1, 1, 1]] }\n"),
+        5,
+        &["materials.m.checker.colors: expected an array of 2 colours, got 1 element"],
+    );
+    fails_at(
+        &with("[materials.m]\nchecker = { size = 1 }\n"),
+        5,
+        &["materials.m.checker.colors: required field is missing"],
+    );
+}
+
+#[test]
+fn missing_camera() {
+    let (line, col, msg) = fail("background = [0, 0, 0]\n");
+    assert_eq!((line, col), (1, 1));
+    assert!(
+        msg.starts_with("camera: required table is missing"),
+        "{msg}"
+    );
+    let text = "\n[camera]\nposition = [0, 0, 0]\n";
+    fails_at(text, 2, &["camera.look_at: required field is missing"]);
+}
+
+#[test]
+fn wrong_array_length() {
+    fails_at(
+        "[camera]\nposition = [0, 1]\nlook_at = [0, 0, 0]\n",
+        2,
+        &["camera.position: expected an array of 3 numbers, got 2 elements"],
+    );
+    fails_at(
+        &format!("background = [0, 0, 0, 1]\n{MINIMAL}"),
+        1,
+        &["background: expected an array of 3 numbers, got 4 elements"],
+    );
+    fails_at(
+        &with_object("type = \"triangle\"\nvertices = [[0, 0, 0], [1, 0, 0]]\n"),
+        6,
+        &["objects[0].vertices: expected an array of 3 vertices, got 2 elements"],
+    );
+    fails_at(
+        &with_object(
+            "type = \"triangle\"\nvertices = [\n  [0, 0, 0],\n  [1, 0],\n  [0, 1, 0],\n]\n",
+        ),
+        8,
+        &["objects[0].vertices[1]: expected an array of 3 numbers, got 2 elements"],
+    );
+}
+
+#[test]
+fn degenerate_triangle() {
+    let triangle = |v: &str| with_object(&format!("type = \"triangle\"\nvertices = {v}\n"));
+    let collinear = triangle("[[0, 0, 0], [1, 1, 1], [2, 2, 2]]");
+    fails_at(&collinear, 6, &["objects[0].vertices: degenerate triangle"]);
+    let repeated = triangle("[[1, 0, 0], [1, 0, 0], [0, 1, 0]]");
+    fails_at(&repeated, 6, &["objects[0].vertices: degenerate triangle"]);
+    // Thin is fine as long as it has area.
+    assert!(parse_str(&triangle("[[0, 0, 0], [1, 0, 0], [0.5, 0.001, 0]]")).is_ok());
+}
+
+#[test]
+fn light_checks() {
+    fails_at(
+        &with("[[lights]]\nposition = [0, 0, 0]\nattenuation = [0, 0, 0]\n"),
+        6,
+        &["lights[0].attenuation: must not be all zero"],
+    );
+    fails_at(
+        &with("[[lights]]\nposition = [0, 0, 0]\nattenuation = [1, -1, 0]\n"),
+        6,
+        &["lights[0].attenuation[1]: must be >= 0, got -1"],
+    );
+    fails_at(
+        &with("[[lights]]\nintensity = 1\n"),
+        4,
+        &["lights[0].position: required field is missing"],
+    );
+}
+
+#[test]
+fn wrong_kinds() {
+    fails_at(
+        "camera = 5\n",
+        1,
+        &["camera: expected a table, got an integer"],
+    );
+    fails_at(
+        &with("[objects]\ntype = \"sphere\"\n"),
+        4,
+        &["objects: expected an array of tables, got a table"],
+    );
+    fails_at(
+        &format!("objects = [5]\n{MINIMAL}"),
+        1,
+        &["objects[0]: expected a table, got an integer"],
+    );
+    fails_at(
+        &with_object("type = 1\n"),
+        5,
+        &["objects[0].type: expected a string, got an integer"],
+    );
+    fails_at(
+        &with("up.x = 1\n"),
+        4,
+        &["camera.up: expected an array of 3 numbers, got a table"],
+    );
+    fails_at(
+        &with("width = true\n"),
+        4,
+        &["camera.width: expected an integer, got a boolean"],
+    );
+}
+
+#[test]
+fn date_times() {
+    // toml hands date-times to serde as a special map; they must read as values, not tables.
+    fails_at(
+        &with("when = 1979-05-27\n"),
+        4,
+        &["camera.when: unknown field"],
+    );
+    fails_at(
+        "camera = 1979-05-27T07:32:00Z\n",
+        1,
+        &["camera: expected a table, got a date-time"],
+    );
+    fails_at(
+        &with("fov = 1979-05-27\n"),
+        4,
+        &["camera.fov: expected a number, got a date-time"],
+    );
+    fails_at(
+        &format!("objects = [1979-05-27]\n{MINIMAL}"),
+        1,
+        &["objects[0]: expected a table, got a date-time"],
+    );
+    fails_at(
+        &with("position = [0, 07:32:00, 0]\n").replacen("position = [0, 1, 5]\n", "", 1),
+        3,
+        &["camera.position[1]: expected a number, got a date-time"],
+    );
+}
+
+/// The complete example in docs/scene-format.md is a valid scene.
+#[test]
+fn documented_example_parses() {
+    let doc = include_str!("../../../docs/scene-format.md");
+    let example = doc
+        .split("## Complete example")
+        .nth(1)
+        .and_then(|rest| rest.split("```toml\n").nth(1))
+        .and_then(|rest| rest.split("```").next())
+        .expect("docs/scene-format.md has a complete example");
+    let s = parse_str(example).unwrap();
+    assert_eq!(s.objects.len(), 5);
+    assert_eq!(
+        s.material_names,
+        ["floor", "glass", "mirror", "red", "default"]
+    );
+    assert_eq!(s.objects[4].material, 4);
+}
+
+#[test]
+fn line_col_counts_characters() {
+    let text = "ä = 1\nbé = 2\n";
+    assert_eq!(line_col(text, 0), (1, 1));
+    assert_eq!(line_col(text, 3), (1, 3));
+    assert_eq!(line_col(text, text.len() - 2), (2, 6));
+    assert_eq!(line_col(text, 1000), (3, 1));
+}
+
+/// Every prefix of a valid file, and the file with any one character removed, parses or
+/// fails with a scene error; nothing panics.
+#[test]
+fn never_panics() {
+    for (i, c) in FULL.char_indices() {
+        let removed = format!("{}{}", &FULL[..i], &FULL[i + c.len_utf8()..]);
+        for text in [&FULL[..i], removed.as_str()] {
+            match parse_str(text) {
+                Ok(_) | Err(Error::Scene { .. }) => {}
+                Err(other) => panic!("unexpected error {other}"),
+            }
+        }
+    }
+}
