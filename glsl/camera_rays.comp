@@ -23,6 +23,6 @@ void main() {
     ray.direction = dir;
     ray.depth = 0u;
     ray.weight = vec3(1.0);
-    ray.pad0 = 0u;
+    ray.tmax = T_INFINITY;
     rays_in[i] = ray;
 }

@@ -1,6 +1,6 @@
 #version 460
-// Stage: closest hit of every ray in the bounce's queue.
-#include "scene.glsl"
+// Stage: closest hit of every ray in the bounce's queue, through the uniform grids.
+#include "grid.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE) in;
 
@@ -12,12 +12,15 @@ void main() {
     }
     RayItem ray = rays_in[i];
     float t;
+    uint triangle;
     vec2 uv;
-    int object = closest_hit(ray.origin, ray.direction, 3.0e38, t, uv);
+    int object = scene_closest(ray.origin, ray.direction, ray.tmax, t, triangle, uv);
     HitItem hit;
     hit.t = object >= 0 ? t : -1.0;
     hit.object = object >= 0 ? uint(object) : 0xffffffffu;
+    hit.primitive = triangle;
     hit.u = uv.x;
     hit.v = uv.y;
+    hit.pad0 = 0u;
     hits[i] = hit;
 }

@@ -5,7 +5,7 @@
 // term becomes a shadow ray carrying its unoccluded contribution; I_r and I_t become rays of the
 // next bounce carrying weight·kr and weight·kt·Ot — unless cut off by depth or contribution.
 #include "film.glsl"
-#include "scene.glsl"
+#include "surface.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE) in;
 
@@ -35,7 +35,7 @@ void spawn(RayItem parent, vec3 origin, vec3 direction, vec3 weight) {
     ray.direction = direction;
     ray.depth = parent.depth + 1u;
     ray.weight = weight;
-    ray.pad0 = 0u;
+    ray.tmax = T_INFINITY;
     rays_out[slot] = ray;
 }
 
@@ -67,8 +67,10 @@ void main() {
     }
     atomicAdd(stats[s].hits, 1u);
 
-    GpuObject obj = objects[hit.object];
-    GpuMaterial m = materials[obj.material];
+    vec3 d = ray.direction;
+    vec3 p = ray.origin + hit.t * d;
+    Surface surface = surface_at(hit, p);
+    GpuMaterial m = materials[surface.material];
     float ka = m.color_ambient.w;
     float kd = m.specular_color_diffuse.w;
     float ks = m.transmission_color_specular.w;
@@ -77,16 +79,16 @@ void main() {
     float kt = m.shininess_kr_kt_ior.z;
     float ior = m.shininess_kr_kt_ior.w;
 
-    vec3 d = ray.direction;
-    vec3 p = ray.origin + hit.t * d;
-    vec3 outward = object_normal(obj, p);
     // Entering or leaving is decided by the geometric normal; shading uses the side facing the ray.
-    bool entering = dot(d, outward) < 0.0;
-    vec3 n = entering ? outward : -outward;
+    bool entering = dot(d, surface.geometric_normal) < 0.0;
+    vec3 n = entering ? surface.shading_normal : -surface.shading_normal;
+    vec3 outward = surface.geometric_normal;
+    vec3 ng = entering ? outward : -outward;
     vec3 v = -d;
     float eps = frame.camera_origin.w;
-    vec3 above = p + eps * n;
-    vec3 below = p - eps * n;
+    // Offsets follow the geometric normal: the shading normal may point slightly into the surface.
+    vec3 above = p + eps * ng;
+    vec3 below = p - eps * ng;
 
     vec3 od = diffuse_color(m, p, outward);
     film_add(ray.pixel, ray.weight * frame.ambient.rgb * ka * od);
@@ -132,7 +134,7 @@ void main() {
     }
     if (kt > 0.0) {
         vec3 weight = ray.weight * kt * m.transmission_color_specular.rgb;
-        if (obj.kind == OBJECT_SPHERE) {
+        if (surface.closed) {
             // Snell's law across the surface; the outside is vacuum.
             float eta = entering ? 1.0 / ior : ior;
             vec3 t = refract(d, n, eta);
@@ -143,7 +145,7 @@ void main() {
                 spawn(ray, below, normalize(t), weight);
             }
         } else {
-            // Planes and triangles are thin sheets: transmitted light passes straight through.
+            // Planes and lone triangles are thin sheets: transmitted light passes straight through.
             spawn(ray, below, d, weight);
         }
     }

@@ -2,7 +2,7 @@
 // Stage: shadow test. Each shadow ray adds its contribution when nothing opaque lies between
 // its origin and its light (filtered by transparent surfaces on the way, unless shadows are opaque).
 #include "film.glsl"
-#include "scene.glsl"
+#include "grid.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE) in;
 

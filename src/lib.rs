@@ -4,9 +4,11 @@
 //! (which fills a shadow queue and the next bounce's queue) and the shadow test run as separate
 //! kernels chained by indirect dispatch; a resolve kernel turns the film into 8-bit pixels.
 
+pub mod accel;
 pub mod error;
 pub mod gpu;
 pub mod output;
+pub mod query;
 pub mod reference;
 pub mod render;
 pub mod scene;

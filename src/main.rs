@@ -26,6 +26,8 @@ struct Cli {
 enum Command {
     /// Render a scene file to a PNG.
     Render(RenderArgs),
+    /// Batch ray query: closest (or any) hits of rays from a CSV file, written as CSV.
+    Trace(TraceArgs),
     /// List every Vulkan device and mark the one `render` would choose.
     Devices {
         /// Device to mark as chosen: an index or a case-insensitive name substring.
@@ -68,12 +70,40 @@ struct RenderArgs {
     /// Pixels per wave (default: chosen from the device's limits).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     wave_size: Option<u32>,
+    /// Grid density λ: cells per primitive (Cleary–Wyvill).
+    #[arg(long)]
+    grid_density: Option<f32>,
     /// Rays each ray queue holds (default: twice the wave size, at least 65536).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     ray_capacity: Option<u32>,
     /// Shadow rays the shadow queue holds (default: ray capacity × lights, at most 2^21).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     shadow_capacity: Option<u32>,
+}
+
+#[derive(clap::Args)]
+struct TraceArgs {
+    /// Scene file, or a bare .obj / .obj.gz mesh (object 0, identity transform).
+    #[arg(long)]
+    scene: PathBuf,
+    /// Rays, one per line: ox,oy,oz,dx,dy,dz[,tmax] (an optional header line is skipped).
+    #[arg(long)]
+    rays: PathBuf,
+    /// Output CSV: t,object,primitive,u,v per ray (a miss is inf,-1,-1,0,0).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Only whether each ray hits anything before tmax: one 0/1 per ray.
+    #[arg(long)]
+    any_hit: bool,
+    /// Vulkan device: an index from `luch devices` or a name substring.
+    #[arg(long)]
+    device: Option<String>,
+    /// Run with the Vulkan validation layer; any validation message fails the query.
+    #[arg(long)]
+    validate: bool,
+    /// Grid density λ: cells per primitive (Cleary–Wyvill).
+    #[arg(long)]
+    grid_density: Option<f32>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -146,6 +176,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         wave_size: args.wave_size,
         ray_capacity: args.ray_capacity,
         shadow_capacity: args.shadow_capacity,
+        grid_density: args.grid_density,
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let frame = renderer.render()?;
@@ -164,6 +195,56 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
             .stats
             .summary(&context.info.name, frame.width, frame.height)
     );
+    Ok(())
+}
+
+fn check_output_dir(output: &std::path::Path) -> anyhow::Result<()> {
+    if let Some(dir) = output.parent().filter(|p| !p.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            bail!(
+                "output {}: directory {} does not exist",
+                output.display(),
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn trace(args: TraceArgs) -> anyhow::Result<()> {
+    check_output_dir(&args.output)?;
+    let text =
+        std::fs::read_to_string(&args.rays).with_context(|| args.rays.display().to_string())?;
+    let rays = luch::query::parse_rays(&text, &args.rays)?;
+    let scene = Scene::load_any(&args.scene)?;
+    let context = Arc::new(Context::new(&ContextDesc {
+        device: selector(&args.device),
+        validation: if args.validate {
+            Validation::Required
+        } else {
+            Validation::Off
+        },
+    })?);
+    let options = RenderOptions {
+        grid_density: args.grid_density,
+        ..Default::default()
+    };
+    let renderer = Renderer::new(&context, &scene, options)?;
+    let hits = renderer.intersect(&rays, args.any_hit)?;
+    let messages = context.validation_messages();
+    if !messages.is_empty() {
+        bail!(
+            "{} validation message(s); first: {}",
+            messages.len(),
+            messages[0]
+        );
+    }
+    let csv = if args.any_hit {
+        luch::query::format_any_hits(&hits)
+    } else {
+        luch::query::format_hits(&hits)
+    };
+    luch::query::write_atomically(&args.output, &csv)?;
     Ok(())
 }
 
@@ -254,6 +335,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Trace(args) => trace(args),
         Command::Devices { device } => devices(device),
     };
     match result {

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use crate::scene::{Object, Shape};
+use crate::scene::{Object, Scene, Shape};
 
 /// Nearest intersection in (tmin, tmax) with a sphere.
 pub fn intersect_sphere(
@@ -81,7 +81,74 @@ pub fn intersect_object(object: &Object, o: DVec3, d: DVec3, tmin: f64, tmax: f6
         Shape::Triangle { vertices } => {
             intersect_triangle(o, d, vertices.map(|v| v.as_dvec3()), tmin, tmax).map(|(t, _, _)| t)
         }
+        // Meshes need the scene's mesh data: see `scene_closest_hit`.
+        Shape::Mesh { .. } => None,
     }
+}
+
+/// A hit found by [`scene_closest_hit`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneHit {
+    pub object: usize,
+    /// Triangle index within the mesh; 0 for other objects.
+    pub primitive: usize,
+    pub t: f64,
+    pub u: f64,
+    pub v: f64,
+}
+
+/// Brute-force closest hit over every object and every mesh triangle, in f64; `d` need not be
+/// unit length and t is in its units. Mesh rays go into object space by the inverse transform.
+pub fn scene_closest_hit(scene: &Scene, o: DVec3, d: DVec3, tmax: f64) -> Option<SceneHit> {
+    let mut best: Option<SceneHit> = None;
+    for (i, object) in scene.objects.iter().enumerate() {
+        let limit = best.map_or(tmax, |h| h.t);
+        if let Shape::Mesh {
+            mesh, transform, ..
+        } = object.shape
+        {
+            let Some(mesh) = scene.meshes.get(mesh as usize) else {
+                continue;
+            };
+            let inverse = glam::Mat4::from(transform).as_dmat4().inverse();
+            let lo = inverse.transform_point3(o);
+            let ld = inverse.transform_vector3(d);
+            for (k, tri) in mesh.triangles.iter().enumerate() {
+                let limit = best.map_or(tmax, |h| h.t);
+                let v = tri.map(|idx| mesh.positions[idx as usize].as_dvec3());
+                if let Some((t, u, w)) = intersect_triangle(lo, ld, v, 0.0, limit) {
+                    best = Some(SceneHit {
+                        object: i,
+                        primitive: k,
+                        t,
+                        u,
+                        v: w,
+                    });
+                }
+            }
+        } else if let Shape::Triangle { vertices } = object.shape {
+            if let Some((t, u, w)) =
+                intersect_triangle(o, d, vertices.map(|v| v.as_dvec3()), 0.0, limit)
+            {
+                best = Some(SceneHit {
+                    object: i,
+                    primitive: 0,
+                    t,
+                    u,
+                    v: w,
+                });
+            }
+        } else if let Some(t) = intersect_object(object, o, d, 0.0, limit) {
+            best = Some(SceneHit {
+                object: i,
+                primitive: 0,
+                t,
+                u: 0.0,
+                v: 0.0,
+            });
+        }
+    }
+    best
 }
 
 /// The closest hit over all objects: (object index, t).

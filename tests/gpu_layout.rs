@@ -137,14 +137,50 @@ fn gpu_structs_match_compiled_kernels() {
             min_contribution,
             output_encoding,
             pixel_count,
-            pad0,
+            plane_count,
+            top_grid,
+            positions_normals_address,
+            triangles_cells_address,
+            references_address,
         }
     );
-    // FrameParams is a uniform block member, never an array: its size is its last member's end.
+    // FrameParams is a uniform block member, never an array: its size is its last member's
+    // end (a uvec4).
     let frame = &all["FrameParams"][0];
     assert_eq!(
-        frame.members.last().unwrap().1 as usize + 4,
+        frame.members.last().unwrap().1 as usize + 16,
         size_of::<gpu::FrameParams>()
+    );
+    check_struct!(
+        all,
+        GpuGrid {
+            min,
+            max,
+            cell_size,
+            resolution,
+            reference_base
+        }
+    );
+    check_struct!(
+        all,
+        GpuMesh {
+            grid,
+            vertex_base,
+            triangle_base,
+            material_base,
+            has_normals
+        }
+    );
+    check_struct!(
+        all,
+        GpuInstance {
+            world_to_object,
+            normal_to_world,
+            mesh,
+            object,
+            use_mesh_materials,
+            pad0
+        }
     );
     check_struct!(
         all,
@@ -154,8 +190,8 @@ fn gpu_structs_match_compiled_kernels() {
             c,
             kind,
             material,
-            pad0,
-            pad1
+            instance,
+            pad0
         }
     );
     check_struct!(
@@ -184,10 +220,20 @@ fn gpu_structs_match_compiled_kernels() {
             direction,
             depth,
             weight,
+            tmax
+        }
+    );
+    check_struct!(
+        all,
+        HitItem {
+            t,
+            object,
+            primitive,
+            u,
+            v,
             pad0
         }
     );
-    check_struct!(all, HitItem { t, object, u, v });
     check_struct!(
         all,
         ShadowRay {
@@ -243,13 +289,15 @@ fn gpu_structs_match_compiled_kernels() {
         "HitItem",
         "ShadowRay",
         "BounceStats",
+        "GpuMesh",
+        "GpuInstance",
     ] {
         if all[name].iter().any(|s| s.array_stride.is_some()) {
             strided += 1;
         }
     }
     assert_eq!(
-        strided, 7,
+        strided, 9,
         "every array-of-struct binding checked for its stride"
     );
 }

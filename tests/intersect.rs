@@ -39,11 +39,7 @@ fn random_rays(rng: &mut Rng, n: usize) -> Vec<RayItem> {
                 d = Vec3::ZERO;
                 d[axis] = sign;
             }
-            RayItem {
-                origin: origin.to_array(),
-                direction: d.to_array(),
-                ..Default::default()
-            }
+            RayItem::new(origin.to_array(), d.to_array())
         })
         .collect()
 }
@@ -59,7 +55,7 @@ fn compare(
         return (0, 0);
     };
     let renderer = Renderer::new(&context, scene, RenderOptions::default()).expect("renderer");
-    let hits = renderer.intersect(rays).expect("intersect");
+    let hits = renderer.intersect(rays, false).expect("intersect");
     common::assert_no_validation_messages(&context);
     assert_eq!(hits.len(), rays.len());
     let (mut compared, mut hit_count) = (0, 0);
@@ -256,6 +252,7 @@ fn nearest_of_many_objects_wins() {
                     != reference::intersect_triangle(o - eps, d, v, 0.0, f64::INFINITY).is_some()
             }
             Shape::Plane { .. } => d.y.abs() < 1e-6,
+            Shape::Mesh { .. } => false,
         });
         near_tie || grazes
     });

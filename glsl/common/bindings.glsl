@@ -4,6 +4,9 @@
 #ifndef LUCH_BINDINGS_GLSL
 #define LUCH_BINDINGS_GLSL
 
+#extension GL_EXT_buffer_reference : require
+#extension GL_EXT_buffer_reference_uvec2 : require
+
 #include "types.glsl"
 
 #ifndef FILM_FLOAT_ATOMICS
@@ -26,6 +29,23 @@ layout(std430, set = 0, binding = BINDING_FILM) buffer FilmBlock { float film[];
 layout(std430, set = 0, binding = BINDING_FILM) buffer FilmBlock { uint film[]; };
 #endif
 layout(std430, set = 0, binding = BINDING_PIXELS) writeonly buffer PixelBlock { uint pixels[]; };
+
+layout(std430, set = 0, binding = BINDING_PLANES) readonly buffer PlaneBlock { uint planes[]; };
+layout(std430, set = 0, binding = BINDING_MESHES) readonly buffer MeshBlock { GpuMesh meshes[]; };
+layout(std430, set = 0, binding = BINDING_INSTANCES) readonly buffer InstanceBlock { GpuInstance instances[]; };
+
+// Geometry arrays of any size are reached by device address (VK_KHR_buffer_device_address),
+// which maxStorageBufferRange does not limit.
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Vec4Array { vec4 items[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UVec4Array { uvec4 items[]; };
+layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer UVec2Array { uvec2 items[]; };
+layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer UintArray { uint items[]; };
+
+Vec4Array mesh_positions() { return Vec4Array(frame.positions_normals_address.xy); }
+Vec4Array mesh_normals() { return Vec4Array(frame.positions_normals_address.zw); }
+UVec4Array mesh_triangles() { return UVec4Array(frame.triangles_cells_address.xy); }
+UVec2Array grid_cells() { return UVec2Array(frame.triangles_cells_address.zw); }
+UintArray grid_references() { return UintArray(frame.references_address.xy); }
 
 layout(push_constant) uniform PushBlock { PushConstants pc; };
 

@@ -3,6 +3,37 @@
 #ifndef LUCH_TYPES_GLSL
 #define LUCH_TYPES_GLSL
 
+// "No limit" for ray distances: finite, so arithmetic on it stays well defined.
+const float T_INFINITY = 3.0e38;
+
+// Rust: gpu::GpuGrid
+struct GpuGrid {
+    vec4 min;
+    vec4 max;
+    vec4 cell_size;
+    uvec4 resolution;      // nx, ny, nz, first cell
+    uvec4 reference_base;  // x: first reference
+};
+
+// Rust: gpu::GpuMesh
+struct GpuMesh {
+    GpuGrid grid;
+    uint vertex_base;
+    uint triangle_base;
+    uint material_base;    // first MTL material, or 0xffffffff
+    uint has_normals;
+};
+
+// Rust: gpu::GpuInstance
+struct GpuInstance {
+    vec4 world_to_object[3];  // rows of M^-1 (3x4)
+    vec4 normal_to_world[3];  // rows of (M^-1)^T (3x3 in xyz)
+    uint mesh;
+    uint object;
+    uint use_mesh_materials;
+    uint pad0;
+};
+
 // Rust: gpu::FrameParams (uniform, std140)
 struct FrameParams {
     vec4 camera_origin;   // xyz; w = ray offset epsilon (scene units)
@@ -22,7 +53,11 @@ struct FrameParams {
     float min_contribution;
     uint output_encoding;
     uint pixel_count;
-    uint pad0;
+    uint plane_count;
+    GpuGrid top_grid;
+    uvec4 positions_normals_address;
+    uvec4 triangles_cells_address;
+    uvec4 references_address;
 };
 
 // Rust: gpu::GpuObject
@@ -32,8 +67,8 @@ struct GpuObject {
     vec4 c;          // triangle: v2
     uint kind;       // OBJECT_*
     uint material;
+    uint instance;   // mesh objects: index into instances[]
     uint pad0;
-    uint pad1;
 };
 
 // Rust: gpu::GpuMaterial
@@ -59,15 +94,17 @@ struct RayItem {
     vec3 direction;  // unit length
     uint depth;
     vec3 weight;     // product of kr / kt·Ot along the path from the camera
-    uint pad0;
+    float tmax;      // farthest distance searched, in units of direction
 };
 
 // Rust: gpu::HitItem — closest hit of the ray at the same queue index.
 struct HitItem {
     float t;         // distance along the ray; < 0 for a miss
-    uint object;
-    float u;
+    uint object;     // 0xffffffff for a miss
+    uint primitive;  // triangle index within a mesh
+    float u;         // barycentrics of the triangle's second and third vertices
     float v;
+    uint pad0;
 };
 
 // Rust: gpu::ShadowRay — an unoccluded contribution waiting for its visibility test.

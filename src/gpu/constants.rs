@@ -9,12 +9,16 @@ pub const MAX_BOUNCES: u32 = 17;
 pub const MAX_WAVES_PER_SUBMIT: u32 = 32;
 /// Fixed-point film: a channel value `v` is stored as `round(v * FILM_FIXED_SCALE)`.
 pub const FILM_FIXED_SCALE: u32 = 65536;
+/// "No limit" for ray distances: finite, so kernels' arithmetic on it stays well defined
+/// (glsl/common/types.glsl has the same value).
+pub const T_INFINITY: f32 = 3.0e38;
 /// Largest contribution one ray adds to one channel of the fixed-point film.
 pub const FILM_FIXED_MAX_CONTRIBUTION: u32 = 4096;
 
 pub const OBJECT_SPHERE: u32 = 0;
 pub const OBJECT_PLANE: u32 = 1;
 pub const OBJECT_TRIANGLE: u32 = 2;
+pub const OBJECT_MESH: u32 = 3;
 
 pub const SHADOWS_FILTERED: u32 = 0;
 pub const SHADOWS_OPAQUE: u32 = 1;
@@ -34,8 +38,11 @@ pub const BINDING_COUNTERS: u32 = 8;
 pub const BINDING_STATS: u32 = 9;
 pub const BINDING_FILM: u32 = 10;
 pub const BINDING_PIXELS: u32 = 11;
+pub const BINDING_PLANES: u32 = 12;
+pub const BINDING_MESHES: u32 = 13;
+pub const BINDING_INSTANCES: u32 = 14;
 /// Number of bindings in the one descriptor set layout all kernels share.
-pub const BINDING_COUNT: u32 = 12;
+pub const BINDING_COUNT: u32 = 15;
 
 /// Every constant above, as the macros the kernels see.
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
@@ -47,6 +54,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("OBJECT_SPHERE", OBJECT_SPHERE),
     ("OBJECT_PLANE", OBJECT_PLANE),
     ("OBJECT_TRIANGLE", OBJECT_TRIANGLE),
+    ("OBJECT_MESH", OBJECT_MESH),
     ("SHADOWS_FILTERED", SHADOWS_FILTERED),
     ("SHADOWS_OPAQUE", SHADOWS_OPAQUE),
     ("OUTPUT_SRGB", OUTPUT_SRGB),
@@ -63,6 +71,9 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_STATS", BINDING_STATS),
     ("BINDING_FILM", BINDING_FILM),
     ("BINDING_PIXELS", BINDING_PIXELS),
+    ("BINDING_PLANES", BINDING_PLANES),
+    ("BINDING_MESHES", BINDING_MESHES),
+    ("BINDING_INSTANCES", BINDING_INSTANCES),
 ];
 
 /// One compiled kernel: (stage name, SPIR-V name suffix, variant macros).
@@ -78,6 +89,7 @@ pub const KERNEL_BUILDS: &[KernelBuild] = &[
     ("camera_rays", "", &[]),
     ("prepare_bounce", "", &[]),
     ("closest_hit", "", &[]),
+    ("any_hit", "", &[]),
     ("shade", "", &[("FILM_FLOAT_ATOMICS", "0")]),
     ("shade", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
     ("prepare_shadows", "", &[]),

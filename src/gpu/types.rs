@@ -29,10 +29,64 @@ pub struct FrameParams {
     pub min_contribution: f32,
     pub output_encoding: u32,
     pub pixel_count: u32,
+    pub plane_count: u32,
+    /// The top-level grid over every bounded object (planes are tested apart).
+    pub top_grid: GpuGrid,
+    /// Device addresses (lo, hi) of the geometry arrays: mesh vertex positions, vertex normals.
+    pub positions_normals_address: [u32; 4],
+    /// ... mesh triangles, grid cells.
+    pub triangles_cells_address: [u32; 4],
+    /// ... grid references; zw unused.
+    pub references_address: [u32; 4],
+}
+
+/// A uniform grid: bounds, resolution and where its cells and references start in the shared
+/// cell and reference arrays.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuGrid {
+    /// xyz; w unused.
+    pub min: [f32; 4],
+    /// xyz; w unused.
+    pub max: [f32; 4],
+    /// xyz = (max - min) / resolution; w unused.
+    pub cell_size: [f32; 4],
+    /// Cells per axis; w = index of the grid's first cell in the cell array.
+    pub resolution: [u32; 4],
+    /// x = index of the grid's first reference; yzw unused.
+    pub reference_base: [u32; 4],
+}
+
+/// A triangle mesh stored once: where its vertices and triangles start, and its grid.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMesh {
+    pub grid: GpuGrid,
+    pub vertex_base: u32,
+    pub triangle_base: u32,
+    /// Index of the mesh's first MTL material in the material array; `u32::MAX` for none.
+    pub material_base: u32,
+    pub has_normals: u32,
+}
+
+/// One placement of a mesh: an affine transform (rows of 3×4 matrices) and its mesh.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuInstance {
+    /// M⁻¹: takes world-space rays into object space.
+    pub world_to_object: [[f32; 4]; 3],
+    /// (M⁻¹)ᵀ (upper 3×3): takes object-space normals to world space.
+    pub normal_to_world: [[f32; 4]; 3],
+    pub mesh: u32,
+    /// Scene object index of this instance.
+    pub object: u32,
+    /// Whether the mesh's own MTL materials are used (else the object's material).
+    pub use_mesh_materials: u32,
     pub pad0: u32,
 }
 
-/// One object: sphere (a = center, radius), plane (a = unit normal, offset) or triangle (a, b, c).
+/// One object: sphere (a = center, radius), plane (a = unit normal, offset), triangle (a, b, c),
+/// or mesh instance (`instance`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuObject {
@@ -41,8 +95,9 @@ pub struct GpuObject {
     pub c: [f32; 4],
     pub kind: u32,
     pub material: u32,
+    /// Index into the instance array (mesh objects only).
+    pub instance: u32,
     pub pad0: u32,
-    pub pad1: u32,
 }
 
 /// A Phong material, packed by fours.
@@ -81,7 +136,20 @@ pub struct RayItem {
     pub direction: [f32; 3],
     pub depth: u32,
     pub weight: [f32; 3],
-    pub pad0: u32,
+    /// Farthest distance searched, in units of `direction`.
+    pub tmax: f32,
+}
+
+impl RayItem {
+    /// A query ray with no distance limit.
+    pub fn new(origin: [f32; 3], direction: [f32; 3]) -> RayItem {
+        RayItem {
+            origin,
+            direction,
+            tmax: super::T_INFINITY,
+            ..Default::default()
+        }
+    }
 }
 
 /// The closest hit of the ray at the same queue index; `t < 0` is a miss.
@@ -91,8 +159,12 @@ pub struct HitItem {
     pub t: f32,
     /// Object index; `u32::MAX` for a miss.
     pub object: u32,
+    /// Triangle index within a mesh (file order); 0 for other objects.
+    pub primitive: u32,
+    /// Barycentric coordinates of the triangle's second and third vertices.
     pub u: f32,
     pub v: f32,
+    pub pad0: u32,
 }
 
 /// A shadow ray with the contribution it adds when its light is visible.
@@ -169,12 +241,15 @@ pub struct PushConstants {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<FrameParams>() == 144);
+    assert!(std::mem::size_of::<FrameParams>() == 272);
+    assert!(std::mem::size_of::<GpuGrid>() == 80);
+    assert!(std::mem::size_of::<GpuMesh>() == 96);
+    assert!(std::mem::size_of::<GpuInstance>() == 112);
     assert!(std::mem::size_of::<GpuObject>() == 64);
     assert!(std::mem::size_of::<GpuMaterial>() == 80);
     assert!(std::mem::size_of::<GpuLight>() == 48);
     assert!(std::mem::size_of::<RayItem>() == 48);
-    assert!(std::mem::size_of::<HitItem>() == 16);
+    assert!(std::mem::size_of::<HitItem>() == 24);
     assert!(std::mem::size_of::<ShadowRay>() == 48);
     assert!(std::mem::size_of::<QueueCounters>() == 48);
     assert!(std::mem::size_of::<BounceStats>() == 48);

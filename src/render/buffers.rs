@@ -5,11 +5,10 @@ use std::sync::Arc;
 
 use ash::vk;
 
+use super::geometry::SceneGeometry;
 use super::RenderOptions;
 use crate::error::{Error, Result};
-use crate::gpu::{
-    self, BounceStats, GpuLight, GpuMaterial, GpuObject, HitItem, QueueCounters, RayItem, ShadowRay,
-};
+use crate::gpu::{self, BounceStats, GpuLight, HitItem, QueueCounters, RayItem, ShadowRay};
 use crate::vk::{Buffer, BufferDesc, Context};
 
 /// Sizes of the wavefront's queues.
@@ -62,7 +61,7 @@ impl QueueSizes {
     }
 }
 
-/// Every buffer a frame binds, in binding order where they are bound.
+/// Every buffer a frame binds or addresses.
 pub struct FrameBuffers {
     pub frame: Buffer,
     pub objects: Buffer,
@@ -76,6 +75,13 @@ pub struct FrameBuffers {
     pub stats: Buffer,
     pub film: Buffer,
     pub pixels: Buffer,
+    pub planes: Buffer,
+    pub meshes: Buffer,
+    pub instances: Buffer,
+    /// Mesh positions, normals, triangles, grid cells and references: the kernels reach them
+    /// by device address only, so these handles just keep them alive.
+    #[allow(dead_code)]
+    pub addressed: [Buffer; 5],
 }
 
 fn storage() -> vk::BufferUsageFlags {
@@ -84,16 +90,20 @@ fn storage() -> vk::BufferUsageFlags {
         | vk::BufferUsageFlags::TRANSFER_SRC
 }
 
+fn addressed() -> vk::BufferUsageFlags {
+    vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS
+}
+
 fn bytes_of<T>(count: u32) -> u64 {
     count as u64 * std::mem::size_of::<T>() as u64
 }
 
 impl FrameBuffers {
+    /// Uploads the scene and creates the queues; fills `frame`'s geometry addresses.
     pub fn new(
         context: &Arc<Context>,
-        frame: &gpu::FrameParams,
-        objects: &[GpuObject],
-        materials: &[GpuMaterial],
+        frame: &mut gpu::FrameParams,
+        geometry: &SceneGeometry,
         lights: &[GpuLight],
         sizes: QueueSizes,
     ) -> Result<FrameBuffers> {
@@ -101,9 +111,19 @@ impl FrameBuffers {
         let film_bytes = pixels * 12;
         let limit = context.info.max_storage_buffer_range as u64;
         for (what, bytes) in [
-            ("objects", std::mem::size_of_val(objects)),
-            ("materials", std::mem::size_of_val(materials)),
+            (
+                "objects",
+                std::mem::size_of_val(geometry.objects.as_slice()),
+            ),
+            (
+                "materials",
+                std::mem::size_of_val(geometry.materials.as_slice()),
+            ),
             ("lights", std::mem::size_of_val(lights)),
+            (
+                "mesh instances",
+                std::mem::size_of_val(geometry.instances.as_slice()),
+            ),
         ] {
             if bytes as u64 > limit {
                 return Err(Error::Unsupported {
@@ -112,66 +132,102 @@ impl FrameBuffers {
                 });
             }
         }
+        let positions = Buffer::with_data(
+            context,
+            bytemuck::cast_slice(&geometry.positions),
+            addressed(),
+            "mesh positions",
+        )?;
+        let normals = Buffer::with_data(
+            context,
+            bytemuck::cast_slice(&geometry.normals),
+            addressed(),
+            "mesh normals",
+        )?;
+        let triangles = Buffer::with_data(
+            context,
+            bytemuck::cast_slice(&geometry.triangles),
+            addressed(),
+            "mesh triangles",
+        )?;
+        let cells = Buffer::with_data(
+            context,
+            bytemuck::cast_slice(&geometry.cells),
+            addressed(),
+            "grid cells",
+        )?;
+        let references = Buffer::with_data(
+            context,
+            bytemuck::cast_slice(&geometry.references),
+            addressed(),
+            "grid references",
+        )?;
+        super::geometry::set_addresses(
+            frame,
+            positions.device_address(),
+            normals.device_address(),
+            triangles.device_address(),
+            cells.device_address(),
+            references.device_address(),
+        );
         let uniform = vk::BufferUsageFlags::UNIFORM_BUFFER;
         let indirect = vk::BufferUsageFlags::INDIRECT_BUFFER;
+        let queue = |bytes: u64, name: &str| {
+            Buffer::new(context, BufferDesc::gpu_only(bytes, storage()), name)
+        };
         Ok(FrameBuffers {
             frame: Buffer::with_data(context, bytemuck::bytes_of(frame), uniform, "frame params")?,
             objects: Buffer::with_data(
                 context,
-                bytemuck::cast_slice(objects),
+                bytemuck::cast_slice(&geometry.objects),
                 storage(),
                 "objects",
             )?,
             materials: Buffer::with_data(
                 context,
-                bytemuck::cast_slice(materials),
+                bytemuck::cast_slice(&geometry.materials),
                 storage(),
                 "materials",
             )?,
             lights: Buffer::with_data(context, bytemuck::cast_slice(lights), storage(), "lights")?,
-            rays_a: Buffer::new(
-                context,
-                BufferDesc::gpu_only(bytes_of::<RayItem>(sizes.ray_capacity), storage()),
-                "ray queue A",
-            )?,
-            rays_b: Buffer::new(
-                context,
-                BufferDesc::gpu_only(bytes_of::<RayItem>(sizes.ray_capacity), storage()),
-                "ray queue B",
-            )?,
-            hits: Buffer::new(
-                context,
-                BufferDesc::gpu_only(bytes_of::<HitItem>(sizes.ray_capacity), storage()),
-                "hits",
-            )?,
-            shadow_rays: Buffer::new(
-                context,
-                BufferDesc::gpu_only(bytes_of::<ShadowRay>(sizes.shadow_capacity), storage()),
-                "shadow queue",
-            )?,
+            rays_a: queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue A")?,
+            rays_b: queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue B")?,
+            hits: queue(bytes_of::<HitItem>(sizes.ray_capacity), "hits")?,
+            shadow_rays: queue(bytes_of::<ShadowRay>(sizes.shadow_capacity), "shadow queue")?,
             counters: Buffer::new(
                 context,
                 BufferDesc::gpu_only(bytes_of::<QueueCounters>(1), storage() | indirect),
                 "queue counters",
             )?,
-            stats: Buffer::new(
-                context,
-                BufferDesc::gpu_only(
-                    bytes_of::<BounceStats>(gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES),
-                    storage(),
-                ),
+            stats: queue(
+                bytes_of::<BounceStats>(gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES),
                 "bounce stats",
             )?,
-            film: Buffer::new(context, BufferDesc::gpu_only(film_bytes, storage()), "film")?,
-            pixels: Buffer::new(
+            film: queue(film_bytes, "film")?,
+            pixels: queue(pixels * 4, "pixels")?,
+            planes: Buffer::with_data(
                 context,
-                BufferDesc::gpu_only(pixels * 4, storage()),
-                "pixels",
+                bytemuck::cast_slice(&geometry.planes),
+                storage(),
+                "planes",
             )?,
+            meshes: Buffer::with_data(
+                context,
+                bytemuck::cast_slice(&geometry.meshes),
+                storage(),
+                "meshes",
+            )?,
+            instances: Buffer::with_data(
+                context,
+                bytemuck::cast_slice(&geometry.instances),
+                storage(),
+                "mesh instances",
+            )?,
+            addressed: [positions, normals, triangles, cells, references],
         })
     }
 
-    /// The buffers in binding order (BINDING_* constants).
+    /// The bound buffers in binding order (BINDING_* constants).
     pub fn bindings(&self) -> [&Buffer; gpu::BINDING_COUNT as usize] {
         [
             &self.frame,
@@ -186,6 +242,9 @@ impl FrameBuffers {
             &self.stats,
             &self.film,
             &self.pixels,
+            &self.planes,
+            &self.meshes,
+            &self.instances,
         ]
     }
 }

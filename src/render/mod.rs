@@ -7,6 +7,7 @@
 //! a single-pixel wave that still overflows keeps its result and its drops are reported.
 
 mod buffers;
+pub mod geometry;
 mod pack;
 mod stages;
 mod stats;
@@ -59,6 +60,8 @@ pub struct RenderOptions {
     pub ray_capacity: Option<u32>,
     /// Shadow rays the shadow queue holds; `None` chooses from the ray capacity and lights.
     pub shadow_capacity: Option<u32>,
+    /// The grids' density λ (Cleary–Wyvill); `None` for [`crate::accel::DEFAULT_DENSITY`].
+    pub grid_density: Option<f32>,
 }
 
 /// A rendered frame.
@@ -82,6 +85,8 @@ pub struct Renderer {
     frame: gpu::FrameParams,
     sizes: QueueSizes,
     options: RenderOptions,
+    geometry_stats: geometry::GeometryStats,
+    geometry_bytes: usize,
     context: Arc<Context>,
 }
 
@@ -138,14 +143,19 @@ impl Renderer {
             OutputEncoding::Srgb => gpu::OUTPUT_SRGB,
             OutputEncoding::Linear => gpu::OUTPUT_LINEAR,
         };
-        let buffers = FrameBuffers::new(
-            context,
-            &frame,
-            &pack::objects(scene),
-            &pack::materials(scene),
-            &pack::lights(scene),
-            sizes,
-        )?;
+        let density = options
+            .grid_density
+            .unwrap_or(crate::accel::DEFAULT_DENSITY);
+        if !(density.is_finite() && density > 0.0) {
+            return Err(crate::Error::InvalidArgument {
+                what: "grid density",
+                msg: format!("{density}: must be a positive number"),
+            });
+        }
+        let geometry = geometry::build(scene, density);
+        frame.top_grid = geometry.top_grid;
+        let buffers =
+            FrameBuffers::new(context, &mut frame, &geometry, &pack::lights(scene), sizes)?;
         let kernels = Kernels::new(context, options.film == FilmAtomics::Float)?;
         let sets = DescriptorSets::new(context, &kernels.layout, &buffers.bindings())?;
         Ok(Renderer {
@@ -155,8 +165,20 @@ impl Renderer {
             frame,
             sizes,
             options,
+            geometry_bytes: geometry.bytes(),
+            geometry_stats: geometry.stats,
             context: context.clone(),
         })
+    }
+
+    /// What building the grids did.
+    pub fn geometry_stats(&self) -> &geometry::GeometryStats {
+        &self.geometry_stats
+    }
+
+    /// Bytes of scene geometry uploaded (objects, meshes, grids).
+    pub fn geometry_bytes(&self) -> usize {
+        self.geometry_bytes
     }
 
     /// The queue sizes chosen for this scene and device.
@@ -376,8 +398,10 @@ impl Renderer {
         Ok((rgba8, film))
     }
 
-    /// Closest hits of arbitrary rays (through the closest_hit kernel), in input order.
-    pub fn intersect(&self, rays: &[RayItem]) -> Result<Vec<HitItem>> {
+    /// Closest hits of arbitrary rays (through the closest_hit kernel), in input order; with
+    /// `any_hit`, only whether each ray hits anything before its tmax (`t = 1` or `t = -1`,
+    /// through the any_hit kernel).
+    pub fn intersect(&self, rays: &[RayItem], any_hit: bool) -> Result<Vec<HitItem>> {
         let mut out = Vec::with_capacity(rays.len());
         for chunk in rays.chunks(self.sizes.ray_capacity as usize) {
             let bytes = bytemuck::cast_slice::<RayItem, u8>(chunk);
@@ -428,7 +452,11 @@ impl Renderer {
                 spans: &mut spans,
             };
             rec.prepare_bounce(PushConstants::default());
-            rec.intersect_closest(PushConstants::default());
+            if any_hit {
+                rec.intersect_any(PushConstants::default());
+            } else {
+                rec.intersect_closest(PushConstants::default());
+            }
             // SAFETY: as above.
             unsafe {
                 self.context.device.cmd_copy_buffer(

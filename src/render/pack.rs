@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use crate::gpu::{self, FrameParams, GpuLight, GpuMaterial, GpuObject};
-use crate::scene::{FovAxis, Scene, ShadowMode, Shape};
+use crate::scene::{FovAxis, Material, Object, Scene, ShadowMode, Shape};
 
 /// Ray origins are pushed off surfaces by this fraction of the scene's extent.
 pub const RAY_EPSILON_SCALE: f32 = 1e-5;
@@ -52,41 +52,36 @@ fn v4(v: Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
 }
 
-pub fn objects(scene: &Scene) -> Vec<GpuObject> {
-    scene
-        .objects
-        .iter()
-        .map(|o| {
-            let mut g = GpuObject {
-                material: o.material,
-                ..Default::default()
-            };
-            match o.shape {
-                Shape::Sphere { center, radius } => {
-                    g.kind = gpu::OBJECT_SPHERE;
-                    g.a = v4(center, radius);
-                }
-                Shape::Plane { point, normal } => {
-                    g.kind = gpu::OBJECT_PLANE;
-                    g.a = v4(normal, normal.dot(point));
-                }
-                Shape::Triangle {
-                    vertices: [a, b, c],
-                } => {
-                    g.kind = gpu::OBJECT_TRIANGLE;
-                    g.a = v4(a, 0.0);
-                    g.b = v4(b, 0.0);
-                    g.c = v4(c, 0.0);
-                }
-            }
-            g
-        })
-        .collect()
+/// An object's GPU record; mesh objects get their instance index from the geometry builder.
+pub fn object(o: &Object) -> GpuObject {
+    let mut g = GpuObject {
+        material: o.material,
+        ..Default::default()
+    };
+    match o.shape {
+        Shape::Sphere { center, radius } => {
+            g.kind = gpu::OBJECT_SPHERE;
+            g.a = v4(center, radius);
+        }
+        Shape::Plane { point, normal } => {
+            g.kind = gpu::OBJECT_PLANE;
+            g.a = v4(normal, normal.dot(point));
+        }
+        Shape::Triangle {
+            vertices: [a, b, c],
+        } => {
+            g.kind = gpu::OBJECT_TRIANGLE;
+            g.a = v4(a, 0.0);
+            g.b = v4(b, 0.0);
+            g.c = v4(c, 0.0);
+        }
+        Shape::Mesh { .. } => g.kind = gpu::OBJECT_MESH,
+    }
+    g
 }
 
-pub fn materials(scene: &Scene) -> Vec<GpuMaterial> {
-    scene
-        .materials
+pub fn materials(materials: &[Material]) -> Vec<GpuMaterial> {
+    materials
         .iter()
         .map(|m| {
             let (color, checker) = match m.checker {
@@ -138,6 +133,11 @@ pub fn frame_params(scene: &Scene) -> FrameParams {
         },
         min_contribution: scene.render.min_contribution,
         pixel_count: c.width * c.height,
+        plane_count: scene
+            .objects
+            .iter()
+            .filter(|o| matches!(o.shape, Shape::Plane { .. }))
+            .count() as u32,
         ..Default::default()
     }
 }

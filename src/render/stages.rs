@@ -22,10 +22,11 @@ pub enum Stage {
     PrepareShadows,
     ShadowTest,
     ResolveFilm,
+    AnyHit,
 }
 
 impl Stage {
-    pub const ALL: [Stage; 7] = [
+    pub const ALL: [Stage; 8] = [
         Stage::CameraRays,
         Stage::PrepareBounce,
         Stage::ClosestHit,
@@ -33,6 +34,7 @@ impl Stage {
         Stage::PrepareShadows,
         Stage::ShadowTest,
         Stage::ResolveFilm,
+        Stage::AnyHit,
     ];
 
     pub fn name(self) -> &'static str {
@@ -44,6 +46,7 @@ impl Stage {
             Stage::PrepareShadows => "prepare_shadows",
             Stage::ShadowTest => "shadow_test",
             Stage::ResolveFilm => "resolve_film",
+            Stage::AnyHit => "any_hit",
         }
     }
 
@@ -208,6 +211,12 @@ impl Recording<'_> {
     pub fn intersect_closest(&mut self, push: PushConstants) {
         let groups = Groups::Indirect(self.counters, RAY_DISPATCH_OFFSET);
         self.run(Stage::ClosestHit, push, groups);
+    }
+
+    /// Whether each queued ray hits anything before its tmax (batch queries).
+    pub fn intersect_any(&mut self, push: PushConstants) {
+        let groups = Groups::Indirect(self.counters, RAY_DISPATCH_OFFSET);
+        self.run(Stage::AnyHit, push, groups);
     }
 
     /// Phong shading, misses, shadow rays and secondary rays.

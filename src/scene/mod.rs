@@ -4,10 +4,14 @@
 //! here has been checked (finite, in range, non-degenerate), so later stages never re-check.
 
 mod file;
+pub mod mesh;
 
 use std::path::Path;
+use std::sync::Arc;
 
-use glam::Vec3;
+use glam::{Affine3A, Vec3};
+
+pub use mesh::Mesh;
 
 use crate::Result;
 
@@ -28,6 +32,8 @@ pub struct Scene {
     /// `materials[i]` was declared as `[materials.<material_names[i]>]`.
     pub material_names: Vec<String>,
     pub objects: Vec<Object>,
+    /// Triangle meshes, each stored once however many objects place it.
+    pub meshes: Vec<Arc<Mesh>>,
     pub render: RenderSettings,
 }
 
@@ -166,10 +172,46 @@ pub enum Shape {
     Triangle {
         vertices: [Vec3; 3],
     },
+    /// An instance of `Scene::meshes[mesh]` placed by `transform` (object to world).
+    Mesh {
+        mesh: u32,
+        transform: Affine3A,
+        /// Use the mesh's MTL materials (else the object's material overrides them).
+        use_mesh_materials: bool,
+    },
+}
+
+impl Scene {
+    /// World-space bounds of object `i`; `None` for planes.
+    pub fn object_bounds(&self, i: usize) -> Option<(Vec3, Vec3)> {
+        let shape = self.objects.get(i)?.shape;
+        match shape {
+            Shape::Mesh {
+                mesh, transform, ..
+            } => {
+                let (lo, hi) = self.meshes.get(mesh as usize)?.bounds();
+                let mut min = Vec3::splat(f32::INFINITY);
+                let mut max = Vec3::splat(f32::NEG_INFINITY);
+                for corner in 0..8 {
+                    let c = Vec3::new(
+                        if corner & 1 == 0 { lo.x } else { hi.x },
+                        if corner & 2 == 0 { lo.y } else { hi.y },
+                        if corner & 4 == 0 { lo.z } else { hi.z },
+                    );
+                    let w = transform.transform_point3(c);
+                    min = min.min(w);
+                    max = max.max(w);
+                }
+                Some((min, max))
+            }
+            other => other.bounds(),
+        }
+    }
 }
 
 impl Shape {
-    /// World-space bounds of a bounded shape; `None` for planes.
+    /// World-space bounds of an analytic shape; `None` for planes and meshes (see
+    /// [`Scene::object_bounds`]).
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         match *self {
             Shape::Sphere { center, radius } => {
@@ -179,6 +221,7 @@ impl Shape {
             Shape::Triangle {
                 vertices: [a, b, c],
             } => Some((a.min(b).min(c), a.max(b).max(c))),
+            Shape::Mesh { .. } => None,
         }
     }
 }
@@ -191,6 +234,45 @@ impl Scene {
             source,
         })?;
         Scene::from_toml(&text, path)
+    }
+
+    /// Reads a scene file, or a bare mesh (`.obj`, `.obj.gz`) as a scene whose object 0 is that
+    /// mesh with the identity transform (for ray queries).
+    pub fn load_any(path: &Path) -> Result<Scene> {
+        let name = path.to_string_lossy().to_lowercase();
+        if !(name.ends_with(".obj") || name.ends_with(".obj.gz")) {
+            return Scene::load(path);
+        }
+        let mesh = Mesh::load(path)?;
+        let (lo, hi) = mesh.bounds();
+        let center = (lo + hi) * 0.5;
+        let extent = (hi - lo).max_element().max(1e-6);
+        Ok(Scene {
+            camera: Camera {
+                position: center + Vec3::new(0.0, 0.0, 2.0 * extent),
+                look_at: center,
+                up: Vec3::Y,
+                fov_degrees: 45.0,
+                fov_axis: FovAxis::Vertical,
+                width: 640,
+                height: 480,
+            },
+            background: Vec3::ZERO,
+            ambient: Vec3::ZERO,
+            lights: Vec::new(),
+            materials: vec![Material::default()],
+            material_names: vec!["default".into()],
+            objects: vec![Object {
+                shape: Shape::Mesh {
+                    mesh: 0,
+                    transform: Affine3A::IDENTITY,
+                    use_mesh_materials: true,
+                },
+                material: 0,
+            }],
+            meshes: vec![Arc::new(mesh)],
+            render: RenderSettings::default(),
+        })
     }
 
     /// Parses and validates scene text; `path` is only used in error messages.
@@ -207,7 +289,7 @@ impl Scene {
             lo = lo.min(p);
             hi = hi.max(p);
         }
-        for (a, b) in self.objects.iter().filter_map(|o| o.shape.bounds()) {
+        for (a, b) in (0..self.objects.len()).filter_map(|i| self.object_bounds(i)) {
             lo = lo.min(a);
             hi = hi.max(b);
         }

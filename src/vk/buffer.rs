@@ -203,6 +203,14 @@ impl Buffer {
             })
     }
 
+    /// The buffer's device address (created with SHADER_DEVICE_ADDRESS usage), as (lo, hi).
+    pub fn device_address(&self) -> [u32; 2] {
+        let info = vk::BufferDeviceAddressInfo::default().buffer(self.handle);
+        // SAFETY: the buffer is alive; the device has bufferDeviceAddress enabled.
+        let address = unsafe { self.context.device.get_buffer_device_address(&info) };
+        [address as u32, (address >> 32) as u32]
+    }
+
     /// Descriptor info covering the whole buffer.
     pub fn descriptor(&self) -> vk::DescriptorBufferInfo {
         vk::DescriptorBufferInfo::default()

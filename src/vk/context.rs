@@ -311,9 +311,13 @@ impl Context {
         if has_device_extension(&instance, info.handle, ash::khr::portability_subset::NAME) {
             extensions.push(ash::khr::portability_subset::NAME.as_ptr());
         }
+        // Geometry arrays are reached by device address, which maxStorageBufferRange does not limit.
+        let mut vulkan12 =
+            vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
         let mut device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
-            .enabled_extension_names(&extensions);
+            .enabled_extension_names(&extensions)
+            .push_next(&mut vulkan12);
         if float_atomics {
             device_info = device_info.push_next(&mut atomic_float);
         }
@@ -327,7 +331,7 @@ impl Context {
             device: device.clone(),
             physical_device: info.handle,
             debug_settings: Default::default(),
-            buffer_device_address: false,
+            buffer_device_address: true,
             allocation_sizes: Default::default(),
         })
         .map_err(|e| {

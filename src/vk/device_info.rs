@@ -26,6 +26,8 @@ pub struct DeviceInfo {
     /// Valid bits of the compute queue's timestamps (0: none).
     pub timestamp_valid_bits: u32,
     pub float_atomics: bool,
+    /// Whether buffers can be reached by device address (Vulkan 1.2 bufferDeviceAddress).
+    pub buffer_device_address: bool,
     /// Index of a queue family with compute support, if any.
     pub compute_queue_family: Option<u32>,
     pub(crate) handle: vk::PhysicalDevice,
@@ -52,6 +54,9 @@ impl DeviceInfo {
         }
         if self.compute_queue_family.is_none() {
             return Some("no compute queue".into());
+        }
+        if !self.buffer_device_address {
+            return Some("no bufferDeviceAddress".into());
         }
         None
     }
@@ -91,10 +96,14 @@ pub(crate) fn describe(
     unsafe { instance.get_physical_device_properties2(handle, &mut props2) };
     let props = props2.properties;
     let mut atomic_float = vk::PhysicalDeviceShaderAtomicFloatFeaturesEXT::default();
+    let mut vulkan12 = vk::PhysicalDeviceVulkan12Features::default();
     let has_atomic_float_ext =
         has_device_extension(instance, handle, ash::ext::shader_atomic_float::NAME);
-    if has_atomic_float_ext {
-        let mut features2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut atomic_float);
+    if props.api_version >= vk::API_VERSION_1_2 {
+        let mut features2 = vk::PhysicalDeviceFeatures2::default().push_next(&mut vulkan12);
+        if has_atomic_float_ext {
+            features2 = features2.push_next(&mut atomic_float);
+        }
         // SAFETY: as above.
         unsafe { instance.get_physical_device_features2(handle, &mut features2) };
     }
@@ -131,6 +140,7 @@ pub(crate) fn describe(
         timestamp_valid_bits: compute.map(|(_, f)| f.timestamp_valid_bits).unwrap_or(0),
         float_atomics: has_atomic_float_ext
             && atomic_float.shader_buffer_float32_atomic_add == vk::TRUE,
+        buffer_device_address: vulkan12.buffer_device_address == vk::TRUE,
         compute_queue_family: compute.map(|(i, _)| i as u32),
         handle,
     }

@@ -320,6 +320,10 @@ impl<'a> Field<'a> {
         Ok(u32::try_from(n).unwrap_or(u32::MAX))
     }
 
+    pub(super) fn is_array(&self) -> bool {
+        matches!(self.node, Node::Array(_))
+    }
+
     pub(super) fn string(&self) -> Result<&str> {
         match &self.node {
             Node::Str(s) => Ok(s),
@@ -426,7 +430,7 @@ pub(super) enum Ctx {
     Value,
     /// The document root.
     Root,
-    /// `[camera]`, `[render]`, one light, material or object, or a material's checker.
+    /// `[camera]`, `[render]`, one light, material or object, a material's checker, or a mesh's rotate.
     Section,
     /// `lights` and `objects`: arrays of sections.
     Sections,
@@ -440,7 +444,7 @@ impl Ctx {
             (Ctx::Root, "camera" | "render") => Ctx::Section,
             (Ctx::Root, "lights" | "objects") => Ctx::Sections,
             (Ctx::Root, "materials") => Ctx::Materials,
-            (Ctx::Materials, _) | (Ctx::Section, "checker") => Ctx::Section,
+            (Ctx::Materials, _) | (Ctx::Section, "checker" | "rotate") => Ctx::Section,
             _ => Ctx::Value,
         }
     }

@@ -21,10 +21,12 @@
 //! parent tables). Checking the tree by hand gives every message its path and position, and
 //! unknown fields are still errors everywhere.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use glam::{DVec3, Vec3};
+use glam::{Affine3A, DVec3, Mat4, Quat, Vec3};
 
+use super::mesh::Mesh;
 use super::{
     Camera, Checker, FovAxis, Material, Object, PointLight, RenderSettings, Scene, ShadowMode,
     Shape, MAX_DEPTH_LIMIT,
@@ -40,6 +42,7 @@ const DEFAULT_MATERIAL: &str = "default";
 /// Parses and validates the scene in `text`; `path` is only used in error messages.
 pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
     let cx = Cx { text, path };
+    let scene_dir = path.parent().unwrap_or(Path::new(""));
     let root: RootNode = toml::from_str(text).map_err(|e| cx.toml_error(&e))?;
     let mut top = Fields {
         cx: &cx,
@@ -102,7 +105,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
         Some(field) => field
             .tables()?
             .into_iter()
-            .map(object)
+            .map(|f| object(f, scene_dir))
             .collect::<Result<Vec<_>>>()?,
         None => Vec::new(),
     };
@@ -118,7 +121,40 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
         materials.push(Material::default());
     }
     let mut objects = Vec::with_capacity(parsed.len());
-    for (shape, reference) in parsed {
+    let mut meshes: Vec<Arc<Mesh>> = Vec::new();
+    let mut mesh_files: Vec<PathBuf> = Vec::new();
+    for (parsed_shape, reference) in parsed {
+        let shape = match parsed_shape {
+            ParsedShape::Ready(shape) => shape,
+            ParsedShape::Mesh {
+                file,
+                transform,
+                at,
+                path: field,
+            } => {
+                // Instancing: a file used by several objects is loaded and stored once.
+                let key = std::fs::canonicalize(&file).unwrap_or_else(|_| file.clone());
+                let index = match mesh_files.iter().position(|f| *f == key) {
+                    Some(i) => i,
+                    None => {
+                        if !file.is_file() {
+                            return Err(cx.error(
+                                at,
+                                format!("{field}: mesh file {} not found", file.display()),
+                            ));
+                        }
+                        meshes.push(Arc::new(Mesh::load(&file)?));
+                        mesh_files.push(key);
+                        meshes.len() - 1
+                    }
+                };
+                Shape::Mesh {
+                    mesh: index as u32,
+                    transform,
+                    use_mesh_materials: reference.is_none(),
+                }
+            }
+        };
         let name = reference
             .as_ref()
             .map_or(DEFAULT_MATERIAL, |m| m.name.as_str());
@@ -152,6 +188,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
         materials,
         material_names,
         objects,
+        meshes,
         render: render.unwrap_or_default(),
     })
 }
@@ -389,17 +426,40 @@ struct MaterialRef {
     at: usize,
 }
 
-fn object(mut t: Fields<'_>) -> Result<(Shape, Option<MaterialRef>)> {
+/// An object's geometry as read: ready, or a mesh file still to be loaded.
+enum ParsedShape {
+    Ready(Shape),
+    Mesh {
+        file: PathBuf,
+        transform: Affine3A,
+        at: usize,
+        path: String,
+    },
+}
+
+fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<(ParsedShape, Option<MaterialRef>)> {
     #[derive(Clone, Copy)]
     enum Kind {
         Sphere,
         Plane,
         Triangle,
+        Mesh,
     }
     // Unknown fields first: a misspelt `type` should be reported as such, not as missing.
     t.reject_unknown(
         &[
-            "type", "center", "radius", "point", "normal", "vertices", "material",
+            "type",
+            "center",
+            "radius",
+            "point",
+            "normal",
+            "vertices",
+            "material",
+            "path",
+            "translate",
+            "rotate",
+            "scale",
+            "matrix",
         ],
         "an object",
     )?;
@@ -409,19 +469,44 @@ fn object(mut t: Fields<'_>) -> Result<(Shape, Option<MaterialRef>)> {
             ("sphere", Kind::Sphere),
             ("plane", Kind::Plane),
             ("triangle", Kind::Triangle),
+            ("mesh", Kind::Mesh),
         ],
     )?;
     let (fields, owner): (&[&str], _) = match kind {
         Kind::Sphere => (&["type", "center", "radius", "material"], "a sphere"),
         Kind::Plane => (&["type", "point", "normal", "material"], "a plane"),
         Kind::Triangle => (&["type", "vertices", "material"], "a triangle"),
+        Kind::Mesh => (
+            &[
+                "type",
+                "path",
+                "translate",
+                "rotate",
+                "scale",
+                "matrix",
+                "material",
+            ],
+            "a mesh",
+        ),
     };
     t.reject_unknown(fields, owner)?;
     let shape = match kind {
-        Kind::Sphere => Shape::Sphere {
+        Kind::Mesh => {
+            let f = t.require("path")?;
+            let (at, path) = (f.at, f.path.clone());
+            let file = scene_dir.join(f.string()?);
+            let transform = mesh_transform(&mut t)?;
+            ParsedShape::Mesh {
+                file,
+                transform,
+                at,
+                path,
+            }
+        }
+        Kind::Sphere => ParsedShape::Ready(Shape::Sphere {
             center: t.require("center")?.vec3()?,
             radius: t.require("radius")?.number_where("> 0", |x| x > 0.0)?,
-        },
+        }),
         Kind::Plane => {
             let point = t.require("point")?.vec3()?;
             let f = t.require("normal")?;
@@ -432,7 +517,7 @@ fn object(mut t: Fields<'_>) -> Result<(Shape, Option<MaterialRef>)> {
                     .cx
                     .error(at, format!("{path}: must not be zero, got {}", V(normal))));
             };
-            Shape::Plane { point, normal }
+            ParsedShape::Ready(Shape::Plane { point, normal })
         }
         Kind::Triangle => {
             let f = t.require("vertices")?;
@@ -447,7 +532,7 @@ fn object(mut t: Fields<'_>) -> Result<(Shape, Option<MaterialRef>)> {
                     format!("{path}: degenerate triangle (its vertices coincide or lie on a line)"),
                 ));
             }
-            Shape::Triangle { vertices }
+            ParsedShape::Ready(Shape::Triangle { vertices })
         }
     };
     let material = match t.take("material") {
@@ -459,6 +544,79 @@ fn object(mut t: Fields<'_>) -> Result<(Shape, Option<MaterialRef>)> {
         None => None,
     };
     Ok((shape, material))
+}
+
+/// A mesh's object-to-world transform: `matrix` (4×4, row-major, last row [0, 0, 0, 1]), or
+/// `translate`, `rotate` (axis-angle: `{ axis = [x, y, z], degrees = a }`, right-handed) and
+/// `scale` (a number or a vector) applied as M = T·R·S — scale first, then rotate, then translate.
+fn mesh_transform(t: &mut Fields<'_>) -> Result<Affine3A> {
+    if let Some(f) = t.take("matrix") {
+        let (at, path) = (f.at, f.path.clone());
+        for other in ["translate", "rotate", "scale"] {
+            if let Some(o) = t.take(other) {
+                return o.fail(format!("cannot be combined with {path}"));
+            }
+        }
+        let mut rows = [[0.0f32; 4]; 4];
+        for (row, r) in rows.iter_mut().zip(f.elements(4, "4 rows")?) {
+            for (slot, x) in row.iter_mut().zip(r.elements(4, "4 numbers")?) {
+                *slot = x.number()?;
+            }
+        }
+        if rows[3] != [0.0, 0.0, 0.0, 1.0] {
+            return Err(t.cx.error(
+                at,
+                format!("{path}: last row must be [0, 0, 0, 1] (an affine transform)"),
+            ));
+        }
+        let m = Mat4::from_cols_array_2d(&rows).transpose();
+        let affine = Affine3A::from_mat4(m);
+        let det = affine.matrix3.determinant();
+        if det.is_nan() || det.abs() <= 1e-12 {
+            return Err(t.cx.error(at, format!("{path}: not invertible")));
+        }
+        return Ok(affine);
+    }
+    let translate = t
+        .take("translate")
+        .map(Field::vec3)
+        .transpose()?
+        .unwrap_or(Vec3::ZERO);
+    let rotation = match t.take("rotate") {
+        Some(f) => {
+            let (at, path) = (f.at, f.path.clone());
+            let mut r = f.table()?;
+            r.reject_unknown(&["axis", "degrees"], "rotate")?;
+            let axis = r.require("axis")?.vec3()?;
+            let degrees = r.require("degrees")?.number()?;
+            let Some(axis) = normalize(axis) else {
+                return Err(t.cx.error(at, format!("{path}.axis: must not be zero")));
+            };
+            Quat::from_axis_angle(axis, degrees.to_radians())
+        }
+        None => Quat::IDENTITY,
+    };
+    let scale = match t.take("scale") {
+        Some(f) => {
+            let (at, path) = (f.at, f.path.clone());
+            let s = if f.is_array() {
+                f.vec3()?
+            } else {
+                Vec3::splat(f.number()?)
+            };
+            if s.min_element().abs() == 0.0 || s.x * s.y * s.z == 0.0 {
+                return Err(t.cx.error(
+                    at,
+                    format!("{path}: components must not be zero, got {}", V(s)),
+                ));
+            }
+            s
+        }
+        None => Vec3::ONE,
+    };
+    Ok(Affine3A::from_scale_rotation_translation(
+        scale, rotation, translate,
+    ))
 }
 
 /// Normalises `v` after scaling it by its largest component, so that vectors whose squared

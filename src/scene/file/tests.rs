@@ -313,7 +313,9 @@ fn unknown_object_type() {
     fails_at(
         &with_object("type = \"cube\"\n"),
         5,
-        &[r#"objects[0].type: unknown object type "cube" (expected "sphere", "plane" or "#],
+        &[
+            r#"objects[0].type: unknown object type "cube" (expected "sphere", "plane", "triangle" or "mesh")"#,
+        ],
     );
     fails_at(
         &with_object("center = [0, 0, 0]\n"),

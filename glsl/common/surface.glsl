@@ -1,0 +1,54 @@
+// What shading needs at a hit: the material and the outward geometric and shading normals.
+#ifndef LUCH_SURFACE_GLSL
+#define LUCH_SURFACE_GLSL
+
+#include "grid.glsl"
+
+struct Surface {
+    uint material;
+    vec3 geometric_normal;  // outward, unit
+    vec3 shading_normal;    // outward, unit; interpolated vertex normals on smooth meshes
+    bool closed;            // has an inside (refracts): spheres and meshes
+};
+
+vec3 transform_normal(GpuInstance inst, vec3 n) {
+    return normalize(vec3(dot(inst.normal_to_world[0].xyz, n), dot(inst.normal_to_world[1].xyz, n),
+                          dot(inst.normal_to_world[2].xyz, n)));
+}
+
+Surface surface_at(HitItem hit, vec3 p) {
+    GpuObject obj = objects[hit.object];
+    Surface s;
+    s.material = obj.material;
+    s.closed = obj.kind == OBJECT_SPHERE || obj.kind == OBJECT_MESH;
+    if (obj.kind != OBJECT_MESH) {
+        s.geometric_normal = object_normal(obj, p);
+        s.shading_normal = s.geometric_normal;
+        return s;
+    }
+    // Mesh: normals come back to world space by the inverse transpose of the instance transform.
+    GpuInstance inst = instances[obj.instance];
+    GpuMesh m = meshes[inst.mesh];
+    uvec4 idx = mesh_triangle(m, hit.primitive);
+    vec3 v0 = mesh_vertex(m, idx.x);
+    vec3 face = cross(mesh_vertex(m, idx.y) - v0, mesh_vertex(m, idx.z) - v0);
+    s.geometric_normal = transform_normal(inst, face);
+    s.shading_normal = s.geometric_normal;
+    if (m.has_normals != 0u) {
+        Vec4Array normals = mesh_normals();
+        vec3 n = (1.0 - hit.u - hit.v) * normals.items[m.vertex_base + idx.x].xyz
+               + hit.u * normals.items[m.vertex_base + idx.y].xyz
+               + hit.v * normals.items[m.vertex_base + idx.z].xyz;
+        if (dot(n, n) > 0.0) {
+            s.shading_normal = transform_normal(inst, n);
+            // Keep the interpolated normal on the geometric normal's side.
+            if (dot(s.shading_normal, s.geometric_normal) < 0.0) {
+                s.shading_normal = -s.shading_normal;
+            }
+        }
+    }
+    s.material = mesh_material(inst, m, hit.primitive, obj.material);
+    return s;
+}
+
+#endif

@@ -1,0 +1,30 @@
+//! Acceleration structure: a uniform grid over primitives, built on the CPU, and the CPU
+//! reference traversal that the GPU kernel mirrors.
+//!
+//! The grid follows Cleary & Wyvill, "Analysis of an algorithm for fast ray tracing using uniform
+//! space subdivision" (The Visual Computer 4(2), 1988) for its resolution, and Amanatides & Woo,
+//! "A Fast Voxel Traversal Algorithm for Ray Tracing" (Eurographics 1987) for its traversal.
+//!
+//! - [`overlap`]: what a grid can hold ([`Primitives`]) and the exact primitive–box tests
+//!   (Akenine-Möller 2001 for triangles, Arvo 1990 for spheres).
+//! - [`grid`]: the [`Grid`] layout, its resolution rule and the conservative cell margin.
+//! - `builder`: the parallel, deterministic build (bounds, overlap, prefix sum, fill).
+//! - [`traverse`]: the 3D-DDA reference ([`closest_hit`], [`any_hit`]).
+
+pub mod grid;
+pub mod overlap;
+pub mod traverse;
+
+mod builder;
+
+#[cfg(test)]
+mod tests;
+
+pub use grid::{Grid, GridStats, MAX_CELLS, MAX_CELLS_PER_AXIS};
+pub use overlap::{Boxes, Primitives, Spheres, Triangles};
+pub use traverse::{any_hit, closest_hit, Ray, TraversalCounts};
+
+/// Default grid density λ: the target number of cells per primitive.
+///
+/// A placeholder until it is chosen by measurement.
+pub const DEFAULT_DENSITY: f32 = 2.0;

@@ -1,0 +1,8 @@
+//! Tests of the grid: overlap tests against an independent clipping oracle, builder properties
+//! on random soups and the bunny, the resolution rule, and the traversal against brute force.
+
+mod builder;
+mod overlap;
+mod resolution;
+mod scenes;
+mod traversal;

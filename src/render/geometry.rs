@@ -1,0 +1,228 @@
+//! Scene geometry as the GPU reads it: a two-level uniform-grid structure.
+//!
+//! The top-level grid holds every bounded object — spheres and triangles by exact overlap,
+//! mesh instances by their world-space bounds; planes are unbounded and tested apart. Each mesh
+//! is stored once, with its own grid in object space; an instance is a transform plus a mesh, so
+//! a ray reaching an instance's cell goes into object space by M⁻¹ and walks the mesh's grid,
+//! and normals come back by (M⁻¹)ᵀ. All grids share one cell array and one reference array.
+
+use glam::{Affine3A, Vec3};
+
+use crate::accel::{Boxes, Grid, GridStats, Primitives, Spheres, Triangles};
+use crate::gpu::{self, GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject};
+use crate::scene::{Scene, Shape};
+
+/// What a scene puts on the GPU besides lights and the frame constants.
+#[derive(Clone, Debug, Default)]
+pub struct SceneGeometry {
+    pub objects: Vec<GpuObject>,
+    /// Indices of the plane objects.
+    pub planes: Vec<u32>,
+    pub meshes: Vec<GpuMesh>,
+    pub instances: Vec<GpuInstance>,
+    /// The scene's materials followed by every mesh's MTL materials.
+    pub materials: Vec<GpuMaterial>,
+    pub positions: Vec<[f32; 4]>,
+    pub normals: Vec<[f32; 4]>,
+    /// Vertex indices (relative to the mesh's first vertex) and MTL material slot.
+    pub triangles: Vec<[u32; 4]>,
+    pub cells: Vec<[u32; 2]>,
+    pub references: Vec<u32>,
+    pub top_grid: GpuGrid,
+    pub stats: GeometryStats,
+}
+
+/// What building the grids did.
+#[derive(Clone, Debug, Default)]
+pub struct GeometryStats {
+    pub top_grid: GridStats,
+    /// One per mesh, in `Scene::meshes` order.
+    pub mesh_grids: Vec<GridStats>,
+    pub triangles: usize,
+    pub instances: usize,
+}
+
+impl SceneGeometry {
+    /// Bytes of every array, for statistics.
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of_val(self.objects.as_slice())
+            + std::mem::size_of_val(self.planes.as_slice())
+            + std::mem::size_of_val(self.meshes.as_slice())
+            + std::mem::size_of_val(self.instances.as_slice())
+            + std::mem::size_of_val(self.positions.as_slice())
+            + std::mem::size_of_val(self.normals.as_slice())
+            + std::mem::size_of_val(self.triangles.as_slice())
+            + std::mem::size_of_val(self.cells.as_slice())
+            + std::mem::size_of_val(self.references.as_slice())
+    }
+}
+
+/// The bounded objects of a scene as grid primitives.
+struct SceneObjects<'a> {
+    scene: &'a Scene,
+    bounds: Vec<Option<(Vec3, Vec3)>>,
+}
+
+impl Primitives for SceneObjects<'_> {
+    fn len(&self) -> usize {
+        self.scene.objects.len()
+    }
+
+    fn bounds(&self, i: usize) -> Option<(Vec3, Vec3)> {
+        self.bounds[i]
+    }
+
+    fn overlaps(&self, i: usize, lo: Vec3, hi: Vec3) -> bool {
+        match self.scene.objects[i].shape {
+            Shape::Sphere { center, radius } => Spheres {
+                spheres: &[(center, radius)],
+            }
+            .overlaps(0, lo, hi),
+            Shape::Triangle { vertices } => Triangles {
+                positions: &vertices,
+                triangles: &[[0, 1, 2]],
+            }
+            .overlaps(0, lo, hi),
+            Shape::Mesh { .. } => match self.bounds[i] {
+                Some(b) => Boxes { boxes: &[b] }.overlaps(0, lo, hi),
+                None => false,
+            },
+            Shape::Plane { .. } => false,
+        }
+    }
+}
+
+/// Appends a grid's cells and references to the shared arrays and describes it for the GPU.
+fn append_grid(grid: &Grid, cells: &mut Vec<[u32; 2]>, references: &mut Vec<u32>) -> GpuGrid {
+    let gpu = GpuGrid {
+        min: grid.min.extend(0.0).to_array(),
+        max: grid.max.extend(0.0).to_array(),
+        cell_size: grid.cell_size.extend(0.0).to_array(),
+        resolution: [
+            grid.resolution[0],
+            grid.resolution[1],
+            grid.resolution[2],
+            cells.len() as u32,
+        ],
+        reference_base: [references.len() as u32, 0, 0, 0],
+    };
+    cells.extend_from_slice(&grid.cells);
+    references.extend_from_slice(&grid.references);
+    gpu
+}
+
+fn rows(m: glam::Mat3A, t: Vec3) -> [[f32; 4]; 3] {
+    let r = |i: usize| [m.x_axis[i], m.y_axis[i], m.z_axis[i], t[i]];
+    [r(0), r(1), r(2)]
+}
+
+fn instance(transform: Affine3A, mesh: u32, object: u32, use_mesh_materials: bool) -> GpuInstance {
+    let inverse = transform.inverse();
+    // (M⁻¹)ᵀ: row i is column i of M⁻¹.
+    let normal = inverse.matrix3.transpose();
+    GpuInstance {
+        world_to_object: rows(inverse.matrix3, inverse.translation.into()),
+        normal_to_world: rows(normal, Vec3::ZERO),
+        mesh,
+        object,
+        use_mesh_materials: use_mesh_materials as u32,
+        pad0: 0,
+    }
+}
+
+/// Builds every grid and flattens the scene for upload; `density` is the grids' λ.
+pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
+    let mut g = SceneGeometry {
+        materials: super::pack::materials(&scene.materials),
+        ..Default::default()
+    };
+    for mesh in &scene.meshes {
+        let (grid, stats) = Grid::build(
+            &Triangles {
+                positions: &mesh.positions,
+                triangles: &mesh.triangles,
+            },
+            density,
+        );
+        let material_base = if mesh.materials.is_empty() {
+            u32::MAX
+        } else {
+            let base = g.materials.len() as u32;
+            g.materials.extend(super::pack::materials(&mesh.materials));
+            base
+        };
+        g.meshes.push(GpuMesh {
+            grid: append_grid(&grid, &mut g.cells, &mut g.references),
+            vertex_base: g.positions.len() as u32,
+            triangle_base: g.triangles.len() as u32,
+            material_base,
+            has_normals: (!mesh.normals.is_empty()) as u32,
+        });
+        g.positions
+            .extend(mesh.positions.iter().map(|p| p.extend(1.0).to_array()));
+        if mesh.normals.is_empty() {
+            g.normals
+                .extend(std::iter::repeat_n([0.0; 4], mesh.positions.len()));
+        } else {
+            g.normals
+                .extend(mesh.normals.iter().map(|n| n.extend(0.0).to_array()));
+        }
+        g.triangles
+            .extend(mesh.triangles.iter().enumerate().map(|(i, t)| {
+                let material = mesh.triangle_materials.get(i).copied().unwrap_or(0);
+                [t[0], t[1], t[2], material]
+            }));
+        g.stats.triangles += mesh.triangles.len();
+        g.stats.mesh_grids.push(stats);
+    }
+
+    for (i, object) in scene.objects.iter().enumerate() {
+        let mut o = super::pack::object(object);
+        match object.shape {
+            Shape::Plane { .. } => g.planes.push(i as u32),
+            Shape::Mesh {
+                mesh,
+                transform,
+                use_mesh_materials,
+            } => {
+                o.instance = g.instances.len() as u32;
+                g.instances
+                    .push(instance(transform, mesh, i as u32, use_mesh_materials));
+            }
+            _ => {}
+        }
+        g.objects.push(o);
+    }
+    g.stats.instances = g.instances.len();
+
+    let top = SceneObjects {
+        scene,
+        bounds: (0..scene.objects.len())
+            .map(|i| scene.object_bounds(i))
+            .collect(),
+    };
+    let (grid, stats) = Grid::build(&top, density);
+    g.top_grid = append_grid(&grid, &mut g.cells, &mut g.references);
+    g.stats.top_grid = stats;
+    // Every array is bound or addressed, so none may be empty.
+    if g.positions.is_empty() {
+        g.positions.push([0.0; 4]);
+        g.normals.push([0.0; 4]);
+        g.triangles.push([0; 4]);
+    }
+    g
+}
+
+/// How the kernels find the geometry arrays, written into the frame constants.
+pub fn set_addresses(
+    frame: &mut gpu::FrameParams,
+    positions: [u32; 2],
+    normals: [u32; 2],
+    triangles: [u32; 2],
+    cells: [u32; 2],
+    references: [u32; 2],
+) {
+    frame.positions_normals_address = [positions[0], positions[1], normals[0], normals[1]];
+    frame.triangles_cells_address = [triangles[0], triangles[1], cells[0], cells[1]];
+    frame.references_address = [references[0], references[1], 0, 0];
+}
