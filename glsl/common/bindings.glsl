@@ -41,11 +41,13 @@ layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UV
 layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer UVec2Array { uvec2 items[]; };
 layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer UintArray { uint items[]; };
 
-Vec4Array mesh_positions() { return Vec4Array(frame.positions_normals_address.xy); }
-Vec4Array mesh_normals() { return Vec4Array(frame.positions_normals_address.zw); }
-UVec4Array mesh_triangles() { return UVec4Array(frame.triangles_cells_address.xy); }
-UVec2Array grid_cells() { return UVec2Array(frame.triangles_cells_address.zw); }
-UintArray grid_references() { return UintArray(frame.references_address.xy); }
+// Macros, not functions or locals: glslang 11 leaves function-local buffer-reference variables
+// without the AliasedPointer decoration SPIR-V requires.
+#define mesh_positions() Vec4Array(frame.positions_normals_address.xy)
+#define mesh_normals() Vec4Array(frame.positions_normals_address.zw)
+#define mesh_triangles() UVec4Array(frame.triangles_cells_address.xy)
+#define grid_cells() UVec2Array(frame.triangles_cells_address.zw)
+#define grid_references() UintArray(frame.references_address.xy)
 
 layout(push_constant) uniform PushBlock { PushConstants pc; };
 
