@@ -5,6 +5,7 @@
 //! kernels chained by indirect dispatch; a resolve kernel turns the film into 8-bit pixels.
 
 pub mod accel;
+pub mod bench;
 pub mod error;
 pub mod gpu;
 pub mod output;

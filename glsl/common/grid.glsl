@@ -76,25 +76,32 @@ uint grid_walk_cell(GpuGrid g, GridWalk w) {
 }
 
 // Steps into the next cell; false when the walk has ended. Ties go to x, then y, then z.
+// Component selects instead of indexing by the axis: a per-invocation index into a vector is
+// slow on SIMD implementations.
 bool grid_walk_next(GpuGrid g, inout GridWalk w) {
     float exit_t = grid_walk_exit(w);
     if (exit_t >= w.t_end || --w.budget <= 0) {
         return false;
     }
-    int a = (w.t_next.x <= w.t_next.y && w.t_next.x <= w.t_next.z) ? 0 : (w.t_next.y <= w.t_next.z ? 1 : 2);
-    w.cell[a] += w.step[a];
-    if (w.cell[a] < 0 || w.cell[a] >= int(g.resolution[a])) {
+    bool x = w.t_next.x <= w.t_next.y && w.t_next.x <= w.t_next.z;
+    bool y = !x && w.t_next.y <= w.t_next.z;
+    bvec3 axis = bvec3(x, y, !x && !y);
+    w.cell += w.step * ivec3(axis);
+    if (any(lessThan(w.cell, ivec3(0))) || any(greaterThanEqual(w.cell, ivec3(g.resolution.xyz)))) {
         return false;
     }
-    w.t_entry = w.t_next[a];
-    w.t_next[a] += w.t_delta[a];
+    w.t_entry = x ? w.t_next.x : (y ? w.t_next.y : w.t_next.z);
+    w.t_next = mix(w.t_next, w.t_next + w.t_delta, axis);
     return true;
 }
 
 // Per-ray constants of the watertight ray–triangle test of Woop, Benthin & Wald 2013,
-// "Watertight Ray/Triangle Intersection" (JCGT 2(1)): shear the ray onto +z.
+// "Watertight Ray/Triangle Intersection" (JCGT 2(1)): shear the ray onto +z. The axis
+// permutation is kept as one-hot vectors (dot products), not indices, for SIMD speed.
 struct WatertightRay {
-    ivec3 k;   // kx, ky, kz
+    vec3 kx;    // one-hot: picks the permuted x axis
+    vec3 ky;
+    vec3 kz;    // the ray's dominant axis
     vec3 shear; // Sx, Sy, Sz
 };
 
@@ -103,14 +110,17 @@ WatertightRay watertight_ray(vec3 d) {
     int kz = (ad.x >= ad.y && ad.x >= ad.z) ? 0 : (ad.y >= ad.z ? 1 : 2);
     int kx = (kz + 1) % 3;
     int ky = (kx + 1) % 3;
-    if (d[kz] < 0.0) {
+    float dz = kz == 0 ? d.x : (kz == 1 ? d.y : d.z);
+    if (dz < 0.0) {
         int tmp = kx;
         kx = ky;
         ky = tmp;
     }
     WatertightRay r;
-    r.k = ivec3(kx, ky, kz);
-    r.shear = vec3(d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
+    r.kx = vec3(equal(ivec3(kx), ivec3(0, 1, 2)));
+    r.ky = vec3(equal(ivec3(ky), ivec3(0, 1, 2)));
+    r.kz = vec3(equal(ivec3(kz), ivec3(0, 1, 2)));
+    r.shear = vec3(dot(d, r.kx) / dz, dot(d, r.ky) / dz, 1.0 / dz);
     return r;
 }
 
@@ -121,12 +131,15 @@ float intersect_watertight(WatertightRay r, vec3 o, vec3 v0, vec3 v1, vec3 v2, f
     vec3 a = v0 - o;
     vec3 b = v1 - o;
     vec3 c = v2 - o;
-    float ax = a[r.k.x] - r.shear.x * a[r.k.z];
-    float ay = a[r.k.y] - r.shear.y * a[r.k.z];
-    float bx = b[r.k.x] - r.shear.x * b[r.k.z];
-    float by = b[r.k.y] - r.shear.y * b[r.k.z];
-    float cx = c[r.k.x] - r.shear.x * c[r.k.z];
-    float cy = c[r.k.y] - r.shear.y * c[r.k.z];
+    float az = dot(a, r.kz);
+    float bz = dot(b, r.kz);
+    float cz = dot(c, r.kz);
+    float ax = dot(a, r.kx) - r.shear.x * az;
+    float ay = dot(a, r.ky) - r.shear.y * az;
+    float bx = dot(b, r.kx) - r.shear.x * bz;
+    float by = dot(b, r.ky) - r.shear.y * bz;
+    float cx = dot(c, r.kx) - r.shear.x * cz;
+    float cy = dot(c, r.ky) - r.shear.y * cz;
     float u = cx * by - cy * bx;
     float v = ax * cy - ay * cx;
     float w = bx * ay - by * ax;
@@ -137,7 +150,7 @@ float intersect_watertight(WatertightRay r, vec3 o, vec3 v0, vec3 v1, vec3 v2, f
     if (det == 0.0) {
         return -1.0;
     }
-    float t = (u * r.shear.z * a[r.k.z] + v * r.shear.z * b[r.k.z] + w * r.shear.z * c[r.k.z]) / det;
+    float t = r.shear.z * (u * az + v * bz + w * cz) / det;
     if (!(t >= tmin && t <= tmax)) {
         return -1.0;
     }
