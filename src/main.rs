@@ -28,6 +28,9 @@ enum Command {
     Render(RenderArgs),
     /// Batch ray query: closest (or any) hits of rays from a CSV file, written as CSV.
     Trace(TraceArgs),
+    /// Benchmarks: grid build, closest- and any-hit Mrays/s on the bunny, the dragon and
+    /// procedural meshes, medians over repeats (docs/BENCHMARKS.md).
+    Bench(BenchArgs),
     /// List every Vulkan device and mark the one `render` would choose.
     Devices {
         /// Device to mark as chosen: an index or a case-insensitive name substring.
@@ -104,6 +107,28 @@ struct TraceArgs {
     /// Grid density λ: cells per primitive (Cleary–Wyvill).
     #[arg(long)]
     grid_density: Option<f32>,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// The suite to run.
+    #[arg(long, default_value = "grid")]
+    suite: String,
+    /// Timed repetitions per measurement, after one warm-up.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    repeat: u64,
+    /// Parameter sweep, KEY=V1,V2,... (e.g. grid-density=1,2,4); may be repeated.
+    #[arg(long)]
+    sweep: Vec<String>,
+    /// Largest procedurally generated mesh, in triangles.
+    #[arg(long, default_value_t = luch::bench::DEFAULT_MAX_TRIANGLES)]
+    max_triangles: usize,
+    /// Also write the results as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Vulkan device: an index from `luch devices` or a name substring.
+    #[arg(long)]
+    device: Option<String>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -248,6 +273,30 @@ fn trace(args: TraceArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn bench(args: BenchArgs) -> anyhow::Result<()> {
+    if let Some(json) = &args.json {
+        check_output_dir(json)?;
+    }
+    let options = luch::bench::BenchOptions {
+        suite: args.suite,
+        repeat: args.repeat as usize,
+        sweep: args
+            .sweep
+            .iter()
+            .map(|s| luch::bench::parse_sweep(s))
+            .collect::<luch::Result<Vec<_>>>()?,
+        max_triangles: args.max_triangles,
+        device: selector(&args.device),
+        ..Default::default()
+    };
+    let report = luch::bench::run(&options)?;
+    print!("{}", report.table());
+    if let Some(json) = &args.json {
+        luch::query::write_atomically(json, &report.json())?;
+    }
+    Ok(())
+}
+
 fn devices(device: Option<String>) -> anyhow::Result<()> {
     let devices = enumerate_devices()?;
     let chosen = selector(&device).choose(&devices).ok().map(|d| d.index);
@@ -336,6 +385,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Trace(args) => trace(args),
+        Command::Bench(args) => bench(args),
         Command::Devices { device } => devices(device),
     };
     match result {
