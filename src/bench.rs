@@ -246,13 +246,14 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport> {
         };
         let mut seed = 0x9e37_79b9_7f4a_7c15u64 ^ mesh.triangles.len() as u64;
         let bench = MeshBench::new(&name, mesh, options, &mut seed);
-        for run in &mut report.runs {
-            let result = bench.measure(&context, run.density, options.repeat)?;
-            log::info!(
-                "bench {name} λ={}: {:.2} Mrays/s closest-hit random",
-                run.density,
-                result.random_closest.mrays_per_second()
-            );
+        let started = Instant::now();
+        let results = bench.measure(&context, &densities, options.repeat)?;
+        log::info!(
+            "bench: {name} ({} triangles) measured in {:.1} s",
+            bench.mesh().triangles.len(),
+            started.elapsed().as_secs_f64()
+        );
+        for (run, result) in report.runs.iter_mut().zip(results) {
             run.meshes.push(result);
         }
     }
@@ -506,38 +507,43 @@ impl MeshBench {
         &self.scene.meshes[0]
     }
 
-    fn measure(&self, context: &Arc<Context>, density: f32, repeat: usize) -> Result<MeshResult> {
+    /// Measures the mesh at every density. Repeats are taken round-robin over densities and
+    /// batches, so that a slow spell of a shared machine falls on all of them alike.
+    fn measure(
+        &self,
+        context: &Arc<Context>,
+        densities: &[f32],
+        repeat: usize,
+    ) -> Result<Vec<MeshResult>> {
         let mesh = self.mesh();
         let triangles = Triangles {
             positions: &mesh.positions,
             triangles: &mesh.triangles,
         };
-        let mut build = Vec::with_capacity(repeat);
-        let mut grid = None;
+        let mut build = vec![Vec::with_capacity(repeat); densities.len()];
+        let mut grids = vec![None; densities.len()];
         for _ in 0..repeat {
-            let (g, stats) = Grid::build(&triangles, density);
-            build.push(stats.build_seconds);
-            grid = Some((g, stats));
+            for (d, &density) in densities.iter().enumerate() {
+                let (grid, stats) = Grid::build(&triangles, density);
+                build[d].push(stats.build_seconds);
+                grids[d] = Some((grid.resolution, stats));
+            }
         }
-        let Some((grid, stats)) = grid else {
-            return Err(Error::InvalidArgument {
-                what: "bench repeat",
-                msg: "must be at least 1".into(),
-            });
-        };
-        let resolution = grid.resolution;
-        drop(grid);
-
         let batch = self.primary.len().max(self.random.len()).max(1) as u32;
-        let renderer = Renderer::new(
-            context,
-            &self.scene,
-            RenderOptions {
-                grid_density: Some(density),
-                ray_capacity: Some(batch),
-                ..Default::default()
-            },
-        )?;
+        let renderers = densities
+            .iter()
+            .map(|&density| {
+                Renderer::new(
+                    context,
+                    &self.scene,
+                    RenderOptions {
+                        grid_density: Some(density),
+                        ray_capacity: Some(batch),
+                        ..Default::default()
+                    },
+                )
+            })
+            .collect::<Result<Vec<_>>>()?;
         let batches: [(&[RayItem], bool); 5] = [
             (&self.primary, false),
             (&self.primary, true),
@@ -546,50 +552,65 @@ impl MeshBench {
             (&self.misses, false),
         ];
         // Warm-up: the first dispatch of each kernel compiles it.
-        renderer.intersect(&self.primary, false)?;
-        renderer.intersect(&self.primary, true)?;
-        let mut seconds = vec![Vec::with_capacity(repeat); batches.len()];
-        let mut hits: Vec<Vec<HitItem>> = vec![Vec::new(); batches.len()];
+        for renderer in &renderers {
+            renderer.intersect(&self.primary, false)?;
+            renderer.intersect(&self.primary, true)?;
+        }
+        let mut seconds = vec![vec![Vec::with_capacity(repeat); batches.len()]; densities.len()];
+        let mut hits: Vec<Vec<Vec<HitItem>>> =
+            vec![vec![Vec::new(); batches.len()]; densities.len()];
         for _ in 0..repeat {
-            for (k, &(rays, any_hit)) in batches.iter().enumerate() {
-                let started = Instant::now();
-                hits[k] = renderer.intersect(rays, any_hit)?;
-                seconds[k].push(started.elapsed().as_secs_f64());
+            for (d, renderer) in renderers.iter().enumerate() {
+                for (k, &(rays, any_hit)) in batches.iter().enumerate() {
+                    let started = Instant::now();
+                    hits[d][k] = renderer.intersect(rays, any_hit)?;
+                    seconds[d][k].push(started.elapsed().as_secs_f64());
+                }
             }
         }
-        let overhead = Summary::of(&seconds[4]);
-        let overhead_rays = self.misses.len();
-        let timing = |k: usize| {
-            let rays = batches[k].0.len();
-            let summary = Summary::of(&seconds[k]);
-            let net = summary.median - overhead.median * rays as f64 / overhead_rays as f64;
-            RayTiming {
-                rays,
-                hits: count_hits(&hits[k], batches[k].1),
-                seconds: summary,
-                net_seconds: (net > 0.0).then_some(net),
-            }
-        };
-        let hit_disagreements =
-            disagreements(&hits[0], &hits[1]) + disagreements(&hits[2], &hits[3]);
-        Ok(MeshResult {
-            name: self.name.clone(),
-            triangles: mesh.triangles.len(),
-            resolution,
-            cells: resolution.iter().map(|&n| n as usize).product(),
-            empty_cells: stats.empty_cells,
-            references: stats.references,
-            grid_bytes: stats.bytes,
-            geometry_bytes: renderer.geometry_bytes(),
-            build_seconds: Summary::of(&build),
-            primary_closest: timing(0),
-            primary_any: timing(1),
-            random_closest: timing(2),
-            random_any: timing(3),
-            overhead_seconds: overhead,
-            overhead_rays,
-            hit_disagreements,
-        })
+        let mut results = Vec::with_capacity(densities.len());
+        for (d, renderer) in renderers.iter().enumerate() {
+            let Some((resolution, stats)) = grids[d].take() else {
+                return Err(Error::InvalidArgument {
+                    what: "bench repeat",
+                    msg: "must be at least 1".into(),
+                });
+            };
+            let overhead = Summary::of(&seconds[d][4]);
+            let overhead_rays = self.misses.len();
+            let timing = |k: usize| {
+                let rays = batches[k].0.len();
+                let summary = Summary::of(&seconds[d][k]);
+                let net = summary.median - overhead.median * rays as f64 / overhead_rays as f64;
+                RayTiming {
+                    rays,
+                    hits: count_hits(&hits[d][k], batches[k].1),
+                    seconds: summary,
+                    net_seconds: (net > 0.0).then_some(net),
+                }
+            };
+            let hit_disagreements =
+                disagreements(&hits[d][0], &hits[d][1]) + disagreements(&hits[d][2], &hits[d][3]);
+            results.push(MeshResult {
+                name: self.name.clone(),
+                triangles: mesh.triangles.len(),
+                resolution,
+                cells: resolution.iter().map(|&n| n as usize).product(),
+                empty_cells: stats.empty_cells,
+                references: stats.references,
+                grid_bytes: stats.bytes,
+                geometry_bytes: renderer.geometry_bytes(),
+                build_seconds: Summary::of(&build[d]),
+                primary_closest: timing(0),
+                primary_any: timing(1),
+                random_closest: timing(2),
+                random_any: timing(3),
+                overhead_seconds: overhead,
+                overhead_rays,
+                hit_disagreements,
+            });
+        }
+        Ok(results)
     }
 }
 

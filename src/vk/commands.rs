@@ -58,6 +58,7 @@ impl CommandRecorder {
             let fence = device
                 .create_fence(&vk::FenceCreateInfo::default(), None)
                 .call("vkCreateFence")?;
+            self.context.set_name(fence, "submission fence");
             let cmds = [self.cmd];
             let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
             let result = device
