@@ -42,6 +42,9 @@ pub const PROCEDURAL_BASE_TRIANGLES: usize = 50_000;
 /// Default bound on the generated meshes' triangle count: 50 k, 200 k, 800 k and 3.2 M.
 pub const DEFAULT_MAX_TRIANGLES: usize = 3_200_000;
 
+/// Field of view of the primary rays' camera.
+const CAMERA_FOV_DEGREES: f32 = 45.0;
+
 /// The meshes of the suite that are read from files, under [`BenchOptions::mesh_dir`].
 const FILE_MESHES: [(&str, &str); 2] = [("bunny", "bunny.obj"), ("dragon", "dragon.obj.gz")];
 
@@ -143,6 +146,11 @@ impl RayTiming {
     /// Million rays per second of median wall-clock time.
     pub fn mrays_per_second(&self) -> f64 {
         self.rays as f64 / self.seconds.median.max(1e-12) * 1e-6
+    }
+
+    /// Percentage of the rays that hit something.
+    pub fn hit_percent(&self) -> f64 {
+        100.0 * self.hits as f64 / self.rays.max(1) as f64
     }
 
     /// Million rays per second of median time net of the transfer overhead.
@@ -445,13 +453,15 @@ impl MeshBench {
         let center = (lo + hi) * 0.5;
         let extent = (hi - lo).max_element().max(1e-6);
         let size = options.primary_size;
+        // From +z, close enough that the front face of the bounds fills the square image.
+        let half = ((hi - lo) * 0.5).max(Vec3::splat(1e-6));
+        let distance = half.x.max(half.y) / (0.5 * CAMERA_FOV_DEGREES.to_radians()).tan() + half.z;
         let scene = Scene {
-            // As `Scene::load_any` frames a bare mesh: from +z, twice its extent away.
             camera: Camera {
-                position: center + Vec3::new(0.0, 0.0, 2.0 * extent),
+                position: center + Vec3::new(0.0, 0.0, distance),
                 look_at: center,
                 up: Vec3::Y,
-                fov_degrees: 45.0,
+                fov_degrees: CAMERA_FOV_DEGREES,
                 fov_axis: FovAxis::Vertical,
                 width: size,
                 height: size,
@@ -481,11 +491,11 @@ impl MeshBench {
             })
             .collect();
         let mut rng = Rng(*seed | 1);
-        let half = (hi - lo) * 0.75;
+        let spread = (hi - lo) * 0.75;
         let random = (0..options.random_rays)
             .map(|_| {
                 let r = Vec3::new(rng.unit(), rng.unit(), rng.unit());
-                let origin = center - half + 2.0 * half * r;
+                let origin = center - spread + 2.0 * spread * r;
                 RayItem::new(origin.to_array(), rng.direction().to_array())
             })
             .collect();
@@ -658,7 +668,8 @@ impl BenchReport {
         let _ = writeln!(
             out,
             "Mrays/s are wall-clock, uploads and readback included; in brackets, net of the \
-             transfer overhead (the time of a batch that misses everything)."
+             transfer overhead (the time of a batch that misses everything). hit % p/r: \
+             primary and random rays that hit the mesh."
         );
         for run in &self.runs {
             let _ = writeln!(out, "\n### grid density λ = {}\n", run.density);
@@ -674,6 +685,7 @@ impl BenchReport {
                 "any primary",
                 "closest random",
                 "any random",
+                "hit % p/r",
                 "overhead ms",
             ];
             let rows: Vec<Vec<String>> = run
@@ -693,6 +705,11 @@ impl BenchReport {
                         rate(&m.primary_any),
                         rate(&m.random_closest),
                         rate(&m.random_any),
+                        format!(
+                            "{:.0}/{:.0}",
+                            m.primary_closest.hit_percent(),
+                            m.random_closest.hit_percent()
+                        ),
                         format!("{:.1}", m.overhead_seconds.median * 1e3),
                     ]
                 })

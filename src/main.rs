@@ -180,14 +180,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         }
         scene.render.min_contribution = m;
     }
-    let context = Arc::new(Context::new(&ContextDesc {
-        device: selector(&args.device),
-        validation: if args.validate {
-            Validation::Required
-        } else {
-            Validation::Off
-        },
-    })?);
+    let context = open_context(&args.device, args.validate)?;
     let options = RenderOptions {
         film: match args.film {
             FilmArg::Fixed => FilmAtomics::FixedPoint,
@@ -205,6 +198,30 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let frame = renderer.render()?;
+    check_validation(&context)?;
+    luch::output::write_png(&frame, &args.output)?;
+    println!(
+        "{}",
+        frame
+            .stats
+            .summary(&context.info.name, frame.width, frame.height)
+    );
+    Ok(())
+}
+
+fn open_context(device: &Option<String>, validate: bool) -> anyhow::Result<Arc<Context>> {
+    Ok(Arc::new(Context::new(&ContextDesc {
+        device: selector(device),
+        validation: if validate {
+            Validation::Required
+        } else {
+            Validation::Off
+        },
+    })?))
+}
+
+/// With `--validate`, any validation message fails the command.
+fn check_validation(context: &Context) -> anyhow::Result<()> {
     let messages = context.validation_messages();
     if !messages.is_empty() {
         bail!(
@@ -213,13 +230,6 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
             messages[0]
         );
     }
-    luch::output::write_png(&frame, &args.output)?;
-    println!(
-        "{}",
-        frame
-            .stats
-            .summary(&context.info.name, frame.width, frame.height)
-    );
     Ok(())
 }
 
@@ -242,28 +252,14 @@ fn trace(args: TraceArgs) -> anyhow::Result<()> {
         std::fs::read_to_string(&args.rays).with_context(|| args.rays.display().to_string())?;
     let rays = luch::query::parse_rays(&text, &args.rays)?;
     let scene = Scene::load_any(&args.scene)?;
-    let context = Arc::new(Context::new(&ContextDesc {
-        device: selector(&args.device),
-        validation: if args.validate {
-            Validation::Required
-        } else {
-            Validation::Off
-        },
-    })?);
+    let context = open_context(&args.device, args.validate)?;
     let options = RenderOptions {
         grid_density: args.grid_density,
         ..Default::default()
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let hits = renderer.intersect(&rays, args.any_hit)?;
-    let messages = context.validation_messages();
-    if !messages.is_empty() {
-        bail!(
-            "{} validation message(s); first: {}",
-            messages.len(),
-            messages[0]
-        );
-    }
+    check_validation(&context)?;
     let csv = if args.any_hit {
         luch::query::format_any_hits(&hits)
     } else {

@@ -19,6 +19,23 @@ pub fn write_png(frame: &Frame, path: &Path) -> Result<()> {
         .collect();
     let image = image::RgbImage::from_raw(frame.width, frame.height, rgb)
         .ok_or_else(|| output("pixel buffer does not match the image size".into()))?;
+    write_atomically(path, |temp| {
+        image
+            .save_with_format(temp, image::ImageFormat::Png)
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// Writes a file through `write` into a temporary file beside `path`, then renames it into
+/// place; on failure the temporary file is removed and `path` is untouched.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&Path) -> std::result::Result<(), String>,
+) -> Result<()> {
+    let output = |msg: String| Error::Output {
+        path: path.to_path_buf(),
+        msg,
+    };
     let file_name = path
         .file_name()
         .ok_or_else(|| output("not a file path".into()))?
@@ -34,10 +51,9 @@ pub fn write_png(frame: &Frame, path: &Path) -> Result<()> {
         )));
     }
     let temp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
-    let result = image
-        .save_with_format(&temp, image::ImageFormat::Png)
-        .map_err(|e| output(e.to_string()))
-        .and_then(|_| std::fs::rename(&temp, path).map_err(|e| output(e.to_string())));
+    let result = write(&temp)
+        .and_then(|_| std::fs::rename(&temp, path).map_err(|e| e.to_string()))
+        .map_err(output);
     if result.is_err() {
         let _ = std::fs::remove_file(&temp);
     }

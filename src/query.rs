@@ -106,24 +106,7 @@ pub fn format_any_hits(hits: &[HitItem]) -> String {
 
 /// Writes `text` to a temporary file beside `path` and renames it into place.
 pub fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let output = |msg: String| Error::Output {
-        path: path.to_path_buf(),
-        msg,
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| output("not a file path".into()))?
-        .to_string_lossy();
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let temp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = std::fs::write(&temp, text)
-        .and_then(|_| std::fs::rename(&temp, path))
-        .map_err(|e| output(e.to_string()));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&temp);
-    }
-    result
+    crate::output::write_atomically(path, |temp| {
+        std::fs::write(temp, text).map_err(|e| e.to_string())
+    })
 }
