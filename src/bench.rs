@@ -5,8 +5,10 @@
 //! references and bytes per triangle, its CPU build time, and closest-hit and any-hit rays per
 //! second for primary rays (a pinhole camera framing the mesh) and random rays (origins uniform
 //! in the mesh's bounds enlarged 1.5×, directions uniform on the sphere). Every timing is a
-//! median over [`BenchOptions::repeat`] runs, taken round-robin after one warm-up run per kernel
-//! (Mesa compiles a kernel on its first dispatch).
+//! median over [`BenchOptions::repeat`] runs, taken round-robin over densities and batches after
+//! one warm-up run per kernel (Mesa compiles a kernel on its first dispatch).
+//!
+//! Results and their analysis: docs/BENCHMARKS.md.
 //!
 //! Ray timings are host wall-clock times of [`Renderer::intersect`], which include the upload of
 //! the rays and the readback of the hits. Each renderer also times a batch of rays that miss the
@@ -186,14 +188,17 @@ pub struct MeshResult {
 }
 
 impl MeshResult {
+    /// Grid references per triangle.
     pub fn references_per_triangle(&self) -> f64 {
         self.references as f64 / self.triangles.max(1) as f64
     }
 
+    /// Bytes of the mesh's grid per triangle.
     pub fn grid_bytes_per_triangle(&self) -> f64 {
         self.grid_bytes as f64 / self.triangles.max(1) as f64
     }
 
+    /// Bytes of all uploaded geometry per triangle.
     pub fn geometry_bytes_per_triangle(&self) -> f64 {
         self.geometry_bytes as f64 / self.triangles.max(1) as f64
     }
@@ -252,8 +257,8 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport> {
             MeshSource::File(path) => Mesh::load(&path)?,
             MeshSource::Torus(triangles) => torus(triangles),
         };
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64 ^ mesh.triangles.len() as u64;
-        let bench = MeshBench::new(&name, mesh, options, &mut seed);
+        let seed = 0x9e37_79b9_7f4a_7c15u64 ^ mesh.triangles.len() as u64;
+        let bench = MeshBench::new(&name, mesh, options, seed);
         let started = Instant::now();
         let results = bench.measure(&context, &densities, options.repeat)?;
         log::info!(
@@ -448,7 +453,7 @@ struct MeshBench {
 }
 
 impl MeshBench {
-    fn new(name: &str, mesh: Mesh, options: &BenchOptions, seed: &mut u64) -> MeshBench {
+    fn new(name: &str, mesh: Mesh, options: &BenchOptions, seed: u64) -> MeshBench {
         let (lo, hi) = mesh.bounds();
         let center = (lo + hi) * 0.5;
         let extent = (hi - lo).max_element().max(1e-6);
@@ -490,7 +495,7 @@ impl MeshBench {
                 RayItem::new(eye, d.to_array())
             })
             .collect();
-        let mut rng = Rng(*seed | 1);
+        let mut rng = Rng(seed | 1);
         let spread = (hi - lo) * 0.75;
         let random = (0..options.random_rays)
             .map(|_| {
@@ -499,7 +504,6 @@ impl MeshBench {
                 RayItem::new(origin.to_array(), rng.direction().to_array())
             })
             .collect();
-        *seed = rng.0;
         let away = center + Vec3::new(0.0, 0.0, 4.0 * extent);
         let misses = (0..options.random_rays.max(primary_count(options)))
             .map(|_| RayItem::new(away.to_array(), [0.0, 0.0, 1.0]))

@@ -126,6 +126,9 @@ struct BenchArgs {
     /// Also write the results as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Directory holding bunny.obj and dragon.obj.gz.
+    #[arg(long, default_value = "scenes/meshes")]
+    mesh_dir: PathBuf,
     /// Vulkan device: an index from `luch devices` or a name substring.
     #[arg(long)]
     device: Option<String>,
@@ -282,6 +285,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
             .map(|s| luch::bench::parse_sweep(s))
             .collect::<luch::Result<Vec<_>>>()?,
         max_triangles: args.max_triangles,
+        mesh_dir: args.mesh_dir,
         device: selector(&args.device),
         ..Default::default()
     };

@@ -24,7 +24,7 @@ pub use grid::{Grid, GridStats, MAX_CELLS, MAX_CELLS_PER_AXIS};
 pub use overlap::{Boxes, Primitives, Spheres, Triangles};
 pub use traverse::{any_hit, closest_hit, Ray, TraversalCounts};
 
-/// Default grid density λ: the target number of cells per primitive.
-///
-/// A placeholder until it is chosen by measurement.
-pub const DEFAULT_DENSITY: f32 = 2.0;
+/// Default grid density λ: the target number of cells per primitive. Chosen by measurement
+/// (`luch bench --sweep grid-density=1,2,3,4,6`, docs/BENCHMARKS.md): λ = 3 is within 7 % of
+/// the fastest λ for every ray kind on every mesh measured.
+pub const DEFAULT_DENSITY: f32 = 3.0;
