@@ -23,12 +23,12 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use glam::{Affine3A, Vec3};
+use glam::Vec3;
 
 use crate::accel::{Grid, Triangles, DEFAULT_DENSITY};
 use crate::gpu::{HitItem, RayItem};
 use crate::render::{CameraBasis, RenderOptions, Renderer};
-use crate::scene::{Camera, FovAxis, Material, Mesh, Object, RenderSettings, Scene, Shape};
+use crate::scene::{Camera, FovAxis, Mesh, Scene};
 use crate::vk::{Context, ContextDesc, DeviceSelector, Validation};
 use crate::{Error, Result};
 
@@ -461,31 +461,15 @@ impl MeshBench {
         // From +z, close enough that the front face of the bounds fills the square image.
         let half = ((hi - lo) * 0.5).max(Vec3::splat(1e-6));
         let distance = half.x.max(half.y) / (0.5 * CAMERA_FOV_DEGREES.to_radians()).tan() + half.z;
-        let scene = Scene {
-            camera: Camera {
-                position: center + Vec3::new(0.0, 0.0, distance),
-                look_at: center,
-                up: Vec3::Y,
-                fov_degrees: CAMERA_FOV_DEGREES,
-                fov_axis: FovAxis::Vertical,
-                width: size,
-                height: size,
-            },
-            background: Vec3::ZERO,
-            ambient: Vec3::ZERO,
-            lights: Vec::new(),
-            materials: vec![Material::default()],
-            material_names: vec!["default".into()],
-            objects: vec![Object {
-                shape: Shape::Mesh {
-                    mesh: 0,
-                    transform: Affine3A::IDENTITY,
-                    use_mesh_materials: false,
-                },
-                material: 0,
-            }],
-            meshes: vec![Arc::new(mesh)],
-            render: RenderSettings::default(),
+        let mut scene = Scene::of_mesh(mesh);
+        scene.camera = Camera {
+            position: center + Vec3::new(0.0, 0.0, distance),
+            look_at: center,
+            up: Vec3::Y,
+            fov_degrees: CAMERA_FOV_DEGREES,
+            fov_axis: FovAxis::Vertical,
+            width: size,
+            height: size,
         };
         let basis = CameraBasis::new(&scene);
         let eye = scene.camera.position.to_array();

@@ -243,11 +243,16 @@ impl Scene {
         if !(name.ends_with(".obj") || name.ends_with(".obj.gz")) {
             return Scene::load(path);
         }
-        let mesh = Mesh::load(path)?;
+        Ok(Scene::of_mesh(Mesh::load(path)?))
+    }
+
+    /// A scene holding one mesh as object 0 (identity transform, its own materials), with a
+    /// camera on +z looking at its centre.
+    pub fn of_mesh(mesh: Mesh) -> Scene {
         let (lo, hi) = mesh.bounds();
         let center = (lo + hi) * 0.5;
         let extent = (hi - lo).max_element().max(1e-6);
-        Ok(Scene {
+        Scene {
             camera: Camera {
                 position: center + Vec3::new(0.0, 0.0, 2.0 * extent),
                 look_at: center,
@@ -272,7 +277,7 @@ impl Scene {
             }],
             meshes: vec![Arc::new(mesh)],
             render: RenderSettings::default(),
-        })
+        }
     }
 
     /// Parses and validates scene text; `path` is only used in error messages.
