@@ -239,3 +239,28 @@ fn degenerate_triangles_are_skipped_with_a_counted_warning() {
     );
     assert_eq!(fields(csv.lines().nth(1).unwrap())[2], 0.0);
 }
+
+#[test]
+fn bad_grid_density_is_a_one_line_error() {
+    if !has_device() {
+        return;
+    }
+    let dir = Dir::new("density");
+    let obj = dir.write("quad.obj", QUAD);
+    let rays = dir.write("rays.csv", "0,0,1,0,0,-1\n");
+    let out = dir.path("hits.csv");
+    for density in ["0", "-2", "nan"] {
+        let (code, _, stderr) = luch(&[
+            Path::new("trace"),
+            Path::new("--scene"),
+            &obj,
+            Path::new("--rays"),
+            &rays,
+            Path::new("-o"),
+            &out,
+            Path::new(&format!("--grid-density={density}")),
+        ]);
+        assert_one_line_error(code, &stderr, &["grid density"]);
+        assert!(!out.exists());
+    }
+}
