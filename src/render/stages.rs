@@ -1,5 +1,5 @@
 //! The wavefront stages, one host function each, recorded into a frame's command buffer.
-//! Every stage is one kernel (glsl/<stage>.comp), separated from the next by a compute barrier
+//! Every stage is one kernel (`glsl/<stage>.comp`), separated from the next by a compute barrier
 //! and bracketed by timestamp queries.
 
 use std::sync::Arc;

@@ -1,0 +1,430 @@
+//! `luch bench`: measurements of the acceleration structure on real and generated meshes.
+//!
+//! Suite `grid` measures, for the Stanford bunny and dragon and for bumpy tori of 50 k, 200 k,
+//! 800 k and 3.2 M triangles (up to [`BenchOptions::max_triangles`]): the grid's resolution,
+//! references and bytes per triangle, its CPU build time, and closest-hit and any-hit rays per
+//! second for primary rays (a pinhole camera framing the mesh) and random rays (origins uniform
+//! in the mesh's bounds enlarged 1.5×, directions uniform on the sphere). Every timing is a
+//! median over [`BenchOptions::repeat`] runs, taken round-robin over densities and batches after
+//! one warm-up run per kernel (Mesa compiles a kernel on its first dispatch).
+//!
+//! Results and their analysis: docs/BENCHMARKS.md.
+//!
+//! Ray timings are host wall-clock times of [`Renderer::intersect`], which include the upload of
+//! the rays and the readback of the hits. Each renderer also times a batch of rays that miss the
+//! top-level grid at once, which costs the same transfers and almost no traversal; the report
+//! keeps that overhead and a "net" rate with it subtracted.
+//!
+//! A sweep (`grid-density=1,2,4`) reruns everything per grid density λ and adds summary tables,
+//! λ against each rate, from which the best λ can be read.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use glam::Vec3;
+
+use crate::accel::{Grid, Triangles, DEFAULT_DENSITY};
+use crate::gpu::{HitItem, RayItem};
+use crate::render::{CameraBasis, RenderOptions, Renderer};
+use crate::scene::{Camera, FovAxis, Mesh, Scene};
+use crate::vk::{Context, ContextDesc, DeviceSelector, Validation};
+use crate::{Error, Result};
+
+mod meshes;
+mod report;
+#[cfg(test)]
+mod tests;
+
+pub use meshes::torus;
+pub use report::{BenchReport, DensityRun, MeshResult, RayTiming, Summary};
+
+use meshes::mesh_list;
+
+/// The suites [`run`] knows.
+pub const SUITES: [&str; 1] = ["grid"];
+
+/// The sweep key for the grid density λ.
+pub const SWEEP_GRID_DENSITY: &str = "grid-density";
+
+/// Triangles of the smallest generated mesh; each next one has four times as many.
+pub const PROCEDURAL_BASE_TRIANGLES: usize = 50_000;
+
+/// Default bound on the generated meshes' triangle count: 50 k, 200 k, 800 k and 3.2 M.
+pub const DEFAULT_MAX_TRIANGLES: usize = 3_200_000;
+
+/// Field of view of the primary rays' camera.
+const CAMERA_FOV_DEGREES: f32 = 45.0;
+
+/// What to measure and how often.
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    /// The suite: `grid`.
+    pub suite: String,
+    /// Timed runs per measurement (after the warm-up); medians are over these.
+    pub repeat: usize,
+    /// Parameters to sweep, as `(key, values)`; only `grid-density` (λ values) is known.
+    /// Without it the suite runs once at [`DEFAULT_DENSITY`].
+    pub sweep: Vec<(String, Vec<String>)>,
+    /// Largest generated mesh, in triangles (the bunny and the dragon are always measured).
+    pub max_triangles: usize,
+    /// Primary rays are a `primary_size × primary_size` camera image.
+    pub primary_size: u32,
+    /// Random rays per measurement.
+    pub random_rays: usize,
+    /// Where `bunny.obj` and `dragon.obj.gz` are.
+    pub mesh_dir: PathBuf,
+    pub device: DeviceSelector,
+    pub validation: Validation,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        Self {
+            suite: "grid".into(),
+            repeat: 5,
+            sweep: Vec::new(),
+            max_triangles: DEFAULT_MAX_TRIANGLES,
+            primary_size: 512,
+            random_rays: 1 << 18,
+            mesh_dir: PathBuf::from("scenes/meshes"),
+            device: DeviceSelector::Auto,
+            validation: Validation::Off,
+        }
+    }
+}
+
+/// Parses a command-line sweep, `key=v1,v2,...`, into a [`BenchOptions::sweep`] entry.
+pub fn parse_sweep(text: &str) -> Result<(String, Vec<String>)> {
+    let invalid = |msg: String| Error::InvalidArgument {
+        what: "bench sweep",
+        msg,
+    };
+    let (key, values) = text
+        .split_once('=')
+        .ok_or_else(|| invalid(format!("{text:?}: expected KEY=V1,V2,...")))?;
+    let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
+    Ok((key.trim().to_string(), values))
+}
+
+/// Runs a suite.
+///
+/// Options are checked before any device work: a repeat of 0, an unknown suite or sweep key, a
+/// repeated key, or a λ that is not a positive number is [`Error::InvalidArgument`].
+pub fn run(options: &BenchOptions) -> Result<BenchReport> {
+    let densities = check(options)?;
+    let context = Arc::new(Context::new(&ContextDesc {
+        device: options.device.clone(),
+        validation: options.validation,
+    })?);
+    let mut report = BenchReport {
+        suite: options.suite.clone(),
+        device: context.info.name.clone(),
+        driver: context.info.driver.clone(),
+        repeat: options.repeat,
+        primary_size: options.primary_size,
+        random_rays: options.random_rays,
+        runs: densities
+            .iter()
+            .map(|&density| DensityRun {
+                density,
+                meshes: Vec::new(),
+            })
+            .collect(),
+        validation_messages: Vec::new(),
+    };
+    for (name, source) in mesh_list(options) {
+        let mesh = source.load()?;
+        let seed = 0x9e37_79b9_7f4a_7c15u64 ^ mesh.triangles.len() as u64;
+        let bench = MeshBench::new(&name, mesh, options, seed);
+        let started = Instant::now();
+        let results = bench.measure(&context, &densities, options.repeat)?;
+        log::info!(
+            "bench: {name} ({} triangles) measured in {:.1} s",
+            bench.mesh().triangles.len(),
+            started.elapsed().as_secs_f64()
+        );
+        for (run, result) in report.runs.iter_mut().zip(results) {
+            run.meshes.push(result);
+        }
+    }
+    report.validation_messages = context.validation_messages();
+    Ok(report)
+}
+
+/// Checks the options; returns the densities to run.
+fn check(options: &BenchOptions) -> Result<Vec<f32>> {
+    let invalid = |what, msg: String| Error::InvalidArgument { what, msg };
+    if !SUITES.contains(&options.suite.as_str()) {
+        return Err(invalid(
+            "bench suite",
+            format!(
+                "{:?}: known suites are {}",
+                options.suite,
+                SUITES.join(", ")
+            ),
+        ));
+    }
+    if options.repeat == 0 {
+        return Err(invalid("bench repeat", "must be at least 1".into()));
+    }
+    if options.max_triangles < 8 {
+        return Err(invalid(
+            "bench max triangles",
+            format!("{}: must be at least 8", options.max_triangles),
+        ));
+    }
+    if options.primary_size == 0 || options.random_rays == 0 {
+        return Err(invalid(
+            "bench ray count",
+            "primary size and random rays must be at least 1".into(),
+        ));
+    }
+    let mut densities = None;
+    for (key, values) in &options.sweep {
+        if key != SWEEP_GRID_DENSITY {
+            return Err(invalid(
+                "bench sweep",
+                format!("unknown key {key:?}; known keys: {SWEEP_GRID_DENSITY}"),
+            ));
+        }
+        if densities.is_some() {
+            return Err(invalid("bench sweep", format!("{key} given twice")));
+        }
+        if values.is_empty() {
+            return Err(invalid("bench sweep", format!("{key} has no values")));
+        }
+        let parsed = values
+            .iter()
+            .map(|v| match v.trim().parse::<f32>() {
+                Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+                _ => Err(invalid(
+                    "grid density",
+                    format!("{v:?}: must be a positive number"),
+                )),
+            })
+            .collect::<Result<Vec<f32>>>()?;
+        densities = Some(parsed);
+    }
+    Ok(densities.unwrap_or_else(|| vec![DEFAULT_DENSITY]))
+}
+
+/// A deterministic generator (xorshift64*, Vigna 2016), so the rays are the same on every run.
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// Uniform on the unit sphere.
+    fn direction(&mut self) -> Vec3 {
+        let z = 2.0 * self.unit() - 1.0;
+        let phi = std::f32::consts::TAU * self.unit();
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+}
+
+/// One mesh, its scene and its ray batches, measured at any density.
+struct MeshBench {
+    name: String,
+    scene: Scene,
+    primary: Vec<RayItem>,
+    random: Vec<RayItem>,
+    /// Rays that miss the scene's top-level grid: what a batch costs without traversal.
+    misses: Vec<RayItem>,
+}
+
+impl MeshBench {
+    fn new(name: &str, mesh: Mesh, options: &BenchOptions, seed: u64) -> MeshBench {
+        let (lo, hi) = mesh.bounds();
+        let center = (lo + hi) * 0.5;
+        let extent = (hi - lo).max_element().max(1e-6);
+        let size = options.primary_size;
+        // From +z, close enough that the front face of the bounds fills the square image.
+        let half = ((hi - lo) * 0.5).max(Vec3::splat(1e-6));
+        let distance = half.x.max(half.y) / (0.5 * CAMERA_FOV_DEGREES.to_radians()).tan() + half.z;
+        let mut scene = Scene::of_mesh(mesh);
+        scene.camera = Camera {
+            position: center + Vec3::new(0.0, 0.0, distance),
+            look_at: center,
+            up: Vec3::Y,
+            fov_degrees: CAMERA_FOV_DEGREES,
+            fov_axis: FovAxis::Vertical,
+            width: size,
+            height: size,
+        };
+        let basis = CameraBasis::new(&scene);
+        let eye = scene.camera.position.to_array();
+        let primary = (0..size * size)
+            .map(|p| {
+                let d = basis.ray_direction(p % size, p / size, size, size);
+                RayItem::new(eye, d.to_array())
+            })
+            .collect();
+        let mut rng = Rng(seed | 1);
+        let spread = (hi - lo) * 0.75;
+        let random = (0..options.random_rays)
+            .map(|_| {
+                let r = Vec3::new(rng.unit(), rng.unit(), rng.unit());
+                let origin = center - spread + 2.0 * spread * r;
+                RayItem::new(origin.to_array(), rng.direction().to_array())
+            })
+            .collect();
+        let away = center + Vec3::new(0.0, 0.0, 4.0 * extent);
+        let misses = (0..options.random_rays.max(primary_count(options)))
+            .map(|_| RayItem::new(away.to_array(), [0.0, 0.0, 1.0]))
+            .collect();
+        MeshBench {
+            name: name.to_string(),
+            scene,
+            primary,
+            random,
+            misses,
+        }
+    }
+
+    fn mesh(&self) -> &Mesh {
+        &self.scene.meshes[0]
+    }
+
+    /// Measures the mesh at every density. Repeats are taken round-robin over densities and
+    /// batches, so that a slow spell of a shared machine falls on all of them alike.
+    fn measure(
+        &self,
+        context: &Arc<Context>,
+        densities: &[f32],
+        repeat: usize,
+    ) -> Result<Vec<MeshResult>> {
+        let mesh = self.mesh();
+        let triangles = Triangles {
+            positions: &mesh.positions,
+            triangles: &mesh.triangles,
+        };
+        let mut build = vec![Vec::with_capacity(repeat); densities.len()];
+        let mut grids = vec![None; densities.len()];
+        for _ in 0..repeat {
+            for (d, &density) in densities.iter().enumerate() {
+                let (grid, stats) = Grid::build(&triangles, density);
+                build[d].push(stats.build_seconds);
+                grids[d] = Some((grid.resolution, stats));
+            }
+        }
+        let batch = self.primary.len().max(self.random.len()).max(1) as u32;
+        let renderers = densities
+            .iter()
+            .map(|&density| {
+                Renderer::new(
+                    context,
+                    &self.scene,
+                    RenderOptions {
+                        grid_density: Some(density),
+                        ray_capacity: Some(batch),
+                        ..Default::default()
+                    },
+                )
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let batches: [(&[RayItem], bool); 5] = [
+            (&self.primary, false),
+            (&self.primary, true),
+            (&self.random, false),
+            (&self.random, true),
+            (&self.misses, false),
+        ];
+        // Warm-up: the first dispatch of each kernel compiles it.
+        for renderer in &renderers {
+            renderer.intersect(&self.primary, false)?;
+            renderer.intersect(&self.primary, true)?;
+        }
+        let mut seconds = vec![vec![Vec::with_capacity(repeat); batches.len()]; densities.len()];
+        let mut hits: Vec<Vec<Vec<HitItem>>> =
+            vec![vec![Vec::new(); batches.len()]; densities.len()];
+        for _ in 0..repeat {
+            for (d, renderer) in renderers.iter().enumerate() {
+                for (k, &(rays, any_hit)) in batches.iter().enumerate() {
+                    let started = Instant::now();
+                    hits[d][k] = renderer.intersect(rays, any_hit)?;
+                    seconds[d][k].push(started.elapsed().as_secs_f64());
+                }
+            }
+        }
+        let mut results = Vec::with_capacity(densities.len());
+        for (d, renderer) in renderers.iter().enumerate() {
+            let Some((resolution, stats)) = grids[d].take() else {
+                return Err(Error::InvalidArgument {
+                    what: "bench repeat",
+                    msg: "must be at least 1".into(),
+                });
+            };
+            let overhead = Summary::of(&seconds[d][4]);
+            let overhead_rays = self.misses.len();
+            let timing = |k: usize| {
+                let rays = batches[k].0.len();
+                let summary = Summary::of(&seconds[d][k]);
+                let net = summary.median - overhead.median * rays as f64 / overhead_rays as f64;
+                RayTiming {
+                    rays,
+                    hits: count_hits(&hits[d][k], batches[k].1),
+                    seconds: summary,
+                    net_seconds: (net > 0.0).then_some(net),
+                }
+            };
+            let hit_disagreements =
+                disagreements(&hits[d][0], &hits[d][1]) + disagreements(&hits[d][2], &hits[d][3]);
+            results.push(MeshResult {
+                name: self.name.clone(),
+                triangles: mesh.triangles.len(),
+                resolution,
+                cells: resolution.iter().map(|&n| n as usize).product(),
+                empty_cells: stats.empty_cells,
+                references: stats.references,
+                grid_bytes: stats.bytes,
+                geometry_bytes: renderer.geometry_bytes(),
+                build_seconds: Summary::of(&build[d]),
+                primary_closest: timing(0),
+                primary_any: timing(1),
+                random_closest: timing(2),
+                random_any: timing(3),
+                overhead_seconds: overhead,
+                overhead_rays,
+                hit_disagreements,
+            });
+        }
+        Ok(results)
+    }
+}
+
+fn primary_count(options: &BenchOptions) -> usize {
+    options.primary_size as usize * options.primary_size as usize
+}
+
+/// Whether a hit record is a hit: closest hit writes `t ≥ 0`, any hit writes `t = 1`.
+fn is_hit(hit: &HitItem, any_hit: bool) -> bool {
+    if any_hit {
+        hit.t > 0.0
+    } else {
+        hit.t >= 0.0
+    }
+}
+
+fn count_hits(hits: &[HitItem], any_hit: bool) -> usize {
+    hits.iter().filter(|h| is_hit(h, any_hit)).count()
+}
+
+fn disagreements(closest: &[HitItem], any: &[HitItem]) -> usize {
+    closest
+        .iter()
+        .zip(any)
+        .filter(|(c, a)| is_hit(c, false) != is_hit(a, true))
+        .count()
+}

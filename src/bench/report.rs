@@ -1,0 +1,423 @@
+//! What `luch bench` measured, and its formatting: Markdown tables and hand-written JSON.
+
+use std::fmt::Write as _;
+
+/// Median, minimum and maximum of repeated measurements.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Summary {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Summary {
+    /// The summary of `samples`; all zero when there are none.
+    pub fn of(samples: &[f64]) -> Summary {
+        let mut sorted = samples.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let n = sorted.len();
+        if n == 0 {
+            return Summary::default();
+        }
+        let median = if n % 2 == 1 {
+            sorted[n / 2]
+        } else {
+            0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+        };
+        Summary {
+            median,
+            min: sorted[0],
+            max: sorted[n - 1],
+        }
+    }
+}
+
+/// One kernel over one batch of rays.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RayTiming {
+    pub rays: usize,
+    /// Rays that hit something.
+    pub hits: usize,
+    /// Wall-clock seconds of `Renderer::intersect`, transfers included.
+    pub seconds: Summary,
+    /// Median seconds less the renderer's median transfer overhead (scaled to this batch);
+    /// `None` when that is not positive (batches too small to tell).
+    pub net_seconds: Option<f64>,
+}
+
+impl RayTiming {
+    /// Million rays per second of median wall-clock time.
+    pub fn mrays_per_second(&self) -> f64 {
+        self.rays as f64 / self.seconds.median.max(1e-12) * 1e-6
+    }
+
+    /// Percentage of the rays that hit something.
+    pub fn hit_percent(&self) -> f64 {
+        100.0 * self.hits as f64 / self.rays.max(1) as f64
+    }
+
+    /// Million rays per second of median time net of the transfer overhead.
+    pub fn net_mrays_per_second(&self) -> Option<f64> {
+        self.net_seconds.map(|s| self.rays as f64 / s * 1e-6)
+    }
+}
+
+/// Everything measured on one mesh at one density.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshResult {
+    pub name: String,
+    pub triangles: usize,
+    pub resolution: [u32; 3],
+    pub cells: usize,
+    pub empty_cells: usize,
+    pub references: usize,
+    /// Bytes of the mesh's grid (cells and references).
+    pub grid_bytes: usize,
+    /// Bytes of all scene geometry uploaded: vertices, normals, triangles, grids, objects.
+    pub geometry_bytes: usize,
+    /// CPU build of the mesh's grid, seconds.
+    pub build_seconds: Summary,
+    pub primary_closest: RayTiming,
+    pub primary_any: RayTiming,
+    pub random_closest: RayTiming,
+    pub random_any: RayTiming,
+    /// Wall-clock seconds of a batch of `overhead_rays` rays that miss everything.
+    pub overhead_seconds: Summary,
+    pub overhead_rays: usize,
+    /// Rays on which the closest-hit and any-hit kernels disagree about hitting anything.
+    pub hit_disagreements: usize,
+}
+
+impl MeshResult {
+    /// Grid references per triangle.
+    pub fn references_per_triangle(&self) -> f64 {
+        self.references as f64 / self.triangles.max(1) as f64
+    }
+
+    /// Bytes of the mesh's grid per triangle.
+    pub fn grid_bytes_per_triangle(&self) -> f64 {
+        self.grid_bytes as f64 / self.triangles.max(1) as f64
+    }
+
+    /// Bytes of all uploaded geometry per triangle.
+    pub fn geometry_bytes_per_triangle(&self) -> f64 {
+        self.geometry_bytes as f64 / self.triangles.max(1) as f64
+    }
+}
+
+/// The suite at one grid density.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DensityRun {
+    pub density: f32,
+    pub meshes: Vec<MeshResult>,
+}
+
+/// What [`run`](super::run) measured.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BenchReport {
+    pub suite: String,
+    pub device: String,
+    pub driver: String,
+    pub repeat: usize,
+    pub primary_size: u32,
+    pub random_rays: usize,
+    /// One per swept density, in the order given.
+    pub runs: Vec<DensityRun>,
+    /// Validation-layer messages (only with validation on); empty when all was well.
+    pub validation_messages: Vec<String>,
+}
+
+impl BenchReport {
+    /// Human-readable tables (Markdown): one per density, then — for a sweep — λ against each
+    /// rate per mesh.
+    pub fn table(&self) -> String {
+        let mut out = String::new();
+        let _ = writeln!(
+            out,
+            "suite {} on {} ({}); medians of {} runs; {}×{} primary and {} random rays per batch",
+            self.suite,
+            self.device,
+            self.driver,
+            self.repeat,
+            self.primary_size,
+            self.primary_size,
+            self.random_rays
+        );
+        let _ = writeln!(
+            out,
+            "Mrays/s are wall-clock, uploads and readback included; in brackets, net of the \
+             transfer overhead (the time of a batch that misses everything). hit % p/r: \
+             primary and random rays that hit the mesh."
+        );
+        for run in &self.runs {
+            let _ = writeln!(out, "\n### grid density λ = {}\n", run.density);
+            let headers = [
+                "mesh",
+                "triangles",
+                "grid",
+                "refs/tri",
+                "grid B/tri",
+                "total B/tri",
+                "build ms",
+                "closest primary",
+                "any primary",
+                "closest random",
+                "any random",
+                "hit % p/r",
+                "overhead ms",
+            ];
+            let rows: Vec<Vec<String>> = run
+                .meshes
+                .iter()
+                .map(|m| {
+                    let [x, y, z] = m.resolution;
+                    vec![
+                        m.name.clone(),
+                        m.triangles.to_string(),
+                        format!("{x}×{y}×{z}"),
+                        format!("{:.2}", m.references_per_triangle()),
+                        format!("{:.1}", m.grid_bytes_per_triangle()),
+                        format!("{:.1}", m.geometry_bytes_per_triangle()),
+                        format!("{:.1}", m.build_seconds.median * 1e3),
+                        rate(&m.primary_closest),
+                        rate(&m.primary_any),
+                        rate(&m.random_closest),
+                        rate(&m.random_any),
+                        format!(
+                            "{:.0}/{:.0}",
+                            m.primary_closest.hit_percent(),
+                            m.random_closest.hit_percent()
+                        ),
+                        format!("{:.1}", m.overhead_seconds.median * 1e3),
+                    ]
+                })
+                .collect();
+            out += &markdown_table(&headers, &rows);
+            for m in &run.meshes {
+                if m.hit_disagreements > 0 {
+                    let _ = writeln!(
+                        out,
+                        "warning: {}: closest hit and any hit disagree on {} rays",
+                        m.name, m.hit_disagreements
+                    );
+                }
+            }
+        }
+        if self.runs.len() > 1 {
+            type Metric = fn(&MeshResult) -> String;
+            let metrics: [(&str, Metric); 6] = [
+                ("closest-hit Mrays/s, random rays", |m| {
+                    rate(&m.random_closest)
+                }),
+                ("any-hit Mrays/s, random rays", |m| rate(&m.random_any)),
+                ("closest-hit Mrays/s, primary rays", |m| {
+                    rate(&m.primary_closest)
+                }),
+                ("any-hit Mrays/s, primary rays", |m| rate(&m.primary_any)),
+                ("build ms", |m| {
+                    format!("{:.1}", m.build_seconds.median * 1e3)
+                }),
+                ("total bytes per triangle", |m| {
+                    format!("{:.1}", m.geometry_bytes_per_triangle())
+                }),
+            ];
+            for (title, metric) in metrics {
+                let _ = writeln!(out, "\n### λ vs {title}\n");
+                let mut headers = vec!["mesh".to_string()];
+                headers.extend(self.runs.iter().map(|r| format!("λ={}", r.density)));
+                let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
+                let rows: Vec<Vec<String>> = (0..self.runs[0].meshes.len())
+                    .map(|i| {
+                        let mut row = vec![self.runs[0].meshes[i].name.clone()];
+                        row.extend(
+                            self.runs
+                                .iter()
+                                .map(|r| r.meshes.get(i).map(metric).unwrap_or_default()),
+                        );
+                        row
+                    })
+                    .collect();
+                out += &markdown_table(&headers, &rows);
+            }
+        }
+        if !self.validation_messages.is_empty() {
+            let _ = writeln!(
+                out,
+                "\nwarning: {} validation message(s); first: {}",
+                self.validation_messages.len(),
+                self.validation_messages[0]
+            );
+        }
+        out
+    }
+
+    /// The report as JSON (times in seconds, rates in million rays per second).
+    pub fn json(&self) -> String {
+        let mut out = String::new();
+        let _ = write!(
+            out,
+            "{{\"suite\":{},\"device\":{},\"driver\":{},\"repeat\":{},\"primary_size\":{},\
+             \"random_rays\":{},\"timing\":\"wall-clock seconds of Renderer::intersect, \
+             transfers included\",\"runs\":[",
+            json_string(&self.suite),
+            json_string(&self.device),
+            json_string(&self.driver),
+            self.repeat,
+            self.primary_size,
+            self.random_rays
+        );
+        for (r, run) in self.runs.iter().enumerate() {
+            if r > 0 {
+                out.push(',');
+            }
+            let _ = write!(
+                out,
+                "{{\"grid_density\":{},\"meshes\":[",
+                json_number(f64::from(run.density))
+            );
+            for (i, m) in run.meshes.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                let [x, y, z] = m.resolution;
+                let _ = write!(
+                    out,
+                    "{{\"name\":{},\"triangles\":{},\"resolution\":[{x},{y},{z}],\"cells\":{},\
+                     \"empty_cells\":{},\"references\":{},\"references_per_triangle\":{},\
+                     \"grid_bytes\":{},\"grid_bytes_per_triangle\":{},\"geometry_bytes\":{},\
+                     \"geometry_bytes_per_triangle\":{},\"build_seconds\":{},\
+                     \"primary_closest\":{},\"primary_any\":{},\"random_closest\":{},\
+                     \"random_any\":{},\"overhead_rays\":{},\"overhead_seconds\":{},\
+                     \"hit_disagreements\":{}}}",
+                    json_string(&m.name),
+                    m.triangles,
+                    m.cells,
+                    m.empty_cells,
+                    m.references,
+                    json_number(m.references_per_triangle()),
+                    m.grid_bytes,
+                    json_number(m.grid_bytes_per_triangle()),
+                    m.geometry_bytes,
+                    json_number(m.geometry_bytes_per_triangle()),
+                    json_summary(&m.build_seconds),
+                    json_timing(&m.primary_closest),
+                    json_timing(&m.primary_any),
+                    json_timing(&m.random_closest),
+                    json_timing(&m.random_any),
+                    m.overhead_rays,
+                    json_summary(&m.overhead_seconds),
+                    m.hit_disagreements
+                );
+            }
+            out += "]}";
+        }
+        out += "],\"validation_messages\":[";
+        let messages: Vec<String> = self
+            .validation_messages
+            .iter()
+            .map(|m| json_string(m))
+            .collect();
+        out += &messages.join(",");
+        out += "]}";
+        out
+    }
+}
+
+/// `wall (net)` Mrays/s.
+fn rate(t: &RayTiming) -> String {
+    match t.net_mrays_per_second() {
+        Some(net) => format!("{:.2} ({:.2})", t.mrays_per_second(), net),
+        None => format!("{:.2} (–)", t.mrays_per_second()),
+    }
+}
+
+/// A Markdown table with padded columns: the first left-aligned, the rest right-aligned.
+fn markdown_table(headers: &[&str], rows: &[Vec<String>]) -> String {
+    let columns = headers.len();
+    let width = |i: usize| {
+        rows.iter()
+            .filter_map(|r| r.get(i))
+            .map(|c| c.chars().count())
+            .chain([headers[i].chars().count(), 3])
+            .max()
+            .unwrap_or(3)
+    };
+    let widths: Vec<usize> = (0..columns).map(width).collect();
+    let line = |cells: &mut dyn Iterator<Item = String>| {
+        let mut s = String::from("|");
+        for (i, cell) in cells.enumerate() {
+            let pad = widths[i].saturating_sub(cell.chars().count());
+            let fill = " ".repeat(pad);
+            if i == 0 {
+                let _ = write!(s, " {cell}{fill} |");
+            } else {
+                let _ = write!(s, " {fill}{cell} |");
+            }
+        }
+        s.push('\n');
+        s
+    };
+    let mut out = line(&mut headers.iter().map(|h| h.to_string()));
+    out += &line(&mut widths.iter().enumerate().map(|(i, &w)| {
+        if i == 0 {
+            format!(":{}", "-".repeat(w - 1))
+        } else {
+            format!("{}:", "-".repeat(w - 1))
+        }
+    }));
+    for row in rows {
+        out += &line(&mut (0..columns).map(|i| row.get(i).cloned().unwrap_or_default()));
+    }
+    out
+}
+
+pub(super) fn json_string(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out += "\\\"",
+            '\\' => out += "\\\\",
+            '\n' => out += "\\n",
+            '\r' => out += "\\r",
+            '\t' => out += "\\t",
+            c if (c as u32) < 0x20 => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// A finite number as JSON (Rust's `Display` never uses exponents); `null` otherwise.
+pub(super) fn json_number(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        "null".into()
+    }
+}
+
+fn json_summary(s: &Summary) -> String {
+    format!(
+        "{{\"median\":{},\"min\":{},\"max\":{}}}",
+        json_number(s.median),
+        json_number(s.min),
+        json_number(s.max)
+    )
+}
+
+fn json_timing(t: &RayTiming) -> String {
+    format!(
+        "{{\"rays\":{},\"hits\":{},\"seconds\":{},\"mrays_per_second\":{},\"net_seconds\":{},\
+         \"net_mrays_per_second\":{}}}",
+        t.rays,
+        t.hits,
+        json_summary(&t.seconds),
+        json_number(t.mrays_per_second()),
+        t.net_seconds.map_or("null".into(), json_number),
+        t.net_mrays_per_second().map_or("null".into(), json_number)
+    )
+}

@@ -1,0 +1,182 @@
+//! Tests of `luch bench`: option checks, summaries, the torus, JSON and a smoke run.
+
+use super::meshes::short_count;
+use super::report::{json_number, json_string};
+use super::*;
+
+fn options() -> BenchOptions {
+    BenchOptions {
+        repeat: 1,
+        max_triangles: 20_000,
+        primary_size: 64,
+        random_rays: 4096,
+        validation: Validation::IfInstalled,
+        ..Default::default()
+    }
+}
+
+fn invalid(options: &BenchOptions) -> String {
+    match check(options) {
+        Err(e @ Error::InvalidArgument { .. }) => e.to_string(),
+        other => panic!("expected InvalidArgument, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_options_are_invalid_arguments() {
+    let o = options();
+    assert!(invalid(&BenchOptions {
+        repeat: 0,
+        ..o.clone()
+    })
+    .contains("repeat"));
+    let suite = invalid(&BenchOptions {
+        suite: "bvh".into(),
+        ..o.clone()
+    });
+    assert!(
+        suite.contains("\"bvh\"") && suite.contains("grid"),
+        "{suite}"
+    );
+    let key = invalid(&BenchOptions {
+        sweep: vec![("cell-size".into(), vec!["1".into()])],
+        ..o.clone()
+    });
+    assert!(key.contains("cell-size"), "{key}");
+    for bad in ["two", "0", "-1", "NaN", "inf", ""] {
+        let msg = invalid(&BenchOptions {
+            sweep: vec![(SWEEP_GRID_DENSITY.into(), vec!["1".into(), bad.into()])],
+            ..o.clone()
+        });
+        assert!(msg.contains("grid density"), "{msg}");
+    }
+    let twice = invalid(&BenchOptions {
+        sweep: vec![
+            (SWEEP_GRID_DENSITY.into(), vec!["1".into()]),
+            (SWEEP_GRID_DENSITY.into(), vec!["2".into()]),
+        ],
+        ..o.clone()
+    });
+    assert!(twice.contains("twice"), "{twice}");
+    assert!(parse_sweep("grid-density").is_err());
+    assert_eq!(
+        parse_sweep("grid-density=1, 2").ok(),
+        Some(("grid-density".to_string(), vec!["1".into(), "2".into()]))
+    );
+    assert_eq!(check(&o).ok(), Some(vec![DEFAULT_DENSITY]));
+}
+
+#[test]
+fn summary_is_median_min_max() {
+    let s = Summary::of(&[3.0, 1.0, 2.0]);
+    assert_eq!((s.median, s.min, s.max), (2.0, 1.0, 3.0));
+    assert_eq!(Summary::of(&[4.0, 1.0, 2.0, 3.0]).median, 2.5);
+    assert_eq!(Summary::of(&[]), Summary::default());
+}
+
+#[test]
+fn torus_is_closed_and_sized() {
+    for n in [50_000, 200_000, 20_000] {
+        let t = torus(n);
+        let got = t.triangles.len() as f64;
+        assert!((got / n as f64 - 1.0).abs() < 0.02, "{n}: {got}");
+        // Closed: every edge is shared by exactly two triangles, in opposite directions.
+        let mut edges = std::collections::HashMap::new();
+        for tri in &t.triangles {
+            for k in 0..3 {
+                *edges.entry((tri[k], tri[(k + 1) % 3])).or_insert(0) += 1;
+            }
+        }
+        assert!(edges
+            .iter()
+            .all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1)));
+    }
+    assert_eq!(short_count(3_200_000), "3.2M");
+    assert_eq!(short_count(50_000), "50k");
+    let names: Vec<String> = mesh_list(&BenchOptions::default())
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "bunny",
+            "dragon",
+            "torus-50k",
+            "torus-200k",
+            "torus-800k",
+            "torus-3.2M"
+        ]
+    );
+}
+
+#[test]
+fn json_strings_are_escaped() {
+    assert_eq!(json_string("a\"b\\c\n\u{1}"), "\"a\\\"b\\\\c\\n\\u0001\"");
+    assert_eq!(json_number(f64::NAN), "null");
+    assert_eq!(json_number(1e-7), "0.0000001");
+}
+
+#[test]
+fn smoke_run_reports_positive_numbers() {
+    let options = BenchOptions {
+        sweep: vec![(SWEEP_GRID_DENSITY.into(), vec!["1".into(), "3".into()])],
+        ..options()
+    };
+    let report = match run(&options) {
+        Ok(r) => r,
+        Err(e @ (Error::NoLoader { .. } | Error::NoDevice { .. }))
+            if std::env::var("CI").as_deref() != Ok("true") =>
+        {
+            eprintln!("note: no Vulkan device, bench smoke test skipped: {e}");
+            return;
+        }
+        Err(e) => panic!("bench: {e}"),
+    };
+    assert!(
+        report.validation_messages.is_empty(),
+        "{:?}",
+        report.validation_messages
+    );
+    assert_eq!(report.runs.len(), 2);
+    for run in &report.runs {
+        let names: Vec<&str> = run.meshes.iter().map(|m| m.name.as_str()).collect();
+        assert_eq!(names, ["bunny", "dragon", "torus-20k"]);
+        for m in &run.meshes {
+            assert!(m.triangles > 0 && m.references >= m.triangles, "{m:?}");
+            assert!(m.grid_bytes > 0 && m.geometry_bytes > m.grid_bytes, "{m:?}");
+            assert!(m.build_seconds.median > 0.0, "{m:?}");
+            assert_eq!(m.hit_disagreements, 0, "{m:?}");
+            for t in [
+                &m.primary_closest,
+                &m.primary_any,
+                &m.random_closest,
+                &m.random_any,
+            ] {
+                assert!(t.seconds.min > 0.0 && t.mrays_per_second() > 0.0, "{m:?}");
+                assert!(t.hits > 0 && t.hits < t.rays, "{}: {t:?}", m.name);
+            }
+        }
+    }
+    let json = report.json();
+    assert!(json.starts_with('{') && json.ends_with('}'));
+    for key in [
+        "\"suite\"",
+        "\"device\"",
+        "\"runs\"",
+        "\"grid_density\"",
+        "\"grid_bytes_per_triangle\"",
+        "\"build_seconds\"",
+        "\"random_closest\"",
+        "\"mrays_per_second\"",
+    ] {
+        assert!(json.contains(key), "{key} missing from {json}");
+    }
+    let table = report.table();
+    eprintln!("{table}");
+    assert!(
+        table.contains("λ vs closest-hit Mrays/s, random rays"),
+        "{table}"
+    );
+    assert!(table.contains("torus-20k"), "{table}");
+}
