@@ -1,6 +1,6 @@
-// GPU structs, mirrored in glsl/common/types.glsl (each GLSL struct names its twin here).
-// Layouts follow std430 (std140 for FrameParams): no vec3 members, only vec4 or vec3 + scalar.
-// tests/gpu_layout.rs checks every size and offset against the compiled SPIR-V.
+//! GPU structs, mirrored in glsl/common/types.glsl (each GLSL struct names its twin here).
+//! Layouts follow std430 (std140 for FrameParams): no vec3 members, only vec4 or vec3 + scalar.
+//! tests/gpu_layout.rs checks every size and offset against the compiled SPIR-V.
 
 use bytemuck::{Pod, Zeroable};
 
