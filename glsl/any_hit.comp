@@ -3,7 +3,7 @@
 // writes t = 1 for occluded rays and t = -1 for free ones.
 #include "grid.glsl"
 
-layout(local_size_x = WORKGROUP_SIZE) in;
+layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
 void main() {
     uint i = gl_GlobalInvocationID.x;

@@ -3,7 +3,7 @@
 // into the bounce-0 ray queue (host sets its size to the wave's pixel count).
 #include "bindings.glsl"
 
-layout(local_size_x = WORKGROUP_SIZE) in;
+layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
 void main() {
     uint i = gl_GlobalInvocationID.x;

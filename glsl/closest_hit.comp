@@ -2,7 +2,7 @@
 // Stage: closest hit of every ray in the bounce's queue, through the uniform grids.
 #include "grid.glsl"
 
-layout(local_size_x = WORKGROUP_SIZE) in;
+layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
@@ -23,4 +23,9 @@ void main() {
     hit.v = uv.y;
     hit.pad0 = 0u;
     hits[i] = hit;
+#if AOV
+    atomicAdd(aov[ray.pixel].cells, cost_cells);
+    atomicAdd(aov[ray.pixel].tests, cost_tests);
+    atomicAdd(aov[ray.pixel].rays, 1u);
+#endif
 }

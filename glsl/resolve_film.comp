@@ -2,7 +2,7 @@
 // Stage: resolve the linear float film to 8-bit RGBA, sRGB-encoded (IEC 61966-2-1) or linear.
 #include "film.glsl"
 
-layout(local_size_x = WORKGROUP_SIZE) in;
+layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
 vec3 srgb_encode(vec3 c) {
     c = clamp(c, 0.0, 1.0);
@@ -13,7 +13,7 @@ vec3 srgb_encode(vec3 c) {
 
 void main() {
     // Grid-stride loop: an image may have more pixels than one dispatch has workgroups.
-    uint stride = gl_NumWorkGroups.x * WORKGROUP_SIZE;
+    uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
     for (uint pixel = gl_GlobalInvocationID.x; pixel < frame.pixel_count; pixel += stride) {
         vec3 c = clamp(film_read(pixel), 0.0, 1.0);
         if (frame.output_encoding == OUTPUT_SRGB) {

@@ -7,7 +7,7 @@
 #include "film.glsl"
 #include "surface.glsl"
 
-layout(local_size_x = WORKGROUP_SIZE) in;
+layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
 float max3(vec3 v) { return max(v.r, max(v.g, v.b)); }
 
@@ -91,6 +91,13 @@ void main() {
     vec3 below = p - eps * ng;
 
     vec3 od = diffuse_color(m, p, outward);
+#if AOV
+    if (ray.depth == 0u) {
+        // Camera rays are one per pixel: plain stores, no atomics needed.
+        aov[ray.pixel].normal_depth = vec4(n, hit.t);
+        aov[ray.pixel].albedo = vec4(od, 1.0);
+    }
+#endif
     film_add(ray.pixel, ray.weight * frame.ambient.rgb * ka * od);
 
     for (uint l = 0u; l < frame.light_count; ++l) {

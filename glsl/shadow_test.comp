@@ -4,7 +4,7 @@
 #include "film.glsl"
 #include "grid.glsl"
 
-layout(local_size_x = WORKGROUP_SIZE) in;
+layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
@@ -13,6 +13,11 @@ void main() {
     }
     ShadowRay shadow = shadow_rays[i];
     vec3 transmit = shadow_transmittance(shadow.origin, shadow.to_light);
+#if AOV
+    atomicAdd(aov[shadow.pixel].cells, cost_cells);
+    atomicAdd(aov[shadow.pixel].tests, cost_tests);
+    atomicAdd(aov[shadow.pixel].shadow_rays, 1u);
+#endif
     if (max(transmit.r, max(transmit.g, transmit.b)) > 0.0) {
         atomicAdd(stats[stats_index(pc.bounce)].shadow_unoccluded, 1u);
         film_add(shadow.pixel, shadow.contribution * transmit);

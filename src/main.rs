@@ -198,6 +198,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         ray_capacity: args.ray_capacity,
         shadow_capacity: args.shadow_capacity,
         grid_density: args.grid_density,
+        ..Default::default()
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let frame = renderer.render()?;

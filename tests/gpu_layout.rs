@@ -274,6 +274,17 @@ fn gpu_structs_match_compiled_kernels() {
     );
     check_struct!(
         all,
+        AovPixel {
+            cells,
+            tests,
+            rays,
+            shadow_rays,
+            normal_depth,
+            albedo
+        }
+    );
+    check_struct!(
+        all,
         PushConstants {
             bounce,
             wave_slot,
@@ -291,13 +302,14 @@ fn gpu_structs_match_compiled_kernels() {
         "BounceStats",
         "GpuMesh",
         "GpuInstance",
+        "AovPixel",
     ] {
         if all[name].iter().any(|s| s.array_stride.is_some()) {
             strided += 1;
         }
     }
     assert_eq!(
-        strided, 9,
+        strided, 10,
         "every array-of-struct binding checked for its stride"
     );
 }

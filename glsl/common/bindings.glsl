@@ -12,6 +12,10 @@
 #ifndef FILM_FLOAT_ATOMICS
 #define FILM_FLOAT_ATOMICS 0
 #endif
+// AOV variants record per-pixel costs and first-hit surfaces; normal kernels have no such code.
+#ifndef AOV
+#define AOV 0
+#endif
 
 layout(std140, set = 0, binding = BINDING_FRAME) uniform FrameBlock { FrameParams frame; };
 layout(std430, set = 0, binding = BINDING_OBJECTS) readonly buffer ObjectBlock { GpuObject objects[]; };
@@ -33,6 +37,7 @@ layout(std430, set = 0, binding = BINDING_PIXELS) writeonly buffer PixelBlock { 
 layout(std430, set = 0, binding = BINDING_PLANES) readonly buffer PlaneBlock { uint planes[]; };
 layout(std430, set = 0, binding = BINDING_MESHES) readonly buffer MeshBlock { GpuMesh meshes[]; };
 layout(std430, set = 0, binding = BINDING_INSTANCES) readonly buffer InstanceBlock { GpuInstance instances[]; };
+layout(std430, set = 0, binding = BINDING_AOV) buffer AovBlock { AovPixel aov[]; };
 
 // Geometry arrays of any size are reached by device address (VK_KHR_buffer_device_address),
 // which maxStorageBufferRange does not limit.

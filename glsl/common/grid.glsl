@@ -8,6 +8,19 @@
 #include "bindings.glsl"
 #include "intersect.glsl"
 
+// Traversal cost of the invocation's queries, counted only in the AOV variants: every cell a
+// walk visits (top-level and mesh grids) and every primitive intersection test (planes, spheres,
+// triangles, mesh triangles). src/render/traversal_reference.rs counts the same on the CPU.
+#if AOV
+uint cost_cells = 0u;
+uint cost_tests = 0u;
+#define COUNT_CELL() (++cost_cells)
+#define COUNT_TEST() (++cost_tests)
+#else
+#define COUNT_CELL()
+#define COUNT_TEST()
+#endif
+
 // The state of a walk through one grid along o + t·d.
 struct GridWalk {
     ivec3 cell;
@@ -177,12 +190,14 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
     WatertightRay wr = watertight_ray(d);
     bool found = false;
     do {
+        COUNT_CELL();
         float cell_exit = grid_walk_exit(w);
         uvec2 range = grid_cells().items[grid_walk_cell(m.grid, w)];
         for (uint i = 0u; i < range.y; ++i) {
             uint tri = grid_references().items[m.grid.reference_base.x + range.x + i];
             uvec4 idx = mesh_triangle(m, tri);
             vec2 uv;
+            COUNT_TEST();
             float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
                                            tmin, min(t_best, cell_exit), uv);
             // The test's range ends at this cell's exit: a hit beyond it is found again in the
@@ -220,6 +235,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint triangl
     uv_best = vec2(0.0);
     for (uint p = 0u; p < frame.plane_count; ++p) {
         vec2 uv;
+        COUNT_TEST();
         float t = intersect_object(objects[planes[p]], o, d, 0.0, t_best, uv);
         if (t > 0.0) {
             t_best = t;
@@ -232,6 +248,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint triangl
     }
     WatertightRay wr = watertight_ray(d);
     do {
+        COUNT_CELL();
         float cell_entry = w.t_entry;
         float cell_exit = grid_walk_exit(w);
         uvec2 range = grid_cells().items[grid_walk_cell(frame.top_grid, w)];
@@ -257,6 +274,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint triangl
                 }
             } else if (obj.kind == OBJECT_TRIANGLE) {
                 vec2 uv;
+                COUNT_TEST();
                 float t = intersect_watertight(wr, o, obj.a.xyz, obj.b.xyz, obj.c.xyz, 0.0, limit, uv);
                 if (t > 0.0 && t < t_best) {
                     t_best = t;
@@ -266,6 +284,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint triangl
                 }
             } else {
                 vec2 uv;
+                COUNT_TEST();
                 float t = intersect_object(obj, o, d, 0.0, t_best, uv);
                 if (t > 0.0 && t <= cell_exit) {
                     t_best = t;
@@ -286,6 +305,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint triangl
 bool scene_occluded(vec3 o, vec3 d, float tmax) {
     for (uint p = 0u; p < frame.plane_count; ++p) {
         vec2 uv;
+        COUNT_TEST();
         if (intersect_object(objects[planes[p]], o, d, 0.0, tmax, uv) > 0.0) {
             return true;
         }
@@ -296,6 +316,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
     }
     WatertightRay wr = watertight_ray(d);
     do {
+        COUNT_CELL();
         float cell_entry = w.t_entry;
         float cell_exit = grid_walk_exit(w);
         uvec2 range = grid_cells().items[grid_walk_cell(frame.top_grid, w)];
@@ -312,11 +333,15 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
                     return true;
                 }
             } else if (obj.kind == OBJECT_TRIANGLE) {
+                COUNT_TEST();
                 if (intersect_watertight(wr, o, obj.a.xyz, obj.b.xyz, obj.c.xyz, 0.0, tmax, uv) > 0.0) {
                     return true;
                 }
-            } else if (intersect_object(obj, o, d, 0.0, tmax, uv) > 0.0) {
-                return true;
+            } else {
+                COUNT_TEST();
+                if (intersect_object(obj, o, d, 0.0, tmax, uv) > 0.0) {
+                    return true;
+                }
             }
         }
     } while (grid_walk_next(frame.top_grid, w));
@@ -351,6 +376,7 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
     }
     WatertightRay wr = watertight_ray(d);
     do {
+        COUNT_CELL();
         float cell_entry = w.t_entry;
         float cell_exit = grid_walk_exit(w);
         uvec2 range = grid_cells().items[grid_walk_cell(m.grid, w)];
@@ -358,6 +384,7 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
             uint tri = grid_references().items[m.grid.reference_base.x + range.x + i];
             uvec4 idx = mesh_triangle(m, tri);
             vec2 uv;
+            COUNT_TEST();
             float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
                                            max(cell_entry, t0), cell_exit, uv);
             if (t >= 0.0 && t < cell_exit && t < t1) {
@@ -380,6 +407,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     for (uint p = 0u; p < frame.plane_count; ++p) {
         GpuObject obj = objects[planes[p]];
         vec2 uv;
+        COUNT_TEST();
         if (intersect_object(obj, o, d, 0.0, 1.0, uv) > 0.0) {
             transmit *= crossing_filter(obj.material);
         }
@@ -393,6 +421,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     }
     WatertightRay wr = watertight_ray(d);
     do {
+        COUNT_CELL();
         float cell_entry = w.t_entry;
         float cell_exit = grid_walk_exit(w);
         uvec2 range = grid_cells().items[grid_walk_cell(frame.top_grid, w)];
@@ -407,12 +436,14 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
                 transmit *= mesh_transmittance(inst, meshes[inst.mesh], obj.material, lo, ld, max(cell_entry, 0.0), min(cell_exit, 1.0));
             } else if (obj.kind == OBJECT_SPHERE) {
                 float r0, r1;
+                COUNT_TEST();
                 if (sphere_roots(o, d, obj.a, r0, r1)) {
                     crossings = uint(r0 > 0.0 && r0 < 1.0 && r0 >= cell_entry && r0 < cell_exit)
                               + uint(r1 > 0.0 && r1 < 1.0 && r1 >= cell_entry && r1 < cell_exit);
                 }
             } else {
                 vec2 uv;
+                COUNT_TEST();
                 float t = intersect_watertight(wr, o, obj.a.xyz, obj.b.xyz, obj.c.xyz, max(cell_entry, 0.0), cell_exit, uv);
                 crossings = uint(t > 0.0 && t < 1.0 && t < cell_exit);
             }

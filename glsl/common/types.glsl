@@ -142,6 +142,16 @@ struct BounceStats {
     uint pad1;
 };
 
+// Rust: gpu::AovPixel — what the AOV kernel variants record per pixel.
+struct AovPixel {
+    uint cells;        // grid cells visited by the pixel's rays and shadow rays
+    uint tests;        // primitive intersection tests of those walks
+    uint rays;         // rays in the pixel's ray tree (camera and secondary)
+    uint shadow_rays;  // shadow rays tested for the pixel
+    vec4 normal_depth; // first hit: shading normal facing the camera ray, and its distance
+    vec4 albedo;       // first hit: diffuse colour Od; w = 1 on a hit, 0 on a miss
+};
+
 // Rust: gpu::PushConstants
 struct PushConstants {
     uint bounce;

@@ -1,8 +1,11 @@
 // Constants shared by the host and the kernels. build.rs `include!`s this file and hands every
 // entry of `SHADER_DEFINES` to shaderc as a macro, so no number is written twice.
 
-/// Invocations per workgroup of every one-dimensional kernel.
+/// Invocations per workgroup of the ray kernels, unless a renderer asks for another size: the
+/// kernels take it as specialization constant [`SPEC_WORKGROUP_SIZE`], this being its default.
 pub const WORKGROUP_SIZE: u32 = 64;
+/// Specialization-constant id of the ray kernels' workgroup size.
+pub const SPEC_WORKGROUP_SIZE: u32 = 0;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -41,12 +44,14 @@ pub const BINDING_PIXELS: u32 = 11;
 pub const BINDING_PLANES: u32 = 12;
 pub const BINDING_MESHES: u32 = 13;
 pub const BINDING_INSTANCES: u32 = 14;
+pub const BINDING_AOV: u32 = 15;
 /// Number of bindings in the one descriptor set layout all kernels share.
-pub const BINDING_COUNT: u32 = 15;
+pub const BINDING_COUNT: u32 = 16;
 
 /// Every constant above, as the macros the kernels see.
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("WORKGROUP_SIZE", WORKGROUP_SIZE),
+    ("SPEC_WORKGROUP_SIZE", SPEC_WORKGROUP_SIZE),
     ("MAX_BOUNCES", MAX_BOUNCES),
     ("MAX_WAVES_PER_SUBMIT", MAX_WAVES_PER_SUBMIT),
     ("FILM_FIXED_SCALE", FILM_FIXED_SCALE),
@@ -74,6 +79,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_PLANES", BINDING_PLANES),
     ("BINDING_MESHES", BINDING_MESHES),
     ("BINDING_INSTANCES", BINDING_INSTANCES),
+    ("BINDING_AOV", BINDING_AOV),
 ];
 
 /// One compiled kernel: (stage name, SPIR-V name suffix, variant macros).
@@ -84,17 +90,35 @@ pub type KernelBuild = (
 );
 
 /// Every kernel: (stage name, .comp file under glsl/, variant macros). A variant's SPIR-V is
-/// named `<stage><suffix>.spv`; the film-touching stages come with and without float atomics.
+/// named `<stage><suffix>.spv`; the film-touching stages come with and without float atomics,
+/// and the stages that record AOVs (costs, first-hit surfaces) come with and without them.
 pub const KERNEL_BUILDS: &[KernelBuild] = &[
     ("camera_rays", "", &[]),
     ("prepare_bounce", "", &[]),
     ("closest_hit", "", &[]),
+    ("closest_hit", "_aov", &[("AOV", "1")]),
     ("any_hit", "", &[]),
     ("shade", "", &[("FILM_FLOAT_ATOMICS", "0")]),
     ("shade", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
+    ("shade", "_aov", &[("FILM_FLOAT_ATOMICS", "0"), ("AOV", "1")]),
+    (
+        "shade",
+        "_float_film_aov",
+        &[("FILM_FLOAT_ATOMICS", "1"), ("AOV", "1")],
+    ),
     ("prepare_shadows", "", &[]),
     ("shadow_test", "", &[("FILM_FLOAT_ATOMICS", "0")]),
     ("shadow_test", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
+    (
+        "shadow_test",
+        "_aov",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("AOV", "1")],
+    ),
+    (
+        "shadow_test",
+        "_float_film_aov",
+        &[("FILM_FLOAT_ATOMICS", "1"), ("AOV", "1")],
+    ),
     ("resolve_film", "", &[("FILM_FLOAT_ATOMICS", "0")]),
     (
         "resolve_film",

@@ -230,6 +230,24 @@ impl BounceStats {
     }
 }
 
+/// What the AOV kernel variants record for one pixel.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct AovPixel {
+    /// Grid cells visited by the walks of the pixel's rays and shadow rays.
+    pub cells: u32,
+    /// Primitive intersection tests of those walks.
+    pub tests: u32,
+    /// Rays in the pixel's ray tree (camera and secondary rays).
+    pub rays: u32,
+    /// Shadow rays tested for the pixel.
+    pub shadow_rays: u32,
+    /// First hit: shading normal facing the camera ray (xyz) and the hit's distance (w).
+    pub normal_depth: [f32; 4],
+    /// First hit: diffuse colour Od (rgb); w is 1 on a hit, 0 where the camera ray missed.
+    pub albedo: [f32; 4],
+}
+
 /// Push constants of every kernel.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
@@ -254,4 +272,5 @@ const _: () = {
     assert!(std::mem::size_of::<QueueCounters>() == 48);
     assert!(std::mem::size_of::<BounceStats>() == 48);
     assert!(std::mem::size_of::<PushConstants>() == 16);
+    assert!(std::mem::size_of::<AovPixel>() == 48);
 };

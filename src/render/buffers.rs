@@ -8,7 +8,9 @@ use ash::vk;
 use super::geometry::SceneGeometry;
 use super::RenderOptions;
 use crate::error::{Error, Result};
-use crate::gpu::{self, BounceStats, GpuLight, HitItem, QueueCounters, RayItem, ShadowRay};
+use crate::gpu::{
+    self, AovPixel, BounceStats, GpuLight, HitItem, QueueCounters, RayItem, ShadowRay,
+};
 use crate::vk::{Buffer, BufferDesc, Context};
 
 /// Sizes of the wavefront's queues.
@@ -28,10 +30,16 @@ pub const DEFAULT_WAVE_SIZE: u32 = 1 << 18;
 impl QueueSizes {
     /// Chooses queue sizes for `pixels` pixels and `lights` lights within the device's limits;
     /// explicit values in `options` win (clamped to those limits).
-    pub fn new(context: &Context, pixels: u32, lights: u32, options: &RenderOptions) -> QueueSizes {
+    pub fn new(
+        context: &Context,
+        pixels: u32,
+        lights: u32,
+        workgroup_size: u32,
+        options: &RenderOptions,
+    ) -> QueueSizes {
         let info = &context.info;
         let max_groups = info.max_compute_workgroup_count[0];
-        let dispatch_limit = max_groups.saturating_mul(gpu::WORKGROUP_SIZE);
+        let dispatch_limit = max_groups.saturating_mul(workgroup_size);
         let binding_limit = info.max_storage_buffer_range / std::mem::size_of::<RayItem>() as u32;
         let limit = dispatch_limit.min(binding_limit).min(1 << 22);
         let mut wave = options
@@ -78,6 +86,8 @@ pub struct FrameBuffers {
     pub planes: Buffer,
     pub meshes: Buffer,
     pub instances: Buffer,
+    /// Per-pixel AOVs; one element when the frame records none.
+    pub aov: Buffer,
     /// Mesh positions, normals, triangles, grid cells and references: the kernels reach them
     /// by device address only, so these handles just keep them alive.
     #[allow(dead_code)]
@@ -106,10 +116,24 @@ impl FrameBuffers {
         geometry: &SceneGeometry,
         lights: &[GpuLight],
         sizes: QueueSizes,
+        aov: bool,
     ) -> Result<FrameBuffers> {
         let pixels = frame.width as u64 * frame.height as u64;
         let film_bytes = pixels * 12;
+        let aov_bytes = if aov { pixels } else { 1 } * std::mem::size_of::<AovPixel>() as u64;
         let limit = context.info.max_storage_buffer_range as u64;
+        if aov_bytes > limit {
+            return Err(Error::Unsupported {
+                device: context.info.name.clone(),
+                msg: format!(
+                    "AOVs of a {}x{} image need {} MiB, above maxStorageBufferRange ({} MiB)",
+                    frame.width,
+                    frame.height,
+                    aov_bytes.div_ceil(1 << 20),
+                    limit >> 20
+                ),
+            });
+        }
         for (what, bytes) in [
             (
                 "objects",
@@ -223,6 +247,7 @@ impl FrameBuffers {
                 storage(),
                 "mesh instances",
             )?,
+            aov: queue(aov_bytes, "aov")?,
             addressed: [positions, normals, triangles, cells, references],
         })
     }
@@ -245,6 +270,7 @@ impl FrameBuffers {
             &self.planes,
             &self.meshes,
             &self.instances,
+            &self.aov,
         ]
     }
 }

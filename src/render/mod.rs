@@ -11,6 +11,7 @@ pub mod geometry;
 mod pack;
 mod stages;
 mod stats;
+pub mod traversal_reference;
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -23,13 +24,13 @@ pub use stages::Stage;
 pub use stats::FrameStats;
 
 use crate::error::Result;
-use crate::gpu::{self, BounceStats, HitItem, PushConstants, QueueCounters, RayItem};
+use crate::gpu::{self, AovPixel, BounceStats, HitItem, PushConstants, QueueCounters, RayItem};
 use crate::scene::Scene;
 use crate::vk::{
     host_read_barrier, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets, TimestampPool,
 };
 use buffers::FrameBuffers;
-use stages::{Kernels, Recording, StageSpan};
+use stages::{KernelVariant, Kernels, Recording, StageSpan};
 
 /// How the film accumulates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -62,6 +63,11 @@ pub struct RenderOptions {
     pub shadow_capacity: Option<u32>,
     /// The grids' density λ (Cleary–Wyvill); `None` for [`crate::accel::DEFAULT_DENSITY`].
     pub grid_density: Option<f32>,
+    /// Invocations per workgroup of the ray kernels; `None` for [`gpu::WORKGROUP_SIZE`].
+    pub workgroup_size: Option<u32>,
+    /// Run the AOV kernel variants, which record per-pixel costs and first-hit surfaces
+    /// ([`Frame::aov`]); the beauty image is the same either way.
+    pub aov: bool,
 }
 
 /// A rendered frame.
@@ -73,6 +79,9 @@ pub struct Frame {
     pub rgba8: Vec<u8>,
     /// The linear film, RGB per pixel.
     pub film: Vec<[f32; 3]>,
+    /// Per-pixel costs and first-hit surfaces, row-major, when rendered with
+    /// [`RenderOptions::aov`].
+    pub aov: Option<Vec<AovPixel>>,
     pub stats: FrameStats,
 }
 
@@ -135,7 +144,25 @@ impl Renderer {
                 });
             }
         }
-        let sizes = QueueSizes::new(context, pixels as u32, scene.lights.len() as u32, &options);
+        let workgroup_size = options.workgroup_size.unwrap_or(gpu::WORKGROUP_SIZE);
+        let info = &context.info;
+        let max_workgroup = info.max_compute_workgroup_size[0].min(info.max_compute_workgroup_invocations);
+        if !(1..=max_workgroup).contains(&workgroup_size) {
+            return Err(crate::Error::InvalidArgument {
+                what: "workgroup size",
+                msg: format!(
+                    "{workgroup_size}: must be 1 to {max_workgroup} on {} (maxComputeWorkGroupSize)",
+                    info.name
+                ),
+            });
+        }
+        let sizes = QueueSizes::new(
+            context,
+            pixels as u32,
+            scene.lights.len() as u32,
+            workgroup_size,
+            &options,
+        );
         let mut frame = pack::frame_params(scene);
         frame.ray_capacity = sizes.ray_capacity;
         frame.shadow_capacity = sizes.shadow_capacity;
@@ -154,9 +181,22 @@ impl Renderer {
         }
         let geometry = geometry::build(scene, density);
         frame.top_grid = geometry.top_grid;
-        let buffers =
-            FrameBuffers::new(context, &mut frame, &geometry, &pack::lights(scene), sizes)?;
-        let kernels = Kernels::new(context, options.film == FilmAtomics::Float)?;
+        let buffers = FrameBuffers::new(
+            context,
+            &mut frame,
+            &geometry,
+            &pack::lights(scene),
+            sizes,
+            options.aov,
+        )?;
+        let kernels = Kernels::new(
+            context,
+            KernelVariant {
+                float_film: options.film == FilmAtomics::Float,
+                aov: options.aov,
+                workgroup_size,
+            },
+        )?;
         let sets = DescriptorSets::new(context, &kernels.layout, &buffers.bindings())?;
         Ok(Renderer {
             sets,
@@ -221,6 +261,7 @@ impl Renderer {
             unsafe {
                 if first_batch {
                     device.cmd_fill_buffer(cmd, self.buffers.film.handle, 0, vk::WHOLE_SIZE, 0);
+                    device.cmd_fill_buffer(cmd, self.buffers.aov.handle, 0, vk::WHOLE_SIZE, 0);
                 }
                 for &(first, count) in &to_clear {
                     device.cmd_fill_buffer(
@@ -230,6 +271,16 @@ impl Renderer {
                         count as u64 * 12,
                         0,
                     );
+                    if self.options.aov {
+                        let bytes = std::mem::size_of::<AovPixel>() as u64;
+                        device.cmd_fill_buffer(
+                            cmd,
+                            self.buffers.aov.handle,
+                            first as u64 * bytes,
+                            count as u64 * bytes,
+                            0,
+                        );
+                    }
                 }
                 device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
             }
@@ -286,12 +337,18 @@ impl Renderer {
             }
         }
         let (rgba8, film) = self.resolve(&mut stats)?;
+        let aov = if self.options.aov {
+            Some(self.read_aov()?)
+        } else {
+            None
+        };
         stats.wall_seconds = started.elapsed().as_secs_f64();
         Ok(Frame {
             width: self.frame.width,
             height: self.frame.height,
             rgba8,
             film,
+            aov,
             stats,
         })
     }
@@ -396,6 +453,70 @@ impl Renderer {
                 .collect(),
         };
         Ok((rgba8, film))
+    }
+
+    /// The camera rays of every pixel, row-major, exactly as the camera_rays kernel makes them
+    /// (for CPU references that must follow the GPU's rays bit for bit).
+    pub fn camera_rays(&self) -> Result<Vec<RayItem>> {
+        let pixel_count = self.frame.width * self.frame.height;
+        let mut out = Vec::with_capacity(pixel_count as usize);
+        for first in (0..pixel_count).step_by(self.sizes.wave_size as usize) {
+            let count = self.sizes.wave_size.min(pixel_count - first);
+            let bytes = count as u64 * std::mem::size_of::<RayItem>() as u64;
+            let readback =
+                Buffer::new(&self.context, BufferDesc::readback(bytes), "camera rays readback")?;
+            let recorder = CommandRecorder::begin(&self.context, "camera rays")?;
+            let mut timestamps = None;
+            let mut spans = Vec::new();
+            let mut rec = Recording {
+                cmd: recorder.cmd,
+                kernels: &self.kernels,
+                sets: &self.sets,
+                counters: self.buffers.counters.handle,
+                timestamps: &mut timestamps,
+                spans: &mut spans,
+            };
+            rec.generate_camera_rays(PushConstants {
+                first_pixel: first,
+                pixel_count: count,
+                ..Default::default()
+            });
+            // SAFETY: recording; the ray queue holds at least a wave, the readback `bytes`.
+            unsafe {
+                self.context.device.cmd_copy_buffer(
+                    recorder.cmd,
+                    self.buffers.rays_a.handle,
+                    readback.handle,
+                    &[vk::BufferCopy::default().size(bytes)],
+                );
+            }
+            host_read_barrier(&self.context, recorder.cmd);
+            recorder.submit_and_wait()?;
+            out.extend_from_slice(bytemuck::cast_slice::<u8, RayItem>(
+                &readback.read()?[..bytes as usize],
+            ));
+        }
+        Ok(out)
+    }
+
+    /// Reads back the AOV buffer.
+    fn read_aov(&self) -> Result<Vec<AovPixel>> {
+        let bytes = (self.frame.width * self.frame.height) as u64
+            * std::mem::size_of::<AovPixel>() as u64;
+        let readback = Buffer::new(&self.context, BufferDesc::readback(bytes), "aov readback")?;
+        let recorder = CommandRecorder::begin(&self.context, "read aov")?;
+        // SAFETY: recording; both buffers are alive and at least `bytes` long.
+        unsafe {
+            self.context.device.cmd_copy_buffer(
+                recorder.cmd,
+                self.buffers.aov.handle,
+                readback.handle,
+                &[vk::BufferCopy::default().size(bytes)],
+            );
+        }
+        host_read_barrier(&self.context, recorder.cmd);
+        recorder.submit_and_wait()?;
+        Ok(bytemuck::cast_slice::<u8, AovPixel>(&readback.read()?[..bytes as usize]).to_vec())
     }
 
     /// Closest hits of arbitrary rays (through the closest_hit kernel), in input order; with

@@ -55,14 +55,33 @@ impl Stage {
         matches!(self, Stage::Shade | Stage::ShadowTest | Stage::ResolveFilm)
     }
 
-    fn kernel_name(self, float_film: bool) -> &'static str {
-        match (self, float_film && self.touches_film()) {
-            (Stage::Shade, true) => "shade_float_film",
-            (Stage::ShadowTest, true) => "shadow_test_float_film",
-            (Stage::ResolveFilm, true) => "resolve_film_float_film",
-            (s, _) => s.name(),
-        }
+    /// Whether the kernel comes in a variant that records AOVs.
+    fn records_aov(self) -> bool {
+        matches!(self, Stage::ClosestHit | Stage::Shade | Stage::ShadowTest)
     }
+
+    /// The SPIR-V name of the stage's kernel variant (see `gpu::KERNEL_BUILDS`).
+    fn kernel_name(self, variant: KernelVariant) -> String {
+        let mut name = self.name().to_string();
+        if variant.float_film && self.touches_film() {
+            name += "_float_film";
+        }
+        if variant.aov && self.records_aov() {
+            name += "_aov";
+        }
+        name
+    }
+}
+
+/// Which build of the kernels a renderer runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct KernelVariant {
+    /// Film accumulated with float atomics instead of fixed point.
+    pub float_film: bool,
+    /// Costs and first-hit surfaces recorded per pixel.
+    pub aov: bool,
+    /// Invocations per workgroup of the ray kernels.
+    pub workgroup_size: u32,
 }
 
 /// GPU time of one dispatch.
@@ -77,6 +96,7 @@ pub struct StageSpan {
 pub struct Kernels {
     pipelines: Vec<ComputePipeline>,
     pub layout: KernelLayout,
+    pub variant: KernelVariant,
     context: Arc<Context>,
 }
 
@@ -88,15 +108,23 @@ enum Groups {
 }
 
 impl Kernels {
-    pub fn new(context: &Arc<Context>, float_film: bool) -> Result<Kernels> {
+    pub fn new(context: &Arc<Context>, variant: KernelVariant) -> Result<Kernels> {
         let layout = KernelLayout::new(context)?;
         let pipelines = Stage::ALL
             .iter()
-            .map(|s| ComputePipeline::new(context, &layout, s.kernel_name(float_film)))
+            .map(|s| {
+                ComputePipeline::new(
+                    context,
+                    &layout,
+                    &s.kernel_name(variant),
+                    variant.workgroup_size,
+                )
+            })
             .collect::<Result<Vec<_>>>()?;
         Ok(Kernels {
             pipelines,
             layout,
+            variant,
             context: context.clone(),
         })
     }
@@ -176,9 +204,6 @@ const RAY_DISPATCH_OFFSET: u64 = std::mem::offset_of!(gpu::QueueCounters, ray_di
 const SHADOW_DISPATCH_OFFSET: u64 =
     std::mem::offset_of!(gpu::QueueCounters, shadow_dispatch) as u64;
 
-fn groups_for(n: u32) -> u32 {
-    n.div_ceil(gpu::WORKGROUP_SIZE)
-}
 
 impl Recording<'_> {
     fn run(&mut self, stage: Stage, push: PushConstants, groups: Groups) {
@@ -193,13 +218,14 @@ impl Recording<'_> {
         );
     }
 
+    fn groups_for(&self, n: u32) -> u32 {
+        n.div_ceil(self.kernels.variant.workgroup_size)
+    }
+
     /// One camera ray per pixel of the wave into the bounce-0 queue.
     pub fn generate_camera_rays(&mut self, push: PushConstants) {
-        self.run(
-            Stage::CameraRays,
-            push,
-            Groups::Direct(groups_for(push.pixel_count)),
-        );
+        let groups = Groups::Direct(self.groups_for(push.pixel_count));
+        self.run(Stage::CameraRays, push, groups);
     }
 
     /// Indirect arguments for the bounce's ray kernels; empties the queues the bounce fills.
@@ -238,7 +264,7 @@ impl Recording<'_> {
 
     /// Film to 8-bit pixels, over the whole image.
     pub fn resolve_film(&mut self, push: PushConstants, max_groups: u32) {
-        let groups = groups_for(push.pixel_count).clamp(1, max_groups);
+        let groups = self.groups_for(push.pixel_count).clamp(1, max_groups);
         self.run(Stage::ResolveFilm, push, Groups::Direct(groups));
     }
 }

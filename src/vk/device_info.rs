@@ -20,6 +20,7 @@ pub struct DeviceInfo {
     pub max_push_constants_size: u32,
     pub max_compute_workgroup_count: [u32; 3],
     pub max_compute_workgroup_invocations: u32,
+    pub max_compute_workgroup_size: [u32; 3],
     pub subgroup_size: u32,
     /// Nanoseconds per timestamp tick; `None` when the compute queue cannot write timestamps.
     pub timestamp_period_ns: Option<f32>,
@@ -135,6 +136,7 @@ pub(crate) fn describe(
         max_push_constants_size: props.limits.max_push_constants_size,
         max_compute_workgroup_count: props.limits.max_compute_work_group_count,
         max_compute_workgroup_invocations: props.limits.max_compute_work_group_invocations,
+        max_compute_workgroup_size: props.limits.max_compute_work_group_size,
         subgroup_size: subgroup.subgroup_size,
         timestamp_period_ns,
         timestamp_valid_bits: compute.map(|(_, f)| f.timestamp_valid_bits).unwrap_or(0),

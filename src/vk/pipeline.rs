@@ -168,16 +168,19 @@ impl Drop for DescriptorSets {
 /// A compute pipeline made from one embedded kernel.
 pub struct ComputePipeline {
     pub pipeline: vk::Pipeline,
-    pub name: &'static str,
+    pub name: String,
     context: Arc<Context>,
 }
 
 impl ComputePipeline {
-    /// Builds the pipeline of the kernel `name` (a SPIR-V name from build.rs).
+    /// Builds the pipeline of the kernel `name` (a SPIR-V name from build.rs), its ray kernels'
+    /// workgroup size specialised to `workgroup_size` (specialization constant
+    /// [`gpu::SPEC_WORKGROUP_SIZE`]).
     pub fn new(
         context: &Arc<Context>,
         layout: &KernelLayout,
-        name: &'static str,
+        name: &str,
+        workgroup_size: u32,
     ) -> Result<ComputePipeline> {
         let bytes = gpu::kernels::spirv(name).ok_or_else(|| Error::InvalidArgument {
             what: "kernel",
@@ -195,10 +198,19 @@ impl ComputePipeline {
         let module = unsafe { device.create_shader_module(&module_info, None) }
             .call("vkCreateShaderModule")?;
         context.set_name(module, name);
+        let entries = [vk::SpecializationMapEntry::default()
+            .constant_id(gpu::SPEC_WORKGROUP_SIZE)
+            .offset(0)
+            .size(4)];
+        let data = workgroup_size.to_ne_bytes();
+        let specialization = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(&data);
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
-            .name(c"main");
+            .name(c"main")
+            .specialization_info(&specialization);
         let info = [vk::ComputePipelineCreateInfo::default()
             .stage(stage)
             .layout(layout.pipeline_layout)];
@@ -212,7 +224,7 @@ impl ComputePipeline {
         context.set_name(pipeline, name);
         Ok(ComputePipeline {
             pipeline,
-            name,
+            name: name.to_string(),
             context: context.clone(),
         })
     }
