@@ -5,10 +5,12 @@
 //! kernels chained by indirect dispatch; a resolve kernel turns the film into 8-bit pixels.
 
 pub mod accel;
+pub mod aov;
 pub mod bench;
 pub mod error;
 pub mod gpu;
 pub mod output;
+pub mod profile;
 pub mod query;
 pub mod reference;
 pub mod render;

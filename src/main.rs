@@ -7,6 +7,8 @@ use std::sync::Arc;
 use anyhow::{bail, Context as _};
 use clap::{Parser, Subcommand, ValueEnum};
 
+use luch::aov::Aov;
+use luch::profile::{HostSpan, Profile, SceneSummary};
 use luch::render::{FilmAtomics, OutputEncoding, RenderOptions, Renderer};
 use luch::scene::{Scene, MAX_DEPTH_LIMIT};
 use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
@@ -82,6 +84,31 @@ struct RenderArgs {
     /// Shadow rays the shadow queue holds (default: ray capacity × lights, at most 2^21).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     shadow_capacity: Option<u32>,
+    /// Invocations per workgroup of the ray kernels (default 64).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    workgroup_size: Option<u32>,
+    /// Also write an output variable beside the image as <stem>.<NAME>.png and .exr: cells,
+    /// tests, rays, shadow-rays (costs per pixel), normal, depth, albedo (first hit). Repeat
+    /// or separate by commas.
+    #[arg(long = "aov", value_name = "NAME", value_delimiter = ',', value_parser = parse_aov)]
+    aovs: Vec<Aov>,
+    /// Write a JSON profile: per frame, wave, bounce and kernel GPU times and queue traffic,
+    /// device and scene statistics (docs/profile-format.md).
+    #[arg(long, value_name = "PROFILE.json")]
+    profile: Option<PathBuf>,
+    /// Write the run's timeline in the Chrome trace-event format (Perfetto, chrome://tracing).
+    #[arg(long, value_name = "TRACE.json")]
+    trace_events: Option<PathBuf>,
+    /// Render the frame this many times (for profiling); the image is the last frame's.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    frames: u32,
+}
+
+fn parse_aov(name: &str) -> Result<Aov, String> {
+    Aov::parse(name).ok_or_else(|| {
+        let names: Vec<_> = Aov::ALL.iter().map(|a| a.name()).collect();
+        format!("unknown AOV {name:?}; one of {}", names.join(", "))
+    })
 }
 
 #[derive(clap::Args)]
@@ -157,17 +184,14 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     {
         bail!("output {}: only .png is supported", args.output.display());
     }
-    let dir = args.output.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(dir) = dir {
-        if !dir.is_dir() {
-            bail!(
-                "output {}: directory {} does not exist",
-                args.output.display(),
-                dir.display()
-            );
-        }
+    for path in [Some(&args.output), args.profile.as_ref(), args.trace_events.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        check_output_dir(path)?;
     }
-    let mut scene = Scene::load(&args.scene)?;
+    let mut host_spans = Vec::new();
+    let mut scene = HostSpan::time(&mut host_spans, "scene load", || Scene::load(&args.scene))?;
     if let Some(w) = args.width {
         scene.camera.width = w;
     }
@@ -183,7 +207,9 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         }
         scene.render.min_contribution = m;
     }
-    let context = open_context(&args.device, args.validate)?;
+    let context = HostSpan::time(&mut host_spans, "device open", || {
+        open_context(&args.device, args.validate)
+    })?;
     let options = RenderOptions {
         film: match args.film {
             FilmArg::Fixed => FilmAtomics::FixedPoint,
@@ -198,18 +224,56 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         ray_capacity: args.ray_capacity,
         shadow_capacity: args.shadow_capacity,
         grid_density: args.grid_density,
-        ..Default::default()
+        workgroup_size: args.workgroup_size,
+        aov: !args.aovs.is_empty(),
     };
     let renderer = Renderer::new(&context, &scene, options)?;
-    let frame = renderer.render()?;
+    let mut profile = Profile::new(
+        &context.info,
+        &SceneSummary::new(&scene, &args.scene),
+        &renderer,
+    );
+    for span in host_spans {
+        profile.add_host_span(span);
+    }
+    let mut frame = renderer.render()?;
+    profile.add_frame(&frame.stats);
+    for _ in 1..args.frames {
+        frame = renderer.render()?;
+        profile.add_frame(&frame.stats);
+    }
     check_validation(&context)?;
-    luch::output::write_png(&frame, &args.output)?;
+    let mut written = Vec::new();
+    HostSpan::time(&mut written, "write png", || {
+        luch::output::write_png(&frame, &args.output)
+    })?;
+    let mut aov_lines = Vec::new();
+    for &aov in &args.aovs {
+        let out = HostSpan::time(&mut written, &format!("write aov {}", aov.name()), || {
+            luch::aov::write_aov(&frame, aov, &args.output)
+        })?;
+        aov_lines.push(out.summary());
+    }
+    for span in written {
+        profile.add_host_span(span);
+    }
     println!(
         "{}",
         frame
             .stats
             .summary(&context.info.name, frame.width, frame.height)
     );
+    for line in aov_lines {
+        println!("{line}");
+    }
+    if let Some(path) = &args.profile {
+        profile.write(path)?;
+        println!("profile | {}", path.display());
+    }
+    if let Some(path) = &args.trace_events {
+        profile.write_trace_events(path)?;
+        println!("trace events | {}", path.display());
+    }
     Ok(())
 }
 

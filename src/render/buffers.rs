@@ -89,8 +89,7 @@ pub struct FrameBuffers {
     /// Per-pixel AOVs; one element when the frame records none.
     pub aov: Buffer,
     /// Mesh positions, normals, triangles, grid cells and references: the kernels reach them
-    /// by device address only, so these handles just keep them alive.
-    #[allow(dead_code)]
+    /// by device address only.
     pub addressed: [Buffer; 5],
 }
 
@@ -250,6 +249,15 @@ impl FrameBuffers {
             aov: queue(aov_bytes, "aov")?,
             addressed: [positions, normals, triangles, cells, references],
         })
+    }
+
+    /// Bytes of every buffer, by debug name.
+    pub fn sizes(&self) -> Vec<(String, u64)> {
+        self.bindings()
+            .into_iter()
+            .chain(&self.addressed)
+            .map(|b| (b.name.clone(), b.size))
+            .collect()
     }
 
     /// The bound buffers in binding order (BINDING_* constants).

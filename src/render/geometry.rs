@@ -36,8 +36,12 @@ pub struct SceneGeometry {
 #[derive(Clone, Debug, Default)]
 pub struct GeometryStats {
     pub top_grid: GridStats,
+    /// Cells per axis of the top-level grid.
+    pub top_resolution: [u32; 3],
     /// One per mesh, in `Scene::meshes` order.
     pub mesh_grids: Vec<GridStats>,
+    /// Cells per axis of each mesh's grid.
+    pub mesh_resolutions: Vec<[u32; 3]>,
     pub triangles: usize,
     pub instances: usize,
 }
@@ -174,6 +178,7 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
             }));
         g.stats.triangles += mesh.triangles.len();
         g.stats.mesh_grids.push(stats);
+        g.stats.mesh_resolutions.push(grid.resolution);
     }
 
     for (i, object) in scene.objects.iter().enumerate() {
@@ -204,6 +209,7 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
     let (grid, stats) = Grid::build(&top, density);
     g.top_grid = append_grid(&grid, &mut g.cells, &mut g.references);
     g.stats.top_grid = stats;
+    g.stats.top_resolution = grid.resolution;
     // Every array is bound or addressed, so none may be empty.
     if g.positions.is_empty() {
         g.positions.push([0.0; 4]);

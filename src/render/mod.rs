@@ -21,9 +21,10 @@ use ash::vk;
 pub use buffers::{QueueSizes, DEFAULT_WAVE_SIZE};
 pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
 pub use stages::Stage;
-pub use stats::FrameStats;
+pub use stats::{stage_items, DispatchRecord, FrameStats, WaveRecord};
 
 use crate::error::Result;
+use crate::profile::{now_ns, HostSpan};
 use crate::gpu::{self, AovPixel, BounceStats, HitItem, PushConstants, QueueCounters, RayItem};
 use crate::scene::Scene;
 use crate::vk::{
@@ -96,6 +97,7 @@ pub struct Renderer {
     options: RenderOptions,
     geometry_stats: geometry::GeometryStats,
     geometry_bytes: usize,
+    setup_spans: Vec<HostSpan>,
     context: Arc<Context>,
 }
 
@@ -179,24 +181,29 @@ impl Renderer {
                 msg: format!("{density}: must be a positive number"),
             });
         }
-        let geometry = geometry::build(scene, density);
+        let mut setup_spans = Vec::new();
+        let geometry = HostSpan::time(&mut setup_spans, "grid build", || {
+            geometry::build(scene, density)
+        });
         frame.top_grid = geometry.top_grid;
-        let buffers = FrameBuffers::new(
-            context,
-            &mut frame,
-            &geometry,
-            &pack::lights(scene),
-            sizes,
-            options.aov,
-        )?;
-        let kernels = Kernels::new(
-            context,
-            KernelVariant {
-                float_film: options.film == FilmAtomics::Float,
-                aov: options.aov,
-                workgroup_size,
-            },
-        )?;
+        let buffers = HostSpan::time(&mut setup_spans, "upload", || {
+            FrameBuffers::new(
+                context,
+                &mut frame,
+                &geometry,
+                &pack::lights(scene),
+                sizes,
+                options.aov,
+            )
+        })?;
+        let variant = KernelVariant {
+            float_film: options.film == FilmAtomics::Float,
+            aov: options.aov,
+            workgroup_size,
+        };
+        let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {
+            Kernels::new(context, variant)
+        })?;
         let sets = DescriptorSets::new(context, &kernels.layout, &buffers.bindings())?;
         Ok(Renderer {
             sets,
@@ -207,8 +214,29 @@ impl Renderer {
             options,
             geometry_bytes: geometry.bytes(),
             geometry_stats: geometry.stats,
+            setup_spans,
             context: context.clone(),
         })
+    }
+
+    /// Host-side work of [`Renderer::new`]: grid build, upload, pipeline creation.
+    pub fn setup_spans(&self) -> &[HostSpan] {
+        &self.setup_spans
+    }
+
+    /// The settings this renderer was made with.
+    pub fn options(&self) -> &RenderOptions {
+        &self.options
+    }
+
+    /// Invocations per workgroup of its ray kernels.
+    pub fn workgroup_size(&self) -> u32 {
+        self.kernels.variant.workgroup_size
+    }
+
+    /// Bytes of every buffer it created, by debug name.
+    pub fn buffer_bytes(&self) -> Vec<(String, u64)> {
+        self.buffers.sizes()
     }
 
     /// What building the grids did.
@@ -237,6 +265,8 @@ impl Renderer {
         let mut stats = FrameStats::new(self.frame.max_depth);
         let mut to_clear: Vec<(u32, u32)> = Vec::new();
         let mut first_batch = true;
+        let mut batch_index = 0u32;
+        let mut next_wave = 0u32;
         let stats_bytes = (gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES) as u64
             * std::mem::size_of::<BounceStats>() as u64;
         let stats_readback = Buffer::new(
@@ -245,8 +275,13 @@ impl Renderer {
             "bounce stats readback",
         )?;
         while !pending.is_empty() {
-            let batch: Vec<(u32, u32)> = (0..gpu::MAX_WAVES_PER_SUBMIT)
+            let record_start = now_ns();
+            let batch: Vec<(u32, u32, u32)> = (0..gpu::MAX_WAVES_PER_SUBMIT)
                 .map_while(|_| pending.pop_front())
+                .map(|(first, count)| {
+                    next_wave += 1;
+                    (next_wave - 1, first, count)
+                })
                 .collect();
             let spans_per_wave = 1 + 5 * (self.frame.max_depth + 1);
             let mut timestamps =
@@ -295,8 +330,10 @@ impl Renderer {
                 counters: self.buffers.counters.handle,
                 timestamps: &mut timestamps,
                 spans: &mut spans,
+                wave: 0,
             };
-            for (slot, &(first, count)) in batch.iter().enumerate() {
+            for (slot, &(wave, first, count)) in batch.iter().enumerate() {
+                rec.wave = wave;
                 self.record_wave(&mut rec, slot as u32, first, count);
             }
             // SAFETY: as above.
@@ -310,20 +347,43 @@ impl Renderer {
                 );
             }
             host_read_barrier(&self.context, cmd);
+            let submit_start = now_ns();
+            stats.host_spans.push(HostSpan {
+                name: format!("record batch {batch_index}"),
+                start_ns: record_start,
+                duration_ns: submit_start - record_start,
+            });
+            stats.gpu_anchor_ns.get_or_insert(submit_start);
             recorder.submit_and_wait()?;
-            let times = match &timestamps {
-                Some(t) => t.read_ns()?,
-                None => Vec::new(),
+            let read_start = now_ns();
+            stats.host_spans.push(HostSpan {
+                name: format!("submit and wait batch {batch_index}"),
+                start_ns: submit_start,
+                duration_ns: read_start - submit_start,
+            });
+            let timed = match &timestamps {
+                Some(t) => t.read()?,
+                None => None,
             };
-            stats.add_spans(&spans, &times);
             let wave_stats: &[BounceStats] = bytemuck::cast_slice(stats_readback.read()?);
-            for (slot, &(first, count)) in batch.iter().enumerate() {
+            stats.add_spans(&spans, timed.as_ref(), batch_index, wave_stats);
+            let kept_depth = self.frame.max_depth as usize + 1;
+            for (slot, &(wave, first, count)) in batch.iter().enumerate() {
                 let per_bounce =
                     &wave_stats[slot * gpu::MAX_BOUNCES as usize..][..gpu::MAX_BOUNCES as usize];
                 let overflowed = per_bounce
                     .iter()
                     .any(|b| b.dropped > 0 || b.shadow_dropped > 0);
-                if overflowed && count > 1 {
+                let retraced = overflowed && count > 1;
+                stats.wave_log.push(WaveRecord {
+                    index: wave,
+                    batch: batch_index,
+                    first_pixel: first,
+                    pixel_count: count,
+                    retraced,
+                    bounces: per_bounce[..kept_depth].to_vec(),
+                });
+                if retraced {
                     // Trace the wave again in halves, after clearing what it added to the film.
                     stats.retried_waves += 1;
                     to_clear.push((first, count));
@@ -335,10 +395,18 @@ impl Renderer {
                     stats.add_wave(per_bounce);
                 }
             }
+            stats.host_spans.push(HostSpan {
+                name: format!("read statistics batch {batch_index}"),
+                start_ns: read_start,
+                duration_ns: now_ns() - read_start,
+            });
+            batch_index += 1;
         }
-        let (rgba8, film) = self.resolve(&mut stats)?;
+        let (rgba8, film) = self.resolve(&mut stats, batch_index)?;
         let aov = if self.options.aov {
-            Some(self.read_aov()?)
+            Some(HostSpan::time(&mut stats.host_spans, "aov readback", || {
+                self.read_aov()
+            })?)
         } else {
             None
         };
@@ -384,8 +452,9 @@ impl Renderer {
         }
     }
 
-    /// Resolves the film and reads back pixels and film.
-    fn resolve(&self, stats: &mut FrameStats) -> Result<(Vec<u8>, Vec<[f32; 3]>)> {
+    /// Resolves the film and reads back pixels and film (submission `batch` of the frame).
+    fn resolve(&self, stats: &mut FrameStats, batch: u32) -> Result<(Vec<u8>, Vec<[f32; 3]>)> {
+        let start = now_ns();
         let pixel_count = self.frame.width * self.frame.height;
         let pixel_bytes = pixel_count as u64 * 4;
         let film_bytes = pixel_count as u64 * 12;
@@ -412,6 +481,7 @@ impl Renderer {
             counters: self.buffers.counters.handle,
             timestamps: &mut timestamps,
             spans: &mut spans,
+            wave: 0,
         };
         rec.resolve_film(
             PushConstants {
@@ -438,11 +508,11 @@ impl Renderer {
         }
         host_read_barrier(&self.context, recorder.cmd);
         recorder.submit_and_wait()?;
-        let times = match &timestamps {
-            Some(t) => t.read_ns()?,
-            None => Vec::new(),
+        let timed = match &timestamps {
+            Some(t) => t.read()?,
+            None => None,
         };
-        stats.add_spans(&spans, &times);
+        stats.add_spans(&spans, timed.as_ref(), batch, &[]);
         let rgba8 = pixels_readback.read()?[..pixel_bytes as usize].to_vec();
         let raw = &film_readback.read()?[..film_bytes as usize];
         let film = match self.options.film {
@@ -452,6 +522,11 @@ impl Renderer {
                 .map(|p| p.map(|v| v as f32 / gpu::FILM_FIXED_SCALE as f32))
                 .collect(),
         };
+        stats.host_spans.push(HostSpan {
+            name: "resolve and readback".into(),
+            start_ns: start,
+            duration_ns: now_ns() - start,
+        });
         Ok((rgba8, film))
     }
 
@@ -475,6 +550,7 @@ impl Renderer {
                 counters: self.buffers.counters.handle,
                 timestamps: &mut timestamps,
                 spans: &mut spans,
+                wave: 0,
             };
             rec.generate_camera_rays(PushConstants {
                 first_pixel: first,
@@ -571,6 +647,7 @@ impl Renderer {
                 counters: self.buffers.counters.handle,
                 timestamps: &mut timestamps,
                 spans: &mut spans,
+                wave: 0,
             };
             rec.prepare_bounce(PushConstants::default());
             if any_hit {

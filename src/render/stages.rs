@@ -9,7 +9,8 @@ use ash::vk;
 use crate::error::Result;
 use crate::gpu::{self, PushConstants};
 use crate::vk::{
-    compute_barrier, ComputePipeline, Context, DescriptorSets, KernelLayout, TimestampPool,
+    compute_barrier, ComputePipeline, Context, DescriptorSets, KernelLayout, TimedSpans,
+    TimestampPool,
 };
 
 /// A wavefront stage; its name is its kernel's file name.
@@ -84,11 +85,16 @@ pub struct KernelVariant {
     pub workgroup_size: u32,
 }
 
-/// GPU time of one dispatch.
+/// One recorded dispatch and its timestamp span.
 #[derive(Clone, Copy, Debug)]
 pub struct StageSpan {
     pub stage: Stage,
     pub bounce: u32,
+    /// The frame's wave index (see [`Recording::wave`]).
+    pub wave: u32,
+    /// The wave's statistics slot in its batch.
+    pub slot: u32,
+    pub pixel_count: u32,
     timestamp: Option<u32>,
 }
 
@@ -136,6 +142,7 @@ impl Kernels {
         sets: &DescriptorSets,
         timestamps: &mut Option<TimestampPool>,
         spans: &mut Vec<StageSpan>,
+        wave: u32,
         stage: Stage,
         push: PushConstants,
         groups: Groups,
@@ -144,12 +151,7 @@ impl Kernels {
         let pipeline = &self.pipelines[stage as usize];
         self.context.begin_label(
             cmd,
-            &format!(
-                "{} wave {} bounce {}",
-                stage.name(),
-                push.wave_slot,
-                push.bounce
-            ),
+            &format!("{} wave {wave} bounce {}", stage.name(), push.bounce),
         );
         let timestamp = timestamps.as_mut().and_then(|t| t.begin(cmd));
         // SAFETY: cmd is recording; pipeline, layout and sets are alive and compatible.
@@ -185,6 +187,9 @@ impl Kernels {
         spans.push(StageSpan {
             stage,
             bounce: push.bounce,
+            wave,
+            slot: push.wave_slot,
+            pixel_count: push.pixel_count,
             timestamp,
         });
     }
@@ -198,6 +203,8 @@ pub struct Recording<'a> {
     pub counters: vk::Buffer,
     pub timestamps: &'a mut Option<TimestampPool>,
     pub spans: &'a mut Vec<StageSpan>,
+    /// Index of the wave being recorded, counted over the frame (retraced halves get new ones).
+    pub wave: u32,
 }
 
 const RAY_DISPATCH_OFFSET: u64 = std::mem::offset_of!(gpu::QueueCounters, ray_dispatch) as u64;
@@ -212,6 +219,7 @@ impl Recording<'_> {
             self.sets,
             self.timestamps,
             self.spans,
+            self.wave,
             stage,
             push,
             groups,
@@ -270,8 +278,9 @@ impl Recording<'_> {
 }
 
 impl StageSpan {
-    /// The span's GPU time in nanoseconds, from the pool's results.
-    pub fn nanoseconds(&self, times: &[f64]) -> Option<f64> {
-        self.timestamp.and_then(|t| times.get(t as usize).copied())
+    /// The span's (begin, end) in nanoseconds since its pool's epoch.
+    pub fn times(&self, timed: Option<&TimedSpans>) -> Option<(f64, f64)> {
+        let (t, timed) = (self.timestamp?, timed?);
+        timed.spans.get(t as usize).map(|&(b, e)| (b, e.max(b)))
     }
 }

@@ -1,10 +1,71 @@
-//! What a frame did: rays per bounce (from the kernels' counters) and GPU time per stage (from
-//! timestamp queries), and the one-line summary printed after a render.
+//! What a frame did: rays per bounce (from the kernels' counters), GPU time per stage (from
+//! timestamp queries), a record of every dispatch and wave for profiles and timelines, and the
+//! one-line summary printed after a render.
 
 use std::collections::BTreeMap;
 
 use super::stages::{Stage, StageSpan};
-use crate::gpu::BounceStats;
+use crate::gpu::{self, BounceStats};
+use crate::profile::HostSpan;
+use crate::vk::TimedSpans;
+
+/// One dispatched kernel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DispatchRecord {
+    pub stage: Stage,
+    /// The frame's wave index ([`WaveRecord::index`]); 0 for the resolve.
+    pub wave: u32,
+    pub bounce: u32,
+    /// Index of the submission (command buffer) that ran it.
+    pub batch: u32,
+    /// GPU begin in nanoseconds since the frame's first timestamp, and duration; `None` when
+    /// the device has no timestamps.
+    pub gpu_start_ns: Option<f64>,
+    pub gpu_ns: Option<f64>,
+    /// Items the kernel read from its input queue (see [`stage_items`]).
+    pub items_in: u64,
+    /// Items it wrote to its output queues.
+    pub items_out: u64,
+}
+
+/// One traced wave of pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WaveRecord {
+    /// Order in which the frame traced it, retraced halves included.
+    pub index: u32,
+    pub batch: u32,
+    pub first_pixel: u32,
+    pub pixel_count: u32,
+    /// Whether a queue overflowed, so that the wave's result was discarded and its pixels
+    /// traced again as two new waves.
+    pub retraced: bool,
+    /// Counts per bounce, 0 to max_depth.
+    pub bounces: Vec<BounceStats>,
+}
+
+/// What a stage's dispatch reads and writes, from its wave's counters: `(in, out)`.
+///
+/// camera_rays: pixels → camera rays; prepare_bounce: queued rays → the same rays (clamped to
+/// the queue); closest_hit, any_hit: rays → hit records; shade: rays → next-bounce rays +
+/// shadow rays; prepare_shadows: shadow rays → the same; shadow_test: shadow rays → those that
+/// reached their light; resolve_film: pixels → pixels.
+pub fn stage_items(
+    stage: Stage,
+    bounce: u32,
+    pixel_count: u32,
+    wave: &[BounceStats],
+) -> (u64, u64) {
+    let at = |b: u32| wave.get(b as usize).copied().unwrap_or_default();
+    let here = at(bounce);
+    let (rays, shadow) = (here.rays as u64, here.shadow_rays as u64);
+    match stage {
+        Stage::CameraRays | Stage::ResolveFilm => (pixel_count as u64, pixel_count as u64),
+        Stage::PrepareBounce | Stage::ClosestHit | Stage::AnyHit => (rays, rays),
+        Stage::Shade => (rays, at(bounce + 1).rays as u64 + shadow),
+        Stage::PrepareShadows => (shadow, shadow),
+        Stage::ShadowTest => (shadow, here.shadow_unoccluded as u64),
+    }
+}
 
 /// Counts and timings of one rendered frame.
 #[derive(Clone, Debug, Default)]
@@ -24,6 +85,17 @@ pub struct FrameStats {
     pub retried_waves: u32,
     /// Host wall-clock seconds of the whole render.
     pub wall_seconds: f64,
+    /// Every dispatch, in recording order.
+    pub dispatch_log: Vec<DispatchRecord>,
+    /// Every wave traced, in order.
+    pub wave_log: Vec<WaveRecord>,
+    /// Host-side work of the render (recording, submission and wait, readback).
+    pub host_spans: Vec<HostSpan>,
+    /// Host time ([`crate::profile::now_ns`]) of the first submission, where the GPU timeline
+    /// (`gpu_start_ns` 0) is placed on the host's.
+    pub gpu_anchor_ns: Option<f64>,
+    /// Device tick of the frame's first timestamp.
+    gpu_epoch: Option<u64>,
 }
 
 impl FrameStats {
@@ -41,10 +113,28 @@ impl FrameStats {
         }
     }
 
-    pub(crate) fn add_spans(&mut self, spans: &[StageSpan], times: &[f64]) {
+    /// Adds a submission's dispatches; `wave_stats` is its statistics buffer (a slot per wave).
+    pub(crate) fn add_spans(
+        &mut self,
+        spans: &[StageSpan],
+        timed: Option<&TimedSpans>,
+        batch: u32,
+        wave_stats: &[BounceStats],
+    ) {
         self.dispatches += spans.len() as u32;
+        let offset = match (timed, self.gpu_epoch) {
+            (Some(t), None) => {
+                self.gpu_epoch = Some(t.epoch_ticks);
+                0.0
+            }
+            (Some(t), Some(epoch)) => t.ns_since(epoch),
+            (None, _) => 0.0,
+        };
+        let per_wave = gpu::MAX_BOUNCES as usize;
         for span in spans {
-            if let Some(ns) = span.nanoseconds(times) {
+            let times = span.times(timed);
+            if let Some((begin, end)) = times {
+                let ns = end - begin;
                 *self.stage_ns.entry(span.stage).or_default() += ns;
                 if span.stage != Stage::CameraRays && span.stage != Stage::ResolveFilm {
                     if let Some(b) = self.bounce_ns.get_mut(span.bounce as usize) {
@@ -52,6 +142,22 @@ impl FrameStats {
                     }
                 }
             }
+            let wave = wave_stats
+                .get(span.slot as usize * per_wave..)
+                .map(|s| &s[..per_wave.min(s.len())])
+                .unwrap_or(&[]);
+            let (items_in, items_out) =
+                stage_items(span.stage, span.bounce, span.pixel_count, wave);
+            self.dispatch_log.push(DispatchRecord {
+                stage: span.stage,
+                wave: span.wave,
+                bounce: span.bounce,
+                batch,
+                gpu_start_ns: times.map(|(b, _)| offset + b),
+                gpu_ns: times.map(|(b, e)| e - b),
+                items_in,
+                items_out,
+            });
         }
     }
 

@@ -1,3 +1,729 @@
 //! CPU mirror of the GPU traversal in glsl/common/grid.glsl, in f32, over the packed
 //! [`SceneGeometry`](super::geometry::SceneGeometry), counting the cells and tests the AOV kernel
 //! variants count.
+//!
+//! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid.glsl and
+//! glsl/common/intersect.glsl): the same f32 operations on the same operands in the same order,
+//! GLSL's `min`/`max`/`clamp`/`floor` and float-to-int conversion as Mesa's lavapipe runs them,
+//! and no fused multiply-add. The walk is the 3D-DDA of Amanatides & Woo 1987, "A Fast Voxel
+//! Traversal Algorithm for Ray Tracing" (t at the next boundary accumulated by `t_next +=
+//! t_delta`, ties to x, then y, then z), over the two-level structure: planes tested apart, a
+//! top-level grid of spheres, lone triangles and mesh instances, and per mesh a grid in object
+//! space. Triangles use the watertight test of Woop, Benthin & Wald 2013, "Watertight
+//! Ray/Triangle Intersection" (JCGT 2(1)).
+//!
+//! So for ordinary rays the answers — and the [`Cost`] counts, which the AOV kernels record per
+//! pixel — agree exactly with the GPU: every walk-loop iteration is one cell (`COUNT_CELL()`),
+//! every intersection call one test (`COUNT_TEST()`); a plane is one test per query, a mesh
+//! instance reference is no test itself, but its mesh walk's cells and triangle tests count.
+//! tests/aov.rs checks that pixel by pixel. Rays with NaN or infinite components are outside
+//! what is mirrored (the GPU's results for them are implementation-defined).
+
+use crate::gpu::{
+    GpuGrid, GpuInstance, GpuMesh, GpuObject, OBJECT_MESH, OBJECT_PLANE, OBJECT_SPHERE,
+    OBJECT_TRIANGLE, SHADOWS_OPAQUE, T_INFINITY,
+};
+
+use super::geometry::SceneGeometry;
+
+type V3 = [f32; 3];
+
+/// The nearest hit of [`scene_closest`], as the closest_hit kernel writes it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ClosestHit {
+    /// Index into [`SceneGeometry::objects`].
+    pub object: u32,
+    /// Distance in units of the ray's direction.
+    pub t: f32,
+    /// Triangle index within a mesh; 0 for other objects.
+    pub triangle: u32,
+    /// Barycentrics of the triangle's second and third vertices (0 for spheres and planes).
+    pub u: f32,
+    pub v: f32,
+}
+
+/// Work of one query, as the AOV kernels count it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Cost {
+    /// Grid cells visited (top-level and mesh grids, empty cells included).
+    pub cells: u32,
+    /// Primitive intersection tests (planes, spheres, triangles, mesh triangles).
+    pub tests: u32,
+}
+
+// ---- GLSL built-ins, as lavapipe evaluates them ----
+
+/// GLSL `min` (NIR `fmin`, LLVM `minnum`): `y < x ? y : x`, and the other operand of a NaN.
+fn min(x: f32, y: f32) -> f32 {
+    if x.is_nan() || y < x {
+        y
+    } else {
+        x
+    }
+}
+
+/// GLSL `max`: `x < y ? y : x`, and the other operand of a NaN.
+fn max(x: f32, y: f32) -> f32 {
+    if x.is_nan() || x < y {
+        y
+    } else {
+        x
+    }
+}
+
+/// GLSL `int(x)` as x86 `cvttps2dq` does it: truncation, `i32::MIN` when out of range or NaN.
+fn to_int(x: f32) -> i32 {
+    if x >= -2_147_483_648.0 && x < 2_147_483_648.0 {
+        x as i32
+    } else {
+        i32::MIN
+    }
+}
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// GLSL `dot` (x, y, z summed left to right).
+fn dot(a: V3, b: V3) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// GLSL `dot` of vec4s: NIR sums the four products pairwise.
+fn dot4(a: [f32; 4], b: [f32; 4]) -> f32 {
+    (a[0] * b[0] + a[1] * b[1]) + (a[2] * b[2] + a[3] * b[3])
+}
+
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn xyz(v: [f32; 4]) -> V3 {
+    [v[0], v[1], v[2]]
+}
+
+/// GLSL `max(v.r, max(v.g, v.b)) <= 0`: light fully blocked.
+fn blocked(v: V3) -> bool {
+    max(v[0], max(v[1], v[2])) <= 0.0
+}
+
+fn mul3(a: V3, b: V3) -> V3 {
+    [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
+}
+
+// ---- intersect.glsl ----
+
+/// `sphere_roots`: both roots of |o + t·d − c|² = r², t0 ≤ t1.
+fn sphere_roots(o: V3, d: V3, sphere: [f32; 4]) -> Option<(f32, f32)> {
+    let oc = sub(o, xyz(sphere));
+    let a = dot(d, d);
+    let b = dot(oc, d);
+    let k = b / a;
+    let perp = [oc[0] - k * d[0], oc[1] - k * d[1], oc[2] - k * d[2]];
+    let disc = sphere[3] * sphere[3] - dot(perp, perp);
+    if disc < 0.0 {
+        return None;
+    }
+    let c = dot(oc, oc) - sphere[3] * sphere[3];
+    let sign = if b > 0.0 {
+        1.0
+    } else if b < 0.0 {
+        -1.0
+    } else {
+        0.0
+    };
+    let mut q = -b - sign * (a * disc).sqrt();
+    if b == 0.0 {
+        q = -(a * disc).sqrt();
+    }
+    let r0 = c / q;
+    let r1 = q / a;
+    Some((min(r0, r1), max(r0, r1)))
+}
+
+fn intersect_sphere(o: V3, d: V3, sphere: [f32; 4], tmin: f32, tmax: f32) -> f32 {
+    let Some((t0, t1)) = sphere_roots(o, d, sphere) else {
+        return -1.0;
+    };
+    if t0 > tmin && t0 < tmax {
+        t0
+    } else if t1 > tmin && t1 < tmax {
+        t1
+    } else {
+        -1.0
+    }
+}
+
+fn intersect_plane(o: V3, d: V3, plane: [f32; 4], tmin: f32, tmax: f32) -> f32 {
+    let denom = dot(xyz(plane), d);
+    if denom == 0.0 {
+        return -1.0;
+    }
+    let t = (plane[3] - dot(xyz(plane), o)) / denom;
+    if t > tmin && t < tmax {
+        t
+    } else {
+        -1.0
+    }
+}
+
+/// `intersect_triangle` (Möller & Trumbore 1997): what `intersect_object` falls back to.
+fn intersect_triangle(o: V3, d: V3, v: [V3; 3], tmin: f32, tmax: f32) -> f32 {
+    let e1 = sub(v[1], v[0]);
+    let e2 = sub(v[2], v[0]);
+    let p = cross(d, e2);
+    let det = dot(e1, p);
+    if det == 0.0 {
+        return -1.0;
+    }
+    let inv_det = 1.0 / det;
+    let s = sub(o, v[0]);
+    let u = dot(s, p) * inv_det;
+    if u < 0.0 || u > 1.0 {
+        return -1.0;
+    }
+    let q = cross(s, e1);
+    let w = dot(d, q) * inv_det;
+    if w < 0.0 || u + w > 1.0 {
+        return -1.0;
+    }
+    let t = dot(e2, q) * inv_det;
+    if t > tmin && t < tmax {
+        t
+    } else {
+        -1.0
+    }
+}
+
+/// `intersect_object` for spheres and planes (the only kinds the traversal sends it).
+fn intersect_object(obj: &GpuObject, o: V3, d: V3, tmin: f32, tmax: f32) -> f32 {
+    match obj.kind {
+        OBJECT_SPHERE => intersect_sphere(o, d, obj.a, tmin, tmax),
+        OBJECT_PLANE => intersect_plane(o, d, obj.a, tmin, tmax),
+        _ => intersect_triangle(o, d, [xyz(obj.a), xyz(obj.b), xyz(obj.c)], tmin, tmax),
+    }
+}
+
+// ---- grid.glsl: the walk ----
+
+/// `GridWalk`: the state of a walk through one grid.
+struct GridWalk {
+    cell: [i32; 3],
+    step: [i32; 3],
+    t_next: V3,
+    t_delta: V3,
+    t_entry: f32,
+    t_end: f32,
+    budget: i32,
+}
+
+/// `grid_walk_begin`: clips [tmin, tmax] to the grid's box, finds the first cell.
+fn walk_begin(g: &GpuGrid, o: V3, d: V3, tmin: f32, tmax: f32) -> Option<GridWalk> {
+    let (mut t0, mut t1) = (tmin, tmax);
+    for a in 0..3 {
+        if d[a] == 0.0 {
+            if o[a] < g.min[a] || o[a] > g.max[a] {
+                return None;
+            }
+        } else {
+            let inv = 1.0 / d[a];
+            let near = (g.min[a] - o[a]) * inv;
+            let far = (g.max[a] - o[a]) * inv;
+            t0 = max(t0, min(near, far));
+            t1 = min(t1, max(near, far));
+        }
+    }
+    if !(t0 <= t1) {
+        return None;
+    }
+    let res = g.resolution.map(|r| r as i32);
+    let mut w = GridWalk {
+        cell: [0; 3],
+        step: [0; 3],
+        t_next: [T_INFINITY; 3],
+        t_delta: [T_INFINITY; 3],
+        t_entry: t0,
+        t_end: t1,
+        budget: res[0] + res[1] + res[2] + 3,
+    };
+    for a in 0..3 {
+        let p = o[a] + t0 * d[a];
+        let c = to_int(((p - g.min[a]) / g.cell_size[a]).floor());
+        w.cell[a] = c.max(0).min(res[a] - 1);
+    }
+    for a in 0..3 {
+        if d[a] > 0.0 {
+            w.step[a] = 1;
+            w.t_next[a] = (g.min[a] + (w.cell[a] + 1) as f32 * g.cell_size[a] - o[a]) / d[a];
+            w.t_delta[a] = g.cell_size[a] / d[a];
+        } else if d[a] < 0.0 {
+            w.step[a] = -1;
+            w.t_next[a] = (g.min[a] + w.cell[a] as f32 * g.cell_size[a] - o[a]) / d[a];
+            w.t_delta[a] = -g.cell_size[a] / d[a];
+        }
+    }
+    Some(w)
+}
+
+/// `grid_walk_exit`: where the current cell ends along the ray.
+fn walk_exit(w: &GridWalk) -> f32 {
+    min(min(w.t_next[0], min(w.t_next[1], w.t_next[2])), w.t_end)
+}
+
+/// `grid_walk_cell`: index of the current cell in the shared cell array.
+fn walk_cell(g: &GpuGrid, w: &GridWalk) -> usize {
+    let c = w.cell.map(|c| c as u32);
+    let r = g.resolution;
+    r[3].wrapping_add(c[0])
+        .wrapping_add(r[0].wrapping_mul(c[1].wrapping_add(r[1].wrapping_mul(c[2])))) as usize
+}
+
+/// `grid_walk_next`: steps into the next cell (ties to x, then y, then z); false at the end.
+fn walk_next(g: &GpuGrid, w: &mut GridWalk) -> bool {
+    if walk_exit(w) >= w.t_end {
+        return false;
+    }
+    w.budget -= 1;
+    if w.budget <= 0 {
+        return false;
+    }
+    let n = w.t_next;
+    let x = n[0] <= n[1] && n[0] <= n[2];
+    let y = !x && n[1] <= n[2];
+    let a = if x { 0 } else if y { 1 } else { 2 };
+    w.cell[a] += w.step[a];
+    if (0..3).any(|k| w.cell[k] < 0 || w.cell[k] >= g.resolution[k] as i32) {
+        return false;
+    }
+    w.t_entry = n[a];
+    w.t_next[a] = n[a] + w.t_delta[a];
+    true
+}
+
+/// The references of the walk's current cell.
+fn cell_refs<'a>(geometry: &'a SceneGeometry, g: &GpuGrid, w: &GridWalk) -> &'a [u32] {
+    let [first, count] = geometry.cells[walk_cell(g, w)];
+    let base = (g.reference_base[0] + first) as usize;
+    &geometry.references[base..base + count as usize]
+}
+
+// ---- grid.glsl: the watertight triangle test ----
+
+/// `WatertightRay`: the shear onto +z; the axis permutation as one-hot vectors.
+struct WatertightRay {
+    kx: V3,
+    ky: V3,
+    kz: V3,
+    shear: V3,
+}
+
+fn one_hot(k: usize) -> V3 {
+    let mut v = [0.0; 3];
+    v[k] = 1.0;
+    v
+}
+
+fn watertight_ray(d: V3) -> WatertightRay {
+    let ad = d.map(f32::abs);
+    let kz = if ad[0] >= ad[1] && ad[0] >= ad[2] {
+        0
+    } else if ad[1] >= ad[2] {
+        1
+    } else {
+        2
+    };
+    let mut kx = (kz + 1) % 3;
+    let mut ky = (kx + 1) % 3;
+    let dz = d[kz];
+    if dz < 0.0 {
+        std::mem::swap(&mut kx, &mut ky);
+    }
+    let (kx, ky, kz) = (one_hot(kx), one_hot(ky), one_hot(kz));
+    WatertightRay {
+        shear: [dot(d, kx) / dz, dot(d, ky) / dz, 1.0 / dz],
+        kx,
+        ky,
+        kz,
+    }
+}
+
+/// `intersect_watertight`: t in [tmin, tmax] and barycentrics of v1, v2; t = −1 on a miss.
+fn intersect_watertight(
+    r: &WatertightRay,
+    o: V3,
+    v: [V3; 3],
+    tmin: f32,
+    tmax: f32,
+) -> (f32, [f32; 2]) {
+    let (a, b, c) = (sub(v[0], o), sub(v[1], o), sub(v[2], o));
+    let (az, bz, cz) = (dot(a, r.kz), dot(b, r.kz), dot(c, r.kz));
+    let ax = dot(a, r.kx) - r.shear[0] * az;
+    let ay = dot(a, r.ky) - r.shear[1] * az;
+    let bx = dot(b, r.kx) - r.shear[0] * bz;
+    let by = dot(b, r.ky) - r.shear[1] * bz;
+    let cx = dot(c, r.kx) - r.shear[0] * cz;
+    let cy = dot(c, r.ky) - r.shear[1] * cz;
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    const MISS: (f32, [f32; 2]) = (-1.0, [0.0; 2]);
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return MISS;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return MISS;
+    }
+    let t = r.shear[2] * (u * az + v * bz + w * cz) / det;
+    if !(t >= tmin && t <= tmax) {
+        return MISS;
+    }
+    (t, [v / det, w / det])
+}
+
+fn object_triangle(obj: &GpuObject) -> [V3; 3] {
+    [xyz(obj.a), xyz(obj.b), xyz(obj.c)]
+}
+
+// ---- grid.glsl: meshes ----
+
+/// Object-space vertices of triangle `tri` of mesh `m`, and its MTL slot.
+fn mesh_triangle(geometry: &SceneGeometry, m: &GpuMesh, tri: u32) -> ([V3; 3], u32) {
+    let idx = geometry.triangles[(m.triangle_base + tri) as usize];
+    let vertex = |i: u32| xyz(geometry.positions[(m.vertex_base + i) as usize]);
+    ([vertex(idx[0]), vertex(idx[1]), vertex(idx[2])], idx[3])
+}
+
+/// `mesh_closest`: the closest triangle in [tmin, t_best] of an object-space ray, updating
+/// `t_best`, `triangle` and `uv`; with `any_hit`, returns at the first hit.
+#[allow(clippy::too_many_arguments)]
+fn mesh_closest(
+    geometry: &SceneGeometry,
+    m: &GpuMesh,
+    o: V3,
+    d: V3,
+    tmin: f32,
+    any_hit: bool,
+    best: &mut (f32, u32, [f32; 2]),
+    cost: &mut Cost,
+) -> bool {
+    let Some(mut w) = walk_begin(&m.grid, o, d, tmin, best.0) else {
+        return false;
+    };
+    let wr = watertight_ray(d);
+    let mut found = false;
+    loop {
+        cost.cells += 1;
+        let cell_exit = walk_exit(&w);
+        for &tri in cell_refs(geometry, &m.grid, &w) {
+            let (v, _) = mesh_triangle(geometry, m, tri);
+            cost.tests += 1;
+            let (t, uv) = intersect_watertight(&wr, o, v, tmin, min(best.0, cell_exit));
+            if t >= 0.0 {
+                *best = (t, tri, uv);
+                found = true;
+                if any_hit {
+                    return true;
+                }
+            }
+        }
+        if found && best.0 <= cell_exit {
+            break;
+        }
+        if !walk_next(&m.grid, &mut w) {
+            break;
+        }
+    }
+    found
+}
+
+/// `instance_ray`: the object-space ray of an instance.
+fn instance_ray(inst: &GpuInstance, o: V3, d: V3) -> (V3, V3) {
+    let m = &inst.world_to_object;
+    let o4 = [o[0], o[1], o[2], 1.0];
+    let d4 = [d[0], d[1], d[2], 0.0];
+    (
+        [dot4(m[0], o4), dot4(m[1], o4), dot4(m[2], o4)],
+        [dot4(m[0], d4), dot4(m[1], d4), dot4(m[2], d4)],
+    )
+}
+
+// ---- grid.glsl: the queries ----
+
+/// `scene_closest`: the nearest hit in (0, tmax) of `origin + t·dir` over the whole scene, as
+/// the closest_hit kernel finds it, and what finding it cost.
+pub fn scene_closest(
+    geometry: &SceneGeometry,
+    origin: [f32; 3],
+    dir: [f32; 3],
+    tmax: f32,
+) -> (Option<ClosestHit>, Cost) {
+    let (o, d) = (origin, dir);
+    let mut cost = Cost::default();
+    let mut best: i64 = -1;
+    let mut t_best = tmax;
+    let mut triangle = 0u32;
+    let mut uv_best = [0.0f32; 2];
+    for &p in &geometry.planes {
+        cost.tests += 1;
+        let t = intersect_object(&geometry.objects[p as usize], o, d, 0.0, t_best);
+        if t > 0.0 {
+            t_best = t;
+            best = p as i64;
+        }
+    }
+    let hit = |best: i64, t: f32, triangle: u32, uv: [f32; 2]| {
+        (best >= 0).then_some(ClosestHit {
+            object: best as u32,
+            t,
+            triangle,
+            u: uv[0],
+            v: uv[1],
+        })
+    };
+    let top = &geometry.top_grid;
+    let Some(mut w) = walk_begin(top, o, d, 0.0, t_best) else {
+        return (hit(best, t_best, triangle, uv_best), cost);
+    };
+    let wr = watertight_ray(d);
+    loop {
+        cost.cells += 1;
+        let cell_entry = w.t_entry;
+        let cell_exit = walk_exit(&w);
+        for &index in cell_refs(geometry, top, &w) {
+            let obj = &geometry.objects[index as usize];
+            let limit = min(t_best, cell_exit);
+            if obj.kind == OBJECT_MESH {
+                let inst = &geometry.instances[obj.instance as usize];
+                let (lo, ld) = instance_ray(inst, o, d);
+                let mesh = &geometry.meshes[inst.mesh as usize];
+                let mut local = (limit, 0, [0.0; 2]);
+                let tmin = max(cell_entry, 0.0);
+                if mesh_closest(geometry, mesh, lo, ld, tmin, false, &mut local, &mut cost)
+                    && local.0 > 0.0
+                    && local.0 < t_best
+                {
+                    (t_best, triangle, uv_best) = local;
+                    best = index as i64;
+                }
+            } else if obj.kind == OBJECT_TRIANGLE {
+                cost.tests += 1;
+                let (t, uv) = intersect_watertight(&wr, o, object_triangle(obj), 0.0, limit);
+                if t > 0.0 && t < t_best {
+                    (t_best, triangle, uv_best) = (t, 0, uv);
+                    best = index as i64;
+                }
+            } else {
+                cost.tests += 1;
+                let t = intersect_object(obj, o, d, 0.0, t_best);
+                if t > 0.0 && t <= cell_exit {
+                    (t_best, triangle, uv_best) = (t, 0, [0.0; 2]);
+                    best = index as i64;
+                }
+            }
+        }
+        if best >= 0 && t_best <= cell_exit {
+            break;
+        }
+        if !walk_next(top, &mut w) {
+            break;
+        }
+    }
+    (hit(best, t_best, triangle, uv_best), cost)
+}
+
+/// `scene_occluded`: whether anything lies on `origin + t·dir` for t in (0, tmax), as the
+/// any_hit kernel decides it (stopping at the first surface found), and what it cost.
+pub fn scene_occluded(
+    geometry: &SceneGeometry,
+    origin: [f32; 3],
+    dir: [f32; 3],
+    tmax: f32,
+) -> (bool, Cost) {
+    let (o, d) = (origin, dir);
+    let mut cost = Cost::default();
+    for &p in &geometry.planes {
+        cost.tests += 1;
+        if intersect_object(&geometry.objects[p as usize], o, d, 0.0, tmax) > 0.0 {
+            return (true, cost);
+        }
+    }
+    let top = &geometry.top_grid;
+    let Some(mut w) = walk_begin(top, o, d, 0.0, tmax) else {
+        return (false, cost);
+    };
+    let wr = watertight_ray(d);
+    loop {
+        cost.cells += 1;
+        let cell_entry = w.t_entry;
+        let cell_exit = walk_exit(&w);
+        for &index in cell_refs(geometry, top, &w) {
+            let obj = &geometry.objects[index as usize];
+            let occluded = if obj.kind == OBJECT_MESH {
+                let inst = &geometry.instances[obj.instance as usize];
+                let (lo, ld) = instance_ray(inst, o, d);
+                let mesh = &geometry.meshes[inst.mesh as usize];
+                let mut local = (min(tmax, cell_exit), 0, [0.0; 2]);
+                let tmin = max(cell_entry, 0.0);
+                mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, &mut cost)
+                    && local.0 > 0.0
+            } else if obj.kind == OBJECT_TRIANGLE {
+                cost.tests += 1;
+                intersect_watertight(&wr, o, object_triangle(obj), 0.0, tmax).0 > 0.0
+            } else {
+                cost.tests += 1;
+                intersect_object(obj, o, d, 0.0, tmax) > 0.0
+            };
+            if occluded {
+                return (true, cost);
+            }
+        }
+        if !walk_next(top, &mut w) {
+            break;
+        }
+    }
+    (false, cost)
+}
+
+/// `crossing_filter`: 0 for opaque surfaces or opaque shadows, else kt·Ot.
+fn crossing_filter(geometry: &SceneGeometry, shadow_mode: u32, material: u32) -> V3 {
+    let m = &geometry.materials[material as usize];
+    let kt = m.shininess_kr_kt_ior[2];
+    if shadow_mode == SHADOWS_OPAQUE || kt <= 0.0 {
+        return [0.0; 3];
+    }
+    xyz(m.transmission_color_specular).map(|c| kt * c)
+}
+
+/// `mesh_transmittance`: light through an instance's mesh for t in [t0, t1) (object-space ray).
+#[allow(clippy::too_many_arguments)]
+fn mesh_transmittance(
+    geometry: &SceneGeometry,
+    shadow_mode: u32,
+    inst: &GpuInstance,
+    object_material: u32,
+    o: V3,
+    d: V3,
+    t0: f32,
+    t1: f32,
+    cost: &mut Cost,
+) -> V3 {
+    let mut transmit = [1.0; 3];
+    let m = &geometry.meshes[inst.mesh as usize];
+    let Some(mut w) = walk_begin(&m.grid, o, d, t0, t1) else {
+        return transmit;
+    };
+    let wr = watertight_ray(d);
+    loop {
+        cost.cells += 1;
+        let cell_entry = w.t_entry;
+        let cell_exit = walk_exit(&w);
+        for &tri in cell_refs(geometry, &m.grid, &w) {
+            let (v, slot) = mesh_triangle(geometry, m, tri);
+            cost.tests += 1;
+            let (t, _) = intersect_watertight(&wr, o, v, max(cell_entry, t0), cell_exit);
+            if t >= 0.0 && t < cell_exit && t < t1 {
+                // `mesh_material`
+                let material = if inst.use_mesh_materials != 0 && m.material_base != u32::MAX {
+                    m.material_base + slot
+                } else {
+                    object_material
+                };
+                transmit = mul3(transmit, crossing_filter(geometry, shadow_mode, material));
+                if blocked(transmit) {
+                    return [0.0; 3];
+                }
+            }
+        }
+        if !walk_next(&m.grid, &mut w) {
+            break;
+        }
+    }
+    transmit
+}
+
+/// `shadow_transmittance`: the light that passes from `origin` to `origin + to_light` (t in
+/// (0, 1)) with shadow mode `shadow_mode` ([`SHADOWS_OPAQUE`] or
+/// [`SHADOWS_FILTERED`](crate::gpu::SHADOWS_FILTERED)), as the shadow_test kernel finds it, and
+/// what it cost. Filtered, every crossing multiplies the light by its material's kt·Ot.
+pub fn shadow_transmittance(
+    geometry: &SceneGeometry,
+    shadow_mode: u32,
+    origin: [f32; 3],
+    to_light: [f32; 3],
+) -> ([f32; 3], Cost) {
+    let (o, d) = (origin, to_light);
+    let mut cost = Cost::default();
+    let mut transmit = [1.0f32; 3];
+    for &p in &geometry.planes {
+        let obj = &geometry.objects[p as usize];
+        cost.tests += 1;
+        if intersect_object(obj, o, d, 0.0, 1.0) > 0.0 {
+            transmit = mul3(transmit, crossing_filter(geometry, shadow_mode, obj.material));
+        }
+    }
+    if blocked(transmit) {
+        return ([0.0; 3], cost);
+    }
+    let top = &geometry.top_grid;
+    let Some(mut w) = walk_begin(top, o, d, 0.0, 1.0) else {
+        return (transmit, cost);
+    };
+    let wr = watertight_ray(d);
+    loop {
+        cost.cells += 1;
+        let cell_entry = w.t_entry;
+        let cell_exit = walk_exit(&w);
+        for &index in cell_refs(geometry, top, &w) {
+            let obj = &geometry.objects[index as usize];
+            let mut crossings = 0u32;
+            if obj.kind == OBJECT_MESH {
+                let inst = &geometry.instances[obj.instance as usize];
+                let (lo, ld) = instance_ray(inst, o, d);
+                let (t0, t1) = (max(cell_entry, 0.0), min(cell_exit, 1.0));
+                let f = mesh_transmittance(
+                    geometry,
+                    shadow_mode,
+                    inst,
+                    obj.material,
+                    lo,
+                    ld,
+                    t0,
+                    t1,
+                    &mut cost,
+                );
+                transmit = mul3(transmit, f);
+            } else if obj.kind == OBJECT_SPHERE {
+                cost.tests += 1;
+                if let Some((r0, r1)) = sphere_roots(o, d, obj.a) {
+                    let inside =
+                        |r: f32| (r > 0.0 && r < 1.0 && r >= cell_entry && r < cell_exit) as u32;
+                    crossings = inside(r0) + inside(r1);
+                }
+            } else {
+                cost.tests += 1;
+                let tmin = max(cell_entry, 0.0);
+                let (t, _) = intersect_watertight(&wr, o, object_triangle(obj), tmin, cell_exit);
+                crossings = (t > 0.0 && t < 1.0 && t < cell_exit) as u32;
+            }
+            if crossings > 0 {
+                let f = crossing_filter(geometry, shadow_mode, obj.material);
+                transmit = mul3(transmit, if crossings == 2 { mul3(f, f) } else { f });
+            }
+            if blocked(transmit) {
+                return ([0.0; 3], cost);
+            }
+        }
+        if !walk_next(top, &mut w) {
+            break;
+        }
+    }
+    (transmit, cost)
+}
+
+#[cfg(test)]
+mod tests;

@@ -94,10 +94,13 @@ impl TimestampPool {
         }
     }
 
-    /// Nanoseconds of every span written since the last reset (after the submission completed).
-    pub fn read_ns(&self) -> Result<Vec<f64>> {
+    /// Every span written since the last reset (after the submission completed), as begin and
+    /// end nanoseconds since the first span's begin, which is returned apart in device ticks
+    /// (ticks are absolute on the device's clock, so spans of several submissions can be
+    /// placed on one timeline).
+    pub fn read(&self) -> Result<Option<TimedSpans>> {
         if self.used == 0 {
-            return Ok(Vec::new());
+            return Ok(None);
         }
         let mut raw = vec![0u64; self.used as usize];
         // SAFETY: the submission that wrote these queries has completed.
@@ -110,14 +113,37 @@ impl TimestampPool {
             )
         }
         .call("vkGetQueryPoolResults")?;
-        Ok(raw
-            .chunks_exact(2)
-            .map(|pair| {
-                let ticks = (pair[1] & self.valid_mask).wrapping_sub(pair[0] & self.valid_mask)
-                    & self.valid_mask;
-                ticks as f64 * self.period_ns
-            })
-            .collect())
+        let epoch = raw[0] & self.valid_mask;
+        let since_epoch = |tick: u64| {
+            ((tick & self.valid_mask).wrapping_sub(epoch) & self.valid_mask) as f64 * self.period_ns
+        };
+        Ok(Some(TimedSpans {
+            epoch_ticks: epoch,
+            period_ns: self.period_ns,
+            valid_mask: self.valid_mask,
+            spans: raw
+                .chunks_exact(2)
+                .map(|pair| (since_epoch(pair[0]), since_epoch(pair[1])))
+                .collect(),
+        }))
+    }
+}
+
+/// Spans read back from a [`TimestampPool`].
+#[derive(Clone, Debug, Default)]
+pub struct TimedSpans {
+    /// Device tick of the first span's begin.
+    pub epoch_ticks: u64,
+    pub period_ns: f64,
+    pub valid_mask: u64,
+    /// (begin, end) nanoseconds since `epoch_ticks`, per span.
+    pub spans: Vec<(f64, f64)>,
+}
+
+impl TimedSpans {
+    /// Nanoseconds from device tick `earlier` to this pool's epoch.
+    pub fn ns_since(&self, earlier: u64) -> f64 {
+        (self.epoch_ticks.wrapping_sub(earlier) & self.valid_mask) as f64 * self.period_ns
     }
 }
 

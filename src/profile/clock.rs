@@ -1,0 +1,35 @@
+//! The host clock of profiles and timelines: nanoseconds since the first time it was read in
+//! the process, so host spans of scene loading, grid building and rendering share one origin.
+
+use std::sync::OnceLock;
+use std::time::Instant;
+
+static ORIGIN: OnceLock<Instant> = OnceLock::new();
+
+/// Nanoseconds since the process's profiling origin (set by the first call).
+pub fn now_ns() -> f64 {
+    ORIGIN.get_or_init(Instant::now).elapsed().as_nanos() as f64
+}
+
+/// A named piece of host-side work.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HostSpan {
+    pub name: String,
+    /// [`now_ns`] at its start.
+    pub start_ns: f64,
+    pub duration_ns: f64,
+}
+
+impl HostSpan {
+    /// Runs `work` and records how long it took under `name`.
+    pub fn time<T>(spans: &mut Vec<HostSpan>, name: &str, work: impl FnOnce() -> T) -> T {
+        let start_ns = now_ns();
+        let result = work();
+        spans.push(HostSpan {
+            name: name.to_string(),
+            start_ns,
+            duration_ns: now_ns() - start_ns,
+        });
+        result
+    }
+}
