@@ -73,7 +73,11 @@ impl Aov {
             Aov::Rays => scalar(p.rays as f32),
             Aov::ShadowRays => scalar(p.shadow_rays as f32),
             Aov::Normal => [p.normal_depth[0], p.normal_depth[1], p.normal_depth[2]],
-            Aov::Depth => scalar(if hit { p.normal_depth[3] } else { f32::INFINITY }),
+            Aov::Depth => scalar(if hit {
+                p.normal_depth[3]
+            } else {
+                f32::INFINITY
+            }),
             Aov::Albedo => [p.albedo[0], p.albedo[1], p.albedo[2]],
         }
     }
@@ -194,7 +198,11 @@ fn false_colour(values: &[[f32; 3]], w: u32, h: u32, range: Option<(f32, f32)>) 
     for y in 0..h {
         for x in 0..w {
             let v = values[(y * w + x) as usize][0];
-            let c = if v.is_finite() { turbo(scale(v)) } else { [0, 0, 0] };
+            let c = if v.is_finite() {
+                turbo(scale(v))
+            } else {
+                [0, 0, 0]
+            };
             picture.put_pixel(x, y, image::Rgb(c));
         }
     }
@@ -210,7 +218,13 @@ fn false_colour(values: &[[f32; 3]], w: u32, h: u32, range: Option<(f32, f32)>) 
     draw_text(&mut picture, &label(lo), 1, bar_bottom + 2, white);
     let text = label(hi);
     let width = text_width(&text);
-    draw_text(&mut picture, &text, w.saturating_sub(width + 1), bar_bottom + 2, white);
+    draw_text(
+        &mut picture,
+        &text,
+        w.saturating_sub(width + 1),
+        bar_bottom + 2,
+        white,
+    );
     picture
 }
 
@@ -225,12 +239,31 @@ fn label(v: f32) -> String {
 /// Google's Turbo colour map (Mikhailov 2019), by its published polynomial approximation.
 fn turbo(t: f32) -> [u8; 3] {
     let t = t.clamp(0.0, 1.0) as f64;
-    let poly = |c: [f64; 6]| {
-        c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))))
-    };
-    let r = poly([0.135_721_38, 4.615_392_6, -42.660_322_6, 132.131_082_9, -152.942_393_9, 59.286_379_5]);
-    let g = poly([0.091_402_61, 2.194_188_39, 4.842_966_58, -14.185_033_8, 4.277_298_55, 2.829_566_04]);
-    let b = poly([0.106_673_3, 12.641_946_08, -60.582_048_36, 110.362_767_1, -89.903_109_5, 27.348_249_5]);
+    let poly = |c: [f64; 6]| c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
+    let r = poly([
+        0.135_721_38,
+        4.615_392_6,
+        -42.660_322_6,
+        132.131_082_9,
+        -152.942_393_9,
+        59.286_379_5,
+    ]);
+    let g = poly([
+        0.091_402_61,
+        2.194_188_39,
+        4.842_966_58,
+        -14.185_033_8,
+        4.277_298_55,
+        2.829_566_04,
+    ]);
+    let b = poly([
+        0.106_673_3,
+        12.641_946_08,
+        -60.582_048_36,
+        110.362_767_1,
+        -89.903_109_5,
+        27.348_249_5,
+    ]);
     [r, g, b].map(|c| (c.clamp(0.0, 1.0) * 255.0 + 0.5) as u8)
 }
 

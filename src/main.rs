@@ -30,8 +30,9 @@ enum Command {
     Render(RenderArgs),
     /// Batch ray query: closest (or any) hits of rays from a CSV file, written as CSV.
     Trace(TraceArgs),
-    /// Benchmarks: grid build, closest- and any-hit Mrays/s on the bunny, the dragon and
-    /// procedural meshes, medians over repeats (docs/BENCHMARKS.md).
+    /// Benchmarks: whole renders of the scenes in scenes/bench per stage (suite render), or grid
+    /// build and ray kernels on meshes (suite grid); medians over repeats, sweeps of settings
+    /// (docs/BENCHMARKS.md).
     Bench(BenchArgs),
     /// List every Vulkan device and mark the one `render` would choose.
     Devices {
@@ -138,13 +139,15 @@ struct TraceArgs {
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// The suite to run.
-    #[arg(long, default_value = "grid")]
+    /// The suite: `render` (whole frames of the scenes in --scenes) or `grid` (grid build
+    /// and ray kernels on meshes).
+    #[arg(long, default_value = luch::bench::SUITE_RENDER)]
     suite: String,
     /// Timed repetitions per measurement, after one warm-up.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
     repeat: u64,
-    /// Parameter sweep, KEY=V1,V2,... (e.g. grid-density=1,2,4); may be repeated.
+    /// Parameter sweep, KEY=V1,V2,...; may be repeated (every combination is run). Keys:
+    /// grid-density, workgroup-size, wave-size (suite render); grid-density (suite grid).
     #[arg(long)]
     sweep: Vec<String>,
     /// Largest procedurally generated mesh, in triangles.
@@ -153,9 +156,12 @@ struct BenchArgs {
     /// Also write the results as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
-    /// Directory holding bunny.obj and dragon.obj.gz.
+    /// Directory holding bunny.obj and dragon.obj.gz (suite grid).
     #[arg(long, default_value = "scenes/meshes")]
     mesh_dir: PathBuf,
+    /// Directory of the scene files of suite render.
+    #[arg(long, default_value = luch::bench::DEFAULT_SCENES_DIR)]
+    scenes: PathBuf,
     /// Vulkan device: an index from `luch devices` or a name substring.
     #[arg(long)]
     device: Option<String>,
@@ -184,9 +190,13 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     {
         bail!("output {}: only .png is supported", args.output.display());
     }
-    for path in [Some(&args.output), args.profile.as_ref(), args.trace_events.as_ref()]
-        .into_iter()
-        .flatten()
+    for path in [
+        Some(&args.output),
+        args.profile.as_ref(),
+        args.trace_events.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
     {
         check_output_dir(path)?;
     }
@@ -351,6 +361,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
             .collect::<luch::Result<Vec<_>>>()?,
         max_triangles: args.max_triangles,
         mesh_dir: args.mesh_dir,
+        scenes_dir: args.scenes,
         device: selector(&args.device),
         ..Default::default()
     };

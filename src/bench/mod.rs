@@ -1,4 +1,7 @@
-//! `luch bench`: measurements of the acceleration structure on real and generated meshes.
+//! `luch bench`: measurements of whole renders and of the acceleration structure.
+//!
+//! Suite `render` (the default, [`scenes`]) renders the scenes under `scenes/bench/`, per
+//! setting of a sweep over grid density, workgroup size and wave size.
 //!
 //! Suite `grid` measures, for the Stanford bunny and dragon and for bumpy tori of 50 k, 200 k,
 //! 800 k and 3.2 M triangles (up to [`BenchOptions::max_triangles`]): the grid's resolution,
@@ -33,16 +36,23 @@ use crate::{Error, Result};
 
 mod meshes;
 mod report;
+pub mod scenes;
 #[cfg(test)]
 mod tests;
 
 pub use meshes::torus;
 pub use report::{BenchReport, DensityRun, MeshResult, RayTiming, Summary};
+pub use scenes::{SceneReport, SceneRun, Setting};
 
 use meshes::mesh_list;
 
-/// The suites [`run`] knows.
-pub const SUITES: [&str; 1] = ["grid"];
+/// The suites [`run`] knows; the first is the default.
+pub const SUITES: [&str; 2] = [SUITE_RENDER, SUITE_GRID];
+pub const SUITE_RENDER: &str = "render";
+pub const SUITE_GRID: &str = "grid";
+
+/// Where the render suite's scenes are, relative to the repository root.
+pub const DEFAULT_SCENES_DIR: &str = "scenes/bench";
 
 /// The sweep key for the grid density λ.
 pub const SWEEP_GRID_DENSITY: &str = "grid-density";
@@ -72,8 +82,10 @@ pub struct BenchOptions {
     pub primary_size: u32,
     /// Random rays per measurement.
     pub random_rays: usize,
-    /// Where `bunny.obj` and `dragon.obj.gz` are.
+    /// Where `bunny.obj` and `dragon.obj.gz` are (suite `grid`).
     pub mesh_dir: PathBuf,
+    /// The scene files of suite `render`: every `.toml` in this directory.
+    pub scenes_dir: PathBuf,
     pub device: DeviceSelector,
     pub validation: Validation,
 }
@@ -81,13 +93,14 @@ pub struct BenchOptions {
 impl Default for BenchOptions {
     fn default() -> Self {
         Self {
-            suite: "grid".into(),
+            suite: SUITE_RENDER.into(),
             repeat: 5,
             sweep: Vec::new(),
             max_triangles: DEFAULT_MAX_TRIANGLES,
             primary_size: 512,
             random_rays: 1 << 18,
             mesh_dir: PathBuf::from("scenes/meshes"),
+            scenes_dir: PathBuf::from(DEFAULT_SCENES_DIR),
             device: DeviceSelector::Auto,
             validation: Validation::Off,
         }
@@ -107,11 +120,55 @@ pub fn parse_sweep(text: &str) -> Result<(String, Vec<String>)> {
     Ok((key.trim().to_string(), values))
 }
 
-/// Runs a suite.
+/// What a suite measured.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SuiteReport {
+    Render(SceneReport),
+    Grid(BenchReport),
+}
+
+impl SuiteReport {
+    /// Human-readable Markdown tables.
+    pub fn table(&self) -> String {
+        match self {
+            SuiteReport::Render(r) => r.table(),
+            SuiteReport::Grid(r) => r.table(),
+        }
+    }
+
+    /// Machine-readable JSON.
+    pub fn json(&self) -> String {
+        match self {
+            SuiteReport::Render(r) => {
+                serde_json::to_string_pretty(&r.json()).unwrap_or_else(|e| e.to_string())
+            }
+            SuiteReport::Grid(r) => r.json(),
+        }
+    }
+
+    /// Validation-layer messages seen (only with validation on).
+    pub fn validation_messages(&self) -> &[String] {
+        match self {
+            SuiteReport::Render(r) => &r.validation_messages,
+            SuiteReport::Grid(r) => &r.validation_messages,
+        }
+    }
+}
+
+/// Runs the suite `options.suite`.
+pub fn run(options: &BenchOptions) -> Result<SuiteReport> {
+    if options.suite == SUITE_RENDER {
+        scenes::run(options).map(SuiteReport::Render)
+    } else {
+        run_grid(options).map(SuiteReport::Grid)
+    }
+}
+
+/// Runs suite `grid`.
 ///
 /// Options are checked before any device work: a repeat of 0, an unknown suite or sweep key, a
 /// repeated key, or a λ that is not a positive number is [`Error::InvalidArgument`].
-pub fn run(options: &BenchOptions) -> Result<BenchReport> {
+pub fn run_grid(options: &BenchOptions) -> Result<BenchReport> {
     let densities = check(options)?;
     let context = Arc::new(Context::new(&ContextDesc {
         device: options.device.clone(),
@@ -155,7 +212,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport> {
 /// Checks the options; returns the densities to run.
 fn check(options: &BenchOptions) -> Result<Vec<f32>> {
     let invalid = |what, msg: String| Error::InvalidArgument { what, msg };
-    if !SUITES.contains(&options.suite.as_str()) {
+    if options.suite != SUITE_GRID {
         return Err(invalid(
             "bench suite",
             format!(

@@ -332,7 +332,7 @@ fn rate(t: &RayTiming) -> String {
 }
 
 /// A Markdown table with padded columns: the first left-aligned, the rest right-aligned.
-fn markdown_table(headers: &[&str], rows: &[Vec<String>]) -> String {
+pub(super) fn markdown_table(headers: &[&str], rows: &[Vec<String>]) -> String {
     let columns = headers.len();
     let width = |i: usize| {
         rows.iter()

@@ -6,6 +6,7 @@ use super::*;
 
 fn options() -> BenchOptions {
     BenchOptions {
+        suite: SUITE_GRID.into(),
         repeat: 1,
         max_triangles: 20_000,
         primary_size: 64,
@@ -123,7 +124,7 @@ fn smoke_run_reports_positive_numbers() {
         sweep: vec![(SWEEP_GRID_DENSITY.into(), vec!["1".into(), "3".into()])],
         ..options()
     };
-    let report = match run(&options) {
+    let report = match run_grid(&options) {
         Ok(r) => r,
         Err(e @ (Error::NoLoader { .. } | Error::NoDevice { .. }))
             if std::env::var("CI").as_deref() != Ok("true") =>

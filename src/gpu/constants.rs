@@ -100,7 +100,11 @@ pub const KERNEL_BUILDS: &[KernelBuild] = &[
     ("any_hit", "", &[]),
     ("shade", "", &[("FILM_FLOAT_ATOMICS", "0")]),
     ("shade", "_float_film", &[("FILM_FLOAT_ATOMICS", "1")]),
-    ("shade", "_aov", &[("FILM_FLOAT_ATOMICS", "0"), ("AOV", "1")]),
+    (
+        "shade",
+        "_aov",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("AOV", "1")],
+    ),
     (
         "shade",
         "_float_film_aov",

@@ -218,7 +218,10 @@ impl Profile {
             .map(|(d, b)| {
                 let mut v = bounce_counts(b);
                 v["bounce"] = json!(d);
-                v["gpu_ms"] = stats.bounce_ns.get(d).map_or(Value::Null, |&ns| json!(ms(ns)));
+                v["gpu_ms"] = stats
+                    .bounce_ns
+                    .get(d)
+                    .map_or(Value::Null, |&ns| json!(ms(ns)));
                 v
             })
             .collect();

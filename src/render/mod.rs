@@ -24,8 +24,8 @@ pub use stages::Stage;
 pub use stats::{stage_items, DispatchRecord, FrameStats, WaveRecord};
 
 use crate::error::Result;
-use crate::profile::{now_ns, HostSpan};
 use crate::gpu::{self, AovPixel, BounceStats, HitItem, PushConstants, QueueCounters, RayItem};
+use crate::profile::{now_ns, HostSpan};
 use crate::scene::Scene;
 use crate::vk::{
     host_read_barrier, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets, TimestampPool,
@@ -148,7 +148,8 @@ impl Renderer {
         }
         let workgroup_size = options.workgroup_size.unwrap_or(gpu::WORKGROUP_SIZE);
         let info = &context.info;
-        let max_workgroup = info.max_compute_workgroup_size[0].min(info.max_compute_workgroup_invocations);
+        let max_workgroup =
+            info.max_compute_workgroup_size[0].min(info.max_compute_workgroup_invocations);
         if !(1..=max_workgroup).contains(&workgroup_size) {
             return Err(crate::Error::InvalidArgument {
                 what: "workgroup size",
@@ -404,9 +405,11 @@ impl Renderer {
         }
         let (rgba8, film) = self.resolve(&mut stats, batch_index)?;
         let aov = if self.options.aov {
-            Some(HostSpan::time(&mut stats.host_spans, "aov readback", || {
-                self.read_aov()
-            })?)
+            Some(HostSpan::time(
+                &mut stats.host_spans,
+                "aov readback",
+                || self.read_aov(),
+            )?)
         } else {
             None
         };
@@ -538,8 +541,11 @@ impl Renderer {
         for first in (0..pixel_count).step_by(self.sizes.wave_size as usize) {
             let count = self.sizes.wave_size.min(pixel_count - first);
             let bytes = count as u64 * std::mem::size_of::<RayItem>() as u64;
-            let readback =
-                Buffer::new(&self.context, BufferDesc::readback(bytes), "camera rays readback")?;
+            let readback = Buffer::new(
+                &self.context,
+                BufferDesc::readback(bytes),
+                "camera rays readback",
+            )?;
             let recorder = CommandRecorder::begin(&self.context, "camera rays")?;
             let mut timestamps = None;
             let mut spans = Vec::new();
@@ -577,8 +583,8 @@ impl Renderer {
 
     /// Reads back the AOV buffer.
     fn read_aov(&self) -> Result<Vec<AovPixel>> {
-        let bytes = (self.frame.width * self.frame.height) as u64
-            * std::mem::size_of::<AovPixel>() as u64;
+        let bytes =
+            (self.frame.width * self.frame.height) as u64 * std::mem::size_of::<AovPixel>() as u64;
         let readback = Buffer::new(&self.context, BufferDesc::readback(bytes), "aov readback")?;
         let recorder = CommandRecorder::begin(&self.context, "read aov")?;
         // SAFETY: recording; both buffers are alive and at least `bytes` long.

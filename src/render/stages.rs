@@ -211,7 +211,6 @@ const RAY_DISPATCH_OFFSET: u64 = std::mem::offset_of!(gpu::QueueCounters, ray_di
 const SHADOW_DISPATCH_OFFSET: u64 =
     std::mem::offset_of!(gpu::QueueCounters, shadow_dispatch) as u64;
 
-
 impl Recording<'_> {
     fn run(&mut self, stage: Stage, push: PushConstants, groups: Groups) {
         self.kernels.dispatch(
