@@ -1,6 +1,9 @@
-//! CPU reference traversal of a [`Grid`]: the 3D-DDA of Amanatides & Woo, "A Fast Voxel
-//! Traversal Algorithm for Ray Tracing" (Eurographics 1987), in f32, step for step what the GPU
-//! kernel does, so that its cell and test counts can be compared with these.
+//! CPU reference traversal of one [`Grid`]: the 3D-DDA of Amanatides & Woo, "A Fast Voxel
+//! Traversal Algorithm for Ray Tracing" (Eurographics 1987), in f32, with the same algorithm
+//! and tie-breaking as the GPU kernels. It is the builder's reference (its tests check it
+//! against brute force). The kernels' own two-level walk — which accumulates `t_max += t_delta`
+//! and stops at the walk's end distance — is mirrored step for step, cell and test counts
+//! included, by `crate::render::traversal_reference`.
 //!
 //! The walk, exactly (`inv`, `t_max`, ... are per axis `a`; all arithmetic f32):
 //!
@@ -26,9 +29,7 @@
 //!
 //! `t_max` is recomputed from the step count instead of accumulated (`t_max += t_delta`) so that
 //! its error stays a few ulps however long the walk, within the builder's cell margin
-//! ([`Grid::margin`]). A GPU copy should mark `boundary`, `t_max` `precise` (no fused multiply-add)
-//! to agree bit for bit; even so Vulkan's f32 division is only 2.5 ulp, so rare rays that graze a
-//! cell corner may visit a different cell on the GPU — the hit is the same either way.
+//! ([`Grid::margin`]).
 
 use glam::Vec3;
 
