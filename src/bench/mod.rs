@@ -13,10 +13,11 @@
 //!
 //! Results and their analysis: docs/BENCHMARKS.md.
 //!
-//! Ray timings are host wall-clock times of [`Renderer::intersect`], which include the upload of
-//! the rays and the readback of the hits. Each renderer also times a batch of rays that miss the
-//! top-level grid at once, which costs the same transfers and almost no traversal; the report
-//! keeps that overhead and a "net" rate with it subtracted.
+//! Ray timings are host wall-clock times of [`Renderer::intersect_timed`], which include the
+//! upload of the rays and the readback of the hits, and GPU times of its intersection kernel
+//! from timestamp queries. Each renderer also times a batch of rays that miss the top-level
+//! grid at once, which costs the same transfers and almost no traversal; the report keeps that
+//! overhead and a "net" rate with it subtracted.
 //!
 //! A sweep (`grid-density=1,2,4`) reruns everything per grid density λ and adds summary tables,
 //! λ against each rate, from which the best λ can be read.
@@ -404,14 +405,20 @@ impl MeshBench {
             renderer.intersect(&self.primary, true)?;
         }
         let mut seconds = vec![vec![Vec::with_capacity(repeat); batches.len()]; densities.len()];
+        let mut gpu_seconds: Vec<Vec<Vec<f64>>> =
+            vec![vec![Vec::with_capacity(repeat); batches.len()]; densities.len()];
         let mut hits: Vec<Vec<Vec<HitItem>>> =
             vec![vec![Vec::new(); batches.len()]; densities.len()];
         for _ in 0..repeat {
             for (d, renderer) in renderers.iter().enumerate() {
                 for (k, &(rays, any_hit)) in batches.iter().enumerate() {
                     let started = Instant::now();
-                    hits[d][k] = renderer.intersect(rays, any_hit)?;
+                    let (h, gpu) = renderer.intersect_timed(rays, any_hit)?;
                     seconds[d][k].push(started.elapsed().as_secs_f64());
+                    hits[d][k] = h;
+                    if let Some(gpu) = gpu {
+                        gpu_seconds[d][k].push(gpu);
+                    }
                 }
             }
         }
@@ -434,6 +441,8 @@ impl MeshBench {
                     hits: count_hits(&hits[d][k], batches[k].1),
                     seconds: summary,
                     net_seconds: (net > 0.0).then_some(net),
+                    gpu_seconds: (gpu_seconds[d][k].len() == repeat)
+                        .then(|| Summary::of(&gpu_seconds[d][k])),
                 }
             };
             let hit_disagreements =

@@ -43,6 +43,9 @@ pub struct RayTiming {
     /// Median seconds less the renderer's median transfer overhead (scaled to this batch);
     /// `None` when that is not positive (batches too small to tell).
     pub net_seconds: Option<f64>,
+    /// GPU seconds of the intersection kernel alone (timestamp queries), when the device has
+    /// timestamps.
+    pub gpu_seconds: Option<Summary>,
 }
 
 impl RayTiming {
@@ -59,6 +62,12 @@ impl RayTiming {
     /// Million rays per second of median time net of the transfer overhead.
     pub fn net_mrays_per_second(&self) -> Option<f64> {
         self.net_seconds.map(|s| self.rays as f64 / s * 1e-6)
+    }
+
+    /// Million rays per second of the kernel's median GPU time.
+    pub fn gpu_mrays_per_second(&self) -> Option<f64> {
+        self.gpu_seconds
+            .map(|s| self.rays as f64 / s.median.max(1e-12) * 1e-6)
     }
 }
 
@@ -146,8 +155,9 @@ impl BenchReport {
         let _ = writeln!(
             out,
             "Mrays/s are wall-clock, uploads and readback included; in brackets, net of the \
-             transfer overhead (the time of a batch that misses everything). hit % p/r: \
-             primary and random rays that hit the mesh."
+             transfer overhead (the time of a batch that misses everything); after the dot, of \
+             the kernel's GPU time (timestamp queries). hit % p/r: primary and random rays \
+             that hit the mesh."
         );
         for run in &self.runs {
             let _ = writeln!(out, "\n### grid density λ = {}\n", run.density);
@@ -323,12 +333,15 @@ impl BenchReport {
     }
 }
 
-/// `wall (net)` Mrays/s.
+/// `wall (net) · GPU` Mrays/s.
 fn rate(t: &RayTiming) -> String {
-    match t.net_mrays_per_second() {
-        Some(net) => format!("{:.2} ({:.2})", t.mrays_per_second(), net),
-        None => format!("{:.2} (–)", t.mrays_per_second()),
-    }
+    let net = t
+        .net_mrays_per_second()
+        .map_or("–".into(), |v| format!("{v:.2}"));
+    let gpu = t
+        .gpu_mrays_per_second()
+        .map_or("–".into(), |v| format!("{v:.2}"));
+    format!("{:.2} ({net}) · {gpu}", t.mrays_per_second())
 }
 
 /// A Markdown table with padded columns: the first left-aligned, the rest right-aligned.
@@ -412,12 +425,14 @@ fn json_summary(s: &Summary) -> String {
 fn json_timing(t: &RayTiming) -> String {
     format!(
         "{{\"rays\":{},\"hits\":{},\"seconds\":{},\"mrays_per_second\":{},\"net_seconds\":{},\
-         \"net_mrays_per_second\":{}}}",
+         \"net_mrays_per_second\":{},\"gpu_seconds\":{},\"gpu_mrays_per_second\":{}}}",
         t.rays,
         t.hits,
         json_summary(&t.seconds),
         json_number(t.mrays_per_second()),
         t.net_seconds.map_or("null".into(), json_number),
-        t.net_mrays_per_second().map_or("null".into(), json_number)
+        t.net_mrays_per_second().map_or("null".into(), json_number),
+        t.gpu_seconds.as_ref().map_or("null".into(), json_summary),
+        t.gpu_mrays_per_second().map_or("null".into(), json_number)
     )
 }

@@ -605,7 +605,18 @@ impl Renderer {
     /// `any_hit`, only whether each ray hits anything before its tmax (`t = 1` or `t = -1`,
     /// through the any_hit kernel).
     pub fn intersect(&self, rays: &[RayItem], any_hit: bool) -> Result<Vec<HitItem>> {
+        Ok(self.intersect_timed(rays, any_hit)?.0)
+    }
+
+    /// [`Renderer::intersect`], with the GPU seconds of the intersection kernel's dispatches
+    /// (from timestamp queries; `None` on a device without them).
+    pub fn intersect_timed(
+        &self,
+        rays: &[RayItem],
+        any_hit: bool,
+    ) -> Result<(Vec<HitItem>, Option<f64>)> {
         let mut out = Vec::with_capacity(rays.len());
+        let mut kernel_ns: Option<f64> = None;
         for chunk in rays.chunks(self.sizes.ray_capacity as usize) {
             let bytes = bytemuck::cast_slice::<RayItem, u8>(chunk);
             let mut staging = Buffer::new(
@@ -644,7 +655,10 @@ impl Renderer {
                 device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
             }
             crate::vk::compute_barrier(&self.context, cmd);
-            let mut timestamps = None;
+            let mut timestamps = TimestampPool::new(&self.context, 2)?;
+            if let Some(t) = timestamps.as_mut() {
+                t.reset(cmd);
+            }
             let mut spans = Vec::new();
             let mut rec = Recording {
                 cmd,
@@ -672,10 +686,19 @@ impl Renderer {
             }
             host_read_barrier(&self.context, cmd);
             recorder.submit_and_wait()?;
+            if let Some(timed) = timestamps.as_ref().map(|t| t.read()).transpose()?.flatten() {
+                let kernel = spans
+                    .iter()
+                    .filter(|s| matches!(s.stage, Stage::ClosestHit | Stage::AnyHit))
+                    .filter_map(|s| s.times(Some(&timed)))
+                    .map(|(b, e)| e - b)
+                    .sum::<f64>();
+                *kernel_ns.get_or_insert(0.0) += kernel;
+            }
             out.extend_from_slice(bytemuck::cast_slice::<u8, HitItem>(
                 &readback.read()?[..hit_bytes as usize],
             ));
         }
-        Ok(out)
+        Ok((out, kernel_ns.map(|ns| ns * 1e-9)))
     }
 }
