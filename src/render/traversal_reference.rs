@@ -1,6 +1,5 @@
 //! CPU mirror of the GPU traversal in glsl/common/grid.glsl, in f32, over the packed
-//! [`SceneGeometry`](super::geometry::SceneGeometry), counting the cells and tests the AOV kernel
-//! variants count.
+//! [`SceneGeometry`], counting the cells and tests the AOV kernel variants count.
 //!
 //! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid.glsl and
 //! glsl/common/intersect.glsl): the same f32 operations on the same operands in the same order,
@@ -18,16 +17,26 @@
 //! instance reference is no test itself, but its mesh walk's cells and triangle tests count.
 //! tests/aov.rs checks that pixel by pixel. Rays with NaN or infinite components are outside
 //! what is mirrored (the GPU's results for them are implementation-defined).
+//!
+//! On lavapipe (Mesa 22.3, LLVM 15) the hits are bit for bit the GPU's too — t and barycentrics
+//! of 200 000 random rays and 300 000 camera rays through rotated, non-uniformly scaled mesh
+//! instances — once one compiler choice is copied: `dot(row, vec4(d, 0.0))` in `instance_ray`
+//! sums its products z first (`math::dot_vector`). Other drivers may order, fuse or round
+//! differently; the cell and test counts do not depend on such last-bit differences except for
+//! rays that graze a cell boundary or an edge.
+//!
+//! `math` holds the arithmetic of glsl/common/intersect.glsl, the watertight triangle test and
+//! the GLSL built-ins; this file the walk and the queries of glsl/common/grid.glsl.
 
 use crate::gpu::{
-    GpuGrid, GpuInstance, GpuMesh, GpuObject, OBJECT_MESH, OBJECT_PLANE, OBJECT_SPHERE,
-    OBJECT_TRIANGLE, SHADOWS_OPAQUE, T_INFINITY,
+    GpuGrid, GpuInstance, GpuMesh, OBJECT_MESH, OBJECT_SPHERE, OBJECT_TRIANGLE, SHADOWS_OPAQUE,
+    T_INFINITY,
 };
 
 use super::geometry::SceneGeometry;
+use math::*;
 
-type V3 = [f32; 3];
-
+mod math;
 /// The nearest hit of [`scene_closest`], as the closest_hit kernel writes it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ClosestHit {
@@ -49,163 +58,6 @@ pub struct Cost {
     pub cells: u32,
     /// Primitive intersection tests (planes, spheres, triangles, mesh triangles).
     pub tests: u32,
-}
-
-// ---- GLSL built-ins, as lavapipe evaluates them ----
-
-/// GLSL `min` (NIR `fmin`, LLVM `minnum`): `y < x ? y : x`, and the other operand of a NaN.
-fn min(x: f32, y: f32) -> f32 {
-    if x.is_nan() || y < x {
-        y
-    } else {
-        x
-    }
-}
-
-/// GLSL `max`: `x < y ? y : x`, and the other operand of a NaN.
-fn max(x: f32, y: f32) -> f32 {
-    if x.is_nan() || x < y {
-        y
-    } else {
-        x
-    }
-}
-
-/// GLSL `int(x)` as x86 `cvttps2dq` does it: truncation, `i32::MIN` when out of range or NaN.
-fn to_int(x: f32) -> i32 {
-    if x >= -2_147_483_648.0 && x < 2_147_483_648.0 {
-        x as i32
-    } else {
-        i32::MIN
-    }
-}
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-/// GLSL `dot` (x, y, z summed left to right).
-fn dot(a: V3, b: V3) -> f32 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// GLSL `dot` of vec4s: NIR sums the four products pairwise.
-fn dot4(a: [f32; 4], b: [f32; 4]) -> f32 {
-    (a[0] * b[0] + a[1] * b[1]) + (a[2] * b[2] + a[3] * b[3])
-}
-
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn xyz(v: [f32; 4]) -> V3 {
-    [v[0], v[1], v[2]]
-}
-
-/// GLSL `max(v.r, max(v.g, v.b)) <= 0`: light fully blocked.
-fn blocked(v: V3) -> bool {
-    max(v[0], max(v[1], v[2])) <= 0.0
-}
-
-fn mul3(a: V3, b: V3) -> V3 {
-    [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
-}
-
-// ---- intersect.glsl ----
-
-/// `sphere_roots`: both roots of |o + t·d − c|² = r², t0 ≤ t1.
-fn sphere_roots(o: V3, d: V3, sphere: [f32; 4]) -> Option<(f32, f32)> {
-    let oc = sub(o, xyz(sphere));
-    let a = dot(d, d);
-    let b = dot(oc, d);
-    let k = b / a;
-    let perp = [oc[0] - k * d[0], oc[1] - k * d[1], oc[2] - k * d[2]];
-    let disc = sphere[3] * sphere[3] - dot(perp, perp);
-    if disc < 0.0 {
-        return None;
-    }
-    let c = dot(oc, oc) - sphere[3] * sphere[3];
-    let sign = if b > 0.0 {
-        1.0
-    } else if b < 0.0 {
-        -1.0
-    } else {
-        0.0
-    };
-    let mut q = -b - sign * (a * disc).sqrt();
-    if b == 0.0 {
-        q = -(a * disc).sqrt();
-    }
-    let r0 = c / q;
-    let r1 = q / a;
-    Some((min(r0, r1), max(r0, r1)))
-}
-
-fn intersect_sphere(o: V3, d: V3, sphere: [f32; 4], tmin: f32, tmax: f32) -> f32 {
-    let Some((t0, t1)) = sphere_roots(o, d, sphere) else {
-        return -1.0;
-    };
-    if t0 > tmin && t0 < tmax {
-        t0
-    } else if t1 > tmin && t1 < tmax {
-        t1
-    } else {
-        -1.0
-    }
-}
-
-fn intersect_plane(o: V3, d: V3, plane: [f32; 4], tmin: f32, tmax: f32) -> f32 {
-    let denom = dot(xyz(plane), d);
-    if denom == 0.0 {
-        return -1.0;
-    }
-    let t = (plane[3] - dot(xyz(plane), o)) / denom;
-    if t > tmin && t < tmax {
-        t
-    } else {
-        -1.0
-    }
-}
-
-/// `intersect_triangle` (Möller & Trumbore 1997): what `intersect_object` falls back to.
-fn intersect_triangle(o: V3, d: V3, v: [V3; 3], tmin: f32, tmax: f32) -> f32 {
-    let e1 = sub(v[1], v[0]);
-    let e2 = sub(v[2], v[0]);
-    let p = cross(d, e2);
-    let det = dot(e1, p);
-    if det == 0.0 {
-        return -1.0;
-    }
-    let inv_det = 1.0 / det;
-    let s = sub(o, v[0]);
-    let u = dot(s, p) * inv_det;
-    if u < 0.0 || u > 1.0 {
-        return -1.0;
-    }
-    let q = cross(s, e1);
-    let w = dot(d, q) * inv_det;
-    if w < 0.0 || u + w > 1.0 {
-        return -1.0;
-    }
-    let t = dot(e2, q) * inv_det;
-    if t > tmin && t < tmax {
-        t
-    } else {
-        -1.0
-    }
-}
-
-/// `intersect_object` for spheres and planes (the only kinds the traversal sends it).
-fn intersect_object(obj: &GpuObject, o: V3, d: V3, tmin: f32, tmax: f32) -> f32 {
-    match obj.kind {
-        OBJECT_SPHERE => intersect_sphere(o, d, obj.a, tmin, tmax),
-        OBJECT_PLANE => intersect_plane(o, d, obj.a, tmin, tmax),
-        _ => intersect_triangle(o, d, [xyz(obj.a), xyz(obj.b), xyz(obj.c)], tmin, tmax),
-    }
 }
 
 // ---- grid.glsl: the walk ----
@@ -237,6 +89,7 @@ fn walk_begin(g: &GpuGrid, o: V3, d: V3, tmin: f32, tmax: f32) -> Option<GridWal
             t1 = min(t1, max(near, far));
         }
     }
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN misses, as in GLSL
     if !(t0 <= t1) {
         return None;
     }
@@ -294,7 +147,13 @@ fn walk_next(g: &GpuGrid, w: &mut GridWalk) -> bool {
     let n = w.t_next;
     let x = n[0] <= n[1] && n[0] <= n[2];
     let y = !x && n[1] <= n[2];
-    let a = if x { 0 } else if y { 1 } else { 2 };
+    let a = if x {
+        0
+    } else if y {
+        1
+    } else {
+        2
+    };
     w.cell[a] += w.step[a];
     if (0..3).any(|k| w.cell[k] < 0 || w.cell[k] >= g.resolution[k] as i32) {
         return false;
@@ -311,84 +170,6 @@ fn cell_refs<'a>(geometry: &'a SceneGeometry, g: &GpuGrid, w: &GridWalk) -> &'a 
     &geometry.references[base..base + count as usize]
 }
 
-// ---- grid.glsl: the watertight triangle test ----
-
-/// `WatertightRay`: the shear onto +z; the axis permutation as one-hot vectors.
-struct WatertightRay {
-    kx: V3,
-    ky: V3,
-    kz: V3,
-    shear: V3,
-}
-
-fn one_hot(k: usize) -> V3 {
-    let mut v = [0.0; 3];
-    v[k] = 1.0;
-    v
-}
-
-fn watertight_ray(d: V3) -> WatertightRay {
-    let ad = d.map(f32::abs);
-    let kz = if ad[0] >= ad[1] && ad[0] >= ad[2] {
-        0
-    } else if ad[1] >= ad[2] {
-        1
-    } else {
-        2
-    };
-    let mut kx = (kz + 1) % 3;
-    let mut ky = (kx + 1) % 3;
-    let dz = d[kz];
-    if dz < 0.0 {
-        std::mem::swap(&mut kx, &mut ky);
-    }
-    let (kx, ky, kz) = (one_hot(kx), one_hot(ky), one_hot(kz));
-    WatertightRay {
-        shear: [dot(d, kx) / dz, dot(d, ky) / dz, 1.0 / dz],
-        kx,
-        ky,
-        kz,
-    }
-}
-
-/// `intersect_watertight`: t in [tmin, tmax] and barycentrics of v1, v2; t = −1 on a miss.
-fn intersect_watertight(
-    r: &WatertightRay,
-    o: V3,
-    v: [V3; 3],
-    tmin: f32,
-    tmax: f32,
-) -> (f32, [f32; 2]) {
-    let (a, b, c) = (sub(v[0], o), sub(v[1], o), sub(v[2], o));
-    let (az, bz, cz) = (dot(a, r.kz), dot(b, r.kz), dot(c, r.kz));
-    let ax = dot(a, r.kx) - r.shear[0] * az;
-    let ay = dot(a, r.ky) - r.shear[1] * az;
-    let bx = dot(b, r.kx) - r.shear[0] * bz;
-    let by = dot(b, r.ky) - r.shear[1] * bz;
-    let cx = dot(c, r.kx) - r.shear[0] * cz;
-    let cy = dot(c, r.ky) - r.shear[1] * cz;
-    let u = cx * by - cy * bx;
-    let v = ax * cy - ay * cx;
-    let w = bx * ay - by * ax;
-    const MISS: (f32, [f32; 2]) = (-1.0, [0.0; 2]);
-    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
-        return MISS;
-    }
-    let det = u + v + w;
-    if det == 0.0 {
-        return MISS;
-    }
-    let t = r.shear[2] * (u * az + v * bz + w * cz) / det;
-    if !(t >= tmin && t <= tmax) {
-        return MISS;
-    }
-    (t, [v / det, w / det])
-}
-
-fn object_triangle(obj: &GpuObject) -> [V3; 3] {
-    [xyz(obj.a), xyz(obj.b), xyz(obj.c)]
-}
-
 // ---- grid.glsl: meshes ----
 
 /// Object-space vertices of triangle `tri` of mesh `m`, and its MTL slot.
@@ -399,7 +180,7 @@ fn mesh_triangle(geometry: &SceneGeometry, m: &GpuMesh, tri: u32) -> ([V3; 3], u
 }
 
 /// `mesh_closest`: the closest triangle in [tmin, t_best] of an object-space ray, updating
-/// `t_best`, `triangle` and `uv`; with `any_hit`, returns at the first hit.
+/// `best` = (t_best, triangle, uv); with `any_hit`, returns at the first hit.
 #[allow(clippy::too_many_arguments)]
 fn mesh_closest(
     geometry: &SceneGeometry,
@@ -444,11 +225,13 @@ fn mesh_closest(
 /// `instance_ray`: the object-space ray of an instance.
 fn instance_ray(inst: &GpuInstance, o: V3, d: V3) -> (V3, V3) {
     let m = &inst.world_to_object;
-    let o4 = [o[0], o[1], o[2], 1.0];
-    let d4 = [d[0], d[1], d[2], 0.0];
     (
-        [dot4(m[0], o4), dot4(m[1], o4), dot4(m[2], o4)],
-        [dot4(m[0], d4), dot4(m[1], d4), dot4(m[2], d4)],
+        [dot_point(m[0], o), dot_point(m[1], o), dot_point(m[2], o)],
+        [
+            dot_vector(m[0], d),
+            dot_vector(m[1], d),
+            dot_vector(m[2], d),
+        ],
     )
 }
 
@@ -663,7 +446,10 @@ pub fn shadow_transmittance(
         let obj = &geometry.objects[p as usize];
         cost.tests += 1;
         if intersect_object(obj, o, d, 0.0, 1.0) > 0.0 {
-            transmit = mul3(transmit, crossing_filter(geometry, shadow_mode, obj.material));
+            transmit = mul3(
+                transmit,
+                crossing_filter(geometry, shadow_mode, obj.material),
+            );
         }
     }
     if blocked(transmit) {
