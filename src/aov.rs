@@ -337,10 +337,16 @@ mod tests {
     }
 
     #[test]
-    fn turbo_runs_dark_blue_to_dark_red() {
-        let [r0, _, b0] = turbo(0.0);
-        let [r1, _, b1] = turbo(1.0);
-        assert!(b0 > r0 && r1 > b1, "{:?} {:?}", turbo(0.0), turbo(1.0));
+    fn turbo_runs_blue_green_red() {
+        let dominant = |t: f32| {
+            let c = turbo(t);
+            (0..3).max_by_key(|&i| c[i]).unwrap_or(0)
+        };
+        assert_eq!(dominant(0.15), 2, "{:?}", turbo(0.15));
+        assert_eq!(dominant(0.5), 1, "{:?}", turbo(0.5));
+        assert_eq!(dominant(0.9), 0, "{:?}", turbo(0.9));
+        // Both ends are dark.
+        assert!(turbo(0.0).iter().all(|&c| c < 64) && turbo(1.0)[1] < 32);
     }
 
     #[test]

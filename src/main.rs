@@ -13,6 +13,15 @@ use luch::render::{FilmAtomics, OutputEncoding, RenderOptions, Renderer};
 use luch::scene::{Scene, MAX_DEPTH_LIMIT};
 use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
 
+/// Prints a line on stdout. A closed stdout (`luch render ... | head -1`) is not an error: the
+/// work is done and its files are written.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "luch",
@@ -100,7 +109,8 @@ struct RenderArgs {
     /// Write the run's timeline in the Chrome trace-event format (Perfetto, chrome://tracing).
     #[arg(long, value_name = "TRACE.json")]
     trace_events: Option<PathBuf>,
-    /// Render the frame this many times (for profiling); the image is the last frame's.
+    /// Render the frame this many times, 1 to 1000 (for profiling); the image is the last
+    /// frame's.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     frames: u32,
 }
@@ -217,6 +227,13 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         }
         scene.render.min_contribution = m;
     }
+    // Each AOV once, in the order first asked for.
+    let mut aovs = Vec::new();
+    for aov in &args.aovs {
+        if !aovs.contains(aov) {
+            aovs.push(*aov);
+        }
+    }
     let context = HostSpan::time(&mut host_spans, "device open", || {
         open_context(&args.device, args.validate)
     })?;
@@ -235,7 +252,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         shadow_capacity: args.shadow_capacity,
         grid_density: args.grid_density,
         workgroup_size: args.workgroup_size,
-        aov: !args.aovs.is_empty(),
+        aov: !aovs.is_empty(),
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let mut profile = Profile::new(
@@ -258,7 +275,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         luch::output::write_png(&frame, &args.output)
     })?;
     let mut aov_lines = Vec::new();
-    for &aov in &args.aovs {
+    for &aov in &aovs {
         let out = HostSpan::time(&mut written, &format!("write aov {}", aov.name()), || {
             luch::aov::write_aov(&frame, aov, &args.output)
         })?;
@@ -267,22 +284,22 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     for span in written {
         profile.add_host_span(span);
     }
-    println!(
+    say!(
         "{}",
         frame
             .stats
             .summary(&context.info.name, frame.width, frame.height)
     );
     for line in aov_lines {
-        println!("{line}");
+        say!("{line}");
     }
     if let Some(path) = &args.profile {
         profile.write(path)?;
-        println!("profile | {}", path.display());
+        say!("profile | {}", path.display());
     }
     if let Some(path) = &args.trace_events {
         profile.write_trace_events(path)?;
-        println!("trace events | {}", path.display());
+        say!("trace events | {}", path.display());
     }
     Ok(())
 }
@@ -366,7 +383,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         ..Default::default()
     };
     let report = luch::bench::run(&options)?;
-    print!("{}", report.table());
+    say!("{}", report.table().trim_end());
     if let Some(json) = &args.json {
         luch::query::write_atomically(json, &report.json())?;
     }
@@ -381,7 +398,7 @@ fn devices(device: Option<String>) -> anyhow::Result<()> {
     }
     for d in &devices {
         let mark = if Some(d.index) == chosen { "*" } else { " " };
-        println!(
+        say!(
             "{mark} {}: {} ({}), driver {}, Vulkan {}",
             d.index,
             d.name,
@@ -389,7 +406,7 @@ fn devices(device: Option<String>) -> anyhow::Result<()> {
             d.driver,
             luch::vk::version_string(d.api_version)
         );
-        println!(
+        say!(
             "      maxStorageBufferRange {} MiB, maxUniformBufferRange {} KiB, push constants {} B, \
              workgroups {:?} x {} invocations, subgroup {}, timestamps {}, float atomics {}",
             d.max_storage_buffer_range >> 20,
@@ -404,7 +421,7 @@ fn devices(device: Option<String>) -> anyhow::Result<()> {
             if d.float_atomics { "yes" } else { "no" },
         );
         if let Some(reason) = d.unusable_reason() {
-            println!("      unusable: {reason}");
+            say!("      unusable: {reason}");
         }
     }
     if chosen.is_none() {
