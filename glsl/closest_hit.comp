@@ -24,8 +24,11 @@ void main() {
     hit.pad0 = 0u;
     hits[i] = hit;
 #if AOV
-    atomicAdd(aov[ray.pixel].cells, cost_cells);
-    atomicAdd(aov[ray.pixel].tests, cost_tests);
-    atomicAdd(aov[ray.pixel].rays, 1u);
+    // Batch queries (Renderer::intersect) may carry any pixel index.
+    if (ray.pixel < frame.pixel_count) {
+        atomicAdd(aov[ray.pixel].cells, cost_cells);
+        atomicAdd(aov[ray.pixel].tests, cost_tests);
+        atomicAdd(aov[ray.pixel].rays, 1u);
+    }
 #endif
 }

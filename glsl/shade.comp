@@ -92,7 +92,7 @@ void main() {
 
     vec3 od = diffuse_color(m, p, outward);
 #if AOV
-    if (ray.depth == 0u) {
+    if (ray.depth == 0u && ray.pixel < frame.pixel_count) {
         // Camera rays are one per pixel: plain stores, no atomics needed.
         aov[ray.pixel].normal_depth = vec4(n, hit.t);
         aov[ray.pixel].albedo = vec4(od, 1.0);

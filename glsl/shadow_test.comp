@@ -14,9 +14,11 @@ void main() {
     ShadowRay shadow = shadow_rays[i];
     vec3 transmit = shadow_transmittance(shadow.origin, shadow.to_light);
 #if AOV
-    atomicAdd(aov[shadow.pixel].cells, cost_cells);
-    atomicAdd(aov[shadow.pixel].tests, cost_tests);
-    atomicAdd(aov[shadow.pixel].shadow_rays, 1u);
+    if (shadow.pixel < frame.pixel_count) {
+        atomicAdd(aov[shadow.pixel].cells, cost_cells);
+        atomicAdd(aov[shadow.pixel].tests, cost_tests);
+        atomicAdd(aov[shadow.pixel].shadow_rays, 1u);
+    }
 #endif
     if (max(transmit.r, max(transmit.g, transmit.b)) > 0.0) {
         atomicAdd(stats[stats_index(pc.bounce)].shadow_unoccluded, 1u);

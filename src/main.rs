@@ -13,13 +13,38 @@ use luch::render::{FilmAtomics, OutputEncoding, RenderOptions, Renderer};
 use luch::scene::{Scene, MAX_DEPTH_LIMIT};
 use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
 
-/// Prints a line on stdout. A closed stdout (`luch render ... | head -1`) is not an error: the
-/// work is done and its files are written.
+/// Prints a line on stdout (in a function returning `anyhow::Result`).
 macro_rules! say {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
-    }};
+    ($($arg:tt)*) => {
+        say_line(format_args!($($arg)*))?
+    };
+}
+
+/// Writes a line on stdout. A closed stdout (`luch render ... | head -1`) is not an error — the
+/// work is done and its files are written — but any other failure to write is.
+fn say_line(line: std::fmt::Arguments) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    match writeln!(std::io::stdout(), "{line}") {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(anyhow::Error::new(e).context("writing to stdout"))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Every file a command will write must be writable and distinct: checked before any work, so
+/// that a bad path leaves nothing behind.
+fn check_outputs(paths: &[PathBuf]) -> anyhow::Result<()> {
+    for (i, path) in paths.iter().enumerate() {
+        check_output_dir(path)?;
+        if path.is_dir() {
+            bail!("output {}: is a directory", path.display());
+        }
+        if paths[..i].contains(path) {
+            bail!("output {} is given twice", path.display());
+        }
+    }
+    Ok(())
 }
 
 #[derive(Parser)]
@@ -200,16 +225,21 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     {
         bail!("output {}: only .png is supported", args.output.display());
     }
-    for path in [
-        Some(&args.output),
-        args.profile.as_ref(),
-        args.trace_events.as_ref(),
-    ]
-    .into_iter()
-    .flatten()
-    {
-        check_output_dir(path)?;
+    // Each AOV once, in the order first asked for.
+    let mut aovs = Vec::new();
+    for aov in &args.aovs {
+        if !aovs.contains(aov) {
+            aovs.push(*aov);
+        }
     }
+    let mut outputs = vec![args.output.clone()];
+    outputs.extend(args.profile.clone());
+    outputs.extend(args.trace_events.clone());
+    for &aov in &aovs {
+        outputs.push(luch::aov::aov_path(&args.output, aov, "png"));
+        outputs.push(luch::aov::aov_path(&args.output, aov, "exr"));
+    }
+    check_outputs(&outputs)?;
     let mut host_spans = Vec::new();
     let mut scene = HostSpan::time(&mut host_spans, "scene load", || Scene::load(&args.scene))?;
     if let Some(w) = args.width {
@@ -226,13 +256,6 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
             bail!("invalid --min-contribution {m}: must be in [0, 1]");
         }
         scene.render.min_contribution = m;
-    }
-    // Each AOV once, in the order first asked for.
-    let mut aovs = Vec::new();
-    for aov in &args.aovs {
-        if !aovs.contains(aov) {
-            aovs.push(*aov);
-        }
     }
     let context = HostSpan::time(&mut host_spans, "device open", || {
         open_context(&args.device, args.validate)
@@ -255,19 +278,25 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         aov: !aovs.is_empty(),
     };
     let renderer = Renderer::new(&context, &scene, options)?;
-    let mut profile = Profile::new(
-        &context.info,
-        &SceneSummary::new(&scene, &args.scene),
-        &renderer,
-    );
-    for span in host_spans {
-        profile.add_host_span(span);
-    }
+    let mut profile = (args.profile.is_some() || args.trace_events.is_some()).then(|| {
+        let mut p = Profile::new(
+            &context.info,
+            &SceneSummary::new(&scene, &args.scene),
+            &renderer,
+        );
+        for span in host_spans {
+            p.add_host_span(span);
+        }
+        p
+    });
     let mut frame = renderer.render()?;
-    profile.add_frame(&frame.stats);
-    for _ in 1..args.frames {
-        frame = renderer.render()?;
-        profile.add_frame(&frame.stats);
+    for i in 0..args.frames {
+        if i > 0 {
+            frame = renderer.render()?;
+        }
+        if let Some(p) = profile.as_mut() {
+            p.add_frame(&frame.stats);
+        }
     }
     check_validation(&context)?;
     let mut written = Vec::new();
@@ -281,8 +310,10 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         })?;
         aov_lines.push(out.summary());
     }
-    for span in written {
-        profile.add_host_span(span);
+    if let Some(p) = profile.as_mut() {
+        for span in written {
+            p.add_host_span(span);
+        }
     }
     say!(
         "{}",
@@ -293,12 +324,12 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
     for line in aov_lines {
         say!("{line}");
     }
-    if let Some(path) = &args.profile {
-        profile.write(path)?;
+    if let (Some(path), Some(p)) = (&args.profile, &profile) {
+        p.write(path)?;
         say!("profile | {}", path.display());
     }
-    if let Some(path) = &args.trace_events {
-        profile.write_trace_events(path)?;
+    if let (Some(path), Some(p)) = (&args.trace_events, &profile) {
+        p.write_trace_events(path)?;
         say!("trace events | {}", path.display());
     }
     Ok(())
@@ -385,7 +416,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
     let report = luch::bench::run(&options)?;
     say!("{}", report.table().trim_end());
     if let Some(json) = &args.json {
-        luch::query::write_atomically(json, &report.json())?;
+        luch::query::write_atomically(json, &report.json()?)?;
     }
     Ok(())
 }

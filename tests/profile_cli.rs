@@ -1902,6 +1902,42 @@ fn profile_or_trace_into_a_missing_directory_is_a_one_line_error() {
     assert_failed_leaving_nothing(&run, &out_dir);
 }
 
+#[test]
+fn outputs_that_collide_or_are_directories_are_one_line_errors() {
+    require_device!();
+    let dir = TempDir::new("colliding-paths");
+    let scene = dir.write("scene.toml", SCENE);
+    let out_dir = dir.sub("out");
+    let out = out_dir.join("img.png");
+    let profile = out_dir.join("p.json");
+    let existing_dir = out_dir.join("a-directory");
+    let aov_png = out_dir.join("img.rays.png");
+    let cases: [(&Path, &str); 4] = [
+        (&out, "given twice"),
+        (&profile, "given twice"),
+        (&aov_png, "given twice"),
+        (&existing_dir, "is a directory"),
+    ];
+    for (target, message) in cases {
+        std::fs::create_dir_all(&existing_dir).expect("create directory");
+        let run = luch([
+            OsStr::new("render"),
+            scene.as_os_str(),
+            OsStr::new("-o"),
+            out.as_os_str(),
+            OsStr::new("--profile"),
+            profile.as_os_str(),
+            OsStr::new("--aov"),
+            OsStr::new("rays"),
+            OsStr::new("--trace-events"),
+            target.as_os_str(),
+        ]);
+        std::fs::remove_dir(&existing_dir).expect("remove directory");
+        let line = assert_failed_leaving_nothing(&run, &out_dir);
+        assert_contains(&line, message);
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // 7. luch bench --suite render
 

@@ -138,12 +138,15 @@ impl SuiteReport {
     }
 
     /// Machine-readable JSON.
-    pub fn json(&self) -> String {
+    pub fn json(&self) -> Result<String> {
         match self {
             SuiteReport::Render(r) => {
-                serde_json::to_string_pretty(&r.json()).unwrap_or_else(|e| e.to_string())
+                serde_json::to_string_pretty(&r.json()).map_err(|e| Error::InvalidArgument {
+                    what: "bench report",
+                    msg: e.to_string(),
+                })
             }
-            SuiteReport::Grid(r) => r.json(),
+            SuiteReport::Grid(r) => Ok(r.json()),
         }
     }
 

@@ -89,7 +89,8 @@ pub type KernelBuild = (
     &'static [(&'static str, &'static str)],
 );
 
-/// Every kernel: (stage name, .comp file under glsl/, variant macros). A variant's SPIR-V is
+/// Every kernel: (stage name = its .comp file under glsl/, SPIR-V name suffix, variant macros).
+/// A variant's SPIR-V is
 /// named `<stage><suffix>.spv`; the film-touching stages come with and without float atomics,
 /// and the stages that record AOVs (costs, first-hit surfaces) come with and without them.
 pub const KERNEL_BUILDS: &[KernelBuild] = &[

@@ -21,6 +21,15 @@ pub struct HostSpan {
 }
 
 impl HostSpan {
+    /// The span from `start_ns` ([`now_ns`]) to now.
+    pub fn since(name: impl Into<String>, start_ns: f64) -> HostSpan {
+        HostSpan {
+            name: name.into(),
+            start_ns,
+            duration_ns: now_ns() - start_ns,
+        }
+    }
+
     /// Runs `work` and records how long it took under `name`.
     pub fn time<T>(spans: &mut Vec<HostSpan>, name: &str, work: impl FnOnce() -> T) -> T {
         let start_ns = now_ns();

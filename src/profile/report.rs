@@ -196,19 +196,21 @@ impl Profile {
 
     fn frame_json(index: usize, stats: &FrameStats) -> Value {
         let gpu_ns = stats.gpu_seconds().map(|s| s * 1e9);
-        let stages: serde_json::Map<String, Value> = stats
-            .stage_ns
+        let stages: serde_json::Map<String, Value> = crate::render::Stage::ALL
             .iter()
-            .map(|(stage, &ns)| {
+            .filter_map(|stage| {
                 let dispatches = stats
                     .dispatch_log
                     .iter()
                     .filter(|d| d.stage == *stage)
                     .count();
-                (
-                    stage.name().to_string(),
-                    json!({ "dispatches": dispatches, "gpu_ms": ms(ns) }),
-                )
+                let gpu = stats.stage_ns.get(stage).map(|&ns| ms(ns));
+                (dispatches > 0).then(|| {
+                    (
+                        stage.name().to_string(),
+                        json!({ "dispatches": dispatches, "gpu_ms": gpu }),
+                    )
+                })
             })
             .collect();
         let bounces: Vec<Value> = stats
@@ -218,10 +220,10 @@ impl Profile {
             .map(|(d, b)| {
                 let mut v = bounce_counts(b);
                 v["bounce"] = json!(d);
-                v["gpu_ms"] = stats
-                    .bounce_ns
-                    .get(d)
-                    .map_or(Value::Null, |&ns| json!(ms(ns)));
+                v["gpu_ms"] = match (gpu_ns, stats.bounce_ns.get(d)) {
+                    (Some(_), Some(&ns)) => json!(ms(ns)),
+                    _ => Value::Null,
+                };
                 v
             })
             .collect();

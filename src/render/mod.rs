@@ -9,6 +9,7 @@
 mod buffers;
 pub mod geometry;
 mod pack;
+mod queries;
 mod stages;
 mod stats;
 pub mod traversal_reference;
@@ -24,11 +25,12 @@ pub use stages::Stage;
 pub use stats::{stage_items, DispatchRecord, FrameStats, WaveRecord};
 
 use crate::error::Result;
-use crate::gpu::{self, AovPixel, BounceStats, HitItem, PushConstants, QueueCounters, RayItem};
+use crate::gpu::{self, AovPixel, BounceStats, PushConstants, QueueCounters};
 use crate::profile::{now_ns, HostSpan};
 use crate::scene::Scene;
 use crate::vk::{
-    host_read_barrier, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets, TimestampPool,
+    host_read_barrier, read_spans, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets,
+    TimestampPool,
 };
 use buffers::FrameBuffers;
 use stages::{KernelVariant, Kernels, Recording, StageSpan};
@@ -270,11 +272,6 @@ impl Renderer {
         let mut next_wave = 0u32;
         let stats_bytes = (gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES) as u64
             * std::mem::size_of::<BounceStats>() as u64;
-        let stats_readback = Buffer::new(
-            &self.context,
-            BufferDesc::readback(stats_bytes),
-            "bounce stats readback",
-        )?;
         while !pending.is_empty() {
             let record_start = now_ns();
             let batch: Vec<(u32, u32, u32)> = (0..gpu::MAX_WAVES_PER_SUBMIT)
@@ -324,48 +321,31 @@ impl Renderer {
             first_batch = false;
             crate::vk::compute_barrier(&self.context, cmd);
             let mut spans = Vec::new();
-            let mut rec = Recording {
-                cmd,
-                kernels: &self.kernels,
-                sets: &self.sets,
-                counters: self.buffers.counters.handle,
-                timestamps: &mut timestamps,
-                spans: &mut spans,
-                wave: 0,
-            };
+            let mut rec = self.recording(cmd, &mut timestamps, &mut spans);
             for (slot, &(wave, first, count)) in batch.iter().enumerate() {
                 rec.wave = wave;
                 self.record_wave(&mut rec, slot as u32, first, count);
             }
-            // SAFETY: as above.
-            unsafe {
-                let region = [vk::BufferCopy::default().size(stats_bytes)];
-                device.cmd_copy_buffer(
-                    cmd,
-                    self.buffers.stats.handle,
-                    stats_readback.handle,
-                    &region,
-                );
-            }
+            let stats_readback = self.record_readback(
+                cmd,
+                &self.buffers.stats,
+                stats_bytes,
+                "bounce stats readback",
+            )?;
             host_read_barrier(&self.context, cmd);
+            stats.host_spans.push(HostSpan::since(
+                format!("record batch {batch_index}"),
+                record_start,
+            ));
             let submit_start = now_ns();
-            stats.host_spans.push(HostSpan {
-                name: format!("record batch {batch_index}"),
-                start_ns: record_start,
-                duration_ns: submit_start - record_start,
-            });
             stats.gpu_anchor_ns.get_or_insert(submit_start);
             recorder.submit_and_wait()?;
+            stats.host_spans.push(HostSpan::since(
+                format!("submit and wait batch {batch_index}"),
+                submit_start,
+            ));
             let read_start = now_ns();
-            stats.host_spans.push(HostSpan {
-                name: format!("submit and wait batch {batch_index}"),
-                start_ns: submit_start,
-                duration_ns: read_start - submit_start,
-            });
-            let timed = match &timestamps {
-                Some(t) => t.read()?,
-                None => None,
-            };
+            let timed = read_spans(timestamps.as_ref())?;
             let wave_stats: &[BounceStats] = bytemuck::cast_slice(stats_readback.read()?);
             stats.add_spans(&spans, timed.as_ref(), batch_index, wave_stats);
             let kept_depth = self.frame.max_depth as usize + 1;
@@ -396,11 +376,10 @@ impl Renderer {
                     stats.add_wave(per_bounce);
                 }
             }
-            stats.host_spans.push(HostSpan {
-                name: format!("read statistics batch {batch_index}"),
-                start_ns: read_start,
-                duration_ns: now_ns() - read_start,
-            });
+            stats.host_spans.push(HostSpan::since(
+                format!("read statistics batch {batch_index}"),
+                read_start,
+            ));
             batch_index += 1;
         }
         let (rgba8, film) = self.resolve(&mut stats, batch_index)?;
@@ -461,31 +440,13 @@ impl Renderer {
         let pixel_count = self.frame.width * self.frame.height;
         let pixel_bytes = pixel_count as u64 * 4;
         let film_bytes = pixel_count as u64 * 12;
-        let pixels_readback = Buffer::new(
-            &self.context,
-            BufferDesc::readback(pixel_bytes),
-            "pixels readback",
-        )?;
-        let film_readback = Buffer::new(
-            &self.context,
-            BufferDesc::readback(film_bytes),
-            "film readback",
-        )?;
         let recorder = CommandRecorder::begin(&self.context, "resolve film")?;
         let mut timestamps = TimestampPool::new(&self.context, 1)?;
         if let Some(t) = timestamps.as_mut() {
             t.reset(recorder.cmd);
         }
         let mut spans: Vec<StageSpan> = Vec::new();
-        let mut rec = Recording {
-            cmd: recorder.cmd,
-            kernels: &self.kernels,
-            sets: &self.sets,
-            counters: self.buffers.counters.handle,
-            timestamps: &mut timestamps,
-            spans: &mut spans,
-            wave: 0,
-        };
+        let mut rec = self.recording(recorder.cmd, &mut timestamps, &mut spans);
         rec.resolve_film(
             PushConstants {
                 pixel_count,
@@ -493,28 +454,21 @@ impl Renderer {
             },
             self.context.info.max_compute_workgroup_count[0],
         );
-        // SAFETY: recording; buffers alive and large enough.
-        unsafe {
-            let device = &self.context.device;
-            device.cmd_copy_buffer(
-                recorder.cmd,
-                self.buffers.pixels.handle,
-                pixels_readback.handle,
-                &[vk::BufferCopy::default().size(pixel_bytes)],
-            );
-            device.cmd_copy_buffer(
-                recorder.cmd,
-                self.buffers.film.handle,
-                film_readback.handle,
-                &[vk::BufferCopy::default().size(film_bytes)],
-            );
-        }
+        let pixels_readback = self.record_readback(
+            recorder.cmd,
+            &self.buffers.pixels,
+            pixel_bytes,
+            "pixels readback",
+        )?;
+        let film_readback = self.record_readback(
+            recorder.cmd,
+            &self.buffers.film,
+            film_bytes,
+            "film readback",
+        )?;
         host_read_barrier(&self.context, recorder.cmd);
         recorder.submit_and_wait()?;
-        let timed = match &timestamps {
-            Some(t) => t.read()?,
-            None => None,
-        };
+        let timed = read_spans(timestamps.as_ref())?;
         stats.add_spans(&spans, timed.as_ref(), batch, &[]);
         let rgba8 = pixels_readback.read()?[..pixel_bytes as usize].to_vec();
         let raw = &film_readback.read()?[..film_bytes as usize];
@@ -525,180 +479,50 @@ impl Renderer {
                 .map(|p| p.map(|v| v as f32 / gpu::FILM_FIXED_SCALE as f32))
                 .collect(),
         };
-        stats.host_spans.push(HostSpan {
-            name: "resolve and readback".into(),
-            start_ns: start,
-            duration_ns: now_ns() - start,
-        });
+        stats
+            .host_spans
+            .push(HostSpan::since("resolve and readback", start));
         Ok((rgba8, film))
     }
 
-    /// The camera rays of every pixel, row-major, exactly as the camera_rays kernel makes them
-    /// (for CPU references that must follow the GPU's rays bit for bit).
-    pub fn camera_rays(&self) -> Result<Vec<RayItem>> {
-        let pixel_count = self.frame.width * self.frame.height;
-        let mut out = Vec::with_capacity(pixel_count as usize);
-        for first in (0..pixel_count).step_by(self.sizes.wave_size as usize) {
-            let count = self.sizes.wave_size.min(pixel_count - first);
-            let bytes = count as u64 * std::mem::size_of::<RayItem>() as u64;
-            let readback = Buffer::new(
-                &self.context,
-                BufferDesc::readback(bytes),
-                "camera rays readback",
-            )?;
-            let recorder = CommandRecorder::begin(&self.context, "camera rays")?;
-            let mut timestamps = None;
-            let mut spans = Vec::new();
-            let mut rec = Recording {
-                cmd: recorder.cmd,
-                kernels: &self.kernels,
-                sets: &self.sets,
-                counters: self.buffers.counters.handle,
-                timestamps: &mut timestamps,
-                spans: &mut spans,
-                wave: 0,
-            };
-            rec.generate_camera_rays(PushConstants {
-                first_pixel: first,
-                pixel_count: count,
-                ..Default::default()
-            });
-            // SAFETY: recording; the ray queue holds at least a wave, the readback `bytes`.
-            unsafe {
-                self.context.device.cmd_copy_buffer(
-                    recorder.cmd,
-                    self.buffers.rays_a.handle,
-                    readback.handle,
-                    &[vk::BufferCopy::default().size(bytes)],
-                );
-            }
-            host_read_barrier(&self.context, recorder.cmd);
-            recorder.submit_and_wait()?;
-            out.extend_from_slice(bytemuck::cast_slice::<u8, RayItem>(
-                &readback.read()?[..bytes as usize],
-            ));
+    /// What the stage functions record into `cmd`.
+    fn recording<'a>(
+        &'a self,
+        cmd: vk::CommandBuffer,
+        timestamps: &'a mut Option<TimestampPool>,
+        spans: &'a mut Vec<StageSpan>,
+    ) -> Recording<'a> {
+        Recording {
+            cmd,
+            kernels: &self.kernels,
+            sets: &self.sets,
+            counters: self.buffers.counters.handle,
+            timestamps,
+            spans,
+            wave: 0,
         }
-        Ok(out)
     }
 
-    /// Reads back the AOV buffer.
-    fn read_aov(&self) -> Result<Vec<AovPixel>> {
-        let bytes =
-            (self.frame.width * self.frame.height) as u64 * std::mem::size_of::<AovPixel>() as u64;
-        let readback = Buffer::new(&self.context, BufferDesc::readback(bytes), "aov readback")?;
-        let recorder = CommandRecorder::begin(&self.context, "read aov")?;
-        // SAFETY: recording; both buffers are alive and at least `bytes` long.
+    /// Records a copy of the first `bytes` of `source` into a new host-visible buffer, to be
+    /// read once the submission has completed (after a [`host_read_barrier`]).
+    fn record_readback(
+        &self,
+        cmd: vk::CommandBuffer,
+        source: &Buffer,
+        bytes: u64,
+        name: &str,
+    ) -> Result<Buffer> {
+        let readback = Buffer::new(&self.context, BufferDesc::readback(bytes), name)?;
+        // SAFETY: cmd is recording; `source` holds at least `bytes` (callers size it), and so
+        // does the new buffer.
         unsafe {
             self.context.device.cmd_copy_buffer(
-                recorder.cmd,
-                self.buffers.aov.handle,
+                cmd,
+                source.handle,
                 readback.handle,
                 &[vk::BufferCopy::default().size(bytes)],
             );
         }
-        host_read_barrier(&self.context, recorder.cmd);
-        recorder.submit_and_wait()?;
-        Ok(bytemuck::cast_slice::<u8, AovPixel>(&readback.read()?[..bytes as usize]).to_vec())
-    }
-
-    /// Closest hits of arbitrary rays (through the closest_hit kernel), in input order; with
-    /// `any_hit`, only whether each ray hits anything before its tmax (`t = 1` or `t = -1`,
-    /// through the any_hit kernel).
-    pub fn intersect(&self, rays: &[RayItem], any_hit: bool) -> Result<Vec<HitItem>> {
-        Ok(self.intersect_timed(rays, any_hit)?.0)
-    }
-
-    /// [`Renderer::intersect`], with the GPU seconds of the intersection kernel's dispatches
-    /// (from timestamp queries; `None` on a device without them).
-    pub fn intersect_timed(
-        &self,
-        rays: &[RayItem],
-        any_hit: bool,
-    ) -> Result<(Vec<HitItem>, Option<f64>)> {
-        let mut out = Vec::with_capacity(rays.len());
-        let mut kernel_ns: Option<f64> = None;
-        for chunk in rays.chunks(self.sizes.ray_capacity as usize) {
-            let bytes = bytemuck::cast_slice::<RayItem, u8>(chunk);
-            let mut staging = Buffer::new(
-                &self.context,
-                BufferDesc::staging(bytes.len() as u64),
-                "query rays staging",
-            )?;
-            staging.write(bytes)?;
-            let hit_bytes = (chunk.len() * std::mem::size_of::<HitItem>()) as u64;
-            let readback = Buffer::new(
-                &self.context,
-                BufferDesc::readback(hit_bytes),
-                "query hits readback",
-            )?;
-            let recorder = CommandRecorder::begin(&self.context, "intersect rays")?;
-            let cmd = recorder.cmd;
-            let initial = QueueCounters {
-                ray_count: [chunk.len() as u32, 0],
-                ..Default::default()
-            };
-            // SAFETY: recording; buffers alive and large enough.
-            unsafe {
-                let device = &self.context.device;
-                device.cmd_copy_buffer(
-                    cmd,
-                    staging.handle,
-                    self.buffers.rays_a.handle,
-                    &[vk::BufferCopy::default().size(bytes.len() as u64)],
-                );
-                device.cmd_update_buffer(
-                    cmd,
-                    self.buffers.counters.handle,
-                    0,
-                    bytemuck::bytes_of(&initial),
-                );
-                device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
-            }
-            crate::vk::compute_barrier(&self.context, cmd);
-            let mut timestamps = TimestampPool::new(&self.context, 2)?;
-            if let Some(t) = timestamps.as_mut() {
-                t.reset(cmd);
-            }
-            let mut spans = Vec::new();
-            let mut rec = Recording {
-                cmd,
-                kernels: &self.kernels,
-                sets: &self.sets,
-                counters: self.buffers.counters.handle,
-                timestamps: &mut timestamps,
-                spans: &mut spans,
-                wave: 0,
-            };
-            rec.prepare_bounce(PushConstants::default());
-            if any_hit {
-                rec.intersect_any(PushConstants::default());
-            } else {
-                rec.intersect_closest(PushConstants::default());
-            }
-            // SAFETY: as above.
-            unsafe {
-                self.context.device.cmd_copy_buffer(
-                    cmd,
-                    self.buffers.hits.handle,
-                    readback.handle,
-                    &[vk::BufferCopy::default().size(hit_bytes)],
-                );
-            }
-            host_read_barrier(&self.context, cmd);
-            recorder.submit_and_wait()?;
-            if let Some(timed) = timestamps.as_ref().map(|t| t.read()).transpose()?.flatten() {
-                let kernel = spans
-                    .iter()
-                    .filter(|s| matches!(s.stage, Stage::ClosestHit | Stage::AnyHit))
-                    .filter_map(|s| s.times(Some(&timed)))
-                    .map(|(b, e)| e - b)
-                    .sum::<f64>();
-                *kernel_ns.get_or_insert(0.0) += kernel;
-            }
-            out.extend_from_slice(bytemuck::cast_slice::<u8, HitItem>(
-                &readback.read()?[..hit_bytes as usize],
-            ));
-        }
-        Ok((out, kernel_ns.map(|ns| ns * 1e-9)))
+        Ok(readback)
     }
 }

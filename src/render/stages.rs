@@ -75,7 +75,7 @@ impl Stage {
 }
 
 /// Which build of the kernels a renderer runs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct KernelVariant {
     /// Film accumulated with float atomics instead of fixed point.
     pub float_film: bool,

@@ -18,9 +18,10 @@ pub struct DispatchRecord {
     pub bounce: u32,
     /// Index of the submission (command buffer) that ran it.
     pub batch: u32,
-    /// GPU begin in nanoseconds since the frame's first timestamp, and duration; `None` when
-    /// the device has no timestamps.
+    /// GPU begin in nanoseconds since the frame's first timestamp; `None` when the device has
+    /// no timestamps.
     pub gpu_start_ns: Option<f64>,
+    /// GPU nanoseconds from begin to end; `None` without timestamps.
     pub gpu_ns: Option<f64>,
     /// Items the kernel read from its input queue (see [`stage_items`]).
     pub items_in: u64,
@@ -75,10 +76,9 @@ pub struct FrameStats {
     /// GPU nanoseconds per stage, over every dispatch (retried waves included); empty when the
     /// device has no timestamps.
     pub stage_ns: BTreeMap<Stage, f64>,
-    /// GPU nanoseconds per bounce (all its stages), same length as `bounces`.
+    /// GPU nanoseconds per bounce (all its stages, retraced waves included), same length as
+    /// `bounces`.
     pub bounce_ns: Vec<f64>,
-    /// Dispatches recorded.
-    pub dispatches: u32,
     /// Waves kept.
     pub waves: u32,
     /// Waves traced again (in halves) because a queue overflowed.
@@ -121,7 +121,6 @@ impl FrameStats {
         batch: u32,
         wave_stats: &[BounceStats],
     ) {
-        self.dispatches += spans.len() as u32;
         let offset = match (timed, self.gpu_epoch) {
             (Some(t), None) => {
                 self.gpu_epoch = Some(t.epoch_ticks);

@@ -61,6 +61,10 @@ impl TimestampPool {
     }
 
     /// Writes the begin timestamp of a new span; returns its index, or `None` when full.
+    ///
+    /// Both ends are written at the compute-shader stage: a timestamp there waits for earlier
+    /// commands' compute work, so a span begins where the previous dispatch ended rather than
+    /// when the command reached the top of the pipe (which on a GPU can be before that).
     pub fn begin(&mut self, cmd: vk::CommandBuffer) -> Option<u32> {
         if self.used + 2 > self.capacity {
             return None;
@@ -70,7 +74,7 @@ impl TimestampPool {
         unsafe {
             self.context.device.cmd_write_timestamp(
                 cmd,
-                vk::PipelineStageFlags::TOP_OF_PIPE,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
                 self.pool,
                 self.used,
             )
@@ -86,7 +90,7 @@ impl TimestampPool {
             unsafe {
                 self.context.device.cmd_write_timestamp(
                     cmd,
-                    vk::PipelineStageFlags::BOTTOM_OF_PIPE,
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
                     self.pool,
                     span * 2 + 1,
                 )
@@ -127,6 +131,13 @@ impl TimestampPool {
                 .collect(),
         }))
     }
+}
+
+/// [`TimestampPool::read`] of a pool that may not exist (a device without timestamps).
+pub fn read_spans(pool: Option<&TimestampPool>) -> Result<Option<TimedSpans>> {
+    pool.map(TimestampPool::read)
+        .transpose()
+        .map(Option::flatten)
 }
 
 /// Spans read back from a [`TimestampPool`].
