@@ -181,3 +181,50 @@ fn smoke_run_reports_positive_numbers() {
     );
     assert!(table.contains("torus-20k"), "{table}");
 }
+
+#[test]
+fn render_suite_sweeps_are_every_combination() {
+    let sweep = vec![
+        (
+            scenes::SWEEP_WORKGROUP_SIZE.to_string(),
+            vec!["32".into(), "64".into()],
+        ),
+        (
+            SWEEP_GRID_DENSITY.to_string(),
+            vec!["2".into(), "3.5".into(), "4".into()],
+        ),
+    ];
+    let settings = scenes::settings(&sweep).expect("valid sweep");
+    assert_eq!(settings.len(), 6);
+    assert_eq!(settings[0].workgroup_size, Some(32));
+    assert_eq!(settings[0].grid_density, Some(2.0));
+    assert_eq!(settings[4].workgroup_size, Some(64));
+    assert_eq!(settings[4].grid_density, Some(3.5));
+    assert_eq!(settings[5].label(), "grid-density=4 workgroup-size=64");
+    assert_eq!(scenes::settings(&[]).ok(), Some(vec![Setting::default()]));
+    assert_eq!(Setting::default().label(), "default");
+}
+
+#[test]
+fn render_suite_bad_sweeps_name_the_value() {
+    let one = |key: &str, value: &str| vec![(key.to_string(), vec![value.to_string()])];
+    for (sweep, needle) in [
+        (one("wave-size", "0"), "wave-size=0"),
+        (one("workgroup-size", "1.5"), "workgroup-size=1.5"),
+        (one("grid-density", "-2"), "grid-density=-2"),
+        (one("grid-density", ""), "empty"),
+        (one("tile-size", "8"), "tile-size"),
+        (
+            [one("wave-size", "64"), one("wave-size", "128")].concat(),
+            "twice",
+        ),
+    ] {
+        match scenes::settings(&sweep) {
+            Err(e @ Error::InvalidArgument { .. }) => {
+                let msg = e.to_string();
+                assert!(msg.contains(needle), "{msg} lacks {needle}");
+            }
+            other => panic!("{sweep:?}: expected InvalidArgument, got {other:?}"),
+        }
+    }
+}
