@@ -68,9 +68,10 @@ pub(super) fn short_count(n: usize) -> String {
 /// A bumpy torus around the z axis with about `triangles` triangles (exactly `2 · nu · nv`, with
 /// `nu = 2 nv` segments around the ring and `nv` around the tube), major radius 1, tube radius
 /// 0.35 modulated by ±15 %: a smooth, closed, evenly tessellated surface whose triangle count
-/// can be scaled freely.
+/// can be scaled freely. The tube has at least 3 segments (so at least 36 triangles): with 2 it
+/// would be a flat, doubly covered annulus.
 pub fn torus(triangles: usize) -> Mesh {
-    let nv = ((triangles as f64 / 4.0).sqrt().round() as usize).max(2);
+    let nv = ((triangles as f64 / 4.0).sqrt().round() as usize).max(3);
     let nu = 2 * nv;
     let tau = std::f32::consts::TAU;
     let mut positions = Vec::with_capacity(nu * nv);

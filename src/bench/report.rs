@@ -267,8 +267,9 @@ impl BenchReport {
         let _ = write!(
             out,
             "{{\"suite\":{},\"device\":{},\"driver\":{},\"repeat\":{},\"primary_size\":{},\
-             \"random_rays\":{},\"timing\":\"wall-clock seconds of Renderer::intersect, \
-             transfers included\",\"runs\":[",
+             \"random_rays\":{},\"timing\":\"seconds: wall-clock of Renderer::intersect_timed, \
+             transfers included; gpu_seconds: the intersection kernel's timestamp span\",\
+             \"runs\":[",
             json_string(&self.suite),
             json_string(&self.device),
             json_string(&self.driver),

@@ -77,10 +77,13 @@ fn summary_is_median_min_max() {
 
 #[test]
 fn torus_is_closed_and_sized() {
-    for n in [50_000, 200_000, 20_000] {
+    for n in [50_000, 200_000, 20_000, 8] {
         let t = torus(n);
         let got = t.triangles.len() as f64;
-        assert!((got / n as f64 - 1.0).abs() < 0.02, "{n}: {got}");
+        assert!(
+            (got / n as f64 - 1.0).abs() < 0.02 || (n < 36 && got == 36.0),
+            "{n}: {got}"
+        );
         // Closed: every edge is shared by exactly two triangles, in opposite directions.
         let mut edges = std::collections::HashMap::new();
         for tri in &t.triangles {
