@@ -187,6 +187,11 @@ fn camera_ray_costs_equal_the_cpu_mirror() {
     // Every kind of object is in view, and the walks did real work.
     assert!(hits > aov.len() / 2, "only {hits} hits");
     assert!(cells > aov.len() as u64 && tests > 2 * aov.len() as u64);
+    // The frame's totals (the profile's `costs`) are the CPU mirror's.
+    let totals = frame.stats.costs.expect("an AOV frame has cost totals");
+    assert_eq!((totals.cells, totals.tests), (cells, tests));
+    assert_eq!(totals.rays, aov.len() as u64);
+    assert_eq!(totals.shadow_rays, 0);
 }
 
 #[test]
@@ -212,6 +217,8 @@ fn ray_tree_sizes_add_up_to_the_frame_statistics() {
     );
     assert_eq!(rays, frame.stats.rays());
     assert_eq!(shadow_rays, frame.stats.shadow_rays());
+    let totals = frame.stats.costs.expect("an AOV frame has cost totals");
+    assert_eq!((totals.rays, totals.shadow_rays), (rays, shadow_rays));
     assert!(
         rays > aov.len() as u64,
         "mirrors and glass should add secondary rays"
@@ -243,7 +250,7 @@ fn aovs_leave_the_beauty_image_unchanged() {
     let scene = scene(80, 60, &format!("[render]\nmax_depth = 4\n{LIGHTS}"));
     let plain = common::render(&context, &scene, RenderOptions::default());
     let with_aov = common::render(&context, &scene, aov_options());
-    assert!(plain.aov.is_none());
+    assert!(plain.aov.is_none() && plain.stats.costs.is_none());
     assert!(with_aov.aov.is_some());
     let differ = plain
         .film

@@ -278,6 +278,15 @@ impl Profile {
             "retraced_waves": stats.retried_waves,
             "dispatch_count": stats.dispatch_log.len(),
             "stages": stages,
+            "costs": stats.costs.map(|c| {
+                let per = |n: u64, d: u64| n as f64 / d.max(1) as f64;
+                json!({
+                    "cells": c.cells,
+                    "tests": c.tests,
+                    "cells_per_ray": per(c.cells, c.rays + c.shadow_rays),
+                    "tests_per_ray": per(c.tests, c.rays + c.shadow_rays),
+                })
+            }),
             "bounces": bounces,
             "wave_log": waves,
             "dispatches": dispatches,

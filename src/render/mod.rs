@@ -22,7 +22,7 @@ use ash::vk;
 pub use buffers::{QueueSizes, DEFAULT_WAVE_SIZE};
 pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
 pub use stages::Stage;
-pub use stats::{stage_items, DispatchRecord, FrameStats, WaveRecord};
+pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
 
 use crate::error::Result;
 use crate::gpu::{self, AovPixel, BounceStats, PushConstants, QueueCounters};
@@ -392,6 +392,7 @@ impl Renderer {
         } else {
             None
         };
+        stats.costs = aov.as_deref().map(CostTotals::of);
         stats.wall_seconds = started.elapsed().as_secs_f64();
         Ok(Frame {
             width: self.frame.width,

@@ -68,6 +68,30 @@ pub fn stage_items(
     }
 }
 
+/// Traversal work of a frame, summed over its pixels' AOVs (only with the AOV kernels).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CostTotals {
+    /// Grid cells visited by all rays and shadow rays.
+    pub cells: u64,
+    /// Primitive intersection tests.
+    pub tests: u64,
+    pub rays: u64,
+    pub shadow_rays: u64,
+}
+
+impl CostTotals {
+    pub fn of(pixels: &[crate::gpu::AovPixel]) -> CostTotals {
+        pixels
+            .iter()
+            .fold(CostTotals::default(), |t, p| CostTotals {
+                cells: t.cells + p.cells as u64,
+                tests: t.tests + p.tests as u64,
+                rays: t.rays + p.rays as u64,
+                shadow_rays: t.shadow_rays + p.shadow_rays as u64,
+            })
+    }
+}
+
 /// Counts and timings of one rendered frame.
 #[derive(Clone, Debug, Default)]
 pub struct FrameStats {
@@ -94,6 +118,8 @@ pub struct FrameStats {
     /// Host time ([`crate::profile::now_ns`]) of the first submission, where the GPU timeline
     /// (`gpu_start_ns` 0) is placed on the host's.
     pub gpu_anchor_ns: Option<f64>,
+    /// Cells and tests of the whole frame, when it ran the AOV kernels.
+    pub costs: Option<CostTotals>,
     /// Device tick of the frame's first timestamp.
     gpu_epoch: Option<u64>,
 }
