@@ -11,142 +11,20 @@
 //! Tests that need a Vulkan device (lavapipe is enough) print a note and pass when there is
 //! none, unless the environment variable `CI` is `true`, where they fail.
 
+mod cli_support;
+
 use std::collections::BTreeMap;
 use std::ffi::OsStr;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::OnceLock;
+use std::path::Path;
 
 use serde_json::Value;
 
+use cli_support::{
+    assert_contains, assert_error_line, entries, luch, png_file_size, require_device, Run, TempDir,
+};
+
 // ---------------------------------------------------------------------------------------------
 // Helpers
-
-/// A directory under the system temp dir, unique to this process and test, removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(test: &str) -> TempDir {
-        let path =
-            std::env::temp_dir().join(format!("luch-profile-test-{}-{test}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).expect("create temp dir");
-        TempDir(path)
-    }
-
-    fn path(&self) -> &Path {
-        &self.0
-    }
-
-    fn join(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-
-    /// Writes `text` to `name` inside the directory and returns its path.
-    fn write(&self, name: &str, text: impl AsRef<[u8]>) -> PathBuf {
-        let path = self.join(name);
-        std::fs::write(&path, text).expect("write fixture");
-        path
-    }
-
-    /// A fresh, empty subdirectory `name`, so leftovers can be detected.
-    fn sub(&self, name: &str) -> PathBuf {
-        let dir = self.join(name);
-        std::fs::create_dir_all(&dir).expect("create subdirectory");
-        dir
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// What one run of the binary produced.
-#[derive(Debug)]
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-impl Run {
-    fn describe(&self) -> String {
-        format!(
-            "exit code {:?}\n--- stdout ---\n{}\n--- stderr ---\n{}",
-            self.code, self.stdout, self.stderr
-        )
-    }
-
-    fn stderr_lines(&self) -> Vec<&str> {
-        self.stderr
-            .lines()
-            .filter(|l| !l.trim().is_empty())
-            .collect()
-    }
-
-    /// Asserts exit code 0 and no panic.
-    fn assert_ok(&self) {
-        assert!(
-            self.code == Some(0) && !self.stderr.contains("panicked"),
-            "expected success:\n{}",
-            self.describe()
-        );
-    }
-}
-
-fn luch<I, S>(args: I) -> Run
-where
-    I: IntoIterator<Item = S>,
-    S: AsRef<OsStr>,
-{
-    let output = Command::new(env!("CARGO_BIN_EXE_luch"))
-        .args(args)
-        .output()
-        .expect("run the luch binary");
-    Run {
-        code: output.status.code(),
-        stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
-    }
-}
-
-/// Names of the entries of `dir`, sorted.
-fn entries(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap_or_else(|e| panic!("read_dir {}: {e}", dir.display()))
-        .map(|e| {
-            e.expect("dir entry")
-                .file_name()
-                .to_string_lossy()
-                .into_owned()
-        })
-        .collect();
-    names.sort();
-    names
-}
-
-/// Asserts the failure contract and returns the single error line.
-fn assert_error_line(run: &Run) -> String {
-    let ctx = run.describe();
-    assert!(
-        !run.stderr.contains("panicked"),
-        "the program panicked:\n{ctx}"
-    );
-    assert_eq!(run.code, Some(1), "expected exit code 1:\n{ctx}");
-    let lines = run.stderr_lines();
-    assert_eq!(
-        lines.len(),
-        1,
-        "expected exactly one non-empty line on stderr:\n{ctx}"
-    );
-    assert!(
-        lines[0].starts_with("error"),
-        "the stderr line must start with `error`:\n{ctx}"
-    );
-    lines[0].to_owned()
-}
 
 /// Asserts the failure contract and that `dir` is empty afterwards; returns the error line.
 fn assert_failed_leaving_nothing(run: &Run, dir: &Path) -> String {
@@ -159,59 +37,6 @@ fn assert_failed_leaving_nothing(run: &Run, dir: &Path) -> String {
         run.describe()
     );
     line
-}
-
-fn assert_contains(line: &str, needle: &str) {
-    assert!(line.contains(needle), "expected {needle:?} in:\n{line}");
-}
-
-/// The output of `luch devices`, or `None` (after a note) when no Vulkan device is usable and
-/// this is not CI. Panics under `CI=true` when there is no device.
-fn devices_listing() -> Option<&'static str> {
-    static LISTING: OnceLock<Result<String, String>> = OnceLock::new();
-    let listing = LISTING.get_or_init(|| {
-        let run = luch(["devices"]);
-        let usable = run.code == Some(0) && run.stdout.lines().any(|l| l.starts_with('*'));
-        if usable {
-            Ok(run.stdout)
-        } else {
-            Err(run.describe())
-        }
-    });
-    match listing {
-        Ok(text) => Some(text.as_str()),
-        Err(why) => {
-            if std::env::var("CI").as_deref() == Ok("true") {
-                panic!("CI=true but no usable Vulkan device (`luch devices`):\n{why}");
-            }
-            eprintln!("note: no usable Vulkan device, skipping this test (`luch devices`):\n{why}");
-            None
-        }
-    }
-}
-
-macro_rules! require_device {
-    () => {
-        match devices_listing() {
-            Some(listing) => listing,
-            None => return,
-        }
-    };
-}
-
-/// Width and height of a PNG, read from its signature and IHDR chunk.
-fn png_size(path: &Path) -> (u32, u32) {
-    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
-    assert!(bytes.len() > 24, "PNG too short: {}", path.display());
-    assert_eq!(
-        &bytes[..8],
-        b"\x89PNG\r\n\x1a\n",
-        "not a PNG: {}",
-        path.display()
-    );
-    assert_eq!(&bytes[12..16], b"IHDR", "first chunk is not IHDR");
-    let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
-    (be(&bytes[16..20]), be(&bytes[20..24]))
 }
 
 fn read_json(path: &Path) -> Value {
@@ -1149,7 +974,7 @@ fn profile_of_one_wave_is_complete_and_conserves_rays() {
     let out = dir.join("image.png");
     let profile = dir.join("profile.json");
     let run = render(&scene, &out, &["--profile", path_str(&profile)]);
-    assert_eq!(png_size(&out), (WIDTH, HEIGHT));
+    assert_eq!(png_file_size(&out), (WIDTH, HEIGHT));
     assert!(
         run.stdout
             .lines()
@@ -1677,7 +1502,7 @@ fn aovs_are_written_and_agree_with_the_profile() {
         } else {
             (WIDTH, HEIGHT)
         };
-        assert_eq!(png_size(&png), want, "size of {}", png.display());
+        assert_eq!(png_file_size(&png), want, "size of {}", png.display());
     }
 
     let exr = |name: &str| -> Vec<[f32; 3]> {
