@@ -37,6 +37,7 @@ use super::geometry::SceneGeometry;
 use math::*;
 
 mod math;
+
 /// The nearest hit of [`scene_closest`], as the closest_hit kernel writes it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ClosestHit {
