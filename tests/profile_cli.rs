@@ -636,6 +636,7 @@ fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
             "wall_ms",
             "gpu_ms",
             "gpu_anchor_ms",
+            "gpu_clock",
             "rays",
             "shadow_rays",
             "dropped",
@@ -921,10 +922,23 @@ fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
         want.push("aov readback".to_string());
     }
     assert_eq!(names, want, "frame host spans");
-    assert!(
-        close(f(frame, "gpu_anchor_ms"), f(&host[1], "start_ms")),
-        "gpu_anchor_ms is the first submission's start"
-    );
+    // The GPU's first timestamp lies within the first submission: read from the calibrated
+    // device clock, or, without it, placed at the submission's start.
+    let anchor = f(frame, "gpu_anchor_ms");
+    let (submit_start, submit_ms) = (f(&host[1], "start_ms"), f(&host[1], "duration_ms"));
+    match s(frame, "gpu_clock") {
+        "calibrated" => assert!(
+            anchor >= submit_start - 0.05 && anchor <= submit_start + submit_ms,
+            "calibrated gpu_anchor_ms {anchor} outside the first submission \
+             [{submit_start}, {}]",
+            submit_start + submit_ms
+        ),
+        "first submission" => assert!(
+            close(anchor, submit_start),
+            "gpu_anchor_ms is the first submission's start"
+        ),
+        other => panic!("unknown gpu_clock {other:?}"),
+    }
 }
 
 /// The conservation equations of docs/profile-format.md for one wave.

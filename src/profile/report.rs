@@ -270,6 +270,7 @@ impl Profile {
             "wall_ms": stats.wall_seconds * 1e3,
             "gpu_ms": gpu_ns.map(ms),
             "gpu_anchor_ms": stats.gpu_anchor_ns.map(ms),
+            "gpu_clock": if stats.gpu_clock_calibrated { "calibrated" } else { "first submission" },
             "rays": stats.rays(),
             "shadow_rays": stats.shadow_rays(),
             "dropped": stats.dropped(),

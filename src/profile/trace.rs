@@ -4,8 +4,9 @@
 //! after its stage and bounce; and counter tracks for the ray- and shadow-queue sizes.
 //!
 //! GPU times come from timestamp queries on the device's clock. They are placed on the host's
-//! clock by aligning each frame's first timestamp with the host time of its first submission,
-//! so GPU slices may start a little before the driver really began (the submission's latency).
+//! clock at each frame's `gpu_anchor_ns`: calibrated against a reading of the device clock where
+//! VK_EXT_calibrated_timestamps exists, else the host time of the frame's first submission (then
+//! GPU slices may start a little before the driver really began: the submission's latency).
 
 use serde_json::{json, Value};
 

@@ -348,6 +348,13 @@ impl Renderer {
             let timed = read_spans(timestamps.as_ref())?;
             let wave_stats: &[BounceStats] = bytemuck::cast_slice(stats_readback.read()?);
             stats.add_spans(&spans, timed.as_ref(), batch_index, wave_stats);
+            if batch_index == 0 {
+                if let (Some(t), Some((ticks, host_ns))) =
+                    (timed.as_ref(), self.context.sample_device_clock())
+                {
+                    stats.calibrate(t, ticks, host_ns);
+                }
+            }
             let kept_depth = self.frame.max_depth as usize + 1;
             for (slot, &(wave, first, count)) in batch.iter().enumerate() {
                 let per_bounce =

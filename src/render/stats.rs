@@ -115,9 +115,12 @@ pub struct FrameStats {
     pub wave_log: Vec<WaveRecord>,
     /// Host-side work of the render (recording, submission and wait, readback).
     pub host_spans: Vec<HostSpan>,
-    /// Host time ([`crate::profile::now_ns`]) of the first submission, where the GPU timeline
-    /// (`gpu_start_ns` 0) is placed on the host's.
+    /// Host time ([`crate::profile::now_ns`]) of the frame's first timestamp (`gpu_start_ns`
+    /// 0): from the device clock read against the host's ([`FrameStats::gpu_clock_calibrated`]),
+    /// or else the time of the first submission.
     pub gpu_anchor_ns: Option<f64>,
+    /// Whether `gpu_anchor_ns` comes from a calibrated device-clock reading.
+    pub gpu_clock_calibrated: bool,
     /// Cells and tests of the whole frame, when it ran the AOV kernels.
     pub costs: Option<CostTotals>,
     /// Device tick of the frame's first timestamp.
@@ -183,6 +186,15 @@ impl FrameStats {
                 items_in,
                 items_out,
             });
+        }
+    }
+
+    /// Places the GPU timeline on the host clock from a reading of the device's clock
+    /// (`device_ticks` at host time `host_ns`), once the frame's first timestamp is known.
+    pub(crate) fn calibrate(&mut self, timed: &TimedSpans, device_ticks: u64, host_ns: f64) {
+        if let Some(epoch) = self.gpu_epoch {
+            self.gpu_anchor_ns = Some(host_ns - timed.ns_between(epoch, device_ticks));
+            self.gpu_clock_calibrated = true;
         }
     }
 

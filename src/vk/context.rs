@@ -226,6 +226,8 @@ pub struct Context {
     pub(crate) allocator: Mutex<Option<Allocator>>,
     debug_utils: Option<ash::ext::debug_utils::Device>,
     debug_instance: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// VK_EXT_calibrated_timestamps, where the device can read its timestamp clock on demand.
+    calibrated_timestamps: Option<ash::ext::calibrated_timestamps::Device>,
     message_log: Box<MessageLog>,
     instance: ash::Instance,
     _entry: ash::Entry,
@@ -311,6 +313,20 @@ impl Context {
         if has_device_extension(&instance, info.handle, ash::khr::portability_subset::NAME) {
             extensions.push(ash::khr::portability_subset::NAME.as_ptr());
         }
+        // The device's timestamp clock read on demand places GPU timelines on the host's.
+        let calibrated = has_device_extension(
+            &instance,
+            info.handle,
+            ash::ext::calibrated_timestamps::NAME,
+        ) && {
+            let loader = ash::ext::calibrated_timestamps::Instance::new(&entry, &instance);
+            // SAFETY: the physical device belongs to this instance.
+            unsafe { loader.get_physical_device_calibrateable_time_domains(info.handle) }
+                .is_ok_and(|domains| domains.contains(&vk::TimeDomainEXT::DEVICE))
+        };
+        if calibrated {
+            extensions.push(ash::ext::calibrated_timestamps::NAME.as_ptr());
+        }
         // Geometry arrays are reached by device address, which maxStorageBufferRange does not limit.
         let mut vulkan12 =
             vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
@@ -345,6 +361,8 @@ impl Context {
         })?;
         let debug_utils =
             debug_utils_available.then(|| ash::ext::debug_utils::Device::new(&instance, &device));
+        let calibrated_timestamps =
+            calibrated.then(|| ash::ext::calibrated_timestamps::Device::new(&instance, &device));
         partial.disarm();
         let context = Context {
             info,
@@ -356,12 +374,27 @@ impl Context {
             allocator: Mutex::new(Some(allocator)),
             debug_utils,
             debug_instance,
+            calibrated_timestamps,
             message_log,
             instance,
             _entry: entry,
         };
         context.set_name(context.queue, "compute queue");
         Ok(context)
+    }
+
+    /// The device's timestamp counter now, with the host time ([`crate::profile::now_ns`]) of
+    /// the same instant: the middle of the call, good to half its duration. `None` without
+    /// VK_EXT_calibrated_timestamps or when the call fails.
+    pub fn sample_device_clock(&self) -> Option<(u64, f64)> {
+        let loader = self.calibrated_timestamps.as_ref()?;
+        let info =
+            [vk::CalibratedTimestampInfoEXT::default().time_domain(vk::TimeDomainEXT::DEVICE)];
+        let before = crate::profile::now_ns();
+        // SAFETY: the extension is enabled on this device; `info` outlives the call.
+        let (ticks, _) = unsafe { loader.get_calibrated_timestamps(&info) }.ok()?;
+        let after = crate::profile::now_ns();
+        ticks.first().map(|&t| (t, 0.5 * (before + after)))
     }
 
     /// Gives a Vulkan object a name that validation messages, RenderDoc and Nsight show.

@@ -154,7 +154,13 @@ pub struct TimedSpans {
 impl TimedSpans {
     /// Nanoseconds from device tick `earlier` to this pool's epoch.
     pub fn ns_since(&self, earlier: u64) -> f64 {
-        (self.epoch_ticks.wrapping_sub(earlier) & self.valid_mask) as f64 * self.period_ns
+        self.ns_between(earlier, self.epoch_ticks)
+    }
+
+    /// Nanoseconds from device tick `from` to device tick `to` (on the same clock).
+    pub fn ns_between(&self, from: u64, to: u64) -> f64 {
+        ((to & self.valid_mask).wrapping_sub(from & self.valid_mask) & self.valid_mask) as f64
+            * self.period_ns
     }
 }
 
