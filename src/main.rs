@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use luch::aov::Aov;
 use luch::profile::{HostSpan, Profile, SceneSummary};
-use luch::render::{FilmAtomics, OutputEncoding, RenderOptions, Renderer};
+use luch::render::{FilmAtomics, GeometryAccess, OutputEncoding, RenderOptions, Renderer};
 use luch::scene::{Scene, MAX_DEPTH_LIMIT};
 use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
 
@@ -119,6 +119,10 @@ struct RenderArgs {
     /// Shadow rays the shadow queue holds (default: ray capacity × lights, at most 2^21).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     shadow_capacity: Option<u32>,
+    /// How kernels read geometry and grids: auto (descriptor bindings for arrays that fit
+    /// maxStorageBufferRange, device addresses for larger ones), descriptor, or address.
+    #[arg(long, default_value = "auto", value_parser = parse_geometry_access)]
+    geometry_access: GeometryAccess,
     /// Invocations per workgroup of the ray kernels (default 64).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     workgroup_size: Option<u32>,
@@ -138,6 +142,12 @@ struct RenderArgs {
     /// frame's.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     frames: u32,
+}
+
+fn parse_geometry_access(name: &str) -> Result<GeometryAccess, String> {
+    GeometryAccess::parse(name).ok_or_else(|| {
+        format!("unknown geometry access {name:?}; one of auto, descriptor, address")
+    })
 }
 
 fn parse_aov(name: &str) -> Result<Aov, String> {
@@ -170,6 +180,10 @@ struct TraceArgs {
     /// Grid density λ: cells per primitive (Cleary–Wyvill).
     #[arg(long)]
     grid_density: Option<f32>,
+    /// How kernels read geometry and grids: auto (descriptor bindings for arrays that fit
+    /// maxStorageBufferRange, device addresses for larger ones), descriptor, or address.
+    #[arg(long, default_value = "auto", value_parser = parse_geometry_access)]
+    geometry_access: GeometryAccess,
 }
 
 #[derive(clap::Args)]
@@ -182,7 +196,8 @@ struct BenchArgs {
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
     repeat: u64,
     /// Parameter sweep, KEY=V1,V2,...; may be repeated (every combination is run). Keys:
-    /// grid-density, workgroup-size, wave-size (suite render); grid-density (suite grid).
+    /// grid-density, workgroup-size, wave-size, geometry-access (suite render); grid-density
+    /// (suite grid).
     #[arg(long)]
     sweep: Vec<String>,
     /// Largest procedurally generated mesh, in triangles.
@@ -276,6 +291,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         grid_density: args.grid_density,
         workgroup_size: args.workgroup_size,
         aov: !aovs.is_empty(),
+        geometry_access: args.geometry_access,
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let mut profile = (args.profile.is_some() || args.trace_events.is_some()).then(|| {
@@ -381,6 +397,7 @@ fn trace(args: TraceArgs) -> anyhow::Result<()> {
     let context = open_context(&args.device, args.validate)?;
     let options = RenderOptions {
         grid_density: args.grid_density,
+        geometry_access: args.geometry_access,
         ..Default::default()
     };
     let renderer = Renderer::new(&context, &scene, options)?;

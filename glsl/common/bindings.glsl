@@ -1,11 +1,8 @@
-// The one descriptor set every kernel shares (layout built in src/render/pipelines.rs from the
+// The one descriptor set every kernel shares (layout built in src/vk/pipeline.rs from the
 // BINDING_* constants). Two descriptor sets exist, with RAYS_IN and RAYS_OUT swapped, so ray
 // queues ping-pong by binding set (bounce & 1).
 #ifndef LUCH_BINDINGS_GLSL
 #define LUCH_BINDINGS_GLSL
-
-#extension GL_EXT_buffer_reference : require
-#extension GL_EXT_buffer_reference_uvec2 : require
 
 #include "types.glsl"
 
@@ -38,21 +35,6 @@ layout(std430, set = 0, binding = BINDING_PLANES) readonly buffer PlaneBlock { u
 layout(std430, set = 0, binding = BINDING_MESHES) readonly buffer MeshBlock { GpuMesh meshes[]; };
 layout(std430, set = 0, binding = BINDING_INSTANCES) readonly buffer InstanceBlock { GpuInstance instances[]; };
 layout(std430, set = 0, binding = BINDING_AOV) buffer AovBlock { AovPixel aov[]; };
-
-// Geometry arrays of any size are reached by device address (VK_KHR_buffer_device_address),
-// which maxStorageBufferRange does not limit.
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Vec4Array { vec4 items[]; };
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UVec4Array { uvec4 items[]; };
-layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer UVec2Array { uvec2 items[]; };
-layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer UintArray { uint items[]; };
-
-// Macros, not functions or locals: glslang 11 leaves function-local buffer-reference variables
-// without the AliasedPointer decoration SPIR-V requires.
-#define mesh_positions() Vec4Array(frame.positions_normals_address.xy)
-#define mesh_normals() Vec4Array(frame.positions_normals_address.zw)
-#define mesh_triangles() UVec4Array(frame.triangles_cells_address.xy)
-#define grid_cells() UVec2Array(frame.triangles_cells_address.zw)
-#define grid_references() UintArray(frame.references_address.xy)
 
 layout(push_constant) uniform PushBlock { PushConstants pc; };
 

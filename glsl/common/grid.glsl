@@ -5,7 +5,7 @@
 #ifndef LUCH_GRID_GLSL
 #define LUCH_GRID_GLSL
 
-#include "bindings.glsl"
+#include "geometry_arrays.glsl"
 #include "intersect.glsl"
 
 // Traversal cost of the invocation's queries, counted only in the AOV variants: every cell a
@@ -173,11 +173,11 @@ float intersect_watertight(WatertightRay r, vec3 o, vec3 v0, vec3 v1, vec3 v2, f
 
 // The three vertices of a mesh triangle (object space) and its MTL material slot in w.
 uvec4 mesh_triangle(GpuMesh m, uint triangle) {
-    return mesh_triangles().items[m.triangle_base + triangle];
+    return geometry_triangle(m.triangle_base + triangle);
 }
 
 vec3 mesh_vertex(GpuMesh m, uint index) {
-    return mesh_positions().items[m.vertex_base + index].xyz;
+    return geometry_position(m.vertex_base + index).xyz;
 }
 
 // Closest triangle of a mesh hit in [tmin, t_best] (object-space ray); updates t_best. With
@@ -192,9 +192,9 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
     do {
         COUNT_CELL();
         float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cells().items[grid_walk_cell(m.grid, w)];
+        uvec2 range = grid_cell(grid_walk_cell(m.grid, w));
         for (uint i = 0u; i < range.y; ++i) {
-            uint tri = grid_references().items[m.grid.reference_base.x + range.x + i];
+            uint tri = grid_reference(m.grid.reference_base.x + range.x + i);
             uvec4 idx = mesh_triangle(m, tri);
             vec2 uv;
             COUNT_TEST();
@@ -251,9 +251,9 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint triangl
         COUNT_CELL();
         float cell_entry = w.t_entry;
         float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cells().items[grid_walk_cell(frame.top_grid, w)];
+        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
         for (uint i = 0u; i < range.y; ++i) {
-            uint index = grid_references().items[frame.top_grid.reference_base.x + range.x + i];
+            uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
             GpuObject obj = objects[index];
             float limit = min(t_best, cell_exit);
             if (obj.kind == OBJECT_MESH) {
@@ -319,9 +319,9 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
         COUNT_CELL();
         float cell_entry = w.t_entry;
         float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cells().items[grid_walk_cell(frame.top_grid, w)];
+        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
         for (uint i = 0u; i < range.y; ++i) {
-            GpuObject obj = objects[grid_references().items[frame.top_grid.reference_base.x + range.x + i]];
+            GpuObject obj = objects[grid_reference(frame.top_grid.reference_base.x + range.x + i)];
             vec2 uv;
             if (obj.kind == OBJECT_MESH) {
                 GpuInstance inst = instances[obj.instance];
@@ -379,9 +379,9 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
         COUNT_CELL();
         float cell_entry = w.t_entry;
         float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cells().items[grid_walk_cell(m.grid, w)];
+        uvec2 range = grid_cell(grid_walk_cell(m.grid, w));
         for (uint i = 0u; i < range.y; ++i) {
-            uint tri = grid_references().items[m.grid.reference_base.x + range.x + i];
+            uint tri = grid_reference(m.grid.reference_base.x + range.x + i);
             uvec4 idx = mesh_triangle(m, tri);
             vec2 uv;
             COUNT_TEST();
@@ -424,9 +424,9 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
         COUNT_CELL();
         float cell_entry = w.t_entry;
         float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cells().items[grid_walk_cell(frame.top_grid, w)];
+        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
         for (uint i = 0u; i < range.y; ++i) {
-            uint index = grid_references().items[frame.top_grid.reference_base.x + range.x + i];
+            uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
             GpuObject obj = objects[index];
             uint crossings = 0u;
             if (obj.kind == OBJECT_MESH) {

@@ -35,9 +35,9 @@ Surface surface_at(HitItem hit, vec3 p) {
     s.geometric_normal = transform_normal(inst, face);
     s.shading_normal = s.geometric_normal;
     if (m.has_normals != 0u) {
-        vec3 n = (1.0 - hit.u - hit.v) * mesh_normals().items[m.vertex_base + idx.x].xyz
-               + hit.u * mesh_normals().items[m.vertex_base + idx.y].xyz
-               + hit.v * mesh_normals().items[m.vertex_base + idx.z].xyz;
+        vec3 n = (1.0 - hit.u - hit.v) * geometry_normal(m.vertex_base + idx.x).xyz
+               + hit.u * geometry_normal(m.vertex_base + idx.y).xyz
+               + hit.v * geometry_normal(m.vertex_base + idx.z).xyz;
         if (dot(n, n) > 0.0) {
             s.shading_normal = transform_normal(inst, n);
             // Keep the interpolated normal on the geometric normal's side.

@@ -17,7 +17,7 @@ use serde_json::{json, Value};
 
 use super::report::{markdown_table, Summary};
 use super::BenchOptions;
-use crate::render::{FrameStats, RenderOptions, Renderer};
+use crate::render::{FrameStats, GeometryAccess, RenderOptions, Renderer};
 use crate::scene::Scene;
 use crate::vk::{Context, ContextDesc};
 use crate::{Error, Result};
@@ -25,6 +25,7 @@ use crate::{Error, Result};
 /// Sweep keys of the render suite.
 pub const SWEEP_WORKGROUP_SIZE: &str = "workgroup-size";
 pub const SWEEP_WAVE_SIZE: &str = "wave-size";
+pub const SWEEP_GEOMETRY_ACCESS: &str = "geometry-access";
 
 /// One combination of swept values; `None` is the renderer's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -32,6 +33,7 @@ pub struct Setting {
     pub grid_density: Option<f32>,
     pub workgroup_size: Option<u32>,
     pub wave_size: Option<u32>,
+    pub geometry_access: Option<GeometryAccess>,
 }
 
 impl Setting {
@@ -47,6 +49,9 @@ impl Setting {
         if let Some(v) = self.wave_size {
             parts.push(format!("{SWEEP_WAVE_SIZE}={v}"));
         }
+        if let Some(v) = self.geometry_access {
+            parts.push(format!("{SWEEP_GEOMETRY_ACCESS}={}", v.name()));
+        }
         if parts.is_empty() {
             "default".into()
         } else {
@@ -59,6 +64,7 @@ impl Setting {
             grid_density: self.grid_density,
             workgroup_size: self.workgroup_size,
             wave_size: self.wave_size,
+            geometry_access: self.geometry_access.unwrap_or_default(),
             ..Default::default()
         }
     }
@@ -101,10 +107,18 @@ pub fn settings(sweep: &[(String, Vec<String>)]) -> Result<Vec<Setting>> {
                     },
                     SWEEP_WORKGROUP_SIZE => s.workgroup_size = Some(positive_int()?),
                     SWEEP_WAVE_SIZE => s.wave_size = Some(positive_int()?),
+                    SWEEP_GEOMETRY_ACCESS => match GeometryAccess::parse(value) {
+                        Some(a) => s.geometry_access = Some(a),
+                        None => {
+                            return Err(invalid(format!(
+                                "{key}={value}: must be auto, descriptor or address"
+                            )))
+                        }
+                    },
                     _ => {
                         return Err(invalid(format!(
                             "unknown key {key:?}; known keys: {}, {SWEEP_WORKGROUP_SIZE}, \
-                             {SWEEP_WAVE_SIZE}",
+                             {SWEEP_WAVE_SIZE}, {SWEEP_GEOMETRY_ACCESS}",
                             super::SWEEP_GRID_DENSITY
                         )))
                     }
@@ -360,6 +374,7 @@ impl SceneReport {
                     "grid_density": r.setting.grid_density,
                     "workgroup_size": r.setting.workgroup_size,
                     "wave_size": r.setting.wave_size,
+                    "geometry_access": r.setting.geometry_access.map(|a| a.name()),
                 },
                 "rays": r.rays,
                 "shadow_rays": r.shadow_rays,

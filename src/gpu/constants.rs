@@ -6,6 +6,9 @@
 pub const WORKGROUP_SIZE: u32 = 64;
 /// Specialization-constant id of the ray kernels' workgroup size.
 pub const SPEC_WORKGROUP_SIZE: u32 = 0;
+/// Specialization-constant id of the set of geometry arrays the kernels reach by device address
+/// (a `GEOMETRY_ARRAY_*` bit each); the others are read through their bindings.
+pub const SPEC_ADDRESSED_ARRAYS: u32 = 1;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -22,6 +25,13 @@ pub const OBJECT_SPHERE: u32 = 0;
 pub const OBJECT_PLANE: u32 = 1;
 pub const OBJECT_TRIANGLE: u32 = 2;
 pub const OBJECT_MESH: u32 = 3;
+
+/// The geometry and acceleration arrays, one bit each in [`SPEC_ADDRESSED_ARRAYS`].
+pub const GEOMETRY_ARRAY_POSITIONS: u32 = 1;
+pub const GEOMETRY_ARRAY_NORMALS: u32 = 2;
+pub const GEOMETRY_ARRAY_TRIANGLES: u32 = 4;
+pub const GEOMETRY_ARRAY_CELLS: u32 = 8;
+pub const GEOMETRY_ARRAY_REFERENCES: u32 = 16;
 
 pub const SHADOWS_FILTERED: u32 = 0;
 pub const SHADOWS_OPAQUE: u32 = 1;
@@ -45,13 +55,24 @@ pub const BINDING_PLANES: u32 = 12;
 pub const BINDING_MESHES: u32 = 13;
 pub const BINDING_INSTANCES: u32 = 14;
 pub const BINDING_AOV: u32 = 15;
+pub const BINDING_POSITIONS: u32 = 16;
+pub const BINDING_NORMALS: u32 = 17;
+pub const BINDING_TRIANGLES: u32 = 18;
+pub const BINDING_CELLS: u32 = 19;
+pub const BINDING_REFERENCES: u32 = 20;
 /// Number of bindings in the one descriptor set layout all kernels share.
-pub const BINDING_COUNT: u32 = 16;
+pub const BINDING_COUNT: u32 = 21;
 
 /// Every constant above, as the macros the kernels see.
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("WORKGROUP_SIZE", WORKGROUP_SIZE),
     ("SPEC_WORKGROUP_SIZE", SPEC_WORKGROUP_SIZE),
+    ("SPEC_ADDRESSED_ARRAYS", SPEC_ADDRESSED_ARRAYS),
+    ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
+    ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
+    ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),
+    ("GEOMETRY_ARRAY_CELLS", GEOMETRY_ARRAY_CELLS),
+    ("GEOMETRY_ARRAY_REFERENCES", GEOMETRY_ARRAY_REFERENCES),
     ("MAX_BOUNCES", MAX_BOUNCES),
     ("MAX_WAVES_PER_SUBMIT", MAX_WAVES_PER_SUBMIT),
     ("FILM_FIXED_SCALE", FILM_FIXED_SCALE),
@@ -80,6 +101,11 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_MESHES", BINDING_MESHES),
     ("BINDING_INSTANCES", BINDING_INSTANCES),
     ("BINDING_AOV", BINDING_AOV),
+    ("BINDING_POSITIONS", BINDING_POSITIONS),
+    ("BINDING_NORMALS", BINDING_NORMALS),
+    ("BINDING_TRIANGLES", BINDING_TRIANGLES),
+    ("BINDING_CELLS", BINDING_CELLS),
+    ("BINDING_REFERENCES", BINDING_REFERENCES),
 ];
 
 /// One compiled kernel: (stage name, SPIR-V name suffix, variant macros).

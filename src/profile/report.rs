@@ -173,6 +173,8 @@ impl Profile {
                 "ray_capacity": sizes.ray_capacity,
                 "shadow_capacity": sizes.shadow_capacity,
                 "aov": options.aov,
+                "geometry_access": options.geometry_access.name(),
+                "addressed_arrays": renderer.addressed_arrays(),
             },
         });
         Profile {

@@ -69,6 +69,101 @@ impl QueueSizes {
     }
 }
 
+/// How the kernels reach the geometry and acceleration arrays (mesh positions, normals and
+/// triangles, grid cells and references).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GeometryAccess {
+    /// Each array through a descriptor binding when it fits `maxStorageBufferRange`, by device
+    /// address when it does not.
+    #[default]
+    Auto,
+    /// Every array through its binding; an error when one does not fit.
+    Descriptor,
+    /// Every array by device address (the path of arrays beyond one binding, forced).
+    Address,
+}
+
+impl GeometryAccess {
+    /// The command-line and profile name.
+    pub fn name(self) -> &'static str {
+        match self {
+            GeometryAccess::Auto => "auto",
+            GeometryAccess::Descriptor => "descriptor",
+            GeometryAccess::Address => "address",
+        }
+    }
+
+    /// Parses [`GeometryAccess::name`].
+    pub fn parse(text: &str) -> Option<GeometryAccess> {
+        [
+            GeometryAccess::Auto,
+            GeometryAccess::Descriptor,
+            GeometryAccess::Address,
+        ]
+        .into_iter()
+        .find(|a| a.name() == text)
+    }
+}
+
+/// One geometry array: its bit in `SPEC_ADDRESSED_ARRAYS`, its binding and its debug name.
+struct GeometryArray {
+    bit: u32,
+    binding: u32,
+    name: &'static str,
+}
+
+/// The geometry arrays, in the order of [`FrameBuffers::geometry`].
+const GEOMETRY_ARRAYS: [GeometryArray; 5] = [
+    GeometryArray {
+        bit: gpu::GEOMETRY_ARRAY_POSITIONS,
+        binding: gpu::BINDING_POSITIONS,
+        name: "mesh positions",
+    },
+    GeometryArray {
+        bit: gpu::GEOMETRY_ARRAY_NORMALS,
+        binding: gpu::BINDING_NORMALS,
+        name: "mesh normals",
+    },
+    GeometryArray {
+        bit: gpu::GEOMETRY_ARRAY_TRIANGLES,
+        binding: gpu::BINDING_TRIANGLES,
+        name: "mesh triangles",
+    },
+    GeometryArray {
+        bit: gpu::GEOMETRY_ARRAY_CELLS,
+        binding: gpu::BINDING_CELLS,
+        name: "grid cells",
+    },
+    GeometryArray {
+        bit: gpu::GEOMETRY_ARRAY_REFERENCES,
+        binding: gpu::BINDING_REFERENCES,
+        name: "grid references",
+    },
+];
+
+/// Which geometry arrays of these byte sizes (in [`GEOMETRY_ARRAYS`] order) the kernels reach by
+/// device address, as `GEOMETRY_ARRAY_*` bits, when one binding holds at most `limit` bytes.
+/// `Err` names the first array that [`GeometryAccess::Descriptor`] cannot bind.
+pub fn addressed_arrays(
+    access: GeometryAccess,
+    bytes: [u64; 5],
+    limit: u64,
+) -> std::result::Result<u32, (&'static str, u64)> {
+    let mut bits = 0;
+    for (array, bytes) in GEOMETRY_ARRAYS.iter().zip(bytes) {
+        let addressed = match access {
+            GeometryAccess::Address => true,
+            GeometryAccess::Auto => bytes > limit,
+            GeometryAccess::Descriptor if bytes > limit => return Err((array.name, bytes)),
+            GeometryAccess::Descriptor => false,
+        };
+        if addressed {
+            bits |= array.bit;
+        }
+    }
+    Ok(bits)
+}
+
 /// Every buffer a frame binds or addresses.
 pub struct FrameBuffers {
     pub frame: Buffer,
@@ -88,9 +183,11 @@ pub struct FrameBuffers {
     pub instances: Buffer,
     /// Per-pixel AOVs; one element when the frame records none.
     pub aov: Buffer,
-    /// Mesh positions, normals, triangles, grid cells and references: the kernels reach them
-    /// by device address only.
-    pub addressed: [Buffer; 5],
+    /// Mesh positions, normals, triangles, grid cells and references ([`GEOMETRY_ARRAYS`]),
+    /// each bound or reached by device address as [`FrameBuffers::addressed_arrays`] says.
+    pub geometry: [Buffer; 5],
+    /// `GEOMETRY_ARRAY_*` bits of the arrays the kernels reach by device address.
+    pub addressed_arrays: u32,
 }
 
 fn storage() -> vk::BufferUsageFlags {
@@ -99,7 +196,7 @@ fn storage() -> vk::BufferUsageFlags {
         | vk::BufferUsageFlags::TRANSFER_SRC
 }
 
-fn addressed() -> vk::BufferUsageFlags {
+fn geometry_usage() -> vk::BufferUsageFlags {
     vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS
 }
 
@@ -116,22 +213,32 @@ impl FrameBuffers {
         lights: &[GpuLight],
         sizes: QueueSizes,
         aov: bool,
+        access: GeometryAccess,
     ) -> Result<FrameBuffers> {
         let pixels = frame.width as u64 * frame.height as u64;
         let film_bytes = pixels * 12;
         let aov_bytes = if aov { pixels } else { 1 } * std::mem::size_of::<AovPixel>() as u64;
         let limit = context.info.max_storage_buffer_range as u64;
+        let unsupported = |msg: String| Error::Unsupported {
+            device: context.info.name.clone(),
+            msg,
+        };
         if aov_bytes > limit {
-            return Err(Error::Unsupported {
-                device: context.info.name.clone(),
-                msg: format!(
-                    "AOVs of a {}x{} image need {} MiB, above maxStorageBufferRange ({} MiB)",
-                    frame.width,
-                    frame.height,
-                    aov_bytes.div_ceil(1 << 20),
-                    limit >> 20
-                ),
-            });
+            return Err(unsupported(format!(
+                "AOVs of a {}x{} image need {} MiB, above maxStorageBufferRange ({} MiB)",
+                frame.width,
+                frame.height,
+                aov_bytes.div_ceil(1 << 20),
+                limit >> 20
+            )));
+        }
+        let storage_bindings = gpu::BINDING_COUNT - 1;
+        if context.info.max_storage_buffers_per_stage < storage_bindings {
+            return Err(unsupported(format!(
+                "the kernels bind {storage_bindings} storage buffers, above \
+                 maxPerStageDescriptorStorageBuffers ({})",
+                context.info.max_storage_buffers_per_stage
+            )));
         }
         for (what, bytes) in [
             (
@@ -149,50 +256,43 @@ impl FrameBuffers {
             ),
         ] {
             if bytes as u64 > limit {
-                return Err(Error::Unsupported {
-                    device: context.info.name.clone(),
-                    msg: format!("{bytes} bytes of {what} exceed maxStorageBufferRange ({limit})"),
-                });
+                return Err(unsupported(format!(
+                    "{bytes} bytes of {what} exceed maxStorageBufferRange ({limit})"
+                )));
             }
         }
-        let positions = Buffer::with_data(
-            context,
+        let arrays: [&[u8]; 5] = [
             bytemuck::cast_slice(&geometry.positions),
-            addressed(),
-            "mesh positions",
-        )?;
-        let normals = Buffer::with_data(
-            context,
             bytemuck::cast_slice(&geometry.normals),
-            addressed(),
-            "mesh normals",
-        )?;
-        let triangles = Buffer::with_data(
-            context,
             bytemuck::cast_slice(&geometry.triangles),
-            addressed(),
-            "mesh triangles",
-        )?;
-        let cells = Buffer::with_data(
-            context,
             bytemuck::cast_slice(&geometry.cells),
-            addressed(),
-            "grid cells",
-        )?;
-        let references = Buffer::with_data(
-            context,
             bytemuck::cast_slice(&geometry.references),
-            addressed(),
-            "grid references",
-        )?;
-        super::geometry::set_addresses(
-            frame,
-            positions.device_address(),
-            normals.device_address(),
-            triangles.device_address(),
-            cells.device_address(),
-            references.device_address(),
-        );
+        ];
+        let addressed_arrays = addressed_arrays(access, arrays.map(|a| a.len() as u64), limit)
+            .map_err(|(name, bytes)| {
+                unsupported(format!(
+                    "{bytes} bytes of {name} exceed maxStorageBufferRange ({limit}); \
+                         --geometry-access auto reaches them by device address"
+                ))
+            })?;
+        if addressed_arrays != 0 && !context.info.buffer_device_address {
+            return Err(unsupported(format!(
+                "geometry arrays above maxStorageBufferRange ({limit} bytes) need \
+                 bufferDeviceAddress"
+            )));
+        }
+        let [positions, normals, triangles, cells, references] = [0, 1, 2, 3, 4].map(|i| {
+            Buffer::with_data(
+                context,
+                arrays[i],
+                geometry_usage(),
+                GEOMETRY_ARRAYS[i].name,
+            )
+        });
+        let geometry_buffers = [positions?, normals?, triangles?, cells?, references?];
+        let [positions, normals, triangles, cells, references] =
+            geometry_buffers.each_ref().map(|b| b.device_address());
+        super::geometry::set_addresses(frame, positions, normals, triangles, cells, references);
         let uniform = vk::BufferUsageFlags::UNIFORM_BUFFER;
         let indirect = vk::BufferUsageFlags::INDIRECT_BUFFER;
         let queue = |bytes: u64, name: &str| {
@@ -247,21 +347,22 @@ impl FrameBuffers {
                 "mesh instances",
             )?,
             aov: queue(aov_bytes, "aov")?,
-            addressed: [positions, normals, triangles, cells, references],
+            geometry: geometry_buffers,
+            addressed_arrays,
         })
     }
 
     /// Bytes of every buffer, by debug name.
     pub fn sizes(&self) -> Vec<(String, u64)> {
-        self.bindings()
+        self.bound()
             .into_iter()
-            .chain(&self.addressed)
+            .chain(&self.geometry)
             .map(|b| (b.name.clone(), b.size))
             .collect()
     }
 
-    /// The bound buffers in binding order (BINDING_* constants).
-    pub fn bindings(&self) -> [&Buffer; gpu::BINDING_COUNT as usize] {
+    /// The buffers bound whole, in binding order (BINDING_* constants up to BINDING_AOV).
+    fn bound(&self) -> [&Buffer; gpu::BINDING_AOV as usize + 1] {
         [
             &self.frame,
             &self.objects,
@@ -280,5 +381,22 @@ impl FrameBuffers {
             &self.instances,
             &self.aov,
         ]
+    }
+
+    /// What every binding holds, in binding order. An addressed geometry array keeps its
+    /// binding with a range of one element, which the kernels never read (they use its address).
+    pub fn bindings(&self) -> [vk::DescriptorBufferInfo; gpu::BINDING_COUNT as usize] {
+        let mut infos = [vk::DescriptorBufferInfo::default(); gpu::BINDING_COUNT as usize];
+        for (info, buffer) in infos.iter_mut().zip(self.bound()) {
+            *info = buffer.descriptor();
+        }
+        for (array, buffer) in GEOMETRY_ARRAYS.iter().zip(&self.geometry) {
+            let mut info = buffer.descriptor();
+            if self.addressed_arrays & array.bit != 0 {
+                info = info.range(buffer.size.min(16));
+            }
+            infos[array.binding as usize] = info;
+        }
+        infos
     }
 }

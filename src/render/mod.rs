@@ -19,7 +19,7 @@ use std::sync::Arc;
 
 use ash::vk;
 
-pub use buffers::{QueueSizes, DEFAULT_WAVE_SIZE};
+pub use buffers::{addressed_arrays, GeometryAccess, QueueSizes, DEFAULT_WAVE_SIZE};
 pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
 pub use stages::Stage;
 pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
@@ -71,6 +71,8 @@ pub struct RenderOptions {
     /// Run the AOV kernel variants, which record per-pixel costs and first-hit surfaces
     /// ([`Frame::aov`]); the beauty image is the same either way.
     pub aov: bool,
+    /// How the kernels reach the geometry arrays; the image is the same either way.
+    pub geometry_access: GeometryAccess,
 }
 
 /// A rendered frame.
@@ -197,12 +199,14 @@ impl Renderer {
                 &pack::lights(scene),
                 sizes,
                 options.aov,
+                options.geometry_access,
             )
         })?;
         let variant = KernelVariant {
             float_film: options.film == FilmAtomics::Float,
             aov: options.aov,
             workgroup_size,
+            addressed_arrays: buffers.addressed_arrays,
         };
         let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {
             Kernels::new(context, variant)
@@ -235,6 +239,12 @@ impl Renderer {
     /// Invocations per workgroup of its ray kernels.
     pub fn workgroup_size(&self) -> u32 {
         self.kernels.variant.workgroup_size
+    }
+
+    /// `GEOMETRY_ARRAY_*` bits of the geometry arrays its kernels reach by device address (the
+    /// others are descriptor-bound).
+    pub fn addressed_arrays(&self) -> u32 {
+        self.buffers.addressed_arrays
     }
 
     /// Bytes of every buffer it created, by debug name.

@@ -9,8 +9,8 @@ use ash::vk;
 use crate::error::Result;
 use crate::gpu::{self, PushConstants};
 use crate::vk::{
-    compute_barrier, ComputePipeline, Context, DescriptorSets, KernelLayout, TimedSpans,
-    TimestampPool,
+    compute_barrier, ComputePipeline, Context, DescriptorSets, KernelLayout, Specialization,
+    TimedSpans, TimestampPool,
 };
 
 /// A wavefront stage; its name is its kernel's file name.
@@ -83,6 +83,8 @@ pub struct KernelVariant {
     pub aov: bool,
     /// Invocations per workgroup of the ray kernels.
     pub workgroup_size: u32,
+    /// `GEOMETRY_ARRAY_*` bits of the geometry arrays reached by device address.
+    pub addressed_arrays: u32,
 }
 
 /// One recorded dispatch and its timestamp span.
@@ -123,7 +125,10 @@ impl Kernels {
                     context,
                     &layout,
                     &s.kernel_name(variant),
-                    variant.workgroup_size,
+                    Specialization {
+                        workgroup_size: variant.workgroup_size,
+                        addressed_arrays: variant.addressed_arrays,
+                    },
                 )
             })
             .collect::<Result<Vec<_>>>()?;

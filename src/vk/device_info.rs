@@ -18,6 +18,8 @@ pub struct DeviceInfo {
     pub max_storage_buffer_range: u32,
     pub max_uniform_buffer_range: u32,
     pub max_push_constants_size: u32,
+    /// Storage-buffer descriptors one kernel may bind (maxPerStageDescriptorStorageBuffers).
+    pub max_storage_buffers_per_stage: u32,
     pub max_compute_workgroup_count: [u32; 3],
     pub max_compute_workgroup_invocations: u32,
     pub max_compute_workgroup_size: [u32; 3],
@@ -134,6 +136,7 @@ pub(crate) fn describe(
         max_storage_buffer_range: props.limits.max_storage_buffer_range,
         max_uniform_buffer_range: props.limits.max_uniform_buffer_range,
         max_push_constants_size: props.limits.max_push_constants_size,
+        max_storage_buffers_per_stage: props.limits.max_per_stage_descriptor_storage_buffers,
         max_compute_workgroup_count: props.limits.max_compute_work_group_count,
         max_compute_workgroup_invocations: props.limits.max_compute_work_group_invocations,
         max_compute_workgroup_size: props.limits.max_compute_work_group_size,

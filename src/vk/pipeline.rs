@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use ash::vk;
 
-use super::{Buffer, Context};
+use super::Context;
 use crate::error::{Error, Result, VkContext};
 use crate::gpu;
 
@@ -89,7 +89,7 @@ impl DescriptorSets {
     pub fn new(
         context: &Arc<Context>,
         layout: &KernelLayout,
-        buffers: &[&Buffer],
+        buffers: &[vk::DescriptorBufferInfo],
     ) -> Result<DescriptorSets> {
         if buffers.len() != gpu::BINDING_COUNT as usize {
             return Err(Error::InvalidArgument {
@@ -139,7 +139,7 @@ impl DescriptorSets {
                         (1, gpu::BINDING_RAYS_OUT) => gpu::BINDING_RAYS_IN,
                         _ => b,
                     };
-                    [buffers[source as usize].descriptor()]
+                    [buffers[source as usize]]
                 })
                 .collect();
             let writes: Vec<_> = (0..gpu::BINDING_COUNT)
@@ -165,6 +165,16 @@ impl Drop for DescriptorSets {
     }
 }
 
+/// The specialization constants of a kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Specialization {
+    /// Invocations per workgroup of the ray kernels ([`gpu::SPEC_WORKGROUP_SIZE`]).
+    pub workgroup_size: u32,
+    /// `GEOMETRY_ARRAY_*` bits of the arrays reached by device address
+    /// ([`gpu::SPEC_ADDRESSED_ARRAYS`]).
+    pub addressed_arrays: u32,
+}
+
 /// A compute pipeline made from one embedded kernel.
 pub struct ComputePipeline {
     pub pipeline: vk::Pipeline,
@@ -173,14 +183,13 @@ pub struct ComputePipeline {
 }
 
 impl ComputePipeline {
-    /// Builds the pipeline of the kernel `name` (a SPIR-V name from build.rs), its ray kernels'
-    /// workgroup size specialised to `workgroup_size` (specialization constant
-    /// [`gpu::SPEC_WORKGROUP_SIZE`]).
+    /// Builds the pipeline of the kernel `name` (a SPIR-V name from build.rs) with these
+    /// specialization constants (a kernel that declares none ignores them).
     pub fn new(
         context: &Arc<Context>,
         layout: &KernelLayout,
         name: &str,
-        workgroup_size: u32,
+        specialization: Specialization,
     ) -> Result<ComputePipeline> {
         let bytes = gpu::kernels::spirv(name).ok_or_else(|| Error::InvalidArgument {
             what: "kernel",
@@ -198,14 +207,24 @@ impl ComputePipeline {
         let module = unsafe { device.create_shader_module(&module_info, None) }
             .call("vkCreateShaderModule")?;
         context.set_name(module, name);
-        let entries = [vk::SpecializationMapEntry::default()
-            .constant_id(gpu::SPEC_WORKGROUP_SIZE)
-            .offset(0)
-            .size(4)];
-        let data = workgroup_size.to_ne_bytes();
+        let entries = [
+            vk::SpecializationMapEntry::default()
+                .constant_id(gpu::SPEC_WORKGROUP_SIZE)
+                .offset(0)
+                .size(4),
+            vk::SpecializationMapEntry::default()
+                .constant_id(gpu::SPEC_ADDRESSED_ARRAYS)
+                .offset(4)
+                .size(4),
+        ];
+        let values = [
+            specialization.workgroup_size,
+            specialization.addressed_arrays,
+        ];
+        let data: &[u8] = bytemuck::cast_slice(&values);
         let specialization = vk::SpecializationInfo::default()
             .map_entries(&entries)
-            .data(&data);
+            .data(data);
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)

@@ -1,0 +1,70 @@
+// The geometry and acceleration arrays — mesh positions, normals and triangles, grid cells and
+// grid references — and the one layer of accessors every kernel reads them through.
+//
+// Each array is read through a descriptor-bound storage buffer when it fits
+// maxStorageBufferRange, and by buffer device address (VK_KHR_buffer_device_address) when it
+// does not. Bound loads are the fast path on SIMD implementations: lavapipe turns a bound load
+// into one vector gather and a device-address load into a loop over the lanes. The host picks the
+// path per array and per renderer (src/render/buffers.rs, `GeometryAccess`) and hands it over as
+// the bits of a specialization constant, so the driver compiles only the path in use.
+#ifndef LUCH_GEOMETRY_ARRAYS_GLSL
+#define LUCH_GEOMETRY_ARRAYS_GLSL
+
+#extension GL_EXT_buffer_reference : require
+#extension GL_EXT_buffer_reference_uvec2 : require
+
+#include "bindings.glsl"
+
+// Bit GEOMETRY_ARRAY_* set: that array is reached by device address, not through its binding.
+layout(constant_id = SPEC_ADDRESSED_ARRAYS) const uint ADDRESSED_ARRAYS = 0u;
+
+layout(std430, set = 0, binding = BINDING_POSITIONS) readonly buffer PositionBlock { vec4 bound_positions[]; };
+layout(std430, set = 0, binding = BINDING_NORMALS) readonly buffer NormalBlock { vec4 bound_normals[]; };
+layout(std430, set = 0, binding = BINDING_TRIANGLES) readonly buffer TriangleBlock { uvec4 bound_triangles[]; };
+layout(std430, set = 0, binding = BINDING_CELLS) readonly buffer CellBlock { uvec2 bound_cells[]; };
+layout(std430, set = 0, binding = BINDING_REFERENCES) readonly buffer ReferenceBlock { uint bound_references[]; };
+
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Vec4Array { vec4 items[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UVec4Array { uvec4 items[]; };
+layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer UVec2Array { uvec2 items[]; };
+layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer UintArray { uint items[]; };
+
+// References are built inside each expression, never kept in locals: glslang 11 leaves
+// function-local buffer-reference variables without the AliasedPointer decoration SPIR-V requires.
+
+// Vertex position (xyz, w = 1) by index into the shared vertex array.
+vec4 geometry_position(uint i) {
+    return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_POSITIONS) != 0u
+               ? Vec4Array(frame.positions_normals_address.xy).items[i]
+               : bound_positions[i];
+}
+
+// Vertex normal (xyz, w = 0; zero when the mesh has none), by the same index as its position.
+vec4 geometry_normal(uint i) {
+    return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_NORMALS) != 0u
+               ? Vec4Array(frame.positions_normals_address.zw).items[i]
+               : bound_normals[i];
+}
+
+// Triangle: three vertex indices relative to its mesh's first vertex, and its MTL slot in w.
+uvec4 geometry_triangle(uint i) {
+    return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_TRIANGLES) != 0u
+               ? UVec4Array(frame.triangles_cells_address.xy).items[i]
+               : bound_triangles[i];
+}
+
+// Grid cell: (first reference, reference count), by index into the shared cell array.
+uvec2 grid_cell(uint i) {
+    return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_CELLS) != 0u
+               ? UVec2Array(frame.triangles_cells_address.zw).items[i]
+               : bound_cells[i];
+}
+
+// Grid reference: a primitive index, by index into the shared reference array.
+uint grid_reference(uint i) {
+    return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_REFERENCES) != 0u
+               ? UintArray(frame.references_address.xy).items[i]
+               : bound_references[i];
+}
+
+#endif
