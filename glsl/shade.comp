@@ -7,6 +7,18 @@
 #include "film.glsl"
 #include "surface.glsl"
 
+// Rungs of `luch bench --suite kernels` only, each removing one cost and keeping the rest:
+// STATISTICS 0 drops the statistics atomics (the counts of dropped rays, which overflow
+// handling reads, stay); FILM_ADDS 0 drops the film adds.
+#ifndef STATISTICS
+#define STATISTICS 1
+#endif
+#ifndef FILM_ADDS
+#define FILM_ADDS 1
+#endif
+#define COUNT(counter) if (STATISTICS != 0) atomicAdd(stats[s].counter, 1u)
+#define SHADE_FILM_ADD(pixel, radiance) if (FILM_ADDS != 0) film_add(pixel, radiance)
+
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
 float max3(vec3 v) { return max(v.r, max(v.g, v.b)); }
@@ -14,13 +26,13 @@ float max3(vec3 v) { return max(v.r, max(v.g, v.b)); }
 // Pushes a secondary ray into the next bounce's queue, or counts why it was not traced.
 void spawn(RayItem parent, vec3 origin, vec3 direction, vec3 weight) {
     uint s = stats_index(pc.bounce);
-    atomicAdd(stats[s].spawned, 1u);
+    COUNT(spawned);
     if (parent.depth + 1u > frame.max_depth) {
-        atomicAdd(stats[s].cut_depth, 1u);
+        COUNT(cut_depth);
         return;
     }
     if (max3(weight) < frame.min_contribution) {
-        atomicAdd(stats[s].cut_contribution, 1u);
+        COUNT(cut_contribution);
         return;
     }
     uint next = (pc.bounce & 1u) ^ 1u;
@@ -61,11 +73,11 @@ void main() {
     HitItem hit = hits[i];
     uint s = stats_index(pc.bounce);
     if (hit.t < 0.0) {
-        atomicAdd(stats[s].misses, 1u);
-        film_add(ray.pixel, ray.weight * frame.background.rgb);
+        COUNT(misses);
+        SHADE_FILM_ADD(ray.pixel, ray.weight * frame.background.rgb);
         return;
     }
-    atomicAdd(stats[s].hits, 1u);
+    COUNT(hits);
 
     vec3 d = ray.direction;
     vec3 p = ray.origin + hit.t * d;
@@ -98,7 +110,7 @@ void main() {
         aov[ray.pixel].albedo = vec4(od, 1.0);
     }
 #endif
-    film_add(ray.pixel, ray.weight * frame.ambient.rgb * ka * od);
+    SHADE_FILM_ADD(ray.pixel, ray.weight * frame.ambient.rgb * ka * od);
 
     for (uint l = 0u; l < frame.light_count; ++l) {
         GpuLight light = lights[l];

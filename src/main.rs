@@ -64,8 +64,9 @@ enum Command {
     Render(RenderArgs),
     /// Batch ray query: closest (or any) hits of rays from a CSV file, written as CSV.
     Trace(TraceArgs),
-    /// Benchmarks: whole renders of the scenes in scenes/bench per stage (suite render), or grid
-    /// build and ray kernels on meshes (suite grid); medians over repeats, sweeps of settings
+    /// Benchmarks: whole renders of the scenes in scenes/bench per stage (suite render), grid
+    /// build and ray kernels on meshes (suite grid), or a ladder of single kernels (suite
+    /// kernels); medians over repeats, sweeps of settings
     /// (docs/BENCHMARKS.md).
     Bench(BenchArgs),
     /// List every Vulkan device and mark the one `render` would choose.
@@ -188,8 +189,8 @@ struct TraceArgs {
 
 #[derive(clap::Args)]
 struct BenchArgs {
-    /// The suite: `render` (whole frames of the scenes in --scenes) or `grid` (grid build
-    /// and ray kernels on meshes).
+    /// The suite: `render` (whole frames of the scenes in --scenes), `grid` (grid build and
+    /// ray kernels on meshes) or `kernels` (one kernel at a time, each adding one cost).
     #[arg(long, default_value = luch::bench::SUITE_RENDER)]
     suite: String,
     /// Timed repetitions per measurement, after one warm-up.
@@ -206,10 +207,10 @@ struct BenchArgs {
     /// Also write the results as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
-    /// Directory holding bunny.obj and dragon.obj.gz (suite grid).
+    /// Directory holding bunny.obj and dragon.obj.gz (suites grid and kernels).
     #[arg(long, default_value = "scenes/meshes")]
     mesh_dir: PathBuf,
-    /// Directory of the scene files of suite render.
+    /// Directory of the scene files of suite render (and whitted_1080p.toml of suite kernels).
     #[arg(long, default_value = luch::bench::DEFAULT_SCENES_DIR)]
     scenes: PathBuf,
     /// Vulkan device: an index from `luch devices` or a name substring.
@@ -292,6 +293,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         workgroup_size: args.workgroup_size,
         aov: !aovs.is_empty(),
         geometry_access: args.geometry_access,
+        binding_limit: None,
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let mut profile = (args.profile.is_some() || args.trace_events.is_some()).then(|| {

@@ -1103,6 +1103,40 @@ fn render_options_at_their_bounds() {
     }
 }
 
+#[test]
+fn cli_unknown_geometry_access() {
+    let error = cli_error("cli_unknown_geometry_access", &["--geometry-access", "bda"]);
+    assert_contains(&error, "--geometry-access");
+    assert_contains(&error, "bda");
+}
+
+/// `--geometry-access address` forces the device-address path that arrays beyond one binding
+/// take; the picture is the same file, byte for byte, as through descriptor bindings.
+#[test]
+fn geometry_access_paths_write_the_same_png() {
+    let _ = require_device!();
+    let dir = TempDir::new("geometry_access_paths_write_the_same_png");
+    let scene = dir.write("scene.toml", TINY_SCENE);
+    let out_dir = dir.out_dir();
+    let mut pngs = Vec::new();
+    for access in ["descriptor", "address", "auto"] {
+        let output = out_dir.join(format!("{access}.png"));
+        let run = luch([
+            OsStr::new("render"),
+            scene.as_os_str(),
+            OsStr::new("-o"),
+            output.as_os_str(),
+            OsStr::new("--geometry-access"),
+            OsStr::new(access),
+            OsStr::new("--validate"),
+        ]);
+        assert_eq!(run.code, Some(0), "{}", run.describe());
+        pngs.push(std::fs::read(&output).unwrap());
+    }
+    assert!(pngs[0] == pngs[1], "address and descriptor PNGs differ");
+    assert!(pngs[0] == pngs[2], "auto and descriptor PNGs differ");
+}
+
 /// The float film either works or is refused cleanly (not every device has float atomics).
 #[test]
 fn float_film_works_or_fails_cleanly() {

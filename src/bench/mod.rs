@@ -11,6 +11,10 @@
 //! median over [`BenchOptions::repeat`] runs, taken round-robin over densities and batches after
 //! one warm-up run per kernel (Mesa compiles a kernel on its first dispatch).
 //!
+//! Suite `kernels` ([`kernels`]) is a ladder of single kernels over the same rays — an empty
+//! dispatch, ray load/store, geometry loads through bindings and by device address, the grid
+//! walk without primitive tests, closest_hit, and shade with and without statistics.
+//!
 //! Results and their analysis: docs/BENCHMARKS.md.
 //!
 //! Ray timings are host wall-clock times of [`Renderer::intersect_timed`], which include the
@@ -35,12 +39,14 @@ use crate::scene::{Camera, FovAxis, Mesh, Scene};
 use crate::vk::{Context, ContextDesc, DeviceSelector, Validation};
 use crate::{Error, Result};
 
+pub mod kernels;
 mod meshes;
 mod report;
 pub mod scenes;
 #[cfg(test)]
 mod tests;
 
+pub use kernels::{KernelReport, Rung};
 pub use meshes::torus;
 pub use report::{BenchReport, DensityRun, MeshResult, RayTiming, Summary};
 pub use scenes::{SceneReport, SceneRun, Setting};
@@ -48,9 +54,10 @@ pub use scenes::{SceneReport, SceneRun, Setting};
 use meshes::mesh_list;
 
 /// The suites [`run`] knows; the first is the default.
-pub const SUITES: [&str; 2] = [SUITE_RENDER, SUITE_GRID];
+pub const SUITES: [&str; 3] = [SUITE_RENDER, SUITE_GRID, SUITE_KERNELS];
 pub const SUITE_RENDER: &str = "render";
 pub const SUITE_GRID: &str = "grid";
+pub const SUITE_KERNELS: &str = "kernels";
 
 /// Where the render suite's scenes are, relative to the repository root.
 pub const DEFAULT_SCENES_DIR: &str = "scenes/bench";
@@ -126,6 +133,7 @@ pub fn parse_sweep(text: &str) -> Result<(String, Vec<String>)> {
 pub enum SuiteReport {
     Render(SceneReport),
     Grid(BenchReport),
+    Kernels(KernelReport),
 }
 
 impl SuiteReport {
@@ -134,6 +142,7 @@ impl SuiteReport {
         match self {
             SuiteReport::Render(r) => r.table(),
             SuiteReport::Grid(r) => r.table(),
+            SuiteReport::Kernels(r) => r.table(),
         }
     }
 
@@ -147,6 +156,12 @@ impl SuiteReport {
                 })
             }
             SuiteReport::Grid(r) => Ok(r.json()),
+            SuiteReport::Kernels(r) => {
+                serde_json::to_string_pretty(&r.json()).map_err(|e| Error::InvalidArgument {
+                    what: "bench report",
+                    msg: e.to_string(),
+                })
+            }
         }
     }
 
@@ -155,6 +170,7 @@ impl SuiteReport {
         match self {
             SuiteReport::Render(r) => &r.validation_messages,
             SuiteReport::Grid(r) => &r.validation_messages,
+            SuiteReport::Kernels(r) => &r.validation_messages,
         }
     }
 }
@@ -163,6 +179,8 @@ impl SuiteReport {
 pub fn run(options: &BenchOptions) -> Result<SuiteReport> {
     if options.suite == SUITE_RENDER {
         scenes::run(options).map(SuiteReport::Render)
+    } else if options.suite == SUITE_KERNELS {
+        kernels::run(options).map(SuiteReport::Kernels)
     } else {
         run_grid(options).map(SuiteReport::Grid)
     }

@@ -156,4 +156,19 @@ pub const KERNEL_BUILDS: &[KernelBuild] = &[
         "_float_film",
         &[("FILM_FLOAT_ATOMICS", "1")],
     ),
+    // The rungs of `luch bench --suite kernels` that no wavefront stage runs.
+    ("bench_empty", "", &[]),
+    ("bench_rays", "", &[]),
+    ("bench_geometry_loads", "", &[]),
+    ("bench_grid_walk", "", &[]),
+    (
+        "shade",
+        "_no_stats",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("STATISTICS", "0")],
+    ),
+    (
+        "shade",
+        "_no_film",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("FILM_ADDS", "0")],
+    ),
 ];

@@ -212,9 +212,10 @@ impl FrameBuffers {
         geometry: &SceneGeometry,
         lights: &[GpuLight],
         sizes: QueueSizes,
-        aov: bool,
-        access: GeometryAccess,
+        options: &RenderOptions,
     ) -> Result<FrameBuffers> {
+        let (aov, access, binding_limit) =
+            (options.aov, options.geometry_access, options.binding_limit);
         let pixels = frame.width as u64 * frame.height as u64;
         let film_bytes = pixels * 12;
         let aov_bytes = if aov { pixels } else { 1 } * std::mem::size_of::<AovPixel>() as u64;
@@ -268,17 +269,19 @@ impl FrameBuffers {
             bytemuck::cast_slice(&geometry.cells),
             bytemuck::cast_slice(&geometry.references),
         ];
-        let addressed_arrays = addressed_arrays(access, arrays.map(|a| a.len() as u64), limit)
-            .map_err(|(name, bytes)| {
-                unsupported(format!(
-                    "{bytes} bytes of {name} exceed maxStorageBufferRange ({limit}); \
-                         --geometry-access auto reaches them by device address"
-                ))
-            })?;
+        let array_limit = binding_limit.map_or(limit, |l| l.min(limit));
+        let addressed_arrays =
+            addressed_arrays(access, arrays.map(|a| a.len() as u64), array_limit).map_err(
+                |(name, bytes)| {
+                    unsupported(format!(
+                        "{bytes} bytes of {name} exceed the binding limit ({array_limit} \
+                         bytes); --geometry-access auto reaches them by device address"
+                    ))
+                },
+            )?;
         if addressed_arrays != 0 && !context.info.buffer_device_address {
             return Err(unsupported(format!(
-                "geometry arrays above maxStorageBufferRange ({limit} bytes) need \
-                 bufferDeviceAddress"
+                "geometry arrays above {array_limit} bytes need bufferDeviceAddress"
             )));
         }
         let [positions, normals, triangles, cells, references] = [0, 1, 2, 3, 4].map(|i| {

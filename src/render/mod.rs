@@ -21,6 +21,7 @@ use ash::vk;
 
 pub use buffers::{addressed_arrays, GeometryAccess, QueueSizes, DEFAULT_WAVE_SIZE};
 pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
+pub use queries::ProbeKernel;
 pub use stages::Stage;
 pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
 
@@ -73,6 +74,10 @@ pub struct RenderOptions {
     pub aov: bool,
     /// How the kernels reach the geometry arrays; the image is the same either way.
     pub geometry_access: GeometryAccess,
+    /// Bytes above which [`GeometryAccess::Auto`] reaches an array by device address; `None`
+    /// (and any larger value) is the device's `maxStorageBufferRange`. Lower values exercise
+    /// the address path on small scenes.
+    pub binding_limit: Option<u64>,
 }
 
 /// A rendered frame.
@@ -198,8 +203,7 @@ impl Renderer {
                 &geometry,
                 &pack::lights(scene),
                 sizes,
-                options.aov,
-                options.geometry_access,
+                &options,
             )
         })?;
         let variant = KernelVariant {

@@ -5,11 +5,17 @@ use ash::vk;
 
 use super::{Renderer, Stage};
 use crate::error::Result;
-use crate::gpu::{AovPixel, HitItem, PushConstants, QueueCounters, RayItem};
+use crate::gpu::{self, AovPixel, HitItem, PushConstants, QueueCounters, RayItem};
 use crate::vk::{
     compute_barrier, host_read_barrier, read_spans, Buffer, BufferDesc, CommandRecorder,
-    TimestampPool,
+    ComputePipeline, Specialization, TimestampPool,
 };
+
+/// A kernel built against a renderer's buffers outside its wavefront, to be timed alone
+/// ([`Renderer::time_kernel`]): the rungs of `luch bench --suite kernels`.
+pub struct ProbeKernel {
+    pipeline: ComputePipeline,
+}
 
 impl Renderer {
     /// The camera rays of every pixel, row-major, exactly as the camera_rays kernel makes them
@@ -44,6 +50,176 @@ impl Renderer {
         Ok(out)
     }
 
+    /// Records the upload of `rays` into the bounce-0 ray queue (and of `hits`, one per ray, into
+    /// the hit buffer), sets the queue size and clears the statistics, then a barrier. The
+    /// returned staging buffers must live until the submission has completed.
+    fn record_queue_upload(
+        &self,
+        cmd: vk::CommandBuffer,
+        rays: &[RayItem],
+        hits: Option<&[HitItem]>,
+    ) -> Result<Vec<Buffer>> {
+        if rays.len() > self.sizes.ray_capacity as usize
+            || hits.is_some_and(|h| h.len() != rays.len())
+        {
+            return Err(crate::Error::InvalidArgument {
+                what: "ray batch",
+                msg: format!(
+                    "{} rays ({} hits) for a queue of {}",
+                    rays.len(),
+                    hits.map_or(0, |h| h.len()),
+                    self.sizes.ray_capacity
+                ),
+            });
+        }
+        let mut staged = Vec::new();
+        for (bytes, target, name) in [
+            (
+                bytemuck::cast_slice::<RayItem, u8>(rays),
+                &self.buffers.rays_a,
+                "query rays staging",
+            ),
+            (
+                bytemuck::cast_slice::<HitItem, u8>(hits.unwrap_or_default()),
+                &self.buffers.hits,
+                "query hits staging",
+            ),
+        ] {
+            if bytes.is_empty() {
+                continue;
+            }
+            let mut staging =
+                Buffer::new(&self.context, BufferDesc::staging(bytes.len() as u64), name)?;
+            staging.write(bytes)?;
+            // SAFETY: recording; the target holds ray_capacity items, at least the batch.
+            unsafe {
+                self.context.device.cmd_copy_buffer(
+                    cmd,
+                    staging.handle,
+                    target.handle,
+                    &[vk::BufferCopy::default().size(bytes.len() as u64)],
+                );
+            }
+            staged.push(staging);
+        }
+        let initial = QueueCounters {
+            ray_count: [rays.len() as u32, 0],
+            ..Default::default()
+        };
+        // SAFETY: recording; the counters buffer holds one QueueCounters.
+        unsafe {
+            let device = &self.context.device;
+            device.cmd_update_buffer(
+                cmd,
+                self.buffers.counters.handle,
+                0,
+                bytemuck::bytes_of(&initial),
+            );
+            device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
+        }
+        compute_barrier(&self.context, cmd);
+        Ok(staged)
+    }
+
+    /// Builds the kernel `name` (a SPIR-V name from build.rs, `gpu::KERNEL_BUILDS`) against this
+    /// renderer's buffers, with its workgroup size and geometry access, or with every geometry
+    /// array reached by device address when `force_addressed`.
+    pub fn probe_kernel(&self, name: &str, force_addressed: bool) -> Result<ProbeKernel> {
+        let all = gpu::GEOMETRY_ARRAY_POSITIONS
+            | gpu::GEOMETRY_ARRAY_NORMALS
+            | gpu::GEOMETRY_ARRAY_TRIANGLES
+            | gpu::GEOMETRY_ARRAY_CELLS
+            | gpu::GEOMETRY_ARRAY_REFERENCES;
+        let variant = self.kernels.variant;
+        let pipeline = ComputePipeline::new(
+            &self.context,
+            &self.kernels.layout,
+            name,
+            Specialization {
+                workgroup_size: variant.workgroup_size,
+                addressed_arrays: if force_addressed {
+                    all
+                } else {
+                    variant.addressed_arrays
+                },
+            },
+        )?;
+        Ok(ProbeKernel { pipeline })
+    }
+
+    /// Runs `kernel` once over `rays` in the bounce-0 ray queue, with `hits` in the hit buffer
+    /// (for kernels that read them) and `parameter` as the push constants' `pixel_count`, after
+    /// the bounce's `prepare_bounce`. Returns the GPU seconds of its dispatch (`None` on a
+    /// device without timestamps).
+    pub fn time_kernel(
+        &self,
+        kernel: &ProbeKernel,
+        rays: &[RayItem],
+        hits: Option<&[HitItem]>,
+        parameter: u32,
+    ) -> Result<Option<f64>> {
+        let recorder = CommandRecorder::begin(&self.context, "probe kernel")?;
+        let cmd = recorder.cmd;
+        let _staging = self.record_queue_upload(cmd, rays, hits)?;
+        let mut timestamps = TimestampPool::new(&self.context, 2)?;
+        if let Some(t) = timestamps.as_mut() {
+            t.reset(cmd);
+        }
+        let push = PushConstants {
+            pixel_count: parameter,
+            ..Default::default()
+        };
+        let mut spans = Vec::new();
+        self.recording(cmd, &mut timestamps, &mut spans)
+            .prepare_bounce(push);
+        self.context
+            .begin_label(cmd, &format!("{} probe", kernel.pipeline.name));
+        let span = timestamps.as_mut().and_then(|t| t.begin(cmd));
+        let device = &self.context.device;
+        let layout = self.kernels.layout.pipeline_layout;
+        // SAFETY: cmd is recording; pipeline, layout and sets are alive and compatible; the
+        // dispatch arguments were written by prepare_bounce.
+        unsafe {
+            device.cmd_bind_pipeline(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                kernel.pipeline.pipeline,
+            );
+            device.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::COMPUTE,
+                layout,
+                0,
+                &[self.sets.sets[0]],
+                &[],
+            );
+            device.cmd_push_constants(
+                cmd,
+                layout,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            device.cmd_dispatch_indirect(
+                cmd,
+                self.buffers.counters.handle,
+                std::mem::offset_of!(QueueCounters, ray_dispatch) as u64,
+            );
+        }
+        if let Some(t) = timestamps.as_mut() {
+            t.end(cmd, span);
+        }
+        self.context.end_label(cmd);
+        compute_barrier(&self.context, cmd);
+        recorder.submit_and_wait()?;
+        Ok(read_spans(timestamps.as_ref())?.and_then(|timed| {
+            timed
+                .spans
+                .get(span? as usize)
+                .map(|&(b, e)| (e - b).max(0.0) * 1e-9)
+        }))
+    }
+
     /// Reads back the AOV buffer (all pixels).
     pub(super) fn read_aov(&self) -> Result<Vec<AovPixel>> {
         let bytes =
@@ -73,37 +249,9 @@ impl Renderer {
         let mut out = Vec::with_capacity(rays.len());
         let mut kernel_ns: Option<f64> = None;
         for chunk in rays.chunks(self.sizes.ray_capacity as usize) {
-            let bytes = bytemuck::cast_slice::<RayItem, u8>(chunk);
-            let mut staging = Buffer::new(
-                &self.context,
-                BufferDesc::staging(bytes.len() as u64),
-                "query rays staging",
-            )?;
-            staging.write(bytes)?;
             let recorder = CommandRecorder::begin(&self.context, "intersect rays")?;
             let cmd = recorder.cmd;
-            let initial = QueueCounters {
-                ray_count: [chunk.len() as u32, 0],
-                ..Default::default()
-            };
-            // SAFETY: recording; the ray queue holds ray_capacity rays, at least the chunk.
-            unsafe {
-                let device = &self.context.device;
-                device.cmd_copy_buffer(
-                    cmd,
-                    staging.handle,
-                    self.buffers.rays_a.handle,
-                    &[vk::BufferCopy::default().size(bytes.len() as u64)],
-                );
-                device.cmd_update_buffer(
-                    cmd,
-                    self.buffers.counters.handle,
-                    0,
-                    bytemuck::bytes_of(&initial),
-                );
-                device.cmd_fill_buffer(cmd, self.buffers.stats.handle, 0, vk::WHOLE_SIZE, 0);
-            }
-            compute_barrier(&self.context, cmd);
+            let _staging = self.record_queue_upload(cmd, chunk, None)?;
             let mut timestamps = TimestampPool::new(&self.context, 2)?;
             if let Some(t) = timestamps.as_mut() {
                 t.reset(cmd);
