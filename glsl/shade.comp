@@ -4,8 +4,25 @@
 // A miss adds background × weight. The ambient term goes straight to the film; each light's
 // term becomes a shadow ray carrying its unoccluded contribution; I_r and I_t become rays of the
 // next bounce carrying weight·kr and weight·kt·Ot — unless cut off by depth or contribution.
+//
+// Statistics and queue slots take one global atomic per event, or, with WORKGROUP_TALLIES
+// (tally.glsl), one per workgroup: each invocation first decides what it will push, the
+// workgroup reserves its slots in the next ray queue and in the shadow queue with one atomic
+// each, and then every invocation writes into its share.
+#define TALLY_HITS 0
+#define TALLY_MISSES 1
+#define TALLY_SPAWNED 2
+#define TALLY_CUT_DEPTH 3
+#define TALLY_CUT_CONTRIBUTION 4
+#define TALLY_RAYS 5
+#define TALLY_SHADOW_RAYS 6
+#define TALLY_RAY_BASE 7
+#define TALLY_SHADOW_BASE 8
+#define TALLY_COUNT 9
+
 #include "film.glsl"
 #include "surface.glsl"
+#include "tally.glsl"
 
 // Rungs of `luch bench --suite kernels` only, each removing one cost and keeping the rest:
 // STATISTICS 0 drops the statistics atomics (the counts of dropped rays, which overflow
@@ -16,39 +33,30 @@
 #ifndef FILM_ADDS
 #define FILM_ADDS 1
 #endif
-#define COUNT(counter) if (STATISTICS != 0) atomicAdd(stats[s].counter, 1u)
 #define SHADE_FILM_ADD(pixel, radiance) if (FILM_ADDS != 0) film_add(pixel, radiance)
 
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
 float max3(vec3 v) { return max(v.r, max(v.g, v.b)); }
 
-// Pushes a secondary ray into the next bounce's queue, or counts why it was not traced.
-void spawn(RayItem parent, vec3 origin, vec3 direction, vec3 weight) {
+// Counts one event of statistic k (a TALLY_* index): into the workgroup's tally, or straight
+// into the wave's statistics.
+void count_event(uint k) {
+    if (STATISTICS == 0) {
+        return;
+    }
+    if (WORKGROUP_TALLIES) {
+        tally_add(k, 1u);
+        return;
+    }
     uint s = stats_index(pc.bounce);
-    COUNT(spawned);
-    if (parent.depth + 1u > frame.max_depth) {
-        COUNT(cut_depth);
-        return;
+    switch (k) {
+    case TALLY_HITS: atomicAdd(stats[s].hits, 1u); break;
+    case TALLY_MISSES: atomicAdd(stats[s].misses, 1u); break;
+    case TALLY_SPAWNED: atomicAdd(stats[s].spawned, 1u); break;
+    case TALLY_CUT_DEPTH: atomicAdd(stats[s].cut_depth, 1u); break;
+    case TALLY_CUT_CONTRIBUTION: atomicAdd(stats[s].cut_contribution, 1u); break;
     }
-    if (max3(weight) < frame.min_contribution) {
-        COUNT(cut_contribution);
-        return;
-    }
-    uint next = (pc.bounce & 1u) ^ 1u;
-    uint slot = atomicAdd(counters.ray_count[next], 1u);
-    if (slot >= frame.ray_capacity) {
-        atomicAdd(stats[s].dropped, 1u);
-        return;
-    }
-    RayItem ray;
-    ray.origin = origin;
-    ray.pixel = parent.pixel;
-    ray.direction = direction;
-    ray.depth = parent.depth + 1u;
-    ray.weight = weight;
-    ray.tmax = T_INFINITY;
-    rays_out[slot] = ray;
 }
 
 // Diffuse colour Od at p: the material colour or its solid checker. The checker is sampled half
@@ -63,109 +71,255 @@ vec3 diffuse_color(GpuMaterial m, vec3 p, vec3 outward_normal) {
     return ((cell.x + cell.y + cell.z) & 1) == 0 ? m.color_ambient.rgb : m.checker_color_size.rgb;
 }
 
-void main() {
-    uint i = gl_GlobalInvocationID.x;
-    uint current = pc.bounce & 1u;
-    if (i >= counters.ray_count[current]) {
-        return;
-    }
-    RayItem ray = rays_in[i];
-    HitItem hit = hits[i];
-    uint s = stats_index(pc.bounce);
-    if (hit.t < 0.0) {
-        COUNT(misses);
-        SHADE_FILM_ADD(ray.pixel, ray.weight * frame.background.rgb);
-        return;
-    }
-    COUNT(hits);
+// What the shading of one hit needs to make its shadow rays.
+struct Shading {
+    vec3 p;
+    vec3 n;      // shading normal on the side the ray came from
+    vec3 v;      // towards the viewer
+    vec3 above;  // p offset along the geometric normal towards the ray's side
+    vec3 od;
+    vec3 weight;
+    uint material;
+};
 
-    vec3 d = ray.direction;
-    vec3 p = ray.origin + hit.t * d;
-    Surface surface = surface_at(hit, p);
-    GpuMaterial m = materials[surface.material];
-    float ka = m.color_ambient.w;
+// Light l's unoccluded Phong term at the hit: false when it adds nothing. With workgroup
+// tallies both passes of main call it for the same hit; the writing pass fills exactly the
+// slots the deciding pass reserved, whatever a compiler makes of the two inlined copies.
+bool light_contribution(Shading sh, uint l, out vec3 contribution) {
+    contribution = vec3(0.0);
+    GpuMaterial m = materials[sh.material];
+    GpuLight light = lights[l];
+    vec3 to_light = light.position.xyz - sh.p;
+    float dist = length(to_light);
+    vec3 L = to_light / dist;
+    float n_dot_l = dot(sh.n, L);
+    if (n_dot_l <= 0.0) {
+        return false;
+    }
     float kd = m.specular_color_diffuse.w;
     float ks = m.transmission_color_specular.w;
-    float shininess = m.shininess_kr_kt_ior.x;
-    float kr = m.shininess_kr_kt_ior.y;
-    float kt = m.shininess_kr_kt_ior.z;
-    float ior = m.shininess_kr_kt_ior.w;
-
-    // Entering or leaving is decided by the geometric normal; shading uses the side facing the ray.
-    bool entering = dot(d, surface.geometric_normal) < 0.0;
-    vec3 n = entering ? surface.shading_normal : -surface.shading_normal;
-    vec3 outward = surface.geometric_normal;
-    vec3 ng = entering ? outward : -outward;
-    vec3 v = -d;
-    float eps = frame.camera_origin.w;
-    // Offsets follow the geometric normal: the shading normal may point slightly into the surface.
-    vec3 above = p + eps * ng;
-    vec3 below = p - eps * ng;
-
-    vec3 od = diffuse_color(m, p, outward);
-#if AOV
-    if (ray.depth == 0u && ray.pixel < frame.pixel_count) {
-        // Camera rays are one per pixel: plain stores, no atomics needed.
-        aov[ray.pixel].normal_depth = vec4(n, hit.t);
-        aov[ray.pixel].albedo = vec4(od, 1.0);
+    vec3 att = light.attenuation.xyz;
+    float f_att = min(1.0, 1.0 / (att.x + att.y * dist + att.z * dist * dist));
+    vec3 r = reflect(-L, sh.n);
+    float r_dot_v = max(dot(r, sh.v), 0.0);
+    vec3 phong = kd * sh.od * n_dot_l;
+    if (ks > 0.0 && r_dot_v > 0.0) {
+        phong += ks * m.specular_color_diffuse.rgb * pow(r_dot_v, m.shininess_kr_kt_ior.x);
     }
-#endif
-    SHADE_FILM_ADD(ray.pixel, ray.weight * frame.ambient.rgb * ka * od);
+    contribution = sh.weight * f_att * light.intensity.rgb * phong;
+    return max3(contribution) > 0.0;
+}
 
-    for (uint l = 0u; l < frame.light_count; ++l) {
-        GpuLight light = lights[l];
-        vec3 to_light = light.position.xyz - p;
-        float dist = length(to_light);
-        vec3 L = to_light / dist;
-        float n_dot_l = dot(n, L);
-        if (n_dot_l <= 0.0) {
-            continue;
-        }
-        vec3 att = light.attenuation.xyz;
-        float f_att = min(1.0, 1.0 / (att.x + att.y * dist + att.z * dist * dist));
-        vec3 r = reflect(-L, n);
-        float r_dot_v = max(dot(r, v), 0.0);
-        vec3 phong = kd * od * n_dot_l;
-        if (ks > 0.0 && r_dot_v > 0.0) {
-            phong += ks * m.specular_color_diffuse.rgb * pow(r_dot_v, shininess);
-        }
-        vec3 contribution = ray.weight * f_att * light.intensity.rgb * phong;
-        if (max3(contribution) <= 0.0) {
-            continue;
-        }
-        uint slot = atomicAdd(counters.shadow_count, 1u);
-        if (slot >= frame.shadow_capacity) {
-            atomicAdd(stats[s].shadow_dropped, 1u);
-            continue;
-        }
-        ShadowRay shadow;
-        shadow.origin = above;
-        shadow.pixel = ray.pixel;
-        shadow.to_light = light.position.xyz - above;
-        shadow.pad0 = 0.0;
-        shadow.contribution = contribution;
-        shadow.pad1 = 0.0;
-        shadow_rays[slot] = shadow;
-    }
+void write_shadow_ray(uint slot, Shading sh, uint pixel, uint l, vec3 contribution) {
+    ShadowRay shadow;
+    shadow.origin = sh.above;
+    shadow.pixel = pixel;
+    shadow.to_light = lights[l].position.xyz - sh.above;
+    shadow.pad0 = 0.0;
+    shadow.contribution = contribution;
+    shadow.pad1 = 0.0;
+    shadow_rays[slot] = shadow;
+}
 
-    if (kr > 0.0) {
-        spawn(ray, above, reflect(d, n), ray.weight * kr);
+// A secondary ray the shading asks for.
+struct Spawn {
+    vec3 origin;
+    vec3 direction;
+    vec3 weight;
+};
+
+void write_ray(uint slot, RayItem parent, Spawn s) {
+    RayItem ray;
+    ray.origin = s.origin;
+    ray.pixel = parent.pixel;
+    ray.direction = s.direction;
+    ray.depth = parent.depth + 1u;
+    ray.weight = s.weight;
+    ray.tmax = T_INFINITY;
+    rays_out[slot] = ray;
+}
+
+// Whether a secondary ray of this weight from a ray at `depth` is traced, counting why not.
+bool keep_spawn(uint depth, vec3 weight) {
+    count_event(TALLY_SPAWNED);
+    if (depth + 1u > frame.max_depth) {
+        count_event(TALLY_CUT_DEPTH);
+        return false;
     }
-    if (kt > 0.0) {
-        vec3 weight = ray.weight * kt * m.transmission_color_specular.rgb;
-        if (surface.closed) {
-            // Snell's law across the surface; the outside is vacuum.
-            float eta = entering ? 1.0 / ior : ior;
-            vec3 t = refract(d, n, eta);
-            if (t == vec3(0.0)) {
-                // Total internal reflection: the transmitted share is reflected instead.
-                spawn(ray, above, reflect(d, n), weight);
-            } else {
-                spawn(ray, below, normalize(t), weight);
-            }
+    if (max3(weight) < frame.min_contribution) {
+        count_event(TALLY_CUT_CONTRIBUTION);
+        return false;
+    }
+    return true;
+}
+
+// Pushes a shadow ray into the shadow queue now (one atomic), or counts it as dropped.
+void push_shadow_ray(Shading sh, uint pixel, uint l, vec3 contribution) {
+    uint slot = atomicAdd(counters.shadow_count, 1u);
+    if (slot >= frame.shadow_capacity) {
+        atomicAdd(stats[stats_index(pc.bounce)].shadow_dropped, 1u);
+        return;
+    }
+    write_shadow_ray(slot, sh, pixel, l, contribution);
+}
+
+// Pushes a secondary ray into the next bounce's queue now (one atomic), or counts it as dropped.
+void push_ray(RayItem parent, Spawn s) {
+    uint slot = atomicAdd(counters.ray_count[(pc.bounce & 1u) ^ 1u], 1u);
+    if (slot >= frame.ray_capacity) {
+        atomicAdd(stats[stats_index(pc.bounce)].dropped, 1u);
+        return;
+    }
+    write_ray(slot, parent, s);
+}
+
+void main() {
+    tally_begin();
+    uint i = gl_GlobalInvocationID.x;
+    uint current = pc.bounce & 1u;
+    bool queued = i < counters.ray_count[current];
+
+    RayItem ray;
+    Shading sh;
+    // With workgroup tallies, what this invocation will push once its slots are reserved.
+    uint shadow_count = 0u;
+    uint spawn_count = 0u;
+    Spawn spawns[2];
+    if (queued) {
+        ray = rays_in[i];
+        HitItem hit = hits[i];
+        if (hit.t < 0.0) {
+            count_event(TALLY_MISSES);
+            SHADE_FILM_ADD(ray.pixel, ray.weight * frame.background.rgb);
         } else {
-            // Planes and lone triangles are thin sheets: transmitted light passes straight through.
-            spawn(ray, below, d, weight);
+            count_event(TALLY_HITS);
+            vec3 d = ray.direction;
+            sh.p = ray.origin + hit.t * d;
+            sh.v = -d;
+            sh.weight = ray.weight;
+            Surface surface = surface_at(hit, sh.p);
+            sh.material = surface.material;
+            GpuMaterial m = materials[surface.material];
+            float ka = m.color_ambient.w;
+            float kr = m.shininess_kr_kt_ior.y;
+            float kt = m.shininess_kr_kt_ior.z;
+            float ior = m.shininess_kr_kt_ior.w;
+
+            // Entering or leaving is decided by the geometric normal; shading uses the side
+            // facing the ray.
+            bool entering = dot(d, surface.geometric_normal) < 0.0;
+            sh.n = entering ? surface.shading_normal : -surface.shading_normal;
+            vec3 outward = surface.geometric_normal;
+            vec3 ng = entering ? outward : -outward;
+            float eps = frame.camera_origin.w;
+            // Offsets follow the geometric normal: the shading normal may point slightly into
+            // the surface.
+            sh.above = sh.p + eps * ng;
+            vec3 below = sh.p - eps * ng;
+            sh.od = diffuse_color(m, sh.p, outward);
+#if AOV
+            if (ray.depth == 0u && ray.pixel < frame.pixel_count) {
+                // Camera rays are one per pixel: plain stores, no atomics needed.
+                aov[ray.pixel].normal_depth = vec4(sh.n, hit.t);
+                aov[ray.pixel].albedo = vec4(sh.od, 1.0);
+            }
+#endif
+            SHADE_FILM_ADD(ray.pixel, ray.weight * frame.ambient.rgb * ka * sh.od);
+
+            for (uint l = 0u; l < frame.light_count; ++l) {
+                vec3 c;
+                if (light_contribution(sh, l, c)) {
+                    if (WORKGROUP_TALLIES) {
+                        ++shadow_count;
+                    } else {
+                        push_shadow_ray(sh, ray.pixel, l, c);
+                    }
+                }
+            }
+
+            Spawn wanted[2];
+            uint wanted_count = 0u;
+            if (kr > 0.0) {
+                vec3 weight = ray.weight * kr;
+                if (keep_spawn(ray.depth, weight)) {
+                    wanted[wanted_count++] = Spawn(sh.above, reflect(d, sh.n), weight);
+                }
+            }
+            if (kt > 0.0) {
+                vec3 weight = ray.weight * kt * m.transmission_color_specular.rgb;
+                // Planes and lone triangles are thin sheets: transmitted light passes straight
+                // through.
+                Spawn s = Spawn(below, d, weight);
+                if (surface.closed) {
+                    // Snell's law across the surface; the outside is vacuum.
+                    float eta = entering ? 1.0 / ior : ior;
+                    vec3 t = refract(d, sh.n, eta);
+                    // Total internal reflection: the transmitted share is reflected instead.
+                    s = t == vec3(0.0) ? Spawn(sh.above, reflect(d, sh.n), weight)
+                                       : Spawn(below, normalize(t), weight);
+                }
+                if (keep_spawn(ray.depth, weight)) {
+                    wanted[wanted_count++] = s;
+                }
+            }
+            for (uint k = 0u; k < wanted_count; ++k) {
+                if (WORKGROUP_TALLIES) {
+                    spawns[spawn_count++] = wanted[k];
+                } else {
+                    push_ray(ray, wanted[k]);
+                }
+            }
+        }
+    }
+    if (!WORKGROUP_TALLIES) {
+        return;
+    }
+
+    // Workgroup tallies: reserve the workgroup's slots, flush its statistics, then write.
+    uint ray_slot = tally_add(TALLY_RAYS, spawn_count);
+    uint shadow_slot = tally_add(TALLY_SHADOW_RAYS, shadow_count);
+    tally_end();
+    if (gl_LocalInvocationIndex == 0u) {
+        uint rays = tally[TALLY_RAYS];
+        uint shadows = tally[TALLY_SHADOW_RAYS];
+        uint ray_base = rays == 0u ? 0u : atomicAdd(counters.ray_count[current ^ 1u], rays);
+        uint shadow_base = shadows == 0u ? 0u : atomicAdd(counters.shadow_count, shadows);
+        tally[TALLY_RAY_BASE] = ray_base;
+        tally[TALLY_SHADOW_BASE] = shadow_base;
+        // Slots at or past a queue's capacity are dropped: count them here, once.
+        uint ray_room = frame.ray_capacity - min(ray_base, frame.ray_capacity);
+        uint shadow_room = frame.shadow_capacity - min(shadow_base, frame.shadow_capacity);
+        uint s = stats_index(pc.bounce);
+        if (rays > ray_room) atomicAdd(stats[s].dropped, rays - ray_room);
+        if (shadows > shadow_room) atomicAdd(stats[s].shadow_dropped, shadows - shadow_room);
+        if (STATISTICS != 0) {
+            if (tally[TALLY_HITS] != 0u) atomicAdd(stats[s].hits, tally[TALLY_HITS]);
+            if (tally[TALLY_MISSES] != 0u) atomicAdd(stats[s].misses, tally[TALLY_MISSES]);
+            if (tally[TALLY_SPAWNED] != 0u) atomicAdd(stats[s].spawned, tally[TALLY_SPAWNED]);
+            if (tally[TALLY_CUT_DEPTH] != 0u) atomicAdd(stats[s].cut_depth, tally[TALLY_CUT_DEPTH]);
+            if (tally[TALLY_CUT_CONTRIBUTION] != 0u) atomicAdd(stats[s].cut_contribution, tally[TALLY_CUT_CONTRIBUTION]);
+        }
+    }
+    barrier();
+
+    uint ray_base = tally[TALLY_RAY_BASE] + ray_slot;
+    for (uint k = 0u; k < spawn_count; ++k) {
+        if (ray_base + k < frame.ray_capacity) {
+            write_ray(ray_base + k, ray, spawns[k]);
+        }
+    }
+    uint shadow_base = tally[TALLY_SHADOW_BASE] + shadow_slot;
+    uint written = 0u;
+    for (uint l = 0u; l < frame.light_count && written < shadow_count; ++l) {
+        vec3 c;
+        bool lit = light_contribution(sh, l, c);
+        // Should the two passes ever disagree, the last reserved slots get rays that carry
+        // nothing, so the queue never holds a slot nobody wrote.
+        if (lit || frame.light_count - l <= shadow_count - written) {
+            uint slot = shadow_base + written++;
+            if (slot < frame.shadow_capacity) {
+                write_shadow_ray(slot, sh, ray.pixel, l, lit ? c : vec3(0.0));
+            }
         }
     }
 }

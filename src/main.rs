@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use luch::aov::Aov;
 use luch::profile::{HostSpan, Profile, SceneSummary};
-use luch::render::{FilmAtomics, GeometryAccess, OutputEncoding, RenderOptions, Renderer};
+use luch::render::{Atomics, FilmAtomics, GeometryAccess, OutputEncoding, RenderOptions, Renderer};
 use luch::scene::{Scene, MAX_DEPTH_LIMIT};
 use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
 
@@ -124,6 +124,10 @@ struct RenderArgs {
     /// maxStorageBufferRange, device addresses for larger ones), descriptor, or address.
     #[arg(long, default_value = "auto", value_parser = parse_geometry_access)]
     geometry_access: GeometryAccess,
+    /// How shade and shadow_test count statistics and reserve queue slots: one global atomic
+    /// per event (ray) or per workgroup through shared memory (workgroup).
+    #[arg(long, default_value = "ray", value_parser = parse_atomics)]
+    atomics: Atomics,
     /// Invocations per workgroup of the ray kernels (default 64).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     workgroup_size: Option<u32>,
@@ -149,6 +153,10 @@ fn parse_geometry_access(name: &str) -> Result<GeometryAccess, String> {
     GeometryAccess::parse(name).ok_or_else(|| {
         format!("unknown geometry access {name:?}; one of auto, descriptor, address")
     })
+}
+
+fn parse_atomics(name: &str) -> Result<Atomics, String> {
+    Atomics::parse(name).ok_or_else(|| format!("unknown atomics {name:?}; one of ray, workgroup"))
 }
 
 fn parse_aov(name: &str) -> Result<Aov, String> {
@@ -294,6 +302,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         aov: !aovs.is_empty(),
         geometry_access: args.geometry_access,
         binding_limit: None,
+        atomics: args.atomics,
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let mut profile = (args.profile.is_some() || args.trace_events.is_some()).then(|| {

@@ -1110,6 +1110,13 @@ fn cli_unknown_geometry_access() {
     assert_contains(&error, "bda");
 }
 
+#[test]
+fn cli_unknown_atomics() {
+    let error = cli_error("cli_unknown_atomics", &["--atomics", "subgroup"]);
+    assert_contains(&error, "--atomics");
+    assert_contains(&error, "subgroup");
+}
+
 /// `--geometry-access address` forces the device-address path that arrays beyond one binding
 /// take; the picture is the same file, byte for byte, as through descriptor bindings.
 #[test]

@@ -7,8 +7,9 @@
 //!   pseudo-random triangles, through descriptor bindings and by device address;
 //! - `grid walk`: closest_hit's two-level 3D-DDA without primitive tests, both load paths;
 //! - `closest_hit`: the whole kernel, both load paths;
-//! - `shade`: the first bounce of `whitted_1080p` with statistics, without them, and with the
-//!   float film where the device has float atomics.
+//! - `shade`: the first bounce of `whitted_1080p` with per-ray atomics, with workgroup atomics,
+//!   without statistics, without film adds, and with the float film where the device has float
+//!   atomics.
 //!
 //! The geometry rungs run on the Stanford bunny's primary and random rays (as in suite `grid`).
 //! GPU times come from timestamp queries around the one dispatch; medians over
@@ -20,7 +21,7 @@ use serde_json::{json, Value};
 
 use super::{BenchOptions, MeshBench, Summary};
 use crate::gpu::{HitItem, RayItem};
-use crate::render::{FilmAtomics, GeometryAccess, ProbeKernel, RenderOptions, Renderer};
+use crate::render::{FilmAtomics, GeometryAccess, Probe, ProbeKernel, RenderOptions, Renderer};
 use crate::scene::{Mesh, Scene};
 use crate::vk::{Context, ContextDesc};
 use crate::{Error, Result};
@@ -140,7 +141,13 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
         let mut add = |name: &str, kernel: &str, addressed: bool| -> Result<()> {
             plans.push(Plan {
                 name: name.to_string(),
-                kernel: geometry.probe_kernel(kernel, addressed)?,
+                kernel: geometry.probe_kernel(
+                    kernel,
+                    Probe {
+                        force_addressed: addressed,
+                        ..Default::default()
+                    },
+                )?,
                 kernel_name: kernel.to_string(),
                 renderer: &geometry,
                 rays_name,
@@ -159,29 +166,30 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
         add("closest_hit (descriptor)", "closest_hit", false)?;
         add("closest_hit (address)", "closest_hit", true)?;
     }
-    for (name, renderer, kernel) in [
-        ("closest_hit", &shade_renderers[0], "closest_hit"),
-        ("shade", &shade_renderers[0], "shade"),
+    let per_workgroup = Probe {
+        workgroup_tallies: true,
+        ..Default::default()
+    };
+    let shade_rungs = [
+        ("closest_hit", "closest_hit", Probe::default()),
+        ("shade", "shade", Probe::default()),
+        ("shade, workgroup atomics", "shade", per_workgroup),
         (
             "shade without statistics",
-            &shade_renderers[0],
             "shade_no_stats",
+            Probe::default(),
         ),
-        (
-            "shade without film adds",
-            &shade_renderers[0],
-            "shade_no_film",
-        ),
-    ]
-    .into_iter()
-    .chain(
-        shade_renderers
-            .get(1)
-            .map(|r| ("shade (float film)", r, "shade_float_film")),
-    ) {
+        ("shade without film adds", "shade_no_film", Probe::default()),
+    ];
+    let float_rung = ("shade (float film)", "shade_float_film", Probe::default());
+    let shade_plans = shade_rungs
+        .iter()
+        .map(|&rung| (&shade_renderers[0], rung))
+        .chain(shade_renderers.get(1).map(|r| (r, float_rung)));
+    for (renderer, (name, kernel, probe)) in shade_plans {
         plans.push(Plan {
             name: name.to_string(),
-            kernel: renderer.probe_kernel(kernel, false)?,
+            kernel: renderer.probe_kernel(kernel, probe)?,
             kernel_name: kernel.to_string(),
             renderer,
             rays_name: "whitted_1080p camera",

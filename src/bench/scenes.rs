@@ -17,7 +17,7 @@ use serde_json::{json, Value};
 
 use super::report::{markdown_table, Summary};
 use super::BenchOptions;
-use crate::render::{FrameStats, GeometryAccess, RenderOptions, Renderer};
+use crate::render::{Atomics, FrameStats, GeometryAccess, RenderOptions, Renderer};
 use crate::scene::Scene;
 use crate::vk::{Context, ContextDesc};
 use crate::{Error, Result};
@@ -26,6 +26,7 @@ use crate::{Error, Result};
 pub const SWEEP_WORKGROUP_SIZE: &str = "workgroup-size";
 pub const SWEEP_WAVE_SIZE: &str = "wave-size";
 pub const SWEEP_GEOMETRY_ACCESS: &str = "geometry-access";
+pub const SWEEP_ATOMICS: &str = "atomics";
 
 /// One combination of swept values; `None` is the renderer's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -34,6 +35,7 @@ pub struct Setting {
     pub workgroup_size: Option<u32>,
     pub wave_size: Option<u32>,
     pub geometry_access: Option<GeometryAccess>,
+    pub atomics: Option<Atomics>,
 }
 
 impl Setting {
@@ -52,6 +54,9 @@ impl Setting {
         if let Some(v) = self.geometry_access {
             parts.push(format!("{SWEEP_GEOMETRY_ACCESS}={}", v.name()));
         }
+        if let Some(v) = self.atomics {
+            parts.push(format!("{SWEEP_ATOMICS}={}", v.name()));
+        }
         if parts.is_empty() {
             "default".into()
         } else {
@@ -65,6 +70,7 @@ impl Setting {
             workgroup_size: self.workgroup_size,
             wave_size: self.wave_size,
             geometry_access: self.geometry_access.unwrap_or_default(),
+            atomics: self.atomics.unwrap_or_default(),
             ..Default::default()
         }
     }
@@ -107,6 +113,12 @@ pub fn settings(sweep: &[(String, Vec<String>)]) -> Result<Vec<Setting>> {
                     },
                     SWEEP_WORKGROUP_SIZE => s.workgroup_size = Some(positive_int()?),
                     SWEEP_WAVE_SIZE => s.wave_size = Some(positive_int()?),
+                    SWEEP_ATOMICS => match Atomics::parse(value) {
+                        Some(a) => s.atomics = Some(a),
+                        None => {
+                            return Err(invalid(format!("{key}={value}: must be ray or workgroup")))
+                        }
+                    },
                     SWEEP_GEOMETRY_ACCESS => match GeometryAccess::parse(value) {
                         Some(a) => s.geometry_access = Some(a),
                         None => {
@@ -118,7 +130,7 @@ pub fn settings(sweep: &[(String, Vec<String>)]) -> Result<Vec<Setting>> {
                     _ => {
                         return Err(invalid(format!(
                             "unknown key {key:?}; known keys: {}, {SWEEP_WORKGROUP_SIZE}, \
-                             {SWEEP_WAVE_SIZE}, {SWEEP_GEOMETRY_ACCESS}",
+                             {SWEEP_WAVE_SIZE}, {SWEEP_GEOMETRY_ACCESS}, {SWEEP_ATOMICS}",
                             super::SWEEP_GRID_DENSITY
                         )))
                     }
@@ -375,6 +387,7 @@ impl SceneReport {
                     "workgroup_size": r.setting.workgroup_size,
                     "wave_size": r.setting.wave_size,
                     "geometry_access": r.setting.geometry_access.map(|a| a.name()),
+                    "atomics": r.setting.atomics.map(|a| a.name()),
                 },
                 "rays": r.rays,
                 "shadow_rays": r.shadow_rays,

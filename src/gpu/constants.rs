@@ -9,6 +9,9 @@ pub const SPEC_WORKGROUP_SIZE: u32 = 0;
 /// Specialization-constant id of the set of geometry arrays the kernels reach by device address
 /// (a `GEOMETRY_ARRAY_*` bit each); the others are read through their bindings.
 pub const SPEC_ADDRESSED_ARRAYS: u32 = 1;
+/// Specialization-constant id of `shade` and `shadow_test`'s workgroup tallies (a bool): count
+/// statistics and reserve queue slots per workgroup instead of per event.
+pub const SPEC_WORKGROUP_TALLIES: u32 = 2;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -68,6 +71,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("WORKGROUP_SIZE", WORKGROUP_SIZE),
     ("SPEC_WORKGROUP_SIZE", SPEC_WORKGROUP_SIZE),
     ("SPEC_ADDRESSED_ARRAYS", SPEC_ADDRESSED_ARRAYS),
+    ("SPEC_WORKGROUP_TALLIES", SPEC_WORKGROUP_TALLIES),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),

@@ -174,7 +174,9 @@ impl Profile {
                 "shadow_capacity": sizes.shadow_capacity,
                 "aov": options.aov,
                 "geometry_access": options.geometry_access.name(),
-                "addressed_arrays": renderer.addressed_arrays(),
+                "atomics": options.atomics.name(),
+                "addressed_arrays":
+                    crate::render::geometry_array_names(renderer.addressed_arrays()),
             },
         });
         Profile {

@@ -164,6 +164,16 @@ pub fn addressed_arrays(
     Ok(bits)
 }
 
+/// The debug names of the geometry arrays whose `GEOMETRY_ARRAY_*` bits are set, in binding
+/// order.
+pub fn geometry_array_names(bits: u32) -> Vec<&'static str> {
+    GEOMETRY_ARRAYS
+        .iter()
+        .filter(|a| bits & a.bit != 0)
+        .map(|a| a.name)
+        .collect()
+}
+
 /// Every buffer a frame binds or addresses.
 pub struct FrameBuffers {
     pub frame: Buffer,

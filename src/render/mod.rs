@@ -19,9 +19,11 @@ use std::sync::Arc;
 
 use ash::vk;
 
-pub use buffers::{addressed_arrays, GeometryAccess, QueueSizes, DEFAULT_WAVE_SIZE};
+pub use buffers::{
+    addressed_arrays, geometry_array_names, GeometryAccess, QueueSizes, DEFAULT_WAVE_SIZE,
+};
 pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
-pub use queries::ProbeKernel;
+pub use queries::{Probe, ProbeKernel};
 pub use stages::Stage;
 pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
 
@@ -44,6 +46,34 @@ pub enum FilmAtomics {
     FixedPoint,
     /// Float atomics (VK_EXT_shader_atomic_float); an error on devices without them.
     Float,
+}
+
+/// How `shade` and `shadow_test` count their statistics and reserve queue slots. Either way
+/// every count is exact and the picture is the same bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Atomics {
+    /// One global atomic per event (a hit, a pushed ray): the faster choice on lavapipe.
+    #[default]
+    PerRay,
+    /// Tallies in shared memory and one global atomic per workgroup and counter.
+    PerWorkgroup,
+}
+
+impl Atomics {
+    /// The command-line and profile name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Atomics::PerRay => "ray",
+            Atomics::PerWorkgroup => "workgroup",
+        }
+    }
+
+    /// Parses [`Atomics::name`].
+    pub fn parse(text: &str) -> Option<Atomics> {
+        [Atomics::PerRay, Atomics::PerWorkgroup]
+            .into_iter()
+            .find(|a| a.name() == text)
+    }
 }
 
 /// How the linear film becomes 8-bit pixels.
@@ -78,6 +108,8 @@ pub struct RenderOptions {
     /// (and any larger value) is the device's `maxStorageBufferRange`. Lower values exercise
     /// the address path on small scenes.
     pub binding_limit: Option<u64>,
+    /// How statistics and queue slots are counted.
+    pub atomics: Atomics,
 }
 
 /// A rendered frame.
@@ -211,6 +243,7 @@ impl Renderer {
             aov: options.aov,
             workgroup_size,
             addressed_arrays: buffers.addressed_arrays,
+            workgroup_tallies: options.atomics == Atomics::PerWorkgroup,
         };
         let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {
             Kernels::new(context, variant)

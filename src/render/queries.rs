@@ -11,6 +11,16 @@ use crate::vk::{
     ComputePipeline, Specialization, TimestampPool,
 };
 
+/// How [`Renderer::probe_kernel`] builds a kernel differently from the renderer's own.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Probe {
+    /// Every geometry array by device address (the renderer's buffers allow it; binding an
+    /// addressed array instead would not).
+    pub force_addressed: bool,
+    /// Statistics and queue slots counted per workgroup.
+    pub workgroup_tallies: bool,
+}
+
 /// A kernel built against a renderer's buffers outside its wavefront, to be timed alone
 /// ([`Renderer::time_kernel`]): the rungs of `luch bench --suite kernels`.
 pub struct ProbeKernel {
@@ -122,9 +132,9 @@ impl Renderer {
     }
 
     /// Builds the kernel `name` (a SPIR-V name from build.rs, `gpu::KERNEL_BUILDS`) against this
-    /// renderer's buffers, with its workgroup size and geometry access, or with every geometry
-    /// array reached by device address when `force_addressed`.
-    pub fn probe_kernel(&self, name: &str, force_addressed: bool) -> Result<ProbeKernel> {
+    /// renderer's buffers, with its workgroup size, geometry access and atomics as `probe`
+    /// changes them.
+    pub fn probe_kernel(&self, name: &str, probe: Probe) -> Result<ProbeKernel> {
         let all = gpu::GEOMETRY_ARRAY_POSITIONS
             | gpu::GEOMETRY_ARRAY_NORMALS
             | gpu::GEOMETRY_ARRAY_TRIANGLES
@@ -137,11 +147,12 @@ impl Renderer {
             name,
             Specialization {
                 workgroup_size: variant.workgroup_size,
-                addressed_arrays: if force_addressed {
+                addressed_arrays: if probe.force_addressed {
                     all
                 } else {
                     variant.addressed_arrays
                 },
+                workgroup_tallies: variant.workgroup_tallies || probe.workgroup_tallies,
             },
         )?;
         Ok(ProbeKernel { pipeline })

@@ -85,6 +85,8 @@ pub struct KernelVariant {
     pub workgroup_size: u32,
     /// `GEOMETRY_ARRAY_*` bits of the geometry arrays reached by device address.
     pub addressed_arrays: u32,
+    /// Statistics and queue slots counted per workgroup.
+    pub workgroup_tallies: bool,
 }
 
 /// One recorded dispatch and its timestamp span.
@@ -128,6 +130,7 @@ impl Kernels {
                     Specialization {
                         workgroup_size: variant.workgroup_size,
                         addressed_arrays: variant.addressed_arrays,
+                        workgroup_tallies: variant.workgroup_tallies,
                     },
                 )
             })

@@ -173,6 +173,8 @@ pub struct Specialization {
     /// `GEOMETRY_ARRAY_*` bits of the arrays reached by device address
     /// ([`gpu::SPEC_ADDRESSED_ARRAYS`]).
     pub addressed_arrays: u32,
+    /// Statistics and queue slots counted per workgroup ([`gpu::SPEC_WORKGROUP_TALLIES`]).
+    pub workgroup_tallies: bool,
 }
 
 /// A compute pipeline made from one embedded kernel.
@@ -216,10 +218,16 @@ impl ComputePipeline {
                 .constant_id(gpu::SPEC_ADDRESSED_ARRAYS)
                 .offset(4)
                 .size(4),
+            // A bool specialization constant is a 32-bit VkBool32.
+            vk::SpecializationMapEntry::default()
+                .constant_id(gpu::SPEC_WORKGROUP_TALLIES)
+                .offset(8)
+                .size(4),
         ];
         let values = [
             specialization.workgroup_size,
             specialization.addressed_arrays,
+            specialization.workgroup_tallies as u32,
         ];
         let data: &[u8] = bytemuck::cast_slice(&values);
         let specialization = vk::SpecializationInfo::default()

@@ -1,5 +1,6 @@
-//! The kernels' two load paths for geometry and grids — descriptor-bound storage buffers and
-//! buffer device addresses, chosen per array — render the same frame to the bit.
+//! The kernels' alternative paths render the same frame to the bit, with the same statistics:
+//! the two load paths for geometry and grids (descriptor-bound storage buffers and buffer device
+//! addresses, chosen per array), and per-ray against per-workgroup atomics.
 
 mod common;
 
@@ -9,7 +10,7 @@ use luch::gpu::{
     GEOMETRY_ARRAY_CELLS, GEOMETRY_ARRAY_NORMALS, GEOMETRY_ARRAY_POSITIONS,
     GEOMETRY_ARRAY_REFERENCES, GEOMETRY_ARRAY_TRIANGLES,
 };
-use luch::render::{addressed_arrays, Frame, GeometryAccess, RenderOptions, Renderer};
+use luch::render::{addressed_arrays, Atomics, Frame, GeometryAccess, RenderOptions, Renderer};
 use luch::scene::Scene;
 
 const ALL: u32 = GEOMETRY_ARRAY_POSITIONS
@@ -293,4 +294,46 @@ fn addressed_arrays_follow_access_and_limit() {
         assert_eq!(GeometryAccess::parse(access.name()), Some(access));
     }
     assert_eq!(GeometryAccess::parse("bda"), None);
+}
+
+#[test]
+fn workgroup_atomics_count_and_render_the_same() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let scene = scene();
+    for (what, base) in [
+        ("default queues", RenderOptions::default()),
+        (
+            // Queues this small overflow: waves are retraced, and drops must be counted alike.
+            "tiny queues",
+            RenderOptions {
+                wave_size: Some(700),
+                ray_capacity: Some(300),
+                shadow_capacity: Some(500),
+                ..Default::default()
+            },
+        ),
+    ] {
+        let (per_ray, _) = render(&context, &scene, base);
+        let (per_workgroup, _) = render(
+            &context,
+            &scene,
+            RenderOptions {
+                atomics: Atomics::PerWorkgroup,
+                ..base
+            },
+        );
+        assert_same(&per_ray, &per_workgroup, what);
+        assert_eq!(
+            per_ray.stats.retried_waves, per_workgroup.stats.retried_waves,
+            "{what}"
+        );
+        if what == "tiny queues" {
+            assert!(per_ray.stats.retried_waves > 0, "tiny queues must overflow");
+        }
+    }
+    for atomics in [Atomics::PerRay, Atomics::PerWorkgroup] {
+        assert_eq!(Atomics::parse(atomics.name()), Some(atomics));
+    }
 }
