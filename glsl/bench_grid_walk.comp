@@ -2,8 +2,12 @@
 // Benchmark kernel (`luch bench --suite kernels`): the two-level 3D-DDA of closest_hit without
 // a primitive test — every top-level cell the ray crosses, and for each mesh instance a cell
 // references, every cell of the mesh grid from the ray's entry to its exit, loading each cell's
-// range and references. What is left of closest_hit's time is the primitive tests.
+// range and references. What is left of closest_hit's time is the primitive tests. Built with
+// DDA_ONLY, it steps through the same cells without loading them: the cost of the DDA itself.
 #include "grid.glsl"
+#ifndef DDA_ONLY
+#define DDA_ONLY 0
+#endif
 
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
@@ -15,7 +19,12 @@ uvec2 walk_mesh(GpuMesh m, vec3 o, vec3 d, float t0, float t1) {
         return seen;
     }
     do {
+#if DDA_ONLY
+        seen.x += grid_walk_cell(m.grid, w);
+        uvec2 range = uvec2(0u);
+#else
         uvec2 range = grid_cell(grid_walk_cell(m.grid, w));
+#endif
         seen.x += 1u;
         for (uint i = 0u; i < range.y; ++i) {
             seen.y += grid_reference(m.grid.reference_base.x + range.x + i) == 0xffffffffu ? 0u : 1u;

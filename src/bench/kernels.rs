@@ -5,7 +5,8 @@
 //! - `ray load/store`: each ray read from its queue and a hit record written;
 //! - `geometry loads`: the loads of eight triangle tests (indices, then three positions) at
 //!   pseudo-random triangles, through descriptor bindings and by device address;
-//! - `grid walk`: closest_hit's two-level 3D-DDA without primitive tests, both load paths;
+//! - `grid walk`: closest_hit's two-level 3D-DDA without primitive tests, both load paths, and
+//!   the DDA steps alone (no cell or reference loads);
 //! - `closest_hit`: the whole kernel, both load paths;
 //! - `shade`: the first bounce of `whitted_1080p` with per-ray atomics, with workgroup atomics,
 //!   without statistics, without film adds, and with the float film where the device has float
@@ -162,6 +163,11 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
         add("geometry loads (descriptor)", "bench_geometry_loads", false)?;
         add("geometry loads (address)", "bench_geometry_loads", true)?;
         add("grid walk (descriptor)", "bench_grid_walk", false)?;
+        add(
+            "grid walk, DDA only (descriptor)",
+            "bench_grid_walk_dda",
+            false,
+        )?;
         add("grid walk (address)", "bench_grid_walk", true)?;
         add("closest_hit (descriptor)", "closest_hit", false)?;
         add("closest_hit (address)", "closest_hit", true)?;

@@ -485,6 +485,7 @@ impl MeshBench {
                 overhead_seconds: overhead,
                 overhead_rays,
                 hit_disagreements,
+                addressed_arrays: crate::render::geometry_array_names(renderer.addressed_arrays()),
             });
         }
         Ok(results)

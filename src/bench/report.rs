@@ -95,6 +95,9 @@ pub struct MeshResult {
     pub overhead_rays: usize,
     /// Rays on which the closest-hit and any-hit kernels disagree about hitting anything.
     pub hit_disagreements: usize,
+    /// The geometry arrays the kernels reached by device address because they exceed
+    /// maxStorageBufferRange (empty: all descriptor-bound).
+    pub addressed_arrays: Vec<&'static str>,
 }
 
 impl MeshResult {
@@ -175,6 +178,7 @@ impl BenchReport {
                 "any random",
                 "hit % p/r",
                 "overhead ms",
+                "by address",
             ];
             let rows: Vec<Vec<String>> = run
                 .meshes
@@ -199,6 +203,11 @@ impl BenchReport {
                             m.random_closest.hit_percent()
                         ),
                         format!("{:.1}", m.overhead_seconds.median * 1e3),
+                        if m.addressed_arrays.is_empty() {
+                            "—".to_string()
+                        } else {
+                            m.addressed_arrays.join(", ")
+                        },
                     ]
                 })
                 .collect();
@@ -299,7 +308,7 @@ impl BenchReport {
                      \"geometry_bytes_per_triangle\":{},\"build_seconds\":{},\
                      \"primary_closest\":{},\"primary_any\":{},\"random_closest\":{},\
                      \"random_any\":{},\"overhead_rays\":{},\"overhead_seconds\":{},\
-                     \"hit_disagreements\":{}}}",
+                     \"hit_disagreements\":{},\"addressed_arrays\":[{}]}}",
                     json_string(&m.name),
                     m.triangles,
                     m.cells,
@@ -317,7 +326,12 @@ impl BenchReport {
                     json_timing(&m.random_any),
                     m.overhead_rays,
                     json_summary(&m.overhead_seconds),
-                    m.hit_disagreements
+                    m.hit_disagreements,
+                    m.addressed_arrays
+                        .iter()
+                        .map(|a| json_string(a))
+                        .collect::<Vec<_>>()
+                        .join(",")
                 );
             }
             out += "]}";

@@ -151,6 +151,10 @@ fn smoke_run_reports_positive_numbers() {
             assert!(m.grid_bytes > 0 && m.geometry_bytes > m.grid_bytes, "{m:?}");
             assert!(m.build_seconds.median > 0.0, "{m:?}");
             assert_eq!(m.hit_disagreements, 0, "{m:?}");
+            assert!(
+                m.addressed_arrays.is_empty(),
+                "small meshes are descriptor-bound: {m:?}"
+            );
             for t in [
                 &m.primary_closest,
                 &m.primary_any,

@@ -165,6 +165,7 @@ pub const KERNEL_BUILDS: &[KernelBuild] = &[
     ("bench_rays", "", &[]),
     ("bench_geometry_loads", "", &[]),
     ("bench_grid_walk", "", &[]),
+    ("bench_grid_walk", "_dda", &[("DDA_ONLY", "1")]),
     (
         "shade",
         "_no_stats",
