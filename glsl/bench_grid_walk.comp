@@ -2,7 +2,8 @@
 // Benchmark kernel (`luch bench --suite kernels`): the two-level 3D-DDA of closest_hit without
 // a primitive test — every top-level cell the ray crosses, and for each mesh instance a cell
 // references, every cell of the mesh grid from the ray's entry to its exit, loading each cell's
-// range and references. What is left of closest_hit's time is the primitive tests. Built with
+// range and references. closest_hit stops at the cell of its hit and this walk goes on to the
+// exit, so beside closest_hit it bounds the walk's share from above. Built with
 // DDA_ONLY, it steps through the same cells without loading them: the cost of the DDA itself.
 #include "grid.glsl"
 #ifndef DDA_ONLY
