@@ -7,17 +7,11 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use luch::gpu::{
-    GEOMETRY_ARRAY_CELLS, GEOMETRY_ARRAY_NORMALS, GEOMETRY_ARRAY_POSITIONS,
+    GEOMETRY_ARRAYS_ALL, GEOMETRY_ARRAY_CELLS, GEOMETRY_ARRAY_NORMALS, GEOMETRY_ARRAY_POSITIONS,
     GEOMETRY_ARRAY_REFERENCES, GEOMETRY_ARRAY_TRIANGLES,
 };
 use luch::render::{addressed_arrays, Atomics, Frame, GeometryAccess, RenderOptions, Renderer};
 use luch::scene::Scene;
-
-const ALL: u32 = GEOMETRY_ARRAY_POSITIONS
-    | GEOMETRY_ARRAY_NORMALS
-    | GEOMETRY_ARRAY_TRIANGLES
-    | GEOMETRY_ARRAY_CELLS
-    | GEOMETRY_ARRAY_REFERENCES;
 
 /// An octahedron with per-vertex normals and two MTL materials (glass and a red plastic), so
 /// every geometry array — positions, normals, triangles, cells, references — is read.
@@ -174,7 +168,7 @@ fn descriptor_and_address_paths_render_the_same_bits() {
     let (addressed, addressed_bits) = render(&context, &scene, options(GeometryAccess::Address));
     let (auto, auto_bits) = render(&context, &scene, options(GeometryAccess::Auto));
     assert_eq!(bound_bits, 0);
-    assert_eq!(addressed_bits, ALL);
+    assert_eq!(addressed_bits, GEOMETRY_ARRAYS_ALL);
     assert_eq!(auto_bits, 0, "a small scene fits every binding");
     // The scene is not trivial: its rays hit meshes, refract and cast filtered shadows.
     assert!(bound.stats.rays() > 96 * 64 + 1000 && bound.stats.shadow_rays() > 5000);
@@ -241,7 +235,7 @@ fn auto_addresses_exactly_the_arrays_above_the_binding_limit() {
     }
     // Some split mixes bound and addressed arrays.
     assert!(
-        seen.iter().any(|&b| b != 0 && b != ALL),
+        seen.iter().any(|&b| b != 0 && b != GEOMETRY_ARRAYS_ALL),
         "splits seen: {seen:?}"
     );
     // A descriptor-only renderer refuses an array above the limit, naming it.
@@ -267,7 +261,7 @@ fn addressed_arrays_follow_access_and_limit() {
     assert_eq!(addressed_arrays(GeometryAccess::Auto, sizes, 1000), Ok(0));
     assert_eq!(
         addressed_arrays(GeometryAccess::Address, sizes, 1000),
-        Ok(ALL)
+        Ok(GEOMETRY_ARRAYS_ALL)
     );
     assert_eq!(
         addressed_arrays(GeometryAccess::Descriptor, sizes, 1000),

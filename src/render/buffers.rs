@@ -289,11 +289,6 @@ impl FrameBuffers {
                     ))
                 },
             )?;
-        if addressed_arrays != 0 && !context.info.buffer_device_address {
-            return Err(unsupported(format!(
-                "geometry arrays above {array_limit} bytes need bufferDeviceAddress"
-            )));
-        }
         let [positions, normals, triangles, cells, references] = [0, 1, 2, 3, 4].map(|i| {
             Buffer::with_data(
                 context,

@@ -3,6 +3,7 @@
 
 use ash::vk;
 
+use super::stages::{Groups, RAY_DISPATCH_OFFSET};
 use super::{Renderer, Stage};
 use crate::error::Result;
 use crate::gpu::{self, AovPixel, HitItem, PushConstants, QueueCounters, RayItem};
@@ -135,11 +136,6 @@ impl Renderer {
     /// renderer's buffers, with its workgroup size, geometry access and atomics as `probe`
     /// changes them.
     pub fn probe_kernel(&self, name: &str, probe: Probe) -> Result<ProbeKernel> {
-        let all = gpu::GEOMETRY_ARRAY_POSITIONS
-            | gpu::GEOMETRY_ARRAY_NORMALS
-            | gpu::GEOMETRY_ARRAY_TRIANGLES
-            | gpu::GEOMETRY_ARRAY_CELLS
-            | gpu::GEOMETRY_ARRAY_REFERENCES;
         let variant = self.kernels.variant;
         let pipeline = ComputePipeline::new(
             &self.context,
@@ -148,7 +144,7 @@ impl Renderer {
             Specialization {
                 workgroup_size: variant.workgroup_size,
                 addressed_arrays: if probe.force_addressed {
-                    all
+                    gpu::GEOMETRY_ARRAYS_ALL
                 } else {
                     variant.addressed_arrays
                 },
@@ -183,45 +179,15 @@ impl Renderer {
         let mut spans = Vec::new();
         self.recording(cmd, &mut timestamps, &mut spans)
             .prepare_bounce(push);
-        self.context
-            .begin_label(cmd, &format!("{} probe", kernel.pipeline.name));
-        let span = timestamps.as_mut().and_then(|t| t.begin(cmd));
-        let device = &self.context.device;
-        let layout = self.kernels.layout.pipeline_layout;
-        // SAFETY: cmd is recording; pipeline, layout and sets are alive and compatible; the
-        // dispatch arguments were written by prepare_bounce.
-        unsafe {
-            device.cmd_bind_pipeline(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                kernel.pipeline.pipeline,
-            );
-            device.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                layout,
-                0,
-                &[self.sets.sets[0]],
-                &[],
-            );
-            device.cmd_push_constants(
-                cmd,
-                layout,
-                vk::ShaderStageFlags::COMPUTE,
-                0,
-                bytemuck::bytes_of(&push),
-            );
-            device.cmd_dispatch_indirect(
-                cmd,
-                self.buffers.counters.handle,
-                std::mem::offset_of!(QueueCounters, ray_dispatch) as u64,
-            );
-        }
-        if let Some(t) = timestamps.as_mut() {
-            t.end(cmd, span);
-        }
-        self.context.end_label(cmd);
-        compute_barrier(&self.context, cmd);
+        let span = self.kernels.record_dispatch(
+            cmd,
+            &self.sets,
+            &kernel.pipeline,
+            &format!("{} probe", kernel.pipeline.name),
+            push,
+            Groups::Indirect(self.buffers.counters.handle, RAY_DISPATCH_OFFSET),
+            &mut timestamps,
+        );
         recorder.submit_and_wait()?;
         Ok(read_spans(timestamps.as_ref())?.and_then(|timed| {
             timed

@@ -111,7 +111,7 @@ pub struct Kernels {
 }
 
 /// How many workgroups a dispatch runs.
-enum Groups {
+pub(super) enum Groups {
     Direct(u32),
     /// Read from the counters buffer at this byte offset.
     Indirect(vk::Buffer, u64),
@@ -155,12 +155,40 @@ impl Kernels {
         push: PushConstants,
         groups: Groups,
     ) {
-        let device = &self.context.device;
-        let pipeline = &self.pipelines[stage as usize];
-        self.context.begin_label(
+        let timestamp = self.record_dispatch(
             cmd,
+            sets,
+            &self.pipelines[stage as usize],
             &format!("{} wave {wave} bounce {}", stage.name(), push.bounce),
+            push,
+            groups,
+            timestamps,
         );
+        spans.push(StageSpan {
+            stage,
+            bounce: push.bounce,
+            wave,
+            slot: push.wave_slot,
+            pixel_count: push.pixel_count,
+            timestamp,
+        });
+    }
+
+    /// Records one labelled dispatch of `pipeline` (a kernel over this layout) bracketed by
+    /// timestamps and followed by a compute barrier; returns its timestamp span's index.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn record_dispatch(
+        &self,
+        cmd: vk::CommandBuffer,
+        sets: &DescriptorSets,
+        pipeline: &ComputePipeline,
+        label: &str,
+        push: PushConstants,
+        groups: Groups,
+        timestamps: &mut Option<TimestampPool>,
+    ) -> Option<u32> {
+        let device = &self.context.device;
+        self.context.begin_label(cmd, label);
         let timestamp = timestamps.as_mut().and_then(|t| t.begin(cmd));
         // SAFETY: cmd is recording; pipeline, layout and sets are alive and compatible.
         unsafe {
@@ -192,14 +220,7 @@ impl Kernels {
         }
         self.context.end_label(cmd);
         compute_barrier(&self.context, cmd);
-        spans.push(StageSpan {
-            stage,
-            bounce: push.bounce,
-            wave,
-            slot: push.wave_slot,
-            pixel_count: push.pixel_count,
-            timestamp,
-        });
+        timestamp
     }
 }
 
@@ -215,7 +236,8 @@ pub struct Recording<'a> {
     pub wave: u32,
 }
 
-const RAY_DISPATCH_OFFSET: u64 = std::mem::offset_of!(gpu::QueueCounters, ray_dispatch) as u64;
+pub(super) const RAY_DISPATCH_OFFSET: u64 =
+    std::mem::offset_of!(gpu::QueueCounters, ray_dispatch) as u64;
 const SHADOW_DISPATCH_OFFSET: u64 =
     std::mem::offset_of!(gpu::QueueCounters, shadow_dispatch) as u64;
 

@@ -327,7 +327,8 @@ impl Context {
         if calibrated {
             extensions.push(ash::ext::calibrated_timestamps::NAME.as_ptr());
         }
-        // Geometry arrays are reached by device address, which maxStorageBufferRange does not limit.
+        // Geometry arrays beyond maxStorageBufferRange are reached by device address, which that
+        // limit does not bound.
         let mut vulkan12 =
             vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
         let mut device_info = vk::DeviceCreateInfo::default()
