@@ -8,7 +8,8 @@
 //! - `grid walk`: closest_hit's two-level 3D-DDA without primitive tests, both load paths, and
 //!   the DDA steps alone (no cell or reference loads);
 //! - `closest_hit`: the whole kernel, both load paths;
-//! - `shade`: the first bounce of `whitted_1080p` with per-ray atomics, with workgroup atomics,
+//! - `shade`: the first bounce of `whitted_1080p` (its first 2^20 camera rays, or
+//!   [`BenchOptions::random_rays`] if fewer) with per-ray atomics, with workgroup atomics,
 //!   without statistics, without film adds, and with the float film where the device has float
 //!   atomics.
 //!
@@ -30,7 +31,8 @@ use crate::{Error, Result};
 /// The scene of the shade rungs, in [`BenchOptions::scenes_dir`].
 const SHADE_SCENE: &str = "whitted_1080p.toml";
 
-/// Camera rays of the shade rungs: the first this many pixels of the scene.
+/// Most camera rays of the shade rungs: the scene's first pixels, as many as
+/// [`BenchOptions::random_rays`] up to this.
 const SHADE_RAYS: usize = 1 << 20;
 
 /// One rung measured on one set of rays.
@@ -113,6 +115,7 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
     )?;
     // The shade rungs need the first bounce's rays and their hits, and room for what they spawn.
     whitted.render.max_depth = whitted.render.max_depth.max(1);
+    let shade_rays = options.random_rays.clamp(1, SHADE_RAYS);
     let float_film = context.float_atomics;
     let shade_renderers = [FilmAtomics::FixedPoint, FilmAtomics::Float]
         .into_iter()
@@ -123,15 +126,15 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
                 &whitted,
                 RenderOptions {
                     film,
-                    ray_capacity: Some(2 * SHADE_RAYS as u32),
-                    shadow_capacity: Some(SHADE_RAYS as u32 * whitted.lights.len().max(1) as u32),
+                    ray_capacity: Some(2 * shade_rays as u32),
+                    shadow_capacity: Some(shade_rays as u32 * whitted.lights.len().max(1) as u32),
                     ..Default::default()
                 },
             )
         })
         .collect::<Result<Vec<_>>>()?;
     let mut camera = shade_renderers[0].camera_rays()?;
-    camera.truncate(SHADE_RAYS);
+    camera.truncate(shade_rays);
     let camera_hits = shade_renderers[0].intersect(&camera, false)?;
 
     let mut plans = Vec::new();

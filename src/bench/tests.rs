@@ -3,6 +3,7 @@
 use super::meshes::short_count;
 use super::report::{json_number, json_string};
 use super::*;
+use crate::render::{Atomics, GeometryAccess};
 
 fn options() -> BenchOptions {
     BenchOptions {
@@ -213,6 +214,89 @@ fn render_suite_sweeps_are_every_combination() {
 }
 
 #[test]
+fn render_suite_sweeps_geometry_access_and_atomics() {
+    let sweep = vec![
+        (
+            scenes::SWEEP_GEOMETRY_ACCESS.to_string(),
+            vec!["descriptor".into(), "address".into()],
+        ),
+        (
+            scenes::SWEEP_ATOMICS.to_string(),
+            vec!["ray".into(), "workgroup".into()],
+        ),
+    ];
+    let settings = scenes::settings(&sweep).expect("valid sweep");
+    assert_eq!(settings.len(), 4);
+    assert_eq!(
+        settings[1].geometry_access,
+        Some(GeometryAccess::Descriptor)
+    );
+    assert_eq!(settings[1].atomics, Some(Atomics::PerWorkgroup));
+    assert_eq!(settings[2].label(), "geometry-access=address atomics=ray");
+}
+
+#[test]
+fn kernels_suite_times_every_rung() {
+    let options = BenchOptions {
+        suite: SUITE_KERNELS.into(),
+        ..options()
+    };
+    let report = match kernels::run(&options) {
+        Ok(r) => r,
+        Err(e @ (Error::NoLoader { .. } | Error::NoDevice { .. }))
+            if std::env::var("CI").as_deref() != Ok("true") =>
+        {
+            eprintln!("note: no Vulkan device, kernels smoke test skipped: {e}");
+            return;
+        }
+        Err(e) => panic!("bench: {e}"),
+    };
+    assert!(
+        report.validation_messages.is_empty(),
+        "{:?}",
+        report.validation_messages
+    );
+    let names: Vec<&str> = report.rungs.iter().map(|r| r.name.as_str()).collect();
+    for want in [
+        "empty",
+        "ray load/store",
+        "geometry loads (descriptor)",
+        "geometry loads (address)",
+        "grid walk (descriptor)",
+        "grid walk, DDA only (descriptor)",
+        "grid walk (address)",
+        "closest_hit (descriptor)",
+        "closest_hit (address)",
+        "shade",
+        "shade, workgroup atomics",
+        "shade without statistics",
+        "shade without film adds",
+    ] {
+        assert!(names.contains(&want), "no rung {want:?} in {names:?}");
+    }
+    for r in &report.rungs {
+        let expected = match r.rays_name.as_str() {
+            "bunny primary" => 64 * 64,
+            _ => 4096,
+        };
+        assert_eq!(r.rays, expected, "{r:?}");
+        assert!(
+            r.gpu_seconds.median > 0.0 && r.mrays_per_second() > 0.0,
+            "{r:?}"
+        );
+    }
+    let json = report.json();
+    assert_eq!(json["suite"], "kernels");
+    assert_eq!(
+        json["rungs"].as_array().map(Vec::len),
+        Some(report.rungs.len())
+    );
+    assert!(report
+        .table()
+        .contains("| closest_hit (address) | closest_hit |"));
+}
+
+#[test]
 fn render_suite_bad_sweeps_name_the_value() {
     let one = |key: &str, value: &str| vec![(key.to_string(), vec![value.to_string()])];
     for (sweep, needle) in [
@@ -220,6 +304,8 @@ fn render_suite_bad_sweeps_name_the_value() {
         (one("workgroup-size", "1.5"), "workgroup-size=1.5"),
         (one("grid-density", "-2"), "grid-density=-2"),
         (one("grid-density", ""), "empty"),
+        (one("geometry-access", "bda"), "geometry-access=bda"),
+        (one("atomics", "subgroup"), "atomics=subgroup"),
         (one("tile-size", "8"), "tile-size"),
         (
             [one("wave-size", "64"), one("wave-size", "128")].concat(),
