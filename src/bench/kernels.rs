@@ -21,6 +21,7 @@ use std::sync::Arc;
 
 use serde_json::{json, Value};
 
+use super::report::validation_note;
 use super::{BenchOptions, MeshBench, Summary};
 use crate::gpu::{HitItem, RayItem};
 use crate::render::{FilmAtomics, GeometryAccess, Probe, ProbeKernel, RenderOptions, Renderer};
@@ -277,19 +278,12 @@ impl KernelReport {
                 );
             }
         }
-        if !self.validation_messages.is_empty() {
-            out += &format!(
-                "\n{} validation message(s); the first: {}\n",
-                self.validation_messages.len(),
-                self.validation_messages[0]
-            );
-        }
+        out += &validation_note(&self.validation_messages);
         out
     }
 
     /// The report as JSON (times in seconds, rates in million rays per second).
     pub fn json(&self) -> Value {
-        let summary = |s: &Summary| json!({"median": s.median, "min": s.min, "max": s.max});
         json!({
             "suite": "kernels",
             "device": self.device,
@@ -301,7 +295,7 @@ impl KernelReport {
                 "kernel": r.kernel,
                 "rays_name": r.rays_name,
                 "rays": r.rays,
-                "gpu_seconds": summary(&r.gpu_seconds),
+                "gpu_seconds": r.gpu_seconds.json(),
                 "mrays_per_second": r.mrays_per_second(),
             })).collect::<Vec<_>>(),
             "validation_messages": self.validation_messages,

@@ -10,7 +10,23 @@ pub struct Summary {
     pub max: f64,
 }
 
+/// The line a report's table ends with when validation spoke: how many messages, and the first.
+pub(super) fn validation_note(messages: &[String]) -> String {
+    match messages.first() {
+        Some(first) => format!(
+            "\nwarning: {} validation message(s); first: {first}\n",
+            messages.len()
+        ),
+        None => String::new(),
+    }
+}
+
 impl Summary {
+    /// `{"median", "min", "max"}`.
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::json!({"median": self.median, "min": self.min, "max": self.max})
+    }
+
     /// The summary of `samples`; all zero when there are none.
     pub fn of(samples: &[f64]) -> Summary {
         let mut sorted = samples.to_vec();
@@ -259,14 +275,7 @@ impl BenchReport {
                 out += &markdown_table(&headers, &rows);
             }
         }
-        if !self.validation_messages.is_empty() {
-            let _ = writeln!(
-                out,
-                "\nwarning: {} validation message(s); first: {}",
-                self.validation_messages.len(),
-                self.validation_messages[0]
-            );
-        }
+        out += &validation_note(&self.validation_messages);
         out
     }
 

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use serde_json::{json, Value};
 
-use super::report::{markdown_table, Summary};
+use super::report::{markdown_table, validation_note, Summary};
 use super::BenchOptions;
 use crate::render::{Atomics, FrameStats, GeometryAccess, RenderOptions, Renderer};
 use crate::scene::Scene;
@@ -358,20 +358,12 @@ impl SceneReport {
                 &best_rows,
             );
         }
-        if !self.validation_messages.is_empty() {
-            let _ = writeln!(
-                out,
-                "\n{} validation message(s); first: {}",
-                self.validation_messages.len(),
-                self.validation_messages[0]
-            );
-        }
+        out += &validation_note(&self.validation_messages);
         out
     }
 
     /// The report as JSON (times in seconds, rates in million rays per second).
     pub fn json(&self) -> Value {
-        let summary = |s: &Summary| json!({"median": s.median, "min": s.min, "max": s.max});
         json!({
             "suite": "render",
             "device": self.device,
@@ -391,12 +383,12 @@ impl SceneReport {
                 },
                 "rays": r.rays,
                 "shadow_rays": r.shadow_rays,
-                "gpu_seconds": r.gpu_seconds.as_ref().map(summary),
-                "wall_seconds": summary(&r.wall_seconds),
+                "gpu_seconds": r.gpu_seconds.as_ref().map(Summary::json),
+                "wall_seconds": r.wall_seconds.json(),
                 "stage_seconds": r.stage_seconds.iter()
-                    .map(|(k, v)| (k.to_string(), summary(v)))
+                    .map(|(k, v)| (k.to_string(), v.json()))
                     .collect::<serde_json::Map<_, _>>(),
-                "mrays_per_second": summary(&r.mrays_per_second),
+                "mrays_per_second": r.mrays_per_second.json(),
             })).collect::<Vec<_>>(),
             "validation_messages": self.validation_messages,
         })

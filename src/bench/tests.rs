@@ -17,6 +17,20 @@ fn options() -> BenchOptions {
     }
 }
 
+/// A suite's report, or `None` (with a note) when there is no Vulkan device outside CI.
+fn ran<T>(result: Result<T>) -> Option<T> {
+    match result {
+        Ok(r) => Some(r),
+        Err(e @ (Error::NoLoader { .. } | Error::NoDevice { .. }))
+            if std::env::var("CI").as_deref() != Ok("true") =>
+        {
+            eprintln!("note: no Vulkan device, bench smoke test skipped: {e}");
+            None
+        }
+        Err(e) => panic!("bench: {e}"),
+    }
+}
+
 fn invalid(options: &BenchOptions) -> String {
     match check(options) {
         Err(e @ Error::InvalidArgument { .. }) => e.to_string(),
@@ -128,15 +142,8 @@ fn smoke_run_reports_positive_numbers() {
         sweep: vec![(SWEEP_GRID_DENSITY.into(), vec!["1".into(), "3".into()])],
         ..options()
     };
-    let report = match run_grid(&options) {
-        Ok(r) => r,
-        Err(e @ (Error::NoLoader { .. } | Error::NoDevice { .. }))
-            if std::env::var("CI").as_deref() != Ok("true") =>
-        {
-            eprintln!("note: no Vulkan device, bench smoke test skipped: {e}");
-            return;
-        }
-        Err(e) => panic!("bench: {e}"),
+    let Some(report) = ran(run_grid(&options)) else {
+        return;
     };
     assert!(
         report.validation_messages.is_empty(),
@@ -241,15 +248,8 @@ fn kernels_suite_times_every_rung() {
         suite: SUITE_KERNELS.into(),
         ..options()
     };
-    let report = match kernels::run(&options) {
-        Ok(r) => r,
-        Err(e @ (Error::NoLoader { .. } | Error::NoDevice { .. }))
-            if std::env::var("CI").as_deref() != Ok("true") =>
-        {
-            eprintln!("note: no Vulkan device, kernels smoke test skipped: {e}");
-            return;
-        }
-        Err(e) => panic!("bench: {e}"),
+    let Some(report) = ran(kernels::run(&options)) else {
+        return;
     };
     assert!(
         report.validation_messages.is_empty(),
