@@ -504,11 +504,13 @@ fn check_profile(p: &Value, run: &Run, expect: &Expect, listing: &str) {
             "aov",
             "geometry_access",
             "addressed_arrays",
+            "atomics",
         ],
         "settings",
     );
     // A small scene reads every geometry array through its descriptor binding.
     assert_eq!(s(settings, "geometry_access"), "auto");
+    assert_eq!(s(settings, "atomics"), "ray");
     assert_eq!(arr(settings, "addressed_arrays").len(), 0);
     assert_eq!(s(settings, "film"), "FixedPoint");
     assert_eq!(f(settings, "grid_density"), 3.0);
