@@ -42,6 +42,10 @@ fn main() {
         for (name, value) in constants::SHADER_DEFINES {
             options.add_macro_definition(name, Some(&value.to_string()));
         }
+        for (name, value) in constants::SHADER_FLOAT_DEFINES {
+            // `{:e}` writes the shortest digits that read back as the same f32 (3e38).
+            options.add_macro_definition(name, Some(&format!("{value:e}")));
+        }
         for (name, value) in *variant {
             options.add_macro_definition(name, Some(value));
         }

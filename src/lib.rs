@@ -14,6 +14,7 @@ pub mod profile;
 pub mod query;
 pub mod reference;
 pub mod render;
+pub mod rng;
 pub mod scene;
 pub mod vk;
 

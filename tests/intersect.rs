@@ -9,7 +9,7 @@ use luch::reference;
 use luch::render::{RenderOptions, Renderer};
 use luch::scene::{Object, Scene, Shape};
 
-use common::Rng;
+use luch::rng::Rng;
 
 const RAYS: usize = 12_000;
 

@@ -14,7 +14,7 @@ use luch::reference;
 use luch::render::{RenderOptions, Renderer};
 use luch::scene::{Mesh, Object, Scene, Shape};
 
-use common::Rng;
+use luch::rng::Rng;
 
 const RAYS: usize = 100_000;
 

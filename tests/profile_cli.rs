@@ -17,6 +17,7 @@ use std::collections::BTreeMap;
 use std::ffi::OsStr;
 use std::path::Path;
 
+use luch::render::dispatches_per_wave;
 use serde_json::Value;
 
 use cli_support::{
@@ -665,12 +666,12 @@ fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
     let waves_traced = wave_log.len();
 
     // Dispatch count.
-    let per_wave = 1 + 5 * (MAX_DEPTH + 1);
+    let per_wave = dispatches_per_wave(MAX_DEPTH as u32) as usize;
     assert_eq!(u(frame, "dispatch_count") as usize, dispatches.len());
     assert_eq!(
         dispatches.len(),
         waves_traced * per_wave + 1,
-        "waves × (1 + 5 × (max_depth + 1)) + 1 dispatches"
+        "waves × dispatches per wave + 1 (resolve_film) dispatches"
     );
 
     // The wave log: indexes in order, batches of up to 32 waves, kept waves cover every pixel
@@ -1232,7 +1233,7 @@ fn profile_scene_statistics_count_meshes_once() {
     let wave_log = arr(frame, "wave_log");
     assert_eq!(
         u(frame, "dispatch_count") as usize,
-        wave_log.len() * (1 + 5 * (MAX_DEPTH + 1)) + 1
+        wave_log.len() * dispatches_per_wave(MAX_DEPTH as u32) as usize + 1
     );
     for (i, w) in wave_log.iter().enumerate() {
         check_wave_conservation(w, i);

@@ -13,22 +13,22 @@
 void film_add(uint pixel, vec3 radiance) {
     radiance = max(radiance, vec3(0.0));
 #if FILM_FLOAT_ATOMICS
-    if (radiance.r > 0.0) atomicAdd(film[3 * pixel + 0], radiance.r);
-    if (radiance.g > 0.0) atomicAdd(film[3 * pixel + 1], radiance.g);
-    if (radiance.b > 0.0) atomicAdd(film[3 * pixel + 2], radiance.b);
+    if (radiance.r > 0.0) atomicAdd(film[FILM_CHANNELS * pixel + 0], radiance.r);
+    if (radiance.g > 0.0) atomicAdd(film[FILM_CHANNELS * pixel + 1], radiance.g);
+    if (radiance.b > 0.0) atomicAdd(film[FILM_CHANNELS * pixel + 2], radiance.b);
 #else
     uvec3 q = uvec3(min(radiance, vec3(float(FILM_FIXED_MAX_CONTRIBUTION))) * float(FILM_FIXED_SCALE) + 0.5);
-    if (q.r != 0u) atomicAdd(film[3 * pixel + 0], q.r);
-    if (q.g != 0u) atomicAdd(film[3 * pixel + 1], q.g);
-    if (q.b != 0u) atomicAdd(film[3 * pixel + 2], q.b);
+    if (q.r != 0u) atomicAdd(film[FILM_CHANNELS * pixel + 0], q.r);
+    if (q.g != 0u) atomicAdd(film[FILM_CHANNELS * pixel + 1], q.g);
+    if (q.b != 0u) atomicAdd(film[FILM_CHANNELS * pixel + 2], q.b);
 #endif
 }
 
 vec3 film_read(uint pixel) {
 #if FILM_FLOAT_ATOMICS
-    return vec3(film[3 * pixel + 0], film[3 * pixel + 1], film[3 * pixel + 2]);
+    return vec3(film[FILM_CHANNELS * pixel + 0], film[FILM_CHANNELS * pixel + 1], film[FILM_CHANNELS * pixel + 2]);
 #else
-    return vec3(film[3 * pixel + 0], film[3 * pixel + 1], film[3 * pixel + 2]) / float(FILM_FIXED_SCALE);
+    return vec3(film[FILM_CHANNELS * pixel + 0], film[FILM_CHANNELS * pixel + 1], film[FILM_CHANNELS * pixel + 2]) / float(FILM_FIXED_SCALE);
 #endif
 }
 

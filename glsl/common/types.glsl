@@ -3,8 +3,7 @@
 #ifndef LUCH_TYPES_GLSL
 #define LUCH_TYPES_GLSL
 
-// "No limit" for ray distances: finite, so arithmetic on it stays well defined.
-const float T_INFINITY = 3.0e38;
+// T_INFINITY, "no limit" for ray distances, comes as a macro from src/gpu/constants.rs.
 
 // Rust: gpu::GpuGrid
 struct GpuGrid {
@@ -91,7 +90,7 @@ struct GpuLight {
 struct RayItem {
     vec3 origin;
     uint pixel;
-    vec3 direction;  // unit length
+    vec3 direction;  // unit length from the wavefront; any length in batch queries (t counts it)
     uint depth;
     vec3 weight;     // product of kr / kt·Ot along the path from the camera
     float tmax;      // farthest distance searched, in units of direction

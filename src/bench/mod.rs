@@ -35,6 +35,7 @@ use glam::Vec3;
 use crate::accel::{Grid, Triangles, DEFAULT_DENSITY};
 use crate::gpu::{HitItem, RayItem};
 use crate::render::{CameraBasis, RenderOptions, Renderer};
+use crate::rng::Rng;
 use crate::scene::{Camera, FovAxis, Mesh, Scene};
 use crate::vk::{Context, ContextDesc, DeviceSelector, Validation};
 use crate::{Error, Result};
@@ -286,31 +287,6 @@ fn check(options: &BenchOptions) -> Result<Vec<f32>> {
         densities = Some(parsed);
     }
     Ok(densities.unwrap_or_else(|| vec![DEFAULT_DENSITY]))
-}
-
-/// A deterministic generator (xorshift64*, Vigna 2016), so the rays are the same on every run.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    /// Uniform on the unit sphere.
-    fn direction(&mut self) -> Vec3 {
-        let z = 2.0 * self.unit() - 1.0;
-        let phi = std::f32::consts::TAU * self.unit();
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        Vec3::new(r * phi.cos(), r * phi.sin(), z)
-    }
 }
 
 /// One mesh, its scene and its ray batches, measured at any density.

@@ -16,10 +16,13 @@ pub const SPEC_WORKGROUP_TALLIES: u32 = 2;
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
 pub const MAX_WAVES_PER_SUBMIT: u32 = 32;
+/// Film channels per pixel (linear RGB), each one 32-bit word.
+pub const FILM_CHANNELS: u32 = 3;
+/// Film bytes per pixel.
+pub const FILM_BYTES_PER_PIXEL: u64 = FILM_CHANNELS as u64 * 4;
 /// Fixed-point film: a channel value `v` is stored as `round(v * FILM_FIXED_SCALE)`.
 pub const FILM_FIXED_SCALE: u32 = 65536;
-/// "No limit" for ray distances: finite, so kernels' arithmetic on it stays well defined
-/// (glsl/common/types.glsl has the same value).
+/// "No limit" for ray distances: finite, so kernels' arithmetic on it stays well defined.
 pub const T_INFINITY: f32 = 3.0e38;
 /// Largest contribution one ray adds to one channel of the fixed-point film.
 pub const FILM_FIXED_MAX_CONTRIBUTION: u32 = 4096;
@@ -85,6 +88,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("GEOMETRY_ARRAY_REFERENCES", GEOMETRY_ARRAY_REFERENCES),
     ("MAX_BOUNCES", MAX_BOUNCES),
     ("MAX_WAVES_PER_SUBMIT", MAX_WAVES_PER_SUBMIT),
+    ("FILM_CHANNELS", FILM_CHANNELS),
     ("FILM_FIXED_SCALE", FILM_FIXED_SCALE),
     ("FILM_FIXED_MAX_CONTRIBUTION", FILM_FIXED_MAX_CONTRIBUTION),
     ("OBJECT_SPHERE", OBJECT_SPHERE),
@@ -117,6 +121,9 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_CELLS", BINDING_CELLS),
     ("BINDING_REFERENCES", BINDING_REFERENCES),
 ];
+
+/// The float constants, as the macros the kernels see (written in full precision).
+pub const SHADER_FLOAT_DEFINES: &[(&str, f32)] = &[("T_INFINITY", T_INFINITY)];
 
 /// One compiled kernel: (stage name, SPIR-V name suffix, variant macros).
 pub type KernelBuild = (

@@ -227,7 +227,7 @@ impl FrameBuffers {
         let (aov, access, binding_limit) =
             (options.aov, options.geometry_access, options.binding_limit);
         let pixels = frame.width as u64 * frame.height as u64;
-        let film_bytes = pixels * 12;
+        let film_bytes = pixels * gpu::FILM_BYTES_PER_PIXEL;
         let aov_bytes = if aov { pixels } else { 1 } * std::mem::size_of::<AovPixel>() as u64;
         let limit = context.info.max_storage_buffer_range as u64;
         let unsupported = |msg: String| Error::Unsupported {

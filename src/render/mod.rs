@@ -24,7 +24,7 @@ pub use buffers::{
 };
 pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
 pub use queries::{Probe, ProbeKernel};
-pub use stages::Stage;
+pub use stages::{dispatches_per_wave, Stage};
 pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
 
 use crate::error::Result;
@@ -155,7 +155,7 @@ impl Renderer {
         }
         let c = &scene.camera;
         let pixels = c.width as u64 * c.height as u64;
-        let film_bytes = pixels * 12;
+        let film_bytes = pixels * gpu::FILM_BYTES_PER_PIXEL;
         let limit = context.info.max_storage_buffer_range as u64;
         if film_bytes > limit {
             return Err(crate::Error::Unsupported {
@@ -328,7 +328,7 @@ impl Renderer {
                     (next_wave - 1, first, count)
                 })
                 .collect();
-            let spans_per_wave = 1 + 5 * (self.frame.max_depth + 1);
+            let spans_per_wave = stages::dispatches_per_wave(self.frame.max_depth);
             let mut timestamps =
                 TimestampPool::new(&self.context, spans_per_wave * batch.len() as u32)?;
             let recorder = CommandRecorder::begin(&self.context, "wavefront batch")?;
@@ -347,8 +347,8 @@ impl Renderer {
                     device.cmd_fill_buffer(
                         cmd,
                         self.buffers.film.handle,
-                        first as u64 * 12,
-                        count as u64 * 12,
+                        first as u64 * gpu::FILM_BYTES_PER_PIXEL,
+                        count as u64 * gpu::FILM_BYTES_PER_PIXEL,
                         0,
                     );
                     if self.options.aov {
@@ -481,11 +481,9 @@ impl Renderer {
         };
         rec.generate_camera_rays(push(0));
         for bounce in 0..=self.frame.max_depth {
-            rec.prepare_bounce(push(bounce));
-            rec.intersect_closest(push(bounce));
-            rec.shade(push(bounce));
-            rec.prepare_shadows(push(bounce));
-            rec.trace_shadow_rays(push(bounce));
+            for stage in Stage::PER_BOUNCE {
+                rec.bounce_stage(stage, push(bounce));
+            }
         }
     }
 
@@ -494,7 +492,7 @@ impl Renderer {
         let start = now_ns();
         let pixel_count = self.frame.width * self.frame.height;
         let pixel_bytes = pixel_count as u64 * 4;
-        let film_bytes = pixel_count as u64 * 12;
+        let film_bytes = pixel_count as u64 * gpu::FILM_BYTES_PER_PIXEL;
         let recorder = CommandRecorder::begin(&self.context, "resolve film")?;
         let mut timestamps = TimestampPool::new(&self.context, 1)?;
         if let Some(t) = timestamps.as_mut() {

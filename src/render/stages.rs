@@ -38,6 +38,15 @@ impl Stage {
         Stage::AnyHit,
     ];
 
+    /// The stages of every bounce, in the order a wave records them (after its camera rays).
+    pub const PER_BOUNCE: [Stage; 5] = [
+        Stage::PrepareBounce,
+        Stage::ClosestHit,
+        Stage::Shade,
+        Stage::PrepareShadows,
+        Stage::ShadowTest,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
             Stage::CameraRays => "camera_rays",
@@ -53,12 +62,20 @@ impl Stage {
 
     /// Whether the kernel adds to the film, and so comes in a float-atomics variant.
     fn touches_film(self) -> bool {
-        matches!(self, Stage::Shade | Stage::ShadowTest | Stage::ResolveFilm)
+        self.has_variant("_float_film")
     }
 
     /// Whether the kernel comes in a variant that records AOVs.
     fn records_aov(self) -> bool {
-        matches!(self, Stage::ClosestHit | Stage::Shade | Stage::ShadowTest)
+        self.has_variant("_aov")
+    }
+
+    /// Whether build.rs compiles the stage's kernel with this SPIR-V name suffix
+    /// (`gpu::KERNEL_BUILDS`, the one list of variants).
+    fn has_variant(self, suffix: &str) -> bool {
+        gpu::KERNEL_BUILDS
+            .iter()
+            .any(|(stage, s, _)| *stage == self.name() && *s == suffix)
     }
 
     /// The SPIR-V name of the stage's kernel variant (see `gpu::KERNEL_BUILDS`).
@@ -72,6 +89,12 @@ impl Stage {
         }
         name
     }
+}
+
+/// Dispatches (and timestamp spans) one wave records: its camera rays, then
+/// [`Stage::PER_BOUNCE`] for each bounce 0 to `max_depth`.
+pub fn dispatches_per_wave(max_depth: u32) -> u32 {
+    1 + Stage::PER_BOUNCE.len() as u32 * (max_depth + 1)
 }
 
 /// Which build of the kernels a renderer runs.
@@ -297,6 +320,20 @@ impl Recording<'_> {
     pub fn trace_shadow_rays(&mut self, push: PushConstants) {
         let groups = Groups::Indirect(self.counters, SHADOW_DISPATCH_OFFSET);
         self.run(Stage::ShadowTest, push, groups);
+    }
+
+    /// Records one of [`Stage::PER_BOUNCE`].
+    pub fn bounce_stage(&mut self, stage: Stage, push: PushConstants) {
+        match stage {
+            Stage::PrepareBounce => self.prepare_bounce(push),
+            Stage::ClosestHit => self.intersect_closest(push),
+            Stage::Shade => self.shade(push),
+            Stage::PrepareShadows => self.prepare_shadows(push),
+            Stage::ShadowTest => self.trace_shadow_rays(push),
+            Stage::CameraRays | Stage::ResolveFilm | Stage::AnyHit => {
+                unreachable!("{} is not a stage of a bounce", stage.name())
+            }
+        }
     }
 
     /// Film to 8-bit pixels, over the whole image.

@@ -3,7 +3,7 @@
 
 use glam::{DVec3, Vec3};
 
-use super::scenes::{all_cells, bunny, cell_box, clip_overlap, soup, Mesh, XorShift};
+use super::scenes::{all_cells, bunny, cell_box, clip_overlap, soup, Mesh, Rng};
 use crate::accel::{Boxes, Grid, Primitives, Spheres};
 
 /// `cells` has one entry per cell and its ranges partition `references` in order; references
@@ -275,9 +275,9 @@ fn degenerate_and_malformed_primitives_are_skipped() {
 /// cells its bounds reach.
 #[test]
 fn spheres_and_boxes_are_referenced() {
-    let mut rng = XorShift::new(9);
+    let mut rng = Rng::seeded(9);
     let spheres: Vec<(Vec3, f32)> = (0..500)
-        .map(|_| (rng.point(Vec3::ZERO, Vec3::ONE), rng.range(0.005, 0.08)))
+        .map(|_| (rng.in_box(Vec3::ZERO, Vec3::ONE), rng.range(0.005, 0.08)))
         .collect();
     let boxes: Vec<(Vec3, Vec3)> = spheres
         .iter()
@@ -321,7 +321,7 @@ fn spheres_and_boxes_are_referenced() {
 /// Points inside primitives, for [`spheres_and_boxes_are_referenced`].
 trait Sampled {
     fn count(&self) -> usize;
-    fn sample(&self, i: usize, rng: &mut XorShift) -> Vec3;
+    fn sample(&self, i: usize, rng: &mut Rng) -> Vec3;
     fn bounds_of(&self, i: usize) -> (DVec3, DVec3);
 }
 
@@ -329,7 +329,7 @@ impl Sampled for Spheres<'_> {
     fn count(&self) -> usize {
         self.spheres.len()
     }
-    fn sample(&self, i: usize, rng: &mut XorShift) -> Vec3 {
+    fn sample(&self, i: usize, rng: &mut Rng) -> Vec3 {
         let (c, r) = self.spheres[i];
         // On the surface, the part that reaches farthest into neighbouring cells.
         c + rng.direction() * r * 0.999_99
@@ -344,9 +344,9 @@ impl Sampled for Boxes<'_> {
     fn count(&self) -> usize {
         self.boxes.len()
     }
-    fn sample(&self, i: usize, rng: &mut XorShift) -> Vec3 {
+    fn sample(&self, i: usize, rng: &mut Rng) -> Vec3 {
         let (lo, hi) = self.boxes[i];
-        let mut p = rng.point(lo, hi);
+        let mut p = rng.in_box(lo, hi);
         // Snap one coordinate to a face: faces must be covered too.
         let a = rng.below(3);
         p[a] = if rng.unit() < 0.5 { lo[a] } else { hi[a] };

@@ -2,19 +2,19 @@
 
 use glam::{DVec3, Vec3};
 
-use super::scenes::{clip_overlap, XorShift};
+use super::scenes::{clip_overlap, Rng};
 use crate::accel::overlap::{box_box_overlap, sphere_box_overlap, triangle_box_overlap};
 
 #[test]
 fn triangle_box_agrees_with_clipping() {
-    let mut rng = XorShift::new(3);
+    let mut rng = Rng::seeded(3);
     let (mut hits, mut trials) = (0, 0);
     for _ in 0..200_000 {
-        let lo = rng.point(Vec3::splat(-1.0), Vec3::splat(1.0));
-        let hi = lo + rng.point(Vec3::splat(0.0), Vec3::splat(1.0));
+        let lo = rng.in_box(Vec3::splat(-1.0), Vec3::splat(1.0));
+        let hi = lo + rng.in_box(Vec3::splat(0.0), Vec3::splat(1.0));
         let size = rng.range(0.05, 1.5);
-        let c = rng.point(Vec3::splat(-1.5), Vec3::splat(2.0));
-        let v = [0; 3].map(|_| c + rng.point(Vec3::splat(-size), Vec3::splat(size)));
+        let c = rng.in_box(Vec3::splat(-1.5), Vec3::splat(2.0));
+        let v = [0; 3].map(|_| c + rng.in_box(Vec3::splat(-size), Vec3::splat(size)));
         let sat = triangle_box_overlap(v.map(|p| p.as_dvec3()), lo.as_dvec3(), hi.as_dvec3());
         let (dlo, dhi) = (lo.as_dvec3(), hi.as_dvec3());
         // Oracle rounding is far below 1e-9; compare outside that band.

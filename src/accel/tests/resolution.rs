@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use super::builder::{check_layout, check_references};
-use super::scenes::{soup, Mesh, XorShift};
+use super::scenes::{soup, Mesh, Rng};
 use crate::accel::grid::resolution;
 use crate::accel::{Boxes, Grid, MAX_CELLS, MAX_CELLS_PER_AXIS};
 
@@ -26,11 +26,11 @@ fn cube_gets_cube_root_cells_per_axis() {
 
 #[test]
 fn flat_scene_gets_square_root_cells_and_one_layer() {
-    let mut rng = XorShift::new(4);
+    let mut rng = Rng::seeded(4);
     let mut mesh = Mesh::default();
     for _ in 0..3000 {
-        let c = rng.point(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0));
-        let mut v = || c + rng.point(Vec3::new(-0.01, -0.01, 0.0), Vec3::new(0.01, 0.01, 0.0));
+        let c = rng.in_box(Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0));
+        let mut v = || c + rng.in_box(Vec3::new(-0.01, -0.01, 0.0), Vec3::new(0.01, 0.01, 0.0));
         mesh.push([v(), v(), v()]);
     }
     let (grid, stats) = Grid::build(&mesh.prims(), 2.0);

@@ -1,4 +1,4 @@
-//! Test scenes and independent references: a deterministic generator, random triangle soups,
+//! Test scenes and independent references: random triangle soups,
 //! the bunny, an f64 Möller–Trumbore intersector and a clipping overlap oracle.
 
 use std::path::PathBuf;
@@ -7,53 +7,7 @@ use glam::{DVec3, Vec3};
 
 use crate::accel::{Grid, Ray, Triangles};
 
-/// xorshift64* (Vigna 2016): deterministic, no dependency.
-pub struct XorShift(u64);
-
-impl XorShift {
-    pub fn new(seed: u64) -> Self {
-        Self(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-
-    /// Uniform in `[0, 1)`.
-    pub fn unit(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    /// Uniform in `[lo, hi)`.
-    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.unit()
-    }
-
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-
-    pub fn point(&mut self, lo: Vec3, hi: Vec3) -> Vec3 {
-        Vec3::new(
-            self.range(lo.x, hi.x),
-            self.range(lo.y, hi.y),
-            self.range(lo.z, hi.z),
-        )
-    }
-
-    /// A direction with every component nonzero (almost surely).
-    pub fn direction(&mut self) -> Vec3 {
-        loop {
-            let d = self.point(Vec3::splat(-1.0), Vec3::splat(1.0));
-            if d.length_squared() > 1e-4 && d.length_squared() <= 1.0 {
-                return d.normalize();
-            }
-        }
-    }
-}
+pub use crate::rng::Rng;
 
 /// A triangle mesh owned by a test.
 #[derive(Clone, Default)]
@@ -84,11 +38,11 @@ impl Mesh {
 /// `n` triangles whose centers are uniform in `[0, 1]^3` and whose vertices lie within `size` of
 /// their center on each axis.
 pub fn soup(seed: u64, n: usize, size: f32) -> Mesh {
-    let mut rng = XorShift::new(seed);
+    let mut rng = Rng::seeded(seed);
     let mut mesh = Mesh::default();
     for _ in 0..n {
-        let center = rng.point(Vec3::ZERO, Vec3::ONE);
-        let mut vertex = || center + rng.point(Vec3::splat(-size), Vec3::splat(size));
+        let center = rng.in_box(Vec3::ZERO, Vec3::ONE);
+        let mut vertex = || center + rng.in_box(Vec3::splat(-size), Vec3::splat(size));
         mesh.push([vertex(), vertex(), vertex()]);
     }
     mesh

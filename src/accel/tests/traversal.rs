@@ -4,7 +4,7 @@
 
 use glam::Vec3;
 
-use super::scenes::{bunny, intersect_triangle, soup, Mesh, XorShift};
+use super::scenes::{bunny, intersect_triangle, soup, Mesh, Rng};
 use crate::accel::{any_hit, closest_hit, Grid, Ray, TraversalCounts};
 
 /// Nearest hit over all triangles, lowest index on ties, and all triangles at that distance.
@@ -25,17 +25,17 @@ fn brute_force(mesh: &Mesh, ray: &Ray) -> Option<(u32, f32, Vec<u32>)> {
 
 /// Rays of every kind the kernel meets, in a fixed mix.
 fn rays(grid: &Grid, seed: u64, count: usize) -> Vec<Ray> {
-    let mut rng = XorShift::new(seed);
+    let mut rng = Rng::seeded(seed);
     let (lo, hi) = (grid.min, grid.max);
     let center = (lo + hi) * 0.5;
     let radius = (hi - lo).length();
-    let boundary = |rng: &mut XorShift, a: usize| {
+    let boundary = |rng: &mut Rng, a: usize| {
         let i = rng.below(grid.resolution[a] as usize + 1) as f32;
         grid.min[a] + i * grid.cell_size[a]
     };
     (0..count)
         .map(|k| {
-            let inside = rng.point(lo, hi);
+            let inside = rng.in_box(lo, hi);
             let mut ray = Ray {
                 origin: inside,
                 dir: rng.direction(),
@@ -160,16 +160,16 @@ fn boundary_scene() -> Mesh {
         mesh.push(fillers.vertices(i).map(|p| p * 0.8 + Vec3::splat(0.1)));
     }
     let (grid, _) = Grid::build(&mesh.prims(), 2.0);
-    let mut rng = XorShift::new(35);
+    let mut rng = Rng::seeded(35);
     let keep = mesh.triangles.len() - 300;
     mesh.triangles.truncate(keep);
     for k in 0..300 {
         let a = k % 3;
         let plane = grid.min[a]
             + (1 + rng.below(grid.resolution[a] as usize - 1)) as f32 * grid.cell_size[a];
-        let c = rng.point(Vec3::splat(0.15), Vec3::splat(0.85));
+        let c = rng.in_box(Vec3::splat(0.15), Vec3::splat(0.85));
         let mut vertex = || {
-            let mut p = c + rng.point(Vec3::splat(-0.1), Vec3::splat(0.1));
+            let mut p = c + rng.in_box(Vec3::splat(-0.1), Vec3::splat(0.1));
             p[a] = plane;
             p
         };

@@ -9,6 +9,7 @@ use super::*;
 use crate::gpu::SHADOWS_FILTERED;
 use crate::reference;
 use crate::render::geometry;
+use crate::rng::Rng;
 use crate::scene::{Scene, Shape};
 
 /// A floor and a back wall, four spheres (one of glass), two lone triangles and two bunny
@@ -76,27 +77,12 @@ fn scene() -> Scene {
     Scene::from_toml(&text, Path::new("unit.toml")).expect("test scene")
 }
 
-/// xorshift64*: deterministic rays without extra crates.
-struct Rng(u64);
-
-impl Rng {
-    fn unit(&mut self) -> f32 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn vec3(&mut self, lo: Vec3, hi: Vec3) -> Vec3 {
-        lo + (hi - lo) * Vec3::new(self.unit(), self.unit(), self.unit())
-    }
-}
-
 /// Rays from around the scene toward points among its objects, a few with a finite tmax.
 fn rays(rng: &mut Rng, n: usize) -> Vec<(Vec3, Vec3, f32)> {
     (0..n)
         .map(|i| {
-            let o = rng.vec3(Vec3::new(-20.0, 0.5, -15.0), Vec3::new(20.0, 20.0, 30.0));
-            let target = rng.vec3(Vec3::new(-10.0, 0.0, -8.0), Vec3::new(10.0, 10.0, 8.0));
+            let o = rng.in_box(Vec3::new(-20.0, 0.5, -15.0), Vec3::new(20.0, 20.0, 30.0));
+            let target = rng.in_box(Vec3::new(-10.0, 0.0, -8.0), Vec3::new(10.0, 10.0, 8.0));
             let d = (target - o) * (0.5 + rng.unit());
             let tmax = if i % 7 == 0 {
                 rng.unit() * 1.5
@@ -341,8 +327,8 @@ fn filtered_shadows_count_every_crossing() {
     let mut rng = Rng(0x7a5e_0003);
     let (mut checked, mut ambiguous) = (0, 0);
     for _ in 0..1500 {
-        let o = rng.vec3(Vec3::new(-12.0, 0.2, -8.0), Vec3::new(12.0, 10.0, 8.0));
-        let light = rng.vec3(Vec3::new(-20.0, 0.5, -20.0), Vec3::new(20.0, 25.0, 25.0));
+        let o = rng.in_box(Vec3::new(-12.0, 0.2, -8.0), Vec3::new(12.0, 10.0, 8.0));
+        let light = rng.in_box(Vec3::new(-20.0, 0.5, -20.0), Vec3::new(20.0, 25.0, 25.0));
         let d = light - o;
         let (t, _) = shadow_transmittance(&g, SHADOWS_FILTERED, o.to_array(), d.to_array());
         let (opaque, _) = shadow_transmittance(&g, SHADOWS_OPAQUE, o.to_array(), d.to_array());
