@@ -7,6 +7,7 @@
 pub mod accel;
 pub mod aov;
 pub mod bench;
+pub mod clock;
 pub mod error;
 pub mod gpu;
 pub mod output;

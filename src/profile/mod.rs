@@ -1,11 +1,10 @@
 //! Profiling instruments: the JSON profile of a render (docs/profile-format.md) and its
 //! timeline in the Chrome trace-event format, from the frame statistics the renderer records.
 
-mod clock;
 mod report;
 mod trace;
 
-pub use clock::{now_ns, HostSpan};
+pub use crate::clock::{now_ns, HostSpan};
 pub use report::{device_json, Profile, SceneSummary, PROFILE_VERSION};
 pub use trace::trace_events;
 

@@ -27,9 +27,9 @@ pub use queries::{Probe, ProbeKernel};
 pub use stages::{dispatches_per_wave, Stage};
 pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
 
+use crate::clock::{now_ns, HostSpan};
 use crate::error::Result;
 use crate::gpu::{self, AovPixel, BounceStats, PushConstants, QueueCounters};
-use crate::profile::{now_ns, HostSpan};
 use crate::scene::Scene;
 use crate::vk::{
     host_read_barrier, read_spans, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets,

@@ -5,8 +5,8 @@
 use std::collections::BTreeMap;
 
 use super::stages::{Stage, StageSpan};
+use crate::clock::HostSpan;
 use crate::gpu::{self, BounceStats};
-use crate::profile::HostSpan;
 use crate::vk::TimedSpans;
 
 /// One dispatched kernel.
@@ -115,7 +115,7 @@ pub struct FrameStats {
     pub wave_log: Vec<WaveRecord>,
     /// Host-side work of the render (recording, submission and wait, readback).
     pub host_spans: Vec<HostSpan>,
-    /// Host time ([`crate::profile::now_ns`]) of the frame's first timestamp (`gpu_start_ns`
+    /// Host time ([`crate::clock::now_ns`]) of the frame's first timestamp (`gpu_start_ns`
     /// 0): from the device clock read against the host's ([`FrameStats::gpu_clock_calibrated`]),
     /// or else the time of the first submission.
     pub gpu_anchor_ns: Option<f64>,

@@ -2,16 +2,17 @@
 //! messenger that records every message, the chosen physical device, one compute queue and the
 //! gpu-allocator instance all memory comes from. Destroyed last, after everything it created.
 
-use std::ffi::{c_void, CStr, CString};
+use std::ffi::{c_void, CString};
 use std::sync::Mutex;
 
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 
 use super::device_info::{describe, has_device_extension, DeviceInfo};
+use super::instance::{
+    create_instance, instance_extension_available, layer_available, load_entry, VALIDATION_LAYER,
+};
 use crate::error::{Error, Result, VkContext};
-
-const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 
 /// Which device to use.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -99,90 +100,6 @@ pub enum Validation {
 pub struct ContextDesc {
     pub device: DeviceSelector,
     pub validation: Validation,
-}
-
-/// An instance with nothing else, for listing devices.
-pub(crate) struct InstanceOnly {
-    _entry: ash::Entry,
-    pub instance: ash::Instance,
-}
-
-impl InstanceOnly {
-    pub fn new() -> Result<Self> {
-        let entry = load_entry()?;
-        let instance = create_instance(&entry, false, false)?;
-        Ok(Self {
-            _entry: entry,
-            instance,
-        })
-    }
-}
-
-impl Drop for InstanceOnly {
-    fn drop(&mut self) {
-        // SAFETY: nothing created from this instance outlives it.
-        unsafe { self.instance.destroy_instance(None) };
-    }
-}
-
-fn load_entry() -> Result<ash::Entry> {
-    // SAFETY: loading the system Vulkan loader runs its initialisers; nothing else is assumed.
-    unsafe { ash::Entry::load() }.map_err(|e| Error::NoLoader { msg: e.to_string() })
-}
-
-fn instance_extension_available(entry: &ash::Entry, name: &CStr) -> bool {
-    // SAFETY: plain query.
-    unsafe { entry.enumerate_instance_extension_properties(None) }
-        .map(|exts| exts.iter().any(|e| e.extension_name_as_c_str() == Ok(name)))
-        .unwrap_or(false)
-}
-
-fn layer_available(entry: &ash::Entry, name: &CStr) -> bool {
-    // SAFETY: plain query.
-    unsafe { entry.enumerate_instance_layer_properties() }
-        .map(|layers| layers.iter().any(|l| l.layer_name_as_c_str() == Ok(name)))
-        .unwrap_or(false)
-}
-
-fn create_instance(
-    entry: &ash::Entry,
-    validation: bool,
-    debug_utils: bool,
-) -> Result<ash::Instance> {
-    let app_name = CString::new("luch").unwrap_or_default();
-    let app = vk::ApplicationInfo::default()
-        .application_name(&app_name)
-        .application_version(vk::make_api_version(0, 0, 1, 0))
-        .engine_name(&app_name)
-        .api_version(vk::API_VERSION_1_2);
-    let mut extensions = Vec::new();
-    if debug_utils {
-        extensions.push(ash::ext::debug_utils::NAME.as_ptr());
-    }
-    let mut flags = vk::InstanceCreateFlags::empty();
-    if instance_extension_available(entry, ash::khr::portability_enumeration::NAME) {
-        extensions.push(ash::khr::portability_enumeration::NAME.as_ptr());
-        flags |= vk::InstanceCreateFlags::ENUMERATE_PORTABILITY_KHR;
-    }
-    let layers = if validation {
-        vec![VALIDATION_LAYER.as_ptr()]
-    } else {
-        vec![]
-    };
-    let info = vk::InstanceCreateInfo::default()
-        .application_info(&app)
-        .enabled_extension_names(&extensions)
-        .enabled_layer_names(&layers)
-        .flags(flags);
-    // SAFETY: all pointers in `info` live until the call returns.
-    match unsafe { entry.create_instance(&info, None) } {
-        Err(vk::Result::ERROR_INCOMPATIBLE_DRIVER) => Err(Error::NoDevice {
-            msg: "no Vulkan driver found; install one, e.g. `apt-get install mesa-vulkan-drivers` \
-                  (lavapipe, a CPU implementation) on Debian/Ubuntu"
-                .into(),
-        }),
-        result => result.call("vkCreateInstance"),
-    }
 }
 
 /// Messages the validation layer reported, shared with its callback.
@@ -384,17 +301,17 @@ impl Context {
         Ok(context)
     }
 
-    /// The device's timestamp counter now, with the host time ([`crate::profile::now_ns`]) of
+    /// The device's timestamp counter now, with the host time ([`crate::clock::now_ns`]) of
     /// the same instant: the middle of the call, good to half its duration. `None` without
     /// VK_EXT_calibrated_timestamps or when the call fails.
     pub fn sample_device_clock(&self) -> Option<(u64, f64)> {
         let loader = self.calibrated_timestamps.as_ref()?;
         let info =
             [vk::CalibratedTimestampInfoEXT::default().time_domain(vk::TimeDomainEXT::DEVICE)];
-        let before = crate::profile::now_ns();
+        let before = crate::clock::now_ns();
         // SAFETY: the extension is enabled on this device; `info` outlives the call.
         let (ticks, _) = unsafe { loader.get_calibrated_timestamps(&info) }.ok()?;
-        let after = crate::profile::now_ns();
+        let after = crate::clock::now_ns();
         ticks.first().map(|&t| (t, 0.5 * (before + after)))
     }
 

@@ -174,7 +174,7 @@ fn cstr_field(chars: &[std::ffi::c_char]) -> String {
 
 /// Every physical device the loader reports, described. Opens a bare instance of its own.
 pub fn enumerate_devices() -> Result<Vec<DeviceInfo>> {
-    let context = super::context::InstanceOnly::new()?;
+    let context = super::instance::InstanceOnly::new()?;
     // SAFETY: the instance is alive for the duration of the call.
     let handles = unsafe { context.instance.enumerate_physical_devices() }
         .call("vkEnumeratePhysicalDevices")?;

@@ -4,6 +4,7 @@ mod buffer;
 mod commands;
 mod context;
 mod device_info;
+mod instance;
 mod pipeline;
 mod timestamps;
 

@@ -1,5 +1,7 @@
 //! The host clock of profiles and timelines: nanoseconds since the first time it was read in
 //! the process, so host spans of scene loading, grid building and rendering share one origin.
+//! A leaf module: the renderer, the Vulkan layer and the profile all read it, and it reads none
+//! of them.
 
 use std::sync::OnceLock;
 use std::time::Instant;
