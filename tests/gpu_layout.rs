@@ -313,11 +313,3 @@ fn gpu_structs_match_compiled_kernels() {
         "every array-of-struct binding checked for its stride"
     );
 }
-
-#[test]
-fn every_kernel_is_embedded() {
-    for (name, _, _) in gpu::KERNEL_BUILDS {
-        assert!(gpu::kernels::spirv(name).is_some(), "{name}");
-    }
-    assert_eq!(gpu::kernels::SPIRV.len(), gpu::KERNEL_BUILDS.len());
-}

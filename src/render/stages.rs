@@ -350,3 +350,32 @@ impl StageSpan {
         timed.spans.get(t as usize).map(|&(b, e)| (b, e.max(b)))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every stage finds its kernel in every build a renderer can ask for: float film or not,
+    /// AOVs or not (a variant missing from `gpu::KERNEL_BUILDS` fails here, not at run time).
+    #[test]
+    fn every_variant_of_every_stage_is_compiled() {
+        for float_film in [false, true] {
+            for aov in [false, true] {
+                let variant = KernelVariant {
+                    float_film,
+                    aov,
+                    workgroup_size: gpu::WORKGROUP_SIZE,
+                    addressed_arrays: 0,
+                    workgroup_tallies: false,
+                };
+                for stage in Stage::ALL {
+                    let name = stage.kernel_name(variant);
+                    assert!(gpu::kernels::spirv(&name).is_some(), "no kernel {name}");
+                }
+            }
+        }
+        assert_eq!(Stage::PER_BOUNCE.len() as u32 + 1, dispatches_per_wave(0));
+        assert!(Stage::Shade.touches_film() && Stage::Shade.records_aov());
+        assert!(!Stage::CameraRays.touches_film() && !Stage::AnyHit.records_aov());
+    }
+}
