@@ -6,11 +6,11 @@ use std::sync::Arc;
 use ash::vk;
 
 use super::geometry::SceneGeometry;
+use super::pack::FrameSetup;
 use super::RenderOptions;
 use crate::error::{Error, Result};
-use crate::gpu::{
-    self, AovPixel, BounceStats, GpuLight, HitItem, QueueCounters, RayItem, ShadowRay,
-};
+use crate::gpu::{self, AovPixel, BounceStats, HitItem, QueueCounters, RayItem, ShadowRay};
+use crate::scene::Scene;
 use crate::vk::{Buffer, BufferDesc, Context};
 
 /// Sizes of the wavefront's queues.
@@ -215,18 +215,19 @@ fn bytes_of<T>(count: u32) -> u64 {
 }
 
 impl FrameBuffers {
-    /// Uploads the scene and creates the queues; fills `frame`'s geometry addresses.
+    /// Uploads the scene and creates the queues; returns them with the frame constants, which
+    /// are made here, once the geometry arrays' addresses are known.
     pub fn new(
         context: &Arc<Context>,
-        frame: &mut gpu::FrameParams,
+        scene: &Scene,
         geometry: &SceneGeometry,
-        lights: &[GpuLight],
         sizes: QueueSizes,
         options: &RenderOptions,
-    ) -> Result<FrameBuffers> {
+    ) -> Result<(FrameBuffers, gpu::FrameParams)> {
         let (aov, access, binding_limit) =
             (options.aov, options.geometry_access, options.binding_limit);
-        let pixels = frame.width as u64 * frame.height as u64;
+        let lights = &super::pack::lights(scene);
+        let pixels = scene.camera.width as u64 * scene.camera.height as u64;
         let film_bytes = pixels * gpu::FILM_BYTES_PER_PIXEL;
         let aov_bytes = if aov { pixels } else { 1 } * std::mem::size_of::<AovPixel>() as u64;
         let limit = context.info.max_storage_buffer_range as u64;
@@ -237,8 +238,8 @@ impl FrameBuffers {
         if aov_bytes > limit {
             return Err(unsupported(format!(
                 "AOVs of a {}x{} image need {} MiB, above maxStorageBufferRange ({} MiB)",
-                frame.width,
-                frame.height,
+                scene.camera.width,
+                scene.camera.height,
                 aov_bytes.div_ceil(1 << 20),
                 limit >> 20
             )));
@@ -298,16 +299,22 @@ impl FrameBuffers {
             )
         });
         let geometry_buffers = [positions?, normals?, triangles?, cells?, references?];
-        let [positions, normals, triangles, cells, references] =
-            geometry_buffers.each_ref().map(|b| b.device_address());
-        super::geometry::set_addresses(frame, positions, normals, triangles, cells, references);
+        let frame = super::pack::frame_params(
+            scene,
+            &FrameSetup {
+                sizes,
+                encoding: options.encoding,
+                top_grid: geometry.top_grid,
+                addresses: geometry_buffers.each_ref().map(|b| b.device_address()),
+            },
+        );
         let uniform = vk::BufferUsageFlags::UNIFORM_BUFFER;
         let indirect = vk::BufferUsageFlags::INDIRECT_BUFFER;
         let queue = |bytes: u64, name: &str| {
             Buffer::new(context, BufferDesc::gpu_only(bytes, storage()), name)
         };
-        Ok(FrameBuffers {
-            frame: Buffer::with_data(context, bytemuck::bytes_of(frame), uniform, "frame params")?,
+        let buffers = FrameBuffers {
+            frame: Buffer::with_data(context, bytemuck::bytes_of(&frame), uniform, "frame params")?,
             objects: Buffer::with_data(
                 context,
                 bytemuck::cast_slice(&geometry.objects),
@@ -357,7 +364,8 @@ impl FrameBuffers {
             aov: queue(aov_bytes, "aov")?,
             geometry: geometry_buffers,
             addressed_arrays,
-        })
+        };
+        Ok((buffers, frame))
     }
 
     /// Bytes of every buffer, by debug name.

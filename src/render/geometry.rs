@@ -9,7 +9,7 @@
 use glam::{Affine3A, Vec3};
 
 use crate::accel::{Boxes, Grid, GridStats, Primitives, Spheres, Triangles};
-use crate::gpu::{self, GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject};
+use crate::gpu::{GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject};
 use crate::scene::{Scene, Shape};
 
 /// What a scene puts on the GPU besides lights and the frame constants.
@@ -217,18 +217,4 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
         g.triangles.push([0; 4]);
     }
     g
-}
-
-/// How the kernels find the geometry arrays, written into the frame constants.
-pub fn set_addresses(
-    frame: &mut gpu::FrameParams,
-    positions: [u32; 2],
-    normals: [u32; 2],
-    triangles: [u32; 2],
-    cells: [u32; 2],
-    references: [u32; 2],
-) {
-    frame.positions_normals_address = [positions[0], positions[1], normals[0], normals[1]];
-    frame.triangles_cells_address = [triangles[0], triangles[1], cells[0], cells[1]];
-    frame.references_address = [references[0], references[1], 0, 0];
 }

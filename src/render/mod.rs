@@ -207,13 +207,6 @@ impl Renderer {
             workgroup_size,
             &options,
         );
-        let mut frame = pack::frame_params(scene);
-        frame.ray_capacity = sizes.ray_capacity;
-        frame.shadow_capacity = sizes.shadow_capacity;
-        frame.output_encoding = match options.encoding {
-            OutputEncoding::Srgb => gpu::OUTPUT_SRGB,
-            OutputEncoding::Linear => gpu::OUTPUT_LINEAR,
-        };
         let density = options
             .grid_density
             .unwrap_or(crate::accel::DEFAULT_DENSITY);
@@ -227,16 +220,8 @@ impl Renderer {
         let geometry = HostSpan::time(&mut setup_spans, "grid build", || {
             geometry::build(scene, density)
         });
-        frame.top_grid = geometry.top_grid;
-        let buffers = HostSpan::time(&mut setup_spans, "upload", || {
-            FrameBuffers::new(
-                context,
-                &mut frame,
-                &geometry,
-                &pack::lights(scene),
-                sizes,
-                &options,
-            )
+        let (buffers, frame) = HostSpan::time(&mut setup_spans, "upload", || {
+            FrameBuffers::new(context, scene, &geometry, sizes, &options)
         })?;
         let variant = KernelVariant {
             float_film: options.film == FilmAtomics::Float,

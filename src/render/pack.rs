@@ -2,8 +2,20 @@
 
 use glam::Vec3;
 
-use crate::gpu::{self, FrameParams, GpuLight, GpuMaterial, GpuObject};
+use super::{OutputEncoding, QueueSizes};
+use crate::gpu::{self, FrameParams, GpuGrid, GpuLight, GpuMaterial, GpuObject};
 use crate::scene::{FovAxis, Material, Object, Scene, ShadowMode, Shape};
+
+/// What the frame constants take besides the scene, decided while a renderer is made.
+pub struct FrameSetup {
+    pub sizes: QueueSizes,
+    pub encoding: OutputEncoding,
+    /// The top-level grid over the scene's bounded objects.
+    pub top_grid: GpuGrid,
+    /// Device addresses (lo, hi) of the mesh positions, normals and triangles and the grid
+    /// cells and references.
+    pub addresses: [[u32; 2]; 5],
+}
 
 /// Ray origins are pushed off surfaces by this fraction of the scene's extent.
 pub const RAY_EPSILON_SCALE: f32 = 1e-5;
@@ -112,9 +124,10 @@ pub fn lights(scene: &Scene) -> Vec<GpuLight> {
 }
 
 /// Frame constants; queue capacities and the output encoding are filled in by the renderer.
-pub fn frame_params(scene: &Scene) -> FrameParams {
+pub fn frame_params(scene: &Scene, setup: &FrameSetup) -> FrameParams {
     let basis = CameraBasis::new(scene);
     let c = &scene.camera;
+    let [positions, normals, triangles, cells, references] = setup.addresses;
     FrameParams {
         camera_origin: v4(c.position, RAY_EPSILON_SCALE * scene.scale()),
         camera_forward: v4(basis.forward, basis.tan_half_x),
@@ -138,6 +151,15 @@ pub fn frame_params(scene: &Scene) -> FrameParams {
             .iter()
             .filter(|o| matches!(o.shape, Shape::Plane { .. }))
             .count() as u32,
-        ..Default::default()
+        ray_capacity: setup.sizes.ray_capacity,
+        shadow_capacity: setup.sizes.shadow_capacity,
+        output_encoding: match setup.encoding {
+            OutputEncoding::Srgb => gpu::OUTPUT_SRGB,
+            OutputEncoding::Linear => gpu::OUTPUT_LINEAR,
+        },
+        top_grid: setup.top_grid,
+        positions_normals_address: [positions[0], positions[1], normals[0], normals[1]],
+        triangles_cells_address: [triangles[0], triangles[1], cells[0], cells[1]],
+        references_address: [references[0], references[1], 0, 0],
     }
 }
