@@ -17,6 +17,7 @@ pub mod reference;
 pub mod render;
 pub mod rng;
 pub mod scene;
+pub mod shape;
 pub mod vk;
 
 pub use error::{Error, Result};

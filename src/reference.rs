@@ -1,9 +1,12 @@
-//! CPU reference of the GPU's ray–object math, in f64: what the kernels' results are tested
-//! against (glsl/common/intersect.glsl holds the f32 GPU twin).
+//! The exact layer of the CPU reference: the GPU's ray–object math in f64, over the shape
+//! units of [`crate::shape`], and brute-force scene queries — what the kernels' results are
+//! tested against. [`crate::render::traversal_reference`] is the other layer, an f32 mirror of
+//! the kernels step for step.
 
-use glam::DVec3;
+use glam::{DMat4, DVec3, Mat4};
 
 use crate::scene::{Object, Scene, Shape};
+use crate::shape::{plane, sphere, Crossing};
 
 /// Nearest intersection in (tmin, tmax) with a sphere.
 pub fn intersect_sphere(
@@ -14,16 +17,7 @@ pub fn intersect_sphere(
     tmin: f64,
     tmax: f64,
 ) -> Option<f64> {
-    let oc = o - center;
-    let a = d.dot(d);
-    let b = oc.dot(d);
-    let c = oc.dot(oc) - radius * radius;
-    let disc = b * b - a * c;
-    if disc < 0.0 {
-        return None;
-    }
-    let s = disc.sqrt();
-    [(-b - s) / a, (-b + s) / a]
+    sphere::roots(o, d, center, radius)
         .into_iter()
         .find(|&t| t > tmin && t < tmax)
 }
@@ -37,60 +31,53 @@ pub fn intersect_plane(
     tmin: f64,
     tmax: f64,
 ) -> Option<f64> {
-    let denom = normal.dot(d);
-    if denom == 0.0 {
-        return None;
-    }
-    let t = (offset - normal.dot(o)) / denom;
-    (t > tmin && t < tmax).then_some(t)
+    plane::root(o, d, normal, offset).filter(|&t| t > tmin && t < tmax)
 }
 
-/// Intersection in (tmin, tmax) with a triangle: (t, u, v), barycentrics of v1 and v2.
-pub fn intersect_triangle(
-    o: DVec3,
-    d: DVec3,
-    v: [DVec3; 3],
-    tmin: f64,
-    tmax: f64,
-) -> Option<(f64, f64, f64)> {
-    let e1 = v[1] - v[0];
-    let e2 = v[2] - v[0];
-    let p = d.cross(e2);
-    let det = e1.dot(p);
-    if det == 0.0 {
-        return None;
-    }
-    let s = o - v[0];
-    let u = s.dot(p) / det;
-    let q = s.cross(e1);
-    let w = d.dot(q) / det;
-    let t = e2.dot(q) / det;
-    (u >= 0.0 && w >= 0.0 && u + w <= 1.0 && t > tmin && t < tmax).then_some((t, u, w))
+pub use crate::shape::triangle::intersect as intersect_triangle;
+
+/// The inverse of an object's transform, in f64: world to object space.
+fn world_to_object(object: &Object) -> DMat4 {
+    Mat4::from(object.transform).as_dmat4().inverse()
+}
+
+/// Every crossing of the world-space line `o + t·d` with an analytic object's surface, in
+/// increasing t (empty for meshes). The line goes into object space by M⁻¹, direction not
+/// normalised, so t is the same in both spaces.
+pub fn object_crossings(object: &Object, o: DVec3, d: DVec3) -> Vec<Crossing> {
+    let inverse = world_to_object(object);
+    object
+        .shape
+        .crossings(inverse.transform_point3(o), inverse.transform_vector3(d))
+}
+
+/// The nearest crossing in (tmin, tmax) of an analytic object: (t, part).
+pub fn object_hit(object: &Object, o: DVec3, d: DVec3, tmin: f64, tmax: f64) -> Option<(f64, u32)> {
+    object_crossings(object, o, d)
+        .into_iter()
+        .find(|c| c.t > tmin && c.t < tmax)
+        .map(|c| (c.t, c.part))
+}
+
+/// The outward unit normal, in world space, of part `part` of an object at the world point
+/// `p`: the object-space normal brought back by (M⁻¹)ᵀ.
+pub fn world_normal(object: &Object, p: DVec3, part: u32) -> DVec3 {
+    let inverse = world_to_object(object);
+    let n = object.shape.normal(inverse.transform_point3(p), part);
+    inverse.transpose().transform_vector3(n).normalize_or_zero()
 }
 
 /// Nearest hit of one object in (tmin, tmax).
 pub fn intersect_object(object: &Object, o: DVec3, d: DVec3, tmin: f64, tmax: f64) -> Option<f64> {
-    match object.shape {
-        Shape::Sphere { center, radius } => {
-            intersect_sphere(o, d, center.as_dvec3(), radius as f64, tmin, tmax)
-        }
-        Shape::Plane { point, normal } => {
-            let n = normal.as_dvec3();
-            intersect_plane(o, d, n, n.dot(point.as_dvec3()), tmin, tmax)
-        }
-        Shape::Triangle { vertices } => {
-            intersect_triangle(o, d, vertices.map(|v| v.as_dvec3()), tmin, tmax).map(|(t, _, _)| t)
-        }
-        // Meshes need the scene's mesh data: see `scene_closest_hit`.
-        Shape::Mesh { .. } => None,
-    }
+    object_hit(object, o, d, tmin, tmax).map(|(t, _)| t)
 }
 
 /// A hit found by [`scene_closest_hit`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SceneHit {
     pub object: usize,
-    /// Triangle index within the mesh; 0 for other objects.
+    /// Triangle index within a mesh; for other objects the part of the surface hit (a box
+    /// face, a cylinder cap; see [`crate::shape`]).
     pub primitive: usize,
     pub t: f64,
     pub u: f64,
@@ -103,14 +90,11 @@ pub fn scene_closest_hit(scene: &Scene, o: DVec3, d: DVec3, tmax: f64) -> Option
     let mut best: Option<SceneHit> = None;
     for (i, object) in scene.objects.iter().enumerate() {
         let limit = best.map_or(tmax, |h| h.t);
-        if let Shape::Mesh {
-            mesh, transform, ..
-        } = object.shape
-        {
+        if let Shape::Mesh { mesh, .. } = object.shape {
             let Some(mesh) = scene.meshes.get(mesh as usize) else {
                 continue;
             };
-            let inverse = glam::Mat4::from(transform).as_dmat4().inverse();
+            let inverse = world_to_object(object);
             let lo = inverse.transform_point3(o);
             let ld = inverse.transform_vector3(d);
             for (k, tri) in mesh.triangles.iter().enumerate() {
@@ -126,22 +110,10 @@ pub fn scene_closest_hit(scene: &Scene, o: DVec3, d: DVec3, tmax: f64) -> Option
                     });
                 }
             }
-        } else if let Shape::Triangle { vertices } = object.shape {
-            if let Some((t, u, w)) =
-                intersect_triangle(o, d, vertices.map(|v| v.as_dvec3()), 0.0, limit)
-            {
-                best = Some(SceneHit {
-                    object: i,
-                    primitive: 0,
-                    t,
-                    u,
-                    v: w,
-                });
-            }
-        } else if let Some(t) = intersect_object(object, o, d, 0.0, limit) {
+        } else if let Some((t, part)) = object_hit(object, o, d, 0.0, limit) {
             best = Some(SceneHit {
                 object: i,
-                primitive: 0,
+                primitive: part as usize,
                 t,
                 u: 0.0,
                 v: 0.0,

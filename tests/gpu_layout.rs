@@ -188,6 +188,7 @@ fn gpu_structs_match_compiled_kernels() {
             a,
             b,
             c,
+            d,
             kind,
             material,
             instance,

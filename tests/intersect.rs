@@ -8,6 +8,7 @@ use luch::gpu::RayItem;
 use luch::reference;
 use luch::render::{RenderOptions, Renderer};
 use luch::scene::{Object, Scene, Shape};
+use luch::shape::{Plane, Sphere, Triangle};
 
 use luch::rng::Rng;
 
@@ -112,7 +113,8 @@ fn spheres_match_reference() {
     let center = Vec3::new(0.2, -0.1, 0.3);
     let radius = 1.1;
     let scene = scene_with(vec![Object {
-        shape: Shape::Sphere { center, radius },
+        transform: glam::Affine3A::IDENTITY,
+        shape: Shape::Sphere(Sphere { center, radius }),
         material: 0,
     }]);
     let rays = random_rays(&mut rng, RAYS);
@@ -139,7 +141,8 @@ fn planes_match_reference() {
     let normal = Vec3::new(0.3, 1.0, -0.2).normalize();
     let point = Vec3::new(0.0, 0.25, 0.0);
     let scene = scene_with(vec![Object {
-        shape: Shape::Plane { point, normal },
+        transform: glam::Affine3A::IDENTITY,
+        shape: Shape::Plane(Plane { point, normal }),
         material: 0,
     }]);
     let rays = random_rays(&mut rng, RAYS);
@@ -166,7 +169,8 @@ fn triangles_match_reference() {
         Vec3::new(0.1, 1.4, 0.3),
     ];
     let scene = scene_with(vec![Object {
-        shape: Shape::Triangle { vertices: v },
+        transform: glam::Affine3A::IDENTITY,
+        shape: Shape::Triangle(Triangle { vertices: v }),
         material: 0,
     }]);
     let rays = random_rays(&mut rng, RAYS);
@@ -203,31 +207,34 @@ fn nearest_of_many_objects_wins() {
     let mut objects = Vec::new();
     for _ in 0..24 {
         objects.push(Object {
-            shape: Shape::Sphere {
+            transform: glam::Affine3A::IDENTITY,
+            shape: Shape::Sphere(Sphere {
                 center: rng.vec3(-2.0, 2.0),
                 radius: rng.range(0.1, 0.6),
-            },
+            }),
             material: 0,
         });
     }
     for _ in 0..24 {
         let c = rng.vec3(-2.0, 2.0);
         objects.push(Object {
-            shape: Shape::Triangle {
+            transform: glam::Affine3A::IDENTITY,
+            shape: Shape::Triangle(Triangle {
                 vertices: [
                     c + rng.vec3(-0.7, 0.7),
                     c + rng.vec3(-0.7, 0.7),
                     c + rng.vec3(-0.7, 0.7),
                 ],
-            },
+            }),
             material: 0,
         });
     }
     objects.push(Object {
-        shape: Shape::Plane {
+        transform: glam::Affine3A::IDENTITY,
+        shape: Shape::Plane(Plane {
             point: Vec3::new(0.0, -2.5, 0.0),
             normal: Vec3::Y,
-        },
+        }),
         material: 0,
     });
     let scene = scene_with(objects.clone());
@@ -241,18 +248,18 @@ fn nearest_of_many_objects_wins() {
         ts.sort_by(f64::total_cmp);
         let near_tie = ts.windows(2).any(|w| w[1] - w[0] < 1e-3 * w[0].max(1.0));
         let grazes = objects.iter().any(|obj| match obj.shape {
-            Shape::Sphere { center, radius } => {
+            Shape::Sphere(Sphere { center, radius }) => {
                 sphere_ambiguous(center.as_dvec3(), radius as f64)(o, d)
             }
-            Shape::Triangle { vertices } => {
+            Shape::Triangle(Triangle { vertices }) => {
                 // Perturbing the ray slightly changes the answer.
                 let eps = DVec3::splat(2e-5);
                 let v = vertices.map(|p| p.as_dvec3());
                 reference::intersect_triangle(o + eps, d, v, 0.0, f64::INFINITY).is_some()
                     != reference::intersect_triangle(o - eps, d, v, 0.0, f64::INFINITY).is_some()
             }
-            Shape::Plane { .. } => d.y.abs() < 1e-6,
-            Shape::Mesh { .. } => false,
+            Shape::Plane(Plane { .. }) => d.y.abs() < 1e-6,
+            other => unreachable!("the scene holds no {}", other.kind().name()),
         });
         near_tie || grazes
     });

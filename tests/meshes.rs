@@ -13,6 +13,7 @@ use luch::gpu::{HitItem, RayItem, T_INFINITY};
 use luch::reference;
 use luch::render::{RenderOptions, Renderer};
 use luch::scene::{Mesh, Object, Scene, Shape};
+use luch::shape::{Sphere, Triangle};
 
 use luch::rng::Rng;
 
@@ -35,9 +36,9 @@ fn mesh_object(mesh: u32, transform: Affine3A) -> Object {
     Object {
         shape: Shape::Mesh {
             mesh,
-            transform,
             use_mesh_materials: false,
         },
+        transform,
         material: 0,
     }
 }
@@ -79,10 +80,8 @@ impl<'a> BruteForce<'a> {
     fn closest(&self, o: DVec3, d: DVec3, tmax: f64) -> Option<reference::SceneHit> {
         let mut best: Option<reference::SceneHit> = None;
         for (i, object) in self.scene.objects.iter().enumerate() {
-            let Shape::Mesh {
-                mesh, transform, ..
-            } = object.shape
-            else {
+            let transform = object.transform;
+            let Shape::Mesh { mesh, .. } = object.shape else {
                 let single = Scene {
                     objects: vec![*object],
                     ..self.scene.clone()
@@ -144,10 +143,7 @@ fn rays_for(scene: &Scene, rng: &mut Rng, lo: Vec3, hi: Vec3, n: usize) -> Vec<R
     let size = hi - lo;
     let center = (lo + hi) * 0.5;
     let mesh = &scene.meshes[0];
-    let transform = match scene.objects[0].shape {
-        Shape::Mesh { transform, .. } => transform,
-        _ => Affine3A::IDENTITY,
-    };
+    let transform = scene.objects[0].transform;
     (0..n)
         .map(|i| {
             let inside = lo
@@ -402,23 +398,23 @@ fn instanced_meshes_with_analytic_objects_match_brute_force() {
         Vec3::new(7.0, 2.0, 1.0),
     );
     let mut objects = vec![mesh_object(0, t0), mesh_object(0, t1)];
-    objects.push(Object {
-        shape: Shape::Sphere {
+    objects.push(Object::new(
+        Shape::Sphere(Sphere {
             center: Vec3::new(0.0, 3.0, 0.0),
             radius: 2.5,
-        },
-        material: 0,
-    });
-    objects.push(Object {
-        shape: Shape::Triangle {
+        }),
+        0,
+    ));
+    objects.push(Object::new(
+        Shape::Triangle(Triangle {
             vertices: [
                 Vec3::new(-12.0, -1.0, -5.0),
                 Vec3::new(12.0, -1.0, -5.0),
                 Vec3::new(0.0, 12.0, -6.0),
             ],
-        },
-        material: 0,
-    });
+        }),
+        0,
+    ));
     let scene = scene_of(vec![bunny], objects);
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for i in 0..scene.objects.len() {

@@ -23,11 +23,11 @@ struct GpuMesh {
     uint has_normals;
 };
 
-// Rust: gpu::GpuInstance
+// Rust: gpu::GpuInstance — the transform of a mesh instance or of an analytic object.
 struct GpuInstance {
     vec4 world_to_object[3];  // rows of M^-1 (3x4)
     vec4 normal_to_world[3];  // rows of (M^-1)^T (3x3 in xyz)
-    uint mesh;
+    uint mesh;                // mesh objects: the mesh placed
     uint object;
     uint use_mesh_materials;
     uint pad0;
@@ -61,12 +61,13 @@ struct FrameParams {
 
 // Rust: gpu::GpuObject
 struct GpuObject {
-    vec4 a;          // sphere: center, radius; plane: unit normal, offset (n·p = offset); triangle: v0
-    vec4 b;          // triangle: v1
-    vec4 c;          // triangle: v2
+    vec4 a;          // parameters, as the kind's unit packs them (glsl/common/shapes/<kind>.glsl)
+    vec4 b;
+    vec4 c;
+    vec4 d;
     uint kind;       // OBJECT_*
     uint material;
-    uint instance;   // mesh objects: index into instances[]
+    uint instance;   // index into instances[]: the object's transform; NO_INSTANCE: world space
     uint pad0;
 };
 

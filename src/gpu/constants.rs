@@ -31,6 +31,14 @@ pub const OBJECT_SPHERE: u32 = 0;
 pub const OBJECT_PLANE: u32 = 1;
 pub const OBJECT_TRIANGLE: u32 = 2;
 pub const OBJECT_MESH: u32 = 3;
+pub const OBJECT_BOX: u32 = 4;
+pub const OBJECT_DISK: u32 = 5;
+pub const OBJECT_CYLINDER: u32 = 6;
+pub const OBJECT_CONE: u32 = 7;
+pub const OBJECT_TORUS: u32 = 8;
+pub const OBJECT_QUADRIC: u32 = 9;
+/// `GpuObject::instance` of an object whose parameters are in world space.
+pub const NO_INSTANCE: u32 = 0xffff_ffff;
 
 /// The geometry and acceleration arrays, one bit each in [`SPEC_ADDRESSED_ARRAYS`].
 pub const GEOMETRY_ARRAY_POSITIONS: u32 = 1;
@@ -95,6 +103,13 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("OBJECT_PLANE", OBJECT_PLANE),
     ("OBJECT_TRIANGLE", OBJECT_TRIANGLE),
     ("OBJECT_MESH", OBJECT_MESH),
+    ("OBJECT_BOX", OBJECT_BOX),
+    ("OBJECT_DISK", OBJECT_DISK),
+    ("OBJECT_CYLINDER", OBJECT_CYLINDER),
+    ("OBJECT_CONE", OBJECT_CONE),
+    ("OBJECT_TORUS", OBJECT_TORUS),
+    ("OBJECT_QUADRIC", OBJECT_QUADRIC),
+    ("NO_INSTANCE", NO_INSTANCE),
     ("SHADOWS_FILTERED", SHADOWS_FILTERED),
     ("SHADOWS_OPAQUE", SHADOWS_OPAQUE),
     ("OUTPUT_SRGB", OUTPUT_SRGB),

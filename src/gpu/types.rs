@@ -69,7 +69,8 @@ pub struct GpuMesh {
     pub has_normals: u32,
 }
 
-/// One placement of a mesh: an affine transform (rows of 3×4 matrices) and its mesh.
+/// The transform of an object (rows of 3×4 matrices): a mesh instance, or an analytic object
+/// whose parameters are given in its own frame.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuInstance {
@@ -77,6 +78,7 @@ pub struct GpuInstance {
     pub world_to_object: [[f32; 4]; 3],
     /// (M⁻¹)ᵀ (upper 3×3): takes object-space normals to world space.
     pub normal_to_world: [[f32; 4]; 3],
+    /// The mesh placed (mesh objects only).
     pub mesh: u32,
     /// Scene object index of this instance.
     pub object: u32,
@@ -85,17 +87,19 @@ pub struct GpuInstance {
     pub pad0: u32,
 }
 
-/// One object: sphere (a = center, radius), plane (a = unit normal, offset), triangle (a, b, c),
-/// or mesh instance (`instance`).
+/// One object: its kind (`OBJECT_*`), parameters a..d as its shape unit packs them
+/// (src/shape/<kind>.rs), material and transform.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuObject {
     pub a: [f32; 4],
     pub b: [f32; 4],
     pub c: [f32; 4],
+    pub d: [f32; 4],
     pub kind: u32,
     pub material: u32,
-    /// Index into the instance array (mesh objects only).
+    /// Index into the instance array: the object's transform ([`NO_INSTANCE`](super::NO_INSTANCE)
+    /// for an analytic object given in world space).
     pub instance: u32,
     pub pad0: u32,
 }
@@ -263,7 +267,7 @@ const _: () = {
     assert!(std::mem::size_of::<GpuGrid>() == 80);
     assert!(std::mem::size_of::<GpuMesh>() == 96);
     assert!(std::mem::size_of::<GpuInstance>() == 112);
-    assert!(std::mem::size_of::<GpuObject>() == 64);
+    assert!(std::mem::size_of::<GpuObject>() == 80);
     assert!(std::mem::size_of::<GpuMaterial>() == 80);
     assert!(std::mem::size_of::<GpuLight>() == 48);
     assert!(std::mem::size_of::<RayItem>() == 48);

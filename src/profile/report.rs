@@ -48,6 +48,12 @@ impl SceneSummary {
                 Shape::Plane { .. } => s.planes += 1,
                 Shape::Triangle { .. } => s.triangles += 1,
                 Shape::Mesh { .. } => s.mesh_instances += 1,
+                Shape::Box(_)
+                | Shape::Disk(_)
+                | Shape::Cylinder(_)
+                | Shape::Cone(_)
+                | Shape::Torus(_)
+                | Shape::Quadric(_) => {}
             }
         }
         s

@@ -9,8 +9,9 @@
 use glam::{Affine3A, Vec3};
 
 use crate::accel::{Boxes, Grid, GridStats, Primitives, Spheres, Triangles};
-use crate::gpu::{GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject};
+use crate::gpu::{GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject, NO_INSTANCE};
 use crate::scene::{Scene, Shape};
+use crate::shape::Kind;
 
 /// What a scene puts on the GPU besides lights and the frame constants.
 #[derive(Clone, Debug, Default)]
@@ -61,15 +62,16 @@ impl SceneGeometry {
     }
 }
 
-/// The bounded objects of a scene as grid primitives.
+/// The bounded objects of a scene as grid primitives: spheres and triangles in world space by
+/// their exact overlap, everything else by its world bounds.
 struct SceneObjects<'a> {
-    scene: &'a Scene,
+    objects: &'a [GpuObject],
     bounds: Vec<Option<(Vec3, Vec3)>>,
 }
 
 impl Primitives for SceneObjects<'_> {
     fn len(&self) -> usize {
-        self.scene.objects.len()
+        self.objects.len()
     }
 
     fn bounds(&self, i: usize) -> Option<(Vec3, Vec3)> {
@@ -77,21 +79,23 @@ impl Primitives for SceneObjects<'_> {
     }
 
     fn overlaps(&self, i: usize, lo: Vec3, hi: Vec3) -> bool {
-        match self.scene.objects[i].shape {
-            Shape::Sphere { center, radius } => Spheres {
-                spheres: &[(center, radius)],
+        let o = &self.objects[i];
+        let xyz = |v: [f32; 4]| Vec3::new(v[0], v[1], v[2]);
+        let world = o.instance == NO_INSTANCE;
+        match Kind::from_code(o.kind) {
+            Some(Kind::Sphere) if world => Spheres {
+                spheres: &[(xyz(o.a), o.a[3])],
             }
             .overlaps(0, lo, hi),
-            Shape::Triangle { vertices } => Triangles {
-                positions: &vertices,
+            Some(Kind::Triangle) => Triangles {
+                positions: &[xyz(o.a), xyz(o.b), xyz(o.c)],
                 triangles: &[[0, 1, 2]],
             }
             .overlaps(0, lo, hi),
-            Shape::Mesh { .. } => match self.bounds[i] {
+            _ => match self.bounds[i] {
                 Some(b) => Boxes { boxes: &[b] }.overlaps(0, lo, hi),
                 None => false,
             },
-            Shape::Plane { .. } => false,
         }
     }
 }
@@ -120,6 +124,7 @@ fn rows(m: glam::Mat3A, t: Vec3) -> [[f32; 4]; 3] {
     [r(0), r(1), r(2)]
 }
 
+/// The GPU record of an object's transform (`mesh` for mesh instances, else unused).
 fn instance(transform: Affine3A, mesh: u32, object: u32, use_mesh_materials: bool) -> GpuInstance {
     let inverse = transform.inverse();
     // (M⁻¹)ᵀ: row i is column i of M⁻¹.
@@ -182,26 +187,28 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
     }
 
     for (i, object) in scene.objects.iter().enumerate() {
-        let mut o = super::pack::object(object);
-        match object.shape {
-            Shape::Plane { .. } => g.planes.push(i as u32),
-            Shape::Mesh {
-                mesh,
-                transform,
-                use_mesh_materials,
-            } => {
-                o.instance = g.instances.len() as u32;
-                g.instances
-                    .push(instance(transform, mesh, i as u32, use_mesh_materials));
-            }
-            _ => {}
+        let (mut o, to_world) = super::pack::object(object);
+        if let Shape::Plane(_) = object.shape {
+            g.planes.push(i as u32);
+        }
+        if let Some(transform) = to_world {
+            let (mesh, use_mesh_materials) = match object.shape {
+                Shape::Mesh {
+                    mesh,
+                    use_mesh_materials,
+                } => (mesh, use_mesh_materials),
+                _ => (NO_INSTANCE, false),
+            };
+            o.instance = g.instances.len() as u32;
+            g.instances
+                .push(instance(transform, mesh, i as u32, use_mesh_materials));
         }
         g.objects.push(o);
     }
     g.stats.instances = g.instances.len();
 
     let top = SceneObjects {
-        scene,
+        objects: &g.objects,
         bounds: (0..scene.objects.len())
             .map(|i| scene.object_bounds(i))
             .collect(),

@@ -1,6 +1,6 @@
 //! Packs a validated [`Scene`] into the GPU structs of src/gpu/types.rs.
 
-use glam::Vec3;
+use glam::{Affine3A, Vec3};
 
 use super::{OutputEncoding, QueueSizes};
 use crate::gpu::{self, FrameParams, GpuGrid, GpuLight, GpuMaterial, GpuObject};
@@ -64,32 +64,26 @@ fn v4(v: Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
 }
 
-/// An object's GPU record; mesh objects get their instance index from the geometry builder.
-pub fn object(o: &Object) -> GpuObject {
+/// An object's GPU record without its instance index (which the geometry builder assigns to
+/// meshes and to transformed objects), and the transform of its parameters' frame to world
+/// space when it has one.
+pub fn object(o: &Object) -> (GpuObject, Option<Affine3A>) {
     let mut g = GpuObject {
         material: o.material,
+        instance: gpu::NO_INSTANCE,
         ..Default::default()
     };
-    match o.shape {
-        Shape::Sphere { center, radius } => {
-            g.kind = gpu::OBJECT_SPHERE;
-            g.a = v4(center, radius);
+    match o.shape.pack(o.transform) {
+        Some(packed) => {
+            g.kind = packed.kind.code();
+            [g.a, g.b, g.c, g.d] = packed.params;
+            (g, packed.to_world)
         }
-        Shape::Plane { point, normal } => {
-            g.kind = gpu::OBJECT_PLANE;
-            g.a = v4(normal, normal.dot(point));
+        None => {
+            g.kind = o.shape.kind().code();
+            (g, Some(o.transform))
         }
-        Shape::Triangle {
-            vertices: [a, b, c],
-        } => {
-            g.kind = gpu::OBJECT_TRIANGLE;
-            g.a = v4(a, 0.0);
-            g.b = v4(b, 0.0);
-            g.c = v4(c, 0.0);
-        }
-        Shape::Mesh { .. } => g.kind = gpu::OBJECT_MESH,
     }
-    g
 }
 
 pub fn materials(materials: &[Material]) -> Vec<GpuMaterial> {

@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 use glam::{Affine3A, Vec3};
 
+pub use crate::shape::Shape;
 pub use mesh::Mesh;
 
 use crate::Result;
@@ -151,78 +152,35 @@ pub struct Checker {
 /// One object of the scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Object {
+    /// Geometry in object space.
     pub shape: Shape,
+    /// Object to world (M = T·R·S from the scene file, or its `matrix`); invertible.
+    pub transform: Affine3A,
     /// Index into [`Scene::materials`].
     pub material: u32,
 }
 
-/// Object geometry in world space.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Shape {
-    Sphere {
-        center: Vec3,
-        radius: f32,
-    },
-    /// The infinite plane through `point` with unit `normal` (the front side).
-    Plane {
-        point: Vec3,
-        normal: Vec3,
-    },
-    /// A triangle; its front side is the one from which the vertices run counter-clockwise.
-    Triangle {
-        vertices: [Vec3; 3],
-    },
-    /// An instance of `Scene::meshes[mesh]` placed by `transform` (object to world).
-    Mesh {
-        mesh: u32,
-        transform: Affine3A,
-        /// Use the mesh's MTL materials (else the object's material overrides them).
-        use_mesh_materials: bool,
-    },
-}
-
-impl Scene {
-    /// World-space bounds of object `i`; `None` for planes.
-    pub fn object_bounds(&self, i: usize) -> Option<(Vec3, Vec3)> {
-        let shape = self.objects.get(i)?.shape;
-        match shape {
-            Shape::Mesh {
-                mesh, transform, ..
-            } => {
-                let (lo, hi) = self.meshes.get(mesh as usize)?.bounds();
-                let mut min = Vec3::splat(f32::INFINITY);
-                let mut max = Vec3::splat(f32::NEG_INFINITY);
-                for corner in 0..8 {
-                    let c = Vec3::new(
-                        if corner & 1 == 0 { lo.x } else { hi.x },
-                        if corner & 2 == 0 { lo.y } else { hi.y },
-                        if corner & 4 == 0 { lo.z } else { hi.z },
-                    );
-                    let w = transform.transform_point3(c);
-                    min = min.min(w);
-                    max = max.max(w);
-                }
-                Some((min, max))
-            }
-            other => other.bounds(),
+impl Object {
+    /// An object given in world space (the identity transform).
+    pub fn new(shape: Shape, material: u32) -> Object {
+        Object {
+            shape,
+            transform: Affine3A::IDENTITY,
+            material,
         }
     }
 }
 
-impl Shape {
-    /// World-space bounds of an analytic shape; `None` for planes and meshes (see
-    /// [`Scene::object_bounds`]).
-    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
-        match *self {
-            Shape::Sphere { center, radius } => {
-                Some((center - Vec3::splat(radius), center + Vec3::splat(radius)))
-            }
-            Shape::Plane { .. } => None,
-            Shape::Triangle {
-                vertices: [a, b, c],
-            } => Some((a.min(b).min(c), a.max(b).max(c))),
-            Shape::Mesh { .. } => None,
-        }
+impl Scene {
+    /// World-space bounds of object `i`: its object-space bounds' 8 corners, transformed;
+    /// `None` for planes.
+    pub fn object_bounds(&self, i: usize) -> Option<(Vec3, Vec3)> {
+        let object = self.objects.get(i)?;
+        let local = match object.shape {
+            Shape::Mesh { mesh, .. } => self.meshes.get(mesh as usize)?.bounds(),
+            shape => shape.bounds()?,
+        };
+        Some(crate::shape::transform_bounds(object.transform, local))
     }
 }
 
@@ -267,14 +225,13 @@ impl Scene {
             lights: Vec::new(),
             materials: vec![Material::default()],
             material_names: vec!["default".into()],
-            objects: vec![Object {
-                shape: Shape::Mesh {
+            objects: vec![Object::new(
+                Shape::Mesh {
                     mesh: 0,
-                    transform: Affine3A::IDENTITY,
                     use_mesh_materials: true,
                 },
-                material: 0,
-            }],
+                0,
+            )],
             meshes: vec![Arc::new(mesh)],
             render: RenderSettings::default(),
         }

@@ -282,11 +282,9 @@ fn f64_crossings(scene: &Scene, o: DVec3, d: DVec3) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
     for (i, object) in scene.objects.iter().enumerate() {
         let count = match object.shape {
-            Shape::Mesh {
-                mesh, transform, ..
-            } => {
+            Shape::Mesh { mesh, .. } => {
                 let m = &scene.meshes[mesh as usize];
-                let inverse = glam::Mat4::from(transform).as_dmat4().inverse();
+                let inverse = glam::Mat4::from(object.transform).as_dmat4().inverse();
                 let (lo, ld) = (inverse.transform_point3(o), inverse.transform_vector3(d));
                 m.triangles
                     .iter()
@@ -296,22 +294,10 @@ fn f64_crossings(scene: &Scene, o: DVec3, d: DVec3) -> Vec<(usize, usize)> {
                     })
                     .count()
             }
-            Shape::Sphere { center, radius } => {
-                let (c, r) = (center.as_dvec3(), radius as f64);
-                let oc = o - c;
-                let (a, b, cc) = (d.dot(d), oc.dot(d), oc.dot(oc) - r * r);
-                let disc = b * b - a * cc;
-                if disc < 0.0 {
-                    0
-                } else {
-                    let s = disc.sqrt();
-                    [(-b - s) / a, (-b + s) / a]
-                        .iter()
-                        .filter(|&&t| t > 0.0 && t < 1.0)
-                        .count()
-                }
-            }
-            _ => reference::intersect_object(object, o, d, 0.0, 1.0).is_some() as usize,
+            _ => reference::object_crossings(object, o, d)
+                .iter()
+                .filter(|c| c.t > 0.0 && c.t < 1.0)
+                .count(),
         };
         if count > 0 {
             out.push((i, count));

@@ -31,6 +31,7 @@ use super::{
     Camera, Checker, FovAxis, Material, Object, PointLight, RenderSettings, Scene, ShadowMode,
     Shape, MAX_DEPTH_LIMIT,
 };
+use crate::shape::{Plane, Sphere, Triangle};
 use crate::Result;
 
 mod fields;
@@ -115,7 +116,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
     let defined = material_names.join(", ");
     let wants_default = parsed
         .iter()
-        .any(|(_, m)| m.as_ref().is_none_or(|m| m.name == DEFAULT_MATERIAL));
+        .any(|(_, _, m)| m.as_ref().is_none_or(|m| m.name == DEFAULT_MATERIAL));
     if wants_default && !material_names.iter().any(|n| n == DEFAULT_MATERIAL) {
         material_names.push(DEFAULT_MATERIAL.to_owned());
         materials.push(Material::default());
@@ -123,12 +124,11 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
     let mut objects = Vec::with_capacity(parsed.len());
     let mut meshes: Vec<Arc<Mesh>> = Vec::new();
     let mut mesh_files: Vec<PathBuf> = Vec::new();
-    for (parsed_shape, reference) in parsed {
+    for (parsed_shape, transform, reference) in parsed {
         let shape = match parsed_shape {
             ParsedShape::Ready(shape) => shape,
             ParsedShape::Mesh {
                 file,
-                transform,
                 at,
                 path: field,
             } => {
@@ -150,7 +150,6 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
                 };
                 Shape::Mesh {
                     mesh: index as u32,
-                    transform,
                     use_mesh_materials: reference.is_none(),
                 }
             }
@@ -177,7 +176,11 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
         };
         let material =
             u32::try_from(material).map_err(|_| cx.error(0, "materials: too many materials"))?;
-        objects.push(Object { shape, material });
+        objects.push(Object {
+            shape,
+            transform,
+            material,
+        });
     }
 
     Ok(Scene {
@@ -431,13 +434,18 @@ enum ParsedShape {
     Ready(Shape),
     Mesh {
         file: PathBuf,
-        transform: Affine3A,
         at: usize,
         path: String,
     },
 }
 
-fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<(ParsedShape, Option<MaterialRef>)> {
+/// The fields that place an object (see [`object_transform`]).
+const TRANSFORM_FIELDS: [&str; 4] = ["translate", "rotate", "scale", "matrix"];
+
+/// An object as read: its shape, its transform and its material reference.
+type ParsedObject = (ParsedShape, Affine3A, Option<MaterialRef>);
+
+fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
     #[derive(Clone, Copy)]
     enum Kind {
         Sphere,
@@ -473,40 +481,29 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<(ParsedShape, Option<Ma
         ],
     )?;
     let (fields, owner): (&[&str], _) = match kind {
-        Kind::Sphere => (&["type", "center", "radius", "material"], "a sphere"),
-        Kind::Plane => (&["type", "point", "normal", "material"], "a plane"),
-        Kind::Triangle => (&["type", "vertices", "material"], "a triangle"),
-        Kind::Mesh => (
-            &[
-                "type",
-                "path",
-                "translate",
-                "rotate",
-                "scale",
-                "matrix",
-                "material",
-            ],
-            "a mesh",
-        ),
+        Kind::Sphere => (&["center", "radius"], "a sphere"),
+        Kind::Plane => (&["point", "normal"], "a plane"),
+        Kind::Triangle => (&["vertices"], "a triangle"),
+        Kind::Mesh => (&["path"], "a mesh"),
     };
-    t.reject_unknown(fields, owner)?;
+    let fields: Vec<&str> = ["type", "material"]
+        .into_iter()
+        .chain(fields.iter().copied())
+        .chain(TRANSFORM_FIELDS)
+        .collect();
+    t.reject_unknown(&fields, owner)?;
+    let transform = object_transform(&mut t)?;
     let shape = match kind {
         Kind::Mesh => {
             let f = t.require("path")?;
             let (at, path) = (f.at, f.path.clone());
             let file = scene_dir.join(f.string()?);
-            let transform = mesh_transform(&mut t)?;
-            ParsedShape::Mesh {
-                file,
-                transform,
-                at,
-                path,
-            }
+            ParsedShape::Mesh { file, at, path }
         }
-        Kind::Sphere => ParsedShape::Ready(Shape::Sphere {
+        Kind::Sphere => ParsedShape::Ready(Shape::Sphere(Sphere {
             center: t.require("center")?.vec3()?,
             radius: t.require("radius")?.number_where("> 0", |x| x > 0.0)?,
-        }),
+        })),
         Kind::Plane => {
             let point = t.require("point")?.vec3()?;
             let f = t.require("normal")?;
@@ -517,7 +514,7 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<(ParsedShape, Option<Ma
                     .cx
                     .error(at, format!("{path}: must not be zero, got {}", V(normal))));
             };
-            ParsedShape::Ready(Shape::Plane { point, normal })
+            ParsedShape::Ready(Shape::Plane(Plane { point, normal }))
         }
         Kind::Triangle => {
             let f = t.require("vertices")?;
@@ -532,7 +529,7 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<(ParsedShape, Option<Ma
                     format!("{path}: degenerate triangle (its vertices coincide or lie on a line)"),
                 ));
             }
-            ParsedShape::Ready(Shape::Triangle { vertices })
+            ParsedShape::Ready(Shape::Triangle(Triangle { vertices }))
         }
     };
     let material = match t.take("material") {
@@ -543,13 +540,13 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<(ParsedShape, Option<Ma
         }),
         None => None,
     };
-    Ok((shape, material))
+    Ok((shape, transform, material))
 }
 
-/// A mesh's object-to-world transform: `matrix` (4×4, row-major, last row [0, 0, 0, 1]), or
+/// An object's object-to-world transform: `matrix` (4×4, row-major, last row [0, 0, 0, 1]), or
 /// `translate`, `rotate` (axis-angle: `{ axis = [x, y, z], degrees = a }`, right-handed) and
 /// `scale` (a number or a vector) applied as M = T·R·S — scale first, then rotate, then translate.
-fn mesh_transform(t: &mut Fields<'_>) -> Result<Affine3A> {
+fn object_transform(t: &mut Fields<'_>) -> Result<Affine3A> {
     if let Some(f) = t.take("matrix") {
         let (at, path) = (f.at, f.path.clone());
         for other in ["translate", "rotate", "scale"] {

@@ -153,19 +153,19 @@ fn full_scene() {
         ..Material::default()
     };
     assert_eq!(s.materials, [floor, glass, Material::default()]);
-    let sphere = Shape::Sphere {
+    let sphere = Shape::Sphere(Sphere {
         center: Vec3::Y,
         radius: 1.0,
-    };
+    });
     // The normal was given as [0, 2, 0].
-    let plane = Shape::Plane {
+    let plane = Shape::Plane(Plane {
         point: Vec3::ZERO,
         normal: Vec3::Y,
-    };
-    let triangle = Shape::Triangle {
+    });
+    let triangle = Shape::Triangle(Triangle {
         vertices: [Vec3::ZERO, Vec3::X, Vec3::Y],
-    };
-    let object = |shape, material| Object { shape, material };
+    });
+    let object = Object::new;
     assert_eq!(
         s.objects,
         [object(sphere, 1), object(plane, 0), object(triangle, 2)]
@@ -234,10 +234,10 @@ fn tiny_up_and_normal_are_normalised() {
     );
     let s = parse_str(&text).unwrap();
     assert_eq!(s.camera.up, Vec3::Y);
-    let plane = Shape::Plane {
+    let plane = Shape::Plane(Plane {
         point: Vec3::ZERO,
         normal: Vec3::X,
-    };
+    });
     assert_eq!(s.objects[0].shape, plane);
 }
 
