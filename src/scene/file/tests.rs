@@ -322,6 +322,10 @@ fn unknown_object_type() {
         4,
         &["objects[0].type: required field is missing"],
     );
+    // A missing field is reported where the table that lacks it starts.
+    let (line, col, msg) = fail(&with_object("type = \"sphere\"\ncenter = [0, 0, 0]\n"));
+    assert_eq!((line, col), (4, 1));
+    assert_eq!(msg, "objects[0].radius: required field is missing");
 }
 
 #[test]
@@ -354,6 +358,11 @@ fn bad_radius() {
     assert_eq!((line, col), (7, 10));
     assert_eq!(msg, "objects[0].radius: must be > 0, got -1");
     fails_at(&sphere("0"), 7, &["objects[0].radius: must be > 0, got 0"]);
+    let second = with(
+        "[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n\
+         [[objects]]\ntype = \"sphere\"\ncenter = [2, 0, 0]\nradius = 0\n",
+    );
+    fails_at(&second, 11, &["objects[1].radius: must be > 0, got 0"]);
     fails_at(
         &sphere("\"big\""),
         7,
@@ -376,9 +385,32 @@ fn non_finite_numbers() {
         4,
         &["camera.fov: must be a finite number, got -inf"],
     );
-    // Finite in TOML (f64) but not in the renderer's f32.
+    fails_at(
+        "[camera]\nposition = [0, inf, 5]\nlook_at = [0, 0, 0]\n",
+        2,
+        &["camera.position[1]: must be a finite number, got inf"],
+    );
+    let (line, col, msg) = fail(&with_object(
+        "type = \"sphere\"\ncenter = [nan, 0, 0]\nradius = 1\n",
+    ));
+    assert_eq!((line, col), (6, 11));
+    assert_eq!(
+        msg,
+        "objects[0].center[0]: must be a finite number, got nan"
+    );
+    fails_at(
+        &with("[[lights]]\nposition = [-inf, 5, 5]\n"),
+        5,
+        &["lights[0].position[0]: must be a finite number, got -inf"],
+    );
+    // Finite in TOML (f64) but not in the renderer's f32, in an array and alone.
     let text = "[camera]\nposition = [0, 0, 1e39]\nlook_at = [0, 0, 0]\n";
     fails_at(text, 2, &["camera.position[2]: 1e39 is out of range"]);
+    fails_at(
+        &with_object("type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1e39\n"),
+        7,
+        &["objects[0].radius: 1e39 is out of range (32-bit floats reach about ±3.4e38)"],
+    );
 }
 
 #[test]
@@ -443,6 +475,11 @@ fn bad_integers() {
         &with("width = 0\n"),
         4,
         &["camera.width: must be >= 1, got 0"],
+    );
+    fails_at(
+        &with("height = -24\n"),
+        4,
+        &["camera.height: must be >= 1, got -24"],
     );
     fails_at(
         &with("height = 480.5\n"),
