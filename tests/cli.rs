@@ -1,9 +1,13 @@
 //! End-to-end tests of the `luch` command line.
 //!
-//! Bad input (scene files, command-line values, device selection, output paths) must give
-//! exactly one non-empty line on stderr starting with `error`, exit code 1, no panic, and no
-//! output file or leftover temporary file. Good input must render a PNG of the right size and
-//! print one summary line.
+//! Bad input (scene files, command-line values, device selection, output paths) is one table,
+//! [`BAD_INPUT`], run by [`bad_input_fails_cleanly`]: every row must exit with code 1 and print
+//! exactly one non-empty line on stderr, starting with `error` and holding the row's fragment
+//! exactly once, without a panic, and must leave the files it was given as they were (no output
+//! image, no temporary file). The scene reader's messages are unit-tested in
+//! `src/scene/file/tests.rs`; the few scene rows here show that they reach the command line as
+//! `path:line:col: message`. Good input must render a PNG of the right size and print one
+//! summary line.
 //!
 //! Tests that need a Vulkan device (lavapipe is enough) print a note and pass when there is
 //! none, unless the environment variable `CI` is `true`, where they fail.
@@ -14,7 +18,8 @@ use std::ffi::OsStr;
 use std::path::Path;
 
 use cli_support::{
-    assert_contains, assert_error_line, entries, luch, png_size, require_device, Run, TempDir,
+    assert_contains, assert_error_line, devices_listing, entries, luch, png_size, require_device,
+    Run, TempDir,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -121,854 +126,345 @@ fn chosen_device(listing: &str) -> (usize, String, u64) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Bad scene files: each message names the file, the line and the field.
+// Bad input: one table
 
-/// Writes `text` as a scene, renders it, and checks that the run failed cleanly with an error
-/// at `path:line:col:` that contains every one of `needles`. `marker` must be on `line` of
-/// `text` (this guards the test itself against edits that shift lines).
-fn scene_error(test: &str, text: &str, line: usize, marker: &str, needles: &[&str]) {
-    let text_line = text.lines().nth(line - 1).unwrap_or("");
-    assert!(
-        text_line.contains(marker),
-        "test bug: line {line} of the scene is {text_line:?}, expected it to contain {marker:?}"
-    );
-    let dir = TempDir::new(test);
-    let scene = dir.write("scene.toml", text);
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
-    let run = luch([
-        OsStr::new("render"),
-        scene.as_os_str(),
-        OsStr::new("-o"),
-        output.as_os_str(),
-    ]);
-    let error = assert_render_failed(&run, &output, &out_dir, &[]);
-    let prefix = format!("{}:{line}:", scene.display());
-    assert_contains(&error, &prefix);
-    // The column follows the line: `path:line:col: `.
-    let after = &error[error.find(&prefix).unwrap() + prefix.len()..];
-    let col: String = after.chars().take_while(|c| c.is_ascii_digit()).collect();
-    assert!(
-        !col.is_empty() && after[col.len()..].starts_with(": "),
-        "expected `{prefix}COL: ` in:\n{error}"
-    );
-    for needle in needles {
-        assert_contains(&error, needle);
+/// What is at the scene path `{scene}` before a run.
+#[derive(Clone, Copy)]
+enum Input {
+    Text(&'static str),
+    Bytes(&'static [u8]),
+    Nothing,
+    Directory,
+}
+
+/// What is at the output path `{out}` before a run; it must be the same afterwards.
+#[derive(Clone, Copy)]
+enum Before {
+    /// Nothing, in an empty directory `{dir}`.
+    Nothing,
+    /// An older image ([`OLD_IMAGE`]).
+    Image,
+    /// An empty directory.
+    Directory,
+    /// Not even the directory `{dir}`.
+    NoDirectory,
+}
+
+/// The bytes of the "older image" of [`Before::Image`].
+const OLD_IMAGE: &[u8] = b"previous image";
+
+/// One bad input and what its error line must say.
+#[derive(Clone, Copy)]
+struct Case {
+    /// The arguments, split at whitespace; `{scene}`, `{out}` and `{dir}` stand for the paths
+    /// of the scene file, of the output image and of the directory it is (to be) in.
+    args: &'static str,
+    /// More arguments after `args`.
+    extra: &'static str,
+    /// Must occur exactly once in the error line (with the placeholders of `args`).
+    fragment: &'static str,
+    /// Whether the error line must be `error: FRAGMENT` and nothing more.
+    whole: bool,
+    scene: Input,
+    /// The file name of `{out}` in `{dir}`.
+    output: &'static str,
+    before: Before,
+    /// The line of the scene the error must name, as `{scene}:LINE:COL: `.
+    line: Option<usize>,
+    /// Whether the row needs a Vulkan device.
+    device: bool,
+}
+
+/// `luch render {scene} -o {out} EXTRA` on [`TINY_SCENE`].
+const fn render(extra: &'static str, fragment: &'static str) -> Case {
+    Case {
+        args: "render {scene} -o {out}",
+        extra,
+        fragment,
+        scene: Input::Text(TINY_SCENE),
+        output: "image.png",
+        before: Before::Nothing,
+        line: None,
+        whole: false,
+        device: false,
     }
 }
 
-#[test]
-fn missing_scene_file() {
-    let dir = TempDir::new("missing_scene_file");
-    let scene = dir.join("does-not-exist.toml");
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
-    let run = luch([
-        OsStr::new("render"),
-        scene.as_os_str(),
-        OsStr::new("-o"),
-        output.as_os_str(),
-    ]);
-    let error = assert_render_failed(&run, &output, &out_dir, &[]);
-    assert_contains(&error, &scene.display().to_string());
-}
-
-#[test]
-fn scene_path_is_a_directory() {
-    let dir = TempDir::new("scene_path_is_a_directory");
-    let scene = dir.join("scene.toml");
-    std::fs::create_dir(&scene).unwrap();
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
-    let run = luch([
-        OsStr::new("render"),
-        scene.as_os_str(),
-        OsStr::new("-o"),
-        output.as_os_str(),
-    ]);
-    let error = assert_render_failed(&run, &output, &out_dir, &[]);
-    assert_contains(&error, &scene.display().to_string());
-}
-
-/// The reason of an I/O error should appear once, not once per level of the error chain.
-#[test]
-fn io_error_reason_is_not_repeated() {
-    let dir = TempDir::new("io_error_reason_is_not_repeated");
-    let missing = dir.join("does-not-exist.toml");
-    let is_dir = dir.join("a-directory.toml");
-    std::fs::create_dir(&is_dir).unwrap();
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
-    for (scene, reason) in [
-        (&missing, "No such file or directory"),
-        (&is_dir, "directory"),
-    ] {
-        let run = luch([
-            OsStr::new("render"),
-            scene.as_os_str(),
-            OsStr::new("-o"),
-            output.as_os_str(),
-        ]);
-        let error = assert_render_failed(&run, &output, &out_dir, &[]);
-        let shown = scene.display().to_string();
-        let after_path = &error[error.find(&shown).unwrap() + shown.len()..];
-        assert_eq!(
-            after_path.matches(reason).count(),
-            1,
-            "the I/O reason {reason:?} should appear exactly once in:\n{error}"
-        );
+/// `luch ARGS`, with [`TINY_SCENE`] at `{scene}`.
+const fn command(args: &'static str, fragment: &'static str) -> Case {
+    Case {
+        args,
+        extra: "",
+        ..render("", fragment)
     }
 }
 
-#[test]
-fn scene_not_utf8() {
-    let dir = TempDir::new("scene_not_utf8");
-    let scene = dir.write("scene.toml", b"\xff\xfe[camera]\n");
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
-    let run = luch([
-        OsStr::new("render"),
-        scene.as_os_str(),
-        OsStr::new("-o"),
-        output.as_os_str(),
-    ]);
-    let error = assert_render_failed(&run, &output, &out_dir, &[]);
-    assert_contains(&error, &scene.display().to_string());
-    assert_contains(&error, "UTF-8");
+/// `luch render {scene} -o {out}` on `text`, which must fail at `line`.
+const fn scene_at(text: &'static str, line: usize, fragment: &'static str) -> Case {
+    Case {
+        scene: Input::Text(text),
+        line: Some(line),
+        ..render("", fragment)
+    }
 }
 
-#[test]
-fn toml_syntax_error() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = = [0.0, 0.0, 0.0]
-width = 32
-height = 24
-";
-    scene_error("toml_syntax_error", text, 3, "look_at = =", &["TOML"]);
+impl Case {
+    const fn input(self, scene: Input) -> Case {
+        Case { scene, ..self }
+    }
+
+    const fn output(self, output: &'static str, before: Before) -> Case {
+        Case {
+            output,
+            before,
+            ..self
+        }
+    }
+
+    const fn whole(self) -> Case {
+        Case {
+            whole: true,
+            ..self
+        }
+    }
+
+    const fn device(self) -> Case {
+        Case {
+            device: true,
+            ..self
+        }
+    }
 }
 
-#[test]
-fn toml_unterminated_array() {
-    // The parser notices the missing `]` where the next line starts.
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0
-width = 32
-height = 24
-";
-    scene_error("toml_unterminated_array", text, 4, "width", &["TOML"]);
+/// A camera that sees the origin, on lines 1 to 3, followed by `$rest` from line 4 on.
+macro_rules! camera_and {
+    ($rest:literal) => {
+        concat!(
+            "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 0.0]\n",
+            $rest
+        )
+    };
 }
 
-#[test]
-fn toml_duplicate_key() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-width = 32
-width = 24
-";
-    scene_error("toml_duplicate_key", text, 5, "width = 24", &["width"]);
-}
-
-#[test]
-fn unknown_top_level_field() {
-    let text = "\
-background = [0.0, 0.0, 0.0]
-backgroud = [0.1, 0.1, 0.1]
-
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-";
-    scene_error(
-        "unknown_top_level_field",
-        text,
+const BAD_INPUT: &[Case] = &[
+    // The scene file. The I/O reason is given once, not once per level of the error chain.
+    render("", "{scene}: No such file or directory (os error 2)")
+        .input(Input::Nothing)
+        .whole(),
+    render("", "{scene}: Is a directory (os error 21)")
+        .input(Input::Directory)
+        .whole(),
+    render("", "{scene}: stream did not contain valid UTF-8")
+        .input(Input::Bytes(b"\xff\xfe[camera]\n"))
+        .whole(),
+    // A few of the scene reader's messages (all of them: src/scene/file/tests.rs).
+    scene_at(camera_and!("fov = = 45.0\n"), 4, "invalid TOML"),
+    scene_at(
+        camera_and!("\n[[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradiu = 1.0\n"),
+        8,
+        "objects[0].radiu: unknown field",
+    ),
+    scene_at(
+        camera_and!(
+            "\n[materials.red]\n\n[[objects]]\ntype = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\n\
+             radius = 1.0\nmaterial = \"gold\"\n"
+        ),
+        11,
+        "objects[0].material: unknown material \"gold\" (defined: red)",
+    ),
+    scene_at(
+        "[camera]\nposition = [0.0, inf, 5.0]\nlook_at = [0.0, 0.0, 0.0]\n",
         2,
-        "backgroud",
-        &["backgroud", "unknown field"],
-    );
-}
-
-#[test]
-fn unknown_field_in_camera() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-zoom = 2.0
-";
-    scene_error(
-        "unknown_field_in_camera",
-        text,
-        4,
-        "zoom",
-        &["camera.zoom", "unknown field"],
-    );
-}
-
-#[test]
-fn unknown_field_in_object() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[objects]]
-type = \"sphere\"
-center = [0.0, 0.0, 0.0]
-radiu = 1.0
-";
-    scene_error(
-        "unknown_field_in_object",
-        text,
-        8,
-        "radiu",
-        &["objects[0].radiu", "unknown field"],
-    );
-}
-
-#[test]
-fn unknown_field_in_inline_table() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[materials.board]
-checker = { colors = [[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]], sise = 0.5 }
-";
-    scene_error(
-        "unknown_field_in_inline_table",
-        text,
+        "camera.position[1]: must be a finite number, got inf",
+    ),
+    scene_at(
+        camera_and!("\n[render]\nmax_depth = 99\n"),
         6,
-        "sise",
-        &["sise", "unknown field"],
-    );
-}
-
-#[test]
-fn unknown_material_name() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[materials.red]
-color = [1.0, 0.0, 0.0]
-
-[[objects]]
-type = \"sphere\"
-center = [0.0, 0.0, 0.0]
-radius = 1.0
-material = \"gold\"
-";
-    scene_error(
-        "unknown_material_name",
-        text,
-        12,
-        "gold",
-        &["objects[0].material", "gold"],
-    );
-}
-
-#[test]
-fn unknown_object_type() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[objects]]
-type = \"cube\"
-center = [0.0, 0.0, 0.0]
-";
-    scene_error(
-        "unknown_object_type",
-        text,
-        6,
-        "cube",
-        &["objects[0].type", "cube"],
-    );
-}
-
-#[test]
-fn missing_required_field() {
-    // A missing field is reported at the table that lacks it.
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[objects]]
-type = \"sphere\"
-center = [0.0, 0.0, 0.0]
-";
-    scene_error(
-        "missing_required_field",
-        text,
-        5,
-        "[[objects]]",
-        &["objects[0].radius", "missing"],
-    );
-}
-
-#[test]
-fn wrong_type() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[objects]]
-type = \"sphere\"
-center = [0.0, 0.0, 0.0]
-radius = \"big\"
-";
-    scene_error(
-        "wrong_type",
-        text,
-        8,
-        "radius",
-        &["objects[0].radius", "number"],
-    );
-}
-
-#[test]
-fn wrong_vector_length() {
-    let text = "\
-[camera]
-position = [0.0, 0.0]
-look_at = [0.0, 0.0, 0.0]
-";
-    scene_error(
-        "wrong_vector_length",
-        text,
-        2,
-        "position",
-        &["camera.position", "3"],
-    );
-}
-
-#[test]
-fn nan_coordinate() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[objects]]
-type = \"sphere\"
-center = [nan, 0.0, 0.0]
-radius = 1.0
-";
-    scene_error(
-        "nan_coordinate",
-        text,
-        7,
-        "nan",
-        &["objects[0].center[0]", "nan"],
-    );
-}
-
-#[test]
-fn inf_coordinate() {
-    let text = "\
-[camera]
-position = [0.0, inf, 5.0]
-look_at = [0.0, 0.0, 0.0]
-";
-    scene_error(
-        "inf_coordinate",
-        text,
-        2,
-        "inf",
-        &["camera.position[1]", "inf"],
-    );
-}
-
-#[test]
-fn negative_inf_light_position() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[lights]]
-position = [-inf, 5.0, 5.0]
-";
-    scene_error(
-        "negative_inf_light_position",
-        text,
-        6,
-        "-inf",
-        &["lights[0].position[0]", "inf"],
-    );
-}
-
-#[test]
-fn number_beyond_f32() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[objects]]
-type = \"sphere\"
-center = [0.0, 0.0, 0.0]
-radius = 1e39
-";
-    scene_error(
-        "number_beyond_f32",
-        text,
-        8,
-        "1e39",
-        &["objects[0].radius", "range"],
-    );
-}
-
-#[test]
-fn negative_radius() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[objects]]
-type = \"sphere\"
-center = [0.0, 0.0, 0.0]
-radius = -1.0
-";
-    scene_error(
-        "negative_radius",
-        text,
-        8,
-        "radius = -1.0",
-        &["objects[0].radius", "-1"],
-    );
-}
-
-#[test]
-fn zero_radius_second_object() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[[objects]]
-type = \"sphere\"
-center = [0.0, 0.0, 0.0]
-radius = 1.0
-
-[[objects]]
-type = \"sphere\"
-center = [2.0, 0.0, 0.0]
-radius = 0
-";
-    scene_error(
-        "zero_radius_second_object",
-        text,
-        13,
-        "radius = 0",
-        &["objects[1].radius"],
-    );
-}
-
-#[test]
-fn zero_length_up() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, 0.0]
-";
-    scene_error("zero_length_up", text, 4, "up", &["camera.up"]);
-}
-
-#[test]
-fn zero_view_direction() {
-    let text = "\
-[camera]
-position = [1.0, 2.0, 3.0]
-look_at = [1.0, 2.0, 3.0]
-up = [0.0, 1.0, 0.0]
-";
-    scene_error(
-        "zero_view_direction",
-        text,
-        3,
-        "look_at",
-        &["camera.look_at", "camera.position"],
-    );
-}
-
-#[test]
-fn view_direction_parallel_to_up() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, 1.0]
-";
-    scene_error(
-        "view_direction_parallel_to_up",
-        text,
-        4,
-        "up",
-        &["camera.up", "parallel"],
-    );
-}
-
-#[test]
-fn view_direction_parallel_to_default_up() {
-    // No `up`: the default [0, 1, 0] is parallel to looking straight down.
-    let text = "\
-[camera]
-position = [0.0, 5.0, 0.0]
-look_at = [0.0, 0.0, 0.0]
-";
-    scene_error(
-        "view_direction_parallel_to_default_up",
-        text,
-        3,
-        "look_at",
-        &["camera", "parallel"],
-    );
-}
-
-#[test]
-fn zero_width_in_file() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-width = 0
-height = 24
-";
-    scene_error(
-        "zero_width_in_file",
-        text,
-        4,
-        "width = 0",
-        &["camera.width"],
-    );
-}
-
-#[test]
-fn negative_height_in_file() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-width = 32
-height = -24
-";
-    scene_error(
-        "negative_height_in_file",
-        text,
-        5,
-        "height = -24",
-        &["camera.height"],
-    );
-}
-
-#[test]
-fn max_depth_too_large_in_file() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[render]
-max_depth = 99
-";
-    scene_error(
-        "max_depth_too_large_in_file",
-        text,
-        6,
-        "max_depth",
-        &["render.max_depth", "99"],
-    );
-}
-
-#[test]
-fn min_contribution_out_of_range_in_file() {
-    let text = "\
-[camera]
-position = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-
-[render]
-min_contribution = 2.0
-";
-    scene_error(
-        "min_contribution_out_of_range_in_file",
-        text,
-        6,
-        "min_contribution",
-        &["render.min_contribution"],
-    );
-}
-
-#[test]
-fn missing_camera() {
-    let text = "\
-background = [0.0, 0.0, 0.0]
-";
-    scene_error("missing_camera", text, 1, "background", &["camera"]);
-}
-
-/// A failed render must not touch an image that is already at the output path.
-#[test]
-fn failure_keeps_existing_output() {
-    let dir = TempDir::new("failure_keeps_existing_output");
-    let scene = dir.write(
-        "scene.toml",
+        "render.max_depth: must be <= 16, got 99",
+    ),
+    scene_at(
+        "background = [0.0, 0.0, 0.0]\n",
+        1,
+        "camera: required table is missing",
+    ),
+    // A failed render leaves an image already at the output path as it was.
+    scene_at(
         "[camera]\nposition = [0.0, 0.0, 5.0]\nlook_at = [0.0, 0.0, 5.0]\n",
-    );
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
-    std::fs::write(&output, b"previous image").unwrap();
-    let run = luch([
-        OsStr::new("render"),
-        scene.as_os_str(),
-        OsStr::new("-o"),
-        output.as_os_str(),
-    ]);
-    assert_error_line(&run);
-    assert_eq!(std::fs::read(&output).unwrap(), b"previous image");
-    assert_eq!(entries(&out_dir), ["image.png"]);
+        3,
+        "camera.look_at: equals camera.position",
+    )
+    .output("image.png", Before::Image),
+    // Command-line values.
+    render("--width 0", "'0' for '--width"),
+    render("--height 0", "'0' for '--height"),
+    render("--width abc", "'abc' for '--width"),
+    render("--width=-5", "'-5' for '--width"),
+    render("--max-depth 99", "'99' for '--max-depth"),
+    render(
+        "--min-contribution 2",
+        "--min-contribution 2: must be in [0, 1]",
+    ),
+    render(
+        "--min-contribution=-0.5",
+        "--min-contribution -0.5: must be in [0, 1]",
+    ),
+    render(
+        "--min-contribution nan",
+        "--min-contribution NaN: must be in [0, 1]",
+    ),
+    render("--wave-size 0", "'0' for '--wave-size"),
+    render("--film bogus", "'bogus' for '--film"),
+    render("--geometry-access bda", "'bda' for '--geometry-access"),
+    render("--atomics subgroup", "'subgroup' for '--atomics"),
+    render("--bogus", "'--bogus'"),
+    command("render {scene}", "--output"),
+    command("", "no command given"),
+    command("paint", "'paint'"),
+    // Output paths.
+    render("", "output {out}: only .png is supported").output("image.jpg", Before::Nothing),
+    render("", "output {out}: only .png is supported").output("image", Before::Nothing),
+    render("", "output {out}: only .png is supported").output("image.png.tmp", Before::Nothing),
+    render("", "output {out}: directory {dir} does not exist")
+        .output("image.png", Before::NoDirectory)
+        .device(),
+    render("", "output {out}: is a directory")
+        .output("image.png", Before::Directory)
+        .device(),
+    // Device selection and device limits.
+    render("--device 99", "no Vulkan device with index 99").device(),
+    render("--device nosuchdevicename", "\"nosuchdevicename\"").device(),
+    command("devices --device 99", "no Vulkan device with index 99").device(),
+    command("devices --device nosuchdevicename", "\"nosuchdevicename\"").device(),
+    // Beyond every device (and the renderer's 32-bit pixel indexing): refused before the GPU.
+    render(
+        "--width 60000 --height 60000",
+        "a 60000x60000 image needs a 41199 MiB film, above the device's maxStorageBufferRange",
+    )
+    .device(),
+];
+
+/// Every file and directory under `dir`, as paths relative to it, sorted.
+fn tree(dir: &Path) -> Vec<String> {
+    let mut found = Vec::new();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(d) = pending.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            found.push(path.strip_prefix(dir).unwrap().display().to_string());
+            if path.is_dir() {
+                pending.push(path);
+            }
+        }
+    }
+    found.sort();
+    found
 }
 
-// ---------------------------------------------------------------------------------------------
-// Bad command-line values
-
-/// Renders the tiny scene with extra arguments and expects a clean failure.
-fn cli_error(test: &str, extra: &[&str]) -> String {
-    let dir = TempDir::new(test);
-    let scene = dir.write("scene.toml", TINY_SCENE);
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
-    let mut args = vec![
-        OsStr::new("render"),
-        scene.as_os_str(),
-        OsStr::new("-o"),
-        output.as_os_str(),
-    ];
-    args.extend(extra.iter().map(OsStr::new));
+/// Runs one row; `Err` says how it broke the contract.
+fn run_case(row: usize, case: &Case) -> Result<(), String> {
+    let tmp = TempDir::new(&format!("bad_input_{row}"));
+    let scene = tmp.join("scene.toml");
+    match case.scene {
+        Input::Text(text) => std::fs::write(&scene, text).unwrap(),
+        Input::Bytes(bytes) => std::fs::write(&scene, bytes).unwrap(),
+        Input::Nothing => {}
+        Input::Directory => std::fs::create_dir(&scene).unwrap(),
+    }
+    let dir = tmp.join("out");
+    let output = dir.join(case.output);
+    match case.before {
+        Before::Nothing => std::fs::create_dir(&dir).unwrap(),
+        Before::Image => {
+            std::fs::create_dir(&dir).unwrap();
+            std::fs::write(&output, OLD_IMAGE).unwrap();
+        }
+        Before::Directory => std::fs::create_dir_all(&output).unwrap(),
+        Before::NoDirectory => {}
+    }
+    let fill = |s: &str| {
+        s.replace("{scene}", &scene.display().to_string())
+            .replace("{out}", &output.display().to_string())
+            .replace("{dir}", &dir.display().to_string())
+    };
+    let files = tree(tmp.path());
+    let args: Vec<String> = format!("{} {}", case.args, case.extra)
+        .split_whitespace()
+        .map(fill)
+        .collect();
     let run = luch(&args);
-    assert_render_failed(&run, &output, &out_dir, &[])
-}
+    let fail = |why: String| Err(format!("luch {args:?}: {why}\n{}", run.describe()));
 
-#[test]
-fn cli_width_zero() {
-    let error = cli_error("cli_width_zero", &["--width", "0"]);
-    assert_contains(&error, "--width");
-}
-
-#[test]
-fn cli_height_zero() {
-    let error = cli_error("cli_height_zero", &["--height", "0"]);
-    assert_contains(&error, "--height");
-}
-
-#[test]
-fn cli_width_not_a_number() {
-    let error = cli_error("cli_width_not_a_number", &["--width", "abc"]);
-    assert_contains(&error, "--width");
-}
-
-#[test]
-fn cli_width_negative() {
-    let error = cli_error("cli_width_negative", &["--width=-5"]);
-    assert_contains(&error, "--width");
-}
-
-#[test]
-fn cli_max_depth_too_large() {
-    let error = cli_error("cli_max_depth_too_large", &["--max-depth", "99"]);
-    assert_contains(&error, "--max-depth");
-    assert_contains(&error, "99");
-}
-
-#[test]
-fn cli_min_contribution_too_large() {
-    let error = cli_error(
-        "cli_min_contribution_too_large",
-        &["--min-contribution", "2"],
-    );
-    assert_contains(&error, "--min-contribution");
-}
-
-#[test]
-fn cli_min_contribution_negative() {
-    let error = cli_error(
-        "cli_min_contribution_negative",
-        &["--min-contribution=-0.5"],
-    );
-    assert_contains(&error, "--min-contribution");
-}
-
-#[test]
-fn cli_min_contribution_nan() {
-    let error = cli_error("cli_min_contribution_nan", &["--min-contribution", "nan"]);
-    assert_contains(&error, "--min-contribution");
-}
-
-#[test]
-fn cli_wave_size_zero() {
-    let error = cli_error("cli_wave_size_zero", &["--wave-size", "0"]);
-    assert_contains(&error, "--wave-size");
-}
-
-#[test]
-fn cli_unknown_film() {
-    let error = cli_error("cli_unknown_film", &["--film", "bogus"]);
-    assert_contains(&error, "--film");
-}
-
-#[test]
-fn cli_unknown_option() {
-    let error = cli_error("cli_unknown_option", &["--bogus"]);
-    assert_contains(&error, "--bogus");
-}
-
-#[test]
-fn cli_missing_output_option() {
-    let dir = TempDir::new("cli_missing_output_option");
-    let scene = dir.write("scene.toml", TINY_SCENE);
-    let run = luch([OsStr::new("render"), scene.as_os_str()]);
-    let error = assert_error_line(&run);
-    // The one line must say what is missing.
-    assert_contains(&error, "--output");
-    assert_eq!(entries(dir.path()), ["scene.toml"]);
-}
-
-#[test]
-fn cli_no_arguments() {
-    let run = luch(Vec::<&str>::new());
-    assert_error_line(&run);
-}
-
-#[test]
-fn cli_unknown_subcommand() {
-    let error = assert_error_line(&luch(["paint"]));
-    assert_contains(&error, "paint");
-}
-
-#[test]
-fn output_with_other_extension() {
-    for (i, name) in ["image.jpg", "image", "image.png.tmp"].iter().enumerate() {
-        let dir = TempDir::new(&format!("output_with_other_extension_{i}"));
-        let scene = dir.write("scene.toml", TINY_SCENE);
-        let out_dir = dir.out_dir();
-        let output = out_dir.join(name);
-        let run = luch([
-            OsStr::new("render"),
-            scene.as_os_str(),
-            OsStr::new("-o"),
-            output.as_os_str(),
-        ]);
-        let error = assert_render_failed(&run, &output, &out_dir, &[]);
-        assert_contains(&error, "png");
+    if run.stderr.contains("panicked") {
+        return fail("it panicked".into());
     }
-}
-
-#[test]
-fn output_in_missing_directory() {
-    let _ = require_device!();
-    let dir = TempDir::new("output_in_missing_directory");
-    let scene = dir.write("scene.toml", TINY_SCENE);
-    let output = dir.join("no-such-dir").join("image.png");
-    let run = luch([
-        OsStr::new("render"),
-        scene.as_os_str(),
-        OsStr::new("-o"),
-        output.as_os_str(),
-    ]);
-    let error = assert_render_failed(&run, &output, dir.path(), &["scene.toml"]);
-    assert_contains(&error, "no-such-dir");
-}
-
-#[test]
-fn output_path_is_a_directory() {
-    let _ = require_device!();
-    let dir = TempDir::new("output_path_is_a_directory");
-    let scene = dir.write("scene.toml", TINY_SCENE);
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
-    std::fs::create_dir(&output).unwrap();
-    let run = luch([
-        OsStr::new("render"),
-        scene.as_os_str(),
-        OsStr::new("-o"),
-        output.as_os_str(),
-    ]);
-    let error = assert_error_line(&run);
-    assert_contains(&error, &output.display().to_string());
-    assert!(output.is_dir(), "the directory at the output path is gone");
-    assert!(
-        entries(&output).is_empty(),
-        "files written into the directory"
-    );
-    assert_eq!(
-        entries(&out_dir),
-        ["image.png"],
-        "temporary files left behind"
-    );
-}
-
-// ---------------------------------------------------------------------------------------------
-// Device selection and device limits
-
-#[test]
-fn device_index_out_of_range() {
-    let _ = require_device!();
-    let error = cli_error("device_index_out_of_range", &["--device", "99"]);
-    assert_contains(&error, "99");
-}
-
-#[test]
-fn device_name_not_found() {
-    let _ = require_device!();
-    let error = cli_error("device_name_not_found", &["--device", "nosuchdevicename"]);
-    assert_contains(&error, "nosuchdevicename");
-}
-
-#[test]
-fn devices_with_bad_selection() {
-    let _ = require_device!();
-    for sel in ["99", "nosuchdevicename"] {
-        let run = luch(["devices", "--device", sel]);
-        let error = assert_error_line(&run);
-        assert_contains(&error, sel);
+    if run.code != Some(1) {
+        return fail("expected exit code 1".into());
     }
+    let lines = run.stderr_lines();
+    if lines.len() != 1 {
+        return fail(format!("{} lines on stderr, expected one", lines.len()));
+    }
+    let line = lines[0];
+    if !line.starts_with("error") {
+        return fail("the stderr line must start with `error`".into());
+    }
+    let fragment = fill(case.fragment);
+    let count = line.matches(&fragment).count();
+    if count != 1 {
+        return fail(format!("{fragment:?} occurs {count} times, expected once"));
+    }
+    if case.whole && line != format!("error: {fragment}") {
+        return fail(format!("expected exactly `error: {fragment}`"));
+    }
+    if let Some(at) = case.line {
+        // `path:line:col: `
+        let prefix = format!("{}:{at}:", scene.display());
+        let col = line.find(&prefix).map(|i| {
+            let after = &line[i + prefix.len()..];
+            let digits = after.chars().take_while(char::is_ascii_digit).count();
+            digits > 0 && after[digits..].starts_with(": ")
+        });
+        if col != Some(true) {
+            return fail(format!("expected `{prefix}COL: `"));
+        }
+    }
+    if tree(tmp.path()) != files {
+        return fail(format!(
+            "files changed: {:?} before, {:?} after",
+            files,
+            tree(tmp.path())
+        ));
+    }
+    if matches!(case.before, Before::Image) && std::fs::read(&output).unwrap() != OLD_IMAGE {
+        return fail("the image already at the output path was changed".into());
+    }
+    Ok(())
 }
 
-/// 60000x60000 is beyond every device (and beyond the renderer's 32-bit pixel indexing): it must
-/// be refused up front with a message that mentions the limit, not fault the GPU.
 #[test]
-fn image_beyond_device_limits() {
-    let _ = require_device!();
-    let error = cli_error(
-        "image_beyond_device_limits",
-        &["--width", "60000", "--height", "60000"],
-    );
-    assert_contains(&error, "60000");
-    let lower = error.to_lowercase();
+fn bad_input_fails_cleanly() {
+    // Rows that need a device are skipped without one (outside CI; under CI=true it fails).
+    let have_device = devices_listing().is_some();
+    let mut broken = Vec::new();
+    for (row, case) in BAD_INPUT.iter().enumerate() {
+        if case.device && !have_device {
+            continue;
+        }
+        if let Err(why) = run_case(row, case) {
+            broken.push(format!("row {row}: {why}"));
+        }
+    }
     assert!(
-        ["limit", "max", "exceed", "above", "at most"]
-            .iter()
-            .any(|w| lower.contains(w)),
-        "the error should mention the limit that 60000x60000 is beyond, got:\n{error}"
+        broken.is_empty(),
+        "{} of {} bad inputs broke the contract:\n\n{}",
+        broken.len(),
+        BAD_INPUT.len(),
+        broken.join("\n\n")
     );
 }
 
 /// An image whose film just exceeds the chosen device's maxStorageBufferRange is refused with
-/// a message naming that limit.
+/// a message naming that limit (the size depends on the device, so it is not a table row).
 #[test]
 fn image_beyond_storage_buffer_range() {
     let listing = require_device!();
@@ -981,10 +477,21 @@ fn image_beyond_storage_buffer_range() {
         return;
     }
     let side = side.to_string();
-    let error = cli_error(
-        "image_beyond_storage_buffer_range",
-        &["--width", &side, "--height", &side],
-    );
+    let dir = TempDir::new("image_beyond_storage_buffer_range");
+    let scene = dir.write("scene.toml", TINY_SCENE);
+    let out_dir = dir.out_dir();
+    let output = out_dir.join("image.png");
+    let run = luch([
+        OsStr::new("render"),
+        scene.as_os_str(),
+        OsStr::new("-o"),
+        output.as_os_str(),
+        OsStr::new("--width"),
+        OsStr::new(&side),
+        OsStr::new("--height"),
+        OsStr::new(&side),
+    ]);
+    let error = assert_render_failed(&run, &output, &out_dir, &[]);
     assert_contains(&error, "maxStorageBufferRange");
 }
 
@@ -1101,20 +608,6 @@ fn render_options_at_their_bounds() {
             "{ctx}"
         );
     }
-}
-
-#[test]
-fn cli_unknown_geometry_access() {
-    let error = cli_error("cli_unknown_geometry_access", &["--geometry-access", "bda"]);
-    assert_contains(&error, "--geometry-access");
-    assert_contains(&error, "bda");
-}
-
-#[test]
-fn cli_unknown_atomics() {
-    let error = cli_error("cli_unknown_atomics", &["--atomics", "subgroup"]);
-    assert_contains(&error, "--atomics");
-    assert_contains(&error, "subgroup");
 }
 
 /// `--geometry-access address` forces the device-address path that arrays beyond one binding
