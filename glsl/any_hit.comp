@@ -1,7 +1,7 @@
 #version 460
 // Stage: whether anything lies on each queued ray before its tmax (batch visibility queries);
 // writes t = 1 for occluded rays and t = -1 for free ones.
-#include "grid.glsl"
+#include "queries.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 

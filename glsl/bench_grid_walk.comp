@@ -5,7 +5,7 @@
 // range and references. closest_hit stops at the cell of its hit and this walk goes on to the
 // exit, so beside closest_hit it bounds the walk's share from above. Built with
 // DDA_ONLY, it steps through the same cells without loading them: the cost of the DDA itself.
-#include "grid.glsl"
+#include "queries.glsl"
 #ifndef DDA_ONLY
 #define DDA_ONLY 0
 #endif

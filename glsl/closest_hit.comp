@@ -1,6 +1,6 @@
 #version 460
 // Stage: closest hit of every ray in the bounce's queue, through the uniform grids.
-#include "grid.glsl"
+#include "queries.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 

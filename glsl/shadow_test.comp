@@ -6,7 +6,7 @@
 #define TALLY_COUNT 1
 
 #include "film.glsl"
-#include "grid.glsl"
+#include "queries.glsl"
 #include "tally.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;

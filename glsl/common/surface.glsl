@@ -2,27 +2,22 @@
 #ifndef LUCH_SURFACE_GLSL
 #define LUCH_SURFACE_GLSL
 
-#include "grid.glsl"
+#include "queries.glsl"
 
 struct Surface {
     uint material;
     vec3 geometric_normal;  // outward, unit
     vec3 shading_normal;    // outward, unit; interpolated vertex normals on smooth meshes
-    bool closed;            // has an inside (refracts): spheres and meshes
+    bool closed;            // a solid (refracts), not a thin sheet: see object_is_solid
 };
-
-vec3 transform_normal(GpuInstance inst, vec3 n) {
-    return normalize(vec3(dot(inst.normal_to_world[0].xyz, n), dot(inst.normal_to_world[1].xyz, n),
-                          dot(inst.normal_to_world[2].xyz, n)));
-}
 
 Surface surface_at(HitItem hit, vec3 p) {
     GpuObject obj = objects[hit.object];
     Surface s;
     s.material = obj.material;
-    s.closed = obj.kind == OBJECT_SPHERE || obj.kind == OBJECT_MESH;
+    s.closed = object_is_solid(obj);
     if (obj.kind != OBJECT_MESH) {
-        s.geometric_normal = object_normal(obj, p);
+        s.geometric_normal = object_normal(obj, p, hit.primitive);
         s.shading_normal = s.geometric_normal;
         return s;
     }

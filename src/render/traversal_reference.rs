@@ -28,15 +28,14 @@
 //! `math` holds the arithmetic of glsl/common/intersect.glsl, the watertight triangle test and
 //! the GLSL built-ins; this file the walk and the queries of glsl/common/grid.glsl.
 
-use crate::gpu::{
-    GpuGrid, GpuInstance, GpuMesh, OBJECT_MESH, OBJECT_SPHERE, OBJECT_TRIANGLE, SHADOWS_OPAQUE,
-    T_INFINITY,
-};
+use crate::gpu::{GpuGrid, GpuInstance, GpuMesh, OBJECT_MESH, SHADOWS_OPAQUE, T_INFINITY};
 
 use super::geometry::SceneGeometry;
 use math::*;
+use shapes::{instance_ray, object_crossings};
 
 mod math;
+mod shapes;
 
 /// The nearest hit of [`scene_closest`], as the closest_hit kernel writes it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -223,20 +222,7 @@ fn mesh_closest(
     found
 }
 
-/// `instance_ray`: the object-space ray of an instance.
-fn instance_ray(inst: &GpuInstance, o: V3, d: V3) -> (V3, V3) {
-    let m = &inst.world_to_object;
-    (
-        [dot_point(m[0], o), dot_point(m[1], o), dot_point(m[2], o)],
-        [
-            dot_vector(m[0], d),
-            dot_vector(m[1], d),
-            dot_vector(m[2], d),
-        ],
-    )
-}
-
-// ---- grid.glsl: the queries ----
+// ---- queries.glsl ----
 
 /// `scene_closest`: the nearest hit in (0, tmax) of `origin + t·dir` over the whole scene, as
 /// the closest_hit kernel finds it, and what finding it cost.
@@ -252,10 +238,17 @@ pub fn scene_closest(
     let mut t_best = tmax;
     let mut triangle = 0u32;
     let mut uv_best = [0.0f32; 2];
+    let wr = watertight_ray(d);
     for &p in &geometry.planes {
         cost.tests += 1;
-        let t = intersect_object(&geometry.objects[p as usize], o, d, 0.0, t_best);
-        if t > 0.0 {
+        let c = object_crossings(
+            &geometry.instances,
+            &geometry.objects[p as usize],
+            o,
+            d,
+            &wr,
+        );
+        if let Some((t, _)) = c.first(0.0, t_best) {
             t_best = t;
             best = p as i64;
         }
@@ -273,7 +266,6 @@ pub fn scene_closest(
     let Some(mut w) = walk_begin(top, o, d, 0.0, t_best) else {
         return (hit(best, t_best, triangle, uv_best), cost);
     };
-    let wr = watertight_ray(d);
     loop {
         cost.cells += 1;
         let cell_entry = w.t_entry;
@@ -294,18 +286,11 @@ pub fn scene_closest(
                     (t_best, triangle, uv_best) = local;
                     best = index as i64;
                 }
-            } else if obj.kind == OBJECT_TRIANGLE {
-                cost.tests += 1;
-                let (t, uv) = intersect_watertight(&wr, o, object_triangle(obj), 0.0, limit);
-                if t > 0.0 && t < t_best {
-                    (t_best, triangle, uv_best) = (t, 0, uv);
-                    best = index as i64;
-                }
             } else {
                 cost.tests += 1;
-                let t = intersect_object(obj, o, d, 0.0, t_best);
-                if t > 0.0 && t <= cell_exit {
-                    (t_best, triangle, uv_best) = (t, 0, [0.0; 2]);
+                let c = object_crossings(&geometry.instances, obj, o, d, &wr);
+                if let Some((t, part)) = c.first(0.0, t_best).filter(|&(t, _)| t <= cell_exit) {
+                    (t_best, triangle, uv_best) = (t, part, c.uv);
                     best = index as i64;
                 }
             }
@@ -330,9 +315,17 @@ pub fn scene_occluded(
 ) -> (bool, Cost) {
     let (o, d) = (origin, dir);
     let mut cost = Cost::default();
+    let wr = watertight_ray(d);
     for &p in &geometry.planes {
         cost.tests += 1;
-        if intersect_object(&geometry.objects[p as usize], o, d, 0.0, tmax) > 0.0 {
+        let c = object_crossings(
+            &geometry.instances,
+            &geometry.objects[p as usize],
+            o,
+            d,
+            &wr,
+        );
+        if c.first(0.0, tmax).is_some() {
             return (true, cost);
         }
     }
@@ -340,7 +333,6 @@ pub fn scene_occluded(
     let Some(mut w) = walk_begin(top, o, d, 0.0, tmax) else {
         return (false, cost);
     };
-    let wr = watertight_ray(d);
     loop {
         cost.cells += 1;
         let cell_entry = w.t_entry;
@@ -355,12 +347,10 @@ pub fn scene_occluded(
                 let tmin = max(cell_entry, 0.0);
                 mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, &mut cost)
                     && local.0 > 0.0
-            } else if obj.kind == OBJECT_TRIANGLE {
-                cost.tests += 1;
-                intersect_watertight(&wr, o, object_triangle(obj), 0.0, tmax).0 > 0.0
             } else {
                 cost.tests += 1;
-                intersect_object(obj, o, d, 0.0, tmax) > 0.0
+                let c = object_crossings(&geometry.instances, obj, o, d, &wr);
+                c.first(0.0, tmax).is_some()
             };
             if occluded {
                 return (true, cost);
@@ -371,6 +361,17 @@ pub fn scene_occluded(
         }
     }
     (false, cost)
+}
+
+/// `filter_power`: f to the power n (n <= 4), as the kernel multiplies it.
+fn filter_power(f: V3, n: u32) -> V3 {
+    let f2 = mul3(f, f);
+    match n {
+        1 => f,
+        2 => f2,
+        3 => mul3(f2, f),
+        _ => mul3(f2, f2),
+    }
 }
 
 /// `crossing_filter`: 0 for opaque surfaces or opaque shadows, else kt·Ot.
@@ -443,14 +444,15 @@ pub fn shadow_transmittance(
     let (o, d) = (origin, to_light);
     let mut cost = Cost::default();
     let mut transmit = [1.0f32; 3];
+    let wr = watertight_ray(d);
     for &p in &geometry.planes {
         let obj = &geometry.objects[p as usize];
         cost.tests += 1;
-        if intersect_object(obj, o, d, 0.0, 1.0) > 0.0 {
-            transmit = mul3(
-                transmit,
-                crossing_filter(geometry, shadow_mode, obj.material),
-            );
+        let c = object_crossings(&geometry.instances, obj, o, d, &wr);
+        let n = c.count_in(0.0, 1.0, -T_INFINITY, T_INFINITY);
+        if n > 0 {
+            let f = crossing_filter(geometry, shadow_mode, obj.material);
+            transmit = mul3(transmit, filter_power(f, n));
         }
     }
     if blocked(transmit) {
@@ -460,14 +462,12 @@ pub fn shadow_transmittance(
     let Some(mut w) = walk_begin(top, o, d, 0.0, 1.0) else {
         return (transmit, cost);
     };
-    let wr = watertight_ray(d);
     loop {
         cost.cells += 1;
         let cell_entry = w.t_entry;
         let cell_exit = walk_exit(&w);
         for &index in cell_refs(geometry, top, &w) {
             let obj = &geometry.objects[index as usize];
-            let mut crossings = 0u32;
             if obj.kind == OBJECT_MESH {
                 let inst = &geometry.instances[obj.instance as usize];
                 let (lo, ld) = instance_ray(inst, o, d);
@@ -484,22 +484,14 @@ pub fn shadow_transmittance(
                     &mut cost,
                 );
                 transmit = mul3(transmit, f);
-            } else if obj.kind == OBJECT_SPHERE {
-                cost.tests += 1;
-                if let Some((r0, r1)) = sphere_roots(o, d, obj.a) {
-                    let inside =
-                        |r: f32| (r > 0.0 && r < 1.0 && r >= cell_entry && r < cell_exit) as u32;
-                    crossings = inside(r0) + inside(r1);
-                }
             } else {
                 cost.tests += 1;
-                let tmin = max(cell_entry, 0.0);
-                let (t, _) = intersect_watertight(&wr, o, object_triangle(obj), tmin, cell_exit);
-                crossings = (t > 0.0 && t < 1.0 && t < cell_exit) as u32;
-            }
-            if crossings > 0 {
-                let f = crossing_filter(geometry, shadow_mode, obj.material);
-                transmit = mul3(transmit, if crossings == 2 { mul3(f, f) } else { f });
+                let c = object_crossings(&geometry.instances, obj, o, d, &wr);
+                let n = c.count_in(0.0, 1.0, cell_entry, cell_exit);
+                if n > 0 {
+                    let f = crossing_filter(geometry, shadow_mode, obj.material);
+                    transmit = mul3(transmit, filter_power(f, n));
+                }
             }
             if blocked(transmit) {
                 return ([0.0; 3], cost);

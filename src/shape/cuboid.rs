@@ -66,7 +66,7 @@ impl Cuboid {
 
     pub fn normal(&self, part: u32) -> DVec3 {
         let mut n = DVec3::ZERO;
-        n[(part / 2) as usize] = if part % 2 == 0 { -1.0 } else { 1.0 };
+        n[(part / 2) as usize] = if part.is_multiple_of(2) { -1.0 } else { 1.0 };
         n
     }
 

@@ -1,9 +1,6 @@
-//! The arithmetic of glsl/common/intersect.glsl and of the watertight ray–triangle test of
-//! glsl/common/grid.glsl (Woop, Benthin & Wald 2013, "Watertight Ray/Triangle Intersection",
-//! JCGT 2(1)), with the GLSL built-ins they use, operation for operation in f32 as lavapipe
-//! runs them.
-
-use crate::gpu::{GpuObject, OBJECT_PLANE, OBJECT_SPHERE};
+//! The GLSL built-ins as lavapipe runs them, the sphere's roots (glsl/common/shapes/sphere.glsl)
+//! and the watertight ray–triangle test (glsl/common/shapes/triangle.glsl; Woop, Benthin & Wald
+//! 2013, "Watertight Ray/Triangle Intersection", JCGT 2(1)), operation for operation in f32.
 
 /// A vec3.
 pub(super) type V3 = [f32; 3];
@@ -59,15 +56,6 @@ pub(super) fn dot_vector(row: [f32; 4], v: V3) -> f32 {
     row[2] * v[2] + row[1] * v[1] + row[0] * v[0]
 }
 
-/// GLSL `cross`.
-pub(super) fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
 /// `v.xyz`.
 pub(super) fn xyz(v: [f32; 4]) -> V3 {
     [v[0], v[1], v[2]]
@@ -83,7 +71,7 @@ pub(super) fn mul3(a: V3, b: V3) -> V3 {
     [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
 }
 
-// ---- intersect.glsl ----
+// ---- shapes/sphere.glsl ----
 
 /// `sphere_roots`: both roots of |o + t·d − c|² = r², t0 ≤ t1.
 pub(super) fn sphere_roots(o: V3, d: V3, sphere: [f32; 4]) -> Option<(f32, f32)> {
@@ -113,73 +101,7 @@ pub(super) fn sphere_roots(o: V3, d: V3, sphere: [f32; 4]) -> Option<(f32, f32)>
     Some((min(r0, r1), max(r0, r1)))
 }
 
-/// `intersect_sphere`: the nearest root in (tmin, tmax), or −1.
-pub(super) fn intersect_sphere(o: V3, d: V3, sphere: [f32; 4], tmin: f32, tmax: f32) -> f32 {
-    let Some((t0, t1)) = sphere_roots(o, d, sphere) else {
-        return -1.0;
-    };
-    if t0 > tmin && t0 < tmax {
-        t0
-    } else if t1 > tmin && t1 < tmax {
-        t1
-    } else {
-        -1.0
-    }
-}
-
-/// `intersect_plane`: plane n·p = offset; t in (tmin, tmax), or −1.
-pub(super) fn intersect_plane(o: V3, d: V3, plane: [f32; 4], tmin: f32, tmax: f32) -> f32 {
-    let denom = dot(xyz(plane), d);
-    if denom == 0.0 {
-        return -1.0;
-    }
-    let t = (plane[3] - dot(xyz(plane), o)) / denom;
-    if t > tmin && t < tmax {
-        t
-    } else {
-        -1.0
-    }
-}
-
-/// `intersect_triangle` (Möller & Trumbore 1997): what `intersect_object` falls back to.
-pub(super) fn intersect_triangle(o: V3, d: V3, v: [V3; 3], tmin: f32, tmax: f32) -> f32 {
-    let e1 = sub(v[1], v[0]);
-    let e2 = sub(v[2], v[0]);
-    let p = cross(d, e2);
-    let det = dot(e1, p);
-    if det == 0.0 {
-        return -1.0;
-    }
-    let inv_det = 1.0 / det;
-    let s = sub(o, v[0]);
-    let u = dot(s, p) * inv_det;
-    #[allow(clippy::manual_range_contains)] // NaN passes, as in GLSL
-    if u < 0.0 || u > 1.0 {
-        return -1.0;
-    }
-    let q = cross(s, e1);
-    let w = dot(d, q) * inv_det;
-    if w < 0.0 || u + w > 1.0 {
-        return -1.0;
-    }
-    let t = dot(e2, q) * inv_det;
-    if t > tmin && t < tmax {
-        t
-    } else {
-        -1.0
-    }
-}
-
-/// `intersect_object` for spheres and planes (the only kinds the traversal sends it).
-pub(super) fn intersect_object(obj: &GpuObject, o: V3, d: V3, tmin: f32, tmax: f32) -> f32 {
-    match obj.kind {
-        OBJECT_SPHERE => intersect_sphere(o, d, obj.a, tmin, tmax),
-        OBJECT_PLANE => intersect_plane(o, d, obj.a, tmin, tmax),
-        _ => intersect_triangle(o, d, [xyz(obj.a), xyz(obj.b), xyz(obj.c)], tmin, tmax),
-    }
-}
-
-// ---- grid.glsl: the watertight triangle test ----
+// ---- shapes/triangle.glsl: the watertight triangle test ----
 
 /// `WatertightRay`: the shear onto +z; the axis permutation as one-hot vectors.
 pub(super) struct WatertightRay {
@@ -221,14 +143,8 @@ pub(super) fn watertight_ray(d: V3) -> WatertightRay {
     }
 }
 
-/// `intersect_watertight`: t in [tmin, tmax] and barycentrics of v1, v2; t = −1 on a miss.
-pub(super) fn intersect_watertight(
-    r: &WatertightRay,
-    o: V3,
-    v: [V3; 3],
-    tmin: f32,
-    tmax: f32,
-) -> (f32, [f32; 2]) {
+/// `watertight_crossing`: t and the barycentrics of v1, v2 at any t; `None` on a miss.
+pub(super) fn watertight_crossing(r: &WatertightRay, o: V3, v: [V3; 3]) -> Option<(f32, [f32; 2])> {
     let (a, b, c) = (sub(v[0], o), sub(v[1], o), sub(v[2], o));
     let (az, bz, cz) = (dot(a, r.kz), dot(b, r.kz), dot(c, r.kz));
     let ax = dot(a, r.kx) - r.shear[0] * az;
@@ -240,22 +156,27 @@ pub(super) fn intersect_watertight(
     let u = cx * by - cy * bx;
     let v = ax * cy - ay * cx;
     let w = bx * ay - by * ax;
-    const MISS: (f32, [f32; 2]) = (-1.0, [0.0; 2]);
     if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
-        return MISS;
+        return None;
     }
     let det = u + v + w;
     if det == 0.0 {
-        return MISS;
+        return None;
     }
     let t = r.shear[2] * (u * az + v * bz + w * cz) / det;
-    if !(t >= tmin && t <= tmax) {
-        return MISS;
-    }
-    (t, [v / det, w / det])
+    Some((t, [v / det, w / det]))
 }
 
-/// The vertices of a lone triangle object.
-pub(super) fn object_triangle(obj: &GpuObject) -> [V3; 3] {
-    [xyz(obj.a), xyz(obj.b), xyz(obj.c)]
+/// `intersect_watertight`: t in [tmin, tmax] and barycentrics of v1, v2; t = −1 on a miss.
+pub(super) fn intersect_watertight(
+    r: &WatertightRay,
+    o: V3,
+    v: [V3; 3],
+    tmin: f32,
+    tmax: f32,
+) -> (f32, [f32; 2]) {
+    match watertight_crossing(r, o, v) {
+        Some((t, uv)) if t >= tmin && t <= tmax => (t, uv),
+        _ => (-1.0, [0.0; 2]),
+    }
 }

@@ -1,0 +1,295 @@
+// The three scene queries — closest hit, occlusion and transmittance — over the two-level
+// uniform-grid structure: planes are tested apart, a top-level grid holds the bounded objects
+// (analytic objects and mesh instances), and each mesh has a grid of its triangles in its object
+// space. The grids are walked by grid_walk.glsl; every analytic object is tested through the one
+// dispatch of shapes.glsl. src/render/traversal_reference.rs mirrors every query step for step.
+#ifndef LUCH_QUERIES_GLSL
+#define LUCH_QUERIES_GLSL
+
+#include "geometry_arrays.glsl"
+#include "grid_walk.glsl"
+#include "shapes.glsl"
+
+// Traversal cost of the invocation's queries, counted only in the AOV variants: every cell a
+// walk visits (top-level and mesh grids) and every primitive intersection test (analytic
+// objects and mesh triangles). src/render/traversal_reference.rs counts the same on the CPU.
+#if AOV
+uint cost_cells = 0u;
+uint cost_tests = 0u;
+#define COUNT_CELL() (++cost_cells)
+#define COUNT_TEST() (++cost_tests)
+#else
+#define COUNT_CELL()
+#define COUNT_TEST()
+#endif
+
+// The three vertices of a mesh triangle (object space) and its MTL material slot in w.
+uvec4 mesh_triangle(GpuMesh m, uint triangle) {
+    return geometry_triangle(m.triangle_base + triangle);
+}
+
+vec3 mesh_vertex(GpuMesh m, uint index) {
+    return geometry_position(m.vertex_base + index).xyz;
+}
+
+// Closest triangle of a mesh hit in [tmin, t_best] (object-space ray); updates t_best. With
+// `any_hit`, returns at the first triangle hit in the range instead.
+bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout float t_best, inout uint triangle, inout vec2 uv_best) {
+    GridWalk w;
+    if (!grid_walk_begin(m.grid, o, d, tmin, t_best, w)) {
+        return false;
+    }
+    WatertightRay wr = watertight_ray(d);
+    bool found = false;
+    do {
+        COUNT_CELL();
+        float cell_exit = grid_walk_exit(w);
+        uvec2 range = grid_cell(grid_walk_cell(m.grid, w));
+        for (uint i = 0u; i < range.y; ++i) {
+            uint tri = grid_reference(m.grid.reference_base.x + range.x + i);
+            uvec4 idx = mesh_triangle(m, tri);
+            vec2 uv;
+            COUNT_TEST();
+            float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
+                                           tmin, min(t_best, cell_exit), uv);
+            // The test's range ends at this cell's exit: a hit beyond it is found again in the
+            // cell that holds it.
+            if (t >= 0.0) {
+                t_best = t;
+                triangle = tri;
+                uv_best = uv;
+                found = true;
+                if (any_hit) {
+                    return true;
+                }
+            }
+        }
+        if (found && t_best <= cell_exit) {
+            break;
+        }
+    } while (grid_walk_next(m.grid, w));
+    return found;
+}
+
+// Nearest hit over the scene in (0, tmax): object index or -1, with t, the primitive (a mesh's
+// triangle, or the part of an analytic object's surface) and a triangle's barycentrics.
+int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primitive, out vec2 uv_best) {
+    int best = -1;
+    t_best = tmax;
+    primitive = 0u;
+    uv_best = vec2(0.0);
+    WatertightRay wr = watertight_ray(d);
+    for (uint p = 0u; p < frame.plane_count; ++p) {
+        COUNT_TEST();
+        Crossings c = object_crossings(objects[planes[p]], o, d, wr);
+        float t;
+        uint part;
+        if (crossings_first(c, 0.0, t_best, t, part)) {
+            t_best = t;
+            best = int(planes[p]);
+        }
+    }
+    GridWalk w;
+    if (!grid_walk_begin(frame.top_grid, o, d, 0.0, t_best, w)) {
+        return best;
+    }
+    do {
+        COUNT_CELL();
+        float cell_entry = w.t_entry;
+        float cell_exit = grid_walk_exit(w);
+        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
+        for (uint i = 0u; i < range.y; ++i) {
+            uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
+            GpuObject obj = objects[index];
+            if (obj.kind == OBJECT_MESH) {
+                GpuInstance inst = instances[obj.instance];
+                vec3 lo, ld;
+                instance_ray(inst, o, d, lo, ld);
+                // Hits before this cell were searched in the earlier cells, which reference the
+                // instance too (it is referenced by every cell its bounds overlap).
+                float t_local = min(t_best, cell_exit);
+                uint tri;
+                vec2 uv;
+                if (mesh_closest(meshes[inst.mesh], lo, ld, max(cell_entry, 0.0), false, t_local, tri, uv) && t_local > 0.0 &&
+                    t_local < t_best) {
+                    t_best = t_local;
+                    primitive = tri;
+                    uv_best = uv;
+                    best = int(index);
+                }
+            } else {
+                COUNT_TEST();
+                Crossings c = object_crossings(obj, o, d, wr);
+                float t;
+                uint part;
+                // A hit beyond this cell is found again in the cell that holds it.
+                if (crossings_first(c, 0.0, t_best, t, part) && t <= cell_exit) {
+                    t_best = t;
+                    primitive = part;
+                    uv_best = c.uv;
+                    best = int(index);
+                }
+            }
+        }
+        if (best >= 0 && t_best <= cell_exit) {
+            break;
+        }
+    } while (grid_walk_next(frame.top_grid, w));
+    return best;
+}
+
+// Whether anything lies on the ray in (0, tmax); stops at the first surface found.
+bool scene_occluded(vec3 o, vec3 d, float tmax) {
+    WatertightRay wr = watertight_ray(d);
+    for (uint p = 0u; p < frame.plane_count; ++p) {
+        COUNT_TEST();
+        Crossings c = object_crossings(objects[planes[p]], o, d, wr);
+        float t;
+        uint part;
+        if (crossings_first(c, 0.0, tmax, t, part)) {
+            return true;
+        }
+    }
+    GridWalk w;
+    if (!grid_walk_begin(frame.top_grid, o, d, 0.0, tmax, w)) {
+        return false;
+    }
+    do {
+        COUNT_CELL();
+        float cell_entry = w.t_entry;
+        float cell_exit = grid_walk_exit(w);
+        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
+        for (uint i = 0u; i < range.y; ++i) {
+            GpuObject obj = objects[grid_reference(frame.top_grid.reference_base.x + range.x + i)];
+            if (obj.kind == OBJECT_MESH) {
+                GpuInstance inst = instances[obj.instance];
+                vec3 lo, ld;
+                instance_ray(inst, o, d, lo, ld);
+                float t_local = min(tmax, cell_exit);
+                uint tri;
+                vec2 uv;
+                if (mesh_closest(meshes[inst.mesh], lo, ld, max(cell_entry, 0.0), true, t_local, tri, uv) && t_local > 0.0) {
+                    return true;
+                }
+            } else {
+                COUNT_TEST();
+                Crossings c = object_crossings(obj, o, d, wr);
+                float t;
+                uint part;
+                if (crossings_first(c, 0.0, tmax, t, part)) {
+                    return true;
+                }
+            }
+        }
+    } while (grid_walk_next(frame.top_grid, w));
+    return false;
+}
+
+// Filter of one surface crossing: 0 for opaque surfaces (or opaque shadows), else kt·Ot.
+vec3 crossing_filter(uint material) {
+    GpuMaterial m = materials[material];
+    float kt = m.shininess_kr_kt_ior.z;
+    if (frame.shadow_mode == SHADOWS_OPAQUE || kt <= 0.0) {
+        return vec3(0.0);
+    }
+    return kt * m.transmission_color_specular.rgb;
+}
+
+// Material of a mesh triangle of an instance whose object material is `object_material`.
+uint mesh_material(GpuInstance inst, GpuMesh m, uint triangle, uint object_material) {
+    if (inst.use_mesh_materials != 0u && m.material_base != 0xffffffffu) {
+        return m.material_base + mesh_triangle(m, triangle).w;
+    }
+    return object_material;
+}
+
+// Light passing through a mesh between t in [t0, t1) (object-space ray); every triangle crossing
+// is counted once, in the cell whose [entry, exit) holds it.
+vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 o, vec3 d, float t0, float t1) {
+    vec3 transmit = vec3(1.0);
+    GridWalk w;
+    if (!grid_walk_begin(m.grid, o, d, t0, t1, w)) {
+        return transmit;
+    }
+    WatertightRay wr = watertight_ray(d);
+    do {
+        COUNT_CELL();
+        float cell_entry = w.t_entry;
+        float cell_exit = grid_walk_exit(w);
+        uvec2 range = grid_cell(grid_walk_cell(m.grid, w));
+        for (uint i = 0u; i < range.y; ++i) {
+            uint tri = grid_reference(m.grid.reference_base.x + range.x + i);
+            uvec4 idx = mesh_triangle(m, tri);
+            vec2 uv;
+            COUNT_TEST();
+            float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
+                                           max(cell_entry, t0), cell_exit, uv);
+            if (t >= 0.0 && t < cell_exit && t < t1) {
+                transmit *= crossing_filter(mesh_material(inst, m, tri, object_material));
+                if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
+                    return vec3(0.0);
+                }
+            }
+        }
+    } while (grid_walk_next(m.grid, w));
+    return transmit;
+}
+
+// f to the power n, for the n crossings of one surface (n <= 4).
+vec3 filter_power(vec3 f, uint n) {
+    vec3 f2 = f * f;
+    return n == 1u ? f : (n == 2u ? f2 : (n == 3u ? f2 * f : f2 * f2));
+}
+
+// Light that passes from o to o + d (t in (0, 1)). Opaque shadows: any surface blocks, and the
+// walk stops at the first. Filtered shadows: every surface crossing multiplies the light by its
+// material's kt·Ot (as POV-Ray's filter does), so a closed glass solid, crossed twice, casts a
+// tinted, lighter shadow; the walk stops once the light is fully blocked.
+vec3 shadow_transmittance(vec3 o, vec3 d) {
+    vec3 transmit = vec3(1.0);
+    WatertightRay wr = watertight_ray(d);
+    for (uint p = 0u; p < frame.plane_count; ++p) {
+        GpuObject obj = objects[planes[p]];
+        COUNT_TEST();
+        uint n = crossings_count(object_crossings(obj, o, d, wr), 0.0, 1.0, -T_INFINITY, T_INFINITY);
+        if (n > 0u) {
+            transmit *= filter_power(crossing_filter(obj.material), n);
+        }
+    }
+    if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
+        return vec3(0.0);
+    }
+    GridWalk w;
+    if (!grid_walk_begin(frame.top_grid, o, d, 0.0, 1.0, w)) {
+        return transmit;
+    }
+    do {
+        COUNT_CELL();
+        float cell_entry = w.t_entry;
+        float cell_exit = grid_walk_exit(w);
+        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
+        for (uint i = 0u; i < range.y; ++i) {
+            uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
+            GpuObject obj = objects[index];
+            if (obj.kind == OBJECT_MESH) {
+                GpuInstance inst = instances[obj.instance];
+                vec3 lo, ld;
+                instance_ray(inst, o, d, lo, ld);
+                transmit *= mesh_transmittance(inst, meshes[inst.mesh], obj.material, lo, ld, max(cell_entry, 0.0), min(cell_exit, 1.0));
+            } else {
+                COUNT_TEST();
+                // Each crossing is counted once, in the cell whose [entry, exit) holds it.
+                uint n = crossings_count(object_crossings(obj, o, d, wr), 0.0, 1.0, cell_entry, cell_exit);
+                if (n > 0u) {
+                    transmit *= filter_power(crossing_filter(obj.material), n);
+                }
+            }
+            if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
+                return vec3(0.0);
+            }
+        }
+    } while (grid_walk_next(frame.top_grid, w));
+    return transmit;
+}
+
+#endif

@@ -1,0 +1,19 @@
+// The plane n·p = offset; src/shape/plane.rs is its CPU twin. a = (unit normal, offset), in
+// world space.
+#ifndef LUCH_SHAPE_PLANE_GLSL
+#define LUCH_SHAPE_PLANE_GLSL
+
+#include "crossings.glsl"
+
+void plane_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
+    float denom = dot(obj.a.xyz, d);
+    if (denom != 0.0) {
+        crossings_push(c, (obj.a.w - dot(obj.a.xyz, o)) / denom, 0u);
+    }
+}
+
+vec3 plane_normal(GpuObject obj) {
+    return obj.a.xyz;
+}
+
+#endif
