@@ -320,6 +320,13 @@ impl<'a> Field<'a> {
         Ok(u32::try_from(n).unwrap_or(u32::MAX))
     }
 
+    pub(super) fn boolean(&self) -> Result<bool> {
+        match self.node {
+            Node::Bool(b) => Ok(b),
+            _ => self.expected("a boolean (true or false)"),
+        }
+    }
+
     pub(super) fn is_array(&self) -> bool {
         matches!(self.node, Node::Array(_))
     }
@@ -430,7 +437,8 @@ pub(super) enum Ctx {
     Value,
     /// The document root.
     Root,
-    /// `[camera]`, `[render]`, one light, material or object, a material's checker, or a mesh's rotate.
+    /// `[camera]`, `[render]`, one light, material or object, a material's checker, an
+    /// object's rotate, or a quadric's bounds.
     Section,
     /// `lights` and `objects`: arrays of sections.
     Sections,
@@ -444,7 +452,7 @@ impl Ctx {
             (Ctx::Root, "camera" | "render") => Ctx::Section,
             (Ctx::Root, "lights" | "objects") => Ctx::Sections,
             (Ctx::Root, "materials") => Ctx::Materials,
-            (Ctx::Materials, _) | (Ctx::Section, "checker" | "rotate") => Ctx::Section,
+            (Ctx::Materials, _) | (Ctx::Section, "checker" | "rotate" | "bounds") => Ctx::Section,
             _ => Ctx::Value,
         }
     }

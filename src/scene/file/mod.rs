@@ -11,7 +11,8 @@
 //!    left to this step are TOML syntax errors.
 //! 2. The tree is checked field by field: unknown fields, missing fields, wrong types, wrong
 //!    array lengths, non-finite numbers, ranges, and the cross-field rules (look_at differs
-//!    from position, up is not parallel to the view, materials exist, triangles have area).
+//!    from position, up is not parallel to the view, materials exist, triangles have area,
+//!    boxes have min < max, axes have a direction, holes and tubes fit inside their radius).
 //!
 //! Derived `Deserialize` structs with `#[serde(deny_unknown_fields)]` are not used because the
 //! errors serde produces for them name neither the table nor the array index (`unknown field
@@ -31,7 +32,7 @@ use super::{
     Camera, Checker, FovAxis, Material, Object, PointLight, RenderSettings, Scene, ShadowMode,
     Shape, MAX_DEPTH_LIMIT,
 };
-use crate::shape::{Plane, Sphere, Triangle};
+use crate::shape::{Cone, Cuboid, Cylinder, Disk, Kind, Plane, Quadric, Sphere, Torus, Triangle};
 use crate::Result;
 
 mod fields;
@@ -445,54 +446,55 @@ const TRANSFORM_FIELDS: [&str; 4] = ["translate", "rotate", "scale", "matrix"];
 /// An object as read: its shape, its transform and its material reference.
 type ParsedObject = (ParsedShape, Affine3A, Option<MaterialRef>);
 
-fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
-    #[derive(Clone, Copy)]
-    enum Kind {
-        Sphere,
-        Plane,
-        Triangle,
-        Mesh,
+/// The fields of each object type besides `type`, `material` and the transform fields.
+fn kind_fields(kind: Kind) -> &'static [&'static str] {
+    match kind {
+        Kind::Sphere => &["center", "radius"],
+        Kind::Plane => &["point", "normal"],
+        Kind::Triangle => &["vertices"],
+        Kind::Mesh => &["path"],
+        Kind::Box => &["min", "max"],
+        Kind::Disk => &["center", "normal", "radius", "hole_radius"],
+        Kind::Cylinder => &["base", "cap", "radius", "open"],
+        Kind::Cone => &["base", "base_radius", "cap", "cap_radius", "open"],
+        Kind::Torus => &["major_radius", "minor_radius"],
+        Kind::Quadric => &["coefficients", "bounds"],
     }
-    // Unknown fields first: a misspelt `type` should be reported as such, not as missing.
-    t.reject_unknown(
-        &[
-            "type",
-            "center",
-            "radius",
-            "point",
-            "normal",
-            "vertices",
-            "material",
-            "path",
-            "translate",
-            "rotate",
-            "scale",
-            "matrix",
-        ],
-        "an object",
-    )?;
-    let kind = t.require("type")?.choice(
-        "object type",
-        &[
-            ("sphere", Kind::Sphere),
-            ("plane", Kind::Plane),
-            ("triangle", Kind::Triangle),
-            ("mesh", Kind::Mesh),
-        ],
-    )?;
-    let (fields, owner): (&[&str], _) = match kind {
-        Kind::Sphere => (&["center", "radius"], "a sphere"),
-        Kind::Plane => (&["point", "normal"], "a plane"),
-        Kind::Triangle => (&["vertices"], "a triangle"),
-        Kind::Mesh => (&["path"], "a mesh"),
+}
+
+fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
+    // Unknown fields first, against the fields of the object's type when it has a valid one,
+    // else against those of every type: a misspelt `type` should be reported as such, not as
+    // missing.
+    let named = t.entries.iter().find_map(|(key, node)| match node {
+        Node::Str(s) if key.get_ref() == "type" => Kind::ALL.into_iter().find(|k| k.name() == s),
+        _ => None,
+    });
+    let fields = |kind: Kind| -> Vec<&str> {
+        ["type", "material"]
+            .into_iter()
+            .chain(kind_fields(kind).iter().copied())
+            .chain(TRANSFORM_FIELDS)
+            .collect()
     };
-    let fields: Vec<&str> = ["type", "material"]
-        .into_iter()
-        .chain(fields.iter().copied())
-        .chain(TRANSFORM_FIELDS)
-        .collect();
-    t.reject_unknown(&fields, owner)?;
+    match named {
+        // Every type's name starts with a consonant.
+        Some(kind) => t.reject_unknown(&fields(kind), &format!("a {}", kind.name()))?,
+        None => {
+            let mut every: Vec<&str> = Vec::new();
+            for field in Kind::ALL.into_iter().flat_map(fields) {
+                if !every.contains(&field) {
+                    every.push(field);
+                }
+            }
+            t.reject_unknown(&every, "an object")?;
+        }
+    }
+    let types: Vec<(&str, Kind)> = Kind::ALL.iter().map(|&k| (k.name(), k)).collect();
+    let kind = t.require("type")?.choice("object type", &types)?;
     let transform = object_transform(&mut t)?;
+    let cx = t.cx;
+    let positive = |f: Field<'_>| f.number_where("> 0", |x| x > 0.0);
     let shape = match kind {
         Kind::Mesh => {
             let f = t.require("path")?;
@@ -502,18 +504,11 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
         }
         Kind::Sphere => ParsedShape::Ready(Shape::Sphere(Sphere {
             center: t.require("center")?.vec3()?,
-            radius: t.require("radius")?.number_where("> 0", |x| x > 0.0)?,
+            radius: positive(t.require("radius")?)?,
         })),
         Kind::Plane => {
             let point = t.require("point")?.vec3()?;
-            let f = t.require("normal")?;
-            let (at, path) = (f.at, f.path.clone());
-            let normal = f.vec3()?;
-            let Some(normal) = normalize(normal) else {
-                return Err(t
-                    .cx
-                    .error(at, format!("{path}: must not be zero, got {}", V(normal))));
-            };
+            let normal = unit_normal(t.require("normal")?)?;
             ParsedShape::Ready(Shape::Plane(Plane { point, normal }))
         }
         Kind::Triangle => {
@@ -524,12 +519,129 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
                 *slot = v.vec3()?;
             }
             if degenerate(vertices) {
-                return Err(t.cx.error(
+                return Err(cx.error(
                     at,
                     format!("{path}: degenerate triangle (its vertices coincide or lie on a line)"),
                 ));
             }
             ParsedShape::Ready(Shape::Triangle(Triangle { vertices }))
+        }
+        Kind::Box => {
+            let (min, max) = min_max(&mut t)?;
+            ParsedShape::Ready(Shape::Box(Cuboid { min, max }))
+        }
+        Kind::Disk => {
+            let center = t.require("center")?.vec3()?;
+            let normal = unit_normal(t.require("normal")?)?;
+            let radius = positive(t.require("radius")?)?;
+            let hole_radius = match t.take("hole_radius") {
+                Some(f) => {
+                    let hole = f.number()?;
+                    if hole < 0.0 {
+                        return f.fail(format_args!("must be >= 0, got {}", f.node));
+                    }
+                    if hole >= radius {
+                        return f.fail(format_args!("must be < radius ({radius}), got {}", f.node));
+                    }
+                    hole
+                }
+                None => 0.0,
+            };
+            ParsedShape::Ready(Shape::Disk(Disk {
+                center,
+                normal,
+                radius,
+                hole_radius,
+            }))
+        }
+        Kind::Cylinder => {
+            let (base, cap) = axis_ends(&mut t)?;
+            let radius = positive(t.require("radius")?)?;
+            let open = open(&mut t)?;
+            ParsedShape::Ready(Shape::Cylinder(Cylinder {
+                base,
+                cap,
+                radius,
+                open,
+            }))
+        }
+        Kind::Cone => {
+            let (base, cap) = axis_ends(&mut t)?;
+            let base_radius = t.require("base_radius")?.non_negative()?;
+            let f = t.require("cap_radius")?;
+            let cap_radius = f.number()?;
+            if cap_radius < 0.0 {
+                return f.fail(format_args!("must be >= 0, got {}", f.node));
+            }
+            if base_radius == 0.0 && cap_radius == 0.0 {
+                return f.fail("base_radius and cap_radius must not both be 0");
+            }
+            let open = open(&mut t)?;
+            ParsedShape::Ready(Shape::Cone(Cone {
+                base,
+                base_radius,
+                cap,
+                cap_radius,
+                open,
+            }))
+        }
+        Kind::Torus => {
+            let major_radius = positive(t.require("major_radius")?)?;
+            let f = t.require("minor_radius")?;
+            let minor_radius = f.number()?;
+            if minor_radius <= 0.0 {
+                return f.fail(format_args!("must be > 0, got {}", f.node));
+            }
+            if minor_radius >= major_radius {
+                return f.fail(format_args!(
+                    "must be < major_radius ({major_radius}), got {}",
+                    f.node
+                ));
+            }
+            ParsedShape::Ready(Shape::Torus(Torus {
+                major_radius,
+                minor_radius,
+            }))
+        }
+        Kind::Quadric => {
+            let f = t.require("coefficients")?;
+            let (at, path) = (f.at, f.path.clone());
+            let mut coefficients = [0.0f32; 10];
+            for (slot, c) in coefficients
+                .iter_mut()
+                .zip(f.elements(10, "10 numbers (A to J)")?)
+            {
+                *slot = c.number()?;
+            }
+            if coefficients.iter().all(|&c| c == 0.0) {
+                return Err(cx.error(at, format!("{path}: must not all be zero")));
+            }
+            if coefficients[..9].iter().all(|&c| c == 0.0) {
+                return Err(cx.error(
+                    at,
+                    format!(
+                        "{path}: A to I must not all be zero (a constant function has no surface)"
+                    ),
+                ));
+            }
+            let Some(bounds) = t.take("bounds") else {
+                return Err(cx.error(
+                    t.at,
+                    format!(
+                        "{}: required field is missing (a quadric is clipped to \
+                         bounds = {{ min = [x, y, z], max = [x, y, z] }})",
+                        join(&t.path, "bounds")
+                    ),
+                ));
+            };
+            let mut bounds = bounds.table()?;
+            bounds.reject_unknown(&["min", "max"], "bounds")?;
+            let (min, max) = min_max(&mut bounds)?;
+            ParsedShape::Ready(Shape::Quadric(Quadric {
+                coefficients,
+                min,
+                max,
+            }))
         }
     };
     let material = match t.take("material") {
@@ -541,6 +653,66 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
         None => None,
     };
     Ok((shape, transform, material))
+}
+
+/// A normal given as any non-zero vector, normalised.
+fn unit_normal(f: Field<'_>) -> Result<Vec3> {
+    let (at, path, cx) = (f.at, f.path.clone(), f.cx);
+    let normal = f.vec3()?;
+    normalize(normal)
+        .ok_or_else(|| cx.error(at, format!("{path}: must not be zero, got {}", V(normal))))
+}
+
+/// The corners `min` and `max` of a box, with min < max on every axis.
+fn min_max(t: &mut Fields<'_>) -> Result<(Vec3, Vec3)> {
+    let min_field = t.require("min")?;
+    let min_path = min_field.path.clone();
+    let min = min_field.vec3()?;
+    let f = t.require("max")?;
+    let (at, path) = (f.at, f.path.clone());
+    let max = f.vec3()?;
+    if !max.cmpgt(min).all() {
+        return Err(t.cx.error(
+            at,
+            format!(
+                "{path}: must be > {min_path} ({}) on every axis, got {}",
+                V(min),
+                V(max)
+            ),
+        ));
+    }
+    Ok((min, max))
+}
+
+/// The ends `base` and `cap` of a cylinder's or cone's axis, which must give it a direction.
+fn axis_ends(t: &mut Fields<'_>) -> Result<(Vec3, Vec3)> {
+    let base_field = t.require("base")?;
+    let base_path = base_field.path.clone();
+    let base = base_field.vec3()?;
+    let f = t.require("cap")?;
+    let (at, path) = (f.at, f.path.clone());
+    let cap = f.vec3()?;
+    if cap == base {
+        return Err(t
+            .cx
+            .error(at, format!("{path}: equals {base_path} ({})", V(base))));
+    }
+    // The axis is normalised in f32 (bounds, the GPU frame), so that must work.
+    if (cap - base).try_normalize().is_none() {
+        return Err(t.cx.error(
+            at,
+            format!("{path}: too close to or too far from {base_path} to give an axis direction"),
+        ));
+    }
+    Ok((base, cap))
+}
+
+/// A cylinder's or cone's `open` (default false).
+fn open(t: &mut Fields<'_>) -> Result<bool> {
+    t.take("open")
+        .map(|f| f.boolean())
+        .transpose()
+        .map(|open| open.unwrap_or(false))
 }
 
 /// An object's object-to-world transform: `matrix` (4×4, row-major, last row [0, 0, 0, 1]), or

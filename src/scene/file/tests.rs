@@ -314,7 +314,7 @@ fn unknown_object_type() {
         &with_object("type = \"cube\"\n"),
         5,
         &[
-            r#"objects[0].type: unknown object type "cube" (expected "sphere", "plane", "triangle" or "mesh")"#,
+            r#"objects[0].type: unknown object type "cube" (expected "sphere", "plane", "triangle", "mesh", "box", "disk", "cylinder", "cone", "torus" or "quadric")"#,
         ],
     );
     fails_at(
@@ -389,6 +389,539 @@ fn zero_normal() {
         7,
         &["objects[0].normal: must not be zero, got [0, 0, 0]"],
     );
+}
+
+/// One object of every new type, with and without its optional fields.
+const NEW_KINDS: &str = r#"
+[[objects]]
+type = "box"
+min = [-1, 0, -2]
+max = [1, 0.5, 2]
+
+[[objects]]
+type = "disk"
+center = [0, 1, 0]
+normal = [0, 0, 3]
+radius = 2
+
+[[objects]]
+type = "disk"
+center = [1, 2, 3]
+normal = [0, -1, 0]
+radius = 2
+hole_radius = 0.5
+
+[[objects]]
+type = "cylinder"
+base = [0, 0, 0]
+cap = [0, 2, 0]
+radius = 0.5
+
+[[objects]]
+type = "cylinder"
+base = [1, 0, 0]
+cap = [1, 0, 1]
+radius = 0.25
+open = true
+
+[[objects]]
+type = "cone"
+base = [0, 0, 0]
+base_radius = 1
+cap = [0, 1, 0]
+cap_radius = 0
+
+[[objects]]
+type = "cone"
+base = [0, 0, 0]
+base_radius = 0.5
+cap = [0, 0, -1]
+cap_radius = 1
+open = false
+
+[[objects]]
+type = "torus"
+major_radius = 2
+minor_radius = 0.5
+
+[[objects]]
+type = "quadric"
+coefficients = [1, 1, -1, 0, 0, 0, 0, 0, 0, -0.25]
+bounds = { min = [-2, -2, -1], max = [2, 2, 1] }
+
+[[objects]]
+type = "quadric"
+coefficients = [0, 0, 0, 1, 0, 0, 0, 0, 0, 0]
+[objects.bounds]
+min = [-1, -1, -1]
+max = [1, 1, 1]
+"#;
+
+#[test]
+fn new_kinds_parse() {
+    let s = parse_str(&format!("{MINIMAL}{NEW_KINDS}")).unwrap();
+    let disk = |center, normal, radius, hole_radius| {
+        Shape::Disk(Disk {
+            center,
+            normal,
+            radius,
+            hole_radius,
+        })
+    };
+    let cylinder = |base, cap, radius, open| {
+        Shape::Cylinder(Cylinder {
+            base,
+            cap,
+            radius,
+            open,
+        })
+    };
+    let cone = |base, base_radius, cap, cap_radius, open| {
+        Shape::Cone(Cone {
+            base,
+            base_radius,
+            cap,
+            cap_radius,
+            open,
+        })
+    };
+    let mut saddle = [0.0; 10];
+    saddle[3] = 1.0;
+    let shapes = [
+        Shape::Box(Cuboid {
+            min: Vec3::new(-1.0, 0.0, -2.0),
+            max: Vec3::new(1.0, 0.5, 2.0),
+        }),
+        // The normal was given as [0, 0, 3]; no hole by default.
+        disk(Vec3::Y, Vec3::Z, 2.0, 0.0),
+        disk(Vec3::new(1.0, 2.0, 3.0), -Vec3::Y, 2.0, 0.5),
+        // Closed by default.
+        cylinder(Vec3::ZERO, 2.0 * Vec3::Y, 0.5, false),
+        cylinder(Vec3::X, Vec3::new(1.0, 0.0, 1.0), 0.25, true),
+        cone(Vec3::ZERO, 1.0, Vec3::Y, 0.0, false),
+        cone(Vec3::ZERO, 0.5, -Vec3::Z, 1.0, false),
+        Shape::Torus(Torus {
+            major_radius: 2.0,
+            minor_radius: 0.5,
+        }),
+        Shape::Quadric(Quadric {
+            coefficients: [1.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.25],
+            min: Vec3::new(-2.0, -2.0, -1.0),
+            max: Vec3::new(2.0, 2.0, 1.0),
+        }),
+        // Bounds written as a sub-table header rather than an inline table.
+        Shape::Quadric(Quadric {
+            coefficients: saddle,
+            min: Vec3::splat(-1.0),
+            max: Vec3::ONE,
+        }),
+    ];
+    let expected: Vec<Object> = shapes.into_iter().map(|s| Object::new(s, 0)).collect();
+    assert_eq!(s.objects, expected);
+    assert_eq!(s.material_names, ["default"]);
+    // Solids and sheets as the format describes them.
+    let solid: Vec<bool> = s.objects.iter().map(|o| o.shape.is_solid()).collect();
+    assert_eq!(
+        solid,
+        [true, false, false, true, false, true, true, true, true, true]
+    );
+}
+
+#[test]
+fn transforms_apply_to_new_kinds() {
+    let text = with_object(
+        "type = \"torus\"\nmajor_radius = 1\nminor_radius = 0.25\nmaterial = \"m\"\n\
+         translate = [1, 2, 3]\nrotate = { axis = [1, 0, 0], degrees = 90 }\nscale = [2, 1, 0.5]\n\
+         [[objects]]\ntype = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\n\
+         matrix = [[0, -1, 0, 4], [1, 0, 0, 5], [0, 0, 3, 6], [0, 0, 0, 1]]\n\
+         [[objects]]\ntype = \"cone\"\nbase = [0, 0, 0]\nbase_radius = 1\ncap = [0, 1, 0]\n\
+         cap_radius = 0.5\nscale = 3\n\
+         [materials.m]\n",
+    );
+    let s = parse_str(&text).unwrap();
+    let trs = Affine3A::from_scale_rotation_translation(
+        Vec3::new(2.0, 1.0, 0.5),
+        Quat::from_axis_angle(Vec3::X, 90f32.to_radians()),
+        Vec3::new(1.0, 2.0, 3.0),
+    );
+    assert_eq!(s.objects[0].transform, trs);
+    assert_eq!(s.objects[0].material, 0);
+    // The torus's own parameters are untouched by its transform.
+    let torus = Shape::Torus(Torus {
+        major_radius: 1.0,
+        minor_radius: 0.25,
+    });
+    assert_eq!(s.objects[0].shape, torus);
+    // Row-major matrix: the columns of the linear part are x → y, y → −x, z → 3z.
+    let m = s.objects[1].transform;
+    assert_eq!(m.transform_point3(Vec3::ZERO), Vec3::new(4.0, 5.0, 6.0));
+    assert_eq!(m.transform_vector3(Vec3::X), Vec3::Y);
+    assert_eq!(m.transform_vector3(Vec3::Y), -Vec3::X);
+    assert_eq!(m.transform_vector3(Vec3::Z), 3.0 * Vec3::Z);
+    assert_eq!(
+        s.objects[2].transform,
+        Affine3A::from_scale(Vec3::splat(3.0))
+    );
+}
+
+/// Bad new-type objects: (fields of the only object, from line 5; a fragment of the message;
+/// line; column).
+const BAD_NEW_KINDS: &[(&str, &str, usize, usize)] = &[
+    // box
+    (
+        "type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 0, 1]\n",
+        "objects[0].max: must be > objects[0].min ([0, 0, 0]) on every axis, got [1, 0, 1]",
+        7,
+        7,
+    ),
+    (
+        "type = \"box\"\nmax = [1, 1, -1]\nmin = [0, 0, 0]\n",
+        "objects[0].max: must be > objects[0].min ([0, 0, 0]) on every axis, got [1, 1, -1]",
+        6,
+        7,
+    ),
+    (
+        "type = \"box\"\nmin = [0, 0, 0]\n",
+        "objects[0].max: required field is missing",
+        4,
+        1,
+    ),
+    (
+        "type = \"box\"\nmin = [0, inf, 0]\nmax = [1, 1, 1]\n",
+        "objects[0].min[1]: must be a finite number, got inf",
+        6,
+        11,
+    ),
+    (
+        "type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nradius = 1\n",
+        "objects[0].radius: unknown field (a box has: type, material, min, max, translate, \
+         rotate, scale, matrix)",
+        8,
+        1,
+    ),
+    // disk
+    (
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 0\n",
+        "objects[0].radius: must be > 0, got 0",
+        8,
+        10,
+    ),
+    (
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = -2\n",
+        "objects[0].radius: must be > 0, got -2",
+        8,
+        10,
+    ),
+    (
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 1\nhole_radius = -0.5\n",
+        "objects[0].hole_radius: must be >= 0, got -0.5",
+        9,
+        15,
+    ),
+    (
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 1\nhole_radius = 1\n",
+        "objects[0].hole_radius: must be < radius (1), got 1",
+        9,
+        15,
+    ),
+    (
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nhole_radius = 3\nradius = 2.5\n",
+        "objects[0].hole_radius: must be < radius (2.5), got 3",
+        8,
+        15,
+    ),
+    (
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 0, 0]\nradius = 1\n",
+        "objects[0].normal: must not be zero, got [0, 0, 0]",
+        7,
+        10,
+    ),
+    (
+        "type = \"disk\"\ncenter = [0, nan, 0]\nnormal = [0, 1, 0]\nradius = 1\n",
+        "objects[0].center[1]: must be a finite number, got nan",
+        6,
+        14,
+    ),
+    (
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 1\nhole = 0.5\n",
+        "objects[0].hole: unknown field (a disk has: type, material, center, normal, radius, \
+         hole_radius, translate",
+        9,
+        1,
+    ),
+    // cylinder
+    (
+        "type = \"cylinder\"\nbase = [0, 0, 0]\ncap = [0, 1, 0]\nradius = 0\n",
+        "objects[0].radius: must be > 0, got 0",
+        8,
+        10,
+    ),
+    (
+        "type = \"cylinder\"\nbase = [0, 0, 0]\ncap = [0, 1, 0]\nradius = -1\n",
+        "objects[0].radius: must be > 0, got -1",
+        8,
+        10,
+    ),
+    (
+        "type = \"cylinder\"\nbase = [0, 1, 0]\ncap = [0, 1, 0]\nradius = 1\n",
+        "objects[0].cap: equals objects[0].base ([0, 1, 0])",
+        7,
+        7,
+    ),
+    (
+        "type = \"cylinder\"\nbase = [0, 0, 0]\ncap = [0, 1e-30, 0]\nradius = 1\n",
+        "objects[0].cap: too close to or too far from objects[0].base to give an axis direction",
+        7,
+        7,
+    ),
+    (
+        "type = \"cylinder\"\nbase = [0, 0, 0]\ncap = [0, 1, 0]\nradius = 1\nopen = \"yes\"\n",
+        "objects[0].open: expected a boolean (true or false), got a string",
+        9,
+        8,
+    ),
+    (
+        "type = \"cylinder\"\nbase = [0, 0, 0]\ncap = [0, 1, 0]\nradius = 1\nopen = 1\n",
+        "objects[0].open: expected a boolean (true or false), got an integer",
+        9,
+        8,
+    ),
+    (
+        "type = \"cylinder\"\nbase = [0, 0, 0]\ncap = [0, 1, 0]\nradius = 1\nbase_radius = 1\n",
+        "objects[0].base_radius: unknown field (a cylinder has: type, material, base, cap, \
+         radius, open, translate",
+        9,
+        1,
+    ),
+    // cone
+    (
+        "type = \"cone\"\nbase = [0, 0, 0]\nbase_radius = 1\ncap = [0, 0, 0]\ncap_radius = 0\n",
+        "objects[0].cap: equals objects[0].base ([0, 0, 0])",
+        8,
+        7,
+    ),
+    (
+        "type = \"cone\"\nbase = [0, 0, 0]\nbase_radius = -1\ncap = [0, 1, 0]\ncap_radius = 0\n",
+        "objects[0].base_radius: must be >= 0, got -1",
+        7,
+        15,
+    ),
+    (
+        "type = \"cone\"\nbase = [0, 0, 0]\nbase_radius = 1\ncap = [0, 1, 0]\ncap_radius = -0.5\n",
+        "objects[0].cap_radius: must be >= 0, got -0.5",
+        9,
+        14,
+    ),
+    (
+        "type = \"cone\"\nbase = [0, 0, 0]\nbase_radius = 0\ncap = [0, 1, 0]\ncap_radius = 0.0\n",
+        "objects[0].cap_radius: base_radius and cap_radius must not both be 0",
+        9,
+        14,
+    ),
+    (
+        "type = \"cone\"\nbase = [0, 0, 0]\nbase_radius = 1\ncap = [0, 1, 0]\ncap_radius = inf\n",
+        "objects[0].cap_radius: must be a finite number, got inf",
+        9,
+        14,
+    ),
+    (
+        "type = \"cone\"\nbase = [0, 0, 0]\nbase_radius = 1\ncap = [0, 1, 0]\ncap_radius = 0\n\
+         open = \"no\"\n",
+        "objects[0].open: expected a boolean (true or false), got a string",
+        10,
+        8,
+    ),
+    (
+        "type = \"cone\"\nbase = [0, 0, 0]\nradius = 1\ncap = [0, 1, 0]\ncap_radius = 0\n",
+        "objects[0].radius: unknown field (a cone has: type, material, base, base_radius, cap, \
+         cap_radius, open, translate",
+        7,
+        1,
+    ),
+    // torus
+    (
+        "type = \"torus\"\nmajor_radius = 2\nminor_radius = 0\n",
+        "objects[0].minor_radius: must be > 0, got 0",
+        7,
+        16,
+    ),
+    (
+        "type = \"torus\"\nmajor_radius = 2\nminor_radius = -0.5\n",
+        "objects[0].minor_radius: must be > 0, got -0.5",
+        7,
+        16,
+    ),
+    (
+        "type = \"torus\"\nmajor_radius = 2\nminor_radius = 2\n",
+        "objects[0].minor_radius: must be < major_radius (2), got 2",
+        7,
+        16,
+    ),
+    (
+        "type = \"torus\"\nminor_radius = 3\nmajor_radius = 1.5\n",
+        "objects[0].minor_radius: must be < major_radius (1.5), got 3",
+        6,
+        16,
+    ),
+    (
+        "type = \"torus\"\nmajor_radius = 0\nminor_radius = 0.5\n",
+        "objects[0].major_radius: must be > 0, got 0",
+        6,
+        16,
+    ),
+    (
+        "type = \"torus\"\nmajor_radius = nan\nminor_radius = 0.5\n",
+        "objects[0].major_radius: must be a finite number, got nan",
+        6,
+        16,
+    ),
+    (
+        "type = \"torus\"\nmajor_radius = 2\n",
+        "objects[0].minor_radius: required field is missing",
+        4,
+        1,
+    ),
+    (
+        "type = \"torus\"\ncenter = [0, 0, 0]\nmajor_radius = 2\nminor_radius = 0.5\n",
+        "objects[0].center: unknown field (a torus has: type, material, major_radius, \
+         minor_radius, translate",
+        6,
+        1,
+    ),
+    // quadric
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1]\n",
+        "objects[0].bounds: required field is missing (a quadric is clipped to bounds = ",
+        4,
+        1,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0.0]\n\
+         bounds = { min = [-1, -1, -1], max = [1, 1, 1] }\n",
+        "objects[0].coefficients: must not all be zero",
+        6,
+        16,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [0, 0, 0, 0, 0, 0, 0, 0, 0, 1]\n\
+         bounds = { min = [-1, -1, -1], max = [1, 1, 1] }\n",
+        "objects[0].coefficients: A to I must not all be zero",
+        6,
+        16,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, -1]\n\
+         bounds = { min = [-1, -1, -1], max = [1, 1, 1] }\n",
+        "objects[0].coefficients: expected an array of 10 numbers (A to J), got 9 elements",
+        6,
+        16,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1, 0]\n\
+         bounds = { min = [-1, -1, -1], max = [1, 1, 1] }\n",
+        "objects[0].coefficients: expected an array of 10 numbers (A to J), got 11 elements",
+        6,
+        16,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = 1\nbounds = { min = [-1, -1, -1], max = [1, 1, 1] }\n",
+        "objects[0].coefficients: expected an array of 10 numbers (A to J), got an integer",
+        6,
+        16,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, nan, 0, 0, 0, 0, 0, -1]\n\
+         bounds = { min = [-1, -1, -1], max = [1, 1, 1] }\n",
+        "objects[0].coefficients[3]: must be a finite number, got nan",
+        6,
+        26,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1]\n\
+         bounds = { min = [-1, -1, -1], max = [1, -1, 1] }\n",
+        "objects[0].bounds.max: must be > objects[0].bounds.min ([-1, -1, -1]) on every axis, \
+         got [1, -1, 1]",
+        7,
+        38,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1]\n\
+         bounds = { min = [-1, -1, -1] }\n",
+        "objects[0].bounds.max: required field is missing",
+        7,
+        10,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1]\n\
+         bounds = { min = [-1, -1, -1], max = [1, 1, 1], mid = [0, 0, 0] }\n",
+        "objects[0].bounds.mid: unknown field (bounds has: min, max)",
+        7,
+        49,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1]\nbounds = [1, 2]\n",
+        "objects[0].bounds: expected a table, got an array",
+        7,
+        10,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1]\n\
+         min = [-1, -1, -1]\nmax = [1, 1, 1]\n",
+        "objects[0].min: unknown field (a quadric has: type, material, coefficients, bounds, \
+         translate",
+        7,
+        1,
+    ),
+    // Transforms are checked for every type.
+    (
+        "type = \"cylinder\"\nbase = [0, 0, 0]\ncap = [0, 1, 0]\nradius = 1\n\
+         matrix = [[1, 0, 0, 0], [0, 0, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\n",
+        "objects[0].matrix: not invertible",
+        9,
+        10,
+    ),
+    (
+        "type = \"cone\"\nbase = [0, 0, 0]\nbase_radius = 1\ncap = [0, 1, 0]\ncap_radius = 0\n\
+         matrix = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 1]]\n",
+        "objects[0].matrix: last row must be [0, 0, 0, 1]",
+        10,
+        10,
+    ),
+    (
+        "type = \"quadric\"\ncoefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1]\n\
+         bounds = { min = [-1, -1, -1], max = [1, 1, 1] }\nscale = [1, 0, 1]\n",
+        "objects[0].scale: components must not be zero, got [1, 0, 1]",
+        8,
+        9,
+    ),
+    (
+        "type = \"torus\"\nmajor_radius = 2\nminor_radius = 0.5\nscale = 0\n",
+        "objects[0].scale: components must not be zero, got [0, 0, 0]",
+        8,
+        9,
+    ),
+    (
+        "type = \"disk\"\ncenter = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 1\n\
+         matrix = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]\ntranslate = [1, 0, 0]\n",
+        "objects[0].translate: cannot be combined with objects[0].matrix",
+        10,
+        13,
+    ),
+    (
+        "type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nrotate = { axis = [0, 0, 0], degrees = 30 }\n",
+        "objects[0].rotate.axis: must not be zero",
+        8,
+        10,
+    ),
+];
+
+#[test]
+fn bad_new_kinds() {
+    for &(fields, expected, line, col) in BAD_NEW_KINDS {
+        let (l, c, msg) = fail(&with_object(fields));
+        assert!(msg.contains(expected), "{msg:?} lacks {expected:?}");
+        assert_eq!((l, c), (line, col), "wrong position for {msg:?}");
+    }
 }
 
 #[test]
