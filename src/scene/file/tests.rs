@@ -1208,6 +1208,26 @@ fn documented_example_parses() {
     assert_eq!(s.objects[4].material, 4);
 }
 
+/// The object examples in docs/scene-format.md parse, one object of each newer type.
+#[test]
+fn documented_object_examples_parse() {
+    let doc = include_str!("../../../docs/scene-format.md");
+    let example = doc
+        .split("### Object examples")
+        .nth(1)
+        .and_then(|rest| rest.split("```toml\n").nth(1))
+        .and_then(|rest| rest.split("```").next())
+        .expect("docs/scene-format.md has object examples");
+    let s = parse_str(&format!("{MINIMAL}{example}")).unwrap();
+    let kinds: Vec<&str> = s.objects.iter().map(|o| o.shape.kind().name()).collect();
+    assert_eq!(
+        kinds,
+        ["box", "disk", "cylinder", "cone", "torus", "quadric"]
+    );
+    let solid: Vec<bool> = s.objects.iter().map(|o| o.shape.is_solid()).collect();
+    assert_eq!(solid, [true, false, true, false, true, true]);
+}
+
 #[test]
 fn line_col_counts_characters() {
     let text = "ä = 1\nbé = 2\n";
