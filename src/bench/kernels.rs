@@ -19,9 +19,8 @@
 
 use std::sync::Arc;
 
-use serde_json::{json, Value};
-
 use super::report::validation_note;
+use super::schema;
 use super::{BenchOptions, MeshBench, Summary};
 use crate::gpu::{HitItem, RayItem};
 use crate::render::{FilmAtomics, GeometryAccess, Probe, ProbeKernel, RenderOptions, Renderer};
@@ -282,23 +281,28 @@ impl KernelReport {
         out
     }
 
-    /// The report as JSON (times in seconds, rates in million rays per second).
-    pub fn json(&self) -> Value {
-        json!({
-            "suite": "kernels",
-            "device": self.device,
-            "driver": self.driver,
-            "repeat": self.repeat,
-            "timing": "GPU seconds of one dispatch from timestamp queries",
-            "rungs": self.rungs.iter().map(|r| json!({
-                "name": r.name,
-                "kernel": r.kernel,
-                "rays_name": r.rays_name,
-                "rays": r.rays,
-                "gpu_seconds": r.gpu_seconds.json(),
-                "mrays_per_second": r.mrays_per_second(),
-            })).collect::<Vec<_>>(),
-            "validation_messages": self.validation_messages,
-        })
+    /// The report as it is written as JSON (times in seconds, rates in million rays per
+    /// second).
+    pub fn schema(&self) -> schema::KernelSuite {
+        schema::KernelSuite {
+            version: schema::BENCH_VERSION,
+            device: self.device.clone(),
+            driver: self.driver.clone(),
+            repeat: self.repeat,
+            timing: "GPU seconds of one dispatch from timestamp queries".to_string(),
+            rungs: self
+                .rungs
+                .iter()
+                .map(|r| schema::KernelRung {
+                    name: r.name.clone(),
+                    kernel: r.kernel.clone(),
+                    rays_name: r.rays_name.clone(),
+                    rays: r.rays,
+                    gpu_seconds: r.gpu_seconds,
+                    mrays_per_second: r.mrays_per_second(),
+                })
+                .collect(),
+            validation_messages: self.validation_messages.clone(),
+        }
     }
 }

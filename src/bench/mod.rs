@@ -44,6 +44,7 @@ pub mod kernels;
 mod meshes;
 mod report;
 pub mod scenes;
+pub mod schema;
 #[cfg(test)]
 mod tests;
 
@@ -51,6 +52,7 @@ pub use kernels::{KernelReport, Rung};
 pub use meshes::torus;
 pub use report::{BenchReport, DensityRun, MeshResult, RayTiming, Summary};
 pub use scenes::{SceneReport, SceneRun, Setting};
+pub use schema::{BenchJson, BENCH_VERSION};
 
 use meshes::mesh_list;
 
@@ -147,23 +149,21 @@ impl SuiteReport {
         }
     }
 
-    /// Machine-readable JSON.
-    pub fn json(&self) -> Result<String> {
+    /// What [`SuiteReport::json`] writes.
+    pub fn schema(&self) -> BenchJson {
         match self {
-            SuiteReport::Render(r) => {
-                serde_json::to_string_pretty(&r.json()).map_err(|e| Error::InvalidArgument {
-                    what: "bench report",
-                    msg: e.to_string(),
-                })
-            }
-            SuiteReport::Grid(r) => Ok(r.json()),
-            SuiteReport::Kernels(r) => {
-                serde_json::to_string_pretty(&r.json()).map_err(|e| Error::InvalidArgument {
-                    what: "bench report",
-                    msg: e.to_string(),
-                })
-            }
+            SuiteReport::Render(r) => BenchJson::Render(r.schema()),
+            SuiteReport::Grid(r) => BenchJson::Grid(r.schema()),
+            SuiteReport::Kernels(r) => BenchJson::Kernels(r.schema()),
         }
+    }
+
+    /// Machine-readable JSON, pretty-printed: [`SuiteReport::schema`].
+    pub fn json(&self) -> Result<String> {
+        serde_json::to_string_pretty(&self.schema()).map_err(|e| Error::InvalidArgument {
+            what: "bench report",
+            msg: e.to_string(),
+        })
     }
 
     /// Validation-layer messages seen (only with validation on).

@@ -1,9 +1,15 @@
-//! What `luch bench` measured, and its formatting: Markdown tables and hand-written JSON.
+//! What suite `grid` of `luch bench` measured, and its formatting: Markdown tables, and JSON
+//! through [`schema::GridSuite`]; also what every suite's report shares.
 
 use std::fmt::Write as _;
 
+use serde::{Deserialize, Serialize};
+
+use super::schema;
+
 /// Median, minimum and maximum of repeated measurements.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Summary {
     pub median: f64,
     pub min: f64,
@@ -22,11 +28,6 @@ pub(super) fn validation_note(messages: &[String]) -> String {
 }
 
 impl Summary {
-    /// `{"median", "min", "max"}`.
-    pub fn json(&self) -> serde_json::Value {
-        serde_json::json!({"median": self.median, "min": self.min, "max": self.max})
-    }
-
     /// The summary of `samples`; all zero when there are none.
     pub fn of(samples: &[f64]) -> Summary {
         let mut sorted = samples.to_vec();
@@ -279,81 +280,77 @@ impl BenchReport {
         out
     }
 
-    /// The report as JSON (times in seconds, rates in million rays per second).
-    pub fn json(&self) -> String {
-        let mut out = String::new();
-        let _ = write!(
-            out,
-            "{{\"suite\":{},\"device\":{},\"driver\":{},\"repeat\":{},\"primary_size\":{},\
-             \"random_rays\":{},\"timing\":\"seconds: wall-clock of Renderer::intersect_timed, \
-             transfers included; gpu_seconds: the intersection kernel's timestamp span\",\
-             \"runs\":[",
-            json_string(&self.suite),
-            json_string(&self.device),
-            json_string(&self.driver),
-            self.repeat,
-            self.primary_size,
-            self.random_rays
-        );
-        for (r, run) in self.runs.iter().enumerate() {
-            if r > 0 {
-                out.push(',');
-            }
-            let _ = write!(
-                out,
-                "{{\"grid_density\":{},\"meshes\":[",
-                json_number(f64::from(run.density))
-            );
-            for (i, m) in run.meshes.iter().enumerate() {
-                if i > 0 {
-                    out.push(',');
-                }
-                let [x, y, z] = m.resolution;
-                let _ = write!(
-                    out,
-                    "{{\"name\":{},\"triangles\":{},\"resolution\":[{x},{y},{z}],\"cells\":{},\
-                     \"empty_cells\":{},\"references\":{},\"references_per_triangle\":{},\
-                     \"grid_bytes\":{},\"grid_bytes_per_triangle\":{},\"geometry_bytes\":{},\
-                     \"geometry_bytes_per_triangle\":{},\"build_seconds\":{},\
-                     \"primary_closest\":{},\"primary_any\":{},\"random_closest\":{},\
-                     \"random_any\":{},\"overhead_rays\":{},\"overhead_seconds\":{},\
-                     \"hit_disagreements\":{},\"addressed_arrays\":[{}]}}",
-                    json_string(&m.name),
-                    m.triangles,
-                    m.cells,
-                    m.empty_cells,
-                    m.references,
-                    json_number(m.references_per_triangle()),
-                    m.grid_bytes,
-                    json_number(m.grid_bytes_per_triangle()),
-                    m.geometry_bytes,
-                    json_number(m.geometry_bytes_per_triangle()),
-                    json_summary(&m.build_seconds),
-                    json_timing(&m.primary_closest),
-                    json_timing(&m.primary_any),
-                    json_timing(&m.random_closest),
-                    json_timing(&m.random_any),
-                    m.overhead_rays,
-                    json_summary(&m.overhead_seconds),
-                    m.hit_disagreements,
-                    m.addressed_arrays
-                        .iter()
-                        .map(|a| json_string(a))
-                        .collect::<Vec<_>>()
-                        .join(",")
-                );
-            }
-            out += "]}";
+    /// The report as it is written as JSON (times in seconds, rates in million rays per
+    /// second).
+    pub fn schema(&self) -> schema::GridSuite {
+        schema::GridSuite {
+            version: schema::BENCH_VERSION,
+            device: self.device.clone(),
+            driver: self.driver.clone(),
+            repeat: self.repeat,
+            primary_size: self.primary_size,
+            random_rays: self.random_rays,
+            timing: GRID_TIMING.to_string(),
+            runs: self
+                .runs
+                .iter()
+                .map(|run| schema::GridRun {
+                    grid_density: run.density.into(),
+                    meshes: run.meshes.iter().map(MeshResult::schema).collect(),
+                })
+                .collect(),
+            validation_messages: self.validation_messages.clone(),
         }
-        out += "],\"validation_messages\":[";
-        let messages: Vec<String> = self
-            .validation_messages
-            .iter()
-            .map(|m| json_string(m))
-            .collect();
-        out += &messages.join(",");
-        out += "]}";
-        out
+    }
+}
+
+/// What the grid suite's times are.
+const GRID_TIMING: &str = "seconds: wall-clock of Renderer::intersect_timed, transfers \
+                           included; gpu_seconds: the intersection kernel's timestamp span";
+
+impl MeshResult {
+    fn schema(&self) -> schema::GridMesh {
+        schema::GridMesh {
+            name: self.name.clone(),
+            triangles: self.triangles,
+            resolution: self.resolution,
+            cells: self.cells,
+            empty_cells: self.empty_cells,
+            references: self.references,
+            references_per_triangle: self.references_per_triangle(),
+            grid_bytes: self.grid_bytes,
+            grid_bytes_per_triangle: self.grid_bytes_per_triangle(),
+            geometry_bytes: self.geometry_bytes,
+            geometry_bytes_per_triangle: self.geometry_bytes_per_triangle(),
+            build_seconds: self.build_seconds,
+            primary_closest: self.primary_closest.schema(),
+            primary_any: self.primary_any.schema(),
+            random_closest: self.random_closest.schema(),
+            random_any: self.random_any.schema(),
+            overhead_rays: self.overhead_rays,
+            overhead_seconds: self.overhead_seconds,
+            hit_disagreements: self.hit_disagreements,
+            addressed_arrays: self
+                .addressed_arrays
+                .iter()
+                .map(|a| a.to_string())
+                .collect(),
+        }
+    }
+}
+
+impl RayTiming {
+    fn schema(&self) -> schema::RayRate {
+        schema::RayRate {
+            rays: self.rays,
+            hits: self.hits,
+            seconds: self.seconds,
+            mrays_per_second: self.mrays_per_second(),
+            net_seconds: self.net_seconds,
+            net_mrays_per_second: self.net_mrays_per_second(),
+            gpu_seconds: self.gpu_seconds,
+            gpu_mrays_per_second: self.gpu_mrays_per_second(),
+        }
     }
 }
 
@@ -406,57 +403,4 @@ pub(super) fn markdown_table(headers: &[&str], rows: &[Vec<String>]) -> String {
         out += &line(&mut (0..columns).map(|i| row.get(i).cloned().unwrap_or_default()));
     }
     out
-}
-
-pub(super) fn json_string(s: &str) -> String {
-    let mut out = String::with_capacity(s.len() + 2);
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out += "\\\"",
-            '\\' => out += "\\\\",
-            '\n' => out += "\\n",
-            '\r' => out += "\\r",
-            '\t' => out += "\\t",
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
-}
-
-/// A finite number as JSON (Rust's `Display` never uses exponents); `null` otherwise.
-pub(super) fn json_number(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x}")
-    } else {
-        "null".into()
-    }
-}
-
-fn json_summary(s: &Summary) -> String {
-    format!(
-        "{{\"median\":{},\"min\":{},\"max\":{}}}",
-        json_number(s.median),
-        json_number(s.min),
-        json_number(s.max)
-    )
-}
-
-fn json_timing(t: &RayTiming) -> String {
-    format!(
-        "{{\"rays\":{},\"hits\":{},\"seconds\":{},\"mrays_per_second\":{},\"net_seconds\":{},\
-         \"net_mrays_per_second\":{},\"gpu_seconds\":{},\"gpu_mrays_per_second\":{}}}",
-        t.rays,
-        t.hits,
-        json_summary(&t.seconds),
-        json_number(t.mrays_per_second()),
-        t.net_seconds.map_or("null".into(), json_number),
-        t.net_mrays_per_second().map_or("null".into(), json_number),
-        t.gpu_seconds.as_ref().map_or("null".into(), json_summary),
-        t.gpu_mrays_per_second().map_or("null".into(), json_number)
-    )
 }

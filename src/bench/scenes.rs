@@ -13,9 +13,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use serde_json::{json, Value};
-
 use super::report::{markdown_table, validation_note, Summary};
+use super::schema;
 use super::BenchOptions;
 use crate::render::{Atomics, FrameStats, GeometryAccess, RenderOptions, Renderer};
 use crate::scene::Scene;
@@ -362,36 +361,44 @@ impl SceneReport {
         out
     }
 
-    /// The report as JSON (times in seconds, rates in million rays per second).
-    pub fn json(&self) -> Value {
-        json!({
-            "suite": "render",
-            "device": self.device,
-            "driver": self.driver,
-            "repeat": self.repeat,
-            "timing": "GPU seconds from timestamp queries; wall-clock seconds of Renderer::render",
-            "runs": self.runs.iter().map(|r| json!({
-                "scene": r.scene,
-                "width": r.width,
-                "height": r.height,
-                "setting": {
-                    "grid_density": r.setting.grid_density,
-                    "workgroup_size": r.setting.workgroup_size,
-                    "wave_size": r.setting.wave_size,
-                    "geometry_access": r.setting.geometry_access.map(|a| a.name()),
-                    "atomics": r.setting.atomics.map(|a| a.name()),
-                },
-                "rays": r.rays,
-                "shadow_rays": r.shadow_rays,
-                "gpu_seconds": r.gpu_seconds.as_ref().map(Summary::json),
-                "wall_seconds": r.wall_seconds.json(),
-                "stage_seconds": r.stage_seconds.iter()
-                    .map(|(k, v)| (k.to_string(), v.json()))
-                    .collect::<serde_json::Map<_, _>>(),
-                "mrays_per_second": r.mrays_per_second.json(),
-            })).collect::<Vec<_>>(),
-            "validation_messages": self.validation_messages,
-        })
+    /// The report as it is written as JSON (times in seconds, rates in million rays per
+    /// second).
+    pub fn schema(&self) -> schema::RenderSuite {
+        schema::RenderSuite {
+            version: schema::BENCH_VERSION,
+            device: self.device.clone(),
+            driver: self.driver.clone(),
+            repeat: self.repeat,
+            timing: "GPU seconds from timestamp queries; wall-clock seconds of Renderer::render"
+                .to_string(),
+            runs: self
+                .runs
+                .iter()
+                .map(|r| schema::RenderRun {
+                    scene: r.scene.clone(),
+                    width: r.width,
+                    height: r.height,
+                    setting: schema::RunSetting {
+                        grid_density: r.setting.grid_density.map(f64::from),
+                        workgroup_size: r.setting.workgroup_size,
+                        wave_size: r.setting.wave_size,
+                        geometry_access: r.setting.geometry_access,
+                        atomics: r.setting.atomics,
+                    },
+                    rays: r.rays,
+                    shadow_rays: r.shadow_rays,
+                    gpu_seconds: r.gpu_seconds,
+                    wall_seconds: r.wall_seconds,
+                    stage_seconds: r
+                        .stage_seconds
+                        .iter()
+                        .map(|(&k, &v)| (k.to_string(), v))
+                        .collect(),
+                    mrays_per_second: r.mrays_per_second,
+                })
+                .collect(),
+            validation_messages: self.validation_messages.clone(),
+        }
     }
 }
 

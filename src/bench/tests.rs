@@ -1,7 +1,6 @@
 //! Tests of `luch bench`: option checks, summaries, the torus, JSON and a smoke run.
 
 use super::meshes::short_count;
-use super::report::{json_number, json_string};
 use super::*;
 use crate::render::{Atomics, GeometryAccess};
 
@@ -129,11 +128,160 @@ fn torus_is_closed_and_sized() {
     );
 }
 
+/// Parses a suite's JSON back through the schema; asserts that nothing is lost on the way.
+fn reread(report: &SuiteReport) -> BenchJson {
+    let text = report.json().expect("serialise");
+    let typed: BenchJson = serde_json::from_str(&text).expect("the JSON reads as its schema");
+    let raw: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    assert_eq!(serde_json::to_value(&typed).ok(), Some(raw), "{text}");
+    typed
+}
+
 #[test]
-fn json_strings_are_escaped() {
-    assert_eq!(json_string("a\"b\\c\n\u{1}"), "\"a\\\"b\\\\c\\n\\u0001\"");
-    assert_eq!(json_number(f64::NAN), "null");
-    assert_eq!(json_number(1e-7), "0.0000001");
+fn suite_json_reads_back_as_its_schema() {
+    let timing = RayTiming {
+        rays: 10,
+        hits: 3,
+        seconds: Summary::of(&[1e-7, 2e-7]),
+        net_seconds: None,
+        gpu_seconds: Some(Summary::of(&[1e-8])),
+    };
+    let grid = BenchReport {
+        suite: SUITE_GRID.into(),
+        device: "a \"quoted\"\\ device\n".into(),
+        repeat: 2,
+        runs: vec![DensityRun {
+            density: 2.5,
+            meshes: vec![MeshResult {
+                name: "torus".into(),
+                triangles: 8,
+                primary_closest: timing.clone(),
+                random_any: timing,
+                addressed_arrays: vec!["grid cells"],
+                ..Default::default()
+            }],
+        }],
+        ..Default::default()
+    };
+    let BenchJson::Grid(g) = reread(&SuiteReport::Grid(grid.clone())) else {
+        panic!("suite grid reads as another suite");
+    };
+    assert_eq!(g.version, BENCH_VERSION);
+    assert_eq!(g.device, grid.device, "strings are escaped and read back");
+    let mesh = &g.runs[0].meshes[0];
+    assert_eq!(g.runs[0].grid_density, 2.5);
+    assert_eq!(mesh.primary_closest.net_seconds, None);
+    assert_eq!(mesh.primary_closest.seconds.min, 1e-7);
+    assert_eq!(mesh.addressed_arrays, ["grid cells"]);
+    let render = SceneReport {
+        runs: vec![SceneRun {
+            scene: "s".into(),
+            width: 4,
+            height: 2,
+            setting: Setting {
+                grid_density: Some(3.0),
+                atomics: Some(Atomics::PerWorkgroup),
+                ..Default::default()
+            },
+            rays: 8,
+            shadow_rays: 1,
+            gpu_seconds: None,
+            wall_seconds: Summary::of(&[1.0]),
+            stage_seconds: [("shade", Summary::of(&[0.5]))].into_iter().collect(),
+            mrays_per_second: Summary::of(&[2.0]),
+        }],
+        ..Default::default()
+    };
+    let BenchJson::Render(r) = reread(&SuiteReport::Render(render)) else {
+        panic!("suite render reads as another suite");
+    };
+    assert_eq!(r.runs[0].setting.atomics, Some(Atomics::PerWorkgroup));
+    assert_eq!(r.runs[0].setting.geometry_access, None);
+    let kernels = SuiteReport::Kernels(KernelReport {
+        device: String::new(),
+        driver: String::new(),
+        repeat: 1,
+        rungs: Vec::new(),
+        validation_messages: vec!["a message".into()],
+    });
+    assert!(matches!(reread(&kernels), BenchJson::Kernels(_)));
+    // Each suite's JSON names it first, by the name `luch bench --suite` takes.
+    for (report, suite) in [
+        (SuiteReport::Grid(grid), SUITE_GRID),
+        (kernels, SUITE_KERNELS),
+    ] {
+        let text = report.json().expect("serialise");
+        assert!(
+            text.starts_with(&format!("{{\n  \"suite\": \"{suite}\",\n  \"version\"")),
+            "{text}"
+        );
+    }
+}
+
+#[test]
+fn the_doc_names_every_bench_field_and_no_other() {
+    let some = Summary::of(&[1.0]);
+    let timing = RayTiming {
+        gpu_seconds: Some(some),
+        net_seconds: Some(1.0),
+        ..Default::default()
+    };
+    let grid = SuiteReport::Grid(BenchReport {
+        runs: vec![DensityRun {
+            density: 1.0,
+            meshes: vec![MeshResult {
+                primary_closest: timing.clone(),
+                primary_any: timing.clone(),
+                random_closest: timing.clone(),
+                random_any: timing,
+                ..Default::default()
+            }],
+        }],
+        ..Default::default()
+    });
+    let render = SuiteReport::Render(SceneReport {
+        runs: vec![SceneRun {
+            scene: String::new(),
+            width: 1,
+            height: 1,
+            setting: Setting::default(),
+            rays: 0,
+            shadow_rays: 0,
+            gpu_seconds: Some(some),
+            wall_seconds: some,
+            stage_seconds: [("shade", some)].into_iter().collect(),
+            mrays_per_second: some,
+        }],
+        ..Default::default()
+    });
+    let kernels = SuiteReport::Kernels(KernelReport {
+        device: String::new(),
+        driver: String::new(),
+        repeat: 1,
+        rungs: vec![Rung {
+            name: String::new(),
+            kernel: String::new(),
+            rays_name: String::new(),
+            rays: 1,
+            gpu_seconds: some,
+        }],
+        validation_messages: Vec::new(),
+    });
+    let samples: Vec<serde_json::Value> = [grid, render, kernels]
+        .iter()
+        .map(|r| serde_json::to_value(r.schema()).expect("serialise"))
+        .collect();
+    crate::profile::tests::check_doc_section(
+        "## Benchmark results",
+        &samples,
+        &["stage_seconds"],
+        &[],
+    );
+    let section = crate::profile::tests::doc_section("## Benchmark results");
+    assert!(
+        section.contains(&format!("`version` (`{BENCH_VERSION}`")),
+        "docs/profile-format.md does not give bench version {BENCH_VERSION}"
+    );
 }
 
 #[test]
@@ -174,20 +322,12 @@ fn smoke_run_reports_positive_numbers() {
             }
         }
     }
-    let json = report.json();
-    assert!(json.starts_with('{') && json.ends_with('}'));
-    for key in [
-        "\"suite\"",
-        "\"device\"",
-        "\"runs\"",
-        "\"grid_density\"",
-        "\"grid_bytes_per_triangle\"",
-        "\"build_seconds\"",
-        "\"random_closest\"",
-        "\"mrays_per_second\"",
-    ] {
-        assert!(json.contains(key), "{key} missing from {json}");
-    }
+    let BenchJson::Grid(json) = reread(&SuiteReport::Grid(report.clone())) else {
+        panic!("suite grid reads as another suite");
+    };
+    assert_eq!(json.runs.len(), 2);
+    assert_eq!(json.runs[1].grid_density, 3.0);
+    assert_eq!(json.runs[0].meshes.len(), report.runs[0].meshes.len());
     let table = report.table();
     eprintln!("{table}");
     assert!(
@@ -285,12 +425,10 @@ fn kernels_suite_times_every_rung() {
             "{r:?}"
         );
     }
-    let json = report.json();
-    assert_eq!(json["suite"], "kernels");
-    assert_eq!(
-        json["rungs"].as_array().map(Vec::len),
-        Some(report.rungs.len())
-    );
+    let BenchJson::Kernels(json) = reread(&SuiteReport::Kernels(report.clone())) else {
+        panic!("suite kernels reads as another suite");
+    };
+    assert_eq!(json.rungs.len(), report.rungs.len());
     assert!(report
         .table()
         .contains("| closest_hit (address) | closest_hit |"));

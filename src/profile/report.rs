@@ -4,17 +4,15 @@
 
 use std::path::Path;
 
-use serde_json::{json, Value};
+use std::collections::BTreeMap;
 
-use super::HostSpan;
+use super::{schema, HostSpan};
+use crate::accel::GridStats;
 use crate::error::Result;
 use crate::gpu::BounceStats;
 use crate::render::{FrameStats, Renderer};
 use crate::scene::{Scene, Shape};
 use crate::vk::{version_string, DeviceInfo};
-
-/// Identifies the format; bumped when a field changes meaning or goes away.
-pub const PROFILE_VERSION: u32 = 1;
 
 /// What the scene holds, as the profile reports it.
 #[derive(Clone, Debug, Default)]
@@ -54,9 +52,12 @@ impl SceneSummary {
     }
 }
 
-/// A profile being assembled: one per `luch render --profile`.
+/// A profile being assembled: one per `luch render --profile`. [`Profile::schema`] is what it
+/// writes.
 pub struct Profile {
-    header: Value,
+    device: schema::Device,
+    scene: schema::Scene,
+    settings: schema::Settings,
     device_name: String,
     host: Vec<HostSpan>,
     frames: Vec<FrameStats>,
@@ -66,56 +67,68 @@ fn ms(ns: f64) -> f64 {
     ns * 1e-6
 }
 
-fn host_span(span: &HostSpan) -> Value {
-    json!({
-        "name": span.name,
-        "start_ms": ms(span.start_ns),
-        "duration_ms": ms(span.duration_ns),
-    })
-}
-
-fn bounce_counts(b: &BounceStats) -> Value {
-    json!({
-        "rays": b.rays,
-        "hits": b.hits,
-        "misses": b.misses,
-        "spawned": b.spawned,
-        "cut_depth": b.cut_depth,
-        "cut_contribution": b.cut_contribution,
-        "dropped": b.dropped,
-        "shadow_rays": b.shadow_rays,
-        "shadow_unoccluded": b.shadow_unoccluded,
-        "shadow_dropped": b.shadow_dropped,
-    })
-}
-
-/// Million items per second; `None` without a time.
-fn rate(items: u64, ns: Option<f64>) -> Value {
-    match ns {
-        Some(ns) if ns > 0.0 => json!(items as f64 / ns * 1e3),
-        _ => Value::Null,
+fn span(span: &HostSpan) -> schema::Span {
+    schema::Span {
+        name: span.name.clone(),
+        start_ms: ms(span.start_ns),
+        duration_ms: ms(span.duration_ns),
     }
 }
 
-pub fn device_json(info: &DeviceInfo) -> Value {
-    json!({
-        "name": info.name,
-        "type": info.type_name(),
-        "driver": info.driver,
-        "api_version": version_string(info.api_version),
-        "subgroup_size": info.subgroup_size,
-        "timestamp_period_ns": info.timestamp_period_ns,
-        "timestamp_valid_bits": info.timestamp_valid_bits,
-        "float_atomics": info.float_atomics,
-        "limits": {
-            "max_storage_buffer_range": info.max_storage_buffer_range,
-            "max_uniform_buffer_range": info.max_uniform_buffer_range,
-            "max_push_constants_size": info.max_push_constants_size,
-            "max_compute_workgroup_count": info.max_compute_workgroup_count,
-            "max_compute_workgroup_size": info.max_compute_workgroup_size,
-            "max_compute_workgroup_invocations": info.max_compute_workgroup_invocations,
-        },
-    })
+fn counters(b: &BounceStats) -> schema::Counters {
+    schema::Counters {
+        rays: b.rays.into(),
+        hits: b.hits.into(),
+        misses: b.misses.into(),
+        spawned: b.spawned.into(),
+        cut_depth: b.cut_depth.into(),
+        cut_contribution: b.cut_contribution.into(),
+        dropped: b.dropped.into(),
+        shadow_rays: b.shadow_rays.into(),
+        shadow_unoccluded: b.shadow_unoccluded.into(),
+        shadow_dropped: b.shadow_dropped.into(),
+    }
+}
+
+/// Million items per second; `None` without a time.
+fn rate(items: u64, ns: Option<f64>) -> Option<f64> {
+    ns.filter(|&ns| ns > 0.0).map(|ns| items as f64 / ns * 1e3)
+}
+
+fn grid(stats: &GridStats, resolution: [u32; 3]) -> schema::Grid {
+    schema::Grid {
+        resolution,
+        cells: resolution.iter().map(|&n| u64::from(n)).product(),
+        empty_cells: stats.empty_cells,
+        primitives: stats.primitives,
+        references: stats.references,
+        bytes: stats.bytes,
+        build_ms: stats.build_seconds * 1e3,
+    }
+}
+
+impl schema::Device {
+    /// The profile's description of `info`.
+    pub fn new(info: &DeviceInfo) -> schema::Device {
+        schema::Device {
+            name: info.name.clone(),
+            device_type: info.device_type.into(),
+            driver: info.driver.clone(),
+            api_version: version_string(info.api_version),
+            subgroup_size: info.subgroup_size,
+            timestamp_period_ns: info.timestamp_period_ns.map(f64::from),
+            timestamp_valid_bits: info.timestamp_valid_bits,
+            float_atomics: info.float_atomics,
+            limits: schema::Limits {
+                max_storage_buffer_range: info.max_storage_buffer_range,
+                max_uniform_buffer_range: info.max_uniform_buffer_range,
+                max_push_constants_size: info.max_push_constants_size,
+                max_compute_workgroup_count: info.max_compute_workgroup_count,
+                max_compute_workgroup_size: info.max_compute_workgroup_size,
+                max_compute_workgroup_invocations: info.max_compute_workgroup_invocations,
+            },
+        }
+    }
 }
 
 impl Profile {
@@ -124,63 +137,56 @@ impl Profile {
         let g = renderer.geometry_stats();
         let options = renderer.options();
         let sizes = renderer.queue_sizes();
-        let grid = |stats: &crate::accel::GridStats, resolution: [u32; 3]| {
-            json!({
-                "resolution": resolution,
-                "cells": resolution.iter().map(|&n| n as u64).product::<u64>(),
-                "empty_cells": stats.empty_cells,
-                "primitives": stats.primitives,
-                "references": stats.references,
-                "bytes": stats.bytes,
-                "build_ms": stats.build_seconds * 1e3,
-            })
+        let scene = schema::Scene {
+            path: scene.path.clone(),
+            width: scene.width,
+            height: scene.height,
+            max_depth: scene.max_depth,
+            min_contribution: scene.min_contribution.into(),
+            objects: schema::Objects {
+                spheres: scene.spheres,
+                planes: scene.planes,
+                triangles: scene.triangles,
+                mesh_instances: scene.mesh_instances,
+            },
+            lights: scene.lights,
+            mesh_triangles: g.triangles,
+            top_grid: grid(&g.top_grid, g.top_resolution),
+            mesh_grids: g
+                .mesh_grids
+                .iter()
+                .zip(&g.mesh_resolutions)
+                .map(|(s, &r)| grid(s, r))
+                .collect(),
+            geometry_bytes: renderer.geometry_bytes(),
+            buffers: renderer
+                .buffer_bytes()
+                .into_iter()
+                .map(|(name, bytes)| schema::Buffer { name, bytes })
+                .collect(),
         };
-        let buffers: Vec<Value> = renderer
-            .buffer_bytes()
-            .into_iter()
-            .map(|(name, bytes)| json!({ "name": name, "bytes": bytes }))
-            .collect();
-        let header = json!({
-            "format": "luch-profile",
-            "version": PROFILE_VERSION,
-            "luch_version": env!("CARGO_PKG_VERSION"),
-            "device": device_json(info),
-            "scene": {
-                "path": scene.path,
-                "width": scene.width,
-                "height": scene.height,
-                "max_depth": scene.max_depth,
-                "min_contribution": scene.min_contribution,
-                "objects": {
-                    "spheres": scene.spheres,
-                    "planes": scene.planes,
-                    "triangles": scene.triangles,
-                    "mesh_instances": scene.mesh_instances,
-                },
-                "lights": scene.lights,
-                "mesh_triangles": g.triangles,
-                "top_grid": grid(&g.top_grid, g.top_resolution),
-                "mesh_grids": g.mesh_grids.iter().zip(&g.mesh_resolutions)
-                    .map(|(s, &r)| grid(s, r)).collect::<Vec<_>>(),
-                "geometry_bytes": renderer.geometry_bytes(),
-                "buffers": buffers,
-            },
-            "settings": {
-                "film": format!("{:?}", options.film),
-                "grid_density": options.grid_density.unwrap_or(crate::accel::DEFAULT_DENSITY),
-                "workgroup_size": renderer.workgroup_size(),
-                "wave_size": sizes.wave_size,
-                "ray_capacity": sizes.ray_capacity,
-                "shadow_capacity": sizes.shadow_capacity,
-                "aov": options.aov,
-                "geometry_access": options.geometry_access.name(),
-                "atomics": options.atomics.name(),
-                "addressed_arrays":
-                    crate::render::geometry_array_names(renderer.addressed_arrays()),
-            },
-        });
+        let settings = schema::Settings {
+            film: options.film,
+            grid_density: options
+                .grid_density
+                .unwrap_or(crate::accel::DEFAULT_DENSITY)
+                .into(),
+            workgroup_size: renderer.workgroup_size(),
+            wave_size: sizes.wave_size,
+            ray_capacity: sizes.ray_capacity,
+            shadow_capacity: sizes.shadow_capacity,
+            aov: options.aov,
+            geometry_access: options.geometry_access,
+            atomics: options.atomics,
+            addressed_arrays: crate::render::geometry_array_names(renderer.addressed_arrays())
+                .into_iter()
+                .map(String::from)
+                .collect(),
+        };
         Profile {
-            header,
+            device: schema::Device::new(info),
+            scene,
+            settings,
             device_name: info.name.clone(),
             host: renderer.setup_spans().to_vec(),
             frames: Vec::new(),
@@ -198,40 +204,29 @@ impl Profile {
         self.frames.push(stats.clone());
     }
 
-    fn frame_json(index: usize, stats: &FrameStats) -> Value {
+    fn frame(index: usize, stats: &FrameStats) -> schema::Frame {
         let gpu_ns = stats.gpu_seconds().map(|s| s * 1e9);
-        let stages: serde_json::Map<String, Value> = crate::render::Stage::ALL
-            .iter()
-            .filter_map(|stage| {
-                let dispatches = stats
-                    .dispatch_log
-                    .iter()
-                    .filter(|d| d.stage == *stage)
-                    .count();
-                let gpu = stats.stage_ns.get(stage).map(|&ns| ms(ns));
-                (dispatches > 0).then(|| {
-                    (
-                        stage.name().to_string(),
-                        json!({ "dispatches": dispatches, "gpu_ms": gpu }),
-                    )
+        let mut stages = BTreeMap::new();
+        for d in &stats.dispatch_log {
+            stages
+                .entry(d.stage)
+                .or_insert_with(|| schema::StageTotal {
+                    dispatches: 0,
+                    gpu_ms: stats.stage_ns.get(&d.stage).map(|&ns| ms(ns)),
                 })
-            })
-            .collect();
-        let bounces: Vec<Value> = stats
+                .dispatches += 1;
+        }
+        let bounces = stats
             .bounces
             .iter()
             .enumerate()
-            .map(|(d, b)| {
-                let mut v = bounce_counts(b);
-                v["bounce"] = json!(d);
-                v["gpu_ms"] = match (gpu_ns, stats.bounce_ns.get(d)) {
-                    (Some(_), Some(&ns)) => json!(ms(ns)),
-                    _ => Value::Null,
-                };
-                v
+            .map(|(d, b)| schema::FrameBounce {
+                counters: counters(b),
+                bounce: d,
+                gpu_ms: gpu_ns.and(stats.bounce_ns.get(d)).map(|&ns| ms(ns)),
             })
             .collect();
-        let waves: Vec<Value> = stats
+        let wave_log = stats
             .wave_log
             .iter()
             .map(|w| {
@@ -241,75 +236,83 @@ impl Profile {
                     .filter(|d| d.wave == w.index && d.batch == w.batch)
                     .filter_map(|d| d.gpu_ns)
                     .sum();
-                json!({
-                    "index": w.index,
-                    "batch": w.batch,
-                    "first_pixel": w.first_pixel,
-                    "pixels": w.pixel_count,
-                    "retraced": w.retraced,
-                    "gpu_ms": gpu_ns.map(|_| ms(gpu)),
-                    "bounces": w.bounces.iter().map(bounce_counts).collect::<Vec<_>>(),
-                })
+                schema::Wave {
+                    index: w.index,
+                    batch: w.batch,
+                    first_pixel: w.first_pixel,
+                    pixels: w.pixel_count,
+                    retraced: w.retraced,
+                    gpu_ms: gpu_ns.map(|_| ms(gpu)),
+                    bounces: w.bounces.iter().map(counters).collect(),
+                }
             })
             .collect();
-        let dispatches: Vec<Value> = stats
+        let dispatches = stats
             .dispatch_log
             .iter()
-            .map(|d| {
-                json!({
-                    "stage": d.stage.name(),
-                    "wave": d.wave,
-                    "bounce": d.bounce,
-                    "batch": d.batch,
-                    "gpu_start_ms": d.gpu_start_ns.map(ms),
-                    "gpu_ms": d.gpu_ns.map(ms),
-                    "items_in": d.items_in,
-                    "items_out": d.items_out,
-                    "mitems_per_s": rate(d.items_in, d.gpu_ns),
-                })
+            .map(|d| schema::Dispatch {
+                stage: d.stage,
+                wave: d.wave,
+                bounce: d.bounce,
+                batch: d.batch,
+                gpu_start_ms: d.gpu_start_ns.map(ms),
+                gpu_ms: d.gpu_ns.map(ms),
+                items_in: d.items_in,
+                items_out: d.items_out,
+                mitems_per_s: rate(d.items_in, d.gpu_ns),
             })
             .collect();
-        json!({
-            "index": index,
-            "wall_ms": stats.wall_seconds * 1e3,
-            "gpu_ms": gpu_ns.map(ms),
-            "gpu_anchor_ms": stats.gpu_anchor_ns.map(ms),
-            "gpu_clock": if stats.gpu_clock_calibrated { "calibrated" } else { "first submission" },
-            "rays": stats.rays(),
-            "shadow_rays": stats.shadow_rays(),
-            "dropped": stats.dropped(),
-            "mrays_per_s": stats.mrays_per_second(),
-            "waves": stats.waves,
-            "retraced_waves": stats.retried_waves,
-            "dispatch_count": stats.dispatch_log.len(),
-            "stages": stages,
-            "costs": stats.costs.map(|c| {
-                let per = |n: u64, d: u64| n as f64 / d.max(1) as f64;
-                json!({
-                    "cells": c.cells,
-                    "tests": c.tests,
-                    "cells_per_ray": per(c.cells, c.rays + c.shadow_rays),
-                    "tests_per_ray": per(c.tests, c.rays + c.shadow_rays),
-                })
+        schema::Frame {
+            index,
+            wall_ms: stats.wall_seconds * 1e3,
+            gpu_ms: gpu_ns.map(ms),
+            gpu_anchor_ms: stats.gpu_anchor_ns.map(ms),
+            gpu_clock: if stats.gpu_clock_calibrated {
+                schema::GpuClock::Calibrated
+            } else {
+                schema::GpuClock::FirstSubmission
+            },
+            rays: stats.rays(),
+            shadow_rays: stats.shadow_rays(),
+            dropped: stats.dropped(),
+            mrays_per_s: stats.mrays_per_second(),
+            waves: stats.waves,
+            retraced_waves: stats.retried_waves,
+            dispatch_count: stats.dispatch_log.len(),
+            stages,
+            costs: stats.costs.map(|c| {
+                let per = |n: u64| n as f64 / (c.rays + c.shadow_rays).max(1) as f64;
+                schema::Costs {
+                    cells: c.cells,
+                    tests: c.tests,
+                    cells_per_ray: per(c.cells),
+                    tests_per_ray: per(c.tests),
+                }
             }),
-            "bounces": bounces,
-            "wave_log": waves,
-            "dispatches": dispatches,
-            "host": stats.host_spans.iter().map(host_span).collect::<Vec<_>>(),
-        })
+            bounces,
+            wave_log,
+            dispatches,
+            host: stats.host_spans.iter().map(span).collect(),
+        }
     }
 
-    /// The whole profile as a JSON value.
-    pub fn to_json(&self) -> Value {
-        let mut v = self.header.clone();
-        v["host"] = Value::Array(self.host.iter().map(host_span).collect());
-        v["frames"] = self
-            .frames
-            .iter()
-            .enumerate()
-            .map(|(i, f)| Self::frame_json(i, f))
-            .collect();
-        v
+    /// The whole profile, as it is written.
+    pub fn schema(&self) -> schema::Profile {
+        schema::Profile {
+            format: schema::PROFILE_FORMAT.to_string(),
+            version: schema::PROFILE_VERSION,
+            luch_version: env!("CARGO_PKG_VERSION").to_string(),
+            device: self.device.clone(),
+            scene: self.scene.clone(),
+            settings: self.settings.clone(),
+            host: self.host.iter().map(span).collect(),
+            frames: self
+                .frames
+                .iter()
+                .enumerate()
+                .map(|(i, f)| Self::frame(i, f))
+                .collect(),
+        }
     }
 
     /// The frames added so far.
@@ -329,7 +332,7 @@ impl Profile {
 
     /// Writes the profile as pretty-printed JSON, atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
-        super::write_json(path, &self.to_json())
+        super::write_json(path, &self.schema())
     }
 
     /// Writes the timeline as Chrome trace-event JSON, atomically.

@@ -7,43 +7,71 @@
 //! clock at each frame's `gpu_anchor_ns`: calibrated against a reading of the device clock where
 //! VK_EXT_calibrated_timestamps exists, else the host time of the frame's first submission (then
 //! GPU slices may start a little before the driver really began: the submission's latency).
+//!
+//! The file's types are in [`trace_schema`](super::trace_schema).
 
-use serde_json::{json, Value};
-
+use super::trace_schema::{
+    Category, CounterArgs, DispatchArgs, EventArgs, Phase, SortIndex, Trace, TraceEvent, TraceInfo,
+    TrackName,
+};
 use super::{HostSpan, Profile};
 use crate::render::{FrameStats, Stage};
 
-const PID: u32 = 1;
-const HOST_TID: u32 = 1;
-const GPU_TID: u32 = 2;
+/// The process of every event.
+pub const PID: u32 = 1;
+/// The host track.
+pub const HOST_TID: u32 = 1;
+/// The GPU-queue track.
+pub const GPU_TID: u32 = 2;
+/// The counter track of the ray queue's size at each `closest_hit`.
+pub const RAY_QUEUE: &str = "ray queue";
+/// The counter track of the shadow queue's size at each `shadow_test`.
+pub const SHADOW_QUEUE: &str = "shadow queue";
 
 fn us(ns: f64) -> f64 {
     ns * 1e-3
 }
 
-fn host_slice(span: &HostSpan) -> Value {
-    json!({
-        "name": span.name,
-        "cat": "host",
-        "ph": "X",
-        "pid": PID,
-        "tid": HOST_TID,
-        "ts": us(span.start_ns),
-        "dur": us(span.duration_ns),
-    })
+fn host_slice(span: &HostSpan) -> TraceEvent {
+    TraceEvent {
+        name: span.name.clone(),
+        cat: Some(Category::Host),
+        ph: Phase::Complete,
+        pid: PID,
+        tid: Some(HOST_TID),
+        ts: Some(us(span.start_ns)),
+        dur: Some(us(span.duration_ns)),
+        args: None,
+    }
 }
 
-fn counter(name: &str, ts_ns: f64, value: u64) -> Value {
-    json!({
-        "name": name,
-        "ph": "C",
-        "pid": PID,
-        "ts": us(ts_ns),
-        "args": { "size": value },
-    })
+fn counter(name: &str, ts_ns: f64, size: u64) -> TraceEvent {
+    TraceEvent {
+        name: name.to_string(),
+        cat: None,
+        ph: Phase::Counter,
+        pid: PID,
+        tid: None,
+        ts: Some(us(ts_ns)),
+        dur: None,
+        args: Some(EventArgs::Counter(CounterArgs { size })),
+    }
 }
 
-fn frame_events(index: usize, frame: &FrameStats, events: &mut Vec<Value>) {
+fn metadata(name: &str, tid: Option<u32>, args: EventArgs) -> TraceEvent {
+    TraceEvent {
+        name: name.to_string(),
+        cat: None,
+        ph: Phase::Metadata,
+        pid: PID,
+        tid,
+        ts: None,
+        dur: None,
+        args: Some(args),
+    }
+}
+
+fn frame_events(index: usize, frame: &FrameStats, events: &mut Vec<TraceEvent>) {
     events.extend(frame.host_spans.iter().map(host_slice));
     let Some(anchor) = frame.gpu_anchor_ns else {
         return;
@@ -59,57 +87,59 @@ fn frame_events(index: usize, frame: &FrameStats, events: &mut Vec<Value>) {
             Stage::CameraRays | Stage::ResolveFilm => d.stage.name().to_string(),
             _ => format!("{} bounce {}", d.stage.name(), d.bounce),
         };
-        events.push(json!({
-            "name": name,
-            "cat": "gpu",
-            "ph": "X",
-            "pid": PID,
-            "tid": GPU_TID,
-            "ts": us(ts),
-            "dur": us(duration),
-            "args": {
-                "frame": index,
-                "stage": d.stage.name(),
-                "bounce": d.bounce,
-                "wave": d.wave,
-                "batch": d.batch,
-                "items_in": d.items_in,
-                "items_out": d.items_out,
-            },
-        }));
+        events.push(TraceEvent {
+            name,
+            cat: Some(Category::Gpu),
+            ph: Phase::Complete,
+            pid: PID,
+            tid: Some(GPU_TID),
+            ts: Some(us(ts)),
+            dur: Some(us(duration)),
+            args: Some(EventArgs::Dispatch(DispatchArgs {
+                frame: index,
+                stage: d.stage,
+                bounce: d.bounce,
+                wave: d.wave,
+                batch: d.batch,
+                items_in: d.items_in,
+                items_out: d.items_out,
+            })),
+        });
         match d.stage {
-            Stage::ClosestHit => events.push(counter("ray queue", ts, d.items_in)),
-            Stage::ShadowTest => events.push(counter("shadow queue", ts, d.items_in)),
+            Stage::ClosestHit => events.push(counter(RAY_QUEUE, ts, d.items_in)),
+            Stage::ShadowTest => events.push(counter(SHADOW_QUEUE, ts, d.items_in)),
             _ => {}
         }
     }
-    events.push(counter("ray queue", last_end, 0));
-    events.push(counter("shadow queue", last_end, 0));
+    events.push(counter(RAY_QUEUE, last_end, 0));
+    events.push(counter(SHADOW_QUEUE, last_end, 0));
 }
 
-/// The profile's runs as a trace-event JSON object.
-pub fn trace_events(profile: &Profile) -> Value {
+/// The profile's runs as a trace-event file.
+pub fn trace_events(profile: &Profile) -> Trace {
+    let track = |name: String| EventArgs::TrackName(TrackName { name });
+    let sort = |sort_index| EventArgs::SortIndex(SortIndex { sort_index });
     let mut events = vec![
-        json!({"name": "process_name", "ph": "M", "pid": PID, "args": {"name": "luch"}}),
-        json!({"name": "thread_name", "ph": "M", "pid": PID, "tid": HOST_TID,
-               "args": {"name": "host"}}),
-        json!({"name": "thread_name", "ph": "M", "pid": PID, "tid": GPU_TID,
-               "args": {"name": format!("GPU queue ({})", profile.device_name())}}),
-        json!({"name": "thread_sort_index", "ph": "M", "pid": PID, "tid": HOST_TID,
-               "args": {"sort_index": 0}}),
-        json!({"name": "thread_sort_index", "ph": "M", "pid": PID, "tid": GPU_TID,
-               "args": {"sort_index": 1}}),
+        metadata("process_name", None, track("luch".into())),
+        metadata("thread_name", Some(HOST_TID), track("host".into())),
+        metadata(
+            "thread_name",
+            Some(GPU_TID),
+            track(format!("GPU queue ({})", profile.device_name())),
+        ),
+        metadata("thread_sort_index", Some(HOST_TID), sort(0)),
+        metadata("thread_sort_index", Some(GPU_TID), sort(1)),
     ];
     events.extend(profile.host_spans().iter().map(host_slice));
     for (i, frame) in profile.frames().iter().enumerate() {
         frame_events(i, frame, &mut events);
     }
-    json!({
-        "traceEvents": events,
-        "displayTimeUnit": "ms",
-        "otherData": {
-            "generator": format!("luch {}", env!("CARGO_PKG_VERSION")),
-            "device": profile.device_name(),
+    Trace {
+        trace_events: events,
+        display_time_unit: "ms".to_string(),
+        other_data: TraceInfo {
+            generator: format!("luch {}", env!("CARGO_PKG_VERSION")),
+            device: profile.device_name().to_string(),
         },
-    })
+    }
 }
