@@ -5,6 +5,10 @@
 //! sizes, EXR contents against the profile), `--workgroup-size`, `--frames`, and that none of
 //! them changes the beauty image.
 //!
+//! The files are read into the library's own types (`luch::profile::schema`,
+//! `luch::profile::trace_schema`, `luch::bench::schema`), which refuse fields they do not name;
+//! each file must also read back to the same JSON, so the types hold all of it, in its order.
+//!
 //! Bad input must give exactly one non-empty line on stderr starting with `error`, exit code 1,
 //! and no output file.
 //!
@@ -13,11 +17,17 @@
 
 mod cli_support;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::ffi::OsStr;
 use std::path::Path;
 
-use luch::render::dispatches_per_wave;
+use luch::aov::Aov;
+use luch::bench::BenchJson;
+use luch::profile::schema::{Counters, Frame, GpuClock, Profile, Settings, Span, Wave};
+use luch::profile::trace_schema::{Category, EventArgs, Phase, Trace, TraceEvent};
+use luch::render::{dispatches_per_wave, Atomics, FilmAtomics, GeometryAccess, Stage};
+use serde::de::DeserializeOwned;
+use serde::Serialize;
 use serde_json::Value;
 
 use cli_support::{
@@ -40,10 +50,42 @@ fn assert_failed_leaving_nothing(run: &Run, dir: &Path) -> String {
     line
 }
 
-fn read_json(path: &Path) -> Value {
+/// Reads `path` as a `T`, and checks that `T` writes back the same JSON, keys in the same
+/// order: nothing in the file is outside the schema. Returns the file's top-level keys too.
+fn read_as<T: DeserializeOwned + Serialize>(path: &Path) -> (T, Vec<String>) {
     let text =
         std::fs::read_to_string(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("parse {}: {e}", path.display()))
+    let typed: T = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{} does not read as its schema: {e}", path.display()));
+    let raw: Value = serde_json::from_str(&text).expect("JSON");
+    let again = serde_json::to_value(&typed).expect("serialise");
+    assert!(
+        serde_json::to_string(&again).ok() == serde_json::to_string(&raw).ok(),
+        "{} does not read back to the same JSON",
+        path.display()
+    );
+    let keys = raw
+        .as_object()
+        .map(|o| o.keys().cloned().collect())
+        .unwrap_or_default();
+    (typed, keys)
+}
+
+/// Reads a profile; its top-level keys are in the documented order.
+fn read_profile(path: &Path) -> Profile {
+    let (profile, keys) = read_as::<Profile>(path);
+    let top = [
+        "format",
+        "version",
+        "luch_version",
+        "device",
+        "scene",
+        "settings",
+        "host",
+        "frames",
+    ];
+    assert_eq!(keys, top, "top-level keys missing or out of order");
+    profile
 }
 
 /// Asserts that `files` are byte-identical to `reference`.
@@ -60,57 +102,13 @@ fn assert_same_bytes(reference: &Path, files: &[&Path]) {
     }
 }
 
-// JSON accessors that fail with the key's name.
-
-fn get<'a>(v: &'a Value, key: &str) -> &'a Value {
-    v.get(key)
-        .unwrap_or_else(|| panic!("missing key {key:?} in {}", short(v)))
-}
-
-fn u(v: &Value, key: &str) -> u64 {
-    get(v, key)
-        .as_u64()
-        .unwrap_or_else(|| panic!("{key:?} is not an unsigned integer in {}", short(v)))
-}
-
-fn f(v: &Value, key: &str) -> f64 {
-    get(v, key)
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key:?} is not a number in {}", short(v)))
-}
-
-fn s<'a>(v: &'a Value, key: &str) -> &'a str {
-    get(v, key)
-        .as_str()
-        .unwrap_or_else(|| panic!("{key:?} is not a string in {}", short(v)))
-}
-
-fn arr<'a>(v: &'a Value, key: &str) -> &'a Vec<Value> {
-    get(v, key)
-        .as_array()
-        .unwrap_or_else(|| panic!("{key:?} is not an array in {}", short(v)))
-}
-
-fn short(v: &Value) -> String {
-    let text = v.to_string();
-    if text.len() > 400 {
-        format!("{}…", &text[..400])
-    } else {
-        text
-    }
-}
-
-fn assert_keys(v: &Value, keys: &[&str], what: &str) {
-    let obj = v
-        .as_object()
-        .unwrap_or_else(|| panic!("{what} is not an object: {}", short(v)));
-    for key in keys {
-        assert!(obj.contains_key(*key), "{what} lacks {key:?}: {}", short(v));
-    }
-}
-
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs()))
+}
+
+/// A time that this device (with timestamps) must have written.
+fn ms(t: Option<f64>, what: &str) -> f64 {
+    t.unwrap_or_else(|| panic!("{what} is null on a device with timestamps"))
 }
 
 /// The numbers of the summary line: rays per bounce and shadow rays.
@@ -244,45 +242,6 @@ radius = 1.0
 material = "red"
 "#;
 
-const STAGES: [&str; 7] = [
-    "camera_rays",
-    "prepare_bounce",
-    "closest_hit",
-    "shade",
-    "prepare_shadows",
-    "shadow_test",
-    "resolve_film",
-];
-const PER_BOUNCE: [&str; 5] = [
-    "prepare_bounce",
-    "closest_hit",
-    "shade",
-    "prepare_shadows",
-    "shadow_test",
-];
-const COUNTERS: [&str; 10] = [
-    "rays",
-    "hits",
-    "misses",
-    "spawned",
-    "cut_depth",
-    "cut_contribution",
-    "dropped",
-    "shadow_rays",
-    "shadow_unoccluded",
-    "shadow_dropped",
-];
-const AOVS: [&str; 7] = [
-    "cells",
-    "tests",
-    "rays",
-    "shadow-rays",
-    "normal",
-    "depth",
-    "albedo",
-];
-const SCALAR_AOVS: [&str; 5] = ["cells", "tests", "rays", "shadow-rays", "depth"];
-
 /// Renders `scene` to `out` with `extra` arguments; asserts success.
 fn render(scene: &Path, out: &Path, extra: &[&str]) -> Run {
     let mut args: Vec<&OsStr> = vec![
@@ -301,15 +260,20 @@ fn path_str(p: &Path) -> &str {
     p.to_str().expect("UTF-8 temp path")
 }
 
+/// A stage's name, as the profile writes it.
+fn name(stage: Stage) -> &'static str {
+    stage.name()
+}
+
 // ---------------------------------------------------------------------------------------------
 // The profile's checks, shared by the tests.
 
 /// What a test expects of a profile.
 struct Expect<'a> {
     scene_path: &'a Path,
-    workgroup_size: u64,
-    wave_size: Option<u64>,
-    ray_capacity: Option<u64>,
+    workgroup_size: u32,
+    wave_size: Option<u32>,
+    ray_capacity: Option<u32>,
     frames: usize,
     aov: &'a [&'a str],
 }
@@ -329,203 +293,117 @@ impl Default for Expect<'_> {
 
 /// Checks everything docs/profile-format.md promises of a profile of a render of `SCENE`,
 /// including agreement with the run's summary line (which describes the last frame).
-fn check_profile(p: &Value, run: &Run, expect: &Expect, listing: &str) {
-    // Top level, in the documented order.
-    let top = [
-        "format",
-        "version",
-        "luch_version",
-        "device",
-        "scene",
-        "settings",
-        "host",
-        "frames",
-    ];
-    let keys: Vec<&str> = p
-        .as_object()
-        .expect("profile is an object")
-        .keys()
-        .map(|k| k.as_str())
-        .filter(|k| top.contains(k))
-        .collect();
-    assert_eq!(keys, top, "top-level keys missing or out of order");
-    assert_eq!(s(p, "format"), "luch-profile");
-    assert_eq!(u(p, "version"), 1);
-    assert_eq!(s(p, "luch_version"), env!("CARGO_PKG_VERSION"));
+fn check_profile(p: &Profile, run: &Run, expect: &Expect, listing: &str) {
+    assert_eq!(p.format, luch::profile::schema::PROFILE_FORMAT);
+    assert_eq!(p.version, luch::profile::PROFILE_VERSION);
+    assert_eq!(p.luch_version, env!("CARGO_PKG_VERSION"));
 
     // Device.
-    let device = get(p, "device");
-    assert_keys(
-        device,
-        &[
-            "name",
-            "type",
-            "driver",
-            "api_version",
-            "subgroup_size",
-            "timestamp_period_ns",
-            "timestamp_valid_bits",
-            "float_atomics",
-            "limits",
-        ],
-        "device",
-    );
-    let name = s(device, "name");
+    let device = &p.device;
     let chosen = listing
         .lines()
         .find(|l| l.starts_with('*'))
         .expect("chosen device");
-    assert_contains(chosen, name);
-    assert_contains(chosen, s(device, "driver"));
-    assert_contains(chosen, s(device, "api_version"));
-    // The doc lists discrete, integrated, virtual, cpu or other, "as `luch devices` prints
-    // them"; `luch devices` prints "discrete GPU", …, "CPU". Accept either spelling.
-    let kind = s(device, "type");
-    let first_word = kind
-        .split_whitespace()
-        .next()
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    assert_contains(chosen, &device.name);
+    assert_contains(chosen, &device.driver);
+    assert_contains(chosen, &device.api_version);
+    // `type` is spelt as `luch devices` prints it.
+    let kind = serde_json::to_value(device.device_type).expect("serialise");
+    let kind = kind.as_str().expect("type is a string");
+    assert_contains(chosen, &format!("{} ({kind})", device.name));
     assert!(
-        ["discrete", "integrated", "virtual", "cpu", "other"].contains(&first_word.as_str()),
-        "device type {kind:?}"
-    );
-    assert_contains(chosen, &format!("{name} ({kind})"));
-    assert!(
-        run.stdout.starts_with(&format!("{name} | ")),
-        "summary does not start with the device name {name:?}:\n{}",
+        run.stdout.starts_with(&format!("{} | ", device.name)),
+        "summary does not start with the device name {:?}:\n{}",
+        device.name,
         run.stdout
     );
-    assert!(u(device, "subgroup_size") >= 1);
-    assert!(get(device, "float_atomics").is_boolean());
+    assert!(device.subgroup_size >= 1);
     // Lavapipe (and every device this is tested on) has timestamps.
     assert!(
-        f(device, "timestamp_period_ns") > 0.0,
+        device.timestamp_period_ns.is_some_and(|t| t > 0.0),
         "timestamp_period_ns must be a positive number on this device"
     );
-    assert!(u(device, "timestamp_valid_bits") > 0);
-    let limits = get(device, "limits");
-    for key in [
-        "max_storage_buffer_range",
-        "max_uniform_buffer_range",
-        "max_push_constants_size",
-        "max_compute_workgroup_invocations",
+    assert!(device.timestamp_valid_bits > 0);
+    let limits = &device.limits;
+    for (key, v) in [
+        ("max_storage_buffer_range", limits.max_storage_buffer_range),
+        ("max_uniform_buffer_range", limits.max_uniform_buffer_range),
+        ("max_push_constants_size", limits.max_push_constants_size),
+        (
+            "max_compute_workgroup_invocations",
+            limits.max_compute_workgroup_invocations,
+        ),
     ] {
-        assert!(u(limits, key) > 0, "limits.{key}");
+        assert!(v > 0, "limits.{key}");
     }
-    for key in ["max_compute_workgroup_count", "max_compute_workgroup_size"] {
-        let xyz = arr(limits, key);
-        assert_eq!(xyz.len(), 3, "limits.{key} has x, y, z");
-        assert!(
-            xyz.iter().all(|n| n.as_u64().unwrap_or(0) > 0),
-            "limits.{key}"
-        );
+    for (key, xyz) in [
+        (
+            "max_compute_workgroup_count",
+            limits.max_compute_workgroup_count,
+        ),
+        (
+            "max_compute_workgroup_size",
+            limits.max_compute_workgroup_size,
+        ),
+    ] {
+        assert!(xyz.iter().all(|&n| n > 0), "limits.{key}");
     }
 
     // Scene.
-    let scene = get(p, "scene");
-    assert_keys(
-        scene,
-        &[
-            "path",
-            "width",
-            "height",
-            "max_depth",
-            "min_contribution",
-            "objects",
-            "lights",
-            "mesh_triangles",
-            "top_grid",
-            "mesh_grids",
-            "geometry_bytes",
-            "buffers",
-        ],
-        "scene",
+    let scene = &p.scene;
+    assert_eq!(scene.path, path_str(expect.scene_path));
+    assert_eq!((scene.width, scene.height), (WIDTH, HEIGHT));
+    assert_eq!(scene.max_depth as usize, MAX_DEPTH);
+    assert_eq!(scene.min_contribution, 1.0 / 256.0);
+    let objects = &scene.objects;
+    assert_eq!(
+        (
+            objects.spheres,
+            objects.planes,
+            objects.triangles,
+            objects.mesh_instances
+        ),
+        (2, 1, 0, 0)
     );
-    assert_eq!(s(scene, "path"), path_str(expect.scene_path));
-    assert_eq!(u(scene, "width"), WIDTH as u64);
-    assert_eq!(u(scene, "height"), HEIGHT as u64);
-    assert_eq!(u(scene, "max_depth"), MAX_DEPTH as u64);
-    assert_eq!(f(scene, "min_contribution"), 1.0 / 256.0);
-    let objects = get(scene, "objects");
-    assert_eq!(u(objects, "spheres"), 2);
-    assert_eq!(u(objects, "planes"), 1);
-    assert_eq!(u(objects, "triangles"), 0);
-    assert_eq!(u(objects, "mesh_instances"), 0);
-    assert_eq!(u(scene, "lights"), LIGHTS);
-    assert_eq!(u(scene, "mesh_triangles"), 0);
-    assert!(arr(scene, "mesh_grids").is_empty());
-    let grid = get(scene, "top_grid");
-    assert_keys(
-        grid,
-        &[
-            "resolution",
-            "cells",
-            "empty_cells",
-            "primitives",
-            "references",
-            "bytes",
-            "build_ms",
-        ],
-        "top_grid",
-    );
-    let cells: u64 = arr(grid, "resolution")
-        .iter()
-        .map(|n| n.as_u64().expect("resolution"))
-        .product();
-    assert_eq!(u(grid, "cells"), cells, "cells = product of the resolution");
-    assert!(u(grid, "empty_cells") <= cells);
+    assert_eq!(scene.lights as u64, LIGHTS);
+    assert_eq!(scene.mesh_triangles, 0);
+    assert!(scene.mesh_grids.is_empty());
+    let grid = &scene.top_grid;
+    let cells: u64 = grid.resolution.iter().map(|&n| u64::from(n)).product();
+    assert_eq!(grid.cells, cells, "cells = product of the resolution");
+    assert!(grid.empty_cells as u64 <= cells);
     // The two spheres are offered to the grid (the plane is unbounded and may or may not be
     // counted as offered).
-    assert!(u(grid, "primitives") >= 2);
-    assert!(u(grid, "references") >= 2, "each sphere is in a cell");
-    assert!(f(grid, "build_ms") >= 0.0);
-    assert!(u(grid, "bytes") > 0);
-    assert!(u(scene, "geometry_bytes") >= u(grid, "bytes"));
-    let buffers = arr(scene, "buffers");
-    assert!(!buffers.is_empty());
-    let mut names = std::collections::BTreeSet::new();
-    for b in buffers {
-        assert!(!s(b, "name").is_empty());
-        assert!(u(b, "bytes") > 0, "buffer {}", short(b));
-        assert!(names.insert(s(b, "name")), "duplicate buffer {}", short(b));
+    assert!(grid.primitives >= 2);
+    assert!(grid.references >= 2, "each sphere is in a cell");
+    assert!(grid.build_ms >= 0.0);
+    assert!(grid.bytes > 0);
+    assert!(scene.geometry_bytes >= grid.bytes);
+    assert!(!scene.buffers.is_empty());
+    let mut names = BTreeSet::new();
+    for b in &scene.buffers {
+        assert!(!b.name.is_empty());
+        assert!(b.bytes > 0, "buffer {b:?}");
+        assert!(names.insert(&b.name), "duplicate buffer {b:?}");
     }
 
-    // Settings.
-    let settings = get(p, "settings");
-    assert_keys(
-        settings,
-        &[
-            "film",
-            "grid_density",
-            "workgroup_size",
-            "wave_size",
-            "ray_capacity",
-            "shadow_capacity",
-            "aov",
-            "geometry_access",
-            "addressed_arrays",
-            "atomics",
-        ],
-        "settings",
-    );
-    // A small scene reads every geometry array through its descriptor binding.
-    assert_eq!(s(settings, "geometry_access"), "auto");
-    assert_eq!(s(settings, "atomics"), "ray");
-    assert_eq!(arr(settings, "addressed_arrays").len(), 0);
-    assert_eq!(s(settings, "film"), "FixedPoint");
-    assert_eq!(f(settings, "grid_density"), 3.0);
-    assert_eq!(u(settings, "workgroup_size"), expect.workgroup_size);
-    let wave_size = u(settings, "wave_size");
+    // Settings. A small scene reads every geometry array through its descriptor binding.
+    let settings = &p.settings;
+    assert_eq!(settings.geometry_access, GeometryAccess::Auto);
+    assert_eq!(settings.atomics, Atomics::PerRay);
+    assert!(settings.addressed_arrays.is_empty());
+    assert_eq!(settings.film, FilmAtomics::FixedPoint);
+    assert_eq!(settings.grid_density, 3.0);
+    assert_eq!(settings.workgroup_size, expect.workgroup_size);
     if let Some(w) = expect.wave_size {
-        assert_eq!(wave_size, w);
+        assert_eq!(settings.wave_size, w);
     }
     if let Some(c) = expect.ray_capacity {
-        assert_eq!(u(settings, "ray_capacity"), c);
+        assert_eq!(settings.ray_capacity, c);
     }
-    assert!(wave_size >= 1 && wave_size <= u(settings, "ray_capacity"));
-    assert!(u(settings, "shadow_capacity") >= 1);
-    assert_eq!(get(settings, "aov").as_bool(), Some(!expect.aov.is_empty()));
+    assert!(settings.wave_size >= 1 && settings.wave_size <= settings.ray_capacity);
+    assert!(settings.shadow_capacity >= 1);
+    assert_eq!(settings.aov, !expect.aov.is_empty());
 
     // Host spans outside the frames, in start order.
     let mut want_host: Vec<String> = [
@@ -540,134 +418,110 @@ fn check_profile(p: &Value, run: &Run, expect: &Expect, listing: &str) {
     .map(|n| n.to_string())
     .collect();
     want_host.extend(expect.aov.iter().map(|a| format!("write aov {a}")));
-    let host = arr(p, "host");
-    let host_names: Vec<&str> = host.iter().map(|h| s(h, "name")).collect();
+    let host_names: Vec<&str> = p.host.iter().map(|h| h.name.as_str()).collect();
     assert_eq!(host_names, want_host, "host spans");
-    check_spans(host, "host");
+    check_spans(&p.host, "host");
 
     // Frames.
-    let frames = arr(p, "frames");
-    assert_eq!(frames.len(), expect.frames, "one object per frame");
-    for (i, frame) in frames.iter().enumerate() {
-        assert_eq!(u(frame, "index"), i as u64);
+    assert_eq!(p.frames.len(), expect.frames, "one object per frame");
+    for (i, frame) in p.frames.iter().enumerate() {
+        assert_eq!(frame.index, i);
         check_frame(frame, settings, expect);
     }
-    let first = &frames[0];
-    for frame in frames {
-        for key in [
-            "rays",
-            "shadow_rays",
-            "dropped",
-            "waves",
-            "retraced_waves",
-            "dispatch_count",
-        ] {
-            assert_eq!(get(frame, key), get(first, key), "frames differ in {key}");
-        }
+    let first = &p.frames[0];
+    for frame in &p.frames {
+        let totals = |f: &Frame| {
+            (
+                f.rays,
+                f.shadow_rays,
+                f.dropped,
+                f.waves,
+                f.retraced_waves,
+                f.dispatch_count,
+            )
+        };
         assert_eq!(
-            strip_times(get(frame, "bounces")),
-            strip_times(get(first, "bounces"))
+            totals(frame),
+            totals(first),
+            "frames differ in their totals"
         );
-        assert_eq!(
-            strip_times(get(frame, "wave_log")),
-            strip_times(get(first, "wave_log"))
-        );
+        assert_eq!(bounce_counts(frame), bounce_counts(first));
+        assert_eq!(untimed_waves(frame), untimed_waves(first));
     }
 
     // The summary line describes the last frame.
-    check_summary(frames.last().unwrap(), &run.stdout);
+    check_summary(&p.frames[p.frames.len() - 1], &run.stdout);
+}
+
+/// A frame's counters per bounce, without the times.
+fn bounce_counts(frame: &Frame) -> Vec<(usize, Counters)> {
+    frame
+        .bounces
+        .iter()
+        .map(|b| (b.bounce, b.counters))
+        .collect()
+}
+
+/// A frame's wave log, without the times.
+fn untimed_waves(frame: &Frame) -> Vec<Wave> {
+    frame
+        .wave_log
+        .iter()
+        .map(|w| Wave {
+            gpu_ms: None,
+            ..w.clone()
+        })
+        .collect()
 }
 
 /// The summary line's rays per bounce, shadow rays and Mrays/s are the frame's. It lists the
 /// bounces up to the last one that traced a ray.
-fn check_summary(frame: &Value, stdout: &str) {
+fn check_summary(frame: &Frame, stdout: &str) {
     let (per_bounce, shadow) = summary_counts(stdout);
-    let bounces = arr(frame, "bounces");
     assert!(
-        !per_bounce.is_empty() && per_bounce.len() <= bounces.len(),
+        !per_bounce.is_empty() && per_bounce.len() <= frame.bounces.len(),
         "summary per-bounce count {per_bounce:?}"
     );
-    for (d, b) in bounces.iter().enumerate() {
+    for (d, b) in frame.bounces.iter().enumerate() {
         let want = per_bounce.get(d).copied().unwrap_or(0);
-        assert_eq!(want, u(b, "rays"), "summary rays at bounce {d}");
+        assert_eq!(want, b.counters.rays, "summary rays at bounce {d}");
     }
-    assert_eq!(
-        per_bounce.iter().sum::<u64>(),
-        u(frame, "rays"),
-        "summary rays"
-    );
-    assert_eq!(shadow, u(frame, "shadow_rays"), "summary shadow rays");
+    assert_eq!(per_bounce.iter().sum::<u64>(), frame.rays, "summary rays");
+    assert_eq!(shadow, frame.shadow_rays, "summary shadow rays");
     let mrays = summary_mrays(stdout);
     assert!(
-        (mrays - f(frame, "mrays_per_s")).abs() <= 0.0051,
+        (mrays - frame.mrays_per_s).abs() <= 0.0051,
         "summary says {mrays} Mrays/s, the profile {}",
-        f(frame, "mrays_per_s")
+        frame.mrays_per_s
     );
 }
 
-/// Removes the timing fields, to compare counters across frames.
-fn strip_times(v: &Value) -> Value {
-    match v {
-        Value::Object(map) => Value::Object(
-            map.iter()
-                .filter(|(k, _)| !k.ends_with("_ms"))
-                .map(|(k, v)| (k.clone(), strip_times(v)))
-                .collect(),
-        ),
-        Value::Array(items) => Value::Array(items.iter().map(strip_times).collect()),
-        other => other.clone(),
-    }
-}
-
-/// Spans are `{name, start_ms, duration_ms}` with non-negative times, in start order.
-fn check_spans(spans: &[Value], what: &str) {
+/// Spans have non-negative times and are in start order.
+fn check_spans(spans: &[Span], what: &str) {
     let mut previous = 0.0;
     for span in spans {
-        assert_keys(span, &["name", "start_ms", "duration_ms"], what);
-        let start = f(span, "start_ms");
-        assert!(start >= 0.0, "{what} span starts before 0: {}", short(span));
-        assert!(f(span, "duration_ms") >= 0.0, "{what}: {}", short(span));
         assert!(
-            start >= previous,
-            "{what} spans out of start order: {}",
-            short(span)
+            span.start_ms >= 0.0,
+            "{what} span starts before 0: {span:?}"
         );
-        previous = start;
+        assert!(span.duration_ms >= 0.0, "{what}: {span:?}");
+        assert!(
+            span.start_ms >= previous,
+            "{what} spans out of start order: {span:?}"
+        );
+        previous = span.start_ms;
     }
 }
 
-fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
-    assert_keys(
-        frame,
-        &[
-            "index",
-            "wall_ms",
-            "gpu_ms",
-            "gpu_anchor_ms",
-            "gpu_clock",
-            "rays",
-            "shadow_rays",
-            "dropped",
-            "mrays_per_s",
-            "waves",
-            "retraced_waves",
-            "dispatch_count",
-            "stages",
-            "bounces",
-            "wave_log",
-            "dispatches",
-            "host",
-        ],
-        "frame",
-    );
-    let pixels = (WIDTH * HEIGHT) as u64;
-    let wave_log = arr(frame, "wave_log");
-    let dispatches = arr(frame, "dispatches");
+fn check_frame(frame: &Frame, settings: &Settings, expect: &Expect) {
+    let pixels = u64::from(WIDTH * HEIGHT);
+    let wave_log = &frame.wave_log;
+    let dispatches = &frame.dispatches;
     let waves_traced = wave_log.len();
 
     // Dispatch count.
     let per_wave = dispatches_per_wave(MAX_DEPTH as u32) as usize;
-    assert_eq!(u(frame, "dispatch_count") as usize, dispatches.len());
+    assert_eq!(frame.dispatch_count, dispatches.len());
     assert_eq!(
         dispatches.len(),
         waves_traced * per_wave + 1,
@@ -676,43 +530,26 @@ fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
 
     // The wave log: indexes in order, batches of up to 32 waves, kept waves cover every pixel
     // exactly once.
-    let mut kept = 0u64;
-    let mut retraced = 0u64;
+    let mut kept = 0;
+    let mut retraced = 0;
     let mut covered = vec![0u8; pixels as usize];
-    let mut per_batch: BTreeMap<u64, u64> = BTreeMap::new();
+    let mut per_batch: BTreeMap<u32, u32> = BTreeMap::new();
     let mut last_batch = 0;
     for (i, w) in wave_log.iter().enumerate() {
-        assert_keys(
-            w,
-            &[
-                "index",
-                "batch",
-                "first_pixel",
-                "pixels",
-                "retraced",
-                "gpu_ms",
-                "bounces",
-            ],
-            "wave",
-        );
-        assert_eq!(u(w, "index"), i as u64, "wave_log in order");
-        let batch = u(w, "batch");
-        assert!(batch >= last_batch, "batches in order");
-        last_batch = batch;
-        *per_batch.entry(batch).or_default() += 1;
-        assert!(f(w, "gpu_ms") >= 0.0);
-        let n = u(w, "pixels");
+        assert_eq!(w.index as usize, i, "wave_log in order");
+        assert!(w.batch >= last_batch, "batches in order");
+        last_batch = w.batch;
+        *per_batch.entry(w.batch).or_default() += 1;
+        assert!(ms(w.gpu_ms, "wave gpu_ms") >= 0.0);
         assert!(
-            n >= 1 && n <= u(settings, "wave_size"),
-            "wave pixels {}",
-            short(w)
+            w.pixels >= 1 && w.pixels <= settings.wave_size,
+            "wave pixels {w:?}"
         );
-        if get(w, "retraced").as_bool().expect("retraced is a bool") {
+        if w.retraced {
             retraced += 1;
         } else {
             kept += 1;
-            let first = u(w, "first_pixel");
-            for p in first..first + n {
+            for p in w.first_pixel..w.first_pixel + w.pixels {
                 covered[p as usize] += 1;
             }
         }
@@ -726,51 +563,34 @@ fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
         per_batch.values().all(|&n| n <= 32),
         "a batch holds up to 32 waves"
     );
-    assert_eq!(u(frame, "waves"), kept, "waves kept");
-    assert_eq!(u(frame, "retraced_waves"), retraced, "retraced waves");
+    assert_eq!(frame.waves, kept, "waves kept");
+    assert_eq!(frame.retraced_waves, retraced, "retraced waves");
     if expect.wave_size.is_none() && expect.ray_capacity.is_none() {
         assert_eq!(waves_traced, 1, "a 64×48 image is one wave by default");
     }
 
     // Dispatches: recording order, wave/bounce/batch, times, queue traffic.
     let mut expected_stages = Vec::new();
-    for w in 0..waves_traced {
-        expected_stages.push(("camera_rays", w, 0));
-        for d in 0..=MAX_DEPTH {
-            for stage in PER_BOUNCE {
+    for w in 0..waves_traced as u32 {
+        expected_stages.push((Stage::CameraRays, w, 0));
+        for d in 0..=MAX_DEPTH as u32 {
+            for stage in Stage::PER_BOUNCE {
                 expected_stages.push((stage, w, d));
             }
         }
     }
-    expected_stages.push(("resolve_film", 0, 0));
+    expected_stages.push((Stage::ResolveFilm, 0, 0));
     let resolve_batch = last_batch + 1;
     let mut previous_end = 0.0;
     let mut gpu_total = 0.0;
-    let mut stage_counts: BTreeMap<&str, (u64, f64)> = BTreeMap::new();
+    let mut stage_counts: BTreeMap<Stage, (usize, f64)> = BTreeMap::new();
     let mut bounce_ms = [0.0; MAX_DEPTH + 1];
-    let mut kept_closest = 0u64;
-    let mut kept_shadow = 0u64;
+    let mut kept_closest = 0;
+    let mut kept_shadow = 0;
     for (i, (d, want)) in dispatches.iter().zip(&expected_stages).enumerate() {
-        assert_keys(
-            d,
-            &[
-                "stage",
-                "wave",
-                "bounce",
-                "batch",
-                "gpu_start_ms",
-                "gpu_ms",
-                "items_in",
-                "items_out",
-                "mitems_per_s",
-            ],
-            "dispatch",
-        );
-        let stage = s(d, "stage");
-        let wave = u(d, "wave") as usize;
-        let bounce = u(d, "bounce") as usize;
+        let (stage, wave, bounce) = (d.stage, d.wave as usize, d.bounce as usize);
         assert_eq!(
-            (stage, wave, bounce),
+            (d.stage, d.wave, d.bounce),
             *want,
             "dispatch {i} out of the documented recording order"
         );
@@ -779,16 +599,15 @@ fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
             "dispatch {i}: wave index not in wave_log"
         );
         let w = &wave_log[wave];
-        let batch = u(d, "batch");
-        if stage == "resolve_film" {
-            assert_eq!(batch, resolve_batch, "the resolve is one batch more");
+        if stage == Stage::ResolveFilm {
+            assert_eq!(d.batch, resolve_batch, "the resolve is one batch more");
         } else {
-            assert_eq!(batch, u(w, "batch"), "dispatch {i} in its wave's batch");
+            assert_eq!(d.batch, w.batch, "dispatch {i} in its wave's batch");
         }
         // Times: non-null on this device, non-negative, on one queue in order.
-        let start = f(d, "gpu_start_ms");
-        let ms = f(d, "gpu_ms");
-        assert!(start >= 0.0 && ms >= 0.0, "dispatch {i}: {}", short(d));
+        let start = ms(d.gpu_start_ms, "gpu_start_ms");
+        let time = ms(d.gpu_ms, "gpu_ms");
+        assert!(start >= 0.0 && time >= 0.0, "dispatch {i}: {d:?}");
         if i == 0 {
             assert_eq!(
                 start, 0.0,
@@ -797,128 +616,115 @@ fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
         }
         assert!(
             start >= previous_end - 1e-6,
-            "dispatch {i} starts before the previous one ends: {}",
-            short(d)
+            "dispatch {i} starts before the previous one ends: {d:?}"
         );
-        previous_end = start + ms;
-        gpu_total += ms;
+        previous_end = start + time;
+        gpu_total += time;
         let entry = stage_counts.entry(stage).or_default();
         entry.0 += 1;
-        entry.1 += ms;
-        if stage != "camera_rays" && stage != "resolve_film" {
-            bounce_ms[bounce] += ms;
+        entry.1 += time;
+        if stage != Stage::CameraRays && stage != Stage::ResolveFilm {
+            bounce_ms[bounce] += time;
         }
         // Queue traffic, from the wave's counters.
-        let counters = arr(w, "bounces");
-        let c = |key: &str| u(&counters[bounce], key);
-        let next_rays = if bounce < MAX_DEPTH {
-            u(&counters[bounce + 1], "rays")
-        } else {
-            0
-        };
+        let c = &w.bounces[bounce];
+        let next_rays = w.bounces.get(bounce + 1).map_or(0, |n| n.rays);
         let (items_in, items_out) = match stage {
-            "camera_rays" => (u(w, "pixels"), u(w, "pixels")),
-            "prepare_bounce" | "closest_hit" => (c("rays"), c("rays")),
-            "shade" => (c("rays"), next_rays + c("shadow_rays")),
-            "prepare_shadows" => (c("shadow_rays"), c("shadow_rays")),
-            "shadow_test" => (c("shadow_rays"), c("shadow_unoccluded")),
-            "resolve_film" => (pixels, pixels),
-            other => panic!("unexpected stage {other}"),
+            Stage::CameraRays => (u64::from(w.pixels), u64::from(w.pixels)),
+            Stage::PrepareBounce | Stage::ClosestHit => (c.rays, c.rays),
+            Stage::Shade => (c.rays, next_rays + c.shadow_rays),
+            Stage::PrepareShadows => (c.shadow_rays, c.shadow_rays),
+            Stage::ShadowTest => (c.shadow_rays, c.shadow_unoccluded),
+            Stage::ResolveFilm => (pixels, pixels),
+            other => panic!("unexpected stage {other:?}"),
         };
         assert_eq!(
-            (u(d, "items_in"), u(d, "items_out")),
+            (d.items_in, d.items_out),
             (items_in, items_out),
-            "dispatch {i} items_in/items_out: {}",
-            short(d)
+            "dispatch {i} items_in/items_out: {d:?}"
         );
-        let rate = f(d, "mitems_per_s");
-        if ms > 0.0 {
+        if time > 0.0 {
+            let rate = d.mitems_per_s.expect("mitems_per_s with a time");
             assert!(
-                close(rate, items_in as f64 / ms / 1e3),
-                "dispatch {i} mitems_per_s: {}",
-                short(d)
+                close(rate, items_in as f64 / time / 1e3),
+                "dispatch {i} mitems_per_s: {d:?}"
             );
         }
-        let kept_wave = !get(w, "retraced").as_bool().unwrap();
-        if kept_wave && stage == "closest_hit" {
+        if !w.retraced && stage == Stage::ClosestHit {
             kept_closest += items_in;
         }
-        if kept_wave && stage == "shadow_test" {
+        if !w.retraced && stage == Stage::ShadowTest {
             kept_shadow += items_in;
         }
     }
 
     // Frame totals.
-    let rays = u(frame, "rays");
-    let shadow_rays = u(frame, "shadow_rays");
     assert_eq!(
-        kept_closest, rays,
+        kept_closest, frame.rays,
         "closest_hit items_in over kept waves = rays"
     );
     assert_eq!(
-        kept_shadow, shadow_rays,
+        kept_shadow, frame.shadow_rays,
         "shadow_test items_in over kept waves = shadow_rays"
     );
-    assert_eq!(u(frame, "dropped"), 0);
-    let gpu_ms = f(frame, "gpu_ms");
+    assert_eq!(frame.dropped, 0);
+    let gpu_ms = ms(frame.gpu_ms, "frame gpu_ms");
     assert!(
         close(gpu_ms, gpu_total),
         "gpu_ms is the sum of the dispatches'"
     );
-    assert!(f(frame, "wall_ms") >= 0.0);
+    assert!(frame.wall_ms >= 0.0);
     assert!(
-        gpu_ms <= f(frame, "wall_ms") + 1e-6,
+        gpu_ms <= frame.wall_ms + 1e-6,
         "GPU time inside the render call"
     );
     assert!(close(
-        f(frame, "mrays_per_s"),
-        (rays + shadow_rays) as f64 / gpu_ms / 1e3
+        frame.mrays_per_s,
+        (frame.rays + frame.shadow_rays) as f64 / gpu_ms / 1e3
     ));
 
-    // Stages.
-    let stages = get(frame, "stages").as_object().expect("stages object");
-    let stage_names: Vec<&str> = stages.keys().map(|k| k.as_str()).collect();
-    let mut want_names: Vec<&str> = STAGES.to_vec();
-    want_names.sort();
-    let mut got_names = stage_names.clone();
-    got_names.sort();
-    assert_eq!(got_names, want_names, "stages");
-    for (name, v) in stages {
-        let (n, ms) = stage_counts[name.as_str()];
-        assert_eq!(u(v, "dispatches"), n, "stages.{name}.dispatches");
-        assert!(close(f(v, "gpu_ms"), ms), "stages.{name}.gpu_ms");
+    // Stages: the ones dispatched, with their counts and times.
+    let got: Vec<Stage> = frame.stages.keys().copied().collect();
+    let want: Vec<Stage> = stage_counts.keys().copied().collect();
+    assert_eq!(got, want, "stages");
+    let dispatched: BTreeSet<Stage> = expected_stages.iter().map(|s| s.0).collect();
+    assert_eq!(got, dispatched.into_iter().collect::<Vec<_>>(), "stages");
+    for (stage, total) in &frame.stages {
+        let (n, time) = stage_counts[stage];
+        assert_eq!(total.dispatches, n, "stages.{}.dispatches", name(*stage));
+        assert!(
+            close(ms(total.gpu_ms, "stage gpu_ms"), time),
+            "stages.{}.gpu_ms",
+            name(*stage)
+        );
     }
 
     // Bounces: sums of the kept waves' counters.
-    let bounces = arr(frame, "bounces");
-    assert_eq!(bounces.len(), MAX_DEPTH + 1, "bounces 0..=max_depth");
-    for (d, b) in bounces.iter().enumerate() {
-        assert_eq!(u(b, "bounce"), d as u64);
-        assert!(close(f(b, "gpu_ms"), bounce_ms[d]), "bounce {d} gpu_ms");
-        for key in COUNTERS {
-            let sum: u64 = wave_log
-                .iter()
-                .filter(|w| !get(w, "retraced").as_bool().unwrap())
-                .map(|w| u(&arr(w, "bounces")[d], key))
-                .sum();
-            assert_eq!(u(b, key), sum, "bounce {d} {key} = sum over kept waves");
+    assert_eq!(frame.bounces.len(), MAX_DEPTH + 1, "bounces 0..=max_depth");
+    for (d, b) in frame.bounces.iter().enumerate() {
+        assert_eq!(b.bounce, d);
+        assert!(
+            close(ms(b.gpu_ms, "bounce gpu_ms"), bounce_ms[d]),
+            "bounce {d} gpu_ms"
+        );
+        let mut sum = Counters::default();
+        for w in wave_log.iter().filter(|w| !w.retraced) {
+            sum.add(&w.bounces[d]);
         }
+        assert_eq!(b.counters, sum, "bounce {d} = sum over kept waves");
     }
+    let rays: u64 = frame.bounces.iter().map(|b| b.counters.rays).sum();
+    assert_eq!(rays, frame.rays, "rays = sum over bounces");
+    let shadow: u64 = frame.bounces.iter().map(|b| b.counters.shadow_rays).sum();
+    assert_eq!(shadow, frame.shadow_rays);
     assert_eq!(
-        bounces.iter().map(|b| u(b, "rays")).sum::<u64>(),
-        rays,
-        "rays = sum over bounces"
+        frame.bounces[0].counters.rays, pixels,
+        "one camera ray per pixel"
     );
-    assert_eq!(
-        bounces.iter().map(|b| u(b, "shadow_rays")).sum::<u64>(),
-        shadow_rays
-    );
-    assert_eq!(u(&bounces[0], "rays"), pixels, "one camera ray per pixel");
 
     // Host spans of the frame.
-    let host = arr(frame, "host");
-    check_spans(host, "frame host");
-    let names: Vec<&str> = host.iter().map(|h| s(h, "name")).collect();
+    check_spans(&frame.host, "frame host");
+    let names: Vec<&str> = frame.host.iter().map(|h| h.name.as_str()).collect();
     let mut want = Vec::new();
     for b in 0..=last_batch {
         want.push(format!("record batch {b}"));
@@ -932,54 +738,47 @@ fn check_frame(frame: &Value, settings: &Value, expect: &Expect) {
     assert_eq!(names, want, "frame host spans");
     // The GPU's first timestamp lies within the first submission: read from the calibrated
     // device clock, or, without it, placed at the submission's start.
-    let anchor = f(frame, "gpu_anchor_ms");
-    let (submit_start, submit_ms) = (f(&host[1], "start_ms"), f(&host[1], "duration_ms"));
-    match s(frame, "gpu_clock") {
-        "calibrated" => assert!(
+    let anchor = ms(frame.gpu_anchor_ms, "gpu_anchor_ms");
+    let submit = &frame.host[1];
+    let (submit_start, submit_ms) = (submit.start_ms, submit.duration_ms);
+    match frame.gpu_clock {
+        GpuClock::Calibrated => assert!(
             anchor >= submit_start - 0.05 && anchor <= submit_start + submit_ms,
             "calibrated gpu_anchor_ms {anchor} outside the first submission \
              [{submit_start}, {}]",
             submit_start + submit_ms
         ),
-        "first submission" => assert!(
+        GpuClock::FirstSubmission => assert!(
             close(anchor, submit_start),
             "gpu_anchor_ms is the first submission's start"
         ),
-        other => panic!("unknown gpu_clock {other:?}"),
     }
 }
 
 /// The conservation equations of docs/profile-format.md for one wave.
-fn check_wave_conservation(w: &Value, i: usize) {
-    let b = arr(w, "bounces");
+fn check_wave_conservation(w: &Wave, i: usize) {
+    let b = &w.bounces;
     assert_eq!(b.len(), MAX_DEPTH + 1, "wave {i}: one entry per bounce");
     for d in 0..=MAX_DEPTH {
-        let c = |key: &str| u(&b[d], key);
-        for key in COUNTERS {
-            c(key);
-        }
+        let c = &b[d];
         assert_eq!(
-            c("rays"),
-            c("hits") + c("misses"),
+            c.rays,
+            c.hits + c.misses,
             "wave {i} bounce {d}: rays = hits + misses"
         );
-        let next = if d < MAX_DEPTH {
-            u(&b[d + 1], "rays")
-        } else {
-            0
-        };
+        let next = b.get(d + 1).map_or(0, |n| n.rays);
         assert_eq!(
-            c("spawned"),
-            next + c("cut_depth") + c("cut_contribution") + c("dropped"),
-            "wave {i} bounce {d}: spawned = rays[d+1] + cut_depth + cut_contribution + dropped: {}",
-            short(&b[d])
+            c.spawned,
+            next + c.cut_depth + c.cut_contribution + c.dropped,
+            "wave {i} bounce {d}: spawned = rays[d+1] + cut_depth + cut_contribution + dropped: \
+             {c:?}"
         );
         assert!(
-            c("shadow_rays") <= LIGHTS * c("hits"),
+            c.shadow_rays <= LIGHTS * c.hits,
             "wave {i} bounce {d}: shadow_rays <= lights × hits"
         );
         assert!(
-            c("shadow_unoccluded") <= c("shadow_rays"),
+            c.shadow_unoccluded <= c.shadow_rays,
             "wave {i} bounce {d}: shadow_unoccluded <= shadow_rays"
         );
     }
@@ -1004,7 +803,7 @@ fn profile_of_one_wave_is_complete_and_conserves_rays() {
         "the summary names the profile:\n{}",
         run.stdout
     );
-    let p = read_json(&profile);
+    let p = read_profile(&profile);
     check_profile(
         &p,
         &run,
@@ -1015,10 +814,9 @@ fn profile_of_one_wave_is_complete_and_conserves_rays() {
         listing,
     );
     // The glass sphere spawns reflected and transmitted rays, so the ray tree is deep.
-    let frame = &arr(&p, "frames")[0];
-    let bounces = arr(frame, "bounces");
-    assert!(u(&bounces[1], "rays") > 0 && u(&bounces[MAX_DEPTH], "rays") > 0);
-    assert!(u(&bounces[0], "misses") > 0, "the sky is visible");
+    let bounces = &p.frames[0].bounces;
+    assert!(bounces[1].counters.rays > 0 && bounces[MAX_DEPTH].counters.rays > 0);
+    assert!(bounces[0].counters.misses > 0, "the sky is visible");
 }
 
 #[test]
@@ -1041,7 +839,7 @@ fn profile_of_many_waves_batches_and_frames() {
             "3",
         ],
     );
-    let p = read_json(&profile);
+    let p = read_profile(&profile);
     check_profile(
         &p,
         &run,
@@ -1053,13 +851,10 @@ fn profile_of_many_waves_batches_and_frames() {
         },
         listing,
     );
-    let frame = &arr(&p, "frames")[0];
-    assert_eq!(arr(frame, "wave_log").len(), 48);
-    assert_eq!(u(frame, "waves"), 48);
-    let batches: std::collections::BTreeSet<u64> = arr(frame, "wave_log")
-        .iter()
-        .map(|w| u(w, "batch"))
-        .collect();
+    let frame = &p.frames[0];
+    assert_eq!(frame.wave_log.len(), 48);
+    assert_eq!(frame.waves, 48);
+    let batches: BTreeSet<u32> = frame.wave_log.iter().map(|w| w.batch).collect();
     assert_eq!(batches.into_iter().collect::<Vec<_>>(), [0, 1]);
 
     // A different wave size gives the same counters (--wave-size 1024: three waves).
@@ -1069,7 +864,7 @@ fn profile_of_many_waves_batches_and_frames() {
         &dir.join("image2.png"),
         &["--profile", path_str(&profile2), "--wave-size", "1024"],
     );
-    let p2 = read_json(&profile2);
+    let p2 = read_profile(&profile2);
     check_profile(
         &p2,
         &run2,
@@ -1080,12 +875,9 @@ fn profile_of_many_waves_batches_and_frames() {
         },
         listing,
     );
-    let frame2 = &arr(&p2, "frames")[0];
-    assert_eq!(u(frame2, "waves"), 3);
-    assert_eq!(
-        strip_times(get(frame2, "bounces")),
-        strip_times(get(frame, "bounces"))
-    );
+    let frame2 = &p2.frames[0];
+    assert_eq!(frame2.waves, 3);
+    assert_eq!(bounce_counts(frame2), bounce_counts(frame));
     assert_same_bytes(&out, &[&dir.join("image2.png")]);
 }
 
@@ -1104,7 +896,7 @@ fn profile_with_tiny_queues_logs_retraced_waves_and_keeps_the_image() {
         &out,
         &["--profile", path_str(&profile), "--ray-capacity", "48"],
     );
-    let p = read_json(&profile);
+    let p = read_profile(&profile);
     check_profile(
         &p,
         &run,
@@ -1115,20 +907,18 @@ fn profile_with_tiny_queues_logs_retraced_waves_and_keeps_the_image() {
         },
         listing,
     );
-    let frame = &arr(&p, "frames")[0];
-    let retraced = u(frame, "retraced_waves");
-    assert!(retraced > 0, "expected retraced waves: {}", run.stdout);
+    let frame = &p.frames[0];
+    assert!(
+        frame.retraced_waves > 0,
+        "expected retraced waves: {}",
+        run.stdout
+    );
     // A retraced wave's own counters show why: something was dropped.
-    for w in arr(frame, "wave_log") {
-        if get(w, "retraced").as_bool().unwrap() {
-            assert!(
-                arr(w, "bounces")
-                    .iter()
-                    .any(|b| u(b, "dropped") + u(b, "shadow_dropped") > 0),
-                "retraced wave without drops: {}",
-                short(w)
-            );
-        }
+    for w in frame.wave_log.iter().filter(|w| w.retraced) {
+        assert!(
+            w.bounces.iter().any(|b| b.dropped + b.shadow_dropped > 0),
+            "retraced wave without drops: {w:?}"
+        );
     }
     assert_same_bytes(&plain, &[&out]);
 }
@@ -1195,47 +985,46 @@ fn profile_scene_statistics_count_meshes_once() {
         &dir.join("image.png"),
         &["--profile", path_str(&profile)],
     );
-    let p = read_json(&profile);
-    let sc = get(&p, "scene");
-    let objects = get(sc, "objects");
-    assert_eq!(u(objects, "spheres"), 1);
-    assert_eq!(u(objects, "planes"), 0);
-    assert_eq!(u(objects, "triangles"), 1);
-    assert_eq!(u(objects, "mesh_instances"), 3);
-    assert_eq!(u(sc, "lights"), LIGHTS);
-    assert_eq!(u(sc, "mesh_triangles"), 6, "each mesh counted once");
+    let p = read_profile(&profile);
+    let sc = &p.scene;
+    let objects = &sc.objects;
+    assert_eq!(
+        (
+            objects.spheres,
+            objects.planes,
+            objects.triangles,
+            objects.mesh_instances
+        ),
+        (1, 0, 1, 3)
+    );
+    assert_eq!(sc.lights as u64, LIGHTS);
+    assert_eq!(sc.mesh_triangles, 6, "each mesh counted once");
     // Grids: 8 bytes per cell range and 4 per reference (docs/BENCHMARKS.md).
-    let check_grid = |g: &Value, primitives: u64| {
-        let cells: u64 = arr(g, "resolution")
-            .iter()
-            .map(|n| n.as_u64().unwrap())
-            .product();
-        assert_eq!(u(g, "cells"), cells);
-        assert!(u(g, "empty_cells") < cells);
-        assert_eq!(u(g, "primitives"), primitives, "grid {}", short(g));
-        assert!(u(g, "references") >= primitives, "grid {}", short(g));
-        assert_eq!(u(g, "bytes"), 8 * cells + 4 * u(g, "references"));
-        assert!(f(g, "build_ms") >= 0.0);
-        u(g, "bytes")
+    let check_grid = |g: &luch::profile::schema::Grid, primitives: usize| {
+        let cells: u64 = g.resolution.iter().map(|&n| u64::from(n)).product();
+        assert_eq!(g.cells, cells);
+        assert!((g.empty_cells as u64) < cells);
+        assert_eq!(g.primitives, primitives, "grid {g:?}");
+        assert!(g.references >= primitives, "grid {g:?}");
+        assert_eq!(g.bytes as u64, 8 * cells + 4 * g.references as u64);
+        assert!(g.build_ms >= 0.0);
+        g.bytes
     };
     // The top grid holds the sphere, the triangle and the three instances.
-    let mut grid_bytes = check_grid(get(sc, "top_grid"), 5);
-    let mesh_grids = arr(sc, "mesh_grids");
-    assert_eq!(mesh_grids.len(), 2, "one grid per mesh file");
-    grid_bytes += check_grid(&mesh_grids[0], 4); // tet.obj, used first
-    grid_bytes += check_grid(&mesh_grids[1], 2); // quad.obj
-    assert!(u(sc, "geometry_bytes") > grid_bytes);
-    let buffers = arr(sc, "buffers");
-    let total: u64 = buffers.iter().map(|b| u(b, "bytes")).sum();
-    assert!(total >= u(sc, "geometry_bytes"));
+    let mut grid_bytes = check_grid(&sc.top_grid, 5);
+    assert_eq!(sc.mesh_grids.len(), 2, "one grid per mesh file");
+    grid_bytes += check_grid(&sc.mesh_grids[0], 4); // tet.obj, used first
+    grid_bytes += check_grid(&sc.mesh_grids[1], 2); // quad.obj
+    assert!(sc.geometry_bytes > grid_bytes);
+    let total: u64 = sc.buffers.iter().map(|b| b.bytes).sum();
+    assert!(total >= sc.geometry_bytes as u64);
 
-    let frame = &arr(&p, "frames")[0];
-    let wave_log = arr(frame, "wave_log");
+    let frame = &p.frames[0];
     assert_eq!(
-        u(frame, "dispatch_count") as usize,
-        wave_log.len() * dispatches_per_wave(MAX_DEPTH as u32) as usize + 1
+        frame.dispatch_count,
+        frame.wave_log.len() * dispatches_per_wave(MAX_DEPTH as u32) as usize + 1
     );
-    for (i, w) in wave_log.iter().enumerate() {
+    for (i, w) in frame.wave_log.iter().enumerate() {
         check_wave_conservation(w, i);
     }
     check_summary(frame, &run.stdout);
@@ -1243,6 +1032,14 @@ fn profile_scene_statistics_count_meshes_once() {
 
 // ---------------------------------------------------------------------------------------------
 // 2. --trace-events
+
+/// The `args` of a GPU slice.
+fn dispatch_args(e: &TraceEvent) -> &luch::profile::trace_schema::DispatchArgs {
+    match &e.args {
+        Some(EventArgs::Dispatch(a)) => a,
+        other => panic!("GPU slice {:?} with args {other:?}", e.name),
+    }
+}
 
 #[test]
 fn trace_events_match_the_profile() {
@@ -1271,7 +1068,7 @@ fn trace_events_match_the_profile() {
         "the summary names the trace:\n{}",
         run.stdout
     );
-    let p = read_json(&profile);
+    let p = read_profile(&profile);
     check_profile(
         &p,
         &run,
@@ -1283,26 +1080,24 @@ fn trace_events_match_the_profile() {
         },
         listing,
     );
-    let t = read_json(&trace);
-    assert_eq!(s(&t, "displayTimeUnit"), "ms");
-    let other = get(&t, "otherData");
-    assert!(s(other, "generator").contains(env!("CARGO_PKG_VERSION")));
-    let device_name = s(get(&p, "device"), "name");
-    assert_eq!(s(other, "device"), device_name);
-    let events = arr(&t, "traceEvents");
+    let (t, _) = read_as::<Trace>(&trace);
+    assert_eq!(t.display_time_unit, "ms");
+    assert!(t.other_data.generator.contains(env!("CARGO_PKG_VERSION")));
+    let device_name = &p.device.name;
+    assert_eq!(&t.other_data.device, device_name);
+    let events = &t.trace_events;
 
     // Metadata names the process and both threads.
-    let meta = |name: &str, tid: Option<u64>| -> String {
+    let meta = |name: &str, tid: Option<u32>| -> String {
         let e = events
             .iter()
-            .find(|e| {
-                e.get("ph").and_then(Value::as_str) == Some("M")
-                    && e.get("name").and_then(Value::as_str) == Some(name)
-                    && e.get("tid").and_then(Value::as_u64) == tid
-            })
+            .find(|e| e.ph == Phase::Metadata && e.name == name && e.tid == tid)
             .unwrap_or_else(|| panic!("no {name} metadata for tid {tid:?}"));
-        assert_eq!(u(e, "pid"), 1);
-        s(get(e, "args"), "name").to_string()
+        assert_eq!(e.pid, 1);
+        match &e.args {
+            Some(EventArgs::TrackName(n)) => n.name.clone(),
+            other => panic!("{name} metadata with args {other:?}"),
+        }
     };
     assert_eq!(meta("process_name", None), "luch");
     assert_eq!(meta("thread_name", Some(1)), "host");
@@ -1311,67 +1106,65 @@ fn trace_events_match_the_profile() {
         format!("GPU queue ({device_name})")
     );
 
-    let frames = arr(&p, "frames");
     // GPU slices: one per dispatch of each frame, in order, at the anchored times.
-    let gpu: Vec<&Value> = events
+    let slice_time = |e: &TraceEvent| {
+        let (ts, dur) = (e.ts.expect("slice ts"), e.dur.expect("slice dur"));
+        assert!(dur >= 0.0, "negative dur: {e:?}");
+        (ts, dur)
+    };
+    let gpu: Vec<&TraceEvent> = events
         .iter()
-        .filter(|e| e.get("cat").and_then(Value::as_str) == Some("gpu"))
+        .filter(|e| e.cat == Some(Category::Gpu))
         .collect();
-    let total: u64 = frames.iter().map(|fr| u(fr, "dispatch_count")).sum();
-    assert_eq!(gpu.len() as u64, total, "one gpu event per dispatch");
+    let total: usize = p.frames.iter().map(|fr| fr.dispatch_count).sum();
+    assert_eq!(gpu.len(), total, "one gpu event per dispatch");
     let mut gpu_iter = gpu.iter();
-    for (fi, frame) in frames.iter().enumerate() {
-        let anchor = f(frame, "gpu_anchor_ms");
-        for d in arr(frame, "dispatches") {
-            let e = gpu_iter.next().unwrap();
-            assert_eq!(s(e, "ph"), "X");
-            assert_eq!((u(e, "pid"), u(e, "tid")), (1, 2));
-            let args = get(e, "args");
-            let stage = s(args, "stage");
-            let name = s(e, "name");
-            assert!(name.starts_with(stage), "event {name:?} for stage {stage}");
-            assert_eq!(u(args, "frame"), fi as u64);
-            for key in ["bounce", "wave", "batch", "items_in", "items_out"] {
-                assert_eq!(get(args, key), get(d, key), "args.{key} of {}", short(e));
-            }
-            assert_eq!(stage, s(d, "stage"));
-            let bounce = u(args, "bounce");
-            if PER_BOUNCE.contains(&stage) {
-                assert_eq!(name, format!("{stage} bounce {bounce}"));
+    for (fi, frame) in p.frames.iter().enumerate() {
+        let anchor = ms(frame.gpu_anchor_ms, "gpu_anchor_ms");
+        for d in &frame.dispatches {
+            let e = gpu_iter.next().expect("a gpu event per dispatch");
+            assert_eq!(e.ph, Phase::Complete);
+            assert_eq!((e.pid, e.tid), (1, Some(2)));
+            let args = dispatch_args(e);
+            assert_eq!(args.frame, fi);
+            assert_eq!(
+                (args.stage, args.bounce, args.wave, args.batch),
+                (d.stage, d.bounce, d.wave, d.batch),
+                "args of {e:?}"
+            );
+            assert_eq!((args.items_in, args.items_out), (d.items_in, d.items_out));
+            if Stage::PER_BOUNCE.contains(&args.stage) {
+                assert_eq!(e.name, format!("{} bounce {}", name(d.stage), args.bounce));
             } else {
-                assert_eq!(name, stage);
+                assert_eq!(e.name, name(d.stage));
             }
-            let dur = f(e, "dur");
-            assert!(dur >= 0.0, "negative dur: {}", short(e));
-            assert!(close(dur, f(d, "gpu_ms") * 1e3), "dur of {}", short(e));
+            let (ts, dur) = slice_time(e);
+            assert!(close(dur, ms(d.gpu_ms, "gpu_ms") * 1e3), "dur of {e:?}");
             assert!(
-                close(f(e, "ts"), (anchor + f(d, "gpu_start_ms")) * 1e3),
-                "ts of {} is not gpu_anchor_ms + gpu_start_ms",
-                short(e)
+                close(ts, (anchor + ms(d.gpu_start_ms, "gpu_start_ms")) * 1e3),
+                "ts of {e:?} is not gpu_anchor_ms + gpu_start_ms"
             );
         }
     }
 
     // Host slices: one per host span of the profile, on the host clock.
-    let host: Vec<&Value> = events
+    let host: Vec<&TraceEvent> = events
         .iter()
-        .filter(|e| e.get("cat").and_then(Value::as_str) == Some("host"))
+        .filter(|e| e.cat == Some(Category::Host))
         .collect();
-    let mut spans: Vec<&Value> = arr(&p, "host").iter().collect();
-    for frame in frames {
-        spans.extend(arr(frame, "host"));
+    let mut spans: Vec<&Span> = p.host.iter().collect();
+    for frame in &p.frames {
+        spans.extend(&frame.host);
     }
     assert_eq!(host.len(), spans.len(), "one host event per host span");
     for span in &spans {
-        let name = s(span, "name");
         let e = host
             .iter()
-            .find(|e| s(e, "name") == name && close(f(e, "ts"), f(span, "start_ms") * 1e3))
-            .unwrap_or_else(|| panic!("no host event for span {}", short(span)));
-        assert_eq!(s(e, "ph"), "X");
-        assert_eq!((u(e, "pid"), u(e, "tid")), (1, 1));
-        assert!(f(e, "dur") >= 0.0);
-        assert!(close(f(e, "dur"), f(span, "duration_ms") * 1e3));
+            .find(|e| e.name == span.name && close(slice_time(e).0, span.start_ms * 1e3))
+            .unwrap_or_else(|| panic!("no host event for span {span:?}"));
+        assert_eq!(e.ph, Phase::Complete);
+        assert_eq!((e.pid, e.tid), (1, Some(1)));
+        assert!(close(slice_time(e).1, span.duration_ms * 1e3));
     }
     for name in [
         "scene load",
@@ -1381,7 +1174,7 @@ fn trace_events_match_the_profile() {
         "pipelines",
     ] {
         assert!(
-            host.iter().any(|e| s(e, "name") == name),
+            host.iter().any(|e| e.name == name),
             "no host event {name:?}"
         );
     }
@@ -1389,27 +1182,28 @@ fn trace_events_match_the_profile() {
     // Counters: the ray queue at each closest_hit, the shadow queue at each shadow_test, and 0
     // at the end of each frame.
     for (counter, stage) in [
-        ("ray queue", "closest_hit"),
-        ("shadow queue", "shadow_test"),
+        ("ray queue", Stage::ClosestHit),
+        ("shadow queue", Stage::ShadowTest),
     ] {
         let sizes: Vec<u64> = events
             .iter()
-            .filter(|e| {
-                e.get("ph").and_then(Value::as_str) == Some("C")
-                    && e.get("name").and_then(Value::as_str) == Some(counter)
-            })
+            .filter(|e| e.ph == Phase::Counter && e.name == counter)
             .map(|e| {
-                assert!(f(e, "ts") >= 0.0);
-                u(get(e, "args"), "size")
+                assert!(e.ts.is_some_and(|ts| ts >= 0.0), "{e:?}");
+                match &e.args {
+                    Some(EventArgs::Counter(c)) => c.size,
+                    other => panic!("counter {counter:?} with args {other:?}"),
+                }
             })
             .collect();
         let mut want = Vec::new();
-        for frame in frames {
+        for frame in &p.frames {
             want.extend(
-                arr(frame, "dispatches")
+                frame
+                    .dispatches
                     .iter()
-                    .filter(|d| s(d, "stage") == stage)
-                    .map(|d| u(d, "items_in")),
+                    .filter(|d| d.stage == stage)
+                    .map(|d| d.items_in),
             );
             want.push(0);
         }
@@ -1476,7 +1270,7 @@ fn aovs_are_written_and_agree_with_the_profile() {
     );
     // Every AOV as PNG and EXR beside the image, and nothing else.
     let mut want = vec!["img.png".to_string()];
-    for name in AOVS {
+    for name in Aov::ALL.map(Aov::name) {
         want.push(format!("img.{name}.png"));
         want.push(format!("img.{name}.exr"));
     }
@@ -1485,7 +1279,8 @@ fn aovs_are_written_and_agree_with_the_profile() {
 
     // One summary line per AOV; the scalar ones carry their range.
     let mut ranges: BTreeMap<&str, (f32, f32)> = BTreeMap::new();
-    for name in AOVS {
+    for aov in Aov::ALL {
+        let name = aov.name();
         let png = out_dir.join(format!("img.{name}.png"));
         let exr = out_dir.join(format!("img.{name}.exr"));
         let lines: Vec<&str> = run
@@ -1504,7 +1299,7 @@ fn aovs_are_written_and_agree_with_the_profile() {
             line.ends_with(&format!("| {} | {}", png.display(), exr.display())),
             "aov line {line:?}"
         );
-        if SCALAR_AOVS.contains(&name) {
+        if aov.is_scalar() {
             let prefix = format!("aov {name} range ");
             assert!(line.starts_with(&prefix), "no range in {line:?}");
             let range = line[prefix.len()..].split(" | ").next().unwrap();
@@ -1517,9 +1312,9 @@ fn aovs_are_written_and_agree_with_the_profile() {
     }
 
     // Sizes: false-colour PNGs have a 24-pixel legend bar beneath, normal and albedo do not.
-    for name in AOVS {
-        let png = out_dir.join(format!("img.{name}.png"));
-        let want = if SCALAR_AOVS.contains(&name) {
+    for aov in Aov::ALL {
+        let png = out_dir.join(format!("img.{}.png", aov.name()));
+        let want = if aov.is_scalar() {
             (WIDTH, HEIGHT + 24)
         } else {
             (WIDTH, HEIGHT)
@@ -1540,8 +1335,8 @@ fn aovs_are_written_and_agree_with_the_profile() {
         );
         img.pixels().map(|p| p.0).collect()
     };
-    let p = read_json(&profile);
-    let frame = &arr(&p, "frames")[0];
+    let p = read_profile(&profile);
+    let frame = &p.frames[0];
 
     // Counts: integers, the same in all three channels, in the printed range.
     let mut counts: BTreeMap<&str, Vec<f32>> = BTreeMap::new();
@@ -1576,14 +1371,10 @@ fn aovs_are_written_and_agree_with_the_profile() {
         "every pixel traces its camera ray"
     );
     let sum = |v: &[f32]| v.iter().map(|&x| x as u64).sum::<u64>();
-    assert_eq!(
-        sum(rays),
-        u(frame, "rays"),
-        "rays EXR sums to the frame's rays"
-    );
+    assert_eq!(sum(rays), frame.rays, "rays EXR sums to the frame's rays");
     assert_eq!(
         sum(&counts["shadow-rays"]),
-        u(frame, "shadow_rays"),
+        frame.shadow_rays,
         "shadow-rays EXR sums to the frame's shadow_rays"
     );
     assert!(
@@ -1623,8 +1414,7 @@ fn aovs_are_written_and_agree_with_the_profile() {
         "the sky and the scene are both visible"
     );
     assert_eq!(
-        missed as u64,
-        u(&arr(frame, "bounces")[0], "misses"),
+        missed as u64, frame.bounces[0].counters.misses,
         "missed pixels = camera-ray misses"
     );
     assert_eq!((lo, hi), ranges["depth"], "depth range over the hit pixels");
@@ -1670,7 +1460,7 @@ fn workgroup_size_changes_no_pixel() {
         &["--workgroup-size", "32", "--profile", path_str(&profile)],
     );
     check_profile(
-        &read_json(&profile),
+        &read_profile(&profile),
         &run,
         &Expect {
             scene_path: &scene,
@@ -1850,31 +1640,35 @@ fn bench_render_suite_sweeps_workgroup_size() {
     }
 
     // JSON.
-    let b = read_json(&json);
-    assert_eq!(s(&b, "suite"), "render");
-    assert_eq!(u(&b, "repeat"), 2);
-    let runs = arr(&b, "runs");
-    assert_eq!(runs.len(), 4, "one run per scene × setting");
+    let (b, _) = read_as::<BenchJson>(&json);
+    let BenchJson::Render(b) = b else {
+        panic!("suite render wrote another suite's JSON");
+    };
+    assert_eq!(b.version, luch::bench::BENCH_VERSION);
+    assert_eq!(b.repeat, 2);
+    assert_eq!(b.runs.len(), 4, "one run per scene × setting");
     let mut rays: BTreeMap<String, Vec<(u64, u64)>> = BTreeMap::new();
-    let mut settings: BTreeMap<String, Vec<u64>> = BTreeMap::new();
-    for r in runs {
-        let scene = s(r, "scene").to_string();
-        assert_eq!((u(r, "width"), u(r, "height")), (64, 48));
-        let wg = u(get(r, "setting"), "workgroup_size");
+    let mut settings: BTreeMap<String, Vec<u32>> = BTreeMap::new();
+    for r in &b.runs {
+        let scene = r.scene.clone();
+        assert_eq!((r.width, r.height), (64, 48));
+        let wg = r.setting.workgroup_size.expect("the swept workgroup size");
         settings.entry(scene.clone()).or_default().push(wg);
-        for key in ["mrays_per_second", "gpu_seconds", "wall_seconds"] {
-            let m = get(r, key);
-            let (lo, med, hi) = (f(m, "min"), f(m, "median"), f(m, "max"));
-            assert!(med > 0.0, "{key} median of {scene} wg {wg}");
+        let gpu = r
+            .gpu_seconds
+            .expect("gpu_seconds on a device with timestamps");
+        for (key, m) in [
+            ("mrays_per_second", r.mrays_per_second),
+            ("gpu_seconds", gpu),
+            ("wall_seconds", r.wall_seconds),
+        ] {
+            assert!(m.median > 0.0, "{key} median of {scene} wg {wg}");
             assert!(
-                lo <= med && med <= hi,
-                "{key}: min ≤ median ≤ max in {}",
-                short(m)
+                m.min <= m.median && m.median <= m.max,
+                "{key}: min ≤ median ≤ max in {m:?}"
             );
         }
-        rays.entry(scene)
-            .or_default()
-            .push((u(r, "rays"), u(r, "shadow_rays")));
+        rays.entry(scene).or_default().push((r.rays, r.shadow_rays));
     }
     for (scene, mut wgs) in settings {
         wgs.sort();

@@ -14,7 +14,7 @@ pub mod trace_schema;
 pub use crate::clock::{now_ns, HostSpan};
 pub use report::{Profile, SceneSummary};
 pub use schema::PROFILE_VERSION;
-pub use trace::{trace_events, GPU_TID, HOST_TID, PID, RAY_QUEUE, SHADOW_QUEUE};
+pub use trace::trace_events;
 
 use std::path::Path;
 

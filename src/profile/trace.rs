@@ -17,16 +17,13 @@ use super::trace_schema::{
 use super::{HostSpan, Profile};
 use crate::render::{FrameStats, Stage};
 
-/// The process of every event.
-pub const PID: u32 = 1;
-/// The host track.
-pub const HOST_TID: u32 = 1;
-/// The GPU-queue track.
-pub const GPU_TID: u32 = 2;
-/// The counter track of the ray queue's size at each `closest_hit`.
-pub const RAY_QUEUE: &str = "ray queue";
-/// The counter track of the shadow queue's size at each `shadow_test`.
-pub const SHADOW_QUEUE: &str = "shadow queue";
+const PID: u32 = 1;
+const HOST_TID: u32 = 1;
+const GPU_TID: u32 = 2;
+/// The counter tracks: the ray queue's size at each `closest_hit`, the shadow queue's at each
+/// `shadow_test`.
+const RAY_QUEUE: &str = "ray queue";
+const SHADOW_QUEUE: &str = "shadow queue";
 
 fn us(ns: f64) -> f64 {
     ns * 1e-3
