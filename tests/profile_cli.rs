@@ -324,30 +324,18 @@ fn check_profile(p: &Profile, run: &Run, expect: &Expect, listing: &str) {
         "timestamp_period_ns must be a positive number on this device"
     );
     assert!(device.timestamp_valid_bits > 0);
-    let limits = &device.limits;
-    for (key, v) in [
-        ("max_storage_buffer_range", limits.max_storage_buffer_range),
-        ("max_uniform_buffer_range", limits.max_uniform_buffer_range),
-        ("max_push_constants_size", limits.max_push_constants_size),
-        (
-            "max_compute_workgroup_invocations",
-            limits.max_compute_workgroup_invocations,
-        ),
-    ] {
-        assert!(v > 0, "limits.{key}");
-    }
-    for (key, xyz) in [
-        (
-            "max_compute_workgroup_count",
-            limits.max_compute_workgroup_count,
-        ),
-        (
-            "max_compute_workgroup_size",
-            limits.max_compute_workgroup_size,
-        ),
-    ] {
-        assert!(xyz.iter().all(|&n| n > 0), "limits.{key}");
-    }
+    let l = &device.limits;
+    let sizes = [
+        l.max_storage_buffer_range,
+        l.max_uniform_buffer_range,
+        l.max_push_constants_size,
+        l.max_compute_workgroup_invocations,
+    ];
+    let xyz = l
+        .max_compute_workgroup_count
+        .iter()
+        .chain(&l.max_compute_workgroup_size);
+    assert!(sizes.iter().chain(xyz).all(|&n| n > 0), "limits {l:?}");
 
     // Scene.
     let scene = &p.scene;
