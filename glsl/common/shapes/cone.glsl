@@ -6,7 +6,11 @@
 
 #include "crossings.glsl"
 
-void cone_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
+void cone_crossings(GpuObject obj, vec3 o_far, vec3 d, inout Crossings c) {
+    // Solved from the point of the line nearest the frustum's centre, which keeps the
+    // quadratic's coefficients small for distant origins; t_shift is added back at the end.
+    float t_shift = -dot(o_far - vec3(0.0, 0.0, 0.5), d) / dot(d, d);
+    vec3 o = o_far + t_shift * d;
     float r0 = obj.a.x;
     float k = obj.a.y - obj.a.x;
     bool open = obj.a.z != 0.0;
@@ -31,16 +35,16 @@ void cone_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
             float z0 = o.z + s0 * d.z;
             float z1 = o.z + s1 * d.z;
             if (z0 >= 0.0 && z0 <= 1.0) {
-                crossings_push(c, s0, 0u);
+                crossings_push(c, s0 + t_shift, 0u);
             }
             if (z1 >= 0.0 && z1 <= 1.0) {
-                crossings_push(c, s1, 0u);
+                crossings_push(c, s1 + t_shift, 0u);
             }
         } else if (A == 0.0 && b != 0.0) {
             float s = -0.5 * C / b;
             float z = o.z + s * d.z;
             if (z >= 0.0 && z <= 1.0) {
-                crossings_push(c, s, 0u);
+                crossings_push(c, s + t_shift, 0u);
             }
         }
         return;
@@ -113,8 +117,8 @@ void cone_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
         side_out = hi <= z_out;
     }
     if (t_in <= t_out && t_in > -T_INFINITY && t_out < T_INFINITY) {
-        crossings_push(c, t_in, side_in ? 0u : in_part);
-        crossings_push(c, t_out, side_out ? 0u : out_part);
+        crossings_push(c, t_in + t_shift, side_in ? 0u : in_part);
+        crossings_push(c, t_out + t_shift, side_out ? 0u : out_part);
     }
 }
 

@@ -255,7 +255,22 @@ fn cylinder_crossings(obj: &GpuObject, o: V3, d: V3, c: &mut Crossings) {
 }
 
 /// shapes/cone.glsl
-fn cone_crossings(obj: &GpuObject, o: V3, d: V3, c: &mut Crossings) {
+fn cone_crossings(obj: &GpuObject, o_far: V3, d: V3, c: &mut Crossings) {
+    let t_shift = -dot(sub(o_far, [0.0, 0.0, 0.5]), d) / dot(d, d);
+    let o = [
+        o_far[0] + t_shift * d[0],
+        o_far[1] + t_shift * d[1],
+        o_far[2] + t_shift * d[2],
+    ];
+    let mut shifted = Crossings::none();
+    cone_crossings_from(obj, o, d, &mut shifted);
+    for i in 0..shifted.count as usize {
+        c.push(shifted.t[i] + t_shift, shifted.part[i]);
+    }
+}
+
+/// The cone's crossings from the shifted origin (t relative to it).
+fn cone_crossings_from(obj: &GpuObject, o: V3, d: V3, c: &mut Crossings) {
     let r0 = obj.a[0];
     let k = obj.a[1] - obj.a[0];
     let open = obj.a[2] != 0.0;
