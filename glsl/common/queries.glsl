@@ -81,7 +81,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     WatertightRay wr = watertight_ray(d);
     for (uint p = 0u; p < frame.plane_count; ++p) {
         COUNT_TEST();
-        Crossings c = object_crossings(objects[planes[p]], o, d, wr);
+        Crossings c = object_crossings(planes[p], OBJECT_PLANE, o, d, wr);
         float t;
         uint part;
         if (crossings_first(c, 0.0, t_best, t, part)) {
@@ -100,9 +100,9 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
         uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
         for (uint i = 0u; i < range.y; ++i) {
             uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
-            GpuObject obj = objects[index];
-            if (obj.kind == OBJECT_MESH) {
-                GpuInstance inst = instances[obj.instance];
+            uint kind = objects[index].kind;
+            if (kind == OBJECT_MESH) {
+                GpuInstance inst = instances[objects[index].instance];
                 vec3 lo, ld;
                 instance_ray(inst, o, d, lo, ld);
                 // Hits before this cell were searched in the earlier cells, which reference the
@@ -119,7 +119,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 }
             } else {
                 COUNT_TEST();
-                Crossings c = object_crossings(obj, o, d, wr);
+                Crossings c = object_crossings(index, kind, o, d, wr);
                 float t;
                 uint part;
                 // A hit beyond this cell is found again in the cell that holds it.
@@ -143,7 +143,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
     WatertightRay wr = watertight_ray(d);
     for (uint p = 0u; p < frame.plane_count; ++p) {
         COUNT_TEST();
-        Crossings c = object_crossings(objects[planes[p]], o, d, wr);
+        Crossings c = object_crossings(planes[p], OBJECT_PLANE, o, d, wr);
         float t;
         uint part;
         if (crossings_first(c, 0.0, tmax, t, part)) {
@@ -160,9 +160,10 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
         float cell_exit = grid_walk_exit(w);
         uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
         for (uint i = 0u; i < range.y; ++i) {
-            GpuObject obj = objects[grid_reference(frame.top_grid.reference_base.x + range.x + i)];
-            if (obj.kind == OBJECT_MESH) {
-                GpuInstance inst = instances[obj.instance];
+            uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
+            uint kind = objects[index].kind;
+            if (kind == OBJECT_MESH) {
+                GpuInstance inst = instances[objects[index].instance];
                 vec3 lo, ld;
                 instance_ray(inst, o, d, lo, ld);
                 float t_local = min(tmax, cell_exit);
@@ -173,7 +174,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
                 }
             } else {
                 COUNT_TEST();
-                Crossings c = object_crossings(obj, o, d, wr);
+                Crossings c = object_crossings(index, kind, o, d, wr);
                 float t;
                 uint part;
                 if (crossings_first(c, 0.0, tmax, t, part)) {
@@ -249,11 +250,11 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     vec3 transmit = vec3(1.0);
     WatertightRay wr = watertight_ray(d);
     for (uint p = 0u; p < frame.plane_count; ++p) {
-        GpuObject obj = objects[planes[p]];
+        uint index = planes[p];
         COUNT_TEST();
-        uint n = crossings_count(object_crossings(obj, o, d, wr), 0.0, 1.0, -T_INFINITY, T_INFINITY);
+        uint n = crossings_count(object_crossings(index, OBJECT_PLANE, o, d, wr), 0.0, 1.0, -T_INFINITY, T_INFINITY);
         if (n > 0u) {
-            transmit *= filter_power(crossing_filter(obj.material), n);
+            transmit *= filter_power(crossing_filter(objects[index].material), n);
         }
     }
     if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
@@ -270,18 +271,19 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
         uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
         for (uint i = 0u; i < range.y; ++i) {
             uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
-            GpuObject obj = objects[index];
-            if (obj.kind == OBJECT_MESH) {
-                GpuInstance inst = instances[obj.instance];
+            uint kind = objects[index].kind;
+            if (kind == OBJECT_MESH) {
+                GpuInstance inst = instances[objects[index].instance];
                 vec3 lo, ld;
                 instance_ray(inst, o, d, lo, ld);
-                transmit *= mesh_transmittance(inst, meshes[inst.mesh], obj.material, lo, ld, max(cell_entry, 0.0), min(cell_exit, 1.0));
+                transmit *= mesh_transmittance(inst, meshes[inst.mesh], objects[index].material, lo, ld, max(cell_entry, 0.0),
+                                               min(cell_exit, 1.0));
             } else {
                 COUNT_TEST();
                 // Each crossing is counted once, in the cell whose [entry, exit) holds it.
-                uint n = crossings_count(object_crossings(obj, o, d, wr), 0.0, 1.0, cell_entry, cell_exit);
+                uint n = crossings_count(object_crossings(index, kind, o, d, wr), 0.0, 1.0, cell_entry, cell_exit);
                 if (n > 0u) {
-                    transmit *= filter_power(crossing_filter(obj.material), n);
+                    transmit *= filter_power(crossing_filter(objects[index].material), n);
                 }
             }
             if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {

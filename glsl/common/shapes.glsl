@@ -32,67 +32,80 @@ vec3 transform_normal(GpuInstance inst, vec3 n) {
                           dot(inst.normal_to_world[2].xyz, n)));
 }
 
-// Crossings of an analytic object with the line o + t·d given in its parameters' frame. `wr`
-// is the watertight test's set-up of the same line (lone triangles are always in world space).
-Crossings object_crossings_local(GpuObject obj, vec3 o, vec3 d, WatertightRay wr) {
+// The analytic kinds the scene holds (SPEC_SCENE_KINDS): a case for a kind the scene lacks is
+// compiled away. SIMD implementations such as lavapipe run every side of a divergent branch
+// under a mask, so without it every kind's test would cost every ray.
+layout(constant_id = SPEC_SCENE_KINDS) const uint SCENE_KINDS = 0xffffffffu;
+
+bool scene_has(uint kind) {
+    return (SCENE_KINDS & (1u << kind)) != 0u;
+}
+
+// Crossings of analytic object `index` with the line o + t·d given in its parameters' frame.
+// `wr` is the watertight test's set-up of the same line (lone triangles are always in world
+// space). Each case loads only the parameters its kind uses: on SIMD implementations every
+// storage-buffer load is a gather, and a whole GpuObject is five of them.
+Crossings object_crossings_local(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr) {
     Crossings c = crossings_none();
-    switch (obj.kind) {
+    switch (kind) {
     case OBJECT_SPHERE:
-        sphere_crossings(obj, o, d, c);
+        if (scene_has(OBJECT_SPHERE)) sphere_crossings(objects[index].a, o, d, c);
         break;
     case OBJECT_PLANE:
-        plane_crossings(obj, o, d, c);
+        if (scene_has(OBJECT_PLANE)) plane_crossings(objects[index].a, o, d, c);
         break;
     case OBJECT_TRIANGLE:
-        triangle_crossings(obj, o, wr, c);
+        if (scene_has(OBJECT_TRIANGLE)) triangle_crossings(objects[index].a.xyz, objects[index].b.xyz, objects[index].c.xyz, o, wr, c);
         break;
     case OBJECT_MESH:
         // Meshes are walked triangle by triangle (queries.glsl), never crossed as a whole.
         break;
     case OBJECT_BOX:
-        box_crossings(obj, o, d, c);
+        if (scene_has(OBJECT_BOX)) box_crossings(objects[index].a, objects[index].b, o, d, c);
         break;
     case OBJECT_DISK:
-        disk_crossings(obj, o, d, c);
+        if (scene_has(OBJECT_DISK)) disk_crossings(objects[index].a, o, d, c);
         break;
     case OBJECT_CYLINDER:
-        cylinder_crossings(obj, o, d, c);
+        if (scene_has(OBJECT_CYLINDER)) cylinder_crossings(objects[index].a, o, d, c);
         break;
     case OBJECT_CONE:
-        cone_crossings(obj, o, d, c);
+        if (scene_has(OBJECT_CONE)) cone_crossings(objects[index].a, o, d, c);
         break;
     case OBJECT_TORUS:
-        torus_crossings(obj, o, d, c);
+        if (scene_has(OBJECT_TORUS)) torus_crossings(objects[index].a, o, d, c);
         break;
     case OBJECT_QUADRIC:
-        quadric_crossings(obj, o, d, c);
+        if (scene_has(OBJECT_QUADRIC)) quadric_crossings(objects[index].a, objects[index].b, objects[index].c, objects[index].d, o, d, c);
         break;
     }
     return c;
 }
 
-// Crossings of an analytic object with the world-space line o + t·d (`wr` set up for it).
-Crossings object_crossings(GpuObject obj, vec3 o, vec3 d, WatertightRay wr) {
-    if (obj.instance == NO_INSTANCE) {
-        return object_crossings_local(obj, o, d, wr);
+// Crossings of analytic object `index` (of kind `kind`) with the world-space line o + t·d
+// (`wr` set up for it).
+Crossings object_crossings(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr) {
+    uint instance = (SCENE_KINDS & SCENE_KINDS_TRANSFORMED) != 0u ? objects[index].instance : NO_INSTANCE;
+    if (instance == NO_INSTANCE) {
+        return object_crossings_local(index, kind, o, d, wr);
     }
     vec3 lo, ld;
-    instance_ray(instances[obj.instance], o, d, lo, ld);
-    return object_crossings_local(obj, lo, ld, wr);
+    instance_ray(instances[instance], o, d, lo, ld);
+    return object_crossings_local(index, kind, lo, ld, wr);
 }
 
 // The outward unit normal of part `part` at the point p, both in the parameters' frame.
-vec3 object_normal_local(GpuObject obj, vec3 p, uint part) {
+vec3 object_normal_local(uint index, uint kind, vec3 p, uint part) {
     vec3 n = vec3(0.0);
-    switch (obj.kind) {
+    switch (kind) {
     case OBJECT_SPHERE:
-        n = sphere_normal(obj, p);
+        n = sphere_normal(objects[index].a, p);
         break;
     case OBJECT_PLANE:
-        n = plane_normal(obj);
+        n = plane_normal(objects[index].a);
         break;
     case OBJECT_TRIANGLE:
-        n = triangle_normal(obj);
+        n = triangle_normal(objects[index].a.xyz, objects[index].b.xyz, objects[index].c.xyz);
         break;
     case OBJECT_MESH:
         // Mesh normals come from their triangles (surface.glsl).
@@ -107,35 +120,37 @@ vec3 object_normal_local(GpuObject obj, vec3 p, uint part) {
         n = cylinder_normal(p, part);
         break;
     case OBJECT_CONE:
-        n = cone_normal(obj, p, part);
+        n = cone_normal(objects[index].a, p, part);
         break;
     case OBJECT_TORUS:
-        n = torus_normal(obj, p);
+        n = torus_normal(objects[index].a, p);
         break;
     case OBJECT_QUADRIC:
-        n = quadric_normal(obj, p);
+        n = quadric_normal(objects[index].a, objects[index].b, objects[index].c, p);
         break;
     }
     return n;
 }
 
-// The outward unit normal, in world space, of part `part` of an analytic object at the
+// The outward unit normal, in world space, of part `part` of analytic object `index` at the
 // world-space point p.
-vec3 object_normal(GpuObject obj, vec3 p, uint part) {
-    if (obj.instance == NO_INSTANCE) {
-        return object_normal_local(obj, p, part);
+vec3 object_normal(uint index, vec3 p, uint part) {
+    uint kind = objects[index].kind;
+    uint instance = objects[index].instance;
+    if (instance == NO_INSTANCE) {
+        return object_normal_local(index, kind, p, part);
     }
-    GpuInstance inst = instances[obj.instance];
+    GpuInstance inst = instances[instance];
     vec3 lp, unused;
     instance_ray(inst, p, vec3(0.0), lp, unused);
-    return transform_normal(inst, object_normal_local(obj, lp, part));
+    return transform_normal(inst, object_normal_local(index, kind, lp, part));
 }
 
-// Whether the object encloses a volume (refracts as its normal says), else a thin sheet that
-// transmitted rays pass straight through.
-bool object_is_solid(GpuObject obj) {
+// Whether object `index` encloses a volume (refracts as its normal says), else a thin sheet
+// that transmitted rays pass straight through.
+bool object_is_solid(uint index) {
     bool solid = false;
-    switch (obj.kind) {
+    switch (objects[index].kind) {
     case OBJECT_SPHERE:
     case OBJECT_BOX:
     case OBJECT_TORUS:
@@ -144,10 +159,10 @@ bool object_is_solid(GpuObject obj) {
         solid = true;
         break;
     case OBJECT_CYLINDER:
-        solid = obj.a.y == 0.0;
+        solid = objects[index].a.y == 0.0;
         break;
     case OBJECT_CONE:
-        solid = obj.a.z == 0.0;
+        solid = objects[index].a.z == 0.0;
         break;
     case OBJECT_PLANE:
     case OBJECT_TRIANGLE:

@@ -15,9 +15,9 @@ Surface surface_at(HitItem hit, vec3 p) {
     GpuObject obj = objects[hit.object];
     Surface s;
     s.material = obj.material;
-    s.closed = object_is_solid(obj);
+    s.closed = object_is_solid(hit.object);
     if (obj.kind != OBJECT_MESH) {
-        s.geometric_normal = object_normal(obj, p, hit.primitive);
+        s.geometric_normal = object_normal(hit.object, p, hit.primitive);
         s.shading_normal = s.geometric_normal;
         return s;
     }

@@ -12,6 +12,12 @@ pub const SPEC_ADDRESSED_ARRAYS: u32 = 1;
 /// Specialization-constant id of `shade` and `shadow_test`'s workgroup tallies (a bool): count
 /// statistics and reserve queue slots per workgroup instead of per event.
 pub const SPEC_WORKGROUP_TALLIES: u32 = 2;
+/// Specialization-constant id of the kinds of analytic object the scene holds (bit `1 << code`
+/// of each `OBJECT_*` present, and [`SCENE_KINDS_TRANSFORMED`]): the driver drops the code of
+/// the kinds a scene lacks, which SIMD implementations would otherwise run under a mask.
+pub const SPEC_SCENE_KINDS: u32 = 3;
+/// The bit of [`SPEC_SCENE_KINDS`] set when some analytic object carries a transform.
+pub const SCENE_KINDS_TRANSFORMED: u32 = 1 << 31;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -89,6 +95,8 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SPEC_WORKGROUP_SIZE", SPEC_WORKGROUP_SIZE),
     ("SPEC_ADDRESSED_ARRAYS", SPEC_ADDRESSED_ARRAYS),
     ("SPEC_WORKGROUP_TALLIES", SPEC_WORKGROUP_TALLIES),
+    ("SPEC_SCENE_KINDS", SPEC_SCENE_KINDS),
+    ("SCENE_KINDS_TRANSFORMED", SCENE_KINDS_TRANSFORMED),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),

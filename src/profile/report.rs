@@ -11,7 +11,7 @@ use crate::accel::GridStats;
 use crate::error::Result;
 use crate::gpu::BounceStats;
 use crate::render::{FrameStats, Renderer};
-use crate::scene::{Scene, Shape};
+use crate::scene::Scene;
 use crate::vk::{version_string, DeviceInfo};
 
 /// What the scene holds, as the profile reports it.
@@ -22,39 +22,21 @@ pub struct SceneSummary {
     pub height: u32,
     pub max_depth: u32,
     pub min_contribution: f32,
-    pub spheres: usize,
-    pub planes: usize,
-    pub triangles: usize,
-    pub mesh_instances: usize,
+    pub objects: schema::Objects,
     pub lights: usize,
 }
 
 impl SceneSummary {
     pub fn new(scene: &Scene, path: &Path) -> SceneSummary {
-        let mut s = SceneSummary {
+        SceneSummary {
             path: path.display().to_string(),
             width: scene.camera.width,
             height: scene.camera.height,
             max_depth: scene.render.max_depth,
             min_contribution: scene.render.min_contribution,
+            objects: schema::Objects::of(scene),
             lights: scene.lights.len(),
-            ..Default::default()
-        };
-        for object in &scene.objects {
-            match object.shape {
-                Shape::Sphere { .. } => s.spheres += 1,
-                Shape::Plane { .. } => s.planes += 1,
-                Shape::Triangle { .. } => s.triangles += 1,
-                Shape::Mesh { .. } => s.mesh_instances += 1,
-                Shape::Box(_)
-                | Shape::Disk(_)
-                | Shape::Cylinder(_)
-                | Shape::Cone(_)
-                | Shape::Torus(_)
-                | Shape::Quadric(_) => {}
-            }
         }
-        s
     }
 }
 
@@ -149,12 +131,7 @@ impl Profile {
             height: scene.height,
             max_depth: scene.max_depth,
             min_contribution: scene.min_contribution.into(),
-            objects: schema::Objects {
-                spheres: scene.spheres,
-                planes: scene.planes,
-                triangles: scene.triangles,
-                mesh_instances: scene.mesh_instances,
-            },
+            objects: scene.objects.clone(),
             lights: scene.lights,
             mesh_triangles: g.triangles,
             top_grid: grid(&g.top_grid, g.top_resolution),

@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 use super::names;
 use crate::render::{Atomics, FilmAtomics, GeometryAccess, Stage};
 
-/// Identifies the format; bumped when a field changes meaning or goes away.
-pub const PROFILE_VERSION: u32 = 1;
+/// Identifies the format; bumped when a field is added, changes meaning or goes away (the types
+/// refuse fields they do not name). 2: object counts of every kind.
+pub const PROFILE_VERSION: u32 = 2;
 
 /// The value of [`Profile::format`].
 pub const PROFILE_FORMAT: &str = "luch-profile";
@@ -139,6 +140,36 @@ pub struct Objects {
     /// Lone triangles.
     pub triangles: usize,
     pub mesh_instances: usize,
+    pub boxes: usize,
+    pub disks: usize,
+    pub cylinders: usize,
+    pub cones: usize,
+    pub tori: usize,
+    pub quadrics: usize,
+}
+
+impl Objects {
+    /// The objects of a scene, counted by kind.
+    pub fn of(scene: &crate::scene::Scene) -> Objects {
+        use crate::shape::Kind;
+        let mut o = Objects::default();
+        for object in &scene.objects {
+            let count = match object.shape.kind() {
+                Kind::Sphere => &mut o.spheres,
+                Kind::Plane => &mut o.planes,
+                Kind::Triangle => &mut o.triangles,
+                Kind::Mesh => &mut o.mesh_instances,
+                Kind::Box => &mut o.boxes,
+                Kind::Disk => &mut o.disks,
+                Kind::Cylinder => &mut o.cylinders,
+                Kind::Cone => &mut o.cones,
+                Kind::Torus => &mut o.tori,
+                Kind::Quadric => &mut o.quadrics,
+            };
+            *count += 1;
+        }
+        o
+    }
 }
 
 /// A uniform grid: the top-level one or a mesh's.

@@ -48,6 +48,21 @@ pub struct GeometryStats {
 }
 
 impl SceneGeometry {
+    /// The `SPEC_SCENE_KINDS` bits of the scene's analytic objects.
+    pub fn scene_kinds(&self) -> u32 {
+        self.objects
+            .iter()
+            .filter(|o| o.kind != crate::gpu::OBJECT_MESH)
+            .fold(0, |bits, o| {
+                let transformed = if o.instance != NO_INSTANCE {
+                    crate::gpu::SCENE_KINDS_TRANSFORMED
+                } else {
+                    0
+                };
+                bits | (1 << o.kind) | transformed
+            })
+    }
+
     /// Bytes of every array, for statistics.
     pub fn bytes(&self) -> usize {
         std::mem::size_of_val(self.objects.as_slice())

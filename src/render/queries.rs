@@ -149,6 +149,7 @@ impl Renderer {
                     variant.addressed_arrays
                 },
                 workgroup_tallies: variant.workgroup_tallies || probe.workgroup_tallies,
+                scene_kinds: variant.scene_kinds,
             },
         )?;
         Ok(ProbeKernel { pipeline })

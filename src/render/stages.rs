@@ -110,6 +110,8 @@ pub struct KernelVariant {
     pub addressed_arrays: u32,
     /// Statistics and queue slots counted per workgroup.
     pub workgroup_tallies: bool,
+    /// The analytic kinds the scene holds (`SPEC_SCENE_KINDS` bits).
+    pub scene_kinds: u32,
 }
 
 /// One recorded dispatch and its timestamp span.
@@ -154,6 +156,7 @@ impl Kernels {
                         workgroup_size: variant.workgroup_size,
                         addressed_arrays: variant.addressed_arrays,
                         workgroup_tallies: variant.workgroup_tallies,
+                        scene_kinds: variant.scene_kinds,
                     },
                 )
             })
@@ -367,6 +370,7 @@ mod tests {
                     workgroup_size: gpu::WORKGROUP_SIZE,
                     addressed_arrays: 0,
                     workgroup_tallies: false,
+                    scene_kinds: 0,
                 };
                 for stage in Stage::ALL {
                     let name = stage.kernel_name(variant);

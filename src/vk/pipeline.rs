@@ -175,6 +175,8 @@ pub struct Specialization {
     pub addressed_arrays: u32,
     /// Statistics and queue slots counted per workgroup ([`gpu::SPEC_WORKGROUP_TALLIES`]).
     pub workgroup_tallies: bool,
+    /// The analytic kinds a scene holds ([`gpu::SPEC_SCENE_KINDS`]).
+    pub scene_kinds: u32,
 }
 
 /// A compute pipeline made from one embedded kernel.
@@ -223,11 +225,16 @@ impl ComputePipeline {
                 .constant_id(gpu::SPEC_WORKGROUP_TALLIES)
                 .offset(8)
                 .size(4),
+            vk::SpecializationMapEntry::default()
+                .constant_id(gpu::SPEC_SCENE_KINDS)
+                .offset(12)
+                .size(4),
         ];
         let values = [
             specialization.workgroup_size,
             specialization.addressed_arrays,
             specialization.workgroup_tallies as u32,
+            specialization.scene_kinds,
         ];
         let data: &[u8] = bytemuck::cast_slice(&values);
         let specialization = vk::SpecializationInfo::default()

@@ -8,21 +8,21 @@
 // The slab test (Kay & Kajiya 1986). Entry and exit are the largest slab entry and the
 // smallest slab exit, so a ray through an edge or a corner is inside every slab at once and
 // cannot slip between two faces.
-void box_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
+void box_crossings(vec4 lo, vec4 hi, vec3 o, vec3 d, inout Crossings c) {
     float t_near = -T_INFINITY;
     float t_far = T_INFINITY;
     uint near_part = 0u;
     uint far_part = 0u;
     for (int a = 0; a < 3; ++a) {
         if (d[a] == 0.0) {
-            if (o[a] < obj.a[a] || o[a] > obj.b[a]) {
+            if (o[a] < lo[a] || o[a] > hi[a]) {
                 return;
             }
             continue;
         }
         bool rising = d[a] > 0.0;
-        float t_lo = (obj.a[a] - o[a]) / d[a];
-        float t_hi = (obj.b[a] - o[a]) / d[a];
+        float t_lo = (lo[a] - o[a]) / d[a];
+        float t_hi = (hi[a] - o[a]) / d[a];
         float enter = rising ? t_lo : t_hi;
         float leave = rising ? t_hi : t_lo;
         if (enter > t_near) {

@@ -6,14 +6,14 @@
 
 #include "crossings.glsl"
 
-void cone_crossings(GpuObject obj, vec3 o_far, vec3 d, inout Crossings c) {
+void cone_crossings(vec4 params, vec3 o_far, vec3 d, inout Crossings c) {
     // Solved from the point of the line nearest the frustum's centre, which keeps the
     // quadratic's coefficients small for distant origins; t_shift is added back at the end.
     float t_shift = -dot(o_far - vec3(0.0, 0.0, 0.5), d) / dot(d, d);
     vec3 o = o_far + t_shift * d;
-    float r0 = obj.a.x;
-    float k = obj.a.y - obj.a.x;
-    bool open = obj.a.z != 0.0;
+    float r0 = params.x;
+    float k = params.y - params.x;
+    bool open = params.z != 0.0;
     // g(t) = A t² + 2 b t + C, negative inside the (double) cone.
     float rho = r0 + k * o.z;
     float A = dot(d.xy, d.xy) - k * k * d.z * d.z;
@@ -122,10 +122,10 @@ void cone_crossings(GpuObject obj, vec3 o_far, vec3 d, inout Crossings c) {
     }
 }
 
-vec3 cone_normal(GpuObject obj, vec3 p, uint part) {
-    float k = obj.a.y - obj.a.x;
+vec3 cone_normal(vec4 params, vec3 p, uint part) {
+    float k = params.y - params.x;
     return part == 1u ? vec3(0.0, 0.0, -1.0)
-                      : (part == 2u ? vec3(0.0, 0.0, 1.0) : normalize(vec3(p.xy, -(obj.a.x + k * p.z) * k)));
+                      : (part == 2u ? vec3(0.0, 0.0, 1.0) : normalize(vec3(p.xy, -(params.x + k * p.z) * k)));
 }
 
 #endif

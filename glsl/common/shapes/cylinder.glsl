@@ -30,9 +30,9 @@ bool cylinder_side_roots(vec3 o, vec3 d, float r, out float s0, out float s1) {
     return true;
 }
 
-void cylinder_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
-    float r = obj.a.x;
-    bool open = obj.a.y != 0.0;
+void cylinder_crossings(vec4 params, vec3 o, vec3 d, inout Crossings c) {
+    float r = params.x;
+    bool open = params.y != 0.0;
     float s0, s1;
     bool side = cylinder_side_roots(o, d, r, s0, s1);
     if (open) {

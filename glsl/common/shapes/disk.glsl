@@ -5,14 +5,14 @@
 
 #include "crossings.glsl"
 
-void disk_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
+void disk_crossings(vec4 params, vec3 o, vec3 d, inout Crossings c) {
     if (d.z == 0.0) {
         return;
     }
     float t = -o.z / d.z;
     vec2 p = o.xy + t * d.xy;
     float r2 = dot(p, p);
-    if (r2 <= obj.a.x * obj.a.x && r2 >= obj.a.y * obj.a.y) {
+    if (r2 <= params.x * params.x && r2 >= params.y * params.y) {
         crossings_push(c, t, 0u);
     }
 }

@@ -5,15 +5,15 @@
 
 #include "crossings.glsl"
 
-void plane_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
-    float denom = dot(obj.a.xyz, d);
+void plane_crossings(vec4 plane, vec3 o, vec3 d, inout Crossings c) {
+    float denom = dot(plane.xyz, d);
     if (denom != 0.0) {
-        crossings_push(c, (obj.a.w - dot(obj.a.xyz, o)) / denom, 0u);
+        crossings_push(c, (plane.w - dot(plane.xyz, o)) / denom, 0u);
     }
 }
 
-vec3 plane_normal(GpuObject obj) {
-    return obj.a.xyz;
+vec3 plane_normal(vec4 plane) {
+    return plane.xyz;
 }
 
 #endif

@@ -6,12 +6,12 @@
 
 #include "crossings.glsl"
 
-void quadric_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
-    float A = obj.a.x, B = obj.a.y, C = obj.a.z, D = obj.a.w;
-    float E = obj.b.x, F = obj.b.y, G = obj.b.z, H = obj.b.w;
-    float I = obj.c.x, J = obj.c.y;
-    vec3 lo = vec3(obj.c.zw, obj.d.x);
-    vec3 hi = obj.d.yzw;
+void quadric_crossings(vec4 pa, vec4 pb, vec4 pc, vec4 pd, vec3 o, vec3 d, inout Crossings c) {
+    float A = pa.x, B = pa.y, C = pa.z, D = pa.w;
+    float E = pb.x, F = pb.y, G = pb.z, H = pb.w;
+    float I = pc.x, J = pc.y;
+    vec3 lo = vec3(pc.zw, pd.x);
+    vec3 hi = pd.yzw;
     // f(o + t·d) = qa t² + 2 qb t + qc
     float qa = A * d.x * d.x + B * d.y * d.y + C * d.z * d.z + D * d.x * d.y + E * d.x * d.z + F * d.y * d.z;
     float qb = A * o.x * d.x + B * o.y * d.y + C * o.z * d.z + 0.5 * (D * (o.x * d.y + o.y * d.x) + E * (o.x * d.z + o.z * d.x) +
@@ -49,10 +49,10 @@ void quadric_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
     }
 }
 
-vec3 quadric_normal(GpuObject obj, vec3 p) {
-    float A = obj.a.x, B = obj.a.y, C = obj.a.z, D = obj.a.w;
-    float E = obj.b.x, F = obj.b.y, G = obj.b.z, H = obj.b.w;
-    float I = obj.c.x;
+vec3 quadric_normal(vec4 pa, vec4 pb, vec4 pc, vec3 p) {
+    float A = pa.x, B = pa.y, C = pa.z, D = pa.w;
+    float E = pb.x, F = pb.y, G = pb.z, H = pb.w;
+    float I = pc.x;
     return normalize(vec3(2.0 * A * p.x + D * p.y + E * p.z + G, 2.0 * B * p.y + D * p.x + F * p.z + H, 2.0 * C * p.z + E * p.x + F * p.y + I));
 }
 

@@ -30,16 +30,16 @@ bool sphere_roots(vec3 o, vec3 d, vec4 sphere, out float t0, out float t1) {
     return true;
 }
 
-void sphere_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
+void sphere_crossings(vec4 sphere, vec3 o, vec3 d, inout Crossings c) {
     float t0, t1;
-    if (sphere_roots(o, d, obj.a, t0, t1)) {
+    if (sphere_roots(o, d, sphere, t0, t1)) {
         c.t.xy = vec2(t0, t1);
         c.count = 2u;
     }
 }
 
-vec3 sphere_normal(GpuObject obj, vec3 p) {
-    return (p - obj.a.xyz) / obj.a.w;
+vec3 sphere_normal(vec4 sphere, vec3 p) {
+    return (p - sphere.xyz) / sphere.w;
 }
 
 #endif

@@ -8,8 +8,8 @@
 
 // (|p|² + 1 - r²)² - 4(x² + z²) = 0 along the line, solved on the chord of the bounding sphere
 // from its entry point along the unit direction: small coefficients, so f32 holds the roots.
-void torus_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
-    float r = obj.a.x;
+void torus_crossings(vec4 params, vec3 o, vec3 d, inout Crossings c) {
+    float r = params.x;
     float len = length(d);
     vec3 u = d / len;
     float bound = (1.0 + r) * 1.001;
@@ -34,8 +34,8 @@ void torus_crossings(GpuObject obj, vec3 o, vec3 d, inout Crossings c) {
     c.t = mix(vec4(T_INFINITY), (vec4(s0) + s.t) / len, lessThan(uvec4(0u, 1u, 2u, 3u), uvec4(s.count)));
 }
 
-vec3 torus_normal(GpuObject obj, vec3 p) {
-    float r = obj.a.x;
+vec3 torus_normal(vec4 params, vec3 p) {
+    float r = params.x;
     float k = dot(p, p) + 1.0 - r * r;
     return normalize(k * p - 2.0 * vec3(p.x, 0.0, p.z));
 }

@@ -77,17 +77,17 @@ float intersect_watertight(WatertightRay r, vec3 o, vec3 v0, vec3 v1, vec3 v2, f
 }
 
 // A lone triangle: its crossing at any t (the queries clip it to their range).
-void triangle_crossings(GpuObject obj, vec3 o, WatertightRay wr, inout Crossings c) {
+void triangle_crossings(vec3 v0, vec3 v1, vec3 v2, vec3 o, WatertightRay wr, inout Crossings c) {
     float t;
     vec2 uv;
-    if (watertight_crossing(wr, o, obj.a.xyz, obj.b.xyz, obj.c.xyz, t, uv)) {
+    if (watertight_crossing(wr, o, v0, v1, v2, t, uv)) {
         crossings_push(c, t, 0u);
         c.uv = uv;
     }
 }
 
-vec3 triangle_normal(GpuObject obj) {
-    return normalize(cross(obj.b.xyz - obj.a.xyz, obj.c.xyz - obj.a.xyz));
+vec3 triangle_normal(vec3 v0, vec3 v1, vec3 v2) {
+    return normalize(cross(v1 - v0, v2 - v0));
 }
 
 #endif
