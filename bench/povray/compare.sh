@@ -7,7 +7,8 @@
 # own resolution and depth, without antialiasing, RUNS times by each renderer (default 3, each
 # after one untimed warm-up run, which also fills Mesa's shader cache); medians are reported.
 # Times are wall clock of the whole process; luch's GPU time is the sum of its stage times
-# and POV-Ray's trace time is from its statistics. PSNR is over 8-bit sRGB RGB.
+# and POV-Ray's trace time is from its statistics. PSNR is over 8-bit sRGB RGB, as is the share
+# of pixels within 2 levels of POV-Ray's in every channel.
 # Environment: LUCH (luch binary; default target/release/luch, built if missing), RUNS.
 set -euo pipefail
 
@@ -97,11 +98,14 @@ case $device in
     *) where="on $device" ;;
 esac
 pov_version=$(povray --version 2>&1 | grep -m1 -oE 'POV-Ray [0-9]+(\.[0-9]+)*' || echo POV-Ray)
-psnr=$("$py" "$here/psnr.py" "$out/luch.png" "$out/povray.png") || die "PSNR failed"
+{ read -r psnr; read -r agreement; } < <("$py" "$here/psnr.py" "$out/luch.png" "$out/povray.png" \
+    --stats --diff "$out/diff.png") || die "PSNR failed"
+[[ -n ${agreement:-} ]] || die "PSNR failed"
 
 printf 'luch      wall %6.2f s   GPU   %6.2f s   %s\n' "$lw" "$(awk -v g="$lg" 'BEGIN { print g / 1000 }')" "$where"
 printf 'POV-Ray   wall %6.2f s   trace %6.2f s   %s, +WT%s\n' "$pw" "$pt" "$pov_version" "$threads"
 printf 'ratio     luch / POV-Ray wall %.2f\n' "$(awk -v a="$lw" -v b="$pw" 'BEGIN { print a / b }')"
 printf 'PSNR      %s dB (8-bit sRGB RGB, luch vs POV-Ray)\n' "$psnr"
+printf 'pixels    %s (levels of the largest channel difference)\n' "$agreement"
 printf 'runs      luch %s s; POV-Ray %s s\n' "${luch_wall[*]}" "${pov_wall[*]}"
-echo "images    $out/luch.png $out/povray.png"
+echo "images    $out/luch.png $out/povray.png $out/diff.png (|luch - POV-Ray| x 8)"

@@ -3,8 +3,9 @@
 
     psnr.py A.png B.png [--diff DIFF.png] [--stats]
 
---diff writes |A - B| scaled by 8 (clipped); --stats also prints the share of pixels that
-differ by more than 2, 8 and 32 levels in some channel.
+--diff writes |A - B| scaled by 8 (clipped); --stats also prints the share of pixels within
+2 levels in every channel, then the shares that differ by more than 2, 8 and 32 levels in some
+channel.
 """
 import argparse
 import math
@@ -42,7 +43,8 @@ def main():
     print("inf" if mse == 0 else f"{10 * math.log10(255 ** 2 / mse):.2f}")
     if args.stats:
         m = d.max(axis=2)
-        print("  ".join(f">{t}: {100 * float(np.mean(m > t)):.2f} %" for t in (2, 8, 32)))
+        print(f"within 2: {100 * float(np.mean(m <= 2)):.2f} %  "
+              + "  ".join(f">{t}: {100 * float(np.mean(m > t)):.2f} %" for t in (2, 8, 32)))
     if args.diff:
         Image.fromarray(np.clip(d * 8, 0, 255).astype(np.uint8)).save(args.diff)
 

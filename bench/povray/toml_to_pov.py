@@ -26,7 +26,16 @@ Equivalence (see glsl/shade.comp and the POV-Ray 3.7 sources, source/backend/ren
 - Checker: both pick the colour by the parity of floor(x)+floor(y)+floor(z) in cell units; the
   pigment transform undoes the mirrored z and adds luch's half-cell offset beneath the surface
   (a translation on planes and triangles, a scaling about the centre on spheres).
-Anything that cannot be made equivalent (meshes, ...) is an error: exit 1 with one line.
+- Objects: box, disc, cylinder and cone (with `open` for luch's open ones), torus (sturm) and
+  quadric (same coefficient order, clipped_by its bounds box) are POV-Ray's own primitives, with
+  their fields mirrored like points. Solids get interior { ior }; thin sheets (plane, triangle,
+  disk, open cylinder and cone) keep POV's ior 1, so rays pass straight through as in luch.
+- Transforms: luch's M = T*R*S acts on the mirrored fields as Z*M*Z (Z = diag(1, 1, -1)):
+  scale as it is, the rotation as a matrix, the translation mirrored; a luch matrix becomes
+  POV-Ray's matrix (row vectors: the transposed 3x3, then the translation). They come before
+  the texture, so the checker stays in world space as in luch.
+Anything that cannot be made equivalent (meshes, a checker on a curved or transformed solid,
+...) is an error: exit 1 with one line.
 """
 import argparse
 import math
@@ -86,6 +95,89 @@ def vec(v):
 def pvec(v):
     """A luch point or direction as a POV-Ray vector."""
     return vec(mirror(v))
+
+
+# --- transforms -------------------------------------------------------------------------------
+
+def rotation(axis, degrees):
+    """luch's right-handed axis-angle rotation as a 3x3 matrix (rows), Rodrigues' formula."""
+    k = norm(axis)
+    a = math.radians(degrees)
+    c, s, t = math.cos(a), math.sin(a), 1 - math.cos(a)
+    x, y, z = k
+    return [[c + t * x * x, t * x * y - s * z, t * x * z + s * y],
+            [t * x * y + s * z, c + t * y * y, t * y * z - s * x],
+            [t * x * z - s * y, t * y * z + s * x, c + t * z * z]]
+
+
+def scale_of(o):
+    s = o.get("scale", 1.0)
+    return [float(s)] * 3 if isinstance(s, (int, float)) else [float(x) for x in s]
+
+
+def object_matrix(o):
+    """luch's object-to-world M = T*R*S as (3x3 rows, translation), or None without a transform."""
+    if "matrix" in o:
+        m = o["matrix"]
+        return [row[:3] for row in m[:3]], [row[3] for row in m[:3]]
+    if not any(k in o for k in ("translate", "rotate", "scale")):
+        return None
+    r = rotation(o["rotate"]["axis"], o["rotate"]["degrees"]) if "rotate" in o else \
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    s = scale_of(o)
+    return [[r[i][j] * s[j] for j in range(3)] for i in range(3)], list(o.get("translate", [0.0, 0.0, 0.0]))
+
+
+def apply(mt, p):
+    """World position of the object-space point p."""
+    if mt is None:
+        return list(p)
+    a, t = mt
+    return [dot(a[i], p) + t[i] for i in range(3)]
+
+
+def apply_normal(mt, n):
+    """World normal of the object-space normal n: (M^-1)^T n = cofactor(A) n (up to a scale)."""
+    if mt is None:
+        return norm(n)
+    a = mt[0]
+    cols = [[a[0][j], a[1][j], a[2][j]] for j in range(3)]
+    cof = [cross(cols[1], cols[2]), cross(cols[2], cols[0]), cross(cols[0], cols[1])]  # rows of cof^T
+    sign = 1.0 if dot(cols[0], cof[0]) > 0 else -1.0  # det A; cof = det * A^-1
+    return norm([sign * sum(cof[j][i] * n[j] for j in range(3)) for i in range(3)])
+
+
+def mirrored_matrix(a):
+    """Z A Z with Z = diag(1, 1, -1): the same linear map in POV-Ray's mirrored coordinates."""
+    z = [1, 1, -1]
+    return [[z[i] * z[j] * a[i][j] for j in range(3)] for i in range(3)]
+
+
+def pov_matrix(a, t=(0.0, 0.0, 0.0)):
+    """POV-Ray's matrix keyword: row vectors, so the transpose of A, then the translation."""
+    return "matrix <" + ", ".join(num(a[j][i]) for i in range(3) for j in range(3)) + \
+        ", " + ", ".join(num(x) for x in t) + ">"
+
+
+def transform_block(o):
+    """POV-Ray transformations equal to the object's luch transform, in POV-Ray's coordinates.
+
+    The object's own fields are written mirrored (z negated), so the luch map M becomes
+    Z M Z: a scale stays as it is, a rotation becomes Z R Z (written as a matrix, since POV-Ray's
+    rotate is Euler angles), a translation is mirrored. Applied in the order S, R, T like M."""
+    if "matrix" in o:
+        a, t = object_matrix(o)
+        return f"  {pov_matrix(mirrored_matrix(a), mirror(t))}  // luch matrix\n"
+    out = ""
+    if "scale" in o:
+        out += f"  scale {vec(scale_of(o))}\n"
+    if "rotate" in o:
+        r = o["rotate"]
+        out += (f"  {pov_matrix(mirrored_matrix(rotation(r['axis'], r['degrees'])))}"
+                f"  // luch rotate {num(r['degrees'])} deg about {vec(r['axis'])}\n")
+    if "translate" in o:
+        out += f"  translate {pvec(o['translate'])}\n"
+    return out
 
 
 # --- scene model with luch's defaults ---------------------------------------------------------
@@ -155,15 +247,36 @@ def scene_distances(scene, light_pos):
     ds = []
     for o in scene.get("objects", []):
         t = o.get("type")
-        if t == "sphere":
+        mt = object_matrix(o)
+        if t == "sphere" and mt is None:
             d = math.dist(light_pos, o["center"])
             ds += [max(d - o["radius"], 1e-3), d + o["radius"]]
         elif t == "triangle":
-            pts += o["vertices"]
+            pts += [apply(mt, v) for v in o["vertices"]]
         elif t == "plane":
-            n = norm(o["normal"])
-            h = dot(sub(light_pos, o["point"]), n)
+            n = apply_normal(mt, o["normal"])
+            h = dot(sub(light_pos, apply(mt, o["point"])), n)
             pts.append(sub(light_pos, scale(n, h)))  # foot of the light on the plane
+        else:
+            # Corners of an object-space box around the object, mapped to the scene.
+            if t == "sphere":
+                r = o["radius"]
+                lo, hi = sub(o["center"], [r] * 3), add(o["center"], [r] * 3)
+            elif t == "box":
+                lo, hi = o["min"], o["max"]
+            elif t == "quadric":
+                lo, hi = o["bounds"]["min"], o["bounds"]["max"]
+            elif t == "torus":
+                R = o["major_radius"] + o["minor_radius"]
+                lo, hi = [-R, -o["minor_radius"], -R], [R, o["minor_radius"], R]
+            elif t in ("disk", "cylinder", "cone"):
+                ends = [o["center"]] if t == "disk" else [o["base"], o["cap"]]
+                r = max(o.get(k, 0.0) for k in ("radius", "base_radius", "cap_radius"))
+                lo = [min(e[j] for e in ends) - r for j in range(3)]
+                hi = [max(e[j] for e in ends) + r for j in range(3)]
+            else:
+                continue
+            pts += [apply(mt, [(lo, hi)[(k >> j) & 1][j] for j in range(3)]) for k in range(8)]
     ds += [math.dist(light_pos, p) for p in pts]
     return max(min(ds), 1e-3), max(ds) * 1.5  # planes reach beyond every listed point
 
@@ -244,6 +357,10 @@ def texture_block(name, m, obj, obj_index):
         c0, c1 = ch["colors"]
         # luch samples the cell at p - size/2 * N_outward (luch coordinates); POV evaluates the
         # pattern at the inverse of the listed transforms (applied in order to the pattern).
+        mt = object_matrix(obj)
+        if obj["type"] not in ("sphere", "plane", "triangle") or (obj["type"] == "sphere" and mt):
+            fail(f"{where}: a checker is converted on planes, triangles and untransformed spheres "
+                 f"only (luch samples it half a cell beneath the surface, along the normal)")
         if obj["type"] == "sphere":
             c, r = obj["center"], obj["radius"]
             k = 1 - size / (2 * r)  # p - size/2*N = c + (p - c) * k on the sphere
@@ -251,10 +368,12 @@ def texture_block(name, m, obj, obj_index):
                 fail(f"{where}: checker size {size} >= sphere diameter {2 * r}")
             xf = f"scale {num(size)} translate {vec(scale(c, -1))} scale {num(1 / k)} translate {vec(c)}"
         else:
+            # The pattern stays in world space (the texture follows the object's transform in
+            # the POV-Ray block), so the offset is along the world normal.
             if obj["type"] == "plane":
-                n = norm(obj["normal"])
+                n = apply_normal(mt, obj["normal"])
             else:
-                a, b, cc = obj["vertices"]
+                a, b, cc = (apply(mt, v) for v in obj["vertices"])
                 n = norm(cross(sub(b, a), sub(cc, a)))
             xf = f"scale {num(size)} translate {vec(scale(n, size / 2))}"
         pigment = f"checker rgb {vec(c0)}, rgb {vec(c1)} {xf} scale <1, 1, -1>"
@@ -271,21 +390,57 @@ def object_block(scene, i, o):
     name = o.get("material", "default")
     m = material(scene, name)
     tex = texture_block(name, m, o, i)
+    solid = f"  interior {{ ior {num(m['ior'])} }}\n"
     if t == "sphere":
         shape = f"sphere {{ {pvec(o['center'])}, {num(o['radius'])}"
-        # Only spheres refract in luch; planes and triangles are thin sheets (ior 1 = straight).
-        inner = f"  interior {{ ior {num(m['ior'])} }}\n"
+        inner = solid
     elif t == "plane":
         n = norm(o["normal"])
         shape = f"plane {{ {pvec(n)}, {num(dot(n, o['point']))}"
-        inner = ""
+        inner = ""  # planes, triangles, disks and open tubes are thin sheets in luch: ior 1
     elif t == "triangle":
         shape = "triangle { " + ", ".join(pvec(v) for v in o["vertices"])
         inner = ""
+    elif t == "box":
+        shape = f"box {{ {pvec(o['min'])}, {pvec(o['max'])}"  # POV-Ray sorts the corners
+        inner = solid
+    elif t == "disk":
+        shape = (f"disc {{ {pvec(o['center'])}, {pvec(norm(o['normal']))}, {num(o['radius'])}, "
+                 f"{num(o.get('hole_radius', 0.0))}")
+        inner = ""
+    elif t == "cylinder":
+        is_open = o.get("open", False)
+        shape = (f"cylinder {{ {pvec(o['base'])}, {pvec(o['cap'])}, {num(o['radius'])}"
+                 + (" open" if is_open else ""))
+        inner = "" if is_open else solid
+    elif t == "cone":
+        is_open = o.get("open", False)
+        shape = (f"cone {{ {pvec(o['base'])}, {num(o['base_radius'])}, {pvec(o['cap'])}, "
+                 f"{num(o['cap_radius'])}" + (" open" if is_open else ""))
+        inner = "" if is_open else solid
+    elif t == "torus":
+        # Both tori lie in the xz plane around y (mirroring z leaves them as they are); sturm
+        # makes POV-Ray solve the quartic with Sturm sequences, its accurate solver.
+        shape = f"torus {{ {num(o['major_radius'])}, {num(o['minor_radius'])} sturm"
+        inner = solid
+    elif t == "quadric":
+        # POV-Ray: quadric { <A,B,C>, <D,E,F>, <G,H,I>, J } is
+        # A x^2 + B y^2 + C z^2 + D xy + E xz + F yz + G x + H y + I z + J = 0, luch's order;
+        # mirroring z negates the terms odd in z (E, F, I). Inside is f < 0 in both. The
+        # clipping box is in object space (listed before the transform); both cut the surface
+        # open, neither caps it.
+        A, B, C, D, E, F, G, H, I, J = o["coefficients"]
+        b = o["bounds"]
+        shape = (f"quadric {{ {vec([A, B, C])}, {vec([D, -E, -F])}, {vec([G, H, -I])}, {num(J)}\n"
+                 f"  clipped_by {{ box {{ {pvec(b['min'])}, {pvec(b['max'])} }} }}")
+        inner = solid
     elif t == "mesh":
         fail(f"objects[{i}]: type \"mesh\" is not supported (OBJ meshes are not converted)")
     else:
         fail(f"objects[{i}]: unknown type {t!r}")
+    # The transform comes before the texture, so that the (world-space) checker stays put.
+    if object_matrix(o):
+        shape += "\n" + transform_block(o).rstrip("\n")
     shadows = scene.get("render", {}).get("shadows", "filtered")
     if shadows not in ("filtered", "opaque"):
         fail(f"render.shadows {shadows!r} is not supported")
