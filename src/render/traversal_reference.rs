@@ -1,13 +1,14 @@
-//! CPU mirror of the GPU traversal in glsl/common/grid.glsl, in f32, over the packed
+//! The f32 layer of the CPU reference (src/reference.rs is the exact f64 one): a mirror of the
+//! GPU queries of glsl/common/queries.glsl, in f32, over the packed
 //! [`SceneGeometry`], counting the cells and tests the AOV kernel variants count.
 //!
-//! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid.glsl and
-//! glsl/common/intersect.glsl): the same f32 operations on the same operands in the same order,
+//! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid_walk.glsl,
+//! queries.glsl, shapes.glsl and shapes/): the same f32 operations on the same operands in the same order,
 //! GLSL's `min`/`max`/`clamp`/`floor` and float-to-int conversion as Mesa's lavapipe runs them,
 //! and no fused multiply-add. The walk is the 3D-DDA of Amanatides & Woo 1987, "A Fast Voxel
 //! Traversal Algorithm for Ray Tracing" (t at the next boundary accumulated by `t_next +=
 //! t_delta`, ties to x, then y, then z), over the two-level structure: planes tested apart, a
-//! top-level grid of spheres, lone triangles and mesh instances, and per mesh a grid in object
+//! top-level grid of analytic objects and mesh instances, and per mesh a grid in object
 //! space. Triangles use the watertight test of Woop, Benthin & Wald 2013, "Watertight
 //! Ray/Triangle Intersection" (JCGT 2(1)).
 //!
@@ -25,8 +26,9 @@
 //! differently; the cell and test counts do not depend on such last-bit differences except for
 //! rays that graze a cell boundary or an edge.
 //!
-//! `math` holds the arithmetic of glsl/common/intersect.glsl, the watertight triangle test and
-//! the GLSL built-ins; this file the walk and the queries of glsl/common/grid.glsl.
+//! `math` holds the GLSL built-ins, the sphere's roots and the watertight triangle test;
+//! `shapes` the shape units and their dispatch; this file the walk (grid_walk.glsl) and the
+//! queries (queries.glsl).
 
 use crate::gpu::{GpuGrid, GpuInstance, GpuMesh, OBJECT_MESH, SHADOWS_OPAQUE, T_INFINITY};
 
@@ -60,7 +62,7 @@ pub struct Cost {
     pub tests: u32,
 }
 
-// ---- grid.glsl: the walk ----
+// ---- grid_walk.glsl ----
 
 /// `GridWalk`: the state of a walk through one grid.
 struct GridWalk {
@@ -170,7 +172,7 @@ fn cell_refs<'a>(geometry: &'a SceneGeometry, g: &GpuGrid, w: &GridWalk) -> &'a 
     &geometry.references[base..base + count as usize]
 }
 
-// ---- grid.glsl: meshes ----
+// ---- queries.glsl: meshes ----
 
 /// Object-space vertices of triangle `tri` of mesh `m`, and its MTL slot.
 fn mesh_triangle(geometry: &SceneGeometry, m: &GpuMesh, tri: u32) -> ([V3; 3], u32) {

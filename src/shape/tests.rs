@@ -157,12 +157,12 @@ fn transformed_bounds_hold_the_transformed_corners() {
     }
 }
 
-/// Each `switch (obj.kind)` of the dispatch names every kind's `OBJECT_*` code once: a kind
+/// Each `switch` on the kind in the dispatch names every kind's `OBJECT_*` code once: a kind
 /// added to [`Kind`] but not to a switch would silently do nothing on the GPU.
 #[test]
 fn every_kind_has_a_case_in_every_gpu_switch() {
     let source = include_str!("../../glsl/common/shapes.glsl");
-    let switches: Vec<&str> = source.split("switch (obj.kind)").skip(1).collect();
+    let switches: Vec<&str> = source.split("    switch (").skip(1).collect();
     assert_eq!(
         switches.len(),
         3,
