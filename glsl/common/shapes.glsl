@@ -99,34 +99,34 @@ vec3 object_normal_local(uint index, uint kind, vec3 p, uint part) {
     vec3 n = vec3(0.0);
     switch (kind) {
     case OBJECT_SPHERE:
-        n = sphere_normal(objects[index].a, p);
+        if (scene_has(OBJECT_SPHERE)) n = sphere_normal(objects[index].a, p);
         break;
     case OBJECT_PLANE:
-        n = plane_normal(objects[index].a);
+        if (scene_has(OBJECT_PLANE)) n = plane_normal(objects[index].a);
         break;
     case OBJECT_TRIANGLE:
-        n = triangle_normal(objects[index].a.xyz, objects[index].b.xyz, objects[index].c.xyz);
+        if (scene_has(OBJECT_TRIANGLE)) n = triangle_normal(objects[index].a.xyz, objects[index].b.xyz, objects[index].c.xyz);
         break;
     case OBJECT_MESH:
         // Mesh normals come from their triangles (surface.glsl).
         break;
     case OBJECT_BOX:
-        n = box_normal(part);
+        if (scene_has(OBJECT_BOX)) n = box_normal(part);
         break;
     case OBJECT_DISK:
-        n = disk_normal();
+        if (scene_has(OBJECT_DISK)) n = disk_normal();
         break;
     case OBJECT_CYLINDER:
-        n = cylinder_normal(p, part);
+        if (scene_has(OBJECT_CYLINDER)) n = cylinder_normal(p, part);
         break;
     case OBJECT_CONE:
-        n = cone_normal(objects[index].a, p, part);
+        if (scene_has(OBJECT_CONE)) n = cone_normal(objects[index].a, p, part);
         break;
     case OBJECT_TORUS:
-        n = torus_normal(objects[index].a, p);
+        if (scene_has(OBJECT_TORUS)) n = torus_normal(objects[index].a, p);
         break;
     case OBJECT_QUADRIC:
-        n = quadric_normal(objects[index].a, objects[index].b, objects[index].c, p);
+        if (scene_has(OBJECT_QUADRIC)) n = quadric_normal(objects[index].a, objects[index].b, objects[index].c, p);
         break;
     }
     return n;
@@ -136,7 +136,7 @@ vec3 object_normal_local(uint index, uint kind, vec3 p, uint part) {
 // world-space point p.
 vec3 object_normal(uint index, vec3 p, uint part) {
     uint kind = objects[index].kind;
-    uint instance = objects[index].instance;
+    uint instance = (SCENE_KINDS & SCENE_KINDS_TRANSFORMED) != 0u ? objects[index].instance : NO_INSTANCE;
     if (instance == NO_INSTANCE) {
         return object_normal_local(index, kind, p, part);
     }

@@ -12,17 +12,18 @@ struct Surface {
 };
 
 Surface surface_at(HitItem hit, vec3 p) {
-    GpuObject obj = objects[hit.object];
+    // Fields one by one: each storage-buffer load is a gather on SIMD implementations.
+    uint kind = objects[hit.object].kind;
     Surface s;
-    s.material = obj.material;
+    s.material = objects[hit.object].material;
     s.closed = object_is_solid(hit.object);
-    if (obj.kind != OBJECT_MESH) {
+    if (kind != OBJECT_MESH) {
         s.geometric_normal = object_normal(hit.object, p, hit.primitive);
         s.shading_normal = s.geometric_normal;
         return s;
     }
     // Mesh: normals come back to world space by the inverse transpose of the instance transform.
-    GpuInstance inst = instances[obj.instance];
+    GpuInstance inst = instances[objects[hit.object].instance];
     GpuMesh m = meshes[inst.mesh];
     uvec4 idx = mesh_triangle(m, hit.primitive);
     vec3 v0 = mesh_vertex(m, idx.x);
@@ -41,7 +42,7 @@ Surface surface_at(HitItem hit, vec3 p) {
             }
         }
     }
-    s.material = mesh_material(inst, m, hit.primitive, obj.material);
+    s.material = mesh_material(inst, m, hit.primitive, s.material);
     return s;
 }
 
