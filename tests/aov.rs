@@ -127,10 +127,30 @@ fn camera_ray_costs_equal_the_cpu_mirror() {
     };
     // No lights and max_depth 0: each pixel's costs are those of its camera ray alone.
     let scene = scene(96, 64, "[render]\nmax_depth = 0");
-    let (frame, aov, rays) = render_aov(&context, &scene);
+    check_camera_ray_costs(&context, &scene);
+}
+
+/// The same on the showcase scene of every object kind, most of them transformed: the mirror's
+/// f32 shape units walk and test as the kernels do.
+#[test]
+fn camera_ray_costs_of_every_kind_equal_the_cpu_mirror() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let mut scene = Scene::load(std::path::Path::new("scenes/objects.toml")).expect("objects.toml");
+    scene.lights.clear();
+    scene.render.max_depth = 0;
+    (scene.camera.width, scene.camera.height) = (128, 72);
+    check_camera_ray_costs(&context, &scene);
+}
+
+/// Renders `scene` with AOVs and checks every pixel's cell and test counts, and its depth,
+/// against the CPU mirror of its camera ray.
+fn check_camera_ray_costs(context: &Arc<Context>, scene: &Scene) {
+    let (frame, aov, rays) = render_aov(context, scene);
     assert_eq!(rays.len(), aov.len());
     // The same geometry the renderer uploads (grid density left at its default).
-    let geometry = geometry::build(&scene, luch::accel::DEFAULT_DENSITY);
+    let geometry = geometry::build(scene, luch::accel::DEFAULT_DENSITY);
     let started = std::time::Instant::now();
     let cpu: Vec<(Option<ClosestHit>, Cost)> = rays
         .iter()
