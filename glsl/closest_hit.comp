@@ -29,6 +29,7 @@ void main() {
         atomicAdd(aov[ray.pixel].cells, cost_cells);
         atomicAdd(aov[ray.pixel].tests, cost_tests);
         atomicAdd(aov[ray.pixel].rays, 1u);
+        flush_kind_tests();
     }
 #endif
 }

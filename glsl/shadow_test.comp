@@ -22,6 +22,7 @@ void main() {
             atomicAdd(aov[shadow.pixel].cells, cost_cells);
             atomicAdd(aov[shadow.pixel].tests, cost_tests);
             atomicAdd(aov[shadow.pixel].shadow_rays, 1u);
+            flush_kind_tests();
         }
 #endif
         if (max(transmit.r, max(transmit.g, transmit.b)) > 0.0) {

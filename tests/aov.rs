@@ -210,6 +210,17 @@ fn check_camera_ray_costs(context: &Arc<Context>, scene: &Scene) {
     // The frame's totals (the profile's `costs`) are the CPU mirror's.
     let totals = frame.stats.costs.expect("an AOV frame has cost totals");
     assert_eq!((totals.cells, totals.tests), (cells, tests));
+    // The tests by kind (from the bounce statistics) add up to the same total, and every kind
+    // in the scene was tested.
+    assert_eq!(totals.kind_tests.iter().sum::<u64>(), tests);
+    for object in &scene.objects {
+        let kind = object.shape.kind();
+        assert!(
+            totals.kind_tests[kind.code() as usize] > 0,
+            "no {} was tested",
+            kind.name()
+        );
+    }
     assert_eq!(totals.rays, aov.len() as u64);
     assert_eq!(totals.shadow_rays, 0);
 }

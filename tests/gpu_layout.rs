@@ -269,8 +269,7 @@ fn gpu_structs_match_compiled_kernels() {
             shadow_rays,
             shadow_unoccluded,
             shadow_dropped,
-            pad0,
-            pad1,
+            kind_tests
         }
     );
     check_struct!(

@@ -13,14 +13,29 @@
 // Traversal cost of the invocation's queries, counted only in the AOV variants: every cell a
 // walk visits (top-level and mesh grids) and every primitive intersection test (analytic
 // objects and mesh triangles). src/render/traversal_reference.rs counts the same on the CPU.
+// Tests are also counted by kind (mesh triangles under OBJECT_MESH), for the profile.
 #if AOV
+#if OBJECT_KIND_COUNT != 10
+#error cost_kind_tests below has one zero per kind
+#endif
 uint cost_cells = 0u;
 uint cost_tests = 0u;
+uint cost_kind_tests[OBJECT_KIND_COUNT] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
 #define COUNT_CELL() (++cost_cells)
-#define COUNT_TEST() (++cost_tests)
+#define COUNT_TEST(kind) (++cost_tests, ++cost_kind_tests[kind])
+
+// Adds the invocation's tests by kind to the bounce's statistics.
+void flush_kind_tests() {
+    uint s = stats_index(pc.bounce);
+    for (uint k = 0u; k < OBJECT_KIND_COUNT; ++k) {
+        if (cost_kind_tests[k] != 0u) {
+            atomicAdd(stats[s].kind_tests[k], cost_kind_tests[k]);
+        }
+    }
+}
 #else
 #define COUNT_CELL()
-#define COUNT_TEST()
+#define COUNT_TEST(kind)
 #endif
 
 // The three vertices of a mesh triangle (object space) and its MTL material slot in w.
@@ -49,7 +64,7 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
             uint tri = grid_reference(m.grid.reference_base.x + range.x + i);
             uvec4 idx = mesh_triangle(m, tri);
             vec2 uv;
-            COUNT_TEST();
+            COUNT_TEST(OBJECT_MESH);
             float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
                                            tmin, min(t_best, cell_exit), uv);
             // The test's range ends at this cell's exit: a hit beyond it is found again in the
@@ -80,7 +95,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     uv_best = vec2(0.0);
     WatertightRay wr = watertight_ray(d);
     for (uint p = 0u; p < frame.plane_count; ++p) {
-        COUNT_TEST();
+        COUNT_TEST(OBJECT_PLANE);
         Crossings c = object_crossings(planes[p], OBJECT_PLANE, o, d, wr);
         float t;
         uint part;
@@ -118,7 +133,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                     best = int(index);
                 }
             } else {
-                COUNT_TEST();
+                COUNT_TEST(kind);
                 Crossings c = object_crossings(index, kind, o, d, wr);
                 float t;
                 uint part;
@@ -142,7 +157,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
 bool scene_occluded(vec3 o, vec3 d, float tmax) {
     WatertightRay wr = watertight_ray(d);
     for (uint p = 0u; p < frame.plane_count; ++p) {
-        COUNT_TEST();
+        COUNT_TEST(OBJECT_PLANE);
         Crossings c = object_crossings(planes[p], OBJECT_PLANE, o, d, wr);
         float t;
         uint part;
@@ -173,7 +188,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
                     return true;
                 }
             } else {
-                COUNT_TEST();
+                COUNT_TEST(kind);
                 Crossings c = object_crossings(index, kind, o, d, wr);
                 float t;
                 uint part;
@@ -222,7 +237,7 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
             uint tri = grid_reference(m.grid.reference_base.x + range.x + i);
             uvec4 idx = mesh_triangle(m, tri);
             vec2 uv;
-            COUNT_TEST();
+            COUNT_TEST(OBJECT_MESH);
             float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
                                            max(cell_entry, t0), cell_exit, uv);
             if (t >= 0.0 && t < cell_exit && t < t1) {
@@ -251,7 +266,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     WatertightRay wr = watertight_ray(d);
     for (uint p = 0u; p < frame.plane_count; ++p) {
         uint index = planes[p];
-        COUNT_TEST();
+        COUNT_TEST(OBJECT_PLANE);
         uint n = crossings_count(object_crossings(index, OBJECT_PLANE, o, d, wr), 0.0, 1.0, -T_INFINITY, T_INFINITY);
         if (n > 0u) {
             transmit *= filter_power(crossing_filter(objects[index].material), n);
@@ -279,7 +294,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
                 transmit *= mesh_transmittance(inst, meshes[inst.mesh], objects[index].material, lo, ld, max(cell_entry, 0.0),
                                                min(cell_exit, 1.0));
             } else {
-                COUNT_TEST();
+                COUNT_TEST(kind);
                 // Each crossing is counted once, in the cell whose [entry, exit) holds it.
                 uint n = crossings_count(object_crossings(index, kind, o, d, wr), 0.0, 1.0, cell_entry, cell_exit);
                 if (n > 0u) {

@@ -138,8 +138,7 @@ struct BounceStats {
     uint shadow_rays;       // shadow rays queued
     uint shadow_unoccluded; // shadow rays that reached their light (possibly filtered)
     uint shadow_dropped;    // shadow rays lost: shadow queue full
-    uint pad0;
-    uint pad1;
+    uint kind_tests[OBJECT_KIND_COUNT];  // primitive tests by OBJECT_* code (AOV variants only)
 };
 
 // Rust: gpu::AovPixel — what the AOV kernel variants record per pixel.

@@ -43,6 +43,8 @@ pub const OBJECT_CYLINDER: u32 = 6;
 pub const OBJECT_CONE: u32 = 7;
 pub const OBJECT_TORUS: u32 = 8;
 pub const OBJECT_QUADRIC: u32 = 9;
+/// Number of `OBJECT_*` codes: 0 to `OBJECT_KIND_COUNT - 1`.
+pub const OBJECT_KIND_COUNT: u32 = 10;
 /// `GpuObject::instance` of an object whose parameters are in world space.
 pub const NO_INSTANCE: u32 = 0xffff_ffff;
 
@@ -118,6 +120,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("OBJECT_TORUS", OBJECT_TORUS),
     ("OBJECT_QUADRIC", OBJECT_QUADRIC),
     ("NO_INSTANCE", NO_INSTANCE),
+    ("OBJECT_KIND_COUNT", OBJECT_KIND_COUNT),
     ("SHADOWS_FILTERED", SHADOWS_FILTERED),
     ("SHADOWS_OPAQUE", SHADOWS_OPAQUE),
     ("OUTPUT_SRGB", OUTPUT_SRGB),

@@ -214,8 +214,9 @@ pub struct BounceStats {
     pub shadow_unoccluded: u32,
     /// Shadow rays lost because the shadow queue was full.
     pub shadow_dropped: u32,
-    pub pad0: u32,
-    pub pad1: u32,
+    /// Primitive tests by `OBJECT_*` code (mesh triangles under `OBJECT_MESH`) of the rays and
+    /// shadow rays of this bounce; counted only by the AOV kernel variants.
+    pub kind_tests: [u32; super::OBJECT_KIND_COUNT as usize],
 }
 
 impl BounceStats {
@@ -231,6 +232,9 @@ impl BounceStats {
         self.shadow_rays += other.shadow_rays;
         self.shadow_unoccluded += other.shadow_unoccluded;
         self.shadow_dropped += other.shadow_dropped;
+        for (total, n) in self.kind_tests.iter_mut().zip(other.kind_tests) {
+            *total += n;
+        }
     }
 }
 
@@ -274,7 +278,7 @@ const _: () = {
     assert!(std::mem::size_of::<HitItem>() == 24);
     assert!(std::mem::size_of::<ShadowRay>() == 48);
     assert!(std::mem::size_of::<QueueCounters>() == 48);
-    assert!(std::mem::size_of::<BounceStats>() == 48);
+    assert!(std::mem::size_of::<BounceStats>() == 80);
     assert!(std::mem::size_of::<PushConstants>() == 16);
     assert!(std::mem::size_of::<AovPixel>() == 48);
 };

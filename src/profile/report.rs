@@ -265,11 +265,21 @@ impl Profile {
             stages,
             costs: stats.costs.map(|c| {
                 let per = |n: u64| n as f64 / (c.rays + c.shadow_rays).max(1) as f64;
+                let by_kind: Vec<(String, u64)> = crate::shape::Kind::ALL
+                    .into_iter()
+                    .map(|k| (k.name().to_owned(), c.kind_tests[k.code() as usize]))
+                    .filter(|&(_, n)| n > 0)
+                    .collect();
                 schema::Costs {
                     cells: c.cells,
                     tests: c.tests,
                     cells_per_ray: per(c.cells),
                     tests_per_ray: per(c.tests),
+                    tests_per_ray_by_kind: by_kind
+                        .iter()
+                        .map(|(k, n)| (k.clone(), per(*n)))
+                        .collect(),
+                    tests_by_kind: by_kind.into_iter().collect(),
                 }
             }),
             bounces,

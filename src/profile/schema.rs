@@ -296,6 +296,10 @@ pub struct Costs {
     /// Over rays and shadow rays.
     pub cells_per_ray: f64,
     pub tests_per_ray: f64,
+    /// `tests` by kind (`sphere`, `box`, …; `mesh` counts mesh triangles), kinds tested only.
+    pub tests_by_kind: BTreeMap<String, u64>,
+    /// `tests_by_kind` over rays and shadow rays.
+    pub tests_per_ray_by_kind: BTreeMap<String, f64>,
 }
 
 /// The counters of one bounce, counted by the kernels with atomics.

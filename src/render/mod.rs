@@ -432,7 +432,9 @@ impl Renderer {
         } else {
             None
         };
-        stats.costs = aov.as_deref().map(CostTotals::of);
+        stats.costs = aov
+            .as_deref()
+            .map(|pixels| CostTotals::of(pixels, &stats.bounces));
         stats.wall_seconds = started.elapsed().as_secs_f64();
         Ok(Frame {
             width: self.frame.width,

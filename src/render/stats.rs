@@ -77,18 +77,29 @@ pub struct CostTotals {
     pub tests: u64,
     pub rays: u64,
     pub shadow_rays: u64,
+    /// `tests` by `OBJECT_*` code (mesh triangles under `OBJECT_MESH`).
+    pub kind_tests: [u64; crate::gpu::OBJECT_KIND_COUNT as usize],
 }
 
 impl CostTotals {
-    pub fn of(pixels: &[crate::gpu::AovPixel]) -> CostTotals {
-        pixels
+    /// The totals of a frame's AOV pixels, with the tests by kind from its kept waves'
+    /// statistics.
+    pub fn of(pixels: &[crate::gpu::AovPixel], bounces: &[BounceStats]) -> CostTotals {
+        let mut totals = pixels
             .iter()
             .fold(CostTotals::default(), |t, p| CostTotals {
                 cells: t.cells + p.cells as u64,
                 tests: t.tests + p.tests as u64,
                 rays: t.rays + p.rays as u64,
                 shadow_rays: t.shadow_rays + p.shadow_rays as u64,
-            })
+                kind_tests: t.kind_tests,
+            });
+        for b in bounces {
+            for (total, n) in totals.kind_tests.iter_mut().zip(b.kind_tests) {
+                *total += n as u64;
+            }
+        }
+        totals
     }
 }
 
