@@ -1,5 +1,6 @@
 //! Suite `render`: whole frames of the scenes under `scenes/bench/` (Whitted at 1080p, a
-//! thousand spheres, the bunny's primary rays, the bunny in mirror and glass), per setting of
+//! thousand spheres, the bunny's primary rays, the bunny in mirror and glass, ten thousand
+//! objects of every kind), per setting of
 //! a sweep over grid density, workgroup size and wave size.
 //!
 //! For each scene, one renderer per setting is built and warmed up (Mesa compiles each kernel
