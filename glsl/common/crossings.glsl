@@ -34,7 +34,8 @@ void crossings_push(inout Crossings c, float t, uint part) {
     c.count = min(c.count + 1u, 4u);
 }
 
-// The first crossing with lo < t < hi.
+// The first crossing with lo < t < hi; written out slot by slot for the same reason as
+// crossings_push.
 bool crossings_first(Crossings c, float lo, float hi, out float t, out uint part) {
     t = -1.0;
     part = 0u;

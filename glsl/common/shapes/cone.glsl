@@ -5,6 +5,7 @@
 #define LUCH_SHAPE_CONE_GLSL
 
 #include "crossings.glsl"
+#include "shapes/cylinder.glsl"
 
 void cone_crossings(vec4 params, vec3 o_far, vec3 d, inout Crossings c) {
     // Solved from the point of the line nearest the frustum's centre, which keeps the
@@ -52,19 +53,9 @@ void cone_crossings(vec4 params, vec3 o_far, vec3 d, inout Crossings c) {
     // Closed: within the slab 0 <= z <= 1 only one nappe exists and the solid is convex, so
     // the line is inside on one interval: the cone's inside clipped to the slab. No ray slips
     // through a rim.
-    float z_in = -T_INFINITY;
-    float z_out = T_INFINITY;
-    uint in_part = 0u;
-    uint out_part = 0u;
-    if (d.z != 0.0) {
-        float ta = -o.z / d.z;
-        float tb = (1.0 - o.z) / d.z;
-        bool rising = d.z > 0.0;
-        z_in = rising ? ta : tb;
-        z_out = rising ? tb : ta;
-        in_part = rising ? 1u : 2u;
-        out_part = rising ? 2u : 1u;
-    } else if (o.z < 0.0 || o.z > 1.0) {
+    float z_in, z_out;
+    uint in_part, out_part;
+    if (!axis_slab(o, d, z_in, z_out, in_part, out_part)) {
         return;
     }
     // The cone's inside along the line: [lo, hi], or its complement (lo, hi) when A < 0.

@@ -5,6 +5,27 @@
 
 #include "crossings.glsl"
 
+// The slab 0 <= z <= 1 of a cylinder's or cone's canonical frame along the line: where the line
+// enters and leaves it, through the base (part 1) or cap (part 2); false when a line parallel to
+// it lies outside (a parallel line inside has the whole line).
+bool axis_slab(vec3 o, vec3 d, out float z_in, out float z_out, out uint in_part, out uint out_part) {
+    z_in = -T_INFINITY;
+    z_out = T_INFINITY;
+    in_part = 0u;
+    out_part = 0u;
+    if (d.z != 0.0) {
+        float ta = -o.z / d.z;
+        float tb = (1.0 - o.z) / d.z;
+        bool rising = d.z > 0.0;
+        z_in = rising ? ta : tb;
+        z_out = rising ? tb : ta;
+        in_part = rising ? 1u : 2u;
+        out_part = rising ? 2u : 1u;
+        return true;
+    }
+    return o.z >= 0.0 && o.z <= 1.0;
+}
+
 // Where the line crosses the infinite cylinder x² + y² = r² (s0 <= s1); false when it misses
 // or runs parallel to the axis. The discriminant is written as a·r² - (o × d)_z², which keeps
 // its precision for distant origins.
@@ -57,19 +78,9 @@ void cylinder_crossings(vec4 params, vec3 o, vec3 d, inout Crossings c) {
         s0 = -T_INFINITY;  // parallel to the axis and inside the side
         s1 = T_INFINITY;
     }
-    float z_in = -T_INFINITY;
-    float z_out = T_INFINITY;
-    uint in_part = 0u;
-    uint out_part = 0u;
-    if (d.z != 0.0) {
-        float ta = -o.z / d.z;
-        float tb = (1.0 - o.z) / d.z;
-        bool rising = d.z > 0.0;
-        z_in = rising ? ta : tb;
-        z_out = rising ? tb : ta;
-        in_part = rising ? 1u : 2u;
-        out_part = rising ? 2u : 1u;
-    } else if (o.z < 0.0 || o.z > 1.0) {
+    float z_in, z_out;
+    uint in_part, out_part;
+    if (!axis_slab(o, d, z_in, z_out, in_part, out_part)) {
         return;
     }
     float t_in = max(s0, z_in);
