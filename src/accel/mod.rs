@@ -1,5 +1,6 @@
-//! Acceleration structure: a uniform grid over primitives, built on the CPU, and the CPU
-//! reference traversal that the GPU kernel mirrors.
+//! Acceleration structure: a uniform grid over primitives, built on the CPU. The kernels walk
+//! it (glsl/common/grid_walk.glsl), and so does the one CPU reference of that walk,
+//! `crate::render::traversal_reference`, which the builder's tests use.
 //!
 //! The grid follows Cleary & Wyvill, "Analysis of an algorithm for fast ray tracing using uniform
 //! space subdivision" (The Visual Computer 4(2), 1988) for its resolution, and Amanatides & Woo,
@@ -9,11 +10,9 @@
 //!   (Akenine-Möller 2001 for triangles, Arvo 1990 for spheres).
 //! - [`grid`]: the [`Grid`] layout, its resolution rule and the conservative cell margin.
 //! - `builder`: the parallel, deterministic build (bounds, overlap, prefix sum, fill).
-//! - [`traverse`]: the 3D-DDA reference ([`closest_hit`], [`any_hit`]).
 
 pub mod grid;
 pub mod overlap;
-pub mod traverse;
 
 mod builder;
 
@@ -22,7 +21,6 @@ mod tests;
 
 pub use grid::{Grid, GridStats, MAX_CELLS, MAX_CELLS_PER_AXIS};
 pub use overlap::{Boxes, Primitives, Spheres, Triangles};
-pub use traverse::{any_hit, closest_hit, Ray, TraversalCounts};
 
 /// Default grid density λ: the target number of cells per primitive. Chosen by measurement
 /// (`luch bench --sweep grid-density=1,2,3,4,6`, docs/BENCHMARKS.md): λ = 3 is within 7 % of

@@ -116,7 +116,11 @@ impl Primitives for SceneObjects<'_> {
 }
 
 /// Appends a grid's cells and references to the shared arrays and describes it for the GPU.
-fn append_grid(grid: &Grid, cells: &mut Vec<[u32; 2]>, references: &mut Vec<u32>) -> GpuGrid {
+pub(crate) fn append_grid(
+    grid: &Grid,
+    cells: &mut Vec<[u32; 2]>,
+    references: &mut Vec<u32>,
+) -> GpuGrid {
     let gpu = GpuGrid {
         min: grid.min.extend(0.0).to_array(),
         max: grid.max.extend(0.0).to_array(),

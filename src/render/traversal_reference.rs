@@ -165,11 +165,71 @@ fn walk_next(g: &GpuGrid, w: &mut GridWalk) -> bool {
     true
 }
 
+/// One uniform grid as the kernels read it: its record and the shared cell and reference
+/// arrays it indexes (see `render::geometry`).
+#[derive(Clone, Copy, Debug)]
+pub struct GridArrays<'a> {
+    pub grid: &'a GpuGrid,
+    pub cells: &'a [[u32; 2]],
+    pub references: &'a [u32],
+}
+
+impl<'a> GridArrays<'a> {
+    /// The references of the walk's current cell.
+    fn cell_refs(&self, w: &GridWalk) -> &'a [u32] {
+        let [first, count] = self.cells[walk_cell(self.grid, w)];
+        let base = (self.grid.reference_base[0] + first) as usize;
+        &self.references[base..base + count as usize]
+    }
+}
+
 /// The references of the walk's current cell.
-fn cell_refs<'a>(geometry: &'a SceneGeometry, g: &GpuGrid, w: &GridWalk) -> &'a [u32] {
-    let [first, count] = geometry.cells[walk_cell(g, w)];
-    let base = (g.reference_base[0] + first) as usize;
-    &geometry.references[base..base + count as usize]
+fn cell_refs<'a>(geometry: &'a SceneGeometry, g: &'a GpuGrid, w: &GridWalk) -> &'a [u32] {
+    GridArrays {
+        grid: g,
+        cells: &geometry.cells,
+        references: &geometry.references,
+    }
+    .cell_refs(w)
+}
+
+/// The closest primitive of one grid along `o + t·d` in [tmin, tmax], walked as the kernels walk
+/// a mesh's grid (`mesh_closest`): each primitive a visited cell references is tested by
+/// `intersect(primitive, lo, hi)`, which returns its hit if one lies in [lo, hi] — `hi` is the
+/// best hit so far or the cell's exit, whichever is nearer, so a later primitive at the same
+/// distance replaces an earlier one — and the walk stops after the cell that holds the best hit.
+/// With `any_hit`, it returns at the first hit. Also returns the cells and tests it cost.
+pub fn grid_closest(
+    arrays: GridArrays<'_>,
+    o: [f32; 3],
+    d: [f32; 3],
+    tmin: f32,
+    tmax: f32,
+    any_hit: bool,
+    mut intersect: impl FnMut(u32, f32, f32) -> Option<f32>,
+) -> (Option<(u32, f32)>, Cost) {
+    let mut cost = Cost::default();
+    let Some(mut w) = walk_begin(arrays.grid, o, d, tmin, tmax) else {
+        return (None, cost);
+    };
+    let mut best: Option<(u32, f32)> = None;
+    loop {
+        cost.cells += 1;
+        let cell_exit = walk_exit(&w);
+        for &primitive in arrays.cell_refs(&w) {
+            cost.tests += 1;
+            let limit = min(best.map_or(tmax, |b| b.1), cell_exit);
+            if let Some(t) = intersect(primitive, tmin, limit) {
+                best = Some((primitive, t));
+                if any_hit {
+                    return (best, cost);
+                }
+            }
+        }
+        if best.is_some_and(|b| b.1 <= cell_exit) || !walk_next(arrays.grid, &mut w) {
+            return (best, cost);
+        }
+    }
 }
 
 // ---- queries.glsl: meshes ----
@@ -194,34 +254,31 @@ fn mesh_closest(
     best: &mut (f32, u32, [f32; 2]),
     cost: &mut Cost,
 ) -> bool {
-    let Some(mut w) = walk_begin(&m.grid, o, d, tmin, best.0) else {
-        return false;
-    };
     let wr = watertight_ray(d);
-    let mut found = false;
-    loop {
-        cost.cells += 1;
-        let cell_exit = walk_exit(&w);
-        for &tri in cell_refs(geometry, &m.grid, &w) {
-            let (v, _) = mesh_triangle(geometry, m, tri);
-            cost.tests += 1;
-            let (t, uv) = intersect_watertight(&wr, o, v, tmin, min(best.0, cell_exit));
-            if t >= 0.0 {
-                *best = (t, tri, uv);
-                found = true;
-                if any_hit {
-                    return true;
-                }
-            }
+    let arrays = GridArrays {
+        grid: &m.grid,
+        cells: &geometry.cells,
+        references: &geometry.references,
+    };
+    // The barycentrics of the last hit returned, which the walk always keeps.
+    let mut uv = [0.0; 2];
+    let (hit, walk_cost) = grid_closest(arrays, o, d, tmin, best.0, any_hit, |tri, lo, hi| {
+        let (v, _) = mesh_triangle(geometry, m, tri);
+        let (t, hit_uv) = intersect_watertight(&wr, o, v, lo, hi);
+        (t >= 0.0).then(|| {
+            uv = hit_uv;
+            t
+        })
+    });
+    cost.cells += walk_cost.cells;
+    cost.tests += walk_cost.tests;
+    match hit {
+        Some((tri, t)) => {
+            *best = (t, tri, uv);
+            true
         }
-        if found && best.0 <= cell_exit {
-            break;
-        }
-        if !walk_next(&m.grid, &mut w) {
-            break;
-        }
+        None => false,
     }
-    found
 }
 
 // ---- queries.glsl ----

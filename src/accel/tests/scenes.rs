@@ -5,7 +5,17 @@ use std::path::PathBuf;
 
 use glam::{DVec3, Vec3};
 
-use crate::accel::{Grid, Ray, Triangles};
+use crate::accel::{Grid, Triangles};
+
+/// A ray segment `origin + t * dir`, `t` in `[tmin, tmax]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub origin: Vec3,
+    /// Need not be normalised.
+    pub dir: Vec3,
+    pub tmin: f32,
+    pub tmax: f32,
+}
 
 pub use crate::rng::Rng;
 

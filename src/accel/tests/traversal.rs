@@ -1,11 +1,70 @@
-//! The 3D-DDA against brute force over all primitives, with the same f64 Möller–Trumbore
-//! intersector on both sides: the same primitive and the bit-identical distance, except where
-//! several primitives tie at exactly that distance.
+//! The built grids walked as the kernels walk them (the f32 mirror's `grid_closest`) against
+//! brute force over all primitives, with the same f64 Möller–Trumbore intersector on both
+//! sides: the same primitive and the bit-identical distance, except where several primitives
+//! tie at exactly that distance. This checks the builder's cells and margin against the walk
+//! that actually runs.
 
 use glam::Vec3;
 
-use super::scenes::{bunny, intersect_triangle, soup, Mesh, Rng};
-use crate::accel::{any_hit, closest_hit, Grid, Ray, TraversalCounts};
+use super::scenes::{bunny, intersect_triangle, soup, Mesh, Ray, Rng};
+use crate::accel::Grid;
+use crate::gpu::GpuGrid;
+use crate::render::traversal_reference::{grid_closest, Cost, GridArrays};
+
+/// A built grid in the arrays the kernels read.
+struct Packed {
+    grid: GpuGrid,
+    cells: Vec<[u32; 2]>,
+    references: Vec<u32>,
+}
+
+impl Packed {
+    fn new(grid: &Grid) -> Packed {
+        let (mut cells, mut references) = (Vec::new(), Vec::new());
+        let grid = crate::render::geometry::append_grid(grid, &mut cells, &mut references);
+        Packed {
+            grid,
+            cells,
+            references,
+        }
+    }
+
+    fn arrays(&self) -> GridArrays<'_> {
+        GridArrays {
+            grid: &self.grid,
+            cells: &self.cells,
+            references: &self.references,
+        }
+    }
+
+    /// The closest (or, with `any_hit`, the first) hit along `ray`, and its cost.
+    fn walk(
+        &self,
+        ray: &Ray,
+        any_hit: bool,
+        mut intersect: impl FnMut(u32, &Ray) -> Option<f32>,
+    ) -> (Option<(u32, f32)>, Cost) {
+        let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
+        grid_closest(
+            self.arrays(),
+            o,
+            d,
+            ray.tmin,
+            ray.tmax,
+            any_hit,
+            |i, lo, hi| {
+                intersect(
+                    i,
+                    &Ray {
+                        tmin: lo,
+                        tmax: hi,
+                        ..*ray
+                    },
+                )
+            },
+        )
+    }
+}
 
 /// Nearest hit over all triangles, lowest index on ties, and all triangles at that distance.
 fn brute_force(mesh: &Mesh, ray: &Ray) -> Option<(u32, f32, Vec<u32>)> {
@@ -97,16 +156,18 @@ fn rays(grid: &Grid, seed: u64, count: usize) -> Vec<Ray> {
 }
 
 /// Compares grid and brute force on `count` rays; returns the total counts and hits.
-fn compare(mesh: &Mesh, density: f32, seed: u64, count: usize) -> (TraversalCounts, usize) {
+fn compare(mesh: &Mesh, density: f32, seed: u64, count: usize) -> (Cost, usize) {
     let (grid, _) = Grid::build(&mesh.prims(), density);
+    let packed = Packed::new(&grid);
     let intersect = |i: u32, ray: &Ray| intersect_triangle(mesh.vertices(i as usize), ray);
+    // A 3D-DDA crosses at most one cell boundary per step: nx + ny + nz − 2 cells.
     let max_cells = grid.resolution.iter().sum::<u32>();
-    let mut total = TraversalCounts::default();
+    let mut total = Cost::default();
     let mut hits = 0;
     for ray in rays(&grid, seed, count) {
         let expected = brute_force(mesh, &ray);
-        let (hit, counts) = closest_hit(&grid, &ray, intersect);
-        let (any, _) = any_hit(&grid, &ray, intersect);
+        let (hit, counts) = packed.walk(&ray, false, intersect);
+        let (any, _) = packed.walk(&ray, true, intersect);
         match (&expected, hit) {
             (None, None) => {}
             (Some((prim, t, ties)), Some((got, got_t))) => {
@@ -119,14 +180,14 @@ fn compare(mesh: &Mesh, density: f32, seed: u64, count: usize) -> (TraversalCoun
             }
             _ => panic!("grid {hit:?} vs brute force {expected:?} on {ray:?}"),
         }
-        assert_eq!(any, hit.is_some(), "any_hit disagrees on {ray:?}");
+        assert_eq!(any.is_some(), hit.is_some(), "any_hit disagrees on {ray:?}");
         assert!(
-            counts.cells_visited <= max_cells,
+            counts.cells <= max_cells,
             "{counts:?} for {:?}",
             grid.resolution
         );
-        total.cells_visited += counts.cells_visited;
-        total.primitive_tests += counts.primitive_tests;
+        total.cells += counts.cells;
+        total.tests += counts.tests;
     }
     (total, hits)
 }
@@ -206,6 +267,7 @@ fn closest_and_any_hit_match_brute_force_on_bunny() {
 fn degenerate_rays_visit_nothing_or_end() {
     let mesh = soup(41, 100, 0.05);
     let (grid, _) = Grid::build(&mesh.prims(), 2.0);
+    let packed = Packed::new(&grid);
     let never = |_: u32, _: &Ray| None;
     let inside = (grid.min + grid.max) * 0.5;
     let ray = |origin, dir, tmin, tmax| Ray {
@@ -214,31 +276,27 @@ fn degenerate_rays_visit_nothing_or_end() {
         tmin,
         tmax,
     };
+    // Rays that miss the grid box, or whose segment is empty, visit no cell.
     for r in [
-        ray(inside, Vec3::ZERO, 0.0, f32::INFINITY),
-        ray(inside, Vec3::new(f32::NAN, 1.0, 0.0), 0.0, 1.0),
-        ray(inside, Vec3::X, f32::NAN, 1.0),
         ray(inside, Vec3::X, 2.0, 1.0),
         ray(Vec3::splat(-10.0), Vec3::X, 0.0, f32::INFINITY),
         ray(Vec3::splat(-10.0), -Vec3::ONE, 0.0, f32::INFINITY),
     ] {
-        assert_eq!(closest_hit(&grid, &r, never).1.cells_visited, 0, "{r:?}");
+        assert_eq!(packed.walk(&r, false, never).1.cells, 0, "{r:?}");
     }
-    // A tiny direction component whose reciprocal overflows counts as parallel.
-    let r = ray(inside, Vec3::new(1e-45, 0.0, 1.0), 0.0, f32::INFINITY);
-    let (_, counts) = closest_hit(&grid, &r, never);
-    assert!(counts.cells_visited >= 1 && counts.cells_visited <= grid.resolution[2]);
-    // A hand-made grid without cells is walked without panicking.
-    let broken = Grid {
-        resolution: [0, 1, 1],
-        cells: Vec::new(),
-        references: Vec::new(),
-        ..grid.clone()
-    };
-    let r = ray(inside, Vec3::ONE, 0.0, f32::INFINITY);
-    assert_eq!(closest_hit(&broken, &r, |_, _| Some(0.5)).0, None);
-    assert!(!any_hit(&broken, &r, |_, _| Some(0.5)).0);
+    // A zero or NaN direction, a tiny component (its reciprocal overflows) or a NaN tmin ends
+    // within the walk's cell budget, as in the kernels.
+    let budget = grid.resolution.iter().sum::<u32>() + 3;
+    for r in [
+        ray(inside, Vec3::ZERO, 0.0, f32::INFINITY),
+        ray(inside, Vec3::new(f32::NAN, 1.0, 0.0), 0.0, 1.0),
+        ray(inside, Vec3::new(1e-45, 0.0, 1.0), 0.0, f32::INFINITY),
+        ray(inside, Vec3::X, f32::NAN, 1.0),
+    ] {
+        let cells = packed.walk(&r, false, never).1.cells;
+        assert!((1..=budget).contains(&cells), "{cells} cells for {r:?}");
+    }
     // A segment inside one cell visits one cell.
     let r = ray(inside, Vec3::X, 0.0, 0.0);
-    assert_eq!(closest_hit(&grid, &r, never).1.cells_visited, 1);
+    assert_eq!(packed.walk(&r, false, never).1.cells, 1);
 }
