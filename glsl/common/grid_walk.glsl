@@ -5,7 +5,8 @@
 #ifndef LUCH_GRID_WALK_GLSL
 #define LUCH_GRID_WALK_GLSL
 
-#include "types.glsl"
+#include "costs.glsl"
+#include "geometry_arrays.glsl"
 
 // The state of a walk through one grid along o + t·d.
 struct GridWalk {
@@ -92,6 +93,55 @@ bool grid_walk_next(GpuGrid g, inout GridWalk w) {
     w.t_entry = x ? w.t_next.x : (y ? w.t_next.y : w.t_next.z);
     w.t_next = mix(w.t_next, w.t_next + w.t_delta, axis);
     return true;
+}
+
+// A grid walk as a stream of candidates: the references of the cells it visits, in t order,
+// each with the [entry, exit) range of its cell. A query reads them one by one with
+// grid_candidates_next and may shorten the walk with grid_candidates_limit; the walk itself is
+// written only here.
+struct GridCandidates {
+    GridWalk w;
+    uint next;    // the current cell's next reference (index into the reference array)
+    uint end;     // one past its last reference
+    float entry;  // the current cell's t range
+    float exit;
+};
+
+void grid_candidates_enter_cell(GpuGrid g, inout GridCandidates c) {
+    COUNT_CELL();
+    c.entry = c.w.t_entry;
+    c.exit = grid_walk_exit(c.w);
+    uvec2 range = grid_cell(grid_walk_cell(g, c.w));
+    c.next = g.reference_base.x + range.x;
+    c.end = c.next + range.y;
+}
+
+// Starts the walk of grid g over [tmin, tmax] of o + t·d; false when it visits no cell.
+bool grid_candidates_begin(GpuGrid g, vec3 o, vec3 d, float tmin, float tmax, out GridCandidates c) {
+    if (!grid_walk_begin(g, o, d, tmin, tmax, c.w)) {
+        return false;
+    }
+    grid_candidates_enter_cell(g, c);
+    return true;
+}
+
+// The next candidate, stepping on through the cells as they run out; false at the walk's end.
+bool grid_candidates_next(GpuGrid g, inout GridCandidates c, out uint candidate) {
+    candidate = 0u;
+    while (c.next == c.end) {
+        if (!grid_walk_next(g, c.w)) {
+            return false;
+        }
+        grid_candidates_enter_cell(g, c);
+    }
+    candidate = grid_reference(c.next++);
+    return true;
+}
+
+// Ends the walk at t: the cells beyond t are not visited (a closest hit at t was found). The
+// current cell's candidates still come.
+void grid_candidates_limit(inout GridCandidates c, float t) {
+    c.w.t_end = min(c.w.t_end, t);
 }
 
 #endif

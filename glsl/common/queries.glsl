@@ -1,42 +1,16 @@
 // The three scene queries — closest hit, occlusion and transmittance — over the two-level
 // uniform-grid structure: planes are tested apart, a top-level grid holds the bounded objects
 // (analytic objects and mesh instances), and each mesh has a grid of its triangles in its object
-// space. The grids are walked by grid_walk.glsl; every analytic object is tested through the one
+// space. Each query is written once per level over the candidates a walk yields
+// (grid_walk.glsl's GridCandidates), and every analytic object is tested through the one
 // dispatch of shapes.glsl. src/render/traversal_reference.rs mirrors every query step for step.
 #ifndef LUCH_QUERIES_GLSL
 #define LUCH_QUERIES_GLSL
 
-#include "geometry_arrays.glsl"
+#include "costs.glsl"
 #include "grid_walk.glsl"
 #include "shapes.glsl"
 
-// Traversal cost of the invocation's queries, counted only in the AOV variants: every cell a
-// walk visits (top-level and mesh grids) and every primitive intersection test (analytic
-// objects and mesh triangles). src/render/traversal_reference.rs counts the same on the CPU.
-// Tests are also counted by kind (mesh triangles under OBJECT_MESH), for the profile.
-#if AOV
-#if OBJECT_KIND_COUNT != 10
-#error cost_kind_tests below has one zero per kind
-#endif
-uint cost_cells = 0u;
-uint cost_tests = 0u;
-uint cost_kind_tests[OBJECT_KIND_COUNT] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
-#define COUNT_CELL() (++cost_cells)
-#define COUNT_TEST(kind) (++cost_tests, ++cost_kind_tests[kind])
-
-// Adds the invocation's tests by kind to the bounce's statistics.
-void flush_kind_tests() {
-    uint s = stats_index(pc.bounce);
-    for (uint k = 0u; k < OBJECT_KIND_COUNT; ++k) {
-        if (cost_kind_tests[k] != 0u) {
-            atomicAdd(stats[s].kind_tests[k], cost_kind_tests[k]);
-        }
-    }
-}
-#else
-#define COUNT_CELL()
-#define COUNT_TEST(kind)
-#endif
 
 // The three vertices of a mesh triangle (object space) and its MTL material slot in w.
 uvec4 mesh_triangle(GpuMesh m, uint triangle) {
@@ -50,39 +24,32 @@ vec3 mesh_vertex(GpuMesh m, uint index) {
 // Closest triangle of a mesh hit in [tmin, t_best] (object-space ray); updates t_best. With
 // `any_hit`, returns at the first triangle hit in the range instead.
 bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout float t_best, inout uint triangle, inout vec2 uv_best) {
-    GridWalk w;
-    if (!grid_walk_begin(m.grid, o, d, tmin, t_best, w)) {
+    GridCandidates c;
+    if (!grid_candidates_begin(m.grid, o, d, tmin, t_best, c)) {
         return false;
     }
     WatertightRay wr = watertight_ray(d);
     bool found = false;
-    do {
-        COUNT_CELL();
-        float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cell(grid_walk_cell(m.grid, w));
-        for (uint i = 0u; i < range.y; ++i) {
-            uint tri = grid_reference(m.grid.reference_base.x + range.x + i);
-            uvec4 idx = mesh_triangle(m, tri);
-            vec2 uv;
-            COUNT_TEST(OBJECT_MESH);
-            float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
-                                           tmin, min(t_best, cell_exit), uv);
-            // The test's range ends at this cell's exit: a hit beyond it is found again in the
-            // cell that holds it.
-            if (t >= 0.0) {
-                t_best = t;
-                triangle = tri;
-                uv_best = uv;
-                found = true;
-                if (any_hit) {
-                    return true;
-                }
+    uint tri;
+    while (grid_candidates_next(m.grid, c, tri)) {
+        uvec4 idx = mesh_triangle(m, tri);
+        vec2 uv;
+        COUNT_TEST(OBJECT_MESH);
+        // The test's range ends at this cell's exit: a hit beyond it is found again in the cell
+        // that holds it.
+        float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z), tmin,
+                                       min(t_best, c.exit), uv);
+        if (t >= 0.0) {
+            t_best = t;
+            triangle = tri;
+            uv_best = uv;
+            found = true;
+            if (any_hit) {
+                return true;
             }
+            grid_candidates_limit(c, t);
         }
-        if (found && t_best <= cell_exit) {
-            break;
-        }
-    } while (grid_walk_next(m.grid, w));
+    }
     return found;
 }
 
@@ -104,52 +71,45 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
             best = int(planes[p]);
         }
     }
-    GridWalk w;
-    if (!grid_walk_begin(frame.top_grid, o, d, 0.0, t_best, w)) {
+    GridCandidates c;
+    if (!grid_candidates_begin(frame.top_grid, o, d, 0.0, t_best, c)) {
         return best;
     }
-    do {
-        COUNT_CELL();
-        float cell_entry = w.t_entry;
-        float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
-        for (uint i = 0u; i < range.y; ++i) {
-            uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
-            uint kind = objects[index].kind;
-            if (kind == OBJECT_MESH) {
-                GpuInstance inst = instances[objects[index].instance];
-                vec3 lo, ld;
-                instance_ray(inst, o, d, lo, ld);
-                // Hits before this cell were searched in the earlier cells, which reference the
-                // instance too (it is referenced by every cell its bounds overlap).
-                float t_local = min(t_best, cell_exit);
-                uint tri;
-                vec2 uv;
-                if (mesh_closest(meshes[inst.mesh], lo, ld, max(cell_entry, 0.0), false, t_local, tri, uv) && t_local > 0.0 &&
-                    t_local < t_best) {
-                    t_best = t_local;
-                    primitive = tri;
-                    uv_best = uv;
-                    best = int(index);
-                }
-            } else {
-                COUNT_TEST(kind);
-                Crossings c = object_crossings(index, kind, o, d, wr);
-                float t;
-                uint part;
-                // A hit beyond this cell is found again in the cell that holds it.
-                if (crossings_first(c, 0.0, t_best, t, part) && t <= cell_exit) {
-                    t_best = t;
-                    primitive = part;
-                    uv_best = c.uv;
-                    best = int(index);
-                }
+    uint index;
+    while (grid_candidates_next(frame.top_grid, c, index)) {
+        uint kind = objects[index].kind;
+        if (kind == OBJECT_MESH) {
+            GpuInstance inst = instances[objects[index].instance];
+            vec3 lo, ld;
+            instance_ray(inst, o, d, lo, ld);
+            // Hits before this cell were searched in the earlier cells, which reference the
+            // instance too (it is referenced by every cell its bounds overlap).
+            float t_local = min(t_best, c.exit);
+            uint tri;
+            vec2 uv;
+            if (mesh_closest(meshes[inst.mesh], lo, ld, max(c.entry, 0.0), false, t_local, tri, uv) && t_local > 0.0 &&
+                t_local < t_best) {
+                t_best = t_local;
+                primitive = tri;
+                uv_best = uv;
+                best = int(index);
+                grid_candidates_limit(c, t_best);
+            }
+        } else {
+            COUNT_TEST(kind);
+            Crossings x = object_crossings(index, kind, o, d, wr);
+            float t;
+            uint part;
+            // A hit beyond this cell is found again in the cell that holds it.
+            if (crossings_first(x, 0.0, t_best, t, part) && t <= c.exit) {
+                t_best = t;
+                primitive = part;
+                uv_best = x.uv;
+                best = int(index);
+                grid_candidates_limit(c, t_best);
             }
         }
-        if (best >= 0 && t_best <= cell_exit) {
-            break;
-        }
-    } while (grid_walk_next(frame.top_grid, w));
+    }
     return best;
 }
 
@@ -165,39 +125,33 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
             return true;
         }
     }
-    GridWalk w;
-    if (!grid_walk_begin(frame.top_grid, o, d, 0.0, tmax, w)) {
+    GridCandidates c;
+    if (!grid_candidates_begin(frame.top_grid, o, d, 0.0, tmax, c)) {
         return false;
     }
-    do {
-        COUNT_CELL();
-        float cell_entry = w.t_entry;
-        float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
-        for (uint i = 0u; i < range.y; ++i) {
-            uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
-            uint kind = objects[index].kind;
-            if (kind == OBJECT_MESH) {
-                GpuInstance inst = instances[objects[index].instance];
-                vec3 lo, ld;
-                instance_ray(inst, o, d, lo, ld);
-                float t_local = min(tmax, cell_exit);
-                uint tri;
-                vec2 uv;
-                if (mesh_closest(meshes[inst.mesh], lo, ld, max(cell_entry, 0.0), true, t_local, tri, uv) && t_local > 0.0) {
-                    return true;
-                }
-            } else {
-                COUNT_TEST(kind);
-                Crossings c = object_crossings(index, kind, o, d, wr);
-                float t;
-                uint part;
-                if (crossings_first(c, 0.0, tmax, t, part)) {
-                    return true;
-                }
+    uint index;
+    while (grid_candidates_next(frame.top_grid, c, index)) {
+        uint kind = objects[index].kind;
+        if (kind == OBJECT_MESH) {
+            GpuInstance inst = instances[objects[index].instance];
+            vec3 lo, ld;
+            instance_ray(inst, o, d, lo, ld);
+            float t_local = min(tmax, c.exit);
+            uint tri;
+            vec2 uv;
+            if (mesh_closest(meshes[inst.mesh], lo, ld, max(c.entry, 0.0), true, t_local, tri, uv) && t_local > 0.0) {
+                return true;
+            }
+        } else {
+            COUNT_TEST(kind);
+            Crossings x = object_crossings(index, kind, o, d, wr);
+            float t;
+            uint part;
+            if (crossings_first(x, 0.0, tmax, t, part)) {
+                return true;
             }
         }
-    } while (grid_walk_next(frame.top_grid, w));
+    }
     return false;
 }
 
@@ -223,31 +177,25 @@ uint mesh_material(GpuInstance inst, GpuMesh m, uint triangle, uint object_mater
 // is counted once, in the cell whose [entry, exit) holds it.
 vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 o, vec3 d, float t0, float t1) {
     vec3 transmit = vec3(1.0);
-    GridWalk w;
-    if (!grid_walk_begin(m.grid, o, d, t0, t1, w)) {
+    GridCandidates c;
+    if (!grid_candidates_begin(m.grid, o, d, t0, t1, c)) {
         return transmit;
     }
     WatertightRay wr = watertight_ray(d);
-    do {
-        COUNT_CELL();
-        float cell_entry = w.t_entry;
-        float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cell(grid_walk_cell(m.grid, w));
-        for (uint i = 0u; i < range.y; ++i) {
-            uint tri = grid_reference(m.grid.reference_base.x + range.x + i);
-            uvec4 idx = mesh_triangle(m, tri);
-            vec2 uv;
-            COUNT_TEST(OBJECT_MESH);
-            float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
-                                           max(cell_entry, t0), cell_exit, uv);
-            if (t >= 0.0 && t < cell_exit && t < t1) {
-                transmit *= crossing_filter(mesh_material(inst, m, tri, object_material));
-                if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
-                    return vec3(0.0);
-                }
+    uint tri;
+    while (grid_candidates_next(m.grid, c, tri)) {
+        uvec4 idx = mesh_triangle(m, tri);
+        vec2 uv;
+        COUNT_TEST(OBJECT_MESH);
+        float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
+                                       max(c.entry, t0), c.exit, uv);
+        if (t >= 0.0 && t < c.exit && t < t1) {
+            transmit *= crossing_filter(mesh_material(inst, m, tri, object_material));
+            if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
+                return vec3(0.0);
             }
         }
-    } while (grid_walk_next(m.grid, w));
+    }
     return transmit;
 }
 
@@ -275,37 +223,31 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
         return vec3(0.0);
     }
-    GridWalk w;
-    if (!grid_walk_begin(frame.top_grid, o, d, 0.0, 1.0, w)) {
+    GridCandidates c;
+    if (!grid_candidates_begin(frame.top_grid, o, d, 0.0, 1.0, c)) {
         return transmit;
     }
-    do {
-        COUNT_CELL();
-        float cell_entry = w.t_entry;
-        float cell_exit = grid_walk_exit(w);
-        uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
-        for (uint i = 0u; i < range.y; ++i) {
-            uint index = grid_reference(frame.top_grid.reference_base.x + range.x + i);
-            uint kind = objects[index].kind;
-            if (kind == OBJECT_MESH) {
-                GpuInstance inst = instances[objects[index].instance];
-                vec3 lo, ld;
-                instance_ray(inst, o, d, lo, ld);
-                transmit *= mesh_transmittance(inst, meshes[inst.mesh], objects[index].material, lo, ld, max(cell_entry, 0.0),
-                                               min(cell_exit, 1.0));
-            } else {
-                COUNT_TEST(kind);
-                // Each crossing is counted once, in the cell whose [entry, exit) holds it.
-                uint n = crossings_count(object_crossings(index, kind, o, d, wr), 0.0, 1.0, cell_entry, cell_exit);
-                if (n > 0u) {
-                    transmit *= filter_power(crossing_filter(objects[index].material), n);
-                }
-            }
-            if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
-                return vec3(0.0);
+    uint index;
+    while (grid_candidates_next(frame.top_grid, c, index)) {
+        uint kind = objects[index].kind;
+        if (kind == OBJECT_MESH) {
+            GpuInstance inst = instances[objects[index].instance];
+            vec3 lo, ld;
+            instance_ray(inst, o, d, lo, ld);
+            transmit *= mesh_transmittance(inst, meshes[inst.mesh], objects[index].material, lo, ld, max(c.entry, 0.0),
+                                           min(c.exit, 1.0));
+        } else {
+            COUNT_TEST(kind);
+            // Each crossing is counted once, in the cell whose [entry, exit) holds it.
+            uint n = crossings_count(object_crossings(index, kind, o, d, wr), 0.0, 1.0, c.entry, c.exit);
+            if (n > 0u) {
+                transmit *= filter_power(crossing_filter(objects[index].material), n);
             }
         }
-    } while (grid_walk_next(frame.top_grid, w));
+        if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
+            return vec3(0.0);
+        }
+    }
     return transmit;
 }
 
