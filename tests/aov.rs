@@ -1,5 +1,5 @@
 //! The AOV kernel variants: per-pixel traversal costs equal, cell for cell and test for test,
-//! those of the f32 CPU mirror (src/render/traversal_reference.rs) on the GPU's own camera
+//! those of the f32 CPU mirror (src/reference/mirror.rs) on the GPU's own camera
 //! rays; ray-tree sizes add up to the frame statistics; and the beauty image is bit for bit the
 //! same with and without AOVs.
 
@@ -8,8 +8,8 @@ mod common;
 use std::sync::Arc;
 
 use luch::gpu::{AovPixel, RayItem};
+use luch::reference::mirror::{scene_closest, ClosestHit, Cost};
 use luch::render::geometry;
-use luch::render::traversal_reference::{scene_closest, ClosestHit, Cost};
 use luch::render::{Frame, RenderOptions, Renderer};
 use luch::scene::Scene;
 use luch::vk::Context;

@@ -1,4 +1,4 @@
-//! GPU closest hit (the closest_hit kernel) against the CPU f64 reference in src/reference.rs:
+//! GPU closest hit (the closest_hit kernel) against the CPU f64 reference in src/reference/:
 //! 10 000+ random rays per primitive, and a mixed scene where the nearest of many must win.
 
 mod common;

@@ -1,6 +1,6 @@
 //! Refraction through every solid kind, total internal reflection included: each pixel of a
 //! render of a clear glass solid in front of a two-coloured wall is compared with a CPU trace
-//! of the same path in f64 (src/reference.rs for every hit and normal, Snell's law at every
+//! of the same path in f64 (src/reference/ for every hit and normal, Snell's law at every
 //! crossing, reflection where it fails).
 //!
 //! The glass has kt = 1, Ot = 1 and nothing else, the wall only ambient colour, so a pixel's

@@ -1,5 +1,5 @@
 //! Whole renders on the GPU against analytic expectations and CPU predictions made with the
-//! f64 reference (src/reference.rs): silhouettes, shadows, mirrors, refraction, ray counts.
+//! f64 reference (src/reference/): silhouettes, shadows, mirrors, refraction, ray counts.
 //! Film values are compared in linear float; tolerances were set on lavapipe (llvmpipe).
 
 mod common;

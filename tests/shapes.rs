@@ -1,5 +1,5 @@
 //! Every primitive kind on the GPU against its exact f64 reference (src/shape/, through
-//! src/reference.rs): closest hits of 10 000 rays per kind and placement — random, from inside,
+//! src/reference/): closest hits of 10 000 rays per kind and placement — random, from inside,
 //! axis-parallel and grazing rays, untransformed and under a non-uniform transform — and the
 //! first-hit normals of a rendered view; rays aimed at box edges and cap rims, none of which may
 //! slip through; and the lecture's ellipsoid against its analytic silhouette.

@@ -6,7 +6,7 @@
 
 // Traversal cost of the invocation's queries, counted only in the AOV variants: every cell a
 // walk visits (top-level and mesh grids) and every primitive intersection test (analytic
-// objects and mesh triangles). src/render/traversal_reference.rs counts the same on the CPU.
+// objects and mesh triangles). src/reference/mirror.rs counts the same on the CPU.
 // Tests are also counted by kind (mesh triangles under OBJECT_MESH), for the profile.
 #if AOV
 #if OBJECT_KIND_COUNT != 10

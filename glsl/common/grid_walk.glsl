@@ -1,7 +1,7 @@
 // The 3D-DDA walk through one uniform grid, after Amanatides & Woo 1987, "A Fast Voxel
 // Traversal Algorithm for Ray Tracing": it yields the grid's cells along o + t·d in t order,
 // each with the [entry, exit) range of t it spans, and knows nothing of what the cells hold.
-// queries.glsl runs the scene queries over it; src/render/traversal_reference.rs mirrors it.
+// queries.glsl runs the scene queries over it; src/reference/mirror.rs mirrors it.
 #ifndef LUCH_GRID_WALK_GLSL
 #define LUCH_GRID_WALK_GLSL
 

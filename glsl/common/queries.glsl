@@ -3,7 +3,7 @@
 // (analytic objects and mesh instances), and each mesh has a grid of its triangles in its object
 // space. Each query is written once per level over the candidates a walk yields
 // (grid_walk.glsl's GridCandidates), and every analytic object is tested through the one
-// dispatch of shapes.glsl. src/render/traversal_reference.rs mirrors every query step for step.
+// dispatch of shapes.glsl. src/reference/mirror.rs mirrors every query step for step.
 #ifndef LUCH_QUERIES_GLSL
 #define LUCH_QUERIES_GLSL
 

@@ -1,6 +1,6 @@
 //! Acceleration structure: a uniform grid over primitives, built on the CPU. The kernels walk
 //! it (glsl/common/grid_walk.glsl), and so does the one CPU reference of that walk,
-//! `crate::render::traversal_reference`, which the builder's tests use.
+//! `crate::reference::mirror`, which the builder's tests use.
 //!
 //! The grid follows Cleary & Wyvill, "Analysis of an algorithm for fast ray tracing using uniform
 //! space subdivision" (The Visual Computer 4(2), 1988) for its resolution, and Amanatides & Woo,

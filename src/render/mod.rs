@@ -12,7 +12,6 @@ mod pack;
 mod queries;
 mod stages;
 mod stats;
-pub mod traversal_reference;
 
 use std::collections::VecDeque;
 use std::sync::Arc;

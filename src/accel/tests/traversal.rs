@@ -9,7 +9,7 @@ use glam::Vec3;
 use super::scenes::{bunny, intersect_triangle, soup, Mesh, Ray, Rng};
 use crate::accel::Grid;
 use crate::gpu::GpuGrid;
-use crate::render::traversal_reference::{grid_closest, Cost, GridArrays};
+use crate::reference::mirror::{grid_closest, Cost, GridArrays};
 
 /// A built grid in the arrays the kernels read.
 struct Packed {

@@ -1,7 +1,12 @@
-//! The exact layer of the CPU reference: the GPU's ray–object math in f64, over the shape
-//! units of [`crate::shape`], and brute-force scene queries — what the kernels' results are
-//! tested against. [`crate::render::traversal_reference`] is the other layer, an f32 mirror of
-//! the kernels step for step.
+//! The one CPU reference of the kernels' geometry, in two layers:
+//!
+//! - this module, the exact layer: the GPU's ray–object math in f64 over the shape units of
+//!   [`crate::shape`], and brute-force scene queries — what the kernels' hits, distances and
+//!   normals are tested against;
+//! - [`mirror`], an f32 mirror of the kernels' walk and queries, which finds the same cells,
+//!   tests and hits as the GPU and so checks its per-pixel cost counts exactly.
+
+pub mod mirror;
 
 use glam::{DMat4, DVec3, Mat4};
 

@@ -1,4 +1,4 @@
-//! The f32 layer of the CPU reference (src/reference.rs is the exact f64 one): a mirror of the
+//! The f32 layer of the CPU reference (src/reference/mod.rs is the exact f64 one): a mirror of the
 //! GPU queries of glsl/common/queries.glsl, in f32, over the packed
 //! [`SceneGeometry`], counting the cells and tests the AOV kernel variants count.
 //!
@@ -32,7 +32,7 @@
 
 use crate::gpu::{GpuGrid, GpuInstance, GpuMesh, OBJECT_MESH, SHADOWS_OPAQUE, T_INFINITY};
 
-use super::geometry::SceneGeometry;
+use crate::render::geometry::SceneGeometry;
 use math::*;
 use shapes::{instance_ray, object_crossings};
 
