@@ -34,6 +34,13 @@ void crossings_push(inout Crossings c, float t, uint part) {
     c.count = min(c.count + 1u, 4u);
 }
 
+// n / |n|, or `fallback` where n is 0 (a cone's apex, a quadric's singular point), so that
+// shading never sees a NaN normal.
+vec3 unit_or(vec3 n, vec3 fallback) {
+    float len2 = dot(n, n);
+    return len2 > 0.0 ? n * inversesqrt(len2) : fallback;
+}
+
 // The first crossing with lo < t < hi; written out slot by slot for the same reason as
 // crossings_push.
 bool crossings_first(Crossings c, float lo, float hi, out float t, out uint part) {

@@ -116,7 +116,7 @@ void cone_crossings(vec4 params, vec3 o_far, vec3 d, inout Crossings c) {
 vec3 cone_normal(vec4 params, vec3 p, uint part) {
     float k = params.y - params.x;
     return part == 1u ? vec3(0.0, 0.0, -1.0)
-                      : (part == 2u ? vec3(0.0, 0.0, 1.0) : normalize(vec3(p.xy, -(params.x + k * p.z) * k)));
+                      : (part == 2u ? vec3(0.0, 0.0, 1.0) : unit_or(vec3(p.xy, -(params.x + k * p.z) * k), vec3(0.0, 0.0, sign(k))));
 }
 
 #endif

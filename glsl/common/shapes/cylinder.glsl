@@ -92,7 +92,7 @@ void cylinder_crossings(vec4 params, vec3 o, vec3 d, inout Crossings c) {
 }
 
 vec3 cylinder_normal(vec3 p, uint part) {
-    return part == 1u ? vec3(0.0, 0.0, -1.0) : (part == 2u ? vec3(0.0, 0.0, 1.0) : vec3(normalize(p.xy), 0.0));
+    return part == 1u ? vec3(0.0, 0.0, -1.0) : (part == 2u ? vec3(0.0, 0.0, 1.0) : unit_or(vec3(p.xy, 0.0), vec3(1.0, 0.0, 0.0)));
 }
 
 #endif

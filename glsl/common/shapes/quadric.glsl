@@ -53,7 +53,8 @@ vec3 quadric_normal(vec4 pa, vec4 pb, vec4 pc, vec3 p) {
     float A = pa.x, B = pa.y, C = pa.z, D = pa.w;
     float E = pb.x, F = pb.y, G = pb.z, H = pb.w;
     float I = pc.x;
-    return normalize(vec3(2.0 * A * p.x + D * p.y + E * p.z + G, 2.0 * B * p.y + D * p.x + F * p.z + H, 2.0 * C * p.z + E * p.x + F * p.y + I));
+    return unit_or(vec3(2.0 * A * p.x + D * p.y + E * p.z + G, 2.0 * B * p.y + D * p.x + F * p.z + H, 2.0 * C * p.z + E * p.x + F * p.y + I),
+                   vec3(0.0, 1.0, 0.0));
 }
 
 #endif

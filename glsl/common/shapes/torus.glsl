@@ -37,7 +37,7 @@ void torus_crossings(vec4 params, vec3 o, vec3 d, inout Crossings c) {
 vec3 torus_normal(vec4 params, vec3 p) {
     float r = params.x;
     float k = dot(p, p) + 1.0 - r * r;
-    return normalize(k * p - 2.0 * vec3(p.x, 0.0, p.z));
+    return unit_or(k * p - 2.0 * vec3(p.x, 0.0, p.z), vec3(0.0, 1.0, 0.0));
 }
 
 #endif
