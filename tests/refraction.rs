@@ -1,5 +1,5 @@
-//! Refraction through every solid kind, total internal reflection included: each pixel of a
-//! render of a clear glass solid in front of a two-coloured wall is compared with a CPU trace
+//! Refraction through every solid kind and a closed mesh, total internal reflection included:
+//! each pixel of a render of a clear glass solid in front of a two-coloured wall is compared with a CPU trace
 //! of the same path in f64 (src/reference/ for every hit and normal, Snell's law at every
 //! crossing, reflection where it fails).
 //!
@@ -79,13 +79,8 @@ fn trace(scene: &Scene, mut o: DVec3, mut d: DVec3) -> Option<Path> {
     let eps = 1e-5 * scene.scale() as f64;
     let mut total_reflections = 0;
     for _ in 0..=MAX_DEPTH {
-        let mut hits: Vec<(f64, usize, u32)> = scene
-            .objects
-            .iter()
-            .enumerate()
-            .filter_map(|(i, obj)| {
-                reference::object_hit(obj, o, d, 0.0, f64::INFINITY).map(|(t, p)| (t, i, p))
-            })
+        let mut hits: Vec<(f64, usize, u32)> = (0..scene.objects.len())
+            .filter_map(|i| hit(scene, i, o, d).map(|(t, p)| (t, i, p)))
             .collect();
         hits.sort_by(|a, b| a.0.total_cmp(&b.0));
         let Some(&(t, i, part)) = hits.first() else {
@@ -110,7 +105,7 @@ fn trace(scene: &Scene, mut o: DVec3, mut d: DVec3) -> Option<Path> {
             });
         }
         let p = o + t * d;
-        let n = reference::world_normal(object, p, part);
+        let n = normal(scene, object, p, part);
         let cos = n.dot(d);
         if cos.abs() < 1e-3 {
             return None;
@@ -138,6 +133,34 @@ fn trace(scene: &Scene, mut o: DVec3, mut d: DVec3) -> Option<Path> {
         color: [0, 0, 0],
         total_reflections,
     })
+}
+
+/// The nearest hit of object `i` in (0, ∞): (t, part), or for a mesh (t, triangle).
+fn hit(scene: &Scene, i: usize, o: DVec3, d: DVec3) -> Option<(f64, u32)> {
+    let object = &scene.objects[i];
+    if let Shape::Mesh { .. } = object.shape {
+        let single = Scene {
+            objects: vec![*object],
+            ..scene.clone()
+        };
+        return reference::scene_closest_hit(&single, o, d, f64::INFINITY)
+            .map(|h| (h.t, h.primitive as u32));
+    }
+    reference::object_hit(object, o, d, 0.0, f64::INFINITY)
+}
+
+/// The outward world normal at p: a mesh triangle's face normal, else the shape's.
+fn normal(scene: &Scene, object: &Object, p: DVec3, part: u32) -> DVec3 {
+    let Shape::Mesh { mesh, .. } = object.shape else {
+        return reference::world_normal(object, p, part);
+    };
+    let m = &scene.meshes[mesh as usize];
+    let [a, b, c] = m.triangles[part as usize].map(|k| m.positions[k as usize].as_dvec3());
+    let inverse = glam::Mat4::from(object.transform).as_dmat4().inverse();
+    inverse
+        .transpose()
+        .transform_vector3((b - a).cross(c - a))
+        .normalize()
 }
 
 fn material(scene: &Scene, name: &str) -> usize {
@@ -214,13 +237,36 @@ fn every_solid_refracts_and_reflects_totally_as_snells_law_says() {
         Vec3::new(0.1, -0.1, 0.0),
     );
     let (mut total_reflections, mut report) = (0, Vec::new());
-    for (name, shape) in solids() {
+    // A closed mesh too: an octahedron, its faces wound counter-clockwise seen from outside.
+    let obj = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("octahedron.obj");
+    std::fs::write(
+        &obj,
+        "v 1.1 0 0\nv -1.1 0 0\nv 0 1.1 0\nv 0 -1.1 0\nv 0 0 1.1\nv 0 0 -1.1\n\
+         f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n",
+    )
+    .expect("write the octahedron");
+    let with_mesh = common::scene(&format!(
+        "{WALL}\n[[objects]]\ntype = \"mesh\"\npath = {:?}\nmaterial = \"glass\"\n",
+        obj.display().to_string()
+    ));
+    let octahedron = *with_mesh.objects.last().expect("the mesh object");
+    let mut cases: Vec<(&str, Object)> = solids()
+        .into_iter()
+        .map(|(name, shape)| {
+            (
+                name,
+                Object::new(shape, material(&with_mesh, "glass") as u32),
+            )
+        })
+        .collect();
+    cases.push(("octahedron mesh", octahedron));
+    for (name, object) in cases {
         for (placement, transform) in [("untransformed", Affine3A::IDENTITY), ("tilted", tilt)] {
-            let mut scene = common::scene(WALL);
+            let mut scene = with_mesh.clone();
+            scene.objects.pop();
             scene.objects.push(Object {
-                shape,
                 transform,
-                material: material(&scene, "glass") as u32,
+                ..object
             });
             let renderer =
                 Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");
@@ -243,8 +289,7 @@ fn every_solid_refracts_and_reflects_totally_as_snells_law_says() {
                     continue;
                 }
                 compared += 1;
-                let glass =
-                    reference::object_hit(scene.objects.last().unwrap(), o, d, 0.0, f64::INFINITY);
+                let glass = hit(&scene, scene.objects.len() - 1, o, d);
                 through += glass.is_some() as usize;
                 total_reflections += path.total_reflections;
                 let expected = Vec3::new(
