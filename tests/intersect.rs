@@ -247,9 +247,9 @@ fn nearest_of_many_objects_wins() {
             .collect();
         ts.sort_by(f64::total_cmp);
         let near_tie = ts.windows(2).any(|w| w[1] - w[0] < 1e-3 * w[0].max(1.0));
-        let grazes = objects.iter().any(|obj| match obj.shape {
+        let grazes = objects.iter().any(|obj| match &obj.shape {
             Shape::Sphere(Sphere { center, radius }) => {
-                sphere_ambiguous(center.as_dvec3(), radius as f64)(o, d)
+                sphere_ambiguous(center.as_dvec3(), *radius as f64)(o, d)
             }
             Shape::Triangle(Triangle { vertices }) => {
                 // Perturbing the ray slightly changes the answer.

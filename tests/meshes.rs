@@ -83,7 +83,7 @@ impl<'a> BruteForce<'a> {
             let transform = object.transform;
             let Shape::Mesh { mesh, .. } = object.shape else {
                 let single = Scene {
-                    objects: vec![*object],
+                    objects: vec![object.clone()],
                     ..self.scene.clone()
                 };
                 if let Some(mut h) =

@@ -140,7 +140,7 @@ fn hit(scene: &Scene, i: usize, o: DVec3, d: DVec3) -> Option<(f64, u32)> {
     let object = &scene.objects[i];
     if let Shape::Mesh { .. } = object.shape {
         let single = Scene {
-            objects: vec![*object],
+            objects: vec![object.clone()],
             ..scene.clone()
         };
         return reference::scene_closest_hit(&single, o, d, f64::INFINITY)
@@ -249,7 +249,7 @@ fn every_solid_refracts_and_reflects_totally_as_snells_law_says() {
         "{WALL}\n[[objects]]\ntype = \"mesh\"\npath = {:?}\nmaterial = \"glass\"\n",
         obj.display().to_string()
     ));
-    let octahedron = *with_mesh.objects.last().expect("the mesh object");
+    let octahedron = with_mesh.objects.last().expect("the mesh object").clone();
     let mut cases: Vec<(&str, Object)> = solids()
         .into_iter()
         .map(|(name, shape)| {
@@ -266,7 +266,7 @@ fn every_solid_refracts_and_reflects_totally_as_snells_law_says() {
             scene.objects.pop();
             scene.objects.push(Object {
                 transform,
-                ..object
+                ..object.clone()
             });
             let renderer =
                 Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");

@@ -235,7 +235,7 @@ fn every_kind_matches_its_f64_reference() {
     let (mut report, mut failures) = (Vec::new(), Vec::new());
     for (name, shape) in cases() {
         for (placement, transform) in [("untransformed", Affine3A::IDENTITY), ("warped", warp())] {
-            let scene = scene_of(shape, transform);
+            let scene = scene_of(shape.clone(), transform);
             let (lo, hi) = world_bounds(&scene);
             let size = (hi - lo).length() as f64;
             let rays = rays_for(&scene, &mut rng, RAYS);
@@ -307,7 +307,7 @@ fn first_hit_normals_match_the_reference() {
     };
     for (name, shape) in cases() {
         for (placement, transform) in [("untransformed", Affine3A::IDENTITY), ("warped", warp())] {
-            let scene = scene_of(shape, transform);
+            let scene = scene_of(shape.clone(), transform);
             let size = {
                 let (lo, hi) = world_bounds(&scene);
                 (hi - lo).length() as f64
@@ -385,7 +385,7 @@ fn no_ray_slips_through_an_edge_or_a_rim() {
     ];
     for shape in solids {
         for transform in [Affine3A::IDENTITY, warp()] {
-            let scene = scene_of(shape, transform);
+            let scene = scene_of(shape.clone(), transform);
             let rays: Vec<RayItem> = (0..EDGE_RAYS / 6)
                 .map(|_| {
                     let (p, n1, n2) = edge_point(&shape, &mut rng);

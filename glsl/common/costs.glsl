@@ -9,12 +9,12 @@
 // objects and mesh triangles). src/reference/mirror.rs counts the same on the CPU.
 // Tests are also counted by kind (mesh triangles under OBJECT_MESH), for the profile.
 #if AOV
-#if OBJECT_KIND_COUNT != 10
+#if OBJECT_KIND_COUNT != 12
 #error cost_kind_tests below has one zero per kind
 #endif
 uint cost_cells = 0u;
 uint cost_tests = 0u;
-uint cost_kind_tests[OBJECT_KIND_COUNT] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
+uint cost_kind_tests[OBJECT_KIND_COUNT] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
 #define COUNT_CELL() (++cost_cells)
 #define COUNT_TEST(kind) (++cost_tests, ++cost_kind_tests[kind])
 

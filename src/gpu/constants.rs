@@ -43,8 +43,10 @@ pub const OBJECT_CYLINDER: u32 = 6;
 pub const OBJECT_CONE: u32 = 7;
 pub const OBJECT_TORUS: u32 = 8;
 pub const OBJECT_QUADRIC: u32 = 9;
+pub const OBJECT_CSG: u32 = 10;
+pub const OBJECT_BLOB: u32 = 11;
 /// Number of `OBJECT_*` codes: 0 to `OBJECT_KIND_COUNT - 1`.
-pub const OBJECT_KIND_COUNT: u32 = 10;
+pub const OBJECT_KIND_COUNT: u32 = 12;
 /// `GpuObject::instance` of an object whose parameters are in world space.
 pub const NO_INSTANCE: u32 = 0xffff_ffff;
 
@@ -119,6 +121,8 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("OBJECT_CONE", OBJECT_CONE),
     ("OBJECT_TORUS", OBJECT_TORUS),
     ("OBJECT_QUADRIC", OBJECT_QUADRIC),
+    ("OBJECT_CSG", OBJECT_CSG),
+    ("OBJECT_BLOB", OBJECT_BLOB),
     ("NO_INSTANCE", NO_INSTANCE),
     ("OBJECT_KIND_COUNT", OBJECT_KIND_COUNT),
     ("SHADOWS_FILTERED", SHADOWS_FILTERED),

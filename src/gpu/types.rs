@@ -278,7 +278,7 @@ const _: () = {
     assert!(std::mem::size_of::<HitItem>() == 24);
     assert!(std::mem::size_of::<ShadowRay>() == 48);
     assert!(std::mem::size_of::<QueueCounters>() == 48);
-    assert!(std::mem::size_of::<BounceStats>() == 80);
+    assert!(std::mem::size_of::<BounceStats>() == 88);
     assert!(std::mem::size_of::<PushConstants>() == 16);
     assert!(std::mem::size_of::<AovPixel>() == 48);
 };

@@ -146,6 +146,8 @@ pub struct Objects {
     pub cones: usize,
     pub tori: usize,
     pub quadrics: usize,
+    pub csgs: usize,
+    pub blobs: usize,
 }
 
 impl Objects {
@@ -165,6 +167,8 @@ impl Objects {
                 Kind::Cone => &mut o.cones,
                 Kind::Torus => &mut o.tori,
                 Kind::Quadric => &mut o.quadrics,
+                Kind::Csg => &mut o.csgs,
+                Kind::Blob => &mut o.blobs,
             };
             *count += 1;
         }

@@ -9,9 +9,9 @@ pub mod mesh;
 use std::path::Path;
 use std::sync::Arc;
 
-use glam::{Affine3A, Vec3};
+use glam::Vec3;
 
-pub use crate::shape::Shape;
+pub use crate::shape::{Object, Shape};
 pub use mesh::Mesh;
 
 use crate::Result;
@@ -149,35 +149,13 @@ pub struct Checker {
     pub size: f32,
 }
 
-/// One object of the scene.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Object {
-    /// Geometry in object space.
-    pub shape: Shape,
-    /// Object to world (M = T·R·S from the scene file, or its `matrix`); invertible.
-    pub transform: Affine3A,
-    /// Index into [`Scene::materials`].
-    pub material: u32,
-}
-
-impl Object {
-    /// An object given in world space (the identity transform).
-    pub fn new(shape: Shape, material: u32) -> Object {
-        Object {
-            shape,
-            transform: Affine3A::IDENTITY,
-            material,
-        }
-    }
-}
-
 impl Scene {
     /// World-space bounds of object `i`: its object-space bounds' 8 corners, transformed;
     /// `None` for planes.
     pub fn object_bounds(&self, i: usize) -> Option<(Vec3, Vec3)> {
         let object = self.objects.get(i)?;
-        let local = match object.shape {
-            Shape::Mesh { mesh, .. } => self.meshes.get(mesh as usize)?.bounds(),
+        let local = match &object.shape {
+            Shape::Mesh { mesh, .. } => self.meshes.get(*mesh as usize)?.bounds(),
             shape => shape.bounds()?,
         };
         Some(crate::shape::transform_bounds(object.transform, local))

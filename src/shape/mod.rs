@@ -13,7 +13,9 @@
 //! what the kernels store as a hit's primitive and use for its normal. For a solid, consecutive
 //! crossings pair up into the intervals where the line is inside.
 
+pub mod blob;
 mod cone;
+pub mod csg;
 mod cuboid;
 mod cylinder;
 mod disk;
@@ -26,7 +28,9 @@ pub mod triangle;
 
 use glam::{Affine3A, DVec3, Vec3};
 
+pub use blob::{Blob, BlobComponent};
 pub use cone::Cone;
+pub use csg::{Csg, Operation};
 pub use cuboid::Cuboid;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
@@ -39,7 +43,7 @@ pub use triangle::Triangle;
 use crate::gpu;
 
 /// Object geometry in its object space.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     Sphere(Sphere),
     Plane(Plane),
@@ -56,6 +60,31 @@ pub enum Shape {
     Cone(Cone),
     Torus(Torus),
     Quadric(Quadric),
+    Csg(Csg),
+    Blob(Blob),
+}
+
+/// One object of a scene, or one child of a CSG.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Object {
+    /// Geometry in object space.
+    pub shape: Shape,
+    /// Object to world (M = T·R·S from the scene file, or its `matrix`), or for a CSG's child
+    /// object to the CSG's object space; invertible.
+    pub transform: Affine3A,
+    /// Index into `Scene::materials`.
+    pub material: u32,
+}
+
+impl Object {
+    /// An object given in world space (the identity transform).
+    pub fn new(shape: Shape, material: u32) -> Object {
+        Object {
+            shape,
+            transform: Affine3A::IDENTITY,
+            material,
+        }
+    }
 }
 
 /// The kinds of [`Shape`], with the codes the kernels know them by (`OBJECT_*`).
@@ -71,11 +100,13 @@ pub enum Kind {
     Cone,
     Torus,
     Quadric,
+    Csg,
+    Blob,
 }
 
 impl Kind {
     /// Every kind, in code order.
-    pub const ALL: [Kind; 10] = [
+    pub const ALL: [Kind; 12] = [
         Kind::Sphere,
         Kind::Plane,
         Kind::Triangle,
@@ -86,6 +117,8 @@ impl Kind {
         Kind::Cone,
         Kind::Torus,
         Kind::Quadric,
+        Kind::Csg,
+        Kind::Blob,
     ];
 
     /// The kernels' `OBJECT_*` code.
@@ -101,6 +134,8 @@ impl Kind {
             Kind::Cone => gpu::OBJECT_CONE,
             Kind::Torus => gpu::OBJECT_TORUS,
             Kind::Quadric => gpu::OBJECT_QUADRIC,
+            Kind::Csg => gpu::OBJECT_CSG,
+            Kind::Blob => gpu::OBJECT_BLOB,
         }
     }
 
@@ -122,6 +157,8 @@ impl Kind {
             Kind::Cone => "cone",
             Kind::Torus => "torus",
             Kind::Quadric => "quadric",
+            Kind::Csg => "csg",
+            Kind::Blob => "blob",
         }
     }
 }
@@ -224,6 +261,8 @@ impl Shape {
             Shape::Cone(_) => Kind::Cone,
             Shape::Torus(_) => Kind::Torus,
             Shape::Quadric(_) => Kind::Quadric,
+            Shape::Csg(_) => Kind::Csg,
+            Shape::Blob(_) => Kind::Blob,
         }
     }
 
@@ -233,6 +272,7 @@ impl Shape {
     pub fn is_solid(&self) -> bool {
         match self {
             Shape::Sphere(_) | Shape::Box(_) | Shape::Torus(_) | Shape::Quadric(_) => true,
+            Shape::Csg(_) | Shape::Blob(_) => true,
             Shape::Mesh { .. } => true,
             Shape::Cylinder(c) => !c.open,
             Shape::Cone(c) => !c.open,
@@ -240,7 +280,8 @@ impl Shape {
         }
     }
 
-    /// Object-space bounds; `None` for planes (unbounded) and meshes (the mesh holds them).
+    /// Object-space bounds; `None` for planes and unbounded CSGs, and for meshes (the mesh
+    /// holds them).
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
         match self {
             Shape::Sphere(s) => Some(s.bounds()),
@@ -253,6 +294,8 @@ impl Shape {
             Shape::Cone(c) => Some(c.bounds()),
             Shape::Torus(t) => Some(t.bounds()),
             Shape::Quadric(q) => Some(q.bounds()),
+            Shape::Csg(c) => c.bounds(),
+            Shape::Blob(b) => Some(b.bounds()),
         }
     }
 
@@ -270,6 +313,8 @@ impl Shape {
             Shape::Cone(c) => c.crossings(o, d),
             Shape::Torus(t) => t.crossings(o, d),
             Shape::Quadric(q) => q.crossings(o, d),
+            Shape::Csg(c) => c.crossings(o, d),
+            Shape::Blob(b) => b.crossings(o, d),
         }
     }
 
@@ -286,6 +331,8 @@ impl Shape {
             Shape::Cone(c) => c.normal(p, part),
             Shape::Torus(t) => t.normal(p),
             Shape::Quadric(q) => q.normal(p),
+            Shape::Csg(c) => c.normal(p, part),
+            Shape::Blob(b) => b.normal(p),
         };
         n.normalize_or_zero()
     }
@@ -297,6 +344,7 @@ impl Shape {
             Shape::Sphere(s) => Some(s.implicit(p)),
             Shape::Torus(t) => Some(t.implicit(p)),
             Shape::Quadric(q) => Some(q.implicit(p)),
+            Shape::Blob(b) => Some(b.implicit(p)),
             Shape::Cylinder(c) => Some(c.implicit_side(p)),
             Shape::Cone(c) => Some(c.implicit_side(p)),
             _ => None,
@@ -304,14 +352,15 @@ impl Shape {
     }
 
     /// The GPU record of an analytic object placed by `transform`; `None` for meshes, which the
-    /// geometry builder packs as instances. Planes and triangles are affine-invariant, so they
+    /// geometry builder packs as instances, and for CSGs and blobs, which take more than one
+    /// record (render/geometry.rs). Planes and triangles are affine-invariant, so they
     /// are moved into world space here; the other kinds keep their transform.
     pub fn pack(&self, transform: Affine3A) -> Option<Packed> {
         Some(match self {
             Shape::Sphere(s) => s.pack(transform),
             Shape::Plane(p) => p.pack(transform),
             Shape::Triangle(t) => t.pack(transform),
-            Shape::Mesh { .. } => return None,
+            Shape::Mesh { .. } | Shape::Csg(_) | Shape::Blob(_) => return None,
             Shape::Box(b) => b.pack(transform),
             Shape::Disk(d) => d.pack(transform),
             Shape::Cylinder(c) => c.pack(transform),

@@ -115,6 +115,7 @@ fn object_crossings_local(obj: &GpuObject, o: V3, d: V3, wr: &WatertightRay) -> 
         Kind::Cone => cone_crossings(obj, o, d, &mut c),
         Kind::Torus => torus_crossings(obj, o, d, &mut c),
         Kind::Quadric => quadric_crossings(obj, o, d, &mut c),
+        Kind::Csg | Kind::Blob => {}
     }
     c
 }

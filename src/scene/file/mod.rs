@@ -459,6 +459,8 @@ fn kind_fields(kind: Kind) -> &'static [&'static str] {
         Kind::Cone => &["base", "base_radius", "cap", "cap_radius", "open"],
         Kind::Torus => &["major_radius", "minor_radius"],
         Kind::Quadric => &["coefficients", "bounds"],
+        Kind::Csg => &["operation", "children"],
+        Kind::Blob => &["threshold", "components"],
     }
 }
 
@@ -496,6 +498,9 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
     let cx = t.cx;
     let positive = |f: Field<'_>| f.number_where("> 0", |x| x > 0.0);
     let shape = match kind {
+        Kind::Csg | Kind::Blob => {
+            return Err(cx.error(t.at, format!("{}: not read yet", kind.name())));
+        }
         Kind::Mesh => {
             let f = t.require("path")?;
             let (at, path) = (f.at, f.path.clone());
