@@ -17,6 +17,9 @@ uint cost_tests = 0u;
 uint cost_kind_tests[OBJECT_KIND_COUNT] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
 #define COUNT_CELL() (++cost_cells)
 #define COUNT_TEST(kind) (++cost_tests, ++cost_kind_tests[kind])
+// Leaf crossings a CSG sweep takes in t order (each merges one interval end).
+uint cost_intervals = 0u;
+#define COUNT_INTERVAL() (++cost_intervals)
 
 // Adds the invocation's tests by kind to the bounce's statistics.
 void flush_kind_tests() {
@@ -30,6 +33,7 @@ void flush_kind_tests() {
 #else
 #define COUNT_CELL()
 #define COUNT_TEST(kind)
+#define COUNT_INTERVAL()
 #endif
 
 #endif

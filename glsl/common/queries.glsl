@@ -8,8 +8,71 @@
 #define LUCH_QUERIES_GLSL
 
 #include "costs.glsl"
+#include "csg.glsl"
+#include "filters.glsl"
 #include "grid_walk.glsl"
 #include "shapes.glsl"
+
+// The first crossing with lo < t < hi of analytic object `index` (of kind `kind`), with the
+// part crossed and, for triangles, its barycentrics.
+bool object_first(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr, float lo, float hi, out float t,
+                  out uint part, out vec2 uv) {
+    t = -1.0;
+    part = 0u;
+    uv = vec2(0.0);
+    if (kind == OBJECT_CSG) {
+        vec3 unused = vec3(1.0);
+        return scene_has(OBJECT_CSG) && csg_sweep(index, o, d, wr, lo, hi, 0.0, 0.0, true, t, part, unused);
+    }
+    if (kind == OBJECT_BLOB) {
+        if (!scene_has(OBJECT_BLOB)) {
+            return false;
+        }
+        vec3 bo, bd;
+        object_line(index, o, d, bo, bd);
+        return blob_next(index, bo, bd, lo, hi, blob_inside(index, bo + lo * bd), t);
+    }
+    Crossings x = object_crossings(index, kind, o, d, wr);
+    uv = x.uv;
+    return crossings_first(x, lo, hi, t, part);
+}
+
+// Light through analytic object `index` between t in (lo, hi), counting each crossing that
+// lies in [entry, exit) (a grid cell's stretch of the ray) once.
+vec3 object_transmittance(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr, float lo, float hi, float entry,
+                          float exit) {
+    vec3 transmit = vec3(1.0);
+    if (kind == OBJECT_CSG) {
+        float t;
+        uint part;
+        if (scene_has(OBJECT_CSG)) {
+            csg_sweep(index, o, d, wr, lo, hi, entry, exit, false, t, part, transmit);
+        }
+        return transmit;
+    }
+    if (kind == OBJECT_BLOB) {
+        if (!scene_has(OBJECT_BLOB)) {
+            return transmit;
+        }
+        vec3 bo, bd;
+        object_line(index, o, d, bo, bd);
+        vec3 f = crossing_filter(objects[index].material);
+        bool inside = blob_inside(index, bo + lo * bd);
+        float t = lo;
+        while (blob_next(index, bo, bd, t, hi, inside, t)) {
+            inside = !inside;
+            if (t >= entry && t < exit) {
+                transmit *= f;
+                if (blocked(transmit)) {
+                    break;
+                }
+            }
+        }
+        return transmit;
+    }
+    uint n = crossings_count(object_crossings(index, kind, o, d, wr), lo, hi, entry, exit);
+    return n > 0u ? filter_power(crossing_filter(objects[index].material), n) : transmit;
+}
 
 
 // The three vertices of a mesh triangle (object space) and its MTL material slot in w.
@@ -97,14 +160,14 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
             }
         } else {
             COUNT_TEST(kind);
-            Crossings x = object_crossings(index, kind, o, d, wr);
             float t;
             uint part;
+            vec2 uv;
             // A hit beyond this cell is found again in the cell that holds it.
-            if (crossings_first(x, 0.0, t_best, t, part) && t <= c.exit) {
+            if (object_first(index, kind, o, d, wr, 0.0, t_best, t, part, uv) && t <= c.exit) {
                 t_best = t;
                 primitive = part;
-                uv_best = x.uv;
+                uv_best = uv;
                 best = int(index);
                 grid_candidates_limit(c, t_best);
             }
@@ -144,25 +207,15 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
             }
         } else {
             COUNT_TEST(kind);
-            Crossings x = object_crossings(index, kind, o, d, wr);
             float t;
             uint part;
-            if (crossings_first(x, 0.0, tmax, t, part)) {
+            vec2 uv;
+            if (object_first(index, kind, o, d, wr, 0.0, tmax, t, part, uv)) {
                 return true;
             }
         }
     }
     return false;
-}
-
-// Filter of one surface crossing: 0 for opaque surfaces (or opaque shadows), else kt·Ot.
-vec3 crossing_filter(uint material) {
-    GpuMaterial m = materials[material];
-    float kt = m.shininess_kr_kt_ior.z;
-    if (frame.shadow_mode == SHADOWS_OPAQUE || kt <= 0.0) {
-        return vec3(0.0);
-    }
-    return kt * m.transmission_color_specular.rgb;
 }
 
 // Material of a mesh triangle of an instance whose object material is `object_material`.
@@ -199,12 +252,6 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
     return transmit;
 }
 
-// f to the power n, for the n crossings of one surface (n <= 4).
-vec3 filter_power(vec3 f, uint n) {
-    vec3 f2 = f * f;
-    return n == 1u ? f : (n == 2u ? f2 : (n == 3u ? f2 * f : f2 * f2));
-}
-
 // Light that passes from o to o + d (t in (0, 1)). Opaque shadows: any surface blocks, and the
 // walk stops at the first. Filtered shadows: every surface crossing multiplies the light by its
 // material's kt·Ot (as POV-Ray's filter does), so a closed glass solid, crossed twice, casts a
@@ -239,10 +286,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
         } else {
             COUNT_TEST(kind);
             // Each crossing is counted once, in the cell whose [entry, exit) holds it.
-            uint n = crossings_count(object_crossings(index, kind, o, d, wr), 0.0, 1.0, c.entry, c.exit);
-            if (n > 0u) {
-                transmit *= filter_power(crossing_filter(objects[index].material), n);
-            }
+            transmit *= object_transmittance(index, kind, o, d, wr, 0.0, 1.0, c.entry, c.exit);
         }
         if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
             return vec3(0.0);

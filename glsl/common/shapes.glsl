@@ -7,6 +7,7 @@
 #define LUCH_SHAPES_GLSL
 
 #include "bindings.glsl"
+#include "shapes/blob.glsl"
 #include "shapes/box.glsl"
 #include "shapes/cone.glsl"
 #include "shapes/cylinder.glsl"
@@ -78,19 +79,30 @@ Crossings object_crossings_local(uint index, uint kind, vec3 o, vec3 d, Watertig
     case OBJECT_QUADRIC:
         if (scene_has(OBJECT_QUADRIC)) quadric_crossings(objects[index].a, objects[index].b, objects[index].c, objects[index].d, o, d, c);
         break;
+    case OBJECT_CSG:
+    case OBJECT_BLOB:
+        // Their crossings are unbounded in number: they are swept in t order instead
+        // (csg.glsl's csg_sweep, blob.glsl's blob_next).
+        break;
     }
     return c;
+}
+
+// The world-space line o + t·d in the frame of analytic object `index`'s parameters.
+void object_line(uint index, vec3 o, vec3 d, out vec3 lo, out vec3 ld) {
+    lo = o;
+    ld = d;
+    uint instance = (SCENE_KINDS & SCENE_KINDS_TRANSFORMED) != 0u ? objects[index].instance : NO_INSTANCE;
+    if (instance != NO_INSTANCE) {
+        instance_ray(instances[instance], o, d, lo, ld);
+    }
 }
 
 // Crossings of analytic object `index` (of kind `kind`) with the world-space line o + t·d
 // (`wr` set up for it).
 Crossings object_crossings(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr) {
-    uint instance = (SCENE_KINDS & SCENE_KINDS_TRANSFORMED) != 0u ? objects[index].instance : NO_INSTANCE;
-    if (instance == NO_INSTANCE) {
-        return object_crossings_local(index, kind, o, d, wr);
-    }
     vec3 lo, ld;
-    instance_ray(instances[instance], o, d, lo, ld);
+    object_line(index, o, d, lo, ld);
     return object_crossings_local(index, kind, lo, ld, wr);
 }
 
@@ -128,6 +140,12 @@ vec3 object_normal_local(uint index, uint kind, vec3 p, uint part) {
     case OBJECT_QUADRIC:
         if (scene_has(OBJECT_QUADRIC)) n = quadric_normal(objects[index].a, objects[index].b, objects[index].c, p);
         break;
+    case OBJECT_CSG:
+        // A CSG's normal is its leaf's (surface.glsl).
+        break;
+    case OBJECT_BLOB:
+        if (scene_has(OBJECT_BLOB)) n = unit_or(blob_normal(index, p), vec3(0.0, 1.0, 0.0));
+        break;
     }
     return n;
 }
@@ -156,6 +174,8 @@ bool object_is_solid(uint index) {
     case OBJECT_TORUS:
     case OBJECT_QUADRIC:
     case OBJECT_MESH:
+    case OBJECT_CSG:
+    case OBJECT_BLOB:
         solid = true;
         break;
     case OBJECT_CYLINDER:

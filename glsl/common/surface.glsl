@@ -17,6 +17,16 @@ Surface surface_at(HitItem hit, vec3 p) {
     Surface s;
     s.material = objects[hit.object].material;
     s.closed = object_is_solid(hit.object);
+    if (kind == OBJECT_CSG) {
+        // The leaf whose boundary was crossed: its material and its normal, flipped on a
+        // subtracted child's surface.
+        uint leaf = floatBitsToUint(objects[hit.object].a.x) + (hit.primitive >> CSG_LEAF_SHIFT);
+        vec3 n = object_normal(leaf, p, hit.primitive & CSG_PART_MASK);
+        s.material = objects[leaf].material;
+        s.geometric_normal = (hit.primitive & CSG_FLIP) != 0u ? -n : n;
+        s.shading_normal = s.geometric_normal;
+        return s;
+    }
     if (kind != OBJECT_MESH) {
         s.geometric_normal = object_normal(hit.object, p, hit.primitive);
         s.shading_normal = s.geometric_normal;

@@ -68,7 +68,7 @@ struct GpuObject {
     uint kind;       // OBJECT_*
     uint material;
     uint instance;   // index into instances[]: the object's transform; NO_INSTANCE: world space
-    uint pad0;
+    uint program;    // a CSG leaf: the postfix operations after it (csg.glsl); else 0
 };
 
 // Rust: gpu::GpuMaterial

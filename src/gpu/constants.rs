@@ -16,6 +16,9 @@ pub const SPEC_WORKGROUP_TALLIES: u32 = 2;
 /// of each `OBJECT_*` present, and [`SCENE_KINDS_TRANSFORMED`]): the driver drops the code of
 /// the kinds a scene lacks, which SIMD implementations would otherwise run under a mask.
 pub const SPEC_SCENE_KINDS: u32 = 3;
+/// Specialization-constant id of the most leaves one CSG of the scene has (at least 1): the size
+/// of each ray's per-leaf state in the CSG sweep (glsl/common/csg.glsl).
+pub const SPEC_CSG_LEAVES: u32 = 4;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some analytic object carries a transform.
 pub const SCENE_KINDS_TRANSFORMED: u32 = 1 << 31;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
@@ -100,6 +103,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SPEC_ADDRESSED_ARRAYS", SPEC_ADDRESSED_ARRAYS),
     ("SPEC_WORKGROUP_TALLIES", SPEC_WORKGROUP_TALLIES),
     ("SPEC_SCENE_KINDS", SPEC_SCENE_KINDS),
+    ("SPEC_CSG_LEAVES", SPEC_CSG_LEAVES),
     ("SCENE_KINDS_TRANSFORMED", SCENE_KINDS_TRANSFORMED),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),

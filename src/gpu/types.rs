@@ -101,7 +101,9 @@ pub struct GpuObject {
     /// Index into the instance array: the object's transform ([`NO_INSTANCE`](super::NO_INSTANCE)
     /// for an analytic object given in world space).
     pub instance: u32,
-    pub pad0: u32,
+    /// A CSG leaf: the set operations of the CSG's postfix program applied after pushing this
+    /// leaf (`shape::csg::Leaf::program`); 0 for every other record.
+    pub program: u32,
 }
 
 /// A Phong material, packed by fours.

@@ -5,18 +5,25 @@
 //! is stored once, with its own grid in object space; an instance is a transform plus a mesh, so
 //! a ray reaching an instance's cell goes into object space by M⁻¹ and walks the mesh's grid,
 //! and normals come back by (M⁻¹)ᵀ. All grids share one cell array and one reference array.
+//!
+//! The object records are the scene's objects in scene order, followed by the records that
+//! some objects own: a CSG's leaves (its flattened postfix program, contiguous, each a
+//! primitive placed in world space by its own transform) and a blob's components.
 
 use glam::{Affine3A, Vec3};
 
 use crate::accel::{Boxes, Grid, GridStats, Primitives, Spheres, Triangles};
 use crate::gpu::{GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject, NO_INSTANCE};
-use crate::scene::{Scene, Shape};
+use crate::scene::{Object, Scene, Shape};
 use crate::shape::Kind;
 
 /// What a scene puts on the GPU besides lights and the frame constants.
 #[derive(Clone, Debug, Default)]
 pub struct SceneGeometry {
+    /// The scene's objects, then the CSG leaves and blob components they own.
     pub objects: Vec<GpuObject>,
+    /// The most leaves of one CSG (0 without CSGs).
+    pub csg_leaves: u32,
     /// Indices of the plane objects.
     pub planes: Vec<u32>,
     pub meshes: Vec<GpuMesh>,
@@ -158,6 +165,76 @@ fn instance(transform: Affine3A, mesh: u32, object: u32, use_mesh_materials: boo
     }
 }
 
+/// The records objects own, stored after the scene's objects from index `base`.
+struct Owned {
+    base: u32,
+    records: Vec<GpuObject>,
+}
+
+impl Owned {
+    /// Reserves `n` consecutive records; returns the first one's index.
+    fn reserve(&mut self, n: usize) -> u32 {
+        let first = self.base + self.records.len() as u32;
+        self.records
+            .extend(std::iter::repeat_n(GpuObject::default(), n));
+        first
+    }
+}
+
+/// The record of a primitive, mesh instance or blob (not a CSG) stored at `index`: its
+/// transform becomes an instance, and a blob's components go to `owned`.
+fn record(
+    object: &Object,
+    index: u32,
+    instances: &mut Vec<GpuInstance>,
+    owned: &mut Owned,
+) -> GpuObject {
+    let (mut o, to_world) = match &object.shape {
+        Shape::Blob(blob) => {
+            let first = owned.reserve(blob.components.len());
+            for (k, c) in blob.components.iter().enumerate() {
+                owned.records[(first - owned.base) as usize + k] = GpuObject {
+                    a: c.center.extend(c.radius).to_array(),
+                    b: [c.strength, 1.0 / (c.radius * c.radius), 0.0, 0.0],
+                    kind: crate::gpu::OBJECT_BLOB,
+                    material: object.material,
+                    instance: NO_INSTANCE,
+                    ..Default::default()
+                };
+            }
+            let o = GpuObject {
+                a: [
+                    blob.threshold,
+                    f32::from_bits(first),
+                    f32::from_bits(blob.components.len() as u32),
+                    0.0,
+                ],
+                kind: crate::gpu::OBJECT_BLOB,
+                material: object.material,
+                instance: NO_INSTANCE,
+                ..Default::default()
+            };
+            (
+                o,
+                (object.transform != Affine3A::IDENTITY).then_some(object.transform),
+            )
+        }
+        _ => super::pack::object(object),
+    };
+    if let Some(transform) = to_world {
+        let (mesh, use_mesh_materials) = match object.shape {
+            Shape::Mesh {
+                mesh,
+                use_mesh_materials,
+            } => (mesh, use_mesh_materials),
+            _ => (NO_INSTANCE, false),
+        };
+        o.instance = instances.len() as u32;
+        instances.push(instance(transform, mesh, index, use_mesh_materials));
+    }
+    o
+}
+
 /// Builds every grid and flattens the scene for upload; `density` is the grids' λ.
 pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
     let mut g = SceneGeometry {
@@ -205,29 +282,52 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
         g.stats.mesh_resolutions.push(grid.resolution);
     }
 
+    let mut owned = Owned {
+        base: scene.objects.len() as u32,
+        records: Vec::new(),
+    };
     for (i, object) in scene.objects.iter().enumerate() {
-        let (mut o, to_world) = super::pack::object(object);
         if let Shape::Plane(_) = object.shape {
             g.planes.push(i as u32);
         }
-        if let Some(transform) = to_world {
-            let (mesh, use_mesh_materials) = match object.shape {
-                Shape::Mesh {
-                    mesh,
-                    use_mesh_materials,
-                } => (mesh, use_mesh_materials),
-                _ => (NO_INSTANCE, false),
-            };
-            o.instance = g.instances.len() as u32;
-            g.instances
-                .push(instance(transform, mesh, i as u32, use_mesh_materials));
-        }
+        let o = match &object.shape {
+            Shape::Csg(csg) => {
+                let leaves = csg.flatten();
+                g.csg_leaves = g.csg_leaves.max(leaves.len() as u32);
+                // The leaves first, contiguous; a blob leaf's components follow them.
+                let first = owned.reserve(leaves.len());
+                for (k, leaf) in leaves.iter().enumerate() {
+                    let placed = Object {
+                        transform: object.transform * leaf.object.transform,
+                        ..leaf.object.clone()
+                    };
+                    let index = first + k as u32;
+                    let mut record = record(&placed, index, &mut g.instances, &mut owned);
+                    record.program = leaf.program();
+                    owned.records[(index - owned.base) as usize] = record;
+                }
+                GpuObject {
+                    a: [
+                        f32::from_bits(first),
+                        f32::from_bits(leaves.len() as u32),
+                        0.0,
+                        0.0,
+                    ],
+                    kind: crate::gpu::OBJECT_CSG,
+                    material: object.material,
+                    instance: NO_INSTANCE,
+                    ..Default::default()
+                }
+            }
+            _ => record(object, i as u32, &mut g.instances, &mut owned),
+        };
         g.objects.push(o);
     }
+    g.objects.extend(owned.records);
     g.stats.instances = g.instances.len();
 
     let top = SceneObjects {
-        objects: &g.objects,
+        objects: &g.objects[..scene.objects.len()],
         bounds: (0..scene.objects.len())
             .map(|i| scene.object_bounds(i))
             .collect(),

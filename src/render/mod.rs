@@ -229,6 +229,7 @@ impl Renderer {
             addressed_arrays: buffers.addressed_arrays,
             workgroup_tallies: options.atomics == Atomics::PerWorkgroup,
             scene_kinds: geometry.scene_kinds(),
+            csg_leaves: geometry.csg_leaves,
         };
         let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {
             Kernels::new(context, variant)

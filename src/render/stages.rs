@@ -112,6 +112,8 @@ pub struct KernelVariant {
     pub workgroup_tallies: bool,
     /// The analytic kinds the scene holds (`SPEC_SCENE_KINDS` bits).
     pub scene_kinds: u32,
+    /// The most leaves of one CSG in the scene (`SPEC_CSG_LEAVES`).
+    pub csg_leaves: u32,
 }
 
 /// One recorded dispatch and its timestamp span.
@@ -157,6 +159,7 @@ impl Kernels {
                         addressed_arrays: variant.addressed_arrays,
                         workgroup_tallies: variant.workgroup_tallies,
                         scene_kinds: variant.scene_kinds,
+                        csg_leaves: variant.csg_leaves,
                     },
                 )
             })
@@ -371,6 +374,7 @@ mod tests {
                     addressed_arrays: 0,
                     workgroup_tallies: false,
                     scene_kinds: 0,
+                    csg_leaves: 1,
                 };
                 for stage in Stage::ALL {
                     let name = stage.kernel_name(variant);

@@ -177,6 +177,8 @@ pub struct Specialization {
     pub workgroup_tallies: bool,
     /// The analytic kinds a scene holds ([`gpu::SPEC_SCENE_KINDS`]).
     pub scene_kinds: u32,
+    /// The most leaves of one CSG in the scene, at least 1 ([`gpu::SPEC_CSG_LEAVES`]).
+    pub csg_leaves: u32,
 }
 
 /// A compute pipeline made from one embedded kernel.
@@ -229,12 +231,17 @@ impl ComputePipeline {
                 .constant_id(gpu::SPEC_SCENE_KINDS)
                 .offset(12)
                 .size(4),
+            vk::SpecializationMapEntry::default()
+                .constant_id(gpu::SPEC_CSG_LEAVES)
+                .offset(16)
+                .size(4),
         ];
         let values = [
             specialization.workgroup_size,
             specialization.addressed_arrays,
             specialization.workgroup_tallies as u32,
             specialization.scene_kinds,
+            specialization.csg_leaves.max(1),
         ];
         let data: &[u8] = bytemuck::cast_slice(&values);
         let specialization = vk::SpecializationInfo::default()

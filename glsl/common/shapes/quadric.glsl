@@ -6,18 +6,31 @@
 
 #include "crossings.glsl"
 
-void quadric_crossings(vec4 pa, vec4 pb, vec4 pc, vec4 pd, vec3 o, vec3 d, inout Crossings c) {
+// f(o + t·d) = qa t² + 2 qb t + qc
+void quadric_line(vec4 pa, vec4 pb, vec4 pc, vec3 o, vec3 d, out float qa, out float qb, out float qc) {
     float A = pa.x, B = pa.y, C = pa.z, D = pa.w;
     float E = pb.x, F = pb.y, G = pb.z, H = pb.w;
     float I = pc.x, J = pc.y;
+    qa = A * d.x * d.x + B * d.y * d.y + C * d.z * d.z + D * d.x * d.y + E * d.x * d.z + F * d.y * d.z;
+    qb = A * o.x * d.x + B * o.y * d.y + C * o.z * d.z + 0.5 * (D * (o.x * d.y + o.y * d.x) + E * (o.x * d.z + o.z * d.x) +
+                                                                    F * (o.y * d.z + o.z * d.y) + G * d.x + H * d.y + I * d.z);
+    qc = A * o.x * o.x + B * o.y * o.y + C * o.z * o.z + D * o.x * o.y + E * o.x * o.z + F * o.y * o.z + G * o.x + H * o.y +
+               I * o.z + J;
+}
+
+// Whether f < 0 holds at the line's far negative end (t → −∞): for a CSG leaf, whose inside
+// {f < 0} may be unbounded.
+bool quadric_inside_first(vec4 pa, vec4 pb, vec4 pc, vec3 o, vec3 d) {
+    float qa, qb, qc;
+    quadric_line(pa, pb, pc, o, d, qa, qb, qc);
+    return qa != 0.0 ? qa < 0.0 : (qb != 0.0 ? qb > 0.0 : qc < 0.0);
+}
+
+void quadric_crossings(vec4 pa, vec4 pb, vec4 pc, vec4 pd, vec3 o, vec3 d, inout Crossings c) {
     vec3 lo = vec3(pc.zw, pd.x);
     vec3 hi = pd.yzw;
-    // f(o + t·d) = qa t² + 2 qb t + qc
-    float qa = A * d.x * d.x + B * d.y * d.y + C * d.z * d.z + D * d.x * d.y + E * d.x * d.z + F * d.y * d.z;
-    float qb = A * o.x * d.x + B * o.y * d.y + C * o.z * d.z + 0.5 * (D * (o.x * d.y + o.y * d.x) + E * (o.x * d.z + o.z * d.x) +
-                                                                    F * (o.y * d.z + o.z * d.y) + G * d.x + H * d.y + I * d.z);
-    float qc = A * o.x * o.x + B * o.y * o.y + C * o.z * o.z + D * o.x * o.y + E * o.x * o.z + F * o.y * o.z + G * o.x + H * o.y +
-               I * o.z + J;
+    float qa, qb, qc;
+    quadric_line(pa, pb, pc, o, d, qa, qb, qc);
     float t0, t1;
     uint n = 0u;
     if (qa == 0.0) {

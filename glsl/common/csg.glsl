@@ -1,0 +1,167 @@
+// Constructive solid geometry on the GPU: the boundary of a CSG along a ray, swept in t order.
+// src/shape/csg.rs is the CPU side: it flattens each CSG tree into a postfix program over its
+// primitive leaves, stored as consecutive object records, each leaf placed in world space by its
+// own transform, with `program` holding the set operations applied after pushing it.
+//
+// The CSG's record: a = (first leaf record, leaf count, 0, 0) as bits.
+//
+// Each ray keeps, per leaf, whether it is inside and its upcoming crossings (CSG_LEAVES of them,
+// the most leaves any CSG of the scene has, set at load time). The sweep starts from each leaf's
+// state at the segment's start — its crossings before it counted from the leaf's state at the
+// line's far negative end — and then takes the leaves' crossings in increasing t: each toggles
+// its leaf's bit, and the program, evaluated over the bits with a 32-bit stack, says whether the
+// ray is inside the CSG. Where that changes, the ray crosses the CSG's boundary, on the leaf
+// just crossed; the leaf's normal is flipped where the leaf and the CSG change in opposite
+// directions (a subtracted child's surface).
+#ifndef LUCH_CSG_GLSL
+#define LUCH_CSG_GLSL
+
+#include "costs.glsl"
+#include "filters.glsl"
+#include "shapes.glsl"
+
+#define CSG_UNION 1u
+#define CSG_INTERSECTION 2u
+#define CSG_DIFFERENCE 3u
+// A boundary crossing's primitive: leaf << CSG_LEAF_SHIFT | flip | the leaf's own part.
+#define CSG_LEAF_SHIFT 8u
+#define CSG_FLIP 128u
+#define CSG_PART_MASK 127u
+
+layout(constant_id = SPEC_CSG_LEAVES) const uint CSG_LEAVES = 1u;
+
+// The CSG's inside state from its leaves' bits (bit i: inside leaf i).
+bool csg_evaluate(uint programs[CSG_LEAVES], uint count, uint inside) {
+    uint stack = 0u;  // bit 0 is the top
+    for (uint i = 0u; i < count; ++i) {
+        stack = (stack << 1u) | ((inside >> i) & 1u);
+        uint program = programs[i];
+        uint ops = program & 15u;
+        for (uint k = 0u; k < ops; ++k) {
+            uint op = (program >> (4u + 2u * k)) & 3u;
+            uint b = stack & 1u;
+            uint a = (stack >> 1u) & 1u;
+            uint r = op == CSG_UNION ? (a | b) : (op == CSG_INTERSECTION ? (a & b) : (a & (b ^ 1u)));
+            stack = ((stack >> 2u) << 1u) | r;
+        }
+    }
+    return (stack & 1u) != 0u;
+}
+
+// Whether leaf `leaf` (of kind `kind`) holds the far negative end of the world-space line:
+// only half-spaces (planes) and unbounded quadrics can.
+bool csg_leaf_inside_first(uint leaf, uint kind, vec3 o, vec3 d) {
+    if (kind != OBJECT_PLANE && kind != OBJECT_QUADRIC) {
+        return false;
+    }
+    vec3 lo, ld;
+    object_line(leaf, o, d, lo, ld);
+    vec4 a = objects[leaf].a;
+    if (kind == OBJECT_PLANE) {
+        // The inside is the side opposite the normal.
+        float along = dot(a.xyz, ld);
+        return along != 0.0 ? along > 0.0 : dot(a.xyz, lo) < a.w;
+    }
+    return quadric_inside_first(a, objects[leaf].b, objects[leaf].c, lo, ld);
+}
+
+// The CSG `index`'s boundary crossings along o + t·d with lo < t < hi, in increasing t. With
+// `first_only`, returns at the first with its t and primitive. Otherwise multiplies `transmit`
+// by the filter of each crossing in [entry, exit) (the leaf's material), and returns whether
+// the light is blocked.
+bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi, float entry, float exit,
+               bool first_only, out float t_hit, out uint part_hit, inout vec3 transmit) {
+    t_hit = -1.0;
+    part_hit = 0u;
+    uint first = floatBitsToUint(objects[index].a.x);
+    uint count = min(floatBitsToUint(objects[index].a.y), CSG_LEAVES);
+    vec4 next_t[CSG_LEAVES];
+    uvec4 next_part[CSG_LEAVES];
+    uint next_count[CSG_LEAVES];
+    uint cursor[CSG_LEAVES];
+    uint programs[CSG_LEAVES];
+    uint inside = 0u;
+    for (uint i = 0u; i < count; ++i) {
+        uint leaf = first + i;
+        uint kind = objects[leaf].kind;
+        programs[i] = objects[leaf].program;
+        COUNT_TEST(kind);
+        bool in_leaf;
+        if (kind == OBJECT_BLOB) {
+            vec3 bo, bd;
+            object_line(leaf, o, d, bo, bd);
+            in_leaf = blob_inside(leaf, bo + lo * bd);
+            float t;
+            next_count[i] = blob_next(leaf, bo, bd, lo, hi, in_leaf, t) ? 1u : 0u;
+            next_t[i] = vec4(t);
+            next_part[i] = uvec4(0u);
+            cursor[i] = 0u;
+        } else {
+            Crossings c = object_crossings(leaf, kind, o, d, wr);
+            in_leaf = csg_leaf_inside_first(leaf, kind, o, d);
+            uint k = 0u;
+            while (k < c.count && c.t[k] <= lo) {
+                in_leaf = !in_leaf;
+                ++k;
+            }
+            next_t[i] = c.t;
+            next_part[i] = c.part;
+            next_count[i] = c.count;
+            cursor[i] = k;
+        }
+        inside |= in_leaf ? (1u << i) : 0u;
+    }
+    bool result = csg_evaluate(programs, count, inside);
+    for (;;) {
+        // The leaf crossed next.
+        float t = hi;
+        uint next = 0xffffffffu;
+        for (uint i = 0u; i < count; ++i) {
+            if (cursor[i] < next_count[i]) {
+                float ti = next_t[i][cursor[i]];
+                if (ti < t) {
+                    t = ti;
+                    next = i;
+                }
+            }
+        }
+        if (next == 0xffffffffu) {
+            return false;
+        }
+        COUNT_INTERVAL();
+        uint bit = 1u << next;
+        bool entering = (inside & bit) == 0u;
+        inside ^= bit;
+        uint part = next_part[next][cursor[next]];
+        uint leaf = first + next;
+        if (objects[leaf].kind == OBJECT_BLOB) {
+            vec3 bo, bd;
+            object_line(leaf, o, d, bo, bd);
+            float tn;
+            COUNT_TEST(OBJECT_BLOB);
+            next_count[next] = blob_next(leaf, bo, bd, t, hi, entering, tn) ? 1u : 0u;
+            next_t[next] = vec4(tn);
+        } else {
+            ++cursor[next];
+        }
+        bool now = csg_evaluate(programs, count, inside);
+        if (now == result) {
+            continue;
+        }
+        result = now;
+        if (first_only) {
+            t_hit = t;
+            part_hit = (next << CSG_LEAF_SHIFT) | (entering != now ? CSG_FLIP : 0u) | part;
+            return true;
+        }
+        if (t >= entry && t < exit) {
+            transmit *= crossing_filter(objects[leaf].material);
+            if (blocked(transmit)) {
+                return true;
+            }
+        }
+    }
+    return false;
+}
+
+#endif

@@ -1,0 +1,188 @@
+// The blob: the iso-surface F(p) = threshold of F(p) = Σ strength·(1 − |p − c|²/r²)² over the
+// components within reach (POV-Ray 3.7's field), inside where F > threshold; src/shape/blob.rs
+// is its CPU twin. The blob's record: a = (threshold, first component record, component count,
+// 0); each component's record: a = (center, radius), b = (strength, 1/radius², 0, 0).
+//
+// Along a line, each component reaches over the interval where the line is within its radius,
+// and on each piece between consecutive interval ends F is one quartic in t. The crossings are
+// found piece by piece, in increasing t, by the same derivative bracketing as poly.glsl (Yuksel
+// 2022) on the piece's quartic, which need not be monic: strengths of opposite signs can cancel
+// its leading coefficient.
+#ifndef LUCH_SHAPE_BLOB_GLSL
+#define LUCH_SHAPE_BLOB_GLSL
+
+#include "bindings.glsl"
+#include "shapes/sphere.glsl"
+
+// p(x) = k.x + k.y x + k.z x² + k.w x³ + k4 x⁴ and its first two derivatives.
+float blob_poly(vec4 k, float k4, float x) {
+    return (((k4 * x + k.w) * x + k.z) * x + k.y) * x + k.x;
+}
+
+float blob_poly_slope(vec4 k, float k4, float x) {
+    return ((4.0 * k4 * x + 3.0 * k.w) * x + 2.0 * k.z) * x + k.y;
+}
+
+float blob_poly_curvature(vec4 k, float k4, float x) {
+    return (12.0 * k4 * x + 6.0 * k.w) * x + 2.0 * k.z;
+}
+
+// The root in [lo, hi] of p (or of p' with `slope`), monotonic there, whose sign at lo is
+// `positive_lo` and differs at hi: Newton steps kept inside the bracket by bisection.
+float blob_monotonic_root(vec4 k, float k4, bool slope, float lo, float hi, bool positive_lo) {
+    float x = 0.5 * (lo + hi);
+    for (int i = 0; i < 40; ++i) {
+        float f = slope ? blob_poly_slope(k, k4, x) : blob_poly(k, k4, x);
+        float df = slope ? blob_poly_curvature(k, k4, x) : blob_poly_slope(k, k4, x);
+        if (f == 0.0) {
+            break;
+        }
+        if ((f > 0.0) == positive_lo) {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        float next = x - f / df;
+        if (!(next > lo && next < hi)) {
+            next = 0.5 * (lo + hi);
+        }
+        if (next == x || hi - lo <= 0.0) {
+            break;
+        }
+        x = next;
+    }
+    return x;
+}
+
+// The first x in (0, len] where p's sign differs from `positive` (its known sign just after
+// 0, which is taken over evaluating p(0): 0 may be a crossing just found).
+bool blob_poly_first_change(vec4 k, float k4, float len, bool positive, out float x) {
+    x = 0.0;
+    // Critical points of p': the roots of p'' = 12 k4 x² + 6 k.w x + 2 k.z.
+    float ends1[4];
+    uint n1 = 0u;
+    ends1[n1++] = 0.0;
+    float qa = 12.0 * k4, qb = 6.0 * k.w, qc = 2.0 * k.z;
+    if (qa != 0.0) {
+        float disc = qb * qb - 4.0 * qa * qc;
+        if (disc > 0.0) {
+            float q = -0.5 * (qb + (qb < 0.0 ? -1.0 : 1.0) * sqrt(disc));
+            float r0 = q / qa;
+            float r1 = q == 0.0 ? r0 : qc / q;
+            float a = min(r0, r1), b = max(r0, r1);
+            if (a > 0.0 && a < len) ends1[n1++] = a;
+            if (b > 0.0 && b < len) ends1[n1++] = b;
+        }
+    } else if (qb != 0.0) {
+        float r = -qc / qb;
+        if (r > 0.0 && r < len) ends1[n1++] = r;
+    }
+    ends1[n1++] = len;
+    // Critical points of p: the roots of p' between consecutive ends.
+    float ends2[5];
+    uint n2 = 0u;
+    ends2[n2++] = 0.0;
+    for (uint i = 0u; i + 1u < n1; ++i) {
+        float fa = blob_poly_slope(k, k4, ends1[i]);
+        float fb = blob_poly_slope(k, k4, ends1[i + 1u]);
+        if ((fa > 0.0) != (fb > 0.0)) {
+            ends2[n2++] = blob_monotonic_root(k, k4, true, ends1[i], ends1[i + 1u], fa > 0.0);
+        }
+    }
+    ends2[n2++] = len;
+    bool sign_a = positive;
+    for (uint i = 0u; i + 1u < n2; ++i) {
+        float b = ends2[i + 1u];
+        bool sign_b = blob_poly(k, k4, b) > 0.0;
+        if (sign_b != sign_a) {
+            x = blob_monotonic_root(k, k4, false, ends2[i], b, sign_a);
+            return x > 0.0;
+        }
+        sign_a = sign_b;
+    }
+    return false;
+}
+
+float blob_field(uint index, vec3 p) {
+    uint first = floatBitsToUint(objects[index].a.y);
+    uint count = floatBitsToUint(objects[index].a.z);
+    float f = 0.0;
+    for (uint j = 0u; j < count; ++j) {
+        vec4 c = objects[first + j].a;
+        vec2 s = objects[first + j].b.xy;
+        vec3 v = p - c.xyz;
+        float q = 1.0 - dot(v, v) * s.y;
+        if (q > 0.0) {
+            f += s.x * q * q;
+        }
+    }
+    return f;
+}
+
+bool blob_inside(uint index, vec3 p) {
+    return blob_field(index, p) > objects[index].a.x;
+}
+
+// The first crossing with lo < t < hi of the line o + t·d, given whether the line is inside at
+// lo: the first piece's sign change away from that state.
+bool blob_next(uint index, vec3 o, vec3 d, float lo, float hi, bool inside, out float t) {
+    t = -1.0;
+    float threshold = objects[index].a.x;
+    uint first = floatBitsToUint(objects[index].a.y);
+    uint count = floatBitsToUint(objects[index].a.z);
+    float a = lo;
+    // Each piece ends at the next component interval end; there are at most 2·count of them.
+    for (uint piece = 0u; piece <= 2u * count && a < hi; ++piece) {
+        float b = hi;
+        vec4 k = vec4(-threshold, 0.0, 0.0, 0.0);
+        float k4 = 0.0;
+        bool reached = false;
+        for (uint j = 0u; j < count; ++j) {
+            vec4 c = objects[first + j].a;
+            float t0, t1;
+            if (!sphere_roots(o, d, c, t0, t1) || t1 <= a) {
+                continue;
+            }
+            if (t0 > a) {
+                b = min(b, t0);
+                continue;
+            }
+            b = min(b, t1);
+            // Reaches over the piece from a: s·q(x)² with q(x) = 1 − |oc + x·d|²/r², x = t − a.
+            vec2 s = objects[first + j].b.xy;
+            vec3 oc = o + a * d - c.xyz;
+            float q0 = 1.0 - dot(oc, oc) * s.y;
+            float q1 = -2.0 * dot(oc, d) * s.y;
+            float q2 = -dot(d, d) * s.y;
+            k += s.x * vec4(q0 * q0, 2.0 * q0 * q1, q1 * q1 + 2.0 * q0 * q2, 2.0 * q1 * q2);
+            k4 += s.x * q2 * q2;
+            reached = true;
+        }
+        float x;
+        if (reached && blob_poly_first_change(k, k4, b - a, inside, x)) {
+            t = a + x;
+            return t > lo && t < hi;
+        }
+        a = b;
+    }
+    return false;
+}
+
+// The outward normal −∇F (unnormalised) at p.
+vec3 blob_normal(uint index, vec3 p) {
+    uint first = floatBitsToUint(objects[index].a.y);
+    uint count = floatBitsToUint(objects[index].a.z);
+    vec3 n = vec3(0.0);
+    for (uint j = 0u; j < count; ++j) {
+        vec4 c = objects[first + j].a;
+        vec2 s = objects[first + j].b.xy;
+        vec3 v = p - c.xyz;
+        float q = 1.0 - dot(v, v) * s.y;
+        if (q > 0.0) {
+            n += (4.0 * s.x * q * s.y) * v;
+        }
+    }
+    return n;
+}
+
+#endif
