@@ -438,9 +438,9 @@ pub(super) enum Ctx {
     /// The document root.
     Root,
     /// `[camera]`, `[render]`, one light, material or object, a material's checker, an
-    /// object's rotate, or a quadric's bounds.
+    /// object's rotate, a quadric's bounds, a csg's child or a blob's component.
     Section,
-    /// `lights` and `objects`: arrays of sections.
+    /// `lights`, `objects`, a csg's `children` and a blob's `components`: arrays of sections.
     Sections,
     /// `materials`: a table of sections.
     Materials,
@@ -450,7 +450,9 @@ impl Ctx {
     pub(super) fn child(self, key: &str) -> Ctx {
         match (self, key) {
             (Ctx::Root, "camera" | "render") => Ctx::Section,
-            (Ctx::Root, "lights" | "objects") => Ctx::Sections,
+            (Ctx::Root, "lights" | "objects") | (Ctx::Section, "children" | "components") => {
+                Ctx::Sections
+            }
             (Ctx::Root, "materials") => Ctx::Materials,
             (Ctx::Materials, _) | (Ctx::Section, "checker" | "rotate" | "bounds") => Ctx::Section,
             _ => Ctx::Value,
@@ -476,7 +478,7 @@ impl<'de> DeserializeSeed<'de> for NodeSeed {
 pub(super) struct RootNode(pub(super) Node);
 /// An array element in a field value.
 pub(super) struct ValueNode(pub(super) Node);
-/// An element of `lights` or `objects`.
+/// An element of `lights`, `objects`, `children` or `components`.
 pub(super) struct SectionNode(pub(super) Node);
 
 impl<'de> Deserialize<'de> for RootNode {

@@ -32,9 +32,13 @@ use super::{
     Camera, Checker, FovAxis, Material, Object, PointLight, RenderSettings, Scene, ShadowMode,
     Shape, MAX_DEPTH_LIMIT,
 };
-use crate::shape::{Cone, Cuboid, Cylinder, Disk, Kind, Plane, Quadric, Sphere, Torus, Triangle};
+use crate::shape::{
+    Cone, Csg, Cuboid, Cylinder, Disk, Kind, Operation, Plane, Quadric, Sphere, Torus, Triangle,
+};
 use crate::Result;
 
+mod blob;
+mod csg;
 mod fields;
 use fields::*;
 
@@ -107,80 +111,66 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
         Some(field) => field
             .tables()?
             .into_iter()
-            .map(|f| object(f, scene_dir))
+            .map(|f| object(f, scene_dir, false))
             .collect::<Result<Vec<_>>>()?,
         None => Vec::new(),
     };
 
-    // Objects without a material (or naming "default" explicitly) use the built-in default,
-    // unless the file defines its own `[materials.default]`.
+    // Objects and csg children without a material (or naming "default" explicitly) use the
+    // built-in default, unless the file defines its own `[materials.default]`.
     let defined = material_names.join(", ");
-    let wants_default = parsed
-        .iter()
-        .any(|(_, _, m)| m.as_ref().is_none_or(|m| m.name == DEFAULT_MATERIAL));
+    let wants_default = parsed.iter().any(|p| wants_default(p, None));
     if wants_default && !material_names.iter().any(|n| n == DEFAULT_MATERIAL) {
         material_names.push(DEFAULT_MATERIAL.to_owned());
         materials.push(Material::default());
     }
+    let names = MaterialNames {
+        cx: &cx,
+        names: &material_names,
+        defined,
+    };
     let mut objects = Vec::with_capacity(parsed.len());
     let mut meshes: Vec<Arc<Mesh>> = Vec::new();
     let mut mesh_files: Vec<PathBuf> = Vec::new();
-    for (parsed_shape, transform, reference) in parsed {
-        let shape = match parsed_shape {
-            ParsedShape::Ready(shape) => shape,
-            ParsedShape::Mesh {
-                file,
-                at,
-                path: field,
-            } => {
-                // Instancing: a file used by several objects is loaded and stored once.
-                let key = std::fs::canonicalize(&file).unwrap_or_else(|_| file.clone());
-                let index = match mesh_files.iter().position(|f| *f == key) {
-                    Some(i) => i,
-                    None => {
-                        if !file.is_file() {
-                            return Err(cx.error(
-                                at,
-                                format!("{field}: mesh file {} not found", file.display()),
-                            ));
-                        }
-                        meshes.push(Arc::new(Mesh::load(&file)?));
-                        mesh_files.push(key);
-                        meshes.len() - 1
-                    }
-                };
-                Shape::Mesh {
-                    mesh: index as u32,
-                    use_mesh_materials: reference.is_none(),
+    for parsed_object in parsed {
+        let ParsedShape::Mesh {
+            file,
+            at,
+            path: field,
+        } = parsed_object.shape
+        else {
+            let (at, path) = (parsed_object.at, parsed_object.path.clone());
+            let object = resolve(parsed_object, None, &names)?;
+            if let Shape::Csg(c) = &object.shape {
+                csg::check_limits(&cx, c, at, &path)?;
+            }
+            objects.push(object);
+            continue;
+        };
+        // Instancing: a file used by several objects is loaded and stored once.
+        let key = std::fs::canonicalize(&file).unwrap_or_else(|_| file.clone());
+        let index = match mesh_files.iter().position(|f| *f == key) {
+            Some(i) => i,
+            None => {
+                if !file.is_file() {
+                    return Err(cx.error(
+                        at,
+                        format!("{field}: mesh file {} not found", file.display()),
+                    ));
                 }
+                meshes.push(Arc::new(Mesh::load(&file)?));
+                mesh_files.push(key);
+                meshes.len() - 1
             }
         };
-        let name = reference
-            .as_ref()
-            .map_or(DEFAULT_MATERIAL, |m| m.name.as_str());
-        let index = material_names.iter().position(|n| n == name);
-        let material = match (index, reference) {
-            (Some(index), _) => index,
-            (None, Some(m)) => {
-                let known = if defined.is_empty() {
-                    "no materials are defined".to_owned()
-                } else {
-                    format!("defined: {defined}")
-                };
-                return Err(cx.error(
-                    m.at,
-                    format!("{}: unknown material {:?} ({known})", m.path, m.name),
-                ));
-            }
-            // The default material was appended above whenever an object lacks a reference.
-            (None, None) => return Err(cx.error(0, "internal error: default material missing")),
-        };
-        let material =
-            u32::try_from(material).map_err(|_| cx.error(0, "materials: too many materials"))?;
+        let reference = parsed_object.material;
         objects.push(Object {
-            shape,
-            transform,
-            material,
+            shape: Shape::Mesh {
+                mesh: index as u32,
+                use_mesh_materials: reference.is_none(),
+            },
+            transform: parsed_object.transform,
+            material: names.index(reference.as_ref())?,
         });
     }
 
@@ -430,7 +420,8 @@ struct MaterialRef {
     at: usize,
 }
 
-/// An object's geometry as read: ready, or a mesh file still to be loaded.
+/// An object's geometry as read: ready, a mesh file still to be loaded, or a csg whose
+/// children's materials are still to be resolved.
 enum ParsedShape {
     Ready(Shape),
     Mesh {
@@ -438,13 +429,116 @@ enum ParsedShape {
         at: usize,
         path: String,
     },
+    Csg {
+        operation: Operation,
+        children: Vec<ParsedObject>,
+    },
 }
 
 /// The fields that place an object (see [`object_transform`]).
 const TRANSFORM_FIELDS: [&str; 4] = ["translate", "rotate", "scale", "matrix"];
 
-/// An object as read: its shape, its transform and its material reference.
-type ParsedObject = (ParsedShape, Affine3A, Option<MaterialRef>);
+/// An object (or csg child) as read.
+struct ParsedObject {
+    shape: ParsedShape,
+    transform: Affine3A,
+    material: Option<MaterialRef>,
+    /// Where its table is, and its path (`objects[2]`, `objects[0].children[1]`).
+    at: usize,
+    path: String,
+}
+
+/// Whether the built-in default material is needed: an object or csg child names it, or a
+/// primitive has no material of its own or from a csg around it (`inherited`).
+fn wants_default(p: &ParsedObject, inherited: Option<&MaterialRef>) -> bool {
+    let own = p.material.as_ref();
+    if own.is_some_and(|m| m.name == DEFAULT_MATERIAL) {
+        return true;
+    }
+    let effective = own.or(inherited);
+    match &p.shape {
+        ParsedShape::Csg { children, .. } => children.iter().any(|c| wants_default(c, effective)),
+        ParsedShape::Ready(_) | ParsedShape::Mesh { .. } => effective.is_none(),
+    }
+}
+
+/// The material names in index order, for resolving references.
+struct MaterialNames<'a> {
+    cx: &'a Cx<'a>,
+    names: &'a [String],
+    /// The names the file defines, for messages.
+    defined: String,
+}
+
+impl MaterialNames<'_> {
+    /// The index of the material `reference` names, or of `default` for none.
+    fn index(&self, reference: Option<&MaterialRef>) -> Result<u32> {
+        let name = reference.map_or(DEFAULT_MATERIAL, |m| m.name.as_str());
+        let index = match (self.names.iter().position(|n| n == name), reference) {
+            (Some(index), _) => index,
+            (None, Some(m)) => {
+                let known = if self.defined.is_empty() {
+                    "no materials are defined".to_owned()
+                } else {
+                    format!("defined: {}", self.defined)
+                };
+                return Err(self.cx.error(
+                    m.at,
+                    format!("{}: unknown material {:?} ({known})", m.path, m.name),
+                ));
+            }
+            // The default material was appended whenever an object lacks a reference.
+            (None, None) => {
+                return Err(self.cx.error(0, "internal error: default material missing"))
+            }
+        };
+        u32::try_from(index).map_err(|_| self.cx.error(0, "materials: too many materials"))
+    }
+}
+
+/// The object a parsed primitive or csg becomes once materials are known; `inherited` is the
+/// material of the nearest csg around it that names one. A csg's own index is that material,
+/// or its first child's when it has none (its children's are the ones shown).
+fn resolve(
+    p: ParsedObject,
+    inherited: Option<&MaterialRef>,
+    names: &MaterialNames<'_>,
+) -> Result<Object> {
+    let effective = p.material.as_ref().or(inherited);
+    let (shape, material) = match p.shape {
+        ParsedShape::Ready(shape) => (shape, names.index(effective)?),
+        ParsedShape::Csg {
+            operation,
+            children,
+        } => {
+            let children = children
+                .into_iter()
+                .map(|c| resolve(c, effective, names))
+                .collect::<Result<Vec<_>>>()?;
+            let material = match (effective, children.first()) {
+                (Some(m), _) => names.index(Some(m))?,
+                (None, Some(first)) => first.material,
+                (None, None) => names.index(None)?,
+            };
+            let csg = Csg {
+                operation,
+                children,
+            };
+            (Shape::Csg(csg), material)
+        }
+        // Meshes are rejected as csg children and loaded by the caller at the top level.
+        ParsedShape::Mesh { at, path, .. } => {
+            return Err(names
+                .cx
+                .error(at, format!("{path}: internal error: mesh not loaded")))
+        }
+    };
+    Ok(Object {
+        shape,
+        transform: p.transform,
+        material,
+    })
+}
 
 /// The fields of each object type besides `type`, `material` and the transform fields.
 fn kind_fields(kind: Kind) -> &'static [&'static str] {
@@ -464,7 +558,8 @@ fn kind_fields(kind: Kind) -> &'static [&'static str] {
     }
 }
 
-fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
+/// Reads one object of `objects`, or with `in_csg` one child of a csg (which must be a solid).
+fn object(mut t: Fields<'_>, scene_dir: &Path, in_csg: bool) -> Result<ParsedObject> {
     // Unknown fields first, against the fields of the object's type when it has a valid one,
     // else against those of every type: a misspelt `type` should be reported as such, not as
     // missing.
@@ -494,13 +589,15 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
     }
     let types: Vec<(&str, Kind)> = Kind::ALL.iter().map(|&k| (k.name(), k)).collect();
     let kind = t.require("type")?.choice("object type", &types)?;
+    if in_csg {
+        csg::check_child_kind(&t, kind)?;
+    }
     let transform = object_transform(&mut t)?;
     let cx = t.cx;
     let positive = |f: Field<'_>| f.number_where("> 0", |x| x > 0.0);
     let shape = match kind {
-        Kind::Csg | Kind::Blob => {
-            return Err(cx.error(t.at, format!("{}: not read yet", kind.name())));
-        }
+        Kind::Csg => csg::csg(&mut t, scene_dir)?,
+        Kind::Blob => ParsedShape::Ready(Shape::Blob(blob::blob(&mut t)?)),
         Kind::Mesh => {
             let f = t.require("path")?;
             let (at, path) = (f.at, f.path.clone());
@@ -649,6 +746,11 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
             }))
         }
     };
+    if in_csg {
+        if let ParsedShape::Ready(shape) = &shape {
+            csg::check_child_solid(&t, shape)?;
+        }
+    }
     let material = match t.take("material") {
         Some(f) => Some(MaterialRef {
             name: f.string()?.to_owned(),
@@ -657,7 +759,13 @@ fn object(mut t: Fields<'_>, scene_dir: &Path) -> Result<ParsedObject> {
         }),
         None => None,
     };
-    Ok((shape, transform, material))
+    Ok(ParsedObject {
+        shape,
+        transform,
+        material,
+        at: t.at,
+        path: t.path,
+    })
 }
 
 /// A normal given as any non-zero vector, normalised.
