@@ -1,6 +1,7 @@
 //! Tests of the scene reader: a full scene, defaults, and every kind of bad input.
 
 use super::*;
+use crate::shape::{Blob, BlobComponent};
 use crate::Error;
 
 const FULL: &str = r#"
@@ -314,7 +315,7 @@ fn unknown_object_type() {
         &with_object("type = \"cube\"\n"),
         5,
         &[
-            r#"objects[0].type: unknown object type "cube" (expected "sphere", "plane", "triangle", "mesh", "box", "disk", "cylinder", "cone", "torus" or "quadric")"#,
+            r#"objects[0].type: unknown object type "cube" (expected "sphere", "plane", "triangle", "mesh", "box", "disk", "cylinder", "cone", "torus", "quadric", "csg" or "blob")"#,
         ],
     );
     fails_at(
@@ -950,6 +951,539 @@ const BAD_NEW_KINDS: &[(&str, &str, usize, usize)] = &[
 #[test]
 fn bad_new_kinds() {
     for &(fields, expected, line, col) in BAD_NEW_KINDS {
+        let (l, c, msg) = fail(&with_object(fields));
+        assert!(msg.contains(expected), "{msg:?} lacks {expected:?}");
+        assert_eq!((l, c), (line, col), "wrong position for {msg:?}");
+    }
+}
+
+/// A difference of a box and a union, the union holding a cylinder and an intersection, in
+/// `[[objects.children]]` headers; then a union with inline children, one of them a blob.
+const NESTED_CSG: &str = r#"
+[materials.blue]
+[materials.green]
+[materials.red]
+
+[[objects]]
+type = "csg"
+operation = "difference"
+material = "blue"
+rotate = { axis = [0, 1, 0], degrees = 35 }
+
+[[objects.children]]
+type = "box"
+min = [-1, -1, -1]
+max = [1, 1, 1]
+
+[[objects.children]]
+type = "csg"
+operation = "union"
+translate = [0, 0.5, 0]
+
+[[objects.children.children]]
+type = "cylinder"
+base = [-2, 0, 0]
+cap = [2, 0, 0]
+radius = 0.5
+
+[[objects.children.children]]
+type = "csg"
+operation = "intersection"
+material = "green"
+scale = 2
+
+[[objects.children.children.children]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 0.3
+material = "red"
+
+[[objects.children.children.children]]
+type = "plane"
+point = [0, 0, 0]
+normal = [0, 3, 0]
+
+[[objects]]
+type = "csg"
+operation = "union"
+children = [
+  { type = "blob", threshold = 0.5, components = [{ center = [0, 0, 0], radius = 1, strength = 1 }] },
+  { type = "quadric", coefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1], bounds = { min = [-1, -1, -1], max = [1, 1, 1] }, material = "red", matrix = [[1, 0, 0, 4], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]] },
+]
+"#;
+
+#[test]
+fn nested_csg() {
+    let s = parse_str(&format!("{MINIMAL}{NESTED_CSG}")).unwrap();
+    // The blob takes the default material, which is appended after the file's.
+    assert_eq!(s.material_names, ["blue", "green", "red", "default"]);
+    let (blue, green, red, default) = (0, 1, 2, 3);
+    let at = |shape, transform, material| Object {
+        shape,
+        transform,
+        material,
+    };
+    let csg = |operation, children| {
+        Shape::Csg(Csg {
+            operation,
+            children,
+        })
+    };
+    let id = Affine3A::IDENTITY;
+    let intersection = csg(
+        Operation::Intersection,
+        vec![
+            at(
+                Shape::Sphere(Sphere {
+                    center: Vec3::ZERO,
+                    radius: 0.3,
+                }),
+                id,
+                red,
+            ),
+            // Inherits green from its csg; the normal is normalised as for any plane.
+            at(
+                Shape::Plane(Plane {
+                    point: Vec3::ZERO,
+                    normal: Vec3::Y,
+                }),
+                id,
+                green,
+            ),
+        ],
+    );
+    let union = csg(
+        Operation::Union,
+        vec![
+            at(
+                Shape::Cylinder(Cylinder {
+                    base: -2.0 * Vec3::X,
+                    cap: 2.0 * Vec3::X,
+                    radius: 0.5,
+                    open: false,
+                }),
+                id,
+                blue,
+            ),
+            at(intersection, Affine3A::from_scale(Vec3::splat(2.0)), green),
+        ],
+    );
+    let difference = csg(
+        Operation::Difference,
+        vec![
+            at(
+                Shape::Box(Cuboid {
+                    min: Vec3::splat(-1.0),
+                    max: Vec3::ONE,
+                }),
+                id,
+                blue,
+            ),
+            // No material of its own: blue from the top.
+            at(
+                union,
+                Affine3A::from_translation(Vec3::new(0.0, 0.5, 0.0)),
+                blue,
+            ),
+        ],
+    );
+    let rotation = Affine3A::from_quat(Quat::from_axis_angle(Vec3::Y, 35f32.to_radians()));
+    assert_eq!(s.objects[0], at(difference, rotation, blue));
+
+    let Shape::Csg(second) = &s.objects[1].shape else {
+        panic!("objects[1] is not a csg: {:?}", s.objects[1].shape);
+    };
+    let kinds: Vec<&str> = second
+        .children
+        .iter()
+        .map(|c| c.shape.kind().name())
+        .collect();
+    assert_eq!(kinds, ["blob", "quadric"]);
+    let materials: Vec<u32> = second.children.iter().map(|c| c.material).collect();
+    assert_eq!(materials, [default, red]);
+    assert_eq!(
+        second.children[1].transform,
+        Affine3A::from_translation(4.0 * Vec3::X)
+    );
+    // Without a material of its own, a csg reports its first child's.
+    assert_eq!(s.objects[1].material, default);
+
+    // The flattened leaves compose the transforms down the tree, in child order.
+    let Shape::Csg(first) = &s.objects[0].shape else {
+        unreachable!()
+    };
+    let leaves = first.flatten();
+    let kinds: Vec<&str> = leaves
+        .iter()
+        .map(|l| l.object.shape.kind().name())
+        .collect();
+    assert_eq!(kinds, ["box", "cylinder", "sphere", "plane"]);
+    let sphere_leaf = Affine3A::from_translation(Vec3::new(0.0, 0.5, 0.0))
+        * Affine3A::from_scale(Vec3::splat(2.0));
+    assert_eq!(leaves[2].object.transform, sphere_leaf);
+    // A bounded quadric flattens to two leaves.
+    assert_eq!(second.flatten().len(), 3);
+    // Both are bounded: the difference by its box, the union by its children's boxes.
+    assert!(s.object_bounds(0).is_some() && s.object_bounds(1).is_some());
+}
+
+#[test]
+fn csg_materials() {
+    let child = "{ type = \"sphere\", center = [0, 0, 0], radius = 1, material = \"red\" }";
+    // Every child has a material: the default is not needed, even with none on the csg.
+    let text = with(&format!(
+        "[materials.red]\n[[objects]]\ntype = \"csg\"\noperation = \"union\"\n\
+         children = [{child}, {child}]\n"
+    ));
+    let s = parse_str(&text).unwrap();
+    assert_eq!(s.material_names, ["red"]);
+    assert_eq!(s.objects[0].material, 0);
+    // A child without one takes the default when no csg above it names one.
+    let text = with_object(
+        "type = \"csg\"\noperation = \"intersection\"\n\
+         children = [{ type = \"box\", min = [0, 0, 0], max = [1, 1, 1] }]\n",
+    );
+    let s = parse_str(&text).unwrap();
+    assert_eq!(s.material_names, ["default"]);
+    // A csg naming "default" explicitly gets it, whatever its children name.
+    let text = with(&format!(
+        "[materials.red]\n[[objects]]\ntype = \"csg\"\noperation = \"union\"\n\
+         material = \"default\"\nchildren = [{child}]\n"
+    ));
+    let s = parse_str(&text).unwrap();
+    assert_eq!(s.material_names, ["red", "default"]);
+    assert_eq!(s.objects[0].material, 1);
+}
+
+#[test]
+fn blob() {
+    let text = with_object(
+        "type = \"blob\"\nthreshold = 0.5\ntranslate = [0, 1, 0]\n\
+         components = [{ center = [2, 0.8, -1.6], radius = 1.2, strength = 1.0 }, \
+         { center = [3, 1, -1.9], radius = 1.1, strength = -0.5 }]\n",
+    );
+    let s = parse_str(&text).unwrap();
+    let blob = Shape::Blob(Blob {
+        threshold: 0.5,
+        components: vec![
+            BlobComponent {
+                center: Vec3::new(2.0, 0.8, -1.6),
+                radius: 1.2,
+                strength: 1.0,
+            },
+            BlobComponent {
+                center: Vec3::new(3.0, 1.0, -1.9),
+                radius: 1.1,
+                strength: -0.5,
+            },
+        ],
+    });
+    let expected = Object {
+        shape: blob,
+        transform: Affine3A::from_translation(Vec3::Y),
+        material: 0,
+    };
+    assert_eq!(s.objects, [expected]);
+    assert!(s.objects[0].shape.is_solid());
+    // Bounded by the positive component's sphere.
+    let (lo, hi) = s.object_bounds(0).unwrap();
+    assert!((lo - Vec3::new(0.8, 0.6, -2.8)).abs().max_element() < 1e-6);
+    assert!((hi - Vec3::new(3.2, 3.0, -0.4)).abs().max_element() < 1e-6);
+}
+
+/// `n` levels of csgs, each a union of a sphere and the next level, the last of two spheres.
+fn nested_unions(n: usize) -> String {
+    let sphere = "{ type = \"sphere\", center = [0, 0, 0], radius = 1 }";
+    let mut inner = format!("{sphere}, {sphere}");
+    for _ in 1..n {
+        inner =
+            format!("{sphere}, {{ type = \"csg\", operation = \"union\", children = [{inner}] }}");
+    }
+    format!("type = \"csg\"\noperation = \"union\"\nchildren = [{inner}]\n")
+}
+
+/// A csg of `n` copies of `child` (one line).
+fn csg_of(operation: &str, child: &str, n: usize) -> String {
+    let children = vec![child; n].join(", ");
+    format!("type = \"csg\"\noperation = \"{operation}\"\nchildren = [{children}]\n")
+}
+
+const SPHERE: &str = "{ type = \"sphere\", center = [0, 0, 0], radius = 1 }";
+const PLANE: &str = "{ type = \"plane\", point = [0, 0, 0], normal = [0, 1, 0] }";
+
+#[test]
+fn csg_limits() {
+    // 32 primitives and 14 set operations at one primitive are the most.
+    assert!(parse_str(&with_object(&csg_of("union", SPHERE, 32))).is_ok());
+    assert!(parse_str(&with_object(&nested_unions(14))).is_ok());
+    let quadric = "{ type = \"quadric\", coefficients = [1, 1, 1, 0, 0, 0, 0, 0, 0, -1], \
+                   bounds = { min = [-1, -1, -1], max = [1, 1, 1] } }";
+    let cases = [
+        (
+            csg_of("union", SPHERE, 33),
+            "objects[0]: csg has 33 primitives after flattening (a bounded quadric counts 2); \
+             at most 32",
+        ),
+        (
+            csg_of("intersection", quadric, 17),
+            "objects[0]: csg has 34 primitives after flattening",
+        ),
+        (
+            nested_unions(15),
+            "objects[0]: csg closes 15 set operations at one primitive",
+        ),
+        (
+            format!("type = \"csg\"\noperation = \"union\"\nchildren = [{SPHERE}, {PLANE}]\n"),
+            "objects[0]: csg is unbounded (",
+        ),
+        (
+            format!("type = \"csg\"\noperation = \"difference\"\nchildren = [{PLANE}, {SPHERE}]\n"),
+            "bound it by intersecting with a solid",
+        ),
+        (
+            csg_of("intersection", PLANE, 2),
+            "objects[0]: csg is unbounded",
+        ),
+        // Unbounded through a nested csg.
+        (
+            format!(
+                "type = \"csg\"\noperation = \"union\"\nchildren = [{SPHERE}, \
+                 {{ type = \"csg\", operation = \"union\", children = [{PLANE}] }}]\n"
+            ),
+            "objects[0]: csg is unbounded",
+        ),
+    ];
+    for (fields, expected) in cases {
+        // At the object's [[objects]] header.
+        let (l, c, msg) = fail(&with_object(&fields));
+        assert!(msg.contains(expected), "{msg:?} lacks {expected:?}");
+        assert_eq!((l, c), (4, 1), "wrong position for {msg:?}");
+    }
+    // Bounded half-spaces and differences of a plane are fine.
+    let ok = [
+        format!("type = \"csg\"\noperation = \"intersection\"\nchildren = [{SPHERE}, {PLANE}]\n"),
+        format!("type = \"csg\"\noperation = \"difference\"\nchildren = [{SPHERE}, {PLANE}]\n"),
+    ];
+    for fields in ok {
+        assert!(parse_str(&with_object(&fields)).is_ok(), "{fields}");
+    }
+}
+
+/// Bad csgs and blobs: (fields of the only object, from line 5; a fragment of the message;
+/// line; column).
+const BAD_CSG_AND_BLOB: &[(&str, &str, usize, usize)] = &[
+    // csg
+    (
+        "type = \"csg\"\noperation = \"xor\"\nchildren = [{ type = \"sphere\", center = [0, 0, 0], radius = 1 }]\n",
+        r#"objects[0].operation: unknown csg operation "xor" (expected "union", "intersection" or "difference")"#,
+        6,
+        13,
+    ),
+    (
+        "type = \"csg\"\nchildren = [{ type = \"sphere\", center = [0, 0, 0], radius = 1 }]\n",
+        "objects[0].operation: required field is missing",
+        4,
+        1,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n",
+        "objects[0].children: required field is missing",
+        4,
+        1,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\nchildren = []\n",
+        "objects[0].children: must hold at least one child object",
+        7,
+        12,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\nchildren = 1\n",
+        "objects[0].children: expected an array of tables, got an integer",
+        7,
+        12,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\nchildren = { type = \"sphere\" }\n",
+        "objects[0].children: expected an array of tables, got a table",
+        7,
+        12,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\nchildren = [1]\n",
+        "objects[0].children[0]: expected a table, got an integer",
+        7,
+        13,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\nchildren = [{ type = \"mesh\", path = \"a.obj\" }]\n",
+        "objects[0].children[0]: closed meshes are not supported as csg children",
+        7,
+        13,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"sphere\", center = [0, 0, 0], radius = 1 }, \
+         { type = \"triangle\", vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0]] }]\n",
+        "objects[0].children[1]: a triangle is a thin sheet, not a solid; csg children must be \
+         solids",
+        7,
+        66,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"disk\", center = [0, 0, 0], normal = [0, 1, 0], radius = 1 }]\n",
+        "objects[0].children[0]: a disk is a thin sheet, not a solid",
+        7,
+        13,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"cylinder\", base = [0, 0, 0], cap = [0, 1, 0], radius = 1, open = true }]\n",
+        "objects[0].children[0]: an open cylinder is a thin sheet, not a solid; csg children \
+         must be solids",
+        7,
+        13,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"cone\", base = [0, 0, 0], base_radius = 1, cap = [0, 1, 0], cap_radius = 0, open = true }]\n",
+        "objects[0].children[0]: an open cone is a thin sheet",
+        7,
+        13,
+    ),
+    // The path names the child at any depth.
+    (
+        "type = \"csg\"\noperation = \"union\"\n[[objects.children]]\ntype = \"csg\"\n\
+         operation = \"intersection\"\n\
+         children = [{ type = \"box\", min = [0, 0, 0], max = [1, 1, 1] }, \
+         { type = \"disk\", center = [0, 0, 0], normal = [0, 1, 0], radius = 1 }]\n",
+        "objects[0].children[0].children[1]: a disk is a thin sheet",
+        10,
+        65,
+    ),
+    // Children are checked as objects are.
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"sphere\", center = [0, 0, 0], radius = -1 }]\n",
+        "objects[0].children[0].radius: must be > 0, got -1",
+        7,
+        61,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"sphere\", center = [0, 0, 0], radius = 1, size = 2 }]\n",
+        "objects[0].children[0].size: unknown field (a sphere has: type, material, center, \
+         radius, translate",
+        7,
+        64,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"sphere\", center = [0, 0, 0], radius = 1, scale = 0 }]\n",
+        "objects[0].children[0].scale: components must not be zero, got [0, 0, 0]",
+        7,
+        72,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"sphere\", center = [0, 0, 0], radius = 1, material = \"x\" }]\n",
+        r#"objects[0].children[0].material: unknown material "x" (no materials are defined)"#,
+        7,
+        75,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\nmaterial = \"y\"\n\
+         children = [{ type = \"sphere\", center = [0, 0, 0], radius = 1 }]\n",
+        r#"objects[0].material: unknown material "y""#,
+        7,
+        12,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\n\
+         children = [{ type = \"cube\" }]\n",
+        r#"objects[0].children[0].type: unknown object type "cube""#,
+        7,
+        22,
+    ),
+    (
+        "type = \"csg\"\noperation = \"union\"\nthreshold = 1\n\
+         children = [{ type = \"sphere\", center = [0, 0, 0], radius = 1 }]\n",
+        "objects[0].threshold: unknown field (a csg has: type, material, operation, children, \
+         translate",
+        7,
+        1,
+    ),
+    // blob
+    (
+        "type = \"blob\"\nthreshold = 0\ncomponents = [{ center = [0, 0, 0], radius = 1, strength = 1 }]\n",
+        "objects[0].threshold: must be > 0, got 0",
+        6,
+        13,
+    ),
+    (
+        "type = \"blob\"\ncomponents = [{ center = [0, 0, 0], radius = 1, strength = 1 }]\n",
+        "objects[0].threshold: required field is missing",
+        4,
+        1,
+    ),
+    (
+        "type = \"blob\"\nthreshold = 0.5\ncomponents = []\n",
+        "objects[0].components: must hold at least one component",
+        7,
+        14,
+    ),
+    (
+        "type = \"blob\"\nthreshold = 0.5\ncomponents = [[0, 0, 0]]\n",
+        "objects[0].components[0]: expected a table, got an array",
+        7,
+        15,
+    ),
+    (
+        "type = \"blob\"\nthreshold = 0.5\n\
+         components = [{ center = [0, 0, 0], radius = 1, strength = 1, falloff = 2 }]\n",
+        "objects[0].components[0].falloff: unknown field (a blob component has: center, radius, \
+         strength)",
+        7,
+        63,
+    ),
+    (
+        "type = \"blob\"\nthreshold = 0.5\ncomponents = [{ center = [0, 0, 0], radius = 0, strength = 1 }]\n",
+        "objects[0].components[0].radius: must be > 0, got 0",
+        7,
+        46,
+    ),
+    (
+        "type = \"blob\"\nthreshold = 0.5\ncomponents = [{ center = [0, 0, 0], radius = 1, strength = 0 }]\n",
+        "objects[0].components[0].strength: must not be 0",
+        7,
+        60,
+    ),
+    (
+        "type = \"blob\"\nthreshold = 0.5\ncomponents = [{ center = [0, 0, 0], radius = 1, strength = nan }]\n",
+        "objects[0].components[0].strength: must be a finite number, got nan",
+        7,
+        60,
+    ),
+    (
+        "type = \"blob\"\nthreshold = 0.5\ncomponents = [{ radius = 1, strength = 1 }]\n",
+        "objects[0].components[0].center: required field is missing",
+        7,
+        15,
+    ),
+    (
+        "type = \"blob\"\nthreshold = 0.5\n\
+         components = [{ center = [0, 0, 0], radius = 1, strength = -1 }, \
+         { center = [1, 0, 0], radius = 1, strength = -0.5 }]\n",
+        "objects[0].components: at least one component must have a positive strength",
+        7,
+        14,
+    ),
+];
+
+#[test]
+fn bad_csg_and_blob() {
+    for &(fields, expected, line, col) in BAD_CSG_AND_BLOB {
         let (l, c, msg) = fail(&with_object(fields));
         assert!(msg.contains(expected), "{msg:?} lacks {expected:?}");
         assert_eq!((l, c), (line, col), "wrong position for {msg:?}");
