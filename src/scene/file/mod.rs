@@ -12,7 +12,9 @@
 //! 2. The tree is checked field by field: unknown fields, missing fields, wrong types, wrong
 //!    array lengths, non-finite numbers, ranges, and the cross-field rules (look_at differs
 //!    from position, up is not parallel to the view, materials exist, triangles have area,
-//!    boxes have min < max, axes have a direction, holes and tubes fit inside their radius).
+//!    boxes have min < max, axes have a direction, holes and tubes fit inside their radius,
+//!    csg children are solids and each top-level csg fits the kernels' limits, blobs have a
+//!    positive component).
 //!
 //! Derived `Deserialize` structs with `#[serde(deny_unknown_fields)]` are not used because the
 //! errors serde produces for them name neither the table nor the array index (`unknown field

@@ -1799,6 +1799,32 @@ fn documented_object_examples_parse() {
     assert_eq!(solid, [true, false, true, false, true, true]);
 }
 
+/// The CSG and blob examples in docs/scene-format.md parse as they describe themselves.
+#[test]
+fn documented_csg_examples_parse() {
+    let doc = include_str!("../../../docs/scene-format.md");
+    let example = doc
+        .split("### CSG and blob examples")
+        .nth(1)
+        .and_then(|rest| rest.split("```toml\n").nth(1))
+        .and_then(|rest| rest.split("```").next())
+        .expect("docs/scene-format.md has csg and blob examples");
+    let s = parse_str(&format!("{MINIMAL}{example}")).unwrap();
+    let kinds: Vec<&str> = s.objects.iter().map(|o| o.shape.kind().name()).collect();
+    assert_eq!(kinds, ["csg", "csg", "blob"]);
+    assert_eq!(s.material_names, ["blue", "red", "default"]);
+    let Shape::Csg(cube) = &s.objects[0].shape else {
+        unreachable!()
+    };
+    let materials: Vec<u32> = cube.leaves().iter().map(|l| l.material).collect();
+    assert_eq!(materials, [0, 0, 1]);
+    let Shape::Csg(half) = &s.objects[1].shape else {
+        unreachable!()
+    };
+    assert_eq!(half.operation, Operation::Intersection);
+    assert_eq!(half.children.len(), 2);
+}
+
 #[test]
 fn line_col_counts_characters() {
     let text = "ä = 1\nbé = 2\n";
