@@ -135,11 +135,12 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
     let mut meshes: Vec<Arc<Mesh>> = Vec::new();
     let mut mesh_files: Vec<PathBuf> = Vec::new();
     for parsed_object in parsed {
-        let ParsedShape::Mesh {
-            file,
-            at,
-            path: field,
-        } = parsed_object.shape
+        let ParsedObject {
+            shape: ParsedShape::Mesh { file, at, path },
+            transform,
+            material: reference,
+            ..
+        } = parsed_object
         else {
             let (at, path) = (parsed_object.at, parsed_object.path.clone());
             let object = resolve(parsed_object, None, &names)?;
@@ -157,7 +158,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
                 if !file.is_file() {
                     return Err(cx.error(
                         at,
-                        format!("{field}: mesh file {} not found", file.display()),
+                        format!("{path}: mesh file {} not found", file.display()),
                     ));
                 }
                 meshes.push(Arc::new(Mesh::load(&file)?));
@@ -165,13 +166,12 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
                 meshes.len() - 1
             }
         };
-        let reference = parsed_object.material;
         objects.push(Object {
             shape: Shape::Mesh {
                 mesh: index as u32,
                 use_mesh_materials: reference.is_none(),
             },
-            transform: parsed_object.transform,
+            transform,
             material: names.index(reference.as_ref())?,
         });
     }

@@ -1189,6 +1189,13 @@ fn blob() {
     let (lo, hi) = s.object_bounds(0).unwrap();
     assert!((lo - Vec3::new(0.8, 0.6, -2.8)).abs().max_element() < 1e-6);
     assert!((hi - Vec3::new(3.2, 3.0, -0.4)).abs().max_element() < 1e-6);
+    // Components as `[[objects.components]]` headers.
+    let text = with_object(
+        "type = \"blob\"\nthreshold = 0.5\ntranslate = [0, 1, 0]\n\
+         [[objects.components]]\ncenter = [2, 0.8, -1.6]\nradius = 1.2\nstrength = 1.0\n\
+         [[objects.components]]\ncenter = [3, 1, -1.9]\nradius = 1.1\nstrength = -0.5\n",
+    );
+    assert_eq!(parse_str(&text).unwrap().objects, s.objects);
 }
 
 /// `n` levels of csgs, each a union of a sphere and the next level, the last of two spheres.
