@@ -13,7 +13,8 @@ use luch::render::{RenderOptions, Renderer};
 use luch::rng::Rng;
 use luch::scene::{Object, Scene};
 use luch::shape::{
-    Cone, Cuboid, Cylinder, Disk, Kind, Plane, Quadric, Shape, Sphere, Torus, Triangle,
+    Blob, BlobComponent, Cone, Csg, Cuboid, Cylinder, Disk, Kind, Operation, Plane, Quadric, Shape,
+    Sphere, Torus, Triangle,
 };
 
 const RAYS: usize = 10_000;
@@ -135,7 +136,67 @@ fn cases() -> Vec<(&'static str, Shape)> {
                 max: v(1.0, 1.0, 1.0),
             }),
         ),
+        ("die", die()),
+        (
+            "blob",
+            Shape::Blob(Blob {
+                threshold: 0.4,
+                components: vec![
+                    BlobComponent {
+                        center: v(-0.5, 0.0, 0.0),
+                        radius: 1.0,
+                        strength: 1.0,
+                    },
+                    BlobComponent {
+                        center: v(0.6, 0.1, 0.0),
+                        radius: 0.9,
+                        strength: 1.0,
+                    },
+                    BlobComponent {
+                        center: v(0.0, 0.5, 0.3),
+                        radius: 0.6,
+                        strength: -0.6,
+                    },
+                ],
+            }),
+        ),
     ]
+}
+
+/// The course's die: (box ∩ sphere) minus three cylinders, one along each axis (tests/csg.rs
+/// tests CSGs at length; here the die runs every test every kind runs).
+fn die() -> Shape {
+    let v = Vec3::new;
+    let child = |shape: Shape| Object::new(shape, 0);
+    let hole = |axis: Vec3| {
+        child(Shape::Cylinder(Cylinder {
+            base: -1.5 * axis,
+            cap: 1.5 * axis,
+            radius: 0.45,
+            open: false,
+        }))
+    };
+    Shape::Csg(Csg {
+        operation: Operation::Difference,
+        children: vec![
+            child(Shape::Csg(Csg {
+                operation: Operation::Intersection,
+                children: vec![
+                    child(Shape::Box(Cuboid {
+                        min: v(-0.9, -0.9, -0.9),
+                        max: v(0.9, 0.9, 0.9),
+                    })),
+                    child(Shape::Sphere(Sphere {
+                        center: Vec3::ZERO,
+                        radius: 1.2,
+                    })),
+                ],
+            })),
+            hole(Vec3::X),
+            hole(Vec3::Y),
+            hole(Vec3::Z),
+        ],
+    })
 }
 
 /// A non-uniform scale, a rotation about a skew axis and a translation (M = T·R·S).

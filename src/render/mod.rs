@@ -215,6 +215,17 @@ impl Renderer {
                 msg: format!("{density}: must be a positive number"),
             });
         }
+        // Scene files are checked when read; scenes built in code are checked here.
+        for (i, object) in scene.objects.iter().enumerate() {
+            if let crate::scene::Shape::Csg(csg) = &object.shape {
+                if let Some(msg) = csg.limits_error() {
+                    return Err(crate::Error::InvalidArgument {
+                        what: "scene",
+                        msg: format!("object {i}: {msg}"),
+                    });
+                }
+            }
+        }
         let mut setup_spans = Vec::new();
         let geometry = HostSpan::time(&mut setup_spans, "grid build", || {
             geometry::build(scene, density)

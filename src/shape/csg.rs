@@ -342,6 +342,41 @@ impl Csg {
         }
     }
 
+    /// Why the kernels cannot evaluate this CSG, if they cannot: its flattened program exceeds
+    /// [`MAX_LEAVES`], [`MAX_STACK`] or [`MAX_OPS_PER_LEAF`], or it is unbounded.
+    pub fn limits_error(&self) -> Option<String> {
+        let leaves = self.flatten();
+        if leaves.len() > MAX_LEAVES {
+            return Some(format!(
+                "csg has {} primitives after flattening (a bounded quadric counts 2); at most \
+                 {MAX_LEAVES}",
+                leaves.len()
+            ));
+        }
+        let depth = Csg::stack_depth(&leaves);
+        if depth > MAX_STACK {
+            return Some(format!(
+                "csg needs an evaluation stack of {depth} entries; at most {MAX_STACK} \
+                 (nest fewer levels)"
+            ));
+        }
+        let ops = leaves.iter().map(|l| l.ops.len()).max().unwrap_or(0);
+        if ops > MAX_OPS_PER_LEAF {
+            return Some(format!(
+                "csg closes {ops} set operations at one primitive (csgs nested that deep end \
+                 together at their last child); at most {MAX_OPS_PER_LEAF}"
+            ));
+        }
+        if self.bounds().is_none() {
+            return Some(
+                "csg is unbounded (a union with a plane child, a difference of a plane, or an \
+                 intersection of planes only); bound it by intersecting with a solid"
+                    .to_owned(),
+            );
+        }
+        None
+    }
+
     /// The deepest the postfix program's bit stack grows.
     pub fn stack_depth(leaves: &[Leaf]) -> usize {
         let (mut depth, mut max) = (0usize, 0usize);

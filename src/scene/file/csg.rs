@@ -6,7 +6,6 @@ use std::path::Path;
 
 use super::fields::{Cx, Fields};
 use super::{object, ParsedShape};
-use crate::shape::csg::{MAX_LEAVES, MAX_OPS_PER_LEAF, MAX_STACK};
 use crate::shape::{Csg, Kind, Operation, Shape};
 use crate::Result;
 
@@ -82,35 +81,8 @@ pub(super) fn check_child_solid(t: &Fields<'_>, shape: &Shape) -> Result<()> {
 /// Fails, at the top-level csg at `at` with path `path`, when its flattened program does not
 /// fit the kernels' limits or it is unbounded.
 pub(super) fn check_limits(cx: &Cx<'_>, csg: &Csg, at: usize, path: &str) -> Result<()> {
-    let leaves = csg.flatten();
-    let fail = |msg: String| Err(cx.error(at, format!("{path}: {msg}")));
-    if leaves.len() > MAX_LEAVES {
-        return fail(format!(
-            "csg has {} primitives after flattening (a bounded quadric counts 2); at most \
-             {MAX_LEAVES}",
-            leaves.len()
-        ));
+    match csg.limits_error() {
+        Some(msg) => Err(cx.error(at, format!("{path}: {msg}"))),
+        None => Ok(()),
     }
-    let depth = Csg::stack_depth(&leaves);
-    if depth > MAX_STACK {
-        return fail(format!(
-            "csg needs an evaluation stack of {depth} entries; at most {MAX_STACK} \
-             (nest fewer levels)"
-        ));
-    }
-    let ops = leaves.iter().map(|l| l.ops.len()).max().unwrap_or(0);
-    if ops > MAX_OPS_PER_LEAF {
-        return fail(format!(
-            "csg closes {ops} set operations at one primitive (csgs nested that deep end \
-             together at their last child); at most {MAX_OPS_PER_LEAF}"
-        ));
-    }
-    if csg.bounds().is_none() {
-        return fail(
-            "csg is unbounded (a union with a plane child, a difference of a plane, or an \
-             intersection of planes only); bound it by intersecting with a solid"
-                .to_owned(),
-        );
-    }
-    Ok(())
 }
