@@ -192,7 +192,7 @@ fn gpu_structs_match_compiled_kernels() {
             kind,
             material,
             instance,
-            pad0
+            program
         }
     );
     check_struct!(
