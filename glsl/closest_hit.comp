@@ -28,6 +28,9 @@ void main() {
     if (ray.pixel < frame.pixel_count) {
         atomicAdd(aov[ray.pixel].cells, cost_cells);
         atomicAdd(aov[ray.pixel].tests, cost_tests);
+        if (cost_intervals != 0u) {
+            atomicAdd(aov[ray.pixel].intervals, cost_intervals);
+        }
         atomicAdd(aov[ray.pixel].rays, 1u);
         flush_kind_tests();
     }

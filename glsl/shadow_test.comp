@@ -21,6 +21,9 @@ void main() {
         if (shadow.pixel < frame.pixel_count) {
             atomicAdd(aov[shadow.pixel].cells, cost_cells);
             atomicAdd(aov[shadow.pixel].tests, cost_tests);
+            if (cost_intervals != 0u) {
+                atomicAdd(aov[shadow.pixel].intervals, cost_intervals);
+            }
             atomicAdd(aov[shadow.pixel].shadow_rays, 1u);
             flush_kind_tests();
         }

@@ -17,6 +17,8 @@ pub enum Aov {
     Cells,
     /// Primitive intersection tests of those walks.
     Tests,
+    /// Leaf crossings taken by the CSG sweeps of those walks.
+    Intervals,
     /// Rays in the pixel's ray tree (camera and secondary).
     Rays,
     /// Shadow rays tested for the pixel.
@@ -30,9 +32,10 @@ pub enum Aov {
 }
 
 impl Aov {
-    pub const ALL: [Aov; 7] = [
+    pub const ALL: [Aov; 8] = [
         Aov::Cells,
         Aov::Tests,
+        Aov::Intervals,
         Aov::Rays,
         Aov::ShadowRays,
         Aov::Normal,
@@ -45,6 +48,7 @@ impl Aov {
         match self {
             Aov::Cells => "cells",
             Aov::Tests => "tests",
+            Aov::Intervals => "intervals",
             Aov::Rays => "rays",
             Aov::ShadowRays => "shadow-rays",
             Aov::Normal => "normal",
@@ -70,6 +74,7 @@ impl Aov {
         match self {
             Aov::Cells => scalar(p.cells as f32),
             Aov::Tests => scalar(p.tests as f32),
+            Aov::Intervals => scalar(p.intervals as f32),
             Aov::Rays => scalar(p.rays as f32),
             Aov::ShadowRays => scalar(p.shadow_rays as f32),
             Aov::Normal => [p.normal_depth[0], p.normal_depth[1], p.normal_depth[2]],
@@ -347,6 +352,29 @@ mod tests {
         assert_eq!(dominant(0.9), 0, "{:?}", turbo(0.9));
         // Both ends are dark.
         assert!(turbo(0.0).iter().all(|&c| c < 64) && turbo(1.0)[1] < 32);
+    }
+
+    #[test]
+    fn each_count_reads_its_own_field() {
+        let p = AovPixel {
+            cells: 1,
+            tests: 2,
+            intervals: 3,
+            rays: 4,
+            shadow_rays: 5,
+            ..Default::default()
+        };
+        let counts = [
+            (Aov::Cells, 1.0),
+            (Aov::Tests, 2.0),
+            (Aov::Intervals, 3.0),
+            (Aov::Rays, 4.0),
+            (Aov::ShadowRays, 5.0),
+        ];
+        for (aov, want) in counts {
+            assert!(aov.is_scalar());
+            assert_eq!(aov.value(&p), [want; 3], "{}", aov.name());
+        }
     }
 
     #[test]

@@ -132,8 +132,8 @@ struct RenderArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     workgroup_size: Option<u32>,
     /// Also write an output variable beside the image as <stem>.<NAME>.png and .exr: cells,
-    /// tests, rays, shadow-rays (costs per pixel), normal, depth, albedo (first hit). Repeat
-    /// or separate by commas.
+    /// tests, intervals, rays, shadow-rays (costs per pixel), normal, depth, albedo (first
+    /// hit). Repeat or separate by commas.
     #[arg(long = "aov", value_name = "NAME", value_delimiter = ',', value_parser = parse_aov)]
     aovs: Vec<Aov>,
     /// Write a JSON profile: per frame, wave, bounce and kernel GPU times and queue traffic,

@@ -1,17 +1,22 @@
 //! The AOV kernel variants: per-pixel traversal costs equal, cell for cell and test for test,
 //! those of the f32 CPU mirror (src/reference/mirror.rs) on the GPU's own camera
-//! rays; ray-tree sizes add up to the frame statistics; and the beauty image is bit for bit the
-//! same with and without AOVs.
+//! rays; a CSG's sweep takes the leaf crossings the f64 reference says; ray-tree sizes add up
+//! to the frame statistics; and the beauty image is bit for bit the same with and without AOVs.
 
 mod common;
 
+use std::path::Path;
 use std::sync::Arc;
 
-use luch::gpu::{AovPixel, RayItem};
+use glam::{Affine3A, DVec3, Quat, Vec3};
+use luch::gpu::{AovPixel, GpuGrid, RayItem};
+use luch::profile::{Profile, SceneSummary};
 use luch::reference::mirror::{scene_closest, ClosestHit, Cost};
+use luch::reference::{object_crossings, object_hit};
 use luch::render::geometry;
 use luch::render::{Frame, RenderOptions, Renderer};
 use luch::scene::Scene;
+use luch::shape::{Csg, Cuboid, Object, Operation, Shape, Sphere};
 use luch::vk::Context;
 
 /// A floor, four spheres, two lone triangles and two bunny instances (one rotated and
@@ -173,6 +178,7 @@ fn check_camera_ray_costs(context: &Arc<Context>, scene: &Scene) {
         };
         let ok = gpu.cells == cost.cells
             && gpu.tests == cost.tests
+            && gpu.intervals == 0
             && gpu.rays == 1
             && gpu.shadow_rays == 0
             && depth_ok;
@@ -223,6 +229,276 @@ fn check_camera_ray_costs(context: &Arc<Context>, scene: &Scene) {
     }
     assert_eq!(totals.rays, aov.len() as u64);
     assert_eq!(totals.shadow_rays, 0);
+    // No CSG, no sweep.
+    assert_eq!(totals.intervals, 0);
+}
+
+/// A box minus two spheres, one squashed by its transform and one cutting a corner, the whole
+/// CSG turned and lifted by its own transform; the only object, so that the top-level grid is
+/// one cell and each camera ray sweeps the CSG at most once.
+fn csg_scene() -> Scene {
+    let mut scene = common::scene(
+        r#"
+        background = [0.2, 0.3, 0.4]
+        [camera]
+        position = [2.0, 2.8, 4.5]
+        look_at = [0, 0.1, 0]
+        fov = 45
+        width = 64
+        height = 48
+        [render]
+        max_depth = 0
+        [materials.red]
+        color = [0.8, 0.1, 0.1]
+        [materials.blue]
+        color = [0.1, 0.2, 0.8]
+        "#,
+    );
+    let material = |name: &str| {
+        scene
+            .material_names
+            .iter()
+            .position(|n| n == name)
+            .expect("material") as u32
+    };
+    let (red, blue) = (material("red"), material("blue"));
+    let csg = Csg {
+        operation: Operation::Difference,
+        children: vec![
+            Object::new(
+                Shape::Box(Cuboid {
+                    min: Vec3::splat(-1.0),
+                    max: Vec3::splat(1.0),
+                }),
+                red,
+            ),
+            Object {
+                shape: Shape::Sphere(Sphere {
+                    center: Vec3::ZERO,
+                    radius: 0.9,
+                }),
+                transform: Affine3A::from_scale_rotation_translation(
+                    Vec3::new(1.0, 0.6, 1.0),
+                    Quat::IDENTITY,
+                    Vec3::new(0.0, 1.0, 0.0),
+                ),
+                material: blue,
+            },
+            Object::new(
+                Shape::Sphere(Sphere {
+                    center: Vec3::new(1.0, -0.2, 1.0),
+                    radius: 0.7,
+                }),
+                blue,
+            ),
+        ],
+    };
+    scene.objects.push(Object {
+        shape: Shape::Csg(csg),
+        transform: Affine3A::from_rotation_translation(
+            Quat::from_rotation_y(0.4),
+            Vec3::new(0.0, 0.2, 0.0),
+        ),
+        material: red,
+    });
+    scene
+}
+
+/// What one camera ray's sweep of a CSG costs, from the f64 reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SweepCost {
+    /// Sweeps of the CSG: 1 where the ray enters the one-cell grid, else 0.
+    sweeps: u32,
+    /// Leaf crossings taken.
+    intervals: u32,
+}
+
+/// Relative distance in t below which f32 and f64 may order or find crossings differently.
+const AMBIGUOUS: f64 = 1e-4;
+
+fn near(a: f64, b: f64) -> bool {
+    (a - b).abs() <= AMBIGUOUS * a.abs().max(b.abs()).max(1e-3)
+}
+
+/// The sweep's cost along `o + t·d`, t in (0, tmax), of `object` (a CSG) in a scene whose grid is
+/// the one cell `grid`: every leaf crossing with t > 0 in t order up to and including the CSG's
+/// first boundary crossing, or all of them where the ray misses the CSG. `None` where f32 could
+/// disagree: the ray grazes the grid's box, or two leaf crossings (a grazed sphere, a box's
+/// edge, a leaf crossing beside the boundary) lie within [`AMBIGUOUS`] of each other.
+fn csg_sweep_cost(
+    object: &Object,
+    csg: &Csg,
+    grid: &GpuGrid,
+    o: DVec3,
+    d: DVec3,
+    tmax: f64,
+) -> Option<SweepCost> {
+    let (mut t0, mut t1) = (0.0f64, tmax);
+    for a in 0..3 {
+        let (lo, hi) = (f64::from(grid.min[a]), f64::from(grid.max[a]));
+        if d[a] == 0.0 {
+            if o[a] < lo || o[a] > hi {
+                return Some(SweepCost {
+                    sweeps: 0,
+                    intervals: 0,
+                });
+            }
+        } else {
+            let (near_t, far_t) = ((lo - o[a]) / d[a], (hi - o[a]) / d[a]);
+            t0 = t0.max(near_t.min(far_t));
+            t1 = t1.min(near_t.max(far_t));
+        }
+    }
+    if near(t0, t1) {
+        return None;
+    }
+    if t0 > t1 {
+        return Some(SweepCost {
+            sweeps: 0,
+            intervals: 0,
+        });
+    }
+    let mut leaf_t: Vec<f64> = csg
+        .flatten()
+        .into_iter()
+        .flat_map(|leaf| {
+            let placed = Object {
+                transform: object.transform * leaf.object.transform,
+                ..leaf.object
+            };
+            object_crossings(&placed, o, d)
+        })
+        .map(|c| c.t)
+        .filter(|&t| t > 0.0 && t < tmax)
+        .collect();
+    leaf_t.sort_by(f64::total_cmp);
+    if leaf_t.windows(2).any(|w| near(w[0], w[1])) {
+        return None;
+    }
+    let taken = match object_hit(object, o, d, 0.0, tmax) {
+        Some((boundary, _)) => {
+            // The boundary is one of the leaf crossings, which lie apart: no other is near it.
+            assert_eq!(
+                leaf_t.iter().filter(|&&t| near(t, boundary)).count(),
+                1,
+                "the boundary at t = {boundary} is one of the leaf crossings {leaf_t:?}"
+            );
+            leaf_t
+                .iter()
+                .filter(|&&t| t < boundary || near(t, boundary))
+                .count()
+        }
+        None => leaf_t.len(),
+    };
+    Some(SweepCost {
+        sweeps: 1,
+        intervals: taken as u32,
+    })
+}
+
+/// Each camera ray's CSG sweep takes exactly the leaf crossings the f64 reference counts, and
+/// the profile's `costs.intervals` is the sum of the `intervals` AOV.
+#[test]
+fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let scene = csg_scene();
+    let density = 1.0;
+    let options = RenderOptions {
+        grid_density: Some(density),
+        ..aov_options()
+    };
+    let renderer = Renderer::new(&context, &scene, options).expect("renderer");
+    let frame = renderer.render().expect("render");
+    let rays = renderer.camera_rays().expect("camera rays");
+    common::assert_no_validation_messages(&context);
+    let aov = frame.aov.clone().expect("an AOV render returns AOVs");
+    assert_eq!(rays.len(), aov.len());
+    let geometry = geometry::build(&scene, density);
+    assert_eq!(
+        geometry.stats.top_resolution,
+        [1, 1, 1],
+        "a one-cell grid, so that each ray sweeps the CSG at most once"
+    );
+    let object = &scene.objects[0];
+    let Shape::Csg(csg) = &object.shape else {
+        unreachable!("csg_scene holds one CSG")
+    };
+    // The sweep's tests: the CSG's own, and one per flattened leaf.
+    let tests_per_sweep = 1 + csg.flatten().len() as u32;
+
+    let mut mismatches = Vec::new();
+    let (mut checked, mut skipped, mut swept, mut hits) = (0, 0, 0, 0usize);
+    let mut most = 0;
+    for (i, (ray, gpu)) in rays.iter().zip(&aov).enumerate() {
+        assert_eq!(ray.pixel as usize, i, "camera rays come row-major");
+        let o = Vec3::from(ray.origin).as_dvec3();
+        let d = Vec3::from(ray.direction).as_dvec3();
+        let Some(cost) = csg_sweep_cost(object, csg, &geometry.top_grid, o, d, ray.tmax.into())
+        else {
+            skipped += 1;
+            continue;
+        };
+        checked += 1;
+        swept += cost.sweeps as usize;
+        hits += (gpu.albedo[3] > 0.0) as usize;
+        most = most.max(cost.intervals);
+        let ok = gpu.intervals == cost.intervals
+            && gpu.tests == cost.sweeps * tests_per_sweep
+            && gpu.cells == cost.sweeps
+            && gpu.rays == 1
+            && gpu.shadow_rays == 0;
+        if !ok {
+            mismatches.push((i, *gpu, cost, *ray));
+        }
+    }
+    eprintln!(
+        "{checked} pixels checked ({skipped} too close to call), {swept} swept the CSG, {hits} \
+         hit it, at most {most} intervals; {} mismatches",
+        mismatches.len()
+    );
+    for (i, gpu, cost, ray) in mismatches.iter().take(8) {
+        eprintln!(
+            "pixel {i} ({}, {}): GPU {gpu:?}\n  f64 {cost:?}\n  ray {ray:?}",
+            i % frame.width as usize,
+            i / frame.width as usize
+        );
+    }
+    assert!(
+        mismatches.is_empty(),
+        "{} of {checked} pixels differ from the f64 reference (first listed above)",
+        mismatches.len()
+    );
+    // The check covers the picture, with the CSG in view, rays that sweep it and miss, and
+    // rays that take four crossings (through a sphere, into the box within it and out again).
+    assert!(skipped * 20 < aov.len(), "{skipped} pixels skipped");
+    assert!(
+        hits * 8 > aov.len() && swept > hits,
+        "{swept} swept, {hits} hits"
+    );
+    assert!(most >= 4, "at most {most} intervals on any ray");
+
+    // The frame's totals and the profile's costs are the AOV's sums.
+    let intervals: u64 = aov.iter().map(|p| p.intervals as u64).sum();
+    let totals = frame.stats.costs.expect("an AOV frame has cost totals");
+    assert_eq!(totals.intervals, intervals);
+    let mut profile = Profile::new(
+        &context.info,
+        &SceneSummary::new(&scene, Path::new("csg.toml")),
+        &renderer,
+    );
+    profile.add_frame(&frame.stats);
+    let costs = profile.schema().frames[0]
+        .costs
+        .clone()
+        .expect("a profile with AOVs has costs");
+    assert_eq!(costs.intervals, intervals);
+    assert_eq!(
+        costs.intervals_per_ray,
+        intervals as f64 / (frame.stats.rays() + frame.stats.shadow_rays()) as f64
+    );
+    assert!(intervals > aov.len() as u64 / 4);
 }
 
 #[test]
@@ -270,7 +546,10 @@ fn ray_tree_sizes_add_up_to_the_frame_statistics() {
             p.cells >= d.cells && p.tests >= d.tests,
             "pixel {i}: lit {p:?}, unlit {d:?}"
         );
+        // No CSG in the scene: neither rays nor shadow rays sweep one.
+        assert_eq!((p.intervals, d.intervals), (0, 0), "pixel {i}");
     }
+    assert_eq!(totals.intervals, 0);
 }
 
 #[test]

@@ -279,6 +279,10 @@ fn gpu_structs_match_compiled_kernels() {
             tests,
             rays,
             shadow_rays,
+            intervals,
+            pad0,
+            pad1,
+            pad2,
             normal_depth,
             albedo
         }

@@ -1220,7 +1220,7 @@ fn profiling_and_aovs_leave_the_image_bit_identical() {
             "--trace-events",
             path_str(&dir.join("t.json")),
             "--aov",
-            "cells,tests,rays,shadow-rays,normal,depth,albedo",
+            "cells,tests,intervals,rays,shadow-rays,normal,depth,albedo",
             "--frames",
             "2",
         ],
@@ -1249,7 +1249,7 @@ fn aovs_are_written_and_agree_with_the_profile() {
         &out,
         &[
             "--aov",
-            "cells,tests",
+            "cells,tests,intervals",
             "--aov",
             "rays,shadow-rays,normal,depth,albedo",
             "--profile",
@@ -1328,7 +1328,7 @@ fn aovs_are_written_and_agree_with_the_profile() {
 
     // Counts: integers, the same in all three channels, in the printed range.
     let mut counts: BTreeMap<&str, Vec<f32>> = BTreeMap::new();
-    for name in ["cells", "tests", "rays", "shadow-rays"] {
+    for name in ["cells", "tests", "intervals", "rays", "shadow-rays"] {
         let pixels = exr(name);
         let values: Vec<f32> = pixels
             .iter()
@@ -1369,6 +1369,28 @@ fn aovs_are_written_and_agree_with_the_profile() {
         counts["tests"].iter().all(|&t| t >= 1.0),
         "every camera ray tests at least the plane"
     );
+    // The profile's costs are the count AOVs' sums; the scene has no CSG to sweep.
+    let costs = frame
+        .costs
+        .as_ref()
+        .expect("a profile with --aov has costs");
+    assert_eq!(
+        costs.cells,
+        sum(&counts["cells"]),
+        "cells EXR sums to costs.cells"
+    );
+    assert_eq!(
+        costs.tests,
+        sum(&counts["tests"]),
+        "tests EXR sums to costs.tests"
+    );
+    assert_eq!(
+        costs.intervals,
+        sum(&counts["intervals"]),
+        "intervals EXR sums to costs.intervals"
+    );
+    assert_eq!((costs.intervals, costs.intervals_per_ray), (0, 0.0));
+    assert!(costs.tests > 0 && costs.tests_per_ray > 0.0);
 
     // First-hit AOVs: depth is +inf exactly where albedo (and the normal) is 0.
     let depth = exr("depth");

@@ -1,4 +1,5 @@
-// What the AOV kernel variants count per invocation: the traversal's cells and primitive tests.
+// What the AOV kernel variants count per invocation: the traversal's cells and primitive tests,
+// and the leaf crossings of CSG sweeps.
 #ifndef LUCH_COSTS_GLSL
 #define LUCH_COSTS_GLSL
 
@@ -17,7 +18,8 @@ uint cost_tests = 0u;
 uint cost_kind_tests[OBJECT_KIND_COUNT] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
 #define COUNT_CELL() (++cost_cells)
 #define COUNT_TEST(kind) (++cost_tests, ++cost_kind_tests[kind])
-// Leaf crossings a CSG sweep takes in t order (each merges one interval end).
+// Leaf crossings a CSG sweep takes in t order (each merges one interval end). The mirror has
+// no CSGs; tests/aov.rs counts these from the f64 reference instead.
 uint cost_intervals = 0u;
 #define COUNT_INTERVAL() (++cost_intervals)
 

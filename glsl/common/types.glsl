@@ -147,6 +147,10 @@ struct AovPixel {
     uint tests;        // primitive intersection tests of those walks
     uint rays;         // rays in the pixel's ray tree (camera and secondary)
     uint shadow_rays;  // shadow rays tested for the pixel
+    uint intervals;    // leaf crossings the CSG sweeps of those walks took
+    uint pad0;
+    uint pad1;
+    uint pad2;
     vec4 normal_depth; // first hit: shading normal facing the camera ray, and its distance
     vec4 albedo;       // first hit: diffuse colour Od; w = 1 on a hit, 0 on a miss
 };

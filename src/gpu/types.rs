@@ -252,6 +252,11 @@ pub struct AovPixel {
     pub rays: u32,
     /// Shadow rays tested for the pixel.
     pub shadow_rays: u32,
+    /// Leaf crossings taken by the CSG sweeps of those walks.
+    pub intervals: u32,
+    pub pad0: u32,
+    pub pad1: u32,
+    pub pad2: u32,
     /// First hit: shading normal facing the camera ray (xyz) and the hit's distance (w).
     pub normal_depth: [f32; 4],
     /// First hit: diffuse colour Od (rgb); w is 1 on a hit, 0 where the camera ray missed.
@@ -282,5 +287,5 @@ const _: () = {
     assert!(std::mem::size_of::<QueueCounters>() == 48);
     assert!(std::mem::size_of::<BounceStats>() == 88);
     assert!(std::mem::size_of::<PushConstants>() == 16);
-    assert!(std::mem::size_of::<AovPixel>() == 48);
+    assert!(std::mem::size_of::<AovPixel>() == 64);
 };

@@ -273,8 +273,10 @@ impl Profile {
                 schema::Costs {
                     cells: c.cells,
                     tests: c.tests,
+                    intervals: c.intervals,
                     cells_per_ray: per(c.cells),
                     tests_per_ray: per(c.tests),
+                    intervals_per_ray: per(c.intervals),
                     tests_per_ray_by_kind: by_kind
                         .iter()
                         .map(|(k, n)| (k.clone(), per(*n)))

@@ -15,8 +15,9 @@ use super::names;
 use crate::render::{Atomics, FilmAtomics, GeometryAccess, Stage};
 
 /// Identifies the format; bumped when a field is added, changes meaning or goes away (the types
-/// refuse fields they do not name). 2: object counts of every kind.
-pub const PROFILE_VERSION: u32 = 2;
+/// refuse fields they do not name). 2: object counts of every kind. 3: CSG intervals under
+/// `costs`.
+pub const PROFILE_VERSION: u32 = 3;
 
 /// The value of [`Profile::format`].
 pub const PROFILE_FORMAT: &str = "luch-profile";
@@ -291,15 +292,18 @@ pub struct StageTotal {
     pub gpu_ms: Option<f64>,
 }
 
-/// A frame's traversal work, from the `cells` and `tests` AOVs.
+/// A frame's traversal work, from the `cells`, `tests` and `intervals` AOVs.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Costs {
     pub cells: u64,
     pub tests: u64,
+    /// Leaf crossings taken by CSG sweeps.
+    pub intervals: u64,
     /// Over rays and shadow rays.
     pub cells_per_ray: f64,
     pub tests_per_ray: f64,
+    pub intervals_per_ray: f64,
     /// `tests` by kind (`sphere`, `box`, …; `mesh` counts mesh triangles), kinds tested only.
     pub tests_by_kind: BTreeMap<String, u64>,
     /// `tests_by_kind` over rays and shadow rays.

@@ -75,6 +75,8 @@ pub struct CostTotals {
     pub cells: u64,
     /// Primitive intersection tests.
     pub tests: u64,
+    /// Leaf crossings taken by CSG sweeps.
+    pub intervals: u64,
     pub rays: u64,
     pub shadow_rays: u64,
     /// `tests` by `OBJECT_*` code (mesh triangles under `OBJECT_MESH`).
@@ -90,6 +92,7 @@ impl CostTotals {
             .fold(CostTotals::default(), |t, p| CostTotals {
                 cells: t.cells + p.cells as u64,
                 tests: t.tests + p.tests as u64,
+                intervals: t.intervals + p.intervals as u64,
                 rays: t.rays + p.rays as u64,
                 shadow_rays: t.shadow_rays + p.shadow_rays as u64,
                 kind_tests: t.kind_tests,
@@ -132,7 +135,7 @@ pub struct FrameStats {
     pub gpu_anchor_ns: Option<f64>,
     /// Whether `gpu_anchor_ns` comes from a calibrated device-clock reading.
     pub gpu_clock_calibrated: bool,
-    /// Cells and tests of the whole frame, when it ran the AOV kernels.
+    /// Cells, tests and CSG intervals of the whole frame, when it ran the AOV kernels.
     pub costs: Option<CostTotals>,
     /// Device tick of the frame's first timestamp.
     gpu_epoch: Option<u64>,
