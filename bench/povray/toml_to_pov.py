@@ -34,8 +34,17 @@ Equivalence (see glsl/shade.comp and the POV-Ray 3.7 sources, source/backend/ren
   scale as it is, the rotation as a matrix, the translation mirrored; a luch matrix becomes
   POV-Ray's matrix (row vectors: the transposed 3x3, then the translation). They come before
   the texture, so the checker stays in world space as in luch.
-Anything that cannot be made equivalent (meshes, a checker on a curved or transformed solid,
-...) is an error: exit 1 with one line.
+- CSG: union becomes merge (no inner surfaces), intersection and difference (the first child
+  minus the others) stay; nested CSGs nest. Each child's transform is written in its own block,
+  so it acts before its parents'. Every leaf gets its own texture (its material, else the
+  nearest ancestor's, else "default"), so a difference's cut face shows the subtracted child's
+  material as in luch. A quadric child is intersection { quadric box } (the solid f < 0 within
+  its bounds), a plane child POV's half-space. The interior is the CSG's alone, shared by all
+  leaves: POV-Ray tells entering from leaving by the identity of the interior crossed.
+- Blob: blob { threshold T sphere { c, r, strength s } ... sturm }, POV-Ray 3.7's field
+  s (1 - (d/r)^2)^2, which is luch's.
+Anything that cannot be made equivalent (meshes, a checker on a curved or transformed solid or
+in a CSG, ...) is an error: exit 1 with one line.
 """
 import argparse
 import math
@@ -241,6 +250,49 @@ def camera_block(scene):
     )
 
 
+def compose(parent, child):
+    """The map `parent` after `child` (either None for the identity), as (3x3 rows, translation)."""
+    if parent is None or child is None:
+        return parent or child
+    (a, t), (b, u) = parent, child
+    ab = [[dot(a[i], [b[0][j], b[1][j], b[2][j]]) for j in range(3)] for i in range(3)]
+    return ab, add([dot(a[i], u) for i in range(3)], t)
+
+
+def box_corners(mt, lo, hi):
+    return [apply(mt, [(lo, hi)[(k >> j) & 1][j] for j in range(3)]) for k in range(8)]
+
+
+def bound_points(o, mt):
+    """World points around a bounded object (corners of object-space boxes); none for planes."""
+    t = o.get("type")
+    if t == "triangle":
+        return [apply(mt, v) for v in o["vertices"]]
+    if t == "csg":
+        return [p for c in o.get("children", []) for p in bound_points(c, compose(mt, object_matrix(c)))]
+    if t == "blob":
+        return [p for c in o["components"]
+                for p in box_corners(mt, sub(c["center"], [c["radius"]] * 3), add(c["center"], [c["radius"]] * 3))]
+    if t == "sphere":
+        r = o["radius"]
+        lo, hi = sub(o["center"], [r] * 3), add(o["center"], [r] * 3)
+    elif t == "box":
+        lo, hi = o["min"], o["max"]
+    elif t == "quadric":
+        lo, hi = o["bounds"]["min"], o["bounds"]["max"]
+    elif t == "torus":
+        R = o["major_radius"] + o["minor_radius"]
+        lo, hi = [-R, -o["minor_radius"], -R], [R, o["minor_radius"], R]
+    elif t in ("disk", "cylinder", "cone"):
+        ends = [o["center"]] if t == "disk" else [o["base"], o["cap"]]
+        r = max(o.get(k, 0.0) for k in ("radius", "base_radius", "cap_radius"))
+        lo = [min(e[j] for e in ends) - r for j in range(3)]
+        hi = [max(e[j] for e in ends) + r for j in range(3)]
+    else:
+        return []
+    return box_corners(mt, lo, hi)
+
+
 def scene_distances(scene, light_pos):
     """Distances from a light to points that matter: object extents, plane feet, camera."""
     pts = [camera_of(scene)["position"], camera_of(scene)["look_at"]]
@@ -251,32 +303,12 @@ def scene_distances(scene, light_pos):
         if t == "sphere" and mt is None:
             d = math.dist(light_pos, o["center"])
             ds += [max(d - o["radius"], 1e-3), d + o["radius"]]
-        elif t == "triangle":
-            pts += [apply(mt, v) for v in o["vertices"]]
         elif t == "plane":
             n = apply_normal(mt, o["normal"])
             h = dot(sub(light_pos, apply(mt, o["point"])), n)
             pts.append(sub(light_pos, scale(n, h)))  # foot of the light on the plane
         else:
-            # Corners of an object-space box around the object, mapped to the scene.
-            if t == "sphere":
-                r = o["radius"]
-                lo, hi = sub(o["center"], [r] * 3), add(o["center"], [r] * 3)
-            elif t == "box":
-                lo, hi = o["min"], o["max"]
-            elif t == "quadric":
-                lo, hi = o["bounds"]["min"], o["bounds"]["max"]
-            elif t == "torus":
-                R = o["major_radius"] + o["minor_radius"]
-                lo, hi = [-R, -o["minor_radius"], -R], [R, o["minor_radius"], R]
-            elif t in ("disk", "cylinder", "cone"):
-                ends = [o["center"]] if t == "disk" else [o["base"], o["cap"]]
-                r = max(o.get(k, 0.0) for k in ("radius", "base_radius", "cap_radius"))
-                lo = [min(e[j] for e in ends) - r for j in range(3)]
-                hi = [max(e[j] for e in ends) + r for j in range(3)]
-            else:
-                continue
-            pts += [apply(mt, [(lo, hi)[(k >> j) & 1][j] for j in range(3)]) for k in range(8)]
+            pts += bound_points(o, mt)
     ds += [math.dist(light_pos, p) for p in pts]
     return max(min(ds), 1e-3), max(ds) * 1.5  # planes reach beyond every listed point
 
@@ -333,9 +365,10 @@ def proportional(a, b):
     return 0.0 if s is None else s
 
 
-def texture_block(name, m, obj, obj_index):
-    """POV texture of material m on object obj; the checker transform depends on the object."""
-    where = f"objects[{obj_index}] (material {name!r})"
+def texture_block(name, m, obj, at):
+    """POV texture of material m on object obj (at: where it is in the scene file); the checker
+    transform depends on the object."""
+    where = f"{at} (material {name!r})"
     ka, kd, ks, kr, kt = m["ambient"], m["diffuse"], m["specular"], m["reflectivity"], m["transmissivity"]
     os_grey = proportional(m["specular_color"], [1.0, 1.0, 1.0])
     if os_grey is None and ks > 0:
@@ -385,65 +418,153 @@ def texture_block(name, m, obj, obj_index):
     return f"texture {{ pigment {{ {pigment} }} finish {{ {finish} }} }}"
 
 
-def object_block(scene, i, o):
+def primitive(o, at, in_csg):
+    """The POV-Ray text opening primitive o (its closing brace left to the caller) and whether
+    it is a closed solid. In a CSG every child is a solid: a quadric is {f < 0} within its
+    bounds box, and open tubes and thin sheets are refused."""
     t = o.get("type")
-    name = o.get("material", "default")
-    m = material(scene, name)
-    tex = texture_block(name, m, o, i)
-    solid = f"  interior {{ ior {num(m['ior'])} }}\n"
+    if in_csg and (t in ("triangle", "disk", "mesh") or (t in ("cylinder", "cone") and o.get("open", False))):
+        fail(f"{at}: a {'open ' if t in ('cylinder', 'cone') else ''}{t} is not a solid and cannot "
+             "be a CSG child")
     if t == "sphere":
-        shape = f"sphere {{ {pvec(o['center'])}, {num(o['radius'])}"
-        inner = solid
-    elif t == "plane":
+        return f"sphere {{ {pvec(o['center'])}, {num(o['radius'])}", True
+    if t == "plane":
+        # A top-level plane is a thin sheet (ior 1); in a CSG it is the half-space opposite its
+        # normal, POV-Ray's inside of a plane too.
         n = norm(o["normal"])
-        shape = f"plane {{ {pvec(n)}, {num(dot(n, o['point']))}"
-        inner = ""  # planes, triangles, disks and open tubes are thin sheets in luch: ior 1
-    elif t == "triangle":
-        shape = "triangle { " + ", ".join(pvec(v) for v in o["vertices"])
-        inner = ""
-    elif t == "box":
-        shape = f"box {{ {pvec(o['min'])}, {pvec(o['max'])}"  # POV-Ray sorts the corners
-        inner = solid
-    elif t == "disk":
-        shape = (f"disc {{ {pvec(o['center'])}, {pvec(norm(o['normal']))}, {num(o['radius'])}, "
-                 f"{num(o.get('hole_radius', 0.0))}")
-        inner = ""
-    elif t == "cylinder":
+        return f"plane {{ {pvec(n)}, {num(dot(n, o['point']))}", in_csg
+    if t == "triangle":
+        return "triangle { " + ", ".join(pvec(v) for v in o["vertices"]), False
+    if t == "box":
+        return f"box {{ {pvec(o['min'])}, {pvec(o['max'])}", True  # POV-Ray sorts the corners
+    if t == "disk":
+        return (f"disc {{ {pvec(o['center'])}, {pvec(norm(o['normal']))}, {num(o['radius'])}, "
+                f"{num(o.get('hole_radius', 0.0))}"), False
+    if t == "cylinder":
         is_open = o.get("open", False)
-        shape = (f"cylinder {{ {pvec(o['base'])}, {pvec(o['cap'])}, {num(o['radius'])}"
-                 + (" open" if is_open else ""))
-        inner = "" if is_open else solid
-    elif t == "cone":
+        return (f"cylinder {{ {pvec(o['base'])}, {pvec(o['cap'])}, {num(o['radius'])}"
+                + (" open" if is_open else "")), not is_open
+    if t == "cone":
         is_open = o.get("open", False)
-        shape = (f"cone {{ {pvec(o['base'])}, {num(o['base_radius'])}, {pvec(o['cap'])}, "
-                 f"{num(o['cap_radius'])}" + (" open" if is_open else ""))
-        inner = "" if is_open else solid
-    elif t == "torus":
+        return (f"cone {{ {pvec(o['base'])}, {num(o['base_radius'])}, {pvec(o['cap'])}, "
+                f"{num(o['cap_radius'])}" + (" open" if is_open else "")), not is_open
+    if t == "torus":
         # Both tori lie in the xz plane around y (mirroring z leaves them as they are); sturm
         # makes POV-Ray solve the quartic with Sturm sequences, its accurate solver.
-        shape = f"torus {{ {num(o['major_radius'])}, {num(o['minor_radius'])} sturm"
-        inner = solid
-    elif t == "quadric":
+        return f"torus {{ {num(o['major_radius'])}, {num(o['minor_radius'])} sturm", True
+    if t == "quadric":
         # POV-Ray: quadric { <A,B,C>, <D,E,F>, <G,H,I>, J } is
         # A x^2 + B y^2 + C z^2 + D xy + E xz + F yz + G x + H y + I z + J = 0, luch's order;
-        # mirroring z negates the terms odd in z (E, F, I). Inside is f < 0 in both. The
-        # clipping box is in object space (listed before the transform); both cut the surface
-        # open, neither caps it.
+        # mirroring z negates the terms odd in z (E, F, I). Inside is f < 0 in both. The bounds
+        # box is in object space (listed before the transform). On its own the surface is cut
+        # open by it (clipped_by) in both; as a CSG child it is the solid {f < 0} within the box,
+        # capped by the box's faces.
         A, B, C, D, E, F, G, H, I, J = o["coefficients"]
         b = o["bounds"]
-        shape = (f"quadric {{ {vec([A, B, C])}, {vec([D, -E, -F])}, {vec([G, H, -I])}, {num(J)}\n"
-                 f"  clipped_by {{ box {{ {pvec(b['min'])}, {pvec(b['max'])} }} }}")
-        inner = solid
-    elif t == "mesh":
-        fail(f"objects[{i}]: type \"mesh\" is not supported (OBJ meshes are not converted)")
-    else:
-        fail(f"objects[{i}]: unknown type {t!r}")
-    # The transform comes before the texture, so that the (world-space) checker stays put.
+        quadric = f"quadric {{ {vec([A, B, C])}, {vec([D, -E, -F])}, {vec([G, H, -I])}, {num(J)}"
+        box = f"box {{ {pvec(b['min'])}, {pvec(b['max'])} }}"
+        if in_csg:
+            return f"intersection {{ {quadric} }}\n  {box}", True
+        return f"{quadric}\n  clipped_by {{ {box} }}", True
+    if t == "blob":
+        # POV-Ray 3.7's blob field is luch's: sum of s (1 - (d/r)^2)^2 inside each component's
+        # radius, the surface where it equals the threshold; sturm for its accurate solver.
+        comps = "\n".join(f"  sphere {{ {pvec(c['center'])}, {num(c['radius'])}, strength "
+                          f"{num(c.get('strength', 1.0))} }}" for c in o["components"])
+        return f"blob {{ threshold {num(o['threshold'])}\n{comps}\n  sturm", True
+    if t == "mesh":
+        fail(f"{at}: type \"mesh\" is not supported (OBJ meshes are not converted)")
+    fail(f"{at}: unknown type {t!r}")
+
+
+def indent(text, by="  "):
+    return "".join(by + line if line.strip() else line for line in text.splitlines(True))
+
+
+CSG_KEYWORDS = {"union": "merge", "intersection": "intersection", "difference": "difference"}
+
+
+def csg_leaves(o, inherited, at):
+    """(child, resolved material name, location) of every leaf of CSG o, depth first."""
+    name = o.get("material", inherited)
+    children = o.get("children") or fail(f"{at}: a csg needs children")
+    for j, c in enumerate(children):
+        where = f"{at}.children[{j}]"
+        if c.get("type") == "csg":
+            yield from csg_leaves(c, name, where)
+        else:
+            yield c, c.get("material", name), where
+
+
+def csg_text(scene, o, inherited, at, textured):
+    """POV-Ray CSG of luch CSG o without its closing brace: union as merge (no inner surfaces),
+    intersection, difference (the first child minus the others). Every leaf carries its own
+    texture (the material it names, else its nearest ancestor's, else "default"), so that a
+    difference's cut face shows the subtracted child's material as in luch; `textured` False
+    leaves them bare (the shadow twin below). Each child's transform comes inside its own
+    block, so it acts before its parents' as in luch."""
+    op = o.get("operation")
+    if op not in CSG_KEYWORDS:
+        fail(f"{at}: unknown csg operation {op!r}")
+    name = o.get("material", inherited)
+    parts = []
+    for j, c in enumerate(o.get("children") or fail(f"{at}: a csg needs children")):
+        where = f"{at}.children[{j}]"
+        if c.get("type") == "csg":
+            parts.append(csg_text(scene, c, name, where, textured) + "}\n")
+            continue
+        shape, _ = primitive(c, where, True)
+        if object_matrix(c):
+            shape += "\n" + transform_block(c).rstrip("\n")
+        tex = ""
+        if textured:
+            cname = c.get("material", name)
+            m = material(scene, cname)
+            if m["checker"]:
+                fail(f"{where}: a checker is not converted inside a csg")
+            tex = f"  {texture_block(cname, m, c, where)}\n"
+        parts.append(f"{shape}\n{tex}}}\n")
+    text = f"{CSG_KEYWORDS[op]} {{  // luch csg {op}\n" + "".join(indent(p) for p in parts)
     if object_matrix(o):
-        shape += "\n" + transform_block(o).rstrip("\n")
+        text += transform_block(o)
+    return text
+
+
+def object_block(scene, i, o):
+    t = o.get("type")
+    at = f"objects[{i}]"
+    name = o.get("material", "default")
     shadows = scene.get("render", {}).get("shadows", "filtered")
     if shadows not in ("filtered", "opaque"):
         fail(f"render.shadows {shadows!r} is not supported")
+    if t == "csg":
+        leaves = list(csg_leaves(o, "default", at))
+        mats = [material(scene, n) for _, n, _ in leaves]
+        # POV-Ray decides whether a ray enters or leaves by the identity of the interior it
+        # crosses: one interior on the whole CSG is shared by every leaf (as luch, which goes
+        # from vacuum into the material's ior through any face of the solid and back). Leaves
+        # of one CSG are therefore given one ior, that of its transparent materials.
+        iors = sorted({m["ior"] for m in mats if m["transmissivity"] > 0})
+        if len(iors) > 1:
+            warn(f"{at}: transparent leaves of different ior {iors}; POV-Ray gets {iors[0]} "
+                 "for the whole csg")
+        ior = iors[0] if iors else mats[0]["ior"]
+        body = csg_text(scene, o, "default", at, True)
+        inner = f"  interior {{ ior {num(ior)} }}\n"
+        if shadows == "opaque" and any(m["transmissivity"] > 0 for m in mats):
+            twin = csg_text(scene, o, "default", at, False)
+            return (f"{body}{inner}  no_shadow\n}}\n"
+                    f"{twin}  pigment {{ rgb 0 }} no_image no_reflection\n}}\n")
+        return f"{body}{inner}}}\n"
+    m = material(scene, name)
+    tex = texture_block(name, m, o, at)
+    shape, solid = primitive(o, at, False)
+    # Thin sheets (planes, triangles, disks, open tubes) keep POV's ior 1 as in luch, where
+    # transmitted light passes straight through them.
+    inner = f"  interior {{ ior {num(m['ior'])} }}\n" if solid else ""
+    # The transform comes before the texture, so that the (world-space) checker stays put.
+    if object_matrix(o):
+        shape += "\n" + transform_block(o).rstrip("\n")
     if shadows == "opaque" and m["transmissivity"] > 0:
         # POV-Ray always filters shadows through transparent objects. For luch's "opaque" mode
         # the object casts no shadow and an opaque twin, invisible otherwise, casts it instead.
