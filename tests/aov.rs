@@ -1,6 +1,6 @@
-//! The AOV kernel variants: per-pixel traversal costs equal, cell for cell and test for test,
-//! those of the f32 CPU mirror (src/reference/mirror.rs) on the GPU's own camera
-//! rays; a CSG's sweep takes the leaf crossings the f64 reference says; ray-tree sizes add up
+//! The AOV kernel variants: per-pixel traversal costs equal, cell for cell, test for test and
+//! interval for interval, those of the f32 CPU mirror (src/reference/mirror.rs) on the GPU's own
+//! camera and shadow rays; a CSG's sweep takes the leaf crossings the f64 reference says; ray-tree sizes add up
 //! to the frame statistics; and the beauty image is bit for bit the same with and without AOVs.
 
 mod common;
@@ -10,12 +10,13 @@ use std::sync::Arc;
 
 use glam::{Affine3A, DVec3, Quat, Vec3};
 use luch::gpu::{AovPixel, GpuGrid, RayItem};
+use luch::gpu::{SHADOWS_FILTERED, SHADOWS_OPAQUE};
 use luch::profile::{Profile, SceneSummary};
-use luch::reference::mirror::{scene_closest, ClosestHit, Cost};
+use luch::reference::mirror::{scene_closest, shadow_transmittance, ClosestHit, Cost};
 use luch::reference::{object_crossings, object_hit};
 use luch::render::geometry;
 use luch::render::{Frame, RenderOptions, Renderer};
-use luch::scene::Scene;
+use luch::scene::{Scene, ShadowMode};
 use luch::shape::{Csg, Cuboid, Object, Operation, Shape, Sphere};
 use luch::vk::Context;
 
@@ -231,6 +232,176 @@ fn check_camera_ray_costs(context: &Arc<Context>, scene: &Scene) {
     assert_eq!(totals.shadow_rays, 0);
     // No CSG, no sweep.
     assert_eq!(totals.intervals, 0);
+}
+
+/// A floor, a glass CSG — a box minus a nested difference (a ball minus a squashed, lifted ball)
+/// and minus the half-space above a plane, turned by its own transform —, a CSG of a blob and
+/// a box, and a lone blob dented by a negative component; two lights, filtered shadows, no
+/// secondary rays.
+fn csg_blob_scene() -> Scene {
+    common::scene(
+        r#"
+        background = [0.2, 0.3, 0.4]
+        ambient = [0.3, 0.3, 0.3]
+        [camera]
+        position = [0, 4, 9]
+        look_at = [0, 1, 0]
+        fov = 45
+        width = 80
+        height = 60
+        [render]
+        max_depth = 0
+        shadows = "filtered"
+        [materials.floor]
+        color = [0.8, 0.8, 0.8]
+        [materials.red]
+        color = [0.8, 0.1, 0.1]
+        [materials.glass]
+        diffuse = 0.2
+        transmissivity = 0.7
+        transmission_color = [0.9, 0.95, 1.0]
+        ior = 1.5
+        [[lights]]
+        position = [-8, 12, 8]
+        intensity = 0.7
+        [[lights]]
+        position = [6, 9, 4]
+        intensity = 0.5
+        [[objects]]
+        type = "plane"
+        point = [0, 0, 0]
+        normal = [0, 1, 0]
+        material = "floor"
+        [[objects]]
+        type = "csg"
+        operation = "difference"
+        material = "glass"
+        translate = [-1.6, 1.1, 0]
+        rotate = { axis = [0, 1, 0], degrees = 30 }
+        children = [
+          { type = "box", min = [-1, -1, -1], max = [1, 1, 1] },
+          { type = "csg", operation = "difference", material = "red", children = [
+            { type = "sphere", center = [0, 0, 0], radius = 1.25 },
+            { type = "sphere", center = [0, 0, 0], radius = 1, scale = [1, 0.5, 1], translate = [0, -0.3, 0] },
+          ] },
+          { type = "plane", point = [0, 0.7, 0], normal = [0, -1, 0] },
+        ]
+        [[objects]]
+        type = "csg"
+        operation = "intersection"
+        material = "red"
+        translate = [1.4, 0, -1.5]
+        children = [
+          { type = "blob", threshold = 0.4, components = [ { center = [-0.5, 1, 0], radius = 1.2, strength = 1 }, { center = [0.5, 1.2, 0], radius = 1.1, strength = 1 } ] },
+          { type = "box", min = [-2, 0.6, -0.4], max = [2, 2.5, 2] },
+        ]
+        [[objects]]
+        type = "blob"
+        threshold = 0.5
+        material = "glass"
+        scale = [1.2, 0.8, 1]
+        translate = [1.8, 1, 1.2]
+        components = [ { center = [0, 0.6, 0], radius = 1.2, strength = 1.0 }, { center = [0.6, 0.8, 0.4], radius = 0.9, strength = -0.6 }, { center = [-0.7, 0.5, 0], radius = 0.8, strength = 0.7 } ]
+        "#,
+    )
+}
+
+/// With CSGs and blobs in view and in the way of shadow rays: every pixel's cells, tests and
+/// intervals — its camera ray's and its shadow rays' — equal the CPU mirror's on the GPU's own
+/// camera and shadow rays.
+#[test]
+fn csg_and_blob_costs_with_shadows_equal_the_cpu_mirror() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let scene = csg_blob_scene();
+    let renderer = Renderer::new(&context, &scene, aov_options()).expect("renderer");
+    let frame = renderer.render().expect("render");
+    let rays = renderer.camera_rays().expect("camera rays");
+    let shadows = renderer.shadow_queue().expect("shadow queue");
+    common::assert_no_validation_messages(&context);
+    let aov = frame.aov.clone().expect("an AOV render returns AOVs");
+    assert_eq!(rays.len(), aov.len());
+    assert!(
+        frame.stats.wave_log.len() == 1 && !frame.stats.wave_log[0].retraced,
+        "one wave, so that the shadow queue holds every shadow ray of the frame"
+    );
+    assert_eq!(shadows.len() as u64, frame.stats.shadow_rays());
+    let shadow_mode = match scene.render.shadows {
+        ShadowMode::Filtered => SHADOWS_FILTERED,
+        ShadowMode::Opaque => SHADOWS_OPAQUE,
+    };
+    let geometry = geometry::build(&scene, luch::accel::DEFAULT_DENSITY);
+    let mut cpu: Vec<(Cost, u32)> = rays
+        .iter()
+        .map(|r| (scene_closest(&geometry, r.origin, r.direction, r.tmax).1, 0))
+        .collect();
+    for shadow in &shadows {
+        let (_, cost) =
+            shadow_transmittance(&geometry, shadow_mode, shadow.origin, shadow.to_light);
+        let (sum, count) = &mut cpu[shadow.pixel as usize];
+        sum.cells += cost.cells;
+        sum.tests += cost.tests;
+        sum.intervals += cost.intervals;
+        *count += 1;
+    }
+    let mut mismatches = Vec::new();
+    let (mut cells, mut tests, mut intervals) = (0u64, 0u64, 0u64);
+    let mut shadow_intervals = 0u64;
+    for (i, ((ray, gpu), (cost, shadow_rays))) in rays.iter().zip(&aov).zip(&cpu).enumerate() {
+        assert_eq!(ray.pixel as usize, i, "camera rays come row-major");
+        let ok = gpu.cells == cost.cells
+            && gpu.tests == cost.tests
+            && gpu.intervals == cost.intervals
+            && gpu.rays == 1
+            && gpu.shadow_rays == *shadow_rays;
+        if !ok {
+            mismatches.push((i, *gpu, *cost, *ray));
+        }
+        cells += cost.cells as u64;
+        tests += cost.tests as u64;
+        intervals += cost.intervals as u64;
+        let camera = scene_closest(&geometry, ray.origin, ray.direction, ray.tmax).1;
+        shadow_intervals += (cost.intervals - camera.intervals) as u64;
+    }
+    eprintln!(
+        "{} pixels, {} shadow rays: {cells} cells, {tests} tests and {intervals} intervals \
+         ({shadow_intervals} on shadow rays) in all; {} mismatches",
+        aov.len(),
+        shadows.len(),
+        mismatches.len()
+    );
+    for (i, gpu, cpu, ray) in mismatches.iter().take(8) {
+        eprintln!(
+            "pixel {i} ({}, {}): GPU {gpu:?}\n  CPU {cpu:?}\n  ray {ray:?}",
+            i % frame.width as usize,
+            i / frame.width as usize
+        );
+    }
+    assert!(
+        mismatches.is_empty(),
+        "{} of {} pixels differ from the CPU mirror (first listed above)",
+        mismatches.len(),
+        aov.len()
+    );
+    // The CSGs and blobs were tested, and sweeps ran for camera and shadow rays alike.
+    let totals = frame.stats.costs.expect("an AOV frame has cost totals");
+    assert_eq!(
+        (totals.cells, totals.tests, totals.intervals),
+        (cells, tests, intervals)
+    );
+    for kind in [luch::gpu::OBJECT_CSG, luch::gpu::OBJECT_BLOB] {
+        assert!(totals.kind_tests[kind as usize] > 0, "kind {kind} untested");
+    }
+    assert!(
+        shadows.len() > aov.len() / 2,
+        "{} shadow rays",
+        shadows.len()
+    );
+    assert!(
+        intervals > shadow_intervals && shadow_intervals > 0,
+        "{intervals} intervals, {shadow_intervals} on shadow rays"
+    );
 }
 
 /// A box minus two spheres, one squashed by its transform and one cutting a corner, the whole

@@ -18,8 +18,8 @@ uint cost_tests = 0u;
 uint cost_kind_tests[OBJECT_KIND_COUNT] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
 #define COUNT_CELL() (++cost_cells)
 #define COUNT_TEST(kind) (++cost_tests, ++cost_kind_tests[kind])
-// Leaf crossings a CSG sweep takes in t order (each merges one interval end). The mirror has
-// no CSGs; tests/aov.rs counts these from the f64 reference instead.
+// Leaf crossings a CSG sweep takes in t order (each merges one interval end); the mirror counts
+// them too.
 uint cost_intervals = 0u;
 #define COUNT_INTERVAL() (++cost_intervals)
 

@@ -3,7 +3,7 @@
 //! [`SceneGeometry`], counting the cells and tests the AOV kernel variants count.
 //!
 //! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid_walk.glsl,
-//! queries.glsl, shapes.glsl and shapes/): the same f32 operations on the same operands in the same order,
+//! queries.glsl, csg.glsl, shapes.glsl and shapes/): the same f32 operations on the same operands in the same order,
 //! GLSL's `min`/`max`/`clamp`/`floor` and float-to-int conversion as Mesa's lavapipe runs them,
 //! and no fused multiply-add. The walk is the 3D-DDA of Amanatides & Woo 1987, "A Fast Voxel
 //! Traversal Algorithm for Ray Tracing" (t at the next boundary accumulated by `t_next +=
@@ -16,6 +16,8 @@
 //! pixel — agree exactly with the GPU: every walk-loop iteration is one cell (`COUNT_CELL()`),
 //! every intersection call one test (`COUNT_TEST()`); a plane is one test per query, a mesh
 //! instance reference is no test itself, but its mesh walk's cells and triangle tests count.
+//! A CSG reference is one test, its sweep one more per leaf (and per refill of a blob leaf's
+//! next crossing) and one interval per leaf crossing it takes (`COUNT_INTERVAL()`).
 //! tests/aov.rs checks that pixel by pixel. Rays with NaN or infinite components are outside
 //! what is mirrored (the GPU's results for them are implementation-defined).
 //!
@@ -27,15 +29,22 @@
 //! rays that graze a cell boundary or an edge.
 //!
 //! `math` holds the GLSL built-ins, the sphere's roots and the watertight triangle test;
-//! `shapes` the shape units and their dispatch; this file the walk (grid_walk.glsl) and the
-//! queries (queries.glsl).
+//! `shapes` the shape units and their dispatch; `blob` the blob's field and crossings
+//! (shapes/blob.glsl); `csg` the CSG sweep (csg.glsl); this file the walk (grid_walk.glsl) and
+//! the queries (queries.glsl).
 
-use crate::gpu::{GpuGrid, GpuInstance, GpuMesh, OBJECT_MESH, SHADOWS_OPAQUE, T_INFINITY};
+use crate::gpu::{
+    GpuGrid, GpuInstance, GpuMesh, OBJECT_BLOB, OBJECT_CSG, OBJECT_MESH, SHADOWS_OPAQUE, T_INFINITY,
+};
 
 use crate::render::geometry::SceneGeometry;
+use blob::{blob_inside, blob_next};
+use csg::{csg_sweep, Sweep};
 use math::*;
-use shapes::{instance_ray, object_crossings};
+use shapes::{instance_ray, object_crossings, object_line};
 
+mod blob;
+mod csg;
 mod math;
 mod shapes;
 
@@ -58,8 +67,11 @@ pub struct ClosestHit {
 pub struct Cost {
     /// Grid cells visited (top-level and mesh grids, empty cells included).
     pub cells: u32,
-    /// Primitive intersection tests (planes, spheres, triangles, mesh triangles).
+    /// Primitive intersection tests (planes, spheres, triangles, mesh triangles, CSG leaves and
+    /// the refills of a blob leaf's next crossing).
     pub tests: u32,
+    /// Leaf crossings taken by CSG sweeps (`COUNT_INTERVAL()`).
+    pub intervals: u32,
 }
 
 // ---- grid_walk.glsl ----
@@ -281,6 +293,89 @@ fn mesh_closest(
     }
 }
 
+// ---- queries.glsl: analytic objects ----
+
+/// `object_first`: the first crossing with lo < t < hi of analytic object `index`, as (t, part,
+/// a triangle's barycentrics). A CSG's sweep counts its leaves' tests and crossings into `cost`.
+#[allow(clippy::too_many_arguments)]
+fn object_first(
+    geometry: &SceneGeometry,
+    index: u32,
+    o: V3,
+    d: V3,
+    wr: &WatertightRay,
+    lo: f32,
+    hi: f32,
+    cost: &mut Cost,
+) -> Option<(f32, u32, [f32; 2])> {
+    let obj = &geometry.objects[index as usize];
+    if obj.kind == OBJECT_CSG {
+        return csg_sweep(geometry, index, o, d, wr, lo, hi, Sweep::First, cost)
+            .map(|(t, part)| (t, part, [0.0; 2]));
+    }
+    if obj.kind == OBJECT_BLOB {
+        let (bo, bd) = object_line(&geometry.instances, obj, o, d);
+        let start = [bo[0] + lo * bd[0], bo[1] + lo * bd[1], bo[2] + lo * bd[2]];
+        let inside = blob_inside(&geometry.objects, obj, start);
+        return blob_next(&geometry.objects, obj, bo, bd, lo, hi, inside).map(|t| (t, 0, [0.0; 2]));
+    }
+    let x = object_crossings(&geometry.instances, obj, o, d, wr);
+    x.first(lo, hi).map(|(t, part)| (t, part, x.uv))
+}
+
+/// `object_transmittance`: light through analytic object `index` between t in (lo, hi),
+/// counting each crossing in [entry, exit) once.
+#[allow(clippy::too_many_arguments)]
+fn object_transmittance(
+    geometry: &SceneGeometry,
+    shadow_mode: u32,
+    index: u32,
+    o: V3,
+    d: V3,
+    wr: &WatertightRay,
+    (lo, hi): (f32, f32),
+    (entry, exit): (f32, f32),
+    cost: &mut Cost,
+) -> V3 {
+    let mut transmit = [1.0f32; 3];
+    let obj = &geometry.objects[index as usize];
+    if obj.kind == OBJECT_CSG {
+        let filter = |material| crossing_filter(geometry, shadow_mode, material);
+        let sweep = Sweep::Transmit {
+            entry,
+            exit,
+            filter: &filter,
+            transmit: &mut transmit,
+        };
+        csg_sweep(geometry, index, o, d, wr, lo, hi, sweep, cost);
+        return transmit;
+    }
+    if obj.kind == OBJECT_BLOB {
+        let (bo, bd) = object_line(&geometry.instances, obj, o, d);
+        let f = crossing_filter(geometry, shadow_mode, obj.material);
+        let start = [bo[0] + lo * bd[0], bo[1] + lo * bd[1], bo[2] + lo * bd[2]];
+        let mut inside = blob_inside(&geometry.objects, obj, start);
+        let mut t = lo;
+        while let Some(next) = blob_next(&geometry.objects, obj, bo, bd, t, hi, inside) {
+            t = next;
+            inside = !inside;
+            if t >= entry && t < exit {
+                transmit = mul3(transmit, f);
+                if blocked(transmit) {
+                    break;
+                }
+            }
+        }
+        return transmit;
+    }
+    let n = object_crossings(&geometry.instances, obj, o, d, wr).count_in(lo, hi, entry, exit);
+    if n > 0 {
+        filter_power(crossing_filter(geometry, shadow_mode, obj.material), n)
+    } else {
+        transmit
+    }
+}
+
 // ---- queries.glsl ----
 
 /// `scene_closest`: the nearest hit in (0, tmax) of `origin + t·dir` over the whole scene, as
@@ -347,9 +442,10 @@ pub fn scene_closest(
                 }
             } else {
                 cost.tests += 1;
-                let c = object_crossings(&geometry.instances, obj, o, d, &wr);
-                if let Some((t, part)) = c.first(0.0, t_best).filter(|&(t, _)| t <= cell_exit) {
-                    (t_best, triangle, uv_best) = (t, part, c.uv);
+                // A hit beyond this cell is found again in the cell that holds it.
+                let first = object_first(geometry, index, o, d, &wr, 0.0, t_best, &mut cost);
+                if let Some((t, part, uv)) = first.filter(|&(t, _, _)| t <= cell_exit) {
+                    (t_best, triangle, uv_best) = (t, part, uv);
                     best = index as i64;
                 }
             }
@@ -408,8 +504,7 @@ pub fn scene_occluded(
                     && local.0 > 0.0
             } else {
                 cost.tests += 1;
-                let c = object_crossings(&geometry.instances, obj, o, d, &wr);
-                c.first(0.0, tmax).is_some()
+                object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()
             };
             if occluded {
                 return (true, cost);
@@ -545,12 +640,19 @@ pub fn shadow_transmittance(
                 transmit = mul3(transmit, f);
             } else {
                 cost.tests += 1;
-                let c = object_crossings(&geometry.instances, obj, o, d, &wr);
-                let n = c.count_in(0.0, 1.0, cell_entry, cell_exit);
-                if n > 0 {
-                    let f = crossing_filter(geometry, shadow_mode, obj.material);
-                    transmit = mul3(transmit, filter_power(f, n));
-                }
+                // Each crossing is counted once, in the cell whose [entry, exit) holds it.
+                let f = object_transmittance(
+                    geometry,
+                    shadow_mode,
+                    index,
+                    o,
+                    d,
+                    &wr,
+                    (0.0, 1.0),
+                    (cell_entry, cell_exit),
+                    &mut cost,
+                );
+                transmit = mul3(transmit, f);
             }
             if blocked(transmit) {
                 return ([0.0; 3], cost);

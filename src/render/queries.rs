@@ -6,7 +6,7 @@ use ash::vk;
 use super::stages::{Groups, RAY_DISPATCH_OFFSET};
 use super::{Renderer, Stage};
 use crate::error::Result;
-use crate::gpu::{self, AovPixel, HitItem, PushConstants, QueueCounters, RayItem};
+use crate::gpu::{self, AovPixel, HitItem, PushConstants, QueueCounters, RayItem, ShadowRay};
 use crate::vk::{
     compute_barrier, host_read_barrier, read_spans, Buffer, BufferDesc, CommandRecorder,
     ComputePipeline, Specialization, TimestampPool,
@@ -197,6 +197,35 @@ impl Renderer {
                 .get(span? as usize)
                 .map(|&(b, e)| (e - b).max(0.0) * 1e-9)
         }))
+    }
+
+    /// The shadow rays the last shadow test of the last [`Renderer::render`] read, as the shading
+    /// kernel queued them: for a frame of one wave at `max_depth` 0, every shadow ray of the
+    /// frame (for CPU references that must follow the GPU's shadow rays bit for bit).
+    pub fn shadow_queue(&self) -> Result<Vec<ShadowRay>> {
+        let recorder = CommandRecorder::begin(&self.context, "shadow queue")?;
+        let counters = self.record_readback(
+            recorder.cmd,
+            &self.buffers.counters,
+            std::mem::size_of::<QueueCounters>() as u64,
+            "queue counters readback",
+        )?;
+        let bytes = self.sizes.shadow_capacity as u64 * std::mem::size_of::<ShadowRay>() as u64;
+        let rays = self.record_readback(
+            recorder.cmd,
+            &self.buffers.shadow_rays,
+            bytes,
+            "shadow queue readback",
+        )?;
+        host_read_barrier(&self.context, recorder.cmd);
+        recorder.submit_and_wait()?;
+        let counters: QueueCounters =
+            bytemuck::pod_read_unaligned(&counters.read()?[..std::mem::size_of::<QueueCounters>()]);
+        let count = counters.shadow_count.min(self.sizes.shadow_capacity) as usize;
+        Ok(
+            bytemuck::cast_slice::<u8, ShadowRay>(&rays.read()?[..bytes as usize])[..count]
+                .to_vec(),
+        )
     }
 
     /// Reads back the AOV buffer (all pixels).

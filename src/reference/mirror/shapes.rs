@@ -67,6 +67,14 @@ pub(super) fn instance_ray(inst: &GpuInstance, o: V3, d: V3) -> (V3, V3) {
     )
 }
 
+/// `object_line`: the world-space line o + t·d in the frame of the object's parameters.
+pub(super) fn object_line(instances: &[GpuInstance], obj: &GpuObject, o: V3, d: V3) -> (V3, V3) {
+    if obj.instance == NO_INSTANCE {
+        return (o, d);
+    }
+    instance_ray(&instances[obj.instance as usize], o, d)
+}
+
 /// `object_crossings`: an analytic object's crossings with the world-space line.
 pub(super) fn object_crossings(
     instances: &[GpuInstance],
@@ -75,10 +83,7 @@ pub(super) fn object_crossings(
     d: V3,
     wr: &WatertightRay,
 ) -> Crossings {
-    if obj.instance == NO_INSTANCE {
-        return object_crossings_local(obj, o, d, wr);
-    }
-    let (lo, ld) = instance_ray(&instances[obj.instance as usize], o, d);
+    let (lo, ld) = object_line(instances, obj, o, d);
     object_crossings_local(obj, lo, ld, wr)
 }
 
@@ -115,6 +120,7 @@ fn object_crossings_local(obj: &GpuObject, o: V3, d: V3, wr: &WatertightRay) -> 
         Kind::Cone => cone_crossings(obj, o, d, &mut c),
         Kind::Torus => torus_crossings(obj, o, d, &mut c),
         Kind::Quadric => quadric_crossings(obj, o, d, &mut c),
+        // Swept in t order instead (`csg::csg_sweep`, `blob::blob_next`).
         Kind::Csg | Kind::Blob => {}
     }
     c
@@ -344,13 +350,11 @@ fn cone_crossings_from(obj: &GpuObject, o: V3, d: V3, c: &mut Crossings) {
     }
 }
 
-/// shapes/quadric.glsl
-fn quadric_crossings(obj: &GpuObject, o: V3, d: V3, c: &mut Crossings) {
+/// `quadric_line`: f(o + t·d) = qa t² + 2 qb t + qc, as (qa, qb, qc).
+fn quadric_line(obj: &GpuObject, o: V3, d: V3) -> (f32, f32, f32) {
     let [qa_, qb_, qc_, qd_] = obj.a;
     let [qe_, qf_, qg_, qh_] = obj.b;
     let (qi_, qj_) = (obj.c[0], obj.c[1]);
-    let lo = [obj.c[2], obj.c[3], obj.d[0]];
-    let hi = [obj.d[1], obj.d[2], obj.d[3]];
     let (ox, oy, oz) = (o[0], o[1], o[2]);
     let (dx, dy, dz) = (d[0], d[1], d[2]);
     let qa = qa_ * dx * dx
@@ -379,6 +383,26 @@ fn quadric_crossings(obj: &GpuObject, o: V3, d: V3, c: &mut Crossings) {
         + qh_ * oy
         + qi_ * oz
         + qj_;
+    (qa, qb, qc)
+}
+
+/// `quadric_inside_first`: whether f < 0 holds at the line's far negative end (t → −∞).
+pub(super) fn quadric_inside_first(obj: &GpuObject, o: V3, d: V3) -> bool {
+    let (qa, qb, qc) = quadric_line(obj, o, d);
+    if qa != 0.0 {
+        qa < 0.0
+    } else if qb != 0.0 {
+        qb > 0.0
+    } else {
+        qc < 0.0
+    }
+}
+
+/// shapes/quadric.glsl
+fn quadric_crossings(obj: &GpuObject, o: V3, d: V3, c: &mut Crossings) {
+    let lo = [obj.c[2], obj.c[3], obj.d[0]];
+    let hi = [obj.d[1], obj.d[2], obj.d[3]];
+    let (qa, qb, qc) = quadric_line(obj, o, d);
     let (t0, t1, n);
     if qa == 0.0 {
         if qb == 0.0 {

@@ -197,7 +197,8 @@ fn costs_are_what_the_walk_must_cost() {
             None,
             Cost {
                 cells: 0,
-                tests: planes
+                tests: planes,
+                intervals: 0
             }
         )
     );
@@ -213,13 +214,21 @@ fn costs_are_what_the_walk_must_cost() {
         cost,
         Cost {
             cells: 0,
-            tests: planes
+            tests: planes,
+            intervals: 0
         }
     );
     // Any-hit stops at the first plane that blocks.
     assert_eq!(
         scene_occluded(&g, beside, [0.0, -1.0, 0.0], T_INFINITY),
-        (true, Cost { cells: 0, tests: 1 })
+        (
+            true,
+            Cost {
+                cells: 0,
+                tests: 1,
+                intervals: 0
+            }
+        )
     );
     // Along x through the grid's top front row of cells, above every mesh and sphere: every
     // cell of the row, each sphere or triangle it references tested once; a mesh instance
@@ -250,7 +259,8 @@ fn costs_are_what_the_walk_must_cost() {
         cost,
         Cost {
             cells: nx,
-            tests: planes + analytic
+            tests: planes + analytic,
+            intervals: 0
         }
     );
 }
@@ -271,7 +281,14 @@ fn shadow_rays_filter_through_glass() {
     // Down through the sphere on to the floor: the floor blocks it before any cell is walked.
     let (t, cost) = shadow_transmittance(&g, SHADOWS_FILTERED, [0.0, 4.5, 0.0], [0.0, -5.0, 0.0]);
     assert_eq!(t, [0.0; 3]);
-    assert_eq!(cost, Cost { cells: 0, tests: 2 });
+    assert_eq!(
+        cost,
+        Cost {
+            cells: 0,
+            tests: 2,
+            intervals: 0
+        }
+    );
     // Through empty space.
     let (t, _) = shadow_transmittance(&g, SHADOWS_FILTERED, [-15.0, 15.0, 0.0], [30.0, 0.0, 0.0]);
     assert_eq!(t, [1.0; 3]);
