@@ -235,8 +235,9 @@ fn check_camera_ray_costs(context: &Arc<Context>, scene: &Scene) {
 }
 
 /// A floor, a glass CSG — a box minus a nested difference (a ball minus a squashed, lifted ball)
-/// and minus the half-space above a plane, turned by its own transform —, a CSG of a blob and
-/// a box, and a lone blob dented by a negative component; two lights, filtered shadows, no
+/// and minus the half-space above a plane, turned by its own transform —, a CSG of a blob, a
+/// box and a hyperboloid (a quadric, unbounded inside along z), and a lone blob dented by a
+/// negative component; two lights, filtered shadows, no
 /// secondary rays.
 fn csg_blob_scene() -> Scene {
     common::scene(
@@ -294,6 +295,7 @@ fn csg_blob_scene() -> Scene {
         children = [
           { type = "blob", threshold = 0.4, components = [ { center = [-0.5, 1, 0], radius = 1.2, strength = 1 }, { center = [0.5, 1.2, 0], radius = 1.1, strength = 1 } ] },
           { type = "box", min = [-2, 0.6, -0.4], max = [2, 2.5, 2] },
+          { type = "quadric", coefficients = [1, 1, -0.3, 0, 0, 0, 0, -2.2, 0, 0.71], bounds = { min = [-3, -1, -3], max = [3, 3, 3] } },
         ]
         [[objects]]
         type = "blob"
@@ -390,7 +392,11 @@ fn csg_and_blob_costs_with_shadows_equal_the_cpu_mirror() {
         (totals.cells, totals.tests, totals.intervals),
         (cells, tests, intervals)
     );
-    for kind in [luch::gpu::OBJECT_CSG, luch::gpu::OBJECT_BLOB] {
+    for kind in [
+        luch::gpu::OBJECT_CSG,
+        luch::gpu::OBJECT_BLOB,
+        luch::gpu::OBJECT_QUADRIC,
+    ] {
         assert!(totals.kind_tests[kind as usize] > 0, "kind {kind} untested");
     }
     assert!(
