@@ -33,7 +33,10 @@ layout(constant_id = SPEC_CSG_LEAVES) const uint CSG_LEAVES = 1u;
 // The CSG's inside state from its leaves' bits (bit i: inside leaf i).
 bool csg_evaluate(uint programs[CSG_LEAVES], uint count, uint inside) {
     uint stack = 0u;  // bit 0 is the top
-    for (uint i = 0u; i < count; ++i) {
+    for (uint i = 0u; i < CSG_LEAVES; ++i) {
+        if (i >= count) {
+            continue;
+        }
         stack = (stack << 1u) | ((inside >> i) & 1u);
         uint program = programs[i];
         uint ops = program & 15u;
@@ -75,13 +78,21 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
     part_hit = 0u;
     uint first = floatBitsToUint(objects[index].a.x);
     uint count = min(floatBitsToUint(objects[index].a.y), CSG_LEAVES);
+    // Each leaf's upcoming crossings, the next in .x (T_INFINITY when there is none): taking
+    // one shifts the rest down, so no lane indexes a vector by a per-lane number. The loops over
+    // the leaves run to the constant CSG_LEAVES, so the driver can unroll them and keep this
+    // state in registers.
     vec4 next_t[CSG_LEAVES];
     uvec4 next_part[CSG_LEAVES];
-    uint next_count[CSG_LEAVES];
-    uint cursor[CSG_LEAVES];
     uint programs[CSG_LEAVES];
     uint inside = 0u;
-    for (uint i = 0u; i < count; ++i) {
+    for (uint i = 0u; i < CSG_LEAVES; ++i) {
+        next_t[i] = vec4(T_INFINITY);
+        next_part[i] = uvec4(0u);
+        programs[i] = 0u;
+        if (i >= count) {
+            continue;
+        }
         uint leaf = first + i;
         uint kind = objects[leaf].kind;
         programs[i] = objects[leaf].program;
@@ -92,22 +103,25 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
             object_line(leaf, o, d, bo, bd);
             in_leaf = blob_inside(leaf, bo + lo * bd);
             float t;
-            next_count[i] = blob_next(leaf, bo, bd, lo, hi, in_leaf, t) ? 1u : 0u;
-            next_t[i] = vec4(t);
-            next_part[i] = uvec4(0u);
-            cursor[i] = 0u;
+            if (blob_next(leaf, bo, bd, lo, hi, in_leaf, t)) {
+                next_t[i].x = t;
+            }
         } else {
             Crossings c = object_crossings(leaf, kind, o, d, wr);
             in_leaf = csg_leaf_inside_first(leaf, kind, o, d);
-            uint k = 0u;
-            while (k < c.count && c.t[k] <= lo) {
-                in_leaf = !in_leaf;
-                ++k;
+            bvec4 used = lessThan(uvec4(0u, 1u, 2u, 3u), uvec4(c.count));
+            vec4 t = mix(vec4(T_INFINITY), c.t, used);
+            uvec4 part = c.part;
+            // The crossings up to lo only set the leaf's state.
+            for (uint k = 0u; k < 4u; ++k) {
+                if (t.x <= lo) {
+                    in_leaf = !in_leaf;
+                    t = vec4(t.yzw, T_INFINITY);
+                    part = uvec4(part.yzw, 0u);
+                }
             }
-            next_t[i] = c.t;
-            next_part[i] = c.part;
-            next_count[i] = c.count;
-            cursor[i] = k;
+            next_t[i] = t;
+            next_part[i] = part;
         }
         inside |= in_leaf ? (1u << i) : 0u;
     }
@@ -116,13 +130,10 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
         // The leaf crossed next.
         float t = hi;
         uint next = 0xffffffffu;
-        for (uint i = 0u; i < count; ++i) {
-            if (cursor[i] < next_count[i]) {
-                float ti = next_t[i][cursor[i]];
-                if (ti < t) {
-                    t = ti;
-                    next = i;
-                }
+        for (uint i = 0u; i < CSG_LEAVES; ++i) {
+            if (next_t[i].x < t) {
+                t = next_t[i].x;
+                next = i;
             }
         }
         if (next == 0xffffffffu) {
@@ -132,17 +143,27 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
         uint bit = 1u << next;
         bool entering = (inside & bit) == 0u;
         inside ^= bit;
-        uint part = next_part[next][cursor[next]];
+        uint part = 0u;
+        for (uint i = 0u; i < CSG_LEAVES; ++i) {
+            if (i == next) {
+                part = next_part[i].x;
+                next_t[i] = vec4(next_t[i].yzw, T_INFINITY);
+                next_part[i] = uvec4(next_part[i].yzw, 0u);
+            }
+        }
         uint leaf = first + next;
-        if (objects[leaf].kind == OBJECT_BLOB) {
+        if (scene_has(OBJECT_BLOB) && objects[leaf].kind == OBJECT_BLOB) {
+            // A blob's crossings are found one at a time.
             vec3 bo, bd;
             object_line(leaf, o, d, bo, bd);
             float tn;
             COUNT_TEST(OBJECT_BLOB);
-            next_count[next] = blob_next(leaf, bo, bd, t, hi, entering, tn) ? 1u : 0u;
-            next_t[next] = vec4(tn);
-        } else {
-            ++cursor[next];
+            bool more = blob_next(leaf, bo, bd, t, hi, entering, tn);
+            for (uint i = 0u; i < CSG_LEAVES; ++i) {
+                if (i == next && more) {
+                    next_t[i].x = tn;
+                }
+            }
         }
         bool now = csg_evaluate(programs, count, inside);
         if (now == result) {

@@ -13,6 +13,23 @@
 #include "grid_walk.glsl"
 #include "shapes.glsl"
 
+// A CSG or blob already tested by a query, with its first crossing.
+struct SweptObject {
+    uint index;
+    bool hit;
+    float t;
+    uint part;
+};
+
+SweptObject swept_none() {
+    SweptObject s;
+    s.index = 0xffffffffu;
+    s.hit = false;
+    s.t = 0.0;
+    s.part = 0u;
+    return s;
+}
+
 // The first crossing with lo < t < hi of analytic object `index` (of kind `kind`), with the
 // part crossed and, for triangles, its barycentrics.
 bool object_first(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr, float lo, float hi, out float t,
@@ -45,8 +62,9 @@ vec3 object_transmittance(uint index, uint kind, vec3 o, vec3 d, WatertightRay w
     if (kind == OBJECT_CSG) {
         float t;
         uint part;
+        // The crossings past this cell's exit count in a later cell.
         if (scene_has(OBJECT_CSG)) {
-            csg_sweep(index, o, d, wr, lo, hi, entry, exit, false, t, part, transmit);
+            csg_sweep(index, o, d, wr, lo, min(hi, exit), entry, exit, false, t, part, transmit);
         }
         return transmit;
     }
@@ -59,7 +77,7 @@ vec3 object_transmittance(uint index, uint kind, vec3 o, vec3 d, WatertightRay w
         vec3 f = crossing_filter(objects[index].material);
         bool inside = blob_inside(index, bo + lo * bd);
         float t = lo;
-        while (blob_next(index, bo, bd, t, hi, inside, t)) {
+        while (blob_next(index, bo, bd, t, min(hi, exit), inside, t)) {
             inside = !inside;
             if (t >= entry && t < exit) {
                 transmit *= f;
@@ -138,10 +156,29 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     if (!grid_candidates_begin(frame.top_grid, o, d, 0.0, t_best, c)) {
         return best;
     }
+    // The last CSG or blob tested, and its first crossing: a ray meets one in every cell its
+    // bounds overlap, and its sweep is too dear to repeat. The crossing found below an earlier,
+    // larger t_best is still the first below the current one.
+    SweptObject swept = swept_none();
     uint index;
     while (grid_candidates_next(frame.top_grid, c, index)) {
         uint kind = objects[index].kind;
-        if (kind == OBJECT_MESH) {
+        if (kind == OBJECT_CSG || kind == OBJECT_BLOB) {
+            if (swept.index != index) {
+                COUNT_TEST(kind);
+                vec2 uv;
+                swept.index = index;
+                swept.hit = object_first(index, kind, o, d, wr, 0.0, t_best, swept.t, swept.part, uv);
+            }
+            // A hit beyond this cell is found again in the cell that holds it.
+            if (swept.hit && swept.t < t_best && swept.t <= c.exit) {
+                t_best = swept.t;
+                primitive = swept.part;
+                uv_best = vec2(0.0);
+                best = int(index);
+                grid_candidates_limit(c, t_best);
+            }
+        } else if (kind == OBJECT_MESH) {
             GpuInstance inst = instances[objects[index].instance];
             vec3 lo, ld;
             instance_ray(inst, o, d, lo, ld);
@@ -192,10 +229,23 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
     if (!grid_candidates_begin(frame.top_grid, o, d, 0.0, tmax, c)) {
         return false;
     }
+    // The last CSG or blob tested (all of which miss: a hit returns).
+    uint swept = 0xffffffffu;
     uint index;
     while (grid_candidates_next(frame.top_grid, c, index)) {
         uint kind = objects[index].kind;
-        if (kind == OBJECT_MESH) {
+        if (kind == OBJECT_CSG || kind == OBJECT_BLOB) {
+            if (swept != index) {
+                COUNT_TEST(kind);
+                swept = index;
+                float t;
+                uint part;
+                vec2 uv;
+                if (object_first(index, kind, o, d, wr, 0.0, tmax, t, part, uv)) {
+                    return true;
+                }
+            }
+        } else if (kind == OBJECT_MESH) {
             GpuInstance inst = instances[objects[index].instance];
             vec3 lo, ld;
             instance_ray(inst, o, d, lo, ld);

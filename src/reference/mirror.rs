@@ -347,7 +347,8 @@ fn object_transmittance(
             filter: &filter,
             transmit: &mut transmit,
         };
-        csg_sweep(geometry, index, o, d, wr, lo, hi, sweep, cost);
+        // The crossings past this cell's exit count in a later cell.
+        csg_sweep(geometry, index, o, d, wr, lo, min(hi, exit), sweep, cost);
         return transmit;
     }
     if obj.kind == OBJECT_BLOB {
@@ -356,7 +357,7 @@ fn object_transmittance(
         let start = [bo[0] + lo * bd[0], bo[1] + lo * bd[1], bo[2] + lo * bd[2]];
         let mut inside = blob_inside(&geometry.objects, obj, start);
         let mut t = lo;
-        while let Some(next) = blob_next(&geometry.objects, obj, bo, bd, t, hi, inside) {
+        while let Some(next) = blob_next(&geometry.objects, obj, bo, bd, t, min(hi, exit), inside) {
             t = next;
             inside = !inside;
             if t >= entry && t < exit {
@@ -420,6 +421,8 @@ pub fn scene_closest(
     let Some(mut w) = walk_begin(top, o, d, 0.0, t_best) else {
         return (hit(best, t_best, triangle, uv_best), cost);
     };
+    // The last CSG or blob tested and its first crossing (the kernel's SweptObject).
+    let mut swept: Option<(u32, Option<(f32, u32, [f32; 2])>)> = None;
     loop {
         cost.cells += 1;
         let cell_entry = w.t_entry;
@@ -427,7 +430,23 @@ pub fn scene_closest(
         for &index in cell_refs(geometry, top, &w) {
             let obj = &geometry.objects[index as usize];
             let limit = min(t_best, cell_exit);
-            if obj.kind == OBJECT_MESH {
+            if obj.kind == OBJECT_CSG || obj.kind == OBJECT_BLOB {
+                let first = match swept {
+                    Some((i, first)) if i == index => first,
+                    _ => {
+                        cost.tests += 1;
+                        let first =
+                            object_first(geometry, index, o, d, &wr, 0.0, t_best, &mut cost);
+                        swept = Some((index, first));
+                        first
+                    }
+                };
+                if let Some((t, part, _)) = first.filter(|&(t, _, _)| t < t_best && t <= cell_exit)
+                {
+                    (t_best, triangle, uv_best) = (t, part, [0.0; 2]);
+                    best = index as i64;
+                }
+            } else if obj.kind == OBJECT_MESH {
                 let inst = &geometry.instances[obj.instance as usize];
                 let (lo, ld) = instance_ray(inst, o, d);
                 let mesh = &geometry.meshes[inst.mesh as usize];
@@ -488,13 +507,23 @@ pub fn scene_occluded(
     let Some(mut w) = walk_begin(top, o, d, 0.0, tmax) else {
         return (false, cost);
     };
+    // The last CSG or blob tested (each one tested missed: a hit returns).
+    let mut swept: Option<u32> = None;
     loop {
         cost.cells += 1;
         let cell_entry = w.t_entry;
         let cell_exit = walk_exit(&w);
         for &index in cell_refs(geometry, top, &w) {
             let obj = &geometry.objects[index as usize];
-            let occluded = if obj.kind == OBJECT_MESH {
+            let occluded = if obj.kind == OBJECT_CSG || obj.kind == OBJECT_BLOB {
+                if swept == Some(index) {
+                    false
+                } else {
+                    swept = Some(index);
+                    cost.tests += 1;
+                    object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()
+                }
+            } else if obj.kind == OBJECT_MESH {
                 let inst = &geometry.instances[obj.instance as usize];
                 let (lo, ld) = instance_ray(inst, o, d);
                 let mesh = &geometry.meshes[inst.mesh as usize];
