@@ -8,6 +8,7 @@
 
 mod common;
 
+use common::optics::refract;
 use glam::{Affine3A, DVec3, Quat, Vec3};
 use luch::reference;
 use luch::render::{RenderOptions, Renderer};
@@ -64,13 +65,6 @@ const WALL: &str = r#"
 struct Path {
     color: [u8; 3],
     total_reflections: u32,
-}
-
-/// GLSL's `refract` (None where Snell's law has no solution) for unit d and n facing d.
-fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
-    let cos = n.dot(d);
-    let k = 1.0 - eta * eta * (1.0 - cos * cos);
-    (k >= 0.0).then(|| eta * d - (eta * cos + k.sqrt()) * n)
 }
 
 /// The path of a camera ray in f64: (wall colour, total internal reflections); `None` when a

@@ -6,7 +6,8 @@
 
 mod common;
 
-use glam::{Affine3A, DVec3, Quat, Vec3};
+use common::geometry::{angle, test_rays, undecidable, warp};
+use glam::{Affine3A, DVec3, Vec3};
 use luch::gpu::{HitItem, RayItem};
 use luch::reference;
 use luch::render::{RenderOptions, Renderer};
@@ -138,15 +139,6 @@ fn cases() -> Vec<(&'static str, Shape)> {
     ]
 }
 
-/// A non-uniform scale, a rotation about a skew axis and a translation (M = T·R·S).
-fn warp() -> Affine3A {
-    Affine3A::from_scale_rotation_translation(
-        Vec3::new(1.7, 0.6, 1.2),
-        Quat::from_axis_angle(Vec3::new(1.0, 2.0, -1.0).normalize(), 0.7),
-        Vec3::new(0.3, -0.2, 0.4),
-    )
-}
-
 fn scene_of(shape: Shape, transform: Affine3A) -> Scene {
     let mut scene = common::scene(
         "[camera]\nposition = [0.5, 1.5, 6]\nlook_at = [0, 0, 0]\nwidth = 96\nheight = 64\n\
@@ -174,58 +166,6 @@ fn reference_hit(scene: &Scene, o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
     Some((t, reference::world_normal(object, o + t * d, part)))
 }
 
-/// Whether f32 cannot decide the ray: nudging its origin by a tiny fraction of the object's size
-/// changes hit versus miss or moves the hit by far more than the tolerance (grazing rays, rays
-/// through a rim or a tangent point).
-fn undecidable(scene: &Scene, o: DVec3, d: DVec3, size: f64) -> bool {
-    let base = reference_hit(scene, o, d);
-    let (u, v) = d.normalize().any_orthonormal_pair();
-    [u, -u, v, -v].into_iter().any(|n| {
-        let nudged = reference_hit(scene, o + 2e-5 * size * n, d);
-        match (base, nudged) {
-            (None, None) => false,
-            (Some((a, _)), Some((b, _))) => (a - b).abs() > 1e-3 * a.max(size),
-            _ => true,
-        }
-    })
-}
-
-/// Random rays toward the object's bounds; every 7th from inside them, every 5th
-/// axis-parallel, every 11th grazing the surface at a reference hit point.
-fn rays_for(scene: &Scene, rng: &mut Rng, n: usize) -> Vec<RayItem> {
-    let (lo, hi) = world_bounds(scene);
-    let center = (lo + hi) * 0.5;
-    let size = (hi - lo).length();
-    let mut rays = Vec::with_capacity(n);
-    while rays.len() < n {
-        let i = rays.len();
-        let target = rng.in_box(lo - 0.1 * size, hi + 0.1 * size);
-        let mut origin = if i % 7 == 0 {
-            rng.in_box(lo, hi)
-        } else {
-            center + rng.direction() * size * rng.range(1.0, 2.5)
-        };
-        let mut d = (target - origin).normalize_or(Vec3::X);
-        if i % 5 == 0 {
-            d = Vec3::ZERO;
-            d[rng.below(3)] = if rng.below(2) == 0 { 1.0 } else { -1.0 };
-            origin = target - d * size * 2.0;
-        }
-        if i % 11 == 0 {
-            let (o, dd) = (origin.as_dvec3(), d.as_dvec3());
-            if let Some((t, normal)) = reference_hit(scene, o, dd) {
-                let p = o + t * dd;
-                let tangent = normal.any_orthonormal_pair().0;
-                let graze = (tangent + normal * rng.range(-0.02, 0.02) as f64).normalize();
-                d = graze.as_vec3();
-                origin = (p - graze * 1.5 * size as f64).as_vec3();
-            }
-        }
-        rays.push(RayItem::new(origin.to_array(), d.to_array()));
-    }
-    rays
-}
-
 #[test]
 fn every_kind_matches_its_f64_reference() {
     let Some(context) = common::context() else {
@@ -238,7 +178,9 @@ fn every_kind_matches_its_f64_reference() {
             let scene = scene_of(shape.clone(), transform);
             let (lo, hi) = world_bounds(&scene);
             let size = (hi - lo).length() as f64;
-            let rays = rays_for(&scene, &mut rng, RAYS);
+            let rays = test_rays(&mut rng, RAYS, world_bounds(&scene), |o, d| {
+                reference_hit(&scene, o, d)
+            });
             let renderer =
                 Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");
             let hits: Vec<HitItem> = renderer.intersect(&rays, false).expect("intersect");
@@ -247,7 +189,7 @@ fn every_kind_matches_its_f64_reference() {
             for (ray, hit) in rays.iter().zip(&hits) {
                 let o = Vec3::from(ray.origin).as_dvec3();
                 let d = Vec3::from(ray.direction).as_dvec3();
-                if undecidable(&scene, o, d, size) {
+                if undecidable(|o, d| reference_hit(&scene, o, d), o, d, size) {
                     skipped += 1;
                     continue;
                 }
@@ -291,11 +233,6 @@ fn every_kind_matches_its_f64_reference() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// The angle between two unit vectors, robust near 0.
-fn angle(a: DVec3, b: DVec3) -> f64 {
-    a.cross(b).length().atan2(a.dot(b))
-}
-
 #[test]
 fn first_hit_normals_match_the_reference() {
     let Some(context) = common::context() else {
@@ -321,7 +258,9 @@ fn first_hit_normals_match_the_reference() {
             for (ray, pixel) in rays.iter().zip(&aov) {
                 let o = Vec3::from(ray.origin).as_dvec3();
                 let d = Vec3::from(ray.direction).as_dvec3();
-                if pixel.albedo[3] != 1.0 || undecidable(&scene, o, d, size) {
+                if pixel.albedo[3] != 1.0
+                    || undecidable(|o, d| reference_hit(&scene, o, d), o, d, size)
+                {
                     continue;
                 }
                 let Some((_, n)) = reference_hit(&scene, o, d) else {
@@ -540,7 +479,8 @@ fn every_kind_has_a_case() {
     let kinds: std::collections::BTreeSet<Kind> = cases().iter().map(|(_, s)| s.kind()).collect();
     for kind in Kind::ALL {
         assert!(
-            kind == Kind::Mesh || kinds.contains(&kind),
+            // CSGs and blobs have tests/csg.rs and tests/blobs.rs.
+            matches!(kind, Kind::Mesh | Kind::Csg | Kind::Blob) || kinds.contains(&kind),
             "no test case for {}",
             kind.name()
         );

@@ -3,6 +3,9 @@
 //! missing validation layer fails the test instead of skipping it.
 #![allow(dead_code)]
 
+pub mod geometry;
+pub mod optics;
+
 use std::path::Path;
 use std::sync::Arc;
 
