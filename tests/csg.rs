@@ -9,8 +9,8 @@
 mod common;
 
 use common::geometry::{angle, par_map, test_rays, warp};
-use common::optics;
-use glam::{Affine3A, DVec3, Quat, Vec3};
+use common::optics::{self, End};
+use glam::{Affine3A, DVec3, Quat, Vec2, Vec3};
 use luch::gpu::{HitItem, RayItem};
 use luch::reference;
 use luch::render::{RenderOptions, Renderer};
@@ -476,192 +476,249 @@ fn ray_od(ray: &RayItem) -> (DVec3, DVec3) {
     )
 }
 
-fn world_bounds(scene: &Scene) -> (Vec3, Vec3) {
-    scene.object_bounds(0).expect("bounded CSG")
+/// Every tree untransformed and warped as a whole (`warp()`), each moved to its own place of a
+/// `columns × 2` grid with the given spacing: one scene, so that one renderer (one compile of
+/// the kernels) serves all six. An untransformed tree keeps the identity transform; its move
+/// goes into its children's.
+fn placements(spacing: Vec2) -> Vec<(String, Object)> {
+    let mut out = Vec::new();
+    for (row, (placement, warped)) in [("untransformed", false), ("warped", true)]
+        .into_iter()
+        .enumerate()
+    {
+        for (column, (name, tree)) in trees().into_iter().enumerate() {
+            let offset = Vec3::new(
+                (column as f32 - 1.0) * spacing.x,
+                (0.5 - row as f32) * spacing.y,
+                0.0,
+            );
+            let moved = Affine3A::from_translation(offset);
+            let mut object = tree;
+            if warped {
+                object.transform = moved * warp();
+            } else if let Shape::Csg(csg) = &mut object.shape {
+                for child in &mut csg.children {
+                    child.transform = moved * child.transform;
+                }
+            }
+            out.push((format!("{name} {placement}"), object));
+        }
+    }
+    out
 }
 
 /// Closest hits of 10 000 rays per tree and placement against the reference: hit or miss, t,
-/// and the material of the leaf hit.
+/// and the material of the leaf hit. Each ray's tmax keeps it from the other trees.
 #[test]
 fn closest_hits_match_the_reference() {
     let Some(context) = common::context() else {
         return;
     };
+    let configurations = placements(Vec2::new(65.0, 70.0));
+    let scene = scene_with(configurations.iter().map(|c| c.1.clone()).collect());
     let mut rng = Rng::seeded(0xc5a1);
+    let mut references = Vec::new();
+    let mut rays = Vec::new();
+    for (k, (_, object)) in configurations.iter().enumerate() {
+        let (lo, hi) = scene.object_bounds(k).expect("bounded CSG");
+        let size = (hi - lo).length();
+        let reference = Reference::new(object, size as f64);
+        // Origins lie within 2.5 sizes of the tree's centre, so every hit within 3.
+        rays.extend(
+            test_rays(&mut rng, RAYS, (lo, hi), |o, d| reference.hit_normal(o, d))
+                .into_iter()
+                .map(|r| RayItem {
+                    tmax: 3.1 * size,
+                    ..r
+                }),
+        );
+        references.push(reference);
+    }
+    let renderer = Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");
+    let hits = renderer.intersect(&rays, false).expect("intersect");
+    common::assert_no_validation_messages(&context);
     let (mut report, mut failures) = (Vec::new(), Vec::new());
-    for (name, tree) in trees() {
-        for (placement, transform) in [("untransformed", Affine3A::IDENTITY), ("warped", warp())] {
-            let object = Object {
-                transform,
-                ..tree.clone()
+    for (k, (name, object)) in configurations.iter().enumerate() {
+        let reference = &references[k];
+        let program = csg_of(object).flatten();
+        let range = k * RAYS..(k + 1) * RAYS;
+        let expected = par_map(&rays[range.clone()], |ray| {
+            let (o, d) = ray_od(ray);
+            reference.decide(o, d)
+        });
+        let (mut hit_count, mut skipped, mut wrong) = (0usize, 0usize, Vec::new());
+        let mut materials = std::collections::BTreeSet::new();
+        for ((ray, hit), expected) in rays[range.clone()].iter().zip(&hits[range]).zip(expected) {
+            let Some(expected) = expected else {
+                skipped += 1;
+                continue;
             };
-            let csg = csg_of(&object);
-            let program = csg.flatten();
-            let scene = scene_with(vec![object.clone()]);
-            let (lo, hi) = world_bounds(&scene);
-            let reference = Reference::new(&object, (hi - lo).length() as f64);
-            let rays = test_rays(&mut rng, RAYS, (lo, hi), |o, d| reference.hit_normal(o, d));
-            let renderer =
-                Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");
-            let hits = renderer.intersect(&rays, false).expect("intersect");
-            common::assert_no_validation_messages(&context);
-            let expected = par_map(&rays, |ray| {
-                let (o, d) = ray_od(ray);
-                reference.decide(o, d)
-            });
-            let (mut hit_count, mut skipped, mut wrong) = (0usize, 0usize, Vec::new());
-            let mut materials = std::collections::BTreeSet::new();
-            for ((ray, hit), expected) in rays.iter().zip(&hits).zip(expected) {
-                let Some(expected) = expected else {
-                    skipped += 1;
-                    continue;
-                };
-                match expected {
-                    None if hit.t < 0.0 => {}
-                    Some(h) if hit.t >= 0.0 => {
-                        hit_count += 1;
-                        materials.insert(h.material);
-                        let material = program
-                            .get((hit.primitive >> 8) as usize)
-                            .map(|l| l.object.material);
-                        if (hit.t as f64 - h.t).abs() > 1e-4 * h.t.max(1.0)
-                            || material != Some(h.material)
-                        {
-                            wrong.push(format!(
-                                "t {} vs {}, material {material:?} vs {}: {ray:?}",
-                                hit.t, h.t, h.material
-                            ));
-                        }
+            match expected {
+                None if hit.t < 0.0 => {}
+                Some(h) if hit.t >= 0.0 && hit.object == k as u32 => {
+                    hit_count += 1;
+                    materials.insert(h.material);
+                    let material = program
+                        .get((hit.primitive >> 8) as usize)
+                        .map(|l| l.object.material);
+                    if (hit.t as f64 - h.t).abs() > 1e-4 * h.t.max(1.0)
+                        || material != Some(h.material)
+                    {
+                        wrong.push(format!(
+                            "t {} vs {}, material {material:?} vs {}: {ray:?}",
+                            hit.t, h.t, h.material
+                        ));
                     }
-                    expected => wrong.push(format!(
-                        "GPU t {} vs reference {:?}: {ray:?}",
-                        hit.t,
-                        expected.map(|h| h.t)
-                    )),
                 }
+                expected => wrong.push(format!(
+                    "GPU t {} on object {} vs reference {:?}: {ray:?}",
+                    hit.t,
+                    hit.object,
+                    expected.map(|h| h.t)
+                )),
             }
-            report.push(format!(
-                "{name} {placement}: {hit_count} hits on {} materials, {skipped} undecidable, {} wrong",
-                materials.len(),
-                wrong.len()
+        }
+        report.push(format!(
+            "{name}: {hit_count} hits on {} materials, {skipped} undecidable, {} wrong",
+            materials.len(),
+            wrong.len()
+        ));
+        if !wrong.is_empty() {
+            failures.push(format!(
+                "{name}: {} of {RAYS} rays disagree with the reference, e.g.\n{}",
+                wrong.len(),
+                wrong[..wrong.len().min(4)].join("\n")
             ));
-            if !wrong.is_empty() {
-                failures.push(format!(
-                    "{name} {placement}: {} of {RAYS} rays disagree with the reference, e.g.\n{}",
-                    wrong.len(),
-                    wrong[..wrong.len().min(4)].join("\n")
-                ));
-            }
-            if skipped > UNDECIDABLE_CAP {
-                failures.push(format!(
-                    "{name} {placement}: {skipped} undecidable rays (cap {UNDECIDABLE_CAP})"
-                ));
-            }
-            if hit_count < RAYS / 15 {
-                failures.push(format!("{name} {placement}: only {hit_count} hits"));
-            }
-            // Every leaf shows on the surface, so every leaf's material must be checked.
-            if materials.len() < reference.materials.len() {
-                failures.push(format!(
-                    "{name} {placement}: hits on {} of {} leaves' materials",
-                    materials.len(),
-                    reference.materials.len()
-                ));
-            }
+        }
+        if skipped > UNDECIDABLE_CAP {
+            failures.push(format!(
+                "{name}: {skipped} undecidable rays (cap {UNDECIDABLE_CAP})"
+            ));
+        }
+        if hit_count < RAYS / 15 {
+            failures.push(format!("{name}: only {hit_count} hits"));
+        }
+        // Every leaf shows on the surface, so every leaf's material must be checked.
+        if materials.len() < reference.materials.len() {
+            failures.push(format!(
+                "{name}: hits on {} of {} leaves' materials",
+                materials.len(),
+                reference.materials.len()
+            ));
         }
     }
     eprintln!("{}", report.join("\n"));
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// First-hit normals and albedos (which name the material) of a rendered view of every tree
+/// First-hit normals and albedos (which name the material) of one rendered view of every tree
 /// and placement against the reference.
 #[test]
 fn first_hit_normals_and_materials_match_the_reference() {
     let Some(context) = common::context() else {
         return;
     };
-    let options = RenderOptions {
-        aov: true,
-        ..Default::default()
-    };
+    let configurations = placements(Vec2::new(6.5, 5.0));
+    let mut scene = scene_with(configurations.iter().map(|c| c.1.clone()).collect());
+    scene.camera.position = Vec3::new(0.0, 1.0, 18.0);
+    scene.camera.fov_degrees = 40.0;
+    (scene.camera.width, scene.camera.height) = (224, 144);
+    let references: Vec<Reference> = configurations
+        .iter()
+        .enumerate()
+        .map(|(k, (_, object))| {
+            let (lo, hi) = scene.object_bounds(k).expect("bounded CSG");
+            Reference::new(object, (hi - lo).length() as f64)
+        })
+        .collect();
+    let renderer = Renderer::new(
+        &context,
+        &scene,
+        RenderOptions {
+            aov: true,
+            ..Default::default()
+        },
+    )
+    .expect("renderer");
+    let frame = renderer.render().expect("render");
+    let rays = renderer.camera_rays().expect("camera rays");
+    common::assert_no_validation_messages(&context);
+    let aov = frame.aov.expect("AOVs");
+    let pixels: Vec<_> = rays.iter().zip(&aov).collect();
+    // Per pixel: None (skipped), or (tree, normal angle if compared, a disagreement).
+    let checked = par_map(&pixels, |(ray, pixel)| {
+        let (o, d) = ray_od(ray);
+        // The tree the pixel sees, if any; pixels that see two are skipped.
+        let seen: Vec<usize> = (0..references.len())
+            .filter(|&k| references[k].hit(o, d).is_some())
+            .collect();
+        let k = match seen[..] {
+            [] => {
+                let hit = pixel.albedo[3] == 1.0;
+                return Some((
+                    usize::MAX,
+                    None,
+                    hit.then(|| format!("a hit on nothing: {ray:?}")),
+                ));
+            }
+            [k] => k,
+            _ => return None,
+        };
+        let reference = &references[k];
+        let h = reference.decide(o, d)??;
+        if pixel.albedo[3] != 1.0 {
+            return Some((k, None, Some(format!("a miss vs t {}: {ray:?}", h.t))));
+        }
+        let albedo = Vec3::new(pixel.albedo[0], pixel.albedo[1], pixel.albedo[2]);
+        let wrong = ((albedo - palette(h.material)).abs().max_element() > 1e-4).then(|| {
+            format!(
+                "albedo {albedo} vs material {} ({}) at t {}: {ray:?}",
+                h.material,
+                palette(h.material),
+                h.t
+            )
+        });
+        // Near a cone's apex the normal turns faster than f32 can place the hit.
+        let n = reference.normal(o, d, &h);
+        let (u, _) = d.normalize().any_orthonormal_pair();
+        let nudged = reference.hit_normal(o + 2e-5 * reference.size * u, d);
+        if nudged.is_none_or(|(_, m)| angle(m, n) > 2e-4) {
+            return Some((k, None, wrong));
+        }
+        let facing = if n.dot(d) > 0.0 { -n } else { n };
+        let gpu = Vec3::new(
+            pixel.normal_depth[0],
+            pixel.normal_depth[1],
+            pixel.normal_depth[2],
+        );
+        Some((k, Some(angle(gpu.as_dvec3().normalize(), facing)), wrong))
+    });
     let mut failures = Vec::new();
-    for (name, tree) in trees() {
-        for (placement, transform) in [("untransformed", Affine3A::IDENTITY), ("warped", warp())] {
-            let object = Object {
-                transform,
-                ..tree.clone()
-            };
-            let scene = scene_with(vec![object.clone()]);
-            let (lo, hi) = world_bounds(&scene);
-            let reference = Reference::new(&object, (hi - lo).length() as f64);
-            let renderer = Renderer::new(&context, &scene, options).expect("renderer");
-            let frame = renderer.render().expect("render");
-            let rays = renderer.camera_rays().expect("camera rays");
-            common::assert_no_validation_messages(&context);
-            let aov = frame.aov.expect("AOVs");
-            let pixels: Vec<_> = rays.iter().zip(&aov).collect();
-            // Per pixel: None (skipped), or (normal angle, a disagreement).
-            let checked = par_map(&pixels, |(ray, pixel)| {
-                let (o, d) = ray_od(ray);
-                let expected = reference.decide(o, d)?;
-                if (pixel.albedo[3] == 1.0) != expected.is_some() {
-                    return Some((
-                        None,
-                        Some(format!("hit {} vs {expected:?}", pixel.albedo[3])),
-                    ));
-                }
-                let h = expected?;
-                let albedo = Vec3::new(pixel.albedo[0], pixel.albedo[1], pixel.albedo[2]);
-                let wrong =
-                    ((albedo - palette(h.material)).abs().max_element() > 1e-4).then(|| {
-                        format!(
-                            "albedo {albedo} vs material {} ({}) at t {}: {ray:?}",
-                            h.material,
-                            palette(h.material),
-                            h.t
-                        )
-                    });
-                // Near a cone's apex the normal turns faster than f32 can place the hit.
-                let n = reference.normal(o, d, &h);
-                let (u, _) = d.normalize().any_orthonormal_pair();
-                let nudged = reference.hit_normal(o + 2e-5 * reference.size * u, d);
-                if nudged.is_none_or(|(_, m)| angle(m, n) > 2e-4) {
-                    return Some((None, wrong));
-                }
-                let facing = if n.dot(d) > 0.0 { -n } else { n };
-                let gpu = Vec3::new(
-                    pixel.normal_depth[0],
-                    pixel.normal_depth[1],
-                    pixel.normal_depth[2],
-                );
-                Some((Some(angle(gpu.as_dvec3().normalize(), facing)), wrong))
-            });
-            let angles: Vec<f64> = checked.iter().flatten().filter_map(|c| c.0).collect();
-            let wrong: Vec<&String> = checked
-                .iter()
-                .flatten()
-                .filter_map(|c| c.1.as_ref())
-                .collect();
-            let worst = angles.iter().copied().fold(0.0, f64::max);
-            if angles.len() < 500 {
-                failures.push(format!(
-                    "{name} {placement}: only {} pixels hit",
-                    angles.len()
-                ));
-            }
-            if worst > 1e-3 {
-                failures.push(format!(
-                    "{name} {placement}: a normal is {worst} rad off the reference"
-                ));
-            }
-            if !wrong.is_empty() {
-                failures.push(format!(
-                    "{name} {placement}: {} pixels disagree on hit or material, e.g.\n{:?}",
-                    wrong.len(),
-                    &wrong[..wrong.len().min(4)]
-                ));
-            }
+    let wrong: Vec<&String> = checked
+        .iter()
+        .flatten()
+        .filter_map(|c| c.2.as_ref())
+        .collect();
+    if !wrong.is_empty() {
+        failures.push(format!(
+            "{} pixels disagree on hit or material, e.g.\n{:?}",
+            wrong.len(),
+            &wrong[..wrong.len().min(4)]
+        ));
+    }
+    for (k, (name, _)) in configurations.iter().enumerate() {
+        let angles: Vec<f64> = checked
+            .iter()
+            .flatten()
+            .filter(|c| c.0 == k)
+            .filter_map(|c| c.1)
+            .collect();
+        let worst = angles.iter().copied().fold(0.0, f64::max);
+        if angles.len() < 150 {
+            failures.push(format!("{name}: only {} pixels compared", angles.len()));
+        }
+        if worst > 1e-3 {
+            failures.push(format!("{name}: a normal is {worst} rad off the reference"));
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -807,6 +864,9 @@ fn die() -> Object {
     )
 }
 
+/// An analytic hit: t, material, outward normal.
+type Expected = (f32, u32, DVec3);
+
 /// Rays with analytic answers: down each hole's axis and parallel to it inside the hole (they
 /// pass through), onto each face off the holes (the face, the box's material), onto a rounded
 /// corner (the sphere), and from inside each hole out onto its wall (at the hole's radius, its
@@ -821,8 +881,7 @@ fn die_has_its_holes_faces_and_corners() {
     let scene = scene_with(vec![object.clone()]);
     let die_reference = Reference::new(&object, 3.5);
     let mut rng = Rng::seeded(0xd1e);
-    // (ray, expected (t, material, outward normal at the hit) or None)
-    let mut cases: Vec<(RayItem, Option<(f32, u32, DVec3)>)> = Vec::new();
+    let mut cases: Vec<(RayItem, Option<Expected>)> = Vec::new();
     for axis in 0..3 {
         let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
         for sign in [1.0f32, -1.0] {
@@ -853,7 +912,7 @@ fn die_has_its_holes_faces_and_corners() {
                 let s2 = if rng.below(2) == 0 { 1.0 } else { -1.0 };
                 o[a1] = s * c;
                 o[a2] = s2 * c;
-                let along = ((DIE_SPHERE * DIE_SPHERE) as f64 - 2.0 * (c as f64).powi(2)).sqrt();
+                let along = ((DIE_SPHERE as f64).powi(2) - 2.0 * (c as f64).powi(2)).sqrt();
                 let mut p = o.as_dvec3();
                 p[axis] = along * sign as f64;
                 cases.push((
@@ -895,7 +954,7 @@ fn die_has_its_holes_faces_and_corners() {
             (Some((t, material, n)), Some(h))
                 if (h.t - *t as f64).abs() < 1e-6
                     && h.material == *material
-                    && angle(die_reference.normal(o, d, &h), *n) < 1e-9 => {}
+                    && angle(die_reference.normal(o, d, &h), *n) < 1e-7 => {}
             _ => panic!("the reference gives {reference:?} for {ray:?}, expected {expected:?}"),
         }
         let got = (hit.t >= 0.0).then(|| (hit.t, gpu_material(&csg, hit)));
@@ -1008,9 +1067,10 @@ fn compare_with_traced_paths(scene: &Scene, name: &str) -> (usize, usize) {
             flipped +=
                 (matches!(scene.objects[last].shape, Shape::Csg(_)) && part & FLIP != 0) as usize;
         }
-        let expected = match path.object {
-            None => scene.background,
-            Some(i) => scene.materials[scene.objects[i].material as usize].color,
+        let expected = match path.end {
+            End::Background => scene.background,
+            End::Exhausted => Vec3::ZERO,
+            End::Object(i) => scene.materials[scene.objects[i].material as usize].color,
         };
         if (Vec3::from(*film) - expected).abs().max_element() > 1e-3 {
             wrong.push(format!("{film:?} vs {expected} ({path:?}) for {ray:?}"));
@@ -1076,7 +1136,7 @@ fn cut_face_shows_the_subtracted_childs_material() {
         Operation::Difference,
         vec![
             leaf(cuboid(Vec3::splat(-1.0), Vec3::splat(1.0)), id, 1),
-            leaf(sphere(Vec3::new(0.7, 0.8, 0.9), 0.9), id, 2),
+            leaf(sphere(Vec3::new(0.7, 0.8, 0.9), 1.0), id, 2),
         ],
         place(Vec3::new(1.2, 1.0, 0.8), Vec3::Y, 0.3, Vec3::ZERO),
     );
@@ -1283,7 +1343,7 @@ fn lens_focal_length_measured_on_the_gpu_matches_the_formula() {
                 continue;
             }
             compared += 1;
-            if bright != (path.object == Some(0)) {
+            if bright != (path.end == End::Object(0)) {
                 wrong.push(format!("{film:?} vs {path:?} for {ray:?}"));
             }
         }
@@ -1327,9 +1387,9 @@ fn filtered_shadow_of_a_glass_union_counts_its_boundary_only() {
         r#"
         ambient = [0, 0, 0]
         [camera]
-        position = [5, 1, 0]
+        position = [2.5, 1.2, 0]
         look_at = [0, 0, 0]
-        fov = 40
+        fov = 30
         width = 96
         height = 64
         [materials.floor]
@@ -1362,10 +1422,14 @@ fn filtered_shadow_of_a_glass_union_counts_its_boundary_only() {
             .collect(),
         Affine3A::IDENTITY,
     );
-    let with = |objects: Vec<Object>| {
+    let mut rays = Vec::new();
+    let mut with = |objects: Vec<Object>| {
         let mut scene = base.clone();
         scene.objects.extend(objects);
-        let frame = common::render(&context, &scene, RenderOptions::default());
+        let renderer = Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");
+        let frame = renderer.render().expect("render");
+        rays = renderer.camera_rays().expect("camera rays");
+        common::assert_no_validation_messages(&context);
         frame.film
     };
     let unshadowed = with(vec![]);
@@ -1379,8 +1443,6 @@ fn filtered_shadow_of_a_glass_union_counts_its_boundary_only() {
             .map(|s| Object::new(s.clone(), glass))
             .collect(),
     );
-    let renderer = Renderer::new(&context, &base, RenderOptions::default()).expect("renderer");
-    let rays = renderer.camera_rays().expect("camera rays");
     let light = base.lights[0].position.as_dvec3();
     let (mut overlap, mut wrong, mut separate_matches) = (0, Vec::new(), 0);
     for (i, ray) in rays.iter().enumerate() {

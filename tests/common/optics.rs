@@ -13,18 +13,28 @@ pub fn refract(d: DVec3, n: DVec3, eta: f64) -> Option<DVec3> {
     (k >= 0.0).then(|| eta * d - (eta * cos + k.sqrt()) * n)
 }
 
-/// Where a traced path ends: the first object it meets that is not glass (`None`: it left the
-/// scene), and how many times it was totally internally reflected on the way.
+/// Where a traced path ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum End {
+    /// On the first object it meets that is not glass.
+    Object(usize),
+    /// It left the scene: the background's colour.
+    Background,
+    /// Still in the glass after the deepest bounce: black.
+    Exhausted,
+}
+
+/// A traced path: where it ends, and how many times it was totally internally reflected.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PathEnd {
-    pub object: Option<usize>,
+    pub end: End,
     pub total_reflections: u32,
 }
 
 /// The path of a ray through the analytic objects `glass` says are clear glass of index `ior`
 /// (kt = 1, nothing else), for at most `max_depth` bounces; `None` when a hit lies too close to
 /// another, grazes, or barely refracts, for f32 to be sure of it. A path still in the glass
-/// after `max_depth` bounces ends on nothing.
+/// after `max_depth` bounces is [`End::Exhausted`].
 pub fn trace(
     scene: &Scene,
     mut o: DVec3,
@@ -45,7 +55,7 @@ pub fn trace(
         hits.sort_by(|a, b| a.0.total_cmp(&b.0));
         let Some(&(t, i, part)) = hits.first() else {
             return Some(PathEnd {
-                object: None,
+                end: End::Background,
                 total_reflections,
             });
         };
@@ -54,7 +64,7 @@ pub fn trace(
         }
         if !glass(i) {
             return Some(PathEnd {
-                object: Some(i),
+                end: End::Object(i),
                 total_reflections,
             });
         }
@@ -84,7 +94,7 @@ pub fn trace(
         }
     }
     Some(PathEnd {
-        object: None,
+        end: End::Exhausted,
         total_reflections,
     })
 }
