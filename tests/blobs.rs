@@ -227,8 +227,8 @@ fn check(object: &Object, k: usize, size: f64, rays: &[RayItem], hits: &[HitItem
 }
 
 /// Closest hits of 10 000 rays per blob and placement against the reference, and every GPU hit
-/// point's field within 1e-3 of the threshold (relative). Each ray's tmax keeps it from the
-/// other blobs.
+/// point's field within 1e-3 of the threshold (relative), and the occlusion query's answer.
+/// Each ray's tmax keeps it from the other blobs.
 #[test]
 fn closest_hits_match_the_reference_and_lie_on_the_iso_surface() {
     let Some(context) = common::context() else {
@@ -255,11 +255,33 @@ fn closest_hits_match_the_reference_and_lie_on_the_iso_surface() {
     }
     let renderer = Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");
     let hits = renderer.intersect(&rays, false).expect("intersect");
+    let occluded = renderer.intersect(&rays, true).expect("any hit");
     common::assert_no_validation_messages(&context);
     let (mut report, mut failures) = (Vec::new(), Vec::new());
     for (k, (name, object)) in configurations.iter().enumerate() {
         let range = k * RAYS..(k + 1) * RAYS;
-        let tally = check(object, k, sizes[k], &rays[range.clone()], &hits[range]);
+        let tally = check(
+            object,
+            k,
+            sizes[k],
+            &rays[range.clone()],
+            &hits[range.clone()],
+        );
+        // The occlusion query answers whether anything lies before tmax.
+        let wrong_occlusion = par_map(&rays[range.clone()], |ray| {
+            let (o, d) = ray_od(ray);
+            (!undecidable(|o, d| reference_hit(object, o, d), o, d, sizes[k]))
+                .then(|| reference_hit(object, o, d).is_some())
+        })
+        .iter()
+        .zip(&occluded[range])
+        .filter(|(expected, any)| expected.is_some_and(|e| e != (any.t >= 0.0)))
+        .count();
+        if wrong_occlusion > 0 {
+            failures.push(format!(
+                "{name}: {wrong_occlusion} rays' occlusion is wrong"
+            ));
+        }
         report.push(format!(
             "{name}: {} hits, {} undecidable, {} wrong",
             tally.hits,

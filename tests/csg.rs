@@ -508,7 +508,8 @@ fn placements(spacing: Vec2) -> Vec<(String, Object)> {
 }
 
 /// Closest hits of 10 000 rays per tree and placement against the reference: hit or miss, t,
-/// and the material of the leaf hit. Each ray's tmax keeps it from the other trees.
+/// and the material of the leaf hit; and the occlusion query's answer. Each ray's tmax keeps
+/// it from the other trees.
 #[test]
 fn closest_hits_match_the_reference() {
     let Some(context) = common::context() else {
@@ -536,6 +537,7 @@ fn closest_hits_match_the_reference() {
     }
     let renderer = Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");
     let hits = renderer.intersect(&rays, false).expect("intersect");
+    let occluded = renderer.intersect(&rays, true).expect("any hit");
     common::assert_no_validation_messages(&context);
     let (mut report, mut failures) = (Vec::new(), Vec::new());
     for (k, (name, object)) in configurations.iter().enumerate() {
@@ -548,11 +550,23 @@ fn closest_hits_match_the_reference() {
         });
         let (mut hit_count, mut skipped, mut wrong) = (0usize, 0usize, Vec::new());
         let mut materials = std::collections::BTreeSet::new();
-        for ((ray, hit), expected) in rays[range.clone()].iter().zip(&hits[range]).zip(expected) {
+        let queries = rays[range.clone()]
+            .iter()
+            .zip(&hits[range.clone()])
+            .zip(&occluded[range]);
+        for (((ray, hit), any), expected) in queries.zip(expected) {
             let Some(expected) = expected else {
                 skipped += 1;
                 continue;
             };
+            // The occlusion query answers whether anything lies before tmax.
+            if (any.t >= 0.0) != expected.is_some() {
+                wrong.push(format!(
+                    "any hit {} vs {:?}: {ray:?}",
+                    any.t,
+                    expected.map(|h| h.t)
+                ));
+            }
             match expected {
                 None if hit.t < 0.0 => {}
                 Some(h) if hit.t >= 0.0 && hit.object == k as u32 => {
@@ -1361,8 +1375,10 @@ fn lens_focal_length_measured_on_the_gpu_matches_the_formula() {
     }
     let slope = (inverse_alpha[1] - inverse_alpha[0]) / (distances[1] - distances[0]);
     let measured = f / (1.0 - RHO * slope);
+    eprintln!("focal length: measured {measured}, thick-lens formula {f}");
     // Set on lavapipe: pixel counting and the lens's spherical aberration at the spot's height
-    // hold the measurement to about 0.3 %; an index of 1.53 instead of 1.5 moves f by 6 %.
+    // hold the measurement to about 0.3 %; rendered with an index of 1.47 instead of 1.5 the lens
+    // measures 2.209 (its formula: 2.216), 6 % off.
     assert!(
         (measured - f).abs() < 1e-2 * f,
         "focal length measured {measured}, thick-lens formula {f} (1/α at L = {distances:?}: \
