@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::geometry::{angle, par_map, test_rays, undecidable, warp};
+use common::geometry::{angle, par_map, ray_od, test_rays, undecidable, warp};
 use glam::{Affine3A, DVec3, Vec3};
 use luch::gpu::{HitItem, RayItem};
 use luch::reference;
@@ -153,13 +153,6 @@ fn reference_hit(object: &Object, o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
 fn field(object: &Object, p: DVec3) -> f64 {
     let inverse = glam::Mat4::from(object.transform).as_dmat4().inverse();
     blob_of(object).field(inverse.transform_point3(p))
-}
-
-fn ray_od(ray: &RayItem) -> (DVec3, DVec3) {
-    (
-        Vec3::from(ray.origin).as_dvec3(),
-        Vec3::from(ray.direction).as_dvec3(),
-    )
 }
 
 /// What one check of GPU hits against the reference found.

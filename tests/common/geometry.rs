@@ -81,6 +81,14 @@ pub fn undecidable(
     })
 }
 
+/// A GPU ray's origin and direction in f64.
+pub fn ray_od(ray: &RayItem) -> (DVec3, DVec3) {
+    (
+        Vec3::from(ray.origin).as_dvec3(),
+        Vec3::from(ray.direction).as_dvec3(),
+    )
+}
+
 /// `items.iter().map(f)` on every core: the f64 references of a 10 000-ray check take longer
 /// than the GPU's answers.
 pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {

@@ -3,6 +3,7 @@
 //! missing validation layer fails the test instead of skipping it.
 #![allow(dead_code)]
 
+pub mod csg;
 pub mod geometry;
 pub mod optics;
 
