@@ -17,10 +17,10 @@ use luch::scene::Object;
 use luch::shape::{Csg, Operation, Quadric, Shape};
 
 const RAYS: usize = 10_000;
-/// Undecidable rays allowed per tree and placement: every 11th ray grazes the surface on
+/// Undecidable rays allowed per tree and placement, in percent: every 11th ray grazes the surface on
 /// purpose, and a tree's edges (where two leaves meet) add rays whose hit f32 cannot place on
 /// one leaf or the other.
-const UNDECIDABLE_CAP: usize = RAYS * 4 / 100;
+const UNDECIDABLE_PERCENT: usize = 4;
 
 /// Three trees, one per operation at the root, each nested three or four levels deep and
 /// mixing a sphere, a box, a closed cylinder and cone, a torus, a bounded quadric, a plane
@@ -263,16 +263,95 @@ fn placements(spacing: Vec2) -> Vec<(String, Object)> {
 }
 
 /// Closest hits of 10 000 rays per tree and placement against the reference: hit or miss, t,
-/// and the material of the leaf hit; and the occlusion query's answer. Each ray's tmax keeps
-/// it from the other trees.
+/// and the material of the leaf hit; and the occlusion query's answer.
 #[test]
 fn closest_hits_match_the_reference() {
     let Some(context) = common::context() else {
         return;
     };
-    let configurations = placements(Vec2::new(65.0, 70.0));
+    let failures = compare_closest_hits(
+        &context,
+        &placements(Vec2::new(65.0, 70.0)),
+        RAYS,
+        &mut Rng::seeded(0xc5a1),
+        true,
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Trees at the kernels' limits: a box minus 31 spheres (32 leaves, `MAX_LEAVES`), and a chain
+/// nested 14 deep (each level `op(sphere, the rest)`), whose last leaf carries 14 operations
+/// (`MAX_OPS_PER_LEAF`) and whose bit stack holds 15.
+#[test]
+fn trees_at_the_kernels_limits_match_the_reference() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let mut rng = Rng::seeded(0x1e4f);
+    let id = Affine3A::IDENTITY;
+    let mut bitten = vec![leaf(cuboid(Vec3::splat(-1.0), Vec3::splat(1.0)), id, 0)];
+    for i in 0..31 {
+        // A centre on the box's surface.
+        let mut c = rng.vec3(-1.0, 1.0);
+        let axis = rng.below(3);
+        c[axis] = if rng.below(2) == 0 { 1.0 } else { -1.0 };
+        bitten.push(leaf(sphere(c, rng.range(0.15, 0.35)), id, 1 + i % 11));
+    }
+    let mut chain = leaf(sphere(Vec3::new(1.4, 0.0, 0.0), 0.5), id, 11);
+    for i in (0..14).rev() {
+        let operation = [Operation::Union, Operation::Union, Operation::Difference][i % 3];
+        let center = Vec3::new(0.2 * i as f32 - 1.4, 0.3 * (i as f32).sin(), 0.0);
+        chain = node(
+            operation,
+            vec![leaf(sphere(center, 0.45), id, i as u32 % 11), chain],
+            id,
+        );
+    }
+    let mut configurations = vec![
+        (
+            "32 leaves".to_string(),
+            node(Operation::Difference, bitten, id),
+        ),
+        ("nested 14 deep".to_string(), chain),
+    ];
+    for (k, (_, object)) in configurations.iter_mut().enumerate() {
+        let program = csg_of(object).flatten();
+        assert!(program.len() <= luch::shape::csg::MAX_LEAVES);
+        assert!(program
+            .iter()
+            .all(|l| l.ops.len() <= luch::shape::csg::MAX_OPS_PER_LEAF));
+        let Shape::Csg(csg) = &mut object.shape else {
+            unreachable!()
+        };
+        for child in &mut csg.children {
+            child.transform =
+                Affine3A::from_translation(Vec3::new(40.0 * k as f32 - 20.0, 0.0, 0.0))
+                    * child.transform;
+        }
+    }
+    let (bitten, chain) = (csg_of(&configurations[0].1), csg_of(&configurations[1].1));
+    assert_eq!(bitten.flatten().len(), luch::shape::csg::MAX_LEAVES);
+    assert_eq!(
+        chain.flatten().last().map(|l| l.ops.len()),
+        Some(luch::shape::csg::MAX_OPS_PER_LEAF)
+    );
+    assert_eq!(Csg::stack_depth(&chain.flatten()), 15);
+    let failures = compare_closest_hits(&context, &configurations, RAYS / 2, &mut rng, false);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Compares GPU closest hits and occlusion with the reference for `rays_per` rays toward each
+/// object, all of one scene (one renderer): hit or miss, t, the material of the leaf hit, and,
+/// with `every_leaf_shows`, that every leaf's material was hit. Each ray's tmax keeps it from
+/// the other objects. Returns the failures.
+fn compare_closest_hits(
+    context: &std::sync::Arc<luch::vk::Context>,
+    configurations: &[(String, Object)],
+    rays_per: usize,
+    rng: &mut Rng,
+    every_leaf_shows: bool,
+) -> Vec<String> {
     let scene = scene_with(configurations.iter().map(|c| c.1.clone()).collect());
-    let mut rng = Rng::seeded(0xc5a1);
     let mut references = Vec::new();
     let mut rays = Vec::new();
     for (k, (_, object)) in configurations.iter().enumerate() {
@@ -281,7 +360,7 @@ fn closest_hits_match_the_reference() {
         let reference = Reference::new(object, size as f64);
         // Origins lie within 2.5 sizes of the tree's centre, so every hit within 3.
         rays.extend(
-            test_rays(&mut rng, RAYS, (lo, hi), |o, d| reference.hit_normal(o, d))
+            test_rays(rng, rays_per, (lo, hi), |o, d| reference.hit_normal(o, d))
                 .into_iter()
                 .map(|r| RayItem {
                     tmax: 3.1 * size,
@@ -290,15 +369,15 @@ fn closest_hits_match_the_reference() {
         );
         references.push(reference);
     }
-    let renderer = Renderer::new(&context, &scene, RenderOptions::default()).expect("renderer");
+    let renderer = Renderer::new(context, &scene, RenderOptions::default()).expect("renderer");
     let hits = renderer.intersect(&rays, false).expect("intersect");
     let occluded = renderer.intersect(&rays, true).expect("any hit");
-    common::assert_no_validation_messages(&context);
+    common::assert_no_validation_messages(context);
     let (mut report, mut failures) = (Vec::new(), Vec::new());
     for (k, (name, object)) in configurations.iter().enumerate() {
         let reference = &references[k];
         let program = csg_of(object).flatten();
-        let range = k * RAYS..(k + 1) * RAYS;
+        let range = k * rays_per..(k + 1) * rays_per;
         let expected = par_map(&rays[range.clone()], |ray| {
             let (o, d) = ray_od(ray);
             reference.decide(o, d)
@@ -354,21 +433,20 @@ fn closest_hits_match_the_reference() {
         ));
         if !wrong.is_empty() {
             failures.push(format!(
-                "{name}: {} of {RAYS} rays disagree with the reference, e.g.\n{}",
+                "{name}: {} of {rays_per} rays disagree with the reference, e.g.\n{}",
                 wrong.len(),
                 wrong[..wrong.len().min(4)].join("\n")
             ));
         }
-        if skipped > UNDECIDABLE_CAP {
-            failures.push(format!(
-                "{name}: {skipped} undecidable rays (cap {UNDECIDABLE_CAP})"
-            ));
+        let cap = rays_per * UNDECIDABLE_PERCENT / 100;
+        if skipped > cap {
+            failures.push(format!("{name}: {skipped} undecidable rays (cap {cap})"));
         }
-        if hit_count < RAYS / 15 {
+        if hit_count < rays_per / 15 {
             failures.push(format!("{name}: only {hit_count} hits"));
         }
         // Every leaf shows on the surface, so every leaf's material must be checked.
-        if materials.len() < reference.materials.len() {
+        if every_leaf_shows && materials.len() < reference.materials.len() {
             failures.push(format!(
                 "{name}: hits on {} of {} leaves' materials",
                 materials.len(),
@@ -377,7 +455,7 @@ fn closest_hits_match_the_reference() {
         }
     }
     eprintln!("{}", report.join("\n"));
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    failures
 }
 
 /// First-hit normals and albedos (which name the material) of one rendered view of every tree
