@@ -17,9 +17,9 @@ use luch::scene::Object;
 use luch::shape::{Csg, Operation, Quadric, Shape};
 
 const RAYS: usize = 10_000;
-/// Undecidable rays allowed per tree and placement, in percent: every 11th ray grazes the surface on
-/// purpose, and a tree's edges (where two leaves meet) add rays whose hit f32 cannot place on
-/// one leaf or the other.
+/// Undecidable rays allowed per tree and placement, in percent: every 11th ray grazes the
+/// surface on purpose, and a tree's edges (where two leaves meet) add rays whose hit f32
+/// cannot place on one leaf or the other.
 const UNDECIDABLE_PERCENT: usize = 4;
 
 /// Three trees, one per operation at the root, each nested three or four levels deep and
