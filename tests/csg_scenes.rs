@@ -271,7 +271,8 @@ fn compare_with_traced_paths(scene: &Scene, name: &str) -> (usize, usize) {
 
 /// The die in clear glass before the two-coloured wall, pixel by pixel against the f64 path:
 /// rays that enter the glass through a hole's wall refract by its flipped normal (with the
-/// cylinder's own normal they would be taken as leaving the glass, and bend the other way).
+/// cylinder's own normal they would be taken as leaving the glass, and bend the other way: traced
+/// so, 1145 of 6369 pixels differ).
 #[test]
 fn glass_die_refracts_as_snells_law_says() {
     let mut scene = common::scene(WALL);
