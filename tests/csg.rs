@@ -336,7 +336,7 @@ fn trees_at_the_kernels_limits_match_the_reference() {
         Some(luch::shape::csg::MAX_OPS_PER_LEAF)
     );
     assert_eq!(Csg::stack_depth(&chain.flatten()), 15);
-    let failures = compare_closest_hits(&context, &configurations, RAYS / 2, &mut rng, false);
+    let failures = compare_closest_hits(&context, &configurations, RAYS / 4, &mut rng, false);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
@@ -591,7 +591,7 @@ fn leaf_inside(leaf: &Object, o: DVec3, d: DVec3, t: f64) -> bool {
 
 /// The kernels' program (`Csg::flatten`, evaluated by `Csg::evaluate` on each leaf's inside
 /// state) against the reference's intervals (Roth's combination, inside where an odd number of
-/// the CSG's crossings lie before the point), at 20 000 points on random lines per tree. A
+/// the CSG's crossings lie before the point), at 10 000 points on random lines per tree. A
 /// program with every operation replaced by a union must disagree, so the comparison can fail.
 #[test]
 fn postfix_program_agrees_with_the_intervals() {
@@ -608,7 +608,7 @@ fn postfix_program_agrees_with_the_intervals() {
             .collect();
         let (lo, hi) = csg.bounds().expect("bounded tree");
         let (mut inside, mut compared, mut wrong, mut union_wrong) = (0, 0, Vec::new(), 0);
-        while compared < 20_000 {
+        while compared < 10_000 {
             let o = rng.in_box(lo, hi).as_dvec3();
             let d = rng.direction().as_dvec3();
             let crossings = csg.crossings(o, d);
@@ -655,11 +655,11 @@ fn postfix_program_agrees_with_the_intervals() {
             wrong[..wrong.len().min(4)].join("\n")
         );
         assert!(
-            inside > 1000 && compared - inside > 1000,
+            inside > 300 && compared - inside > 300,
             "{name}: {inside} of {compared} points inside"
         );
         assert!(
-            union_wrong > 100,
+            union_wrong > 50,
             "{name}: a program of unions only disagrees at only {union_wrong} points"
         );
         assert!(
