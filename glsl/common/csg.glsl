@@ -98,7 +98,7 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
         programs[i] = objects[leaf].program;
         COUNT_TEST(kind);
         bool in_leaf;
-        if (kind == OBJECT_BLOB) {
+        if (scene_has(OBJECT_BLOB) && kind == OBJECT_BLOB) {
             vec3 bo, bd;
             object_line(leaf, o, d, bo, bd);
             in_leaf = blob_inside(leaf, bo + lo * bd);

@@ -13,6 +13,11 @@
 #include "grid_walk.glsl"
 #include "shapes.glsl"
 
+// CSGs and blobs, whose crossings are swept in t order (compiled away without them).
+bool is_swept(uint kind) {
+    return (scene_has(OBJECT_CSG) && kind == OBJECT_CSG) || (scene_has(OBJECT_BLOB) && kind == OBJECT_BLOB);
+}
+
 // A CSG or blob already tested by a query, with its first crossing.
 struct SweptObject {
     uint index;
@@ -37,14 +42,11 @@ bool object_first(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr, float
     t = -1.0;
     part = 0u;
     uv = vec2(0.0);
-    if (kind == OBJECT_CSG) {
+    if (scene_has(OBJECT_CSG) && kind == OBJECT_CSG) {
         vec3 unused = vec3(1.0);
-        return scene_has(OBJECT_CSG) && csg_sweep(index, o, d, wr, lo, hi, 0.0, 0.0, true, t, part, unused);
+        return csg_sweep(index, o, d, wr, lo, hi, 0.0, 0.0, true, t, part, unused);
     }
-    if (kind == OBJECT_BLOB) {
-        if (!scene_has(OBJECT_BLOB)) {
-            return false;
-        }
+    if (scene_has(OBJECT_BLOB) && kind == OBJECT_BLOB) {
         vec3 bo, bd;
         object_line(index, o, d, bo, bd);
         return blob_next(index, bo, bd, lo, hi, blob_inside(index, bo + lo * bd), t);
@@ -59,19 +61,14 @@ bool object_first(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr, float
 vec3 object_transmittance(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr, float lo, float hi, float entry,
                           float exit) {
     vec3 transmit = vec3(1.0);
-    if (kind == OBJECT_CSG) {
+    if (scene_has(OBJECT_CSG) && kind == OBJECT_CSG) {
         float t;
         uint part;
         // The crossings past this cell's exit count in a later cell.
-        if (scene_has(OBJECT_CSG)) {
-            csg_sweep(index, o, d, wr, lo, min(hi, exit), entry, exit, false, t, part, transmit);
-        }
+        csg_sweep(index, o, d, wr, lo, min(hi, exit), entry, exit, false, t, part, transmit);
         return transmit;
     }
-    if (kind == OBJECT_BLOB) {
-        if (!scene_has(OBJECT_BLOB)) {
-            return transmit;
-        }
+    if (scene_has(OBJECT_BLOB) && kind == OBJECT_BLOB) {
         vec3 bo, bd;
         object_line(index, o, d, bo, bd);
         vec3 f = crossing_filter(objects[index].material);
@@ -163,7 +160,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     uint index;
     while (grid_candidates_next(frame.top_grid, c, index)) {
         uint kind = objects[index].kind;
-        if (kind == OBJECT_CSG || kind == OBJECT_BLOB) {
+        if (is_swept(kind)) {
             if (swept.index != index) {
                 COUNT_TEST(kind);
                 vec2 uv;
@@ -234,7 +231,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
     uint index;
     while (grid_candidates_next(frame.top_grid, c, index)) {
         uint kind = objects[index].kind;
-        if (kind == OBJECT_CSG || kind == OBJECT_BLOB) {
+        if (is_swept(kind)) {
             if (swept != index) {
                 COUNT_TEST(kind);
                 swept = index;

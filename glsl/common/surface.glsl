@@ -17,7 +17,7 @@ Surface surface_at(HitItem hit, vec3 p) {
     Surface s;
     s.material = objects[hit.object].material;
     s.closed = object_is_solid(hit.object);
-    if (kind == OBJECT_CSG) {
+    if (scene_has(OBJECT_CSG) && kind == OBJECT_CSG) {
         // The leaf whose boundary was crossed: its material and its normal, flipped on a
         // subtracted child's surface.
         uint leaf = floatBitsToUint(objects[hit.object].a.x) + (hit.primitive >> CSG_LEAF_SHIFT);
