@@ -295,6 +295,9 @@ fn mesh_closest(
 
 // ---- queries.glsl: analytic objects ----
 
+/// An object's first crossing: t, the part crossed and a triangle's barycentrics.
+type FirstCrossing = (f32, u32, [f32; 2]);
+
 /// `object_first`: the first crossing with lo < t < hi of analytic object `index`, as (t, part,
 /// a triangle's barycentrics). A CSG's sweep counts its leaves' tests and crossings into `cost`.
 #[allow(clippy::too_many_arguments)]
@@ -307,7 +310,7 @@ fn object_first(
     lo: f32,
     hi: f32,
     cost: &mut Cost,
-) -> Option<(f32, u32, [f32; 2])> {
+) -> Option<FirstCrossing> {
     let obj = &geometry.objects[index as usize];
     if obj.kind == OBJECT_CSG {
         return csg_sweep(geometry, index, o, d, wr, lo, hi, Sweep::First, cost)
@@ -422,7 +425,7 @@ pub fn scene_closest(
         return (hit(best, t_best, triangle, uv_best), cost);
     };
     // The last CSG or blob tested and its first crossing (the kernel's SweptObject).
-    let mut swept: Option<(u32, Option<(f32, u32, [f32; 2])>)> = None;
+    let mut swept: Option<(u32, Option<FirstCrossing>)> = None;
     loop {
         cost.cells += 1;
         let cell_entry = w.t_entry;
