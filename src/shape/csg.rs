@@ -419,21 +419,7 @@ fn leaf_spans(shape: &Shape, o: DVec3, d: DVec3, leaf: u32) -> Vec<Span> {
         }
         Shape::Quadric(q) => {
             // {f < 0} of the unclipped quadric, within its box.
-            let [a, b, c, dd, e, f, g, h, i, _] = q.coefficients.map(|k| k as f64);
-            let qa = a * d.x * d.x
-                + b * d.y * d.y
-                + c * d.z * d.z
-                + dd * d.x * d.y
-                + e * d.x * d.z
-                + f * d.y * d.z;
-            let qb = 2.0 * (a * o.x * d.x + b * o.y * d.y + c * o.z * d.z)
-                + dd * (o.x * d.y + o.y * d.x)
-                + e * (o.x * d.z + o.z * d.x)
-                + f * (o.y * d.z + o.z * d.y)
-                + g * d.x
-                + h * d.y
-                + i * d.z;
-            let qc = q.implicit(o);
+            let (qa, qb, qc) = q.along(o, d);
             let roots = super::quadratic_roots(qa, qb, qc);
             let inside_first = if qa != 0.0 {
                 qa < 0.0

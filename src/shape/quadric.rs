@@ -41,7 +41,8 @@ impl Quadric {
             + j
     }
 
-    pub fn crossings(&self, o: DVec3, d: DVec3) -> Vec<Crossing> {
+    /// The quadric along the line: f(o + t·d) = qa t² + qb t + qc, as (qa, qb, qc).
+    pub fn along(&self, o: DVec3, d: DVec3) -> (f64, f64, f64) {
         let [a, b, c, dd, e, f, g, h, i, _] = self.k();
         let qa = a * d.x * d.x
             + b * d.y * d.y
@@ -56,7 +57,11 @@ impl Quadric {
             + g * d.x
             + h * d.y
             + i * d.z;
-        let qc = self.implicit(o);
+        (qa, qb, self.implicit(o))
+    }
+
+    pub fn crossings(&self, o: DVec3, d: DVec3) -> Vec<Crossing> {
+        let (qa, qb, qc) = self.along(o, d);
         let (lo, hi) = (self.min.as_dvec3(), self.max.as_dvec3());
         quadratic_roots(qa, qb, qc)
             .into_iter()
