@@ -325,7 +325,9 @@ impl Csg {
                             ops: Vec::new(),
                         });
                     }
-                    leaves.last_mut().unwrap().ops.push(Operation::Intersection);
+                    if let Some(last) = leaves.last_mut() {
+                        last.ops.push(Operation::Intersection);
+                    }
                 }
                 shape => leaves.push(Leaf {
                     object: Object {
@@ -336,8 +338,9 @@ impl Csg {
                     ops: Vec::new(),
                 }),
             }
-            if k > 0 {
-                leaves.last_mut().unwrap().ops.push(self.operation);
+            // (A child adds at least one leaf: limits_error refuses childless CSGs.)
+            if let (true, Some(last)) = (k > 0, leaves.last_mut()) {
+                last.ops.push(self.operation);
             }
         }
     }
@@ -345,6 +348,9 @@ impl Csg {
     /// Why the kernels cannot evaluate this CSG, if they cannot: its flattened program exceeds
     /// [`MAX_LEAVES`], [`MAX_STACK`] or [`MAX_OPS_PER_LEAF`], or it is unbounded.
     pub fn limits_error(&self) -> Option<String> {
+        if self.has_childless() {
+            return Some("csg has no children".to_owned());
+        }
         let leaves = self.flatten();
         if leaves.len() > MAX_LEAVES {
             return Some(format!(
@@ -375,6 +381,15 @@ impl Csg {
             );
         }
         None
+    }
+
+    /// Whether this CSG or one nested in it has no children.
+    fn has_childless(&self) -> bool {
+        self.children.is_empty()
+            || self.children.iter().any(|c| match &c.shape {
+                Shape::Csg(inner) => inner.has_childless(),
+                _ => false,
+            })
     }
 
     /// The deepest the postfix program's bit stack grows.
