@@ -1,7 +1,8 @@
 #version 460
-// Stage: generate camera rays. One pinhole ray through the centre of each pixel of the wave,
-// into the bounce-0 ray queue (host sets its size to the wave's pixel count).
-#include "bindings.glsl"
+// Stage: generate camera rays. One ray per sample slot of the wave, through this pass's sample
+// of the slot's pixel (glsl/common/sampling.glsl), into the bounce-0 ray queue (the host sets
+// its size to the wave's slot count).
+#include "sampling.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
@@ -10,17 +11,14 @@ void main() {
     if (i >= pc.pixel_count) {
         return;
     }
-    uint pixel = pc.first_pixel + i;
-    uint x = pixel % frame.width;
-    uint y = pixel / frame.width;
+    uint slot = pc.first_pixel + i;
+    ivec2 pixel = slot_pixel(slot);
     // Pixel (0, 0) is the top-left corner of the image.
-    float sx = (2.0 * (float(x) + 0.5) / float(frame.width) - 1.0) * frame.camera_forward.w;
-    float sy = (1.0 - 2.0 * (float(y) + 0.5) / float(frame.height)) * frame.camera_right.w;
-    vec3 dir = normalize(frame.camera_forward.xyz + sx * frame.camera_right.xyz + sy * frame.camera_up.xyz);
+    vec2 film = vec2(pixel) + 0.5 + sample_offset(pixel, pc.sample_index);
+    vec2 lens = frame.lens_filter.x > 0.0 ? sample_random4(slot, 0u, DIM_LENS).xy : vec2(0.0);
     RayItem ray;
-    ray.origin = frame.camera_origin.xyz;
-    ray.pixel = pixel;
-    ray.direction = dir;
+    camera_ray(film, lens, ray.origin, ray.direction);
+    ray.pixel = slot;
     ray.depth = 0u;
     ray.weight = vec3(1.0);
     ray.tmax = T_INFINITY;

@@ -16,6 +16,7 @@ pub mod query;
 pub mod reference;
 pub mod render;
 pub mod rng;
+pub mod sampling;
 pub mod scene;
 pub mod shape;
 pub mod vk;

@@ -142,6 +142,9 @@ fn gpu_structs_match_compiled_kernels() {
             positions_normals_address,
             triangles_cells_address,
             references_address,
+            sampling,
+            lens_filter,
+            shutter,
         }
     );
     // FrameParams is a uniform block member, never an array: its size is its last member's
@@ -293,7 +296,11 @@ fn gpu_structs_match_compiled_kernels() {
             bounce,
             wave_slot,
             first_pixel,
-            pixel_count
+            pixel_count,
+            sample_index,
+            tile_x0,
+            tile_y0,
+            tile_stride
         }
     );
     for name in [

@@ -57,6 +57,9 @@ struct FrameParams {
     uvec4 positions_normals_address;
     uvec4 triangles_cells_address;
     uvec4 references_address;
+    uvec4 sampling;       // seed, samples per pixel axis, SAMPLER_*, FILTER_*
+    vec4 lens_filter;     // lens radius, focus distance, filter radius (pixels), adaptive threshold
+    vec4 shutter;         // open, close; zw unused
 };
 
 // Rust: gpu::GpuObject
@@ -159,8 +162,12 @@ struct AovPixel {
 struct PushConstants {
     uint bounce;
     uint wave_slot;
-    uint first_pixel;
-    uint pixel_count;
+    uint first_pixel;   // first sample slot of the wave
+    uint pixel_count;   // slots in the wave
+    uint sample_index;  // the pass: which sample of each pixel
+    int tile_x0;        // image pixel of the tile's slot 0
+    int tile_y0;
+    uint tile_stride;   // slots per row of the tile's sample film
 };
 
 #endif

@@ -317,6 +317,7 @@ impl MeshBench {
             fov_axis: FovAxis::Vertical,
             width: size,
             height: size,
+            ..scene.camera
         };
         let basis = CameraBasis::new(&scene);
         let eye = scene.camera.position.to_array();

@@ -72,6 +72,35 @@ pub const SHADOWS_OPAQUE: u32 = 1;
 pub const OUTPUT_SRGB: u32 = 0;
 pub const OUTPUT_LINEAR: u32 = 1;
 
+/// Samplers (`FrameParams::sampling.z`): where a pixel's samples lie.
+pub const SAMPLER_GRID: u32 = 0;
+pub const SAMPLER_JITTERED: u32 = 1;
+pub const SAMPLER_RANDOM: u32 = 2;
+pub const SAMPLER_ADAPTIVE: u32 = 3;
+/// Reconstruction filters (`FrameParams::sampling.w`).
+pub const FILTER_BOX: u32 = 0;
+pub const FILTER_TENT: u32 = 1;
+pub const FILTER_GAUSSIAN: u32 = 2;
+pub const FILTER_MITCHELL: u32 = 3;
+
+/// Dimensions of the counter-based random numbers (glsl/common/random.glsl, `crate::sampling`):
+/// each use of randomness along a path has its own, so no two draw the same numbers.
+/// Sub-pixel position of a camera sample.
+pub const DIM_PIXEL: u32 = 0;
+/// Point on the lens (depth of field).
+pub const DIM_LENS: u32 = 1;
+/// Time within the shutter (motion blur); drawn at bounce 0 and shared by the whole path.
+pub const DIM_TIME: u32 = 2;
+/// Direction in a rough reflection's lobe.
+pub const DIM_REFLECTION: u32 = 3;
+/// Direction in a rough transmission's lobe.
+pub const DIM_TRANSMISSION: u32 = 4;
+/// First dimension of area-light samples: light `l`'s shadow sample `k` uses
+/// `DIM_LIGHT + l * MAX_LIGHT_SAMPLES + k`.
+pub const DIM_LIGHT: u32 = 16;
+/// Most shadow rays one area light casts per shading sample.
+pub const MAX_LIGHT_SAMPLES: u32 = 256;
+
 pub const BINDING_FRAME: u32 = 0;
 pub const BINDING_OBJECTS: u32 = 1;
 pub const BINDING_MATERIALS: u32 = 2;
@@ -131,6 +160,21 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("OBJECT_KIND_COUNT", OBJECT_KIND_COUNT),
     ("SHADOWS_FILTERED", SHADOWS_FILTERED),
     ("SHADOWS_OPAQUE", SHADOWS_OPAQUE),
+    ("SAMPLER_GRID", SAMPLER_GRID),
+    ("SAMPLER_JITTERED", SAMPLER_JITTERED),
+    ("SAMPLER_RANDOM", SAMPLER_RANDOM),
+    ("SAMPLER_ADAPTIVE", SAMPLER_ADAPTIVE),
+    ("FILTER_BOX", FILTER_BOX),
+    ("FILTER_TENT", FILTER_TENT),
+    ("FILTER_GAUSSIAN", FILTER_GAUSSIAN),
+    ("FILTER_MITCHELL", FILTER_MITCHELL),
+    ("DIM_PIXEL", DIM_PIXEL),
+    ("DIM_LENS", DIM_LENS),
+    ("DIM_TIME", DIM_TIME),
+    ("DIM_REFLECTION", DIM_REFLECTION),
+    ("DIM_TRANSMISSION", DIM_TRANSMISSION),
+    ("DIM_LIGHT", DIM_LIGHT),
+    ("MAX_LIGHT_SAMPLES", MAX_LIGHT_SAMPLES),
     ("OUTPUT_SRGB", OUTPUT_SRGB),
     ("OUTPUT_LINEAR", OUTPUT_LINEAR),
     ("BINDING_FRAME", BINDING_FRAME),

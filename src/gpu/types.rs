@@ -38,6 +38,14 @@ pub struct FrameParams {
     pub triangles_cells_address: [u32; 4],
     /// ... grid references; zw unused.
     pub references_address: [u32; 4],
+    /// x seed, y samples per pixel axis (N of N×N), z sampler (`SAMPLER_*`), w filter
+    /// (`FILTER_*`).
+    pub sampling: [u32; 4],
+    /// x lens radius (0: pinhole), y focus distance along the view direction, z filter radius
+    /// in pixels, w adaptive threshold (linear RGB).
+    pub lens_filter: [f32; 4],
+    /// x shutter open, y shutter close (times at which objects are interpolated); zw unused.
+    pub shutter: [f32; 4],
 }
 
 /// A uniform grid: bounds, resolution and where its cells and references start in the shared
@@ -269,12 +277,21 @@ pub struct AovPixel {
 pub struct PushConstants {
     pub bounce: u32,
     pub wave_slot: u32,
+    /// First sample slot of the wave, and how many it holds.
     pub first_pixel: u32,
     pub pixel_count: u32,
+    /// The pass: which of the pixel's samples the wave traces.
+    pub sample_index: u32,
+    /// Image pixel of the tile's slot 0 (the tile's corner less its filter margin; may be
+    /// negative).
+    pub tile_x0: i32,
+    pub tile_y0: i32,
+    /// Slots per row of the tile's sample film.
+    pub tile_stride: u32,
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<FrameParams>() == 272);
+    assert!(std::mem::size_of::<FrameParams>() == 320);
     assert!(std::mem::size_of::<GpuGrid>() == 80);
     assert!(std::mem::size_of::<GpuMesh>() == 96);
     assert!(std::mem::size_of::<GpuInstance>() == 112);
@@ -286,6 +303,6 @@ const _: () = {
     assert!(std::mem::size_of::<ShadowRay>() == 48);
     assert!(std::mem::size_of::<QueueCounters>() == 48);
     assert!(std::mem::size_of::<BounceStats>() == 88);
-    assert!(std::mem::size_of::<PushConstants>() == 16);
+    assert!(std::mem::size_of::<PushConstants>() == 32);
     assert!(std::mem::size_of::<AovPixel>() == 64);
 };

@@ -477,6 +477,8 @@ impl Renderer {
             wave_slot: slot,
             first_pixel: first,
             pixel_count: count,
+            tile_stride: self.frame.width,
+            ..Default::default()
         };
         rec.generate_camera_rays(push(0));
         for bounce in 0..=self.frame.max_depth {

@@ -122,6 +122,7 @@ pub fn frame_params(scene: &Scene, setup: &FrameSetup) -> FrameParams {
     let basis = CameraBasis::new(scene);
     let c = &scene.camera;
     let [positions, normals, triangles, cells, references] = setup.addresses;
+    let sampling = &scene.render.sampling;
     FrameParams {
         camera_origin: v4(c.position, RAY_EPSILON_SCALE * scene.scale()),
         camera_forward: v4(basis.forward, basis.tan_half_x),
@@ -155,5 +156,18 @@ pub fn frame_params(scene: &Scene, setup: &FrameSetup) -> FrameParams {
         positions_normals_address: [positions[0], positions[1], normals[0], normals[1]],
         triangles_cells_address: [triangles[0], triangles[1], cells[0], cells[1]],
         references_address: [references[0], references[1], 0, 0],
+        sampling: [
+            sampling.seed,
+            sampling.samples,
+            sampling.sampler.code(),
+            sampling.filter.code(),
+        ],
+        lens_filter: [
+            c.aperture,
+            c.focus(),
+            sampling.radius(),
+            sampling.aa_threshold,
+        ],
+        shutter: [c.shutter[0], c.shutter[1], 0.0, 0.0],
     }
 }

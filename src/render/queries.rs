@@ -43,6 +43,7 @@ impl Renderer {
                 .generate_camera_rays(PushConstants {
                     first_pixel: first,
                     pixel_count: count,
+                    tile_stride: self.frame.width,
                     ..Default::default()
                 });
             // The bounce-0 queue is ray queue A; it holds at least a wave.

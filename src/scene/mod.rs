@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 use glam::Vec3;
 
+pub use crate::sampling::{Filter, Sampler, Sampling};
 pub use crate::shape::{Object, Shape};
 pub use mesh::Mesh;
 
@@ -49,6 +50,24 @@ pub struct Camera {
     pub fov_axis: FovAxis,
     pub width: u32,
     pub height: u32,
+    /// Lens radius of a thin-lens camera; 0 is a pinhole.
+    pub aperture: f32,
+    /// Distance from the camera, along the view direction, of the plane in focus; `None` for
+    /// the distance to `look_at`.
+    pub focus_distance: Option<f32>,
+    /// `[open, close]`: the times the camera's samples span (objects move along their
+    /// `motion` from time 0 to time 1).
+    pub shutter: [f32; 2],
+}
+
+impl Camera {
+    /// The distance of the plane in focus.
+    pub fn focus(&self) -> f32 {
+        self.focus_distance.unwrap_or_else(|| {
+            let view = self.look_at - self.position;
+            view.length()
+        })
+    }
 }
 
 /// Which image axis the field of view spans.
@@ -75,6 +94,8 @@ pub struct RenderSettings {
     /// A secondary ray whose weight (largest channel) is below this is not spawned.
     pub min_contribution: f32,
     pub shadows: ShadowMode,
+    /// Samples per pixel, sampler, filter and seed.
+    pub sampling: Sampling,
 }
 
 impl Default for RenderSettings {
@@ -83,6 +104,7 @@ impl Default for RenderSettings {
             max_depth: 5,
             min_contribution: 1.0 / 256.0,
             shadows: ShadowMode::Filtered,
+            sampling: Sampling::default(),
         }
     }
 }
@@ -197,6 +219,9 @@ impl Scene {
                 fov_axis: FovAxis::Vertical,
                 width: 640,
                 height: 480,
+                aperture: 0.0,
+                focus_distance: None,
+                shutter: [0.0, 1.0],
             },
             background: Vec3::ZERO,
             ambient: Vec3::ZERO,

@@ -31,8 +31,8 @@ use glam::{Affine3A, DVec3, Mat4, Quat, Vec3};
 
 use super::mesh::Mesh;
 use super::{
-    Camera, Checker, FovAxis, Material, Object, PointLight, RenderSettings, Scene, ShadowMode,
-    Shape, MAX_DEPTH_LIMIT,
+    Camera, Checker, Filter, FovAxis, Material, Object, PointLight, RenderSettings, Sampler,
+    Sampling, Scene, ShadowMode, Shape, MAX_DEPTH_LIMIT,
 };
 use crate::shape::{
     Cone, Csg, Cuboid, Cylinder, Disk, Kind, Operation, Plane, Quadric, Sphere, Torus, Triangle,
@@ -192,7 +192,16 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
 fn camera(mut t: Fields<'_>) -> Result<Camera> {
     t.reject_unknown(
         &[
-            "position", "look_at", "up", "fov", "fov_axis", "width", "height",
+            "position",
+            "look_at",
+            "up",
+            "fov",
+            "fov_axis",
+            "width",
+            "height",
+            "aperture",
+            "focus_distance",
+            "shutter",
         ],
         "[camera]",
     )?;
@@ -227,6 +236,36 @@ fn camera(mut t: Fields<'_>) -> Result<Camera> {
         .map(Field::size)
         .transpose()?
         .unwrap_or(480);
+    let aperture = t
+        .take("aperture")
+        .map(Field::non_negative)
+        .transpose()?
+        .unwrap_or(0.0);
+    let focus_distance = t
+        .take("focus_distance")
+        .map(|f| f.number_where("> 0", |x| x > 0.0))
+        .transpose()?;
+    let shutter = match t.take("shutter") {
+        Some(f) => {
+            let (at, path) = (f.at, f.path.clone());
+            let mut v = [0.0; 2];
+            for (slot, e) in v.iter_mut().zip(f.elements(2, "2 numbers [open, close]")?) {
+                *slot = e.number()?;
+            }
+            if v[1] < v[0] {
+                return Err(t.cx.error(
+                    at,
+                    format!(
+                        "{path}: close {} is before open {} (give [open, close])",
+                        Num(v[1].into()),
+                        Num(v[0].into())
+                    ),
+                ));
+            }
+            v
+        }
+        None => [0.0, 1.0],
+    };
 
     let cx = t.cx;
     let view = look_at - position;
@@ -274,11 +313,28 @@ fn camera(mut t: Fields<'_>) -> Result<Camera> {
         fov_axis,
         width,
         height,
+        aperture,
+        focus_distance,
+        shutter,
     })
 }
 
 fn render(mut t: Fields<'_>) -> Result<RenderSettings> {
-    t.reject_unknown(&["max_depth", "min_contribution", "shadows"], "[render]")?;
+    t.reject_unknown(
+        &[
+            "max_depth",
+            "min_contribution",
+            "shadows",
+            "samples",
+            "sampler",
+            "filter",
+            "filter_radius",
+            "seed",
+            "aa_threshold",
+            "aa_depth",
+        ],
+        "[render]",
+    )?;
     let defaults = RenderSettings::default();
     let max_depth = match t.take("max_depth") {
         // The bounds fit in u32, so the conversion cannot fail once the range check passed.
@@ -303,10 +359,70 @@ fn render(mut t: Fields<'_>) -> Result<RenderSettings> {
         })
         .transpose()?
         .unwrap_or(defaults.shadows);
+    let d = defaults.sampling;
+    // The bounds fit in u32, so the conversions cannot fail once the range checks passed.
+    let integer = |f: Option<Field<'_>>, lo: u32, hi: u32, default: u32| -> Result<u32> {
+        match f {
+            Some(f) => Ok(u32::try_from(f.integer(lo.into(), hi.into())?).unwrap_or(default)),
+            None => Ok(default),
+        }
+    };
+    let samples = integer(
+        t.take("samples"),
+        1,
+        crate::sampling::MAX_SAMPLES,
+        d.samples,
+    )?;
+    let sampler = t
+        .take("sampler")
+        .map(|f| {
+            let choices: Vec<_> = Sampler::ALL.iter().map(|s| (s.name(), *s)).collect();
+            f.choice("sampler", &choices)
+        })
+        .transpose()?
+        .unwrap_or(d.sampler);
+    let filter = t
+        .take("filter")
+        .map(|f| {
+            let choices: Vec<_> = Filter::ALL.iter().map(|s| (s.name(), *s)).collect();
+            f.choice("filter", &choices)
+        })
+        .transpose()?
+        .unwrap_or(d.filter);
+    let max_radius = crate::sampling::MAX_FILTER_RADIUS;
+    let filter_radius = t
+        .take("filter_radius")
+        .map(|f| {
+            f.number_where(&format!("in (0, {max_radius}] pixels"), |x| {
+                x > 0.0 && x <= max_radius
+            })
+        })
+        .transpose()?;
+    let seed = integer(t.take("seed"), 0, u32::MAX, d.seed)?;
+    let aa_threshold = t
+        .take("aa_threshold")
+        .map(Field::non_negative)
+        .transpose()?
+        .unwrap_or(d.aa_threshold);
+    let aa_depth = integer(
+        t.take("aa_depth"),
+        1,
+        crate::sampling::MAX_AA_DEPTH,
+        d.aa_depth,
+    )?;
     Ok(RenderSettings {
         max_depth,
         min_contribution,
         shadows,
+        sampling: Sampling {
+            samples,
+            sampler,
+            filter,
+            filter_radius,
+            seed,
+            aa_threshold,
+            aa_depth,
+        },
     })
 }
 

@@ -111,12 +111,16 @@ fn full_scene() {
         fov_axis: FovAxis::Horizontal,
         width: 320,
         height: 480,
+        aperture: 0.0,
+        focus_distance: None,
+        shutter: [0.0, 1.0],
     };
     assert_eq!(s.camera, camera);
     let render = RenderSettings {
         max_depth: 8,
         min_contribution: 1.0 / 256.0,
         shadows: ShadowMode::Opaque,
+        ..RenderSettings::default()
     };
     assert_eq!(s.render, render);
     let light = |position, color, intensity, attenuation| PointLight {
