@@ -1,6 +1,7 @@
 #version 460
-// Stage: resolve the linear float film to 8-bit RGBA, sRGB-encoded (IEC 61966-2-1) or linear.
-#include "film.glsl"
+// Stage: resolve the tile's accumulated film (Σ w·L / Σ w) to 8-bit RGBA, sRGB-encoded
+// (IEC 61966-2-1) or linear.
+#include "bindings.glsl"
 
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
@@ -12,10 +13,11 @@ vec3 srgb_encode(vec3 c) {
 }
 
 void main() {
-    // Grid-stride loop: an image may have more pixels than one dispatch has workgroups.
+    // Grid-stride loop: a tile may have more pixels than one dispatch has workgroups.
     uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
-    for (uint pixel = gl_GlobalInvocationID.x; pixel < frame.pixel_count; pixel += stride) {
-        vec3 c = clamp(film_read(pixel), 0.0, 1.0);
+    for (uint pixel = gl_GlobalInvocationID.x; pixel < pc.pixel_count; pixel += stride) {
+        vec4 a = accum[pixel];
+        vec3 c = a.w > 0.0 ? clamp(a.rgb / a.w, 0.0, 1.0) : vec3(0.0);
         if (frame.output_encoding == OUTPUT_SRGB) {
             c = srgb_encode(c);
         }

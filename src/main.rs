@@ -10,7 +10,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use luch::aov::Aov;
 use luch::profile::{HostSpan, Profile, SceneSummary};
 use luch::render::{Atomics, FilmAtomics, GeometryAccess, OutputEncoding, RenderOptions, Renderer};
-use luch::scene::{Scene, MAX_DEPTH_LIMIT};
+use luch::scene::{Filter, Sampler, Scene, MAX_DEPTH_LIMIT};
 use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
 
 /// Prints a line on stdout (in a function returning `anyhow::Result`).
@@ -147,6 +147,53 @@ struct RenderArgs {
     /// frame's.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     frames: u32,
+    /// N: N×N samples per pixel, one per pass (overrides the scene's `[render] samples`).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=luch::sampling::MAX_SAMPLES as i64))]
+    samples: Option<u32>,
+    /// Where samples lie: grid, jittered, adaptive or random (overrides `[render] sampler`).
+    #[arg(long, value_parser = parse_sampler)]
+    sampler: Option<Sampler>,
+    /// Adaptive sampling: subdivide where samples differ by more than this in any linear RGB
+    /// channel (overrides `[render] aa_threshold`; default 0.1).
+    #[arg(long)]
+    aa_threshold: Option<f32>,
+    /// Adaptive sampling: the deepest subdivision, 1 to 3 (overrides `[render] aa_depth`;
+    /// default 3).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=luch::sampling::MAX_AA_DEPTH as i64))]
+    aa_depth: Option<u32>,
+    /// Reconstruction filter: box, tent, gaussian or mitchell (overrides `[render] filter`).
+    #[arg(long, value_parser = parse_filter)]
+    filter: Option<Filter>,
+    /// Filter radius in pixels (overrides `[render] filter_radius`; default per filter).
+    #[arg(long)]
+    filter_radius: Option<f32>,
+    /// Seed of the random numbers (overrides `[render] seed`; default 0).
+    #[arg(long)]
+    seed: Option<u32>,
+    /// Side of the square tiles the image is traced in (default: the whole image up to 4
+    /// Mpixels, else 2048).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    tile_size: Option<u32>,
+}
+
+fn parse_sampler(name: &str) -> Result<Sampler, String> {
+    Sampler::ALL
+        .into_iter()
+        .find(|s| s.name() == name)
+        .ok_or_else(|| {
+            let names: Vec<_> = Sampler::ALL.iter().map(|s| s.name()).collect();
+            format!("unknown sampler {name:?}; one of {}", names.join(", "))
+        })
+}
+
+fn parse_filter(name: &str) -> Result<Filter, String> {
+    Filter::ALL
+        .into_iter()
+        .find(|f| f.name() == name)
+        .ok_or_else(|| {
+            let names: Vec<_> = Filter::ALL.iter().map(|f| f.name()).collect();
+            format!("unknown filter {name:?}; one of {}", names.join(", "))
+        })
 }
 
 fn parse_geometry_access(name: &str) -> Result<GeometryAccess, String> {
@@ -281,6 +328,17 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         }
         scene.render.min_contribution = m;
     }
+    let sampling = &mut scene.render.sampling;
+    sampling.samples = args.samples.unwrap_or(sampling.samples);
+    sampling.sampler = args.sampler.unwrap_or(sampling.sampler);
+    sampling.filter = args.filter.unwrap_or(sampling.filter);
+    sampling.filter_radius = args.filter_radius.or(sampling.filter_radius);
+    sampling.seed = args.seed.unwrap_or(sampling.seed);
+    sampling.aa_threshold = args.aa_threshold.unwrap_or(sampling.aa_threshold);
+    sampling.aa_depth = args.aa_depth.unwrap_or(sampling.aa_depth);
+    if let Some(msg) = sampling.error() {
+        bail!("invalid sampling: {msg}");
+    }
     let context = HostSpan::time(&mut host_spans, "device open", || {
         open_context(&args.device, args.validate)
     })?;
@@ -303,6 +361,7 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         geometry_access: args.geometry_access,
         binding_limit: None,
         atomics: args.atomics,
+        tile_size: args.tile_size,
     };
     let renderer = Renderer::new(&context, &scene, options)?;
     let mut profile = (args.profile.is_some() || args.trace_events.is_some()).then(|| {

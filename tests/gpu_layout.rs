@@ -300,7 +300,11 @@ fn gpu_structs_match_compiled_kernels() {
             sample_index,
             tile_x0,
             tile_y0,
-            tile_stride
+            tile_stride,
+            tile_width,
+            apron,
+            pad0,
+            pad1
         }
     );
     for name in [

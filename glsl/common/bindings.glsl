@@ -35,6 +35,9 @@ layout(std430, set = 0, binding = BINDING_PLANES) readonly buffer PlaneBlock { u
 layout(std430, set = 0, binding = BINDING_MESHES) readonly buffer MeshBlock { GpuMesh meshes[]; };
 layout(std430, set = 0, binding = BINDING_INSTANCES) readonly buffer InstanceBlock { GpuInstance instances[]; };
 layout(std430, set = 0, binding = BINDING_AOV) buffer AovBlock { AovPixel aov[]; };
+// The tile's accumulation over passes: (Σ w·L, Σ w) per pixel, and the AOVs summed over passes.
+layout(std430, set = 0, binding = BINDING_ACCUM) buffer AccumBlock { vec4 accum[]; };
+layout(std430, set = 0, binding = BINDING_AOV_TOTAL) buffer AovTotalBlock { AovPixel aov_total[]; };
 
 layout(push_constant) uniform PushBlock { PushConstants pc; };
 

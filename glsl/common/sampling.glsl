@@ -58,4 +58,41 @@ void camera_ray(vec2 film, vec2 lens, out vec3 origin, out vec3 dir) {
     }
 }
 
+// One axis of a reconstruction filter of radius r at offset x (pixels).
+float filter_1d(uint kind, float x, float r) {
+    x = abs(x);
+    if (x > r) {
+        return 0.0;
+    }
+    if (kind == FILTER_TENT) {
+        return 1.0 - x / r;
+    }
+    if (kind == FILTER_GAUSSIAN) {
+        // pbrt's truncated Gaussian, sigma = r / 3, shifted to reach zero at the radius.
+        float s = r / 3.0;
+        float k = -0.5 / (s * s);
+        return max(exp(k * x * x) - exp(k * r * r), 0.0);
+    }
+    if (kind == FILTER_MITCHELL) {
+        // Mitchell & Netravali 1988, B = C = 1/3, stretched over [-r, r].
+        float t = 2.0 * x / r;
+        const float B = 1.0 / 3.0;
+        const float C = 1.0 / 3.0;
+        float t2 = t * t;
+        float t3 = t2 * t;
+        if (t < 1.0) {
+            return ((12.0 - 9.0 * B - 6.0 * C) * t3 + (-18.0 + 12.0 * B + 6.0 * C) * t2 + (6.0 - 2.0 * B)) / 6.0;
+        }
+        return ((-B - 6.0 * C) * t3 + (6.0 * B + 30.0 * C) * t2 + (-12.0 * B - 48.0 * C) * t + (8.0 * B + 24.0 * C)) / 6.0;
+    }
+    return 1.0;  // FILTER_BOX
+}
+
+// The weight of a sample at offset d (pixels) from a pixel's centre: a separable filter.
+float filter_weight(vec2 d) {
+    uint kind = frame.sampling.w;
+    float r = frame.lens_filter.z;
+    return filter_1d(kind, d.x, r) * filter_1d(kind, d.y, r);
+}
+
 #endif

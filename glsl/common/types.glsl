@@ -168,6 +168,10 @@ struct PushConstants {
     int tile_x0;        // image pixel of the tile's slot 0
     int tile_y0;
     uint tile_stride;   // slots per row of the tile's sample film
+    uint tile_width;    // pixels per row of the tile (without its margin)
+    uint apron;         // the tile's filter margin, pixels on each side
+    uint pad0;
+    uint pad1;
 };
 
 #endif

@@ -122,8 +122,10 @@ pub const BINDING_NORMALS: u32 = 17;
 pub const BINDING_TRIANGLES: u32 = 18;
 pub const BINDING_CELLS: u32 = 19;
 pub const BINDING_REFERENCES: u32 = 20;
+pub const BINDING_ACCUM: u32 = 21;
+pub const BINDING_AOV_TOTAL: u32 = 22;
 /// Number of bindings in the one descriptor set layout all kernels share.
-pub const BINDING_COUNT: u32 = 21;
+pub const BINDING_COUNT: u32 = 23;
 
 /// Every constant above, as the macros the kernels see.
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
@@ -198,6 +200,8 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_TRIANGLES", BINDING_TRIANGLES),
     ("BINDING_CELLS", BINDING_CELLS),
     ("BINDING_REFERENCES", BINDING_REFERENCES),
+    ("BINDING_ACCUM", BINDING_ACCUM),
+    ("BINDING_AOV_TOTAL", BINDING_AOV_TOTAL),
 ];
 
 /// The float constants, as the macros the kernels see (written in full precision).
@@ -245,12 +249,23 @@ pub const KERNEL_BUILDS: &[KernelBuild] = &[
         "_float_film_aov",
         &[("FILM_FLOAT_ATOMICS", "1"), ("AOV", "1")],
     ),
-    ("resolve_film", "", &[("FILM_FLOAT_ATOMICS", "0")]),
+    ("accumulate_film", "", &[("FILM_FLOAT_ATOMICS", "0")]),
     (
-        "resolve_film",
+        "accumulate_film",
         "_float_film",
         &[("FILM_FLOAT_ATOMICS", "1")],
     ),
+    (
+        "accumulate_film",
+        "_aov",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("AOV", "1")],
+    ),
+    (
+        "accumulate_film",
+        "_float_film_aov",
+        &[("FILM_FLOAT_ATOMICS", "1"), ("AOV", "1")],
+    ),
+    ("resolve_film", "", &[]),
     // The rungs of `luch bench --suite kernels` that no wavefront stage runs.
     ("bench_empty", "", &[]),
     ("bench_rays", "", &[]),

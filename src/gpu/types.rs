@@ -288,6 +288,12 @@ pub struct PushConstants {
     pub tile_y0: i32,
     /// Slots per row of the tile's sample film.
     pub tile_stride: u32,
+    /// Pixels per row of the tile (without its margin).
+    pub tile_width: u32,
+    /// The tile's filter margin, in pixels on each side.
+    pub apron: u32,
+    pub pad0: u32,
+    pub pad1: u32,
 }
 
 const _: () = {
@@ -303,6 +309,6 @@ const _: () = {
     assert!(std::mem::size_of::<ShadowRay>() == 48);
     assert!(std::mem::size_of::<QueueCounters>() == 48);
     assert!(std::mem::size_of::<BounceStats>() == 88);
-    assert!(std::mem::size_of::<PushConstants>() == 32);
+    assert!(std::mem::size_of::<PushConstants>() == 48);
     assert!(std::mem::size_of::<AovPixel>() == 64);
 };

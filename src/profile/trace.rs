@@ -80,9 +80,10 @@ fn frame_events(index: usize, frame: &FrameStats, events: &mut Vec<TraceEvent>) 
         };
         let ts = anchor + start;
         last_end = last_end.max(ts + duration);
-        let name = match d.stage {
-            Stage::CameraRays | Stage::ResolveFilm => d.stage.name().to_string(),
-            _ => format!("{} bounce {}", d.stage.name(), d.bounce),
+        let name = if d.stage.outside_bounces() {
+            d.stage.name().to_string()
+        } else {
+            format!("{} bounce {}", d.stage.name(), d.bounce)
         };
         events.push(TraceEvent {
             name,

@@ -13,6 +13,16 @@ use crate::gpu::{self, AovPixel, BounceStats, HitItem, QueueCounters, RayItem, S
 use crate::scene::Scene;
 use crate::vk::{Buffer, BufferDesc, Context};
 
+/// Bytes per pixel of a tile's accumulation (four floats).
+pub const ACCUM_BYTES_PER_PIXEL: u64 = 16;
+
+/// The largest tile's sample slots (its pixels and filter margin) and pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TileSizes {
+    pub slots: u32,
+    pub pixels: u32,
+}
+
 /// Sizes of the wavefront's queues.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct QueueSizes {
@@ -186,12 +196,18 @@ pub struct FrameBuffers {
     pub shadow_rays: Buffer,
     pub counters: Buffer,
     pub stats: Buffer,
+    /// The pass's samples of a tile, one slot each (the tile and its filter margin).
     pub film: Buffer,
+    /// The tile's 8-bit pixels.
     pub pixels: Buffer,
+    /// The tile's accumulation over passes: (Σ w·L, Σ w) per pixel.
+    pub accum: Buffer,
+    /// The tile's AOVs summed over passes; one element when the frame records none.
+    pub aov_total: Buffer,
     pub planes: Buffer,
     pub meshes: Buffer,
     pub instances: Buffer,
-    /// Per-pixel AOVs; one element when the frame records none.
+    /// The pass's AOVs per sample slot; one element when the frame records none.
     pub aov: Buffer,
     /// Mesh positions, normals, triangles, grid cells and references ([`GEOMETRY_ARRAYS`]),
     /// each bound or reached by device address as [`FrameBuffers::addressed_arrays`] says.
@@ -222,27 +238,37 @@ impl FrameBuffers {
         scene: &Scene,
         geometry: &SceneGeometry,
         sizes: QueueSizes,
+        tiles: TileSizes,
         options: &RenderOptions,
     ) -> Result<(FrameBuffers, gpu::FrameParams)> {
         let (aov, access, binding_limit) =
             (options.aov, options.geometry_access, options.binding_limit);
         let lights = &super::pack::lights(scene);
-        let pixels = scene.camera.width as u64 * scene.camera.height as u64;
-        let film_bytes = pixels * gpu::FILM_BYTES_PER_PIXEL;
-        let aov_bytes = if aov { pixels } else { 1 } * std::mem::size_of::<AovPixel>() as u64;
+        let (slots, pixels) = (tiles.slots as u64, tiles.pixels as u64);
+        let aov_size = std::mem::size_of::<AovPixel>() as u64;
+        let (aov_bytes, aov_total_bytes) = if aov {
+            (slots * aov_size, pixels * aov_size)
+        } else {
+            (aov_size, aov_size)
+        };
         let limit = context.info.max_storage_buffer_range as u64;
         let unsupported = |msg: String| Error::Unsupported {
             device: context.info.name.clone(),
             msg,
         };
-        if aov_bytes > limit {
-            return Err(unsupported(format!(
-                "AOVs of a {}x{} image need {} MiB, above maxStorageBufferRange ({} MiB)",
-                scene.camera.width,
-                scene.camera.height,
-                aov_bytes.div_ceil(1 << 20),
-                limit >> 20
-            )));
+        for (what, bytes) in [
+            ("the sample film", slots * gpu::FILM_BYTES_PER_PIXEL),
+            ("the accumulation", pixels * ACCUM_BYTES_PER_PIXEL),
+            ("the AOVs", aov_bytes),
+        ] {
+            if bytes > limit {
+                return Err(unsupported(format!(
+                    "{what} of a tile of {pixels} pixels needs {} MiB, above \
+                     maxStorageBufferRange ({} MiB); give a smaller --tile-size",
+                    bytes.div_ceil(1 << 20),
+                    limit >> 20
+                )));
+            }
         }
         let storage_bindings = gpu::BINDING_COUNT - 1;
         if context.info.max_storage_buffers_per_stage < storage_bindings {
@@ -341,8 +367,10 @@ impl FrameBuffers {
                 bytes_of::<BounceStats>(gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES),
                 "bounce stats",
             )?,
-            film: queue(film_bytes, "film")?,
+            film: queue(slots * gpu::FILM_BYTES_PER_PIXEL, "sample film")?,
             pixels: queue(pixels * 4, "pixels")?,
+            accum: queue(pixels * ACCUM_BYTES_PER_PIXEL, "accumulation")?,
+            aov_total: queue(aov_total_bytes, "aov totals")?,
             planes: Buffer::with_data(
                 context,
                 bytemuck::cast_slice(&geometry.planes),
@@ -373,6 +401,7 @@ impl FrameBuffers {
         self.bound()
             .into_iter()
             .chain(&self.geometry)
+            .chain([&self.accum, &self.aov_total])
             .map(|b| (b.name.clone(), b.size))
             .collect()
     }
@@ -413,6 +442,8 @@ impl FrameBuffers {
             }
             infos[array.binding as usize] = info;
         }
+        infos[gpu::BINDING_ACCUM as usize] = self.accum.descriptor();
+        infos[gpu::BINDING_AOV_TOTAL as usize] = self.aov_total.descriptor();
         infos
     }
 }

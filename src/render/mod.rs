@@ -1,10 +1,17 @@
-//! The wavefront renderer: per wave of pixels, camera rays → (closest hit → shade → shadow
-//! test) per bounce, chained on the GPU by indirect dispatch; then the film is resolved.
+//! The wavefront renderer: per wave of sample slots, camera rays → (closest hit → shade →
+//! shadow test) per bounce, chained on the GPU by indirect dispatch.
 //!
-//! A frame is recorded as one command buffer per batch of waves (up to MAX_WAVES_PER_SUBMIT),
-//! with no host round trip between bounces. A wave whose queues overflowed is detected from its
-//! statistics, its film pixels cleared, and it is traced again in two halves, so no ray is lost;
-//! a single-pixel wave that still overflows keeps its result and its drops are reported.
+//! A frame is rendered in passes, each adding one sample per pixel, and each pass tile by tile
+//! (tiles.rs): a tile's waves trace its sample film (the tile and its filter margin), then
+//! `accumulate_film` adds the filtered samples into the tile's accumulation. After the last
+//! pass each tile is resolved to 8-bit pixels. With one tile the accumulation stays on the
+//! device; with several, each tile's is kept on the host between its passes.
+//!
+//! A tile's pass is recorded as one command buffer per batch of waves (up to
+//! MAX_WAVES_PER_SUBMIT), with no host round trip between bounces. A wave whose queues overflowed
+//! is detected from its statistics, its film slots cleared, and it is traced again in two
+//! halves, so no ray is lost; a single-slot wave that still overflows keeps its result and its
+//! drops are reported.
 
 mod buffers;
 pub mod geometry;
@@ -12,6 +19,7 @@ mod pack;
 mod queries;
 mod stages;
 mod stats;
+pub mod tiles;
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -19,12 +27,14 @@ use std::sync::Arc;
 use ash::vk;
 
 pub use buffers::{
-    addressed_arrays, geometry_array_names, GeometryAccess, QueueSizes, DEFAULT_WAVE_SIZE,
+    addressed_arrays, geometry_array_names, GeometryAccess, QueueSizes, TileSizes,
+    DEFAULT_WAVE_SIZE,
 };
 pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
 pub use queries::{Probe, ProbeKernel};
 pub use stages::{dispatches_per_wave, Stage};
 pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
+pub use tiles::Tile;
 
 use crate::clock::{now_ns, HostSpan};
 use crate::error::Result;
@@ -34,7 +44,7 @@ use crate::vk::{
     host_read_barrier, read_spans, Buffer, BufferDesc, CommandRecorder, Context, DescriptorSets,
     TimestampPool,
 };
-use buffers::FrameBuffers;
+use buffers::{FrameBuffers, ACCUM_BYTES_PER_PIXEL};
 use stages::{KernelVariant, Kernels, Recording, StageSpan};
 
 /// How the film accumulates.
@@ -109,6 +119,30 @@ pub struct RenderOptions {
     pub binding_limit: Option<u64>,
     /// How statistics and queue slots are counted.
     pub atomics: Atomics,
+    /// Side of the square tiles the image is traced in; `None` for one tile when the image
+    /// holds at most [`tiles::DEFAULT_TILE_PIXELS`] pixels, else the largest squares that do.
+    pub tile_size: Option<u32>,
+}
+
+/// Where a progressive render stands after a pass.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// Passes done, and how many the frame has.
+    pub passes_done: u32,
+    pub passes: u32,
+    /// Rays (camera and secondary) and shadow rays traced so far.
+    pub rays: u64,
+    pub shadow_rays: u64,
+    /// Seconds since the frame began.
+    pub seconds: f64,
+}
+
+/// What a progressive render does after a pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    /// Resolve the passes done and return.
+    Stop,
 }
 
 /// A rendered frame.
@@ -118,8 +152,11 @@ pub struct Frame {
     pub height: u32,
     /// Row-major RGBA8, top row first.
     pub rgba8: Vec<u8>,
-    /// The linear film, RGB per pixel.
+    /// The linear film, RGB per pixel: the filtered mean of its samples.
     pub film: Vec<[f32; 3]>,
+    /// Passes accumulated (each one sample per pixel), and how many the settings ask for.
+    pub passes: u32,
+    pub passes_planned: u32,
     /// Per-pixel costs and first-hit surfaces, row-major, when rendered with
     /// [`RenderOptions::aov`].
     pub aov: Option<Vec<AovPixel>>,
@@ -138,7 +175,30 @@ pub struct Renderer {
     geometry_stats: geometry::GeometryStats,
     geometry_bytes: usize,
     setup_spans: Vec<HostSpan>,
+    tiles: Vec<Tile>,
+    /// The filter margin of every tile, in pixels.
+    apron: u32,
     context: Arc<Context>,
+}
+
+/// Submissions and waves counted over a frame.
+#[derive(Default)]
+struct Counters {
+    batch: u32,
+    wave: u32,
+}
+
+/// One tile's resolved pixels.
+struct ResolvedTile {
+    rgba8: Vec<u8>,
+    film: Vec<[f32; 3]>,
+    aov: Option<Vec<AovPixel>>,
+}
+
+/// A tile's accumulation kept on the host between its passes (frames of several tiles).
+struct TileState {
+    accum: Vec<u8>,
+    aov_total: Vec<u8>,
 }
 
 impl Renderer {
@@ -154,20 +214,6 @@ impl Renderer {
         }
         let c = &scene.camera;
         let pixels = c.width as u64 * c.height as u64;
-        let film_bytes = pixels * gpu::FILM_BYTES_PER_PIXEL;
-        let limit = context.info.max_storage_buffer_range as u64;
-        if film_bytes > limit {
-            return Err(crate::Error::Unsupported {
-                device: context.info.name.clone(),
-                msg: format!(
-                    "a {}x{} image needs a {} MiB film, above the device's maxStorageBufferRange of {} MiB",
-                    c.width,
-                    c.height,
-                    film_bytes.div_ceil(1 << 20),
-                    limit >> 20
-                ),
-            });
-        }
         if pixels == 0 {
             return Err(crate::Error::InvalidArgument {
                 what: "image size",
@@ -199,9 +245,32 @@ impl Renderer {
                 ),
             });
         }
+        if let Some(msg) = scene.render.sampling.error() {
+            return Err(crate::Error::InvalidArgument {
+                what: "sampling",
+                msg,
+            });
+        }
+        if options.tile_size == Some(0) {
+            return Err(crate::Error::InvalidArgument {
+                what: "tile size",
+                msg: "must be at least 1".into(),
+            });
+        }
+        let apron = tiles::apron(&scene.render.sampling);
+        let tiles = tiles::tiles(
+            c.width,
+            c.height,
+            options.tile_size,
+            tiles::DEFAULT_TILE_PIXELS,
+        );
+        let tile_sizes = TileSizes {
+            slots: tiles.iter().map(|t| t.slots(apron)).max().unwrap_or(1),
+            pixels: tiles.iter().map(Tile::pixels).max().unwrap_or(1),
+        };
         let sizes = QueueSizes::new(
             context,
-            pixels as u32,
+            tile_sizes.slots,
             scene.lights.len() as u32,
             workgroup_size,
             &options,
@@ -231,7 +300,7 @@ impl Renderer {
             geometry::build(scene, density)
         });
         let (buffers, frame) = HostSpan::time(&mut setup_spans, "upload", || {
-            FrameBuffers::new(context, scene, &geometry, sizes, &options)
+            FrameBuffers::new(context, scene, &geometry, sizes, tile_sizes, &options)
         })?;
         let variant = KernelVariant {
             float_film: options.film == FilmAtomics::Float,
@@ -256,8 +325,20 @@ impl Renderer {
             geometry_bytes: geometry.bytes(),
             geometry_stats: geometry.stats,
             setup_spans,
+            tiles,
+            apron,
             context: context.clone(),
         })
+    }
+
+    /// The tiles a frame is traced in, row by row.
+    pub fn tiles(&self) -> &[Tile] {
+        &self.tiles
+    }
+
+    /// Passes a frame takes: one sample per pixel each.
+    pub fn passes(&self) -> u32 {
+        self.frame.sampling[1] * self.frame.sampling[1]
     }
 
     /// Host-side work of [`Renderer::new`]: grid build, upload, pipeline creation.
@@ -301,28 +382,133 @@ impl Renderer {
         self.sizes
     }
 
-    /// Renders the frame.
+    /// Renders the frame: every pass.
     pub fn render(&self) -> Result<Frame> {
+        self.render_with(&mut |_| Flow::Continue)
+    }
+
+    /// Renders the frame pass by pass, calling `after_pass` after each; when it answers
+    /// [`Flow::Stop`] the passes done so far are resolved and returned.
+    pub fn render_with(&self, after_pass: &mut dyn FnMut(&Progress) -> Flow) -> Result<Frame> {
         let started = std::time::Instant::now();
-        let pixel_count = self.frame.width * self.frame.height;
-        let mut pending: VecDeque<(u32, u32)> = (0..pixel_count)
-            .step_by(self.sizes.wave_size as usize)
-            .map(|first| (first, self.sizes.wave_size.min(pixel_count - first)))
-            .collect();
         let mut stats = FrameStats::new(self.frame.max_depth);
+        let mut counters = Counters::default();
+        let passes = self.passes();
+        let mut states: Vec<TileState> = if self.tiles.len() > 1 {
+            self.tiles
+                .iter()
+                .map(|t| TileState {
+                    accum: vec![0; t.pixels() as usize * ACCUM_BYTES_PER_PIXEL as usize],
+                    aov_total: vec![
+                        0;
+                        if self.options.aov {
+                            t.pixels() as usize
+                        } else {
+                            0
+                        } * std::mem::size_of::<AovPixel>()
+                    ],
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let mut done = 0;
+        for pass in 0..passes {
+            for (t, tile) in self.tiles.iter().enumerate() {
+                self.trace_tile_pass(*tile, pass, states.get_mut(t), &mut stats, &mut counters)?;
+            }
+            done += 1;
+            let progress = Progress {
+                passes_done: done,
+                passes,
+                rays: stats.bounces.iter().map(|b| b.rays as u64).sum(),
+                shadow_rays: stats.bounces.iter().map(|b| b.shadow_rays as u64).sum(),
+                seconds: started.elapsed().as_secs_f64(),
+            };
+            if after_pass(&progress) == Flow::Stop {
+                break;
+            }
+        }
+        let pixel_count = (self.frame.width * self.frame.height) as usize;
+        let mut rgba8 = vec![0u8; 4 * pixel_count];
+        let mut film = vec![[0f32; 3]; pixel_count];
+        let mut aov = self
+            .options
+            .aov
+            .then(|| vec![AovPixel::default(); pixel_count]);
+        for (t, tile) in self.tiles.iter().enumerate() {
+            let resolved = self.resolve_tile(*tile, states.get(t), &mut stats, &mut counters)?;
+            let width = self.frame.width as usize;
+            for row in 0..tile.height as usize {
+                let at = (tile.y as usize + row) * width + tile.x as usize;
+                let n = tile.width as usize;
+                let from = row * n;
+                rgba8[4 * at..4 * (at + n)]
+                    .copy_from_slice(&resolved.rgba8[4 * from..4 * (from + n)]);
+                film[at..at + n].copy_from_slice(&resolved.film[from..from + n]);
+                if let (Some(aov), Some(tile_aov)) = (aov.as_mut(), resolved.aov.as_ref()) {
+                    aov[at..at + n].copy_from_slice(&tile_aov[from..from + n]);
+                }
+            }
+        }
+        stats.costs = aov
+            .as_deref()
+            .map(|pixels| CostTotals::of(pixels, &stats.bounces));
+        stats.wall_seconds = started.elapsed().as_secs_f64();
+        Ok(Frame {
+            width: self.frame.width,
+            height: self.frame.height,
+            rgba8,
+            film,
+            passes: done,
+            passes_planned: passes,
+            aov,
+            stats,
+        })
+    }
+
+    /// The push constants every dispatch of this tile and pass starts from.
+    fn tile_push(&self, tile: Tile, pass: u32) -> PushConstants {
+        PushConstants {
+            sample_index: pass,
+            tile_x0: tile.x as i32 - self.apron as i32,
+            tile_y0: tile.y as i32 - self.apron as i32,
+            tile_stride: tile.width + 2 * self.apron,
+            tile_width: tile.width,
+            apron: self.apron,
+            ..Default::default()
+        }
+    }
+
+    /// Traces pass `pass` of `tile` and adds it into the tile's accumulation (which `state`
+    /// holds between passes when the frame has several tiles).
+    fn trace_tile_pass(
+        &self,
+        tile: Tile,
+        pass: u32,
+        mut state: Option<&mut TileState>,
+        stats: &mut FrameStats,
+        counters: &mut Counters,
+    ) -> Result<()> {
+        let slot_count = tile.slots(self.apron);
+        let base = self.tile_push(tile, pass);
+        let mut pending: VecDeque<(u32, u32)> = (0..slot_count)
+            .step_by(self.sizes.wave_size as usize)
+            .map(|first| (first, self.sizes.wave_size.min(slot_count - first)))
+            .collect();
         let mut to_clear: Vec<(u32, u32)> = Vec::new();
         let mut first_batch = true;
-        let mut batch_index = 0u32;
-        let mut next_wave = 0u32;
         let stats_bytes = (gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES) as u64
             * std::mem::size_of::<BounceStats>() as u64;
+        let aov_bytes = std::mem::size_of::<AovPixel>() as u64;
         while !pending.is_empty() {
+            let batch_index = counters.batch;
             let record_start = now_ns();
             let batch: Vec<(u32, u32, u32)> = (0..gpu::MAX_WAVES_PER_SUBMIT)
                 .map_while(|_| pending.pop_front())
                 .map(|(first, count)| {
-                    next_wave += 1;
-                    (next_wave - 1, first, count)
+                    counters.wave += 1;
+                    (counters.wave - 1, first, count)
                 })
                 .collect();
             let spans_per_wave = stages::dispatches_per_wave(self.frame.max_depth);
@@ -334,12 +520,48 @@ impl Renderer {
             if let Some(t) = timestamps.as_mut() {
                 t.reset(cmd);
             }
-            // SAFETY: cmd is recording; the buffers are alive and sized for these ranges.
-            unsafe {
-                if first_batch {
+            let mut staged = Vec::new();
+            if first_batch {
+                // SAFETY: cmd is recording; the buffers are alive.
+                unsafe {
                     device.cmd_fill_buffer(cmd, self.buffers.film.handle, 0, vk::WHOLE_SIZE, 0);
                     device.cmd_fill_buffer(cmd, self.buffers.aov.handle, 0, vk::WHOLE_SIZE, 0);
                 }
+                match state.as_deref() {
+                    Some(state) => {
+                        staged.push(self.record_upload(cmd, &state.accum, &self.buffers.accum)?);
+                        if self.options.aov {
+                            staged.push(self.record_upload(
+                                cmd,
+                                &state.aov_total,
+                                &self.buffers.aov_total,
+                            )?);
+                        }
+                    }
+                    None if pass == 0 => {
+                        // SAFETY: as above.
+                        unsafe {
+                            device.cmd_fill_buffer(
+                                cmd,
+                                self.buffers.accum.handle,
+                                0,
+                                vk::WHOLE_SIZE,
+                                0,
+                            );
+                            device.cmd_fill_buffer(
+                                cmd,
+                                self.buffers.aov_total.handle,
+                                0,
+                                vk::WHOLE_SIZE,
+                                0,
+                            );
+                        }
+                    }
+                    None => {}
+                }
+            }
+            // SAFETY: cmd is recording; the buffers are alive and sized for these ranges.
+            unsafe {
                 for &(first, count) in &to_clear {
                     device.cmd_fill_buffer(
                         cmd,
@@ -349,12 +571,11 @@ impl Renderer {
                         0,
                     );
                     if self.options.aov {
-                        let bytes = std::mem::size_of::<AovPixel>() as u64;
                         device.cmd_fill_buffer(
                             cmd,
                             self.buffers.aov.handle,
-                            first as u64 * bytes,
-                            count as u64 * bytes,
+                            first as u64 * aov_bytes,
+                            count as u64 * aov_bytes,
                             0,
                         );
                     }
@@ -368,7 +589,7 @@ impl Renderer {
             let mut rec = self.recording(cmd, &mut timestamps, &mut spans);
             for (slot, &(wave, first, count)) in batch.iter().enumerate() {
                 rec.wave = wave;
-                self.record_wave(&mut rec, slot as u32, first, count);
+                self.record_wave(&mut rec, base, slot as u32, first, count);
             }
             let stats_readback = self.record_readback(
                 cmd,
@@ -384,6 +605,7 @@ impl Renderer {
             let submit_start = now_ns();
             stats.gpu_anchor_ns.get_or_insert(submit_start);
             recorder.submit_and_wait()?;
+            drop(staged);
             stats.host_spans.push(HostSpan::since(
                 format!("submit and wait batch {batch_index}"),
                 submit_start,
@@ -431,33 +653,94 @@ impl Renderer {
                 format!("read statistics batch {batch_index}"),
                 read_start,
             ));
-            batch_index += 1;
+            counters.batch += 1;
         }
-        let (rgba8, film) = self.resolve(&mut stats, batch_index)?;
-        let aov = if self.options.aov {
-            Some(HostSpan::time(
-                &mut stats.host_spans,
-                "aov readback",
-                || self.read_aov(),
+        self.accumulate(tile, base, state.as_deref_mut(), stats, counters)
+    }
+
+    /// Adds the traced pass into the tile's accumulation, and takes that back to the host when
+    /// the frame has several tiles.
+    fn accumulate(
+        &self,
+        tile: Tile,
+        base: PushConstants,
+        state: Option<&mut TileState>,
+        stats: &mut FrameStats,
+        counters: &mut Counters,
+    ) -> Result<()> {
+        let start = now_ns();
+        let recorder = CommandRecorder::begin(&self.context, "accumulate film")?;
+        let mut timestamps = TimestampPool::new(&self.context, 1)?;
+        if let Some(t) = timestamps.as_mut() {
+            t.reset(recorder.cmd);
+        }
+        let mut spans: Vec<StageSpan> = Vec::new();
+        let mut rec = self.recording(recorder.cmd, &mut timestamps, &mut spans);
+        rec.wave = counters.wave.saturating_sub(1);
+        rec.accumulate_film(
+            PushConstants {
+                pixel_count: tile.pixels(),
+                ..base
+            },
+            self.context.info.max_compute_workgroup_count[0],
+        );
+        let readbacks = match state {
+            Some(_) => Some(self.record_tile_readback(recorder.cmd, tile)?),
+            None => None,
+        };
+        host_read_barrier(&self.context, recorder.cmd);
+        recorder.submit_and_wait()?;
+        let timed = read_spans(timestamps.as_ref())?;
+        stats.add_spans(&spans, timed.as_ref(), counters.batch, &[]);
+        counters.batch += 1;
+        if let (Some(state), Some((accum, aov_total))) = (state, readbacks) {
+            let n = state.accum.len();
+            state.accum.copy_from_slice(&accum.read()?[..n]);
+            if let Some(aov_total) = aov_total {
+                let n = state.aov_total.len();
+                state.aov_total.copy_from_slice(&aov_total.read()?[..n]);
+            }
+        }
+        stats
+            .host_spans
+            .push(HostSpan::since("accumulate film", start));
+        Ok(())
+    }
+
+    /// Records copies of the tile's accumulation (and AOV totals) into new host-visible buffers.
+    fn record_tile_readback(
+        &self,
+        cmd: vk::CommandBuffer,
+        tile: Tile,
+    ) -> Result<(Buffer, Option<Buffer>)> {
+        let pixels = tile.pixels() as u64;
+        let accum = self.record_readback(
+            cmd,
+            &self.buffers.accum,
+            pixels * ACCUM_BYTES_PER_PIXEL,
+            "accumulation readback",
+        )?;
+        let aov_total = if self.options.aov {
+            Some(self.record_readback(
+                cmd,
+                &self.buffers.aov_total,
+                pixels * std::mem::size_of::<AovPixel>() as u64,
+                "aov totals readback",
             )?)
         } else {
             None
         };
-        stats.costs = aov
-            .as_deref()
-            .map(|pixels| CostTotals::of(pixels, &stats.bounces));
-        stats.wall_seconds = started.elapsed().as_secs_f64();
-        Ok(Frame {
-            width: self.frame.width,
-            height: self.frame.height,
-            rgba8,
-            film,
-            aov,
-            stats,
-        })
+        Ok((accum, aov_total))
     }
 
-    fn record_wave(&self, rec: &mut Recording, slot: u32, first: u32, count: u32) {
+    fn record_wave(
+        &self,
+        rec: &mut Recording,
+        base: PushConstants,
+        slot: u32,
+        first: u32,
+        count: u32,
+    ) {
         let initial = QueueCounters {
             ray_count: [count, 0],
             ..Default::default()
@@ -477,8 +760,7 @@ impl Renderer {
             wave_slot: slot,
             first_pixel: first,
             pixel_count: count,
-            tile_stride: self.frame.width,
-            ..Default::default()
+            ..base
         };
         rec.generate_camera_rays(push(0));
         for bounce in 0..=self.frame.max_depth {
@@ -488,13 +770,24 @@ impl Renderer {
         }
     }
 
-    /// Resolves the film and reads back pixels and film (submission `batch` of the frame).
-    fn resolve(&self, stats: &mut FrameStats, batch: u32) -> Result<(Vec<u8>, Vec<[f32; 3]>)> {
+    /// Resolves a tile's accumulation (uploaded from `state` when the frame has several tiles)
+    /// and reads back its pixels, linear film and AOVs.
+    fn resolve_tile(
+        &self,
+        tile: Tile,
+        state: Option<&TileState>,
+        stats: &mut FrameStats,
+        counters: &mut Counters,
+    ) -> Result<ResolvedTile> {
         let start = now_ns();
-        let pixel_count = self.frame.width * self.frame.height;
+        let pixel_count = tile.pixels();
         let pixel_bytes = pixel_count as u64 * 4;
-        let film_bytes = pixel_count as u64 * gpu::FILM_BYTES_PER_PIXEL;
         let recorder = CommandRecorder::begin(&self.context, "resolve film")?;
+        let mut staged = Vec::new();
+        if let Some(state) = state {
+            staged.push(self.record_upload(recorder.cmd, &state.accum, &self.buffers.accum)?);
+            crate::vk::compute_barrier(&self.context, recorder.cmd);
+        }
         let mut timestamps = TimestampPool::new(&self.context, 1)?;
         if let Some(t) = timestamps.as_mut() {
             t.reset(recorder.cmd);
@@ -504,7 +797,7 @@ impl Renderer {
         rec.resolve_film(
             PushConstants {
                 pixel_count,
-                ..Default::default()
+                ..self.tile_push(tile, 0)
             },
             self.context.info.max_compute_workgroup_count[0],
         );
@@ -514,29 +807,75 @@ impl Renderer {
             pixel_bytes,
             "pixels readback",
         )?;
-        let film_readback = self.record_readback(
-            recorder.cmd,
-            &self.buffers.film,
-            film_bytes,
-            "film readback",
-        )?;
+        let tile_readback = match state {
+            None => Some(self.record_tile_readback(recorder.cmd, tile)?),
+            Some(_) => None,
+        };
         host_read_barrier(&self.context, recorder.cmd);
         recorder.submit_and_wait()?;
+        drop(staged);
         let timed = read_spans(timestamps.as_ref())?;
-        stats.add_spans(&spans, timed.as_ref(), batch, &[]);
+        stats.add_spans(&spans, timed.as_ref(), counters.batch, &[]);
+        counters.batch += 1;
         let rgba8 = pixels_readback.read()?[..pixel_bytes as usize].to_vec();
-        let raw = &film_readback.read()?[..film_bytes as usize];
-        let film = match self.options.film {
-            FilmAtomics::Float => bytemuck::cast_slice::<u8, [f32; 3]>(raw).to_vec(),
-            FilmAtomics::FixedPoint => bytemuck::cast_slice::<u8, [u32; 3]>(raw)
-                .iter()
-                .map(|p| p.map(|v| v as f32 / gpu::FILM_FIXED_SCALE as f32))
-                .collect(),
+        let (accum, aov_bytes): (Vec<u8>, Option<Vec<u8>>) = match (state, tile_readback) {
+            (Some(state), _) => (
+                state.accum.clone(),
+                self.options.aov.then(|| state.aov_total.clone()),
+            ),
+            (None, Some((accum, aov_total))) => {
+                let n = pixel_count as usize;
+                (
+                    accum.read()?[..n * ACCUM_BYTES_PER_PIXEL as usize].to_vec(),
+                    match aov_total {
+                        Some(b) => Some(b.read()?[..n * std::mem::size_of::<AovPixel>()].to_vec()),
+                        None => None,
+                    },
+                )
+            }
+            (None, None) => unreachable!("a single tile's accumulation is read back"),
         };
+        let film = bytemuck::cast_slice::<u8, [f32; 4]>(&accum)
+            .iter()
+            .map(|&[r, g, b, w]| {
+                if w > 0.0 {
+                    [r / w, g / w, b / w]
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
+        let aov = aov_bytes.map(|b| bytemuck::cast_slice::<u8, AovPixel>(&b).to_vec());
         stats
             .host_spans
             .push(HostSpan::since("resolve and readback", start));
-        Ok((rgba8, film))
+        Ok(ResolvedTile { rgba8, film, aov })
+    }
+
+    /// Records a copy of `data` into `target` through a new staging buffer, which the caller
+    /// keeps alive until the submission has completed.
+    fn record_upload(
+        &self,
+        cmd: vk::CommandBuffer,
+        data: &[u8],
+        target: &Buffer,
+    ) -> Result<Buffer> {
+        let mut staging = Buffer::new(
+            &self.context,
+            BufferDesc::staging(data.len() as u64),
+            &format!("{} upload", target.name),
+        )?;
+        staging.write(data)?;
+        // SAFETY: cmd is recording; both buffers hold at least data.len() bytes.
+        unsafe {
+            self.context.device.cmd_copy_buffer(
+                cmd,
+                staging.handle,
+                target.handle,
+                &[vk::BufferCopy::default().size(data.len() as u64)],
+            );
+        }
+        Ok(staging)
     }
 
     /// What the stage functions record into `cmd`.

@@ -6,7 +6,7 @@ use ash::vk;
 use super::stages::{Groups, RAY_DISPATCH_OFFSET};
 use super::{Renderer, Stage};
 use crate::error::Result;
-use crate::gpu::{self, AovPixel, HitItem, PushConstants, QueueCounters, RayItem, ShadowRay};
+use crate::gpu::{self, HitItem, PushConstants, QueueCounters, RayItem, ShadowRay};
 use crate::vk::{
     compute_barrier, host_read_barrier, read_spans, Buffer, BufferDesc, CommandRecorder,
     ComputePipeline, Specialization, TimestampPool,
@@ -227,18 +227,6 @@ impl Renderer {
             bytemuck::cast_slice::<u8, ShadowRay>(&rays.read()?[..bytes as usize])[..count]
                 .to_vec(),
         )
-    }
-
-    /// Reads back the AOV buffer (all pixels).
-    pub(super) fn read_aov(&self) -> Result<Vec<AovPixel>> {
-        let bytes =
-            (self.frame.width * self.frame.height) as u64 * std::mem::size_of::<AovPixel>() as u64;
-        let recorder = CommandRecorder::begin(&self.context, "read aov")?;
-        let readback =
-            self.record_readback(recorder.cmd, &self.buffers.aov, bytes, "aov readback")?;
-        host_read_barrier(&self.context, recorder.cmd);
-        recorder.submit_and_wait()?;
-        Ok(bytemuck::cast_slice::<u8, AovPixel>(&readback.read()?[..bytes as usize]).to_vec())
     }
 
     /// Closest hits of arbitrary rays (through the closest_hit kernel), in input order; with

@@ -22,18 +22,20 @@ pub enum Stage {
     Shade,
     PrepareShadows,
     ShadowTest,
+    AccumulateFilm,
     ResolveFilm,
     AnyHit,
 }
 
 impl Stage {
-    pub const ALL: [Stage; 8] = [
+    pub const ALL: [Stage; 9] = [
         Stage::CameraRays,
         Stage::PrepareBounce,
         Stage::ClosestHit,
         Stage::Shade,
         Stage::PrepareShadows,
         Stage::ShadowTest,
+        Stage::AccumulateFilm,
         Stage::ResolveFilm,
         Stage::AnyHit,
     ];
@@ -55,9 +57,19 @@ impl Stage {
             Stage::Shade => "shade",
             Stage::PrepareShadows => "prepare_shadows",
             Stage::ShadowTest => "shadow_test",
+            Stage::AccumulateFilm => "accumulate_film",
             Stage::ResolveFilm => "resolve_film",
             Stage::AnyHit => "any_hit",
         }
+    }
+
+    /// Whether the stage belongs to no bounce: camera rays start a wave, and the film stages
+    /// run over a tile once its waves are traced.
+    pub fn outside_bounces(self) -> bool {
+        matches!(
+            self,
+            Stage::CameraRays | Stage::AccumulateFilm | Stage::ResolveFilm
+        )
     }
 
     /// Whether the kernel adds to the film, and so comes in a float-atomics variant.
@@ -336,13 +348,19 @@ impl Recording<'_> {
             Stage::Shade => self.shade(push),
             Stage::PrepareShadows => self.prepare_shadows(push),
             Stage::ShadowTest => self.trace_shadow_rays(push),
-            Stage::CameraRays | Stage::ResolveFilm | Stage::AnyHit => {
+            Stage::CameraRays | Stage::AccumulateFilm | Stage::ResolveFilm | Stage::AnyHit => {
                 unreachable!("{} is not a stage of a bounce", stage.name())
             }
         }
     }
 
-    /// Film to 8-bit pixels, over the whole image.
+    /// The pass's samples into the tile's accumulation, over the tile.
+    pub fn accumulate_film(&mut self, push: PushConstants, max_groups: u32) {
+        let groups = self.groups_for(push.pixel_count).clamp(1, max_groups);
+        self.run(Stage::AccumulateFilm, push, Groups::Direct(groups));
+    }
+
+    /// The tile's accumulation to 8-bit pixels, over the tile.
     pub fn resolve_film(&mut self, push: PushConstants, max_groups: u32) {
         let groups = self.groups_for(push.pixel_count).clamp(1, max_groups);
         self.run(Stage::ResolveFilm, push, Groups::Direct(groups));
@@ -385,5 +403,6 @@ mod tests {
         assert_eq!(Stage::PER_BOUNCE.len() as u32 + 1, dispatches_per_wave(0));
         assert!(Stage::Shade.touches_film() && Stage::Shade.records_aov());
         assert!(!Stage::CameraRays.touches_film() && !Stage::AnyHit.records_aov());
+        assert!(Stage::AccumulateFilm.touches_film() && Stage::AccumulateFilm.records_aov());
     }
 }

@@ -49,7 +49,7 @@ pub struct WaveRecord {
 /// camera_rays: pixels → camera rays; prepare_bounce: queued rays → the same rays (clamped to
 /// the queue); closest_hit, any_hit: rays → hit records; shade: rays → next-bounce rays +
 /// shadow rays; prepare_shadows: shadow rays → the same; shadow_test: shadow rays → those that
-/// reached their light; resolve_film: pixels → pixels.
+/// reached their light; accumulate_film, resolve_film: the tile's pixels → pixels.
 pub fn stage_items(
     stage: Stage,
     bounce: u32,
@@ -60,7 +60,9 @@ pub fn stage_items(
     let here = at(bounce);
     let (rays, shadow) = (here.rays as u64, here.shadow_rays as u64);
     match stage {
-        Stage::CameraRays | Stage::ResolveFilm => (pixel_count as u64, pixel_count as u64),
+        Stage::CameraRays | Stage::AccumulateFilm | Stage::ResolveFilm => {
+            (pixel_count as u64, pixel_count as u64)
+        }
         Stage::PrepareBounce | Stage::ClosestHit | Stage::AnyHit => (rays, rays),
         Stage::Shade => (rays, at(bounce + 1).rays as u64 + shadow),
         Stage::PrepareShadows => (shadow, shadow),
@@ -178,7 +180,7 @@ impl FrameStats {
             if let Some((begin, end)) = times {
                 let ns = end - begin;
                 *self.stage_ns.entry(span.stage).or_default() += ns;
-                if span.stage != Stage::CameraRays && span.stage != Stage::ResolveFilm {
+                if !span.stage.outside_bounces() {
                     if let Some(b) = self.bounce_ns.get_mut(span.bounce as usize) {
                         *b += ns;
                     }
