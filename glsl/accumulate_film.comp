@@ -5,6 +5,9 @@
 //   accum += (Σ w·L, Σ w)
 // The gather order is fixed, so the sums are the same bits for any wave size and tile split.
 // The AOV variant adds the pass's costs too and keeps the first pass's first-hit surfaces.
+// With the adaptive sampler the tile's film is its lattice, which persists over the levels:
+// each level replaces the accumulation by the pixel's value so far (adaptive.glsl).
+#include "adaptive.glsl"
 #include "film.glsl"
 #include "sampling.glsl"
 
@@ -15,6 +18,10 @@ void main() {
     uint width = pc.tile_width;
     uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
     for (uint i = gl_GlobalInvocationID.x; i < pc.pixel_count; i += stride) {
+        if (frame.sampling.z == SAMPLER_ADAPTIVE) {
+            accum[i] = vec4(adaptive_value(i, pc.sample_index), 1.0);
+            continue;
+        }
         ivec2 local = ivec2(int(i % width), int(i / width));
         ivec2 pixel = ivec2(pc.tile_x0, pc.tile_y0) + apron + local;
         vec2 centre = vec2(pixel) + 0.5;

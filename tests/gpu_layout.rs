@@ -303,8 +303,8 @@ fn gpu_structs_match_compiled_kernels() {
             tile_stride,
             tile_width,
             apron,
-            pad0,
-            pad1
+            tile_height,
+            pad0
         }
     );
     for name in [

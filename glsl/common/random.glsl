@@ -35,9 +35,34 @@ ivec2 slot_pixel(uint slot) {
     return ivec2(pc.tile_x0 + int(slot % pc.tile_stride), pc.tile_y0 + int(slot / pc.tile_stride));
 }
 
-// Random numbers of the sample a ray of slot `slot` belongs to (this pass's sample of its pixel).
+// The adaptive sampler's lattice: each pixel of a tile has (2^depth + 1)² sample slots, the
+// points (i, j) / 2^depth of the pixel from its top-left corner (glsl/common/adaptive.glsl).
+uint lattice_steps() { return 1u << frame.sampling.y; }
+uint lattice_side() { return lattice_steps() + 1u; }
+uint lattice_points() { return lattice_side() * lattice_side(); }
+
+// The image pixel of tile pixel `local` (row-major in the tile, no margin).
+ivec2 tile_pixel(uint local) {
+    return ivec2(pc.tile_x0 + int(local % pc.tile_width), pc.tile_y0 + int(local / pc.tile_width));
+}
+
+// What a slot's random numbers are keyed by: its pixel, or for the adaptive sampler its point
+// of the image-wide lattice (so a point shared by neighbouring pixels draws the same numbers).
+uvec2 sample_key(uint slot) {
+    if (frame.sampling.z == SAMPLER_ADAPTIVE) {
+        uint point = slot % lattice_points();
+        ivec2 pixel = tile_pixel(slot / lattice_points());
+        uvec2 at = uvec2(point % lattice_side(), point / lattice_side());
+        return uvec2(pixel) * lattice_steps() + at;
+    }
+    return uvec2(slot_pixel(slot));
+}
+
+// Random numbers of the sample a ray of slot `slot` belongs to: this pass's sample of its pixel,
+// or its adaptive lattice point (the same at every level).
 vec4 sample_random4(uint slot, uint bounce, uint dim) {
-    return random4(uvec2(slot_pixel(slot)), pc.sample_index, bounce, dim);
+    uint sample_index = frame.sampling.z == SAMPLER_ADAPTIVE ? 0u : pc.sample_index;
+    return random4(sample_key(slot), sample_index, bounce, dim);
 }
 
 // The time of the slot's sample within the shutter; the whole path shares it.

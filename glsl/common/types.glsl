@@ -57,7 +57,7 @@ struct FrameParams {
     uvec4 positions_normals_address;
     uvec4 triangles_cells_address;
     uvec4 references_address;
-    uvec4 sampling;       // seed, samples per pixel axis, SAMPLER_*, FILTER_*
+    uvec4 sampling;       // seed, samples per pixel axis (adaptive: depth), SAMPLER_*, FILTER_*
     vec4 lens_filter;     // lens radius, focus distance, filter radius (pixels), adaptive threshold
     vec4 shutter;         // open, close; zw unused
 };
@@ -170,8 +170,8 @@ struct PushConstants {
     uint tile_stride;   // slots per row of the tile's sample film
     uint tile_width;    // pixels per row of the tile (without its margin)
     uint apron;         // the tile's filter margin, pixels on each side
+    uint tile_height;   // rows of the tile (without its margin)
     uint pad0;
-    uint pad1;
 };
 
 #endif

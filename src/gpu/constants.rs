@@ -98,6 +98,8 @@ pub const DIM_TRANSMISSION: u32 = 4;
 /// First dimension of area-light samples: light `l`'s shadow sample `k` uses
 /// `DIM_LIGHT + l * MAX_LIGHT_SAMPLES + k`.
 pub const DIM_LIGHT: u32 = 16;
+/// Deepest adaptive subdivision: 2^depth × 2^depth squares per pixel.
+pub const MAX_AA_DEPTH: u32 = 3;
 /// Most shadow rays one area light casts per shading sample.
 pub const MAX_LIGHT_SAMPLES: u32 = 256;
 
@@ -177,6 +179,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("DIM_TRANSMISSION", DIM_TRANSMISSION),
     ("DIM_LIGHT", DIM_LIGHT),
     ("MAX_LIGHT_SAMPLES", MAX_LIGHT_SAMPLES),
+    ("MAX_AA_DEPTH", MAX_AA_DEPTH),
     ("OUTPUT_SRGB", OUTPUT_SRGB),
     ("OUTPUT_LINEAR", OUTPUT_LINEAR),
     ("BINDING_FRAME", BINDING_FRAME),
@@ -220,6 +223,12 @@ pub type KernelBuild = (
 /// and the stages that record AOVs (costs, first-hit surfaces) come with and without them.
 pub const KERNEL_BUILDS: &[KernelBuild] = &[
     ("camera_rays", "", &[]),
+    ("adaptive_rays", "", &[("FILM_FLOAT_ATOMICS", "0")]),
+    (
+        "adaptive_rays",
+        "_float_film",
+        &[("FILM_FLOAT_ATOMICS", "1")],
+    ),
     ("prepare_bounce", "", &[]),
     ("closest_hit", "", &[]),
     ("closest_hit", "_aov", &[("AOV", "1")]),

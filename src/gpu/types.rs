@@ -38,8 +38,8 @@ pub struct FrameParams {
     pub triangles_cells_address: [u32; 4],
     /// ... grid references; zw unused.
     pub references_address: [u32; 4],
-    /// x seed, y samples per pixel axis (N of N×N), z sampler (`SAMPLER_*`), w filter
-    /// (`FILTER_*`).
+    /// x seed, y samples per pixel axis (N of N×N; the depth for the adaptive sampler), z
+    /// sampler (`SAMPLER_*`), w filter (`FILTER_*`).
     pub sampling: [u32; 4],
     /// x lens radius (0: pinhole), y focus distance along the view direction, z filter radius
     /// in pixels, w adaptive threshold (linear RGB).
@@ -292,8 +292,9 @@ pub struct PushConstants {
     pub tile_width: u32,
     /// The tile's filter margin, in pixels on each side.
     pub apron: u32,
+    /// Rows of the tile (without its margin).
+    pub tile_height: u32,
     pub pad0: u32,
-    pub pad1: u32,
 }
 
 const _: () = {

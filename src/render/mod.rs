@@ -178,6 +178,8 @@ pub struct Renderer {
     tiles: Vec<Tile>,
     /// The filter margin of every tile, in pixels.
     apron: u32,
+    /// Whether the sampler is adaptive: a pass is a level, and the tile's film its lattice.
+    adaptive: bool,
     context: Arc<Context>,
 }
 
@@ -199,6 +201,8 @@ struct ResolvedTile {
 struct TileState {
     accum: Vec<u8>,
     aov_total: Vec<u8>,
+    /// The adaptive sampler's lattice (the tile's film); empty for the other samplers.
+    film: Vec<u8>,
 }
 
 impl Renderer {
@@ -257,15 +261,48 @@ impl Renderer {
                 msg: "must be at least 1".into(),
             });
         }
-        let apron = tiles::apron(&scene.render.sampling);
+        let sampling = &scene.render.sampling;
+        let adaptive = sampling.sampler == crate::sampling::Sampler::Adaptive;
+        if adaptive && sampling.filter != crate::sampling::Filter::Box {
+            return Err(crate::Error::InvalidArgument {
+                what: "sampling",
+                msg: format!(
+                    "the adaptive sampler weighs its samples by area, within the pixel: it takes \
+                     no filter ({} given); use grid, jittered or random with a filter",
+                    sampling.filter.name()
+                ),
+            });
+        }
+        if adaptive && options.aov {
+            return Err(crate::Error::InvalidArgument {
+                what: "sampling",
+                msg: "AOVs are recorded by the grid, jittered and random samplers, not by the \
+                      adaptive one"
+                    .into(),
+            });
+        }
+        // The adaptive sampler keeps each pixel's lattice of samples in the tile's film.
+        let slots_per_pixel = if adaptive {
+            let side = (1u32 << sampling.aa_depth) + 1;
+            side * side
+        } else {
+            1
+        };
+        let apron = if adaptive { 0 } else { tiles::apron(sampling) };
+        let film_limit = context.info.max_storage_buffer_range as u64
+            / (slots_per_pixel as u64 * gpu::FILM_BYTES_PER_PIXEL);
         let tiles = tiles::tiles(
             c.width,
             c.height,
             options.tile_size,
-            tiles::DEFAULT_TILE_PIXELS,
+            tiles::DEFAULT_TILE_PIXELS.min(film_limit.max(1)),
         );
         let tile_sizes = TileSizes {
-            slots: tiles.iter().map(|t| t.slots(apron)).max().unwrap_or(1),
+            slots: tiles
+                .iter()
+                .map(|t| t.slots(apron) * slots_per_pixel)
+                .max()
+                .unwrap_or(1),
             pixels: tiles.iter().map(Tile::pixels).max().unwrap_or(1),
         };
         let sizes = QueueSizes::new(
@@ -327,6 +364,7 @@ impl Renderer {
             setup_spans,
             tiles,
             apron,
+            adaptive,
             context: context.clone(),
         })
     }
@@ -336,9 +374,22 @@ impl Renderer {
         &self.tiles
     }
 
-    /// Passes a frame takes: one sample per pixel each.
+    /// Passes a frame takes: one sample per pixel each, or one adaptive level each.
     pub fn passes(&self) -> u32 {
-        self.frame.sampling[1] * self.frame.sampling[1]
+        match self.adaptive {
+            true => self.frame.sampling[1] + 1,
+            false => self.frame.sampling[1] * self.frame.sampling[1],
+        }
+    }
+
+    /// Most new samples one pixel takes at adaptive level `level`: the corners and the centre,
+    /// then for each split square four edge midpoints and (above the deepest level) four
+    /// centres.
+    fn adaptive_samples_per_pixel(&self, level: u32) -> u32 {
+        match level {
+            0 => 5,
+            k => 8 << (2 * (k - 1)),
+        }
     }
 
     /// Host-side work of [`Renderer::new`]: grid build, upload, pipeline creation.
@@ -407,6 +458,10 @@ impl Renderer {
                             0
                         } * std::mem::size_of::<AovPixel>()
                     ],
+                    film: match self.adaptive {
+                        true => vec![0; self.lattice_bytes(*t) as usize],
+                        false => Vec::new(),
+                    },
                 })
                 .collect()
         } else {
@@ -475,6 +530,7 @@ impl Renderer {
             tile_y0: tile.y as i32 - self.apron as i32,
             tile_stride: tile.width + 2 * self.apron,
             tile_width: tile.width,
+            tile_height: tile.height,
             apron: self.apron,
             ..Default::default()
         }
@@ -490,11 +546,21 @@ impl Renderer {
         stats: &mut FrameStats,
         counters: &mut Counters,
     ) -> Result<()> {
-        let slot_count = tile.slots(self.apron);
         let base = self.tile_push(tile, pass);
-        let mut pending: VecDeque<(u32, u32)> = (0..slot_count)
-            .step_by(self.sizes.wave_size as usize)
-            .map(|first| (first, self.sizes.wave_size.min(slot_count - first)))
+        // Waves of sample slots, or for the adaptive sampler of pixels whose new samples at
+        // this level fit the ray queue.
+        let (items, wave_size) = match self.adaptive {
+            false => (tile.slots(self.apron), self.sizes.wave_size),
+            true => (
+                tile.pixels(),
+                (self.sizes.ray_capacity / self.adaptive_samples_per_pixel(pass))
+                    .min(self.sizes.wave_size)
+                    .max(1),
+            ),
+        };
+        let mut pending: VecDeque<(u32, u32)> = (0..items)
+            .step_by(wave_size as usize)
+            .map(|first| (first, wave_size.min(items - first)))
             .collect();
         let mut to_clear: Vec<(u32, u32)> = Vec::new();
         let mut first_batch = true;
@@ -522,13 +588,24 @@ impl Renderer {
             }
             let mut staged = Vec::new();
             if first_batch {
-                // SAFETY: cmd is recording; the buffers are alive.
-                unsafe {
-                    device.cmd_fill_buffer(cmd, self.buffers.film.handle, 0, vk::WHOLE_SIZE, 0);
-                    device.cmd_fill_buffer(cmd, self.buffers.aov.handle, 0, vk::WHOLE_SIZE, 0);
+                // The adaptive lattice persists over the levels (adaptive_rays zeroes the slots
+                // it traces); every other film holds one pass.
+                if !self.adaptive {
+                    // SAFETY: cmd is recording; the buffers are alive.
+                    unsafe {
+                        device.cmd_fill_buffer(cmd, self.buffers.film.handle, 0, vk::WHOLE_SIZE, 0);
+                        device.cmd_fill_buffer(cmd, self.buffers.aov.handle, 0, vk::WHOLE_SIZE, 0);
+                    }
                 }
                 match state.as_deref() {
                     Some(state) => {
+                        if self.adaptive {
+                            staged.push(self.record_upload(
+                                cmd,
+                                &state.film,
+                                &self.buffers.film,
+                            )?);
+                        }
                         staged.push(self.record_upload(cmd, &state.accum, &self.buffers.accum)?);
                         if self.options.aov {
                             staged.push(self.record_upload(
@@ -638,9 +715,12 @@ impl Renderer {
                     bounces: per_bounce[..kept_depth].to_vec(),
                 });
                 if retraced {
-                    // Trace the wave again in halves, after clearing what it added to the film.
+                    // Trace the wave again in halves, after clearing what it added to the film
+                    // (the adaptive lattice's new slots are zeroed by adaptive_rays itself).
                     stats.retried_waves += 1;
-                    to_clear.push((first, count));
+                    if !self.adaptive {
+                        to_clear.push((first, count));
+                    }
                     let half = count / 2;
                     pending.push_front((first + half, count - half));
                     pending.push_front((first, half));
@@ -685,7 +765,19 @@ impl Renderer {
             self.context.info.max_compute_workgroup_count[0],
         );
         let readbacks = match state {
-            Some(_) => Some(self.record_tile_readback(recorder.cmd, tile)?),
+            Some(_) => {
+                let (accum, aov_total) = self.record_tile_readback(recorder.cmd, tile)?;
+                let film = match self.adaptive {
+                    true => Some(self.record_readback(
+                        recorder.cmd,
+                        &self.buffers.film,
+                        self.lattice_bytes(tile),
+                        "adaptive lattice readback",
+                    )?),
+                    false => None,
+                };
+                Some((accum, aov_total, film))
+            }
             None => None,
         };
         host_read_barrier(&self.context, recorder.cmd);
@@ -693,7 +785,13 @@ impl Renderer {
         let timed = read_spans(timestamps.as_ref())?;
         stats.add_spans(&spans, timed.as_ref(), counters.batch, &[]);
         counters.batch += 1;
-        if let (Some(state), Some((accum, aov_total))) = (state, readbacks) {
+        if let (Some(state), Some((accum, aov_total))) =
+            (state, readbacks.as_ref().map(|r| (&r.0, &r.1)))
+        {
+            if let Some(film) = &readbacks.as_ref().and_then(|r| r.2.as_ref()) {
+                let n = state.film.len();
+                state.film.copy_from_slice(&film.read()?[..n]);
+            }
             let n = state.accum.len();
             state.accum.copy_from_slice(&accum.read()?[..n]);
             if let Some(aov_total) = aov_total {
@@ -705,6 +803,12 @@ impl Renderer {
             .host_spans
             .push(HostSpan::since("accumulate film", start));
         Ok(())
+    }
+
+    /// Bytes of a tile's adaptive lattice.
+    fn lattice_bytes(&self, tile: Tile) -> u64 {
+        let side = (1u64 << self.frame.sampling[1]) + 1;
+        tile.pixels() as u64 * side * side * gpu::FILM_BYTES_PER_PIXEL
     }
 
     /// Records copies of the tile's accumulation (and AOV totals) into new host-visible buffers.
@@ -741,8 +845,9 @@ impl Renderer {
         first: u32,
         count: u32,
     ) {
+        // adaptive_rays counts the camera rays it queues.
         let initial = QueueCounters {
-            ray_count: [count, 0],
+            ray_count: [if self.adaptive { 0 } else { count }, 0],
             ..Default::default()
         };
         // SAFETY: cmd is recording; the counters buffer holds one QueueCounters.
@@ -762,7 +867,11 @@ impl Renderer {
             pixel_count: count,
             ..base
         };
-        rec.generate_camera_rays(push(0));
+        if self.adaptive {
+            rec.generate_adaptive_rays(push(0));
+        } else {
+            rec.generate_camera_rays(push(0));
+        }
         for bounce in 0..=self.frame.max_depth {
             for stage in Stage::PER_BOUNCE {
                 rec.bounce_stage(stage, push(bounce));

@@ -4,7 +4,7 @@ use glam::{Affine3A, Vec3};
 
 use super::{OutputEncoding, QueueSizes};
 use crate::gpu::{self, FrameParams, GpuGrid, GpuLight, GpuMaterial, GpuObject};
-use crate::scene::{FovAxis, Material, Object, Scene, ShadowMode, Shape};
+use crate::scene::{FovAxis, Material, Object, Sampler, Scene, ShadowMode, Shape};
 
 /// What the frame constants take besides the scene, decided while a renderer is made.
 pub struct FrameSetup {
@@ -158,7 +158,10 @@ pub fn frame_params(scene: &Scene, setup: &FrameSetup) -> FrameParams {
         references_address: [references[0], references[1], 0, 0],
         sampling: [
             sampling.seed,
-            sampling.samples,
+            match sampling.sampler {
+                Sampler::Adaptive => sampling.aa_depth,
+                _ => sampling.samples,
+            },
             sampling.sampler.code(),
             sampling.filter.code(),
         ],

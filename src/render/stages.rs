@@ -17,6 +17,7 @@ use crate::vk::{
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Stage {
     CameraRays,
+    AdaptiveRays,
     PrepareBounce,
     ClosestHit,
     Shade,
@@ -28,8 +29,9 @@ pub enum Stage {
 }
 
 impl Stage {
-    pub const ALL: [Stage; 9] = [
+    pub const ALL: [Stage; 10] = [
         Stage::CameraRays,
+        Stage::AdaptiveRays,
         Stage::PrepareBounce,
         Stage::ClosestHit,
         Stage::Shade,
@@ -52,6 +54,7 @@ impl Stage {
     pub fn name(self) -> &'static str {
         match self {
             Stage::CameraRays => "camera_rays",
+            Stage::AdaptiveRays => "adaptive_rays",
             Stage::PrepareBounce => "prepare_bounce",
             Stage::ClosestHit => "closest_hit",
             Stage::Shade => "shade",
@@ -68,7 +71,7 @@ impl Stage {
     pub fn outside_bounces(self) -> bool {
         matches!(
             self,
-            Stage::CameraRays | Stage::AccumulateFilm | Stage::ResolveFilm
+            Stage::CameraRays | Stage::AdaptiveRays | Stage::AccumulateFilm | Stage::ResolveFilm
         )
     }
 
@@ -306,6 +309,12 @@ impl Recording<'_> {
         self.run(Stage::CameraRays, push, groups);
     }
 
+    /// The camera rays one level of adaptive sampling adds, for each pixel of the wave.
+    pub fn generate_adaptive_rays(&mut self, push: PushConstants) {
+        let groups = Groups::Direct(self.groups_for(push.pixel_count));
+        self.run(Stage::AdaptiveRays, push, groups);
+    }
+
     /// Indirect arguments for the bounce's ray kernels; empties the queues the bounce fills.
     pub fn prepare_bounce(&mut self, push: PushConstants) {
         self.run(Stage::PrepareBounce, push, Groups::Direct(1));
@@ -348,7 +357,11 @@ impl Recording<'_> {
             Stage::Shade => self.shade(push),
             Stage::PrepareShadows => self.prepare_shadows(push),
             Stage::ShadowTest => self.trace_shadow_rays(push),
-            Stage::CameraRays | Stage::AccumulateFilm | Stage::ResolveFilm | Stage::AnyHit => {
+            Stage::CameraRays
+            | Stage::AdaptiveRays
+            | Stage::AccumulateFilm
+            | Stage::ResolveFilm
+            | Stage::AnyHit => {
                 unreachable!("{} is not a stage of a bounce", stage.name())
             }
         }

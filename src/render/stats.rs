@@ -49,7 +49,8 @@ pub struct WaveRecord {
 /// camera_rays: pixels → camera rays; prepare_bounce: queued rays → the same rays (clamped to
 /// the queue); closest_hit, any_hit: rays → hit records; shade: rays → next-bounce rays +
 /// shadow rays; prepare_shadows: shadow rays → the same; shadow_test: shadow rays → those that
-/// reached their light; accumulate_film, resolve_film: the tile's pixels → pixels.
+/// reached their light; accumulate_film, resolve_film: the tile's pixels → pixels;
+/// adaptive_rays: pixels → the camera rays of their new samples.
 pub fn stage_items(
     stage: Stage,
     bounce: u32,
@@ -63,6 +64,7 @@ pub fn stage_items(
         Stage::CameraRays | Stage::AccumulateFilm | Stage::ResolveFilm => {
             (pixel_count as u64, pixel_count as u64)
         }
+        Stage::AdaptiveRays => (pixel_count as u64, rays),
         Stage::PrepareBounce | Stage::ClosestHit | Stage::AnyHit => (rays, rays),
         Stage::Shade => (rays, at(bounce + 1).rays as u64 + shadow),
         Stage::PrepareShadows => (shadow, shadow),

@@ -98,7 +98,7 @@ pub const MAX_SAMPLES: u32 = 64;
 /// Largest filter radius, in pixels.
 pub const MAX_FILTER_RADIUS: f32 = 8.0;
 /// Deepest adaptive subdivision: 2^depth × 2^depth squares per pixel.
-pub const MAX_AA_DEPTH: u32 = 3;
+pub const MAX_AA_DEPTH: u32 = gpu::MAX_AA_DEPTH;
 
 /// How a pixel is sampled and reconstructed.
 #[derive(Clone, Copy, Debug, PartialEq)]
