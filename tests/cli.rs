@@ -335,10 +335,10 @@ const BAD_INPUT: &[Case] = &[
     render("--device nosuchdevicename", "\"nosuchdevicename\"").device(),
     command("devices --device 99", "no Vulkan device with index 99").device(),
     command("devices --device nosuchdevicename", "\"nosuchdevicename\"").device(),
-    // Beyond every device (and the renderer's 32-bit pixel indexing): refused before the GPU.
+    // Beyond what the host keeps of a frame: refused before any tracing.
     render(
         "--width 60000 --height 60000",
-        "a 60000x60000 image needs a 41199 MiB film, above the device's maxStorageBufferRange",
+        "60000x60000 is 3600000000 pixels, above the 268435456 (16384x16384) an image may have",
     )
     .device(),
 ];
@@ -465,22 +465,26 @@ fn bad_input_fails_cleanly() {
 
 /// An image whose film just exceeds the chosen device's maxStorageBufferRange is refused with
 /// a message naming that limit (the size depends on the device, so it is not a table row).
+/// An image whose film is larger than one storage binding renders, in tiles: every pixel of an
+/// empty scene is its background.
 #[test]
-fn image_beyond_storage_buffer_range() {
+fn image_beyond_storage_buffer_range_renders_in_tiles() {
     let listing = require_device!();
     let (_, _, range_mib) = chosen_device(listing);
-    // 12 bytes of film per pixel; a square a little larger than what fits.
+    // 12 bytes of sample film per pixel; a square a little larger than one binding holds.
     let pixels_needed = (range_mib << 20) / 12 + 1;
     let side = ((pixels_needed as f64).sqrt().ceil() as u64).max(1) + 16;
-    if range_mib == u64::MAX || side * side > u64::from(u32::MAX) / 4 {
-        eprintln!("note: cannot tell the device's maxStorageBufferRange; skipping");
+    if range_mib == u64::MAX || side * side > 1 << 28 {
+        eprintln!("note: the device's maxStorageBufferRange is beyond the largest image; skipping");
         return;
     }
-    let side = side.to_string();
     let dir = TempDir::new("image_beyond_storage_buffer_range");
-    let scene = dir.write("scene.toml", TINY_SCENE);
-    let out_dir = dir.out_dir();
-    let output = out_dir.join("image.png");
+    let scene = dir.write(
+        "scene.toml",
+        "background = [0.25, 0.5, 1.0]\n[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n",
+    );
+    let output = dir.out_dir().join("image.png");
+    let side = side.to_string();
     let run = luch([
         OsStr::new("render"),
         scene.as_os_str(),
@@ -490,9 +494,15 @@ fn image_beyond_storage_buffer_range() {
         OsStr::new(&side),
         OsStr::new("--height"),
         OsStr::new(&side),
+        OsStr::new("--max-depth"),
+        OsStr::new("0"),
     ]);
-    let error = assert_render_failed(&run, &output, &out_dir, &[]);
-    assert_contains(&error, "maxStorageBufferRange");
+    assert!(run.status.success(), "{}", run.stderr);
+    let image = image::open(&output).unwrap().to_rgba8();
+    assert_eq!(image.width().to_string(), side);
+    // sRGB of 0.25, 0.5, 1.0.
+    let expected = [137, 188, 255, 255];
+    assert!(image.pixels().all(|p| p.0 == expected));
 }
 
 // ---------------------------------------------------------------------------------------------

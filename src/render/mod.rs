@@ -47,6 +47,10 @@ use crate::vk::{
 use buffers::{FrameBuffers, ACCUM_BYTES_PER_PIXEL};
 use stages::{KernelVariant, Kernels, Recording, StageSpan};
 
+/// Most pixels an image may have: the frame is kept on the host (16 bytes a pixel, and the
+/// encoded image) while its tiles stay within the device's limits.
+pub const MAX_IMAGE_PIXELS: u64 = 1 << 28;
+
 /// How the film accumulates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum FilmAtomics {
@@ -218,6 +222,16 @@ impl Renderer {
         }
         let c = &scene.camera;
         let pixels = c.width as u64 * c.height as u64;
+        if pixels > MAX_IMAGE_PIXELS {
+            return Err(crate::Error::InvalidArgument {
+                what: "image size",
+                msg: format!(
+                    "{}x{} is {pixels} pixels, above the {MAX_IMAGE_PIXELS} (16384x16384) an image \
+                     may have",
+                    c.width, c.height
+                ),
+            });
+        }
         if pixels == 0 {
             return Err(crate::Error::InvalidArgument {
                 what: "image size",
@@ -735,7 +749,7 @@ impl Renderer {
             ));
             counters.batch += 1;
         }
-        self.accumulate(tile, base, state.as_deref_mut(), stats, counters)
+        self.accumulate(tile, base, state, stats, counters)
     }
 
     /// Adds the traced pass into the tile's accumulation, and takes that back to the host when
