@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 use crate::gpu::AovPixel;
-use crate::output::write_atomically;
+use crate::output::{write_atomically, write_exr};
 use crate::render::Frame;
 
 /// One output variable.
@@ -136,16 +136,7 @@ pub fn write_aov(frame: &Frame, aov: Aov, image: &Path) -> Result<AovOutput> {
     let values: Vec<[f32; 3]> = pixels.iter().map(|p| aov.value(p)).collect();
     let exr = aov_path(image, aov, "exr");
     let png = aov_path(image, aov, "png");
-    let raw: Vec<f32> = values.iter().flatten().copied().collect();
-    let exr_image = image::Rgb32FImage::from_raw(w, h, raw).ok_or_else(|| Error::Output {
-        path: exr.clone(),
-        msg: "AOV buffer does not match the image size".into(),
-    })?;
-    write_atomically(&exr, |temp| {
-        exr_image
-            .save_with_format(temp, image::ImageFormat::OpenExr)
-            .map_err(|e| e.to_string())
-    })?;
+    write_exr(&exr, w, h, &values)?;
     let (picture, range) = if aov.is_scalar() {
         let finite = values.iter().map(|v| v[0]).filter(|v| v.is_finite());
         let range = finite.fold(None, |r: Option<(f32, f32)>, v| {

@@ -1,15 +1,22 @@
 //! The `luch` command line: parse, call the library, print the error chain, exit 1.
 
+mod interrupt;
+mod progress;
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
+use std::time::Instant;
 
-use anyhow::{bail, Context as _};
+use anyhow::{anyhow, bail, Context as _};
 use clap::{Parser, Subcommand, ValueEnum};
 
 use luch::aov::Aov;
+use luch::output::ImageFormat;
 use luch::profile::{HostSpan, Profile, SceneSummary};
-use luch::render::{Atomics, FilmAtomics, GeometryAccess, OutputEncoding, RenderOptions, Renderer};
+use luch::render::{
+    Atomics, FilmAtomics, Flow, Frame, GeometryAccess, OutputEncoding, RenderOptions, Renderer,
+};
 use luch::scene::{Filter, Sampler, Scene, MAX_DEPTH_LIMIT};
 use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
 
@@ -60,7 +67,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene file to a PNG.
+    /// Render a scene file to a PNG or an OpenEXR image, pass by pass.
     Render(RenderArgs),
     /// Batch ray query: closest (or any) hits of rays from a CSV file, written as CSV.
     Trace(TraceArgs),
@@ -81,7 +88,7 @@ enum Command {
 struct RenderArgs {
     /// Scene file (TOML, see docs/scene-format.md).
     scene: PathBuf,
-    /// Output PNG.
+    /// Output image: .png (8-bit, sRGB unless --linear) or .exr (linear float RGB, unclamped).
     #[arg(short, long)]
     output: PathBuf,
     /// Image width in pixels (overrides the scene).
@@ -155,7 +162,7 @@ struct RenderArgs {
     sampler: Option<Sampler>,
     /// Adaptive sampling: subdivide where samples differ by more than this in any linear RGB
     /// channel (overrides `[render] aa_threshold`; default 0.1).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     aa_threshold: Option<f32>,
     /// Adaptive sampling: the deepest subdivision, 1 to 3 (overrides `[render] aa_depth`;
     /// default 3).
@@ -165,7 +172,7 @@ struct RenderArgs {
     #[arg(long, value_parser = parse_filter)]
     filter: Option<Filter>,
     /// Filter radius in pixels (overrides `[render] filter_radius`; default per filter).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     filter_radius: Option<f32>,
     /// Seed of the random numbers (overrides `[render] seed`; default 0).
     #[arg(long)]
@@ -174,6 +181,22 @@ struct RenderArgs {
     /// Mpixels, else 2048).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     tile_size: Option<u32>,
+    /// Stop after the pass that crosses this many seconds from the start of rendering; the
+    /// image holds the passes done. (Ctrl-C also stops after the current pass and writes the
+    /// image, exit code 130; a second Ctrl-C aborts at once and writes nothing more.)
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = parse_seconds)]
+    time_limit: Option<f64>,
+    /// No progress bar and nothing on stdout; errors (and the line of a Ctrl-C) still go to
+    /// stderr. The bar is drawn only when stderr is a terminal.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+fn parse_seconds(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(s) if s.is_finite() && s > 0.0 => Ok(s),
+        _ => Err("must be a positive number of seconds".into()),
+    }
 }
 
 fn parse_sampler(name: &str) -> Result<Sampler, String> {
@@ -286,16 +309,58 @@ fn selector(device: &Option<String>) -> DeviceSelector {
         .unwrap_or_default()
 }
 
-fn render(args: RenderArgs) -> anyhow::Result<()> {
-    if args
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.eq_ignore_ascii_case("png"))
-        != Some(true)
-    {
-        bail!("output {}: only .png is supported", args.output.display());
+/// Why a render stopped before its planned passes and frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Stop {
+    TimeLimit,
+    Interrupted,
+}
+
+/// How `luch render` ended, when it wrote its outputs.
+enum Outcome {
+    Done,
+    /// Ctrl-C: exit with [`interrupt::EXIT_INTERRUPTED`].
+    Interrupted,
+}
+
+/// "1 sample per pixel", "3 samples per pixel".
+fn samples_per_pixel(n: u32) -> String {
+    format!("{n} sample{} per pixel", if n == 1 { "" } else { "s" })
+}
+
+/// What the summary line says about passes and frames: nothing for a whole one-pass render.
+fn samples_note(frame: &Frame, frames_done: u32, frames: u32, stop: Option<Stop>) -> String {
+    let mut parts = Vec::new();
+    if frame.passes < frame.passes_planned {
+        parts.push(format!(
+            "{} of {} passes: {}",
+            frame.passes,
+            frame.passes_planned,
+            samples_per_pixel(frame.passes)
+        ));
+    } else if frame.passes_planned > 1 {
+        parts.push(samples_per_pixel(frame.passes));
     }
+    if frames_done < frames {
+        parts.push(format!("frame {frames_done} of {frames}"));
+    }
+    match stop {
+        Some(Stop::TimeLimit) => parts.push("stopped at the time limit".into()),
+        Some(Stop::Interrupted) => parts.push("interrupted".into()),
+        None => {}
+    }
+    parts.join(", ")
+}
+
+fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
+    // Before anything else, so that a Ctrl-C during setup still ends with an image.
+    let interrupt = interrupt::Interrupt::install()?;
+    let format = ImageFormat::of_path(&args.output).ok_or_else(|| {
+        anyhow!(
+            "output {}: only .png and .exr are supported",
+            args.output.display()
+        )
+    })?;
     // Each AOV once, in the order first asked for.
     let mut aovs = Vec::new();
     for aov in &args.aovs {
@@ -375,20 +440,55 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
         }
         p
     });
-    let mut frame = renderer.render()?;
+    let bar = progress::PassBar::new(renderer.passes(), args.frames, args.quiet);
+    interrupt.notify_through(bar.bar());
+    let started = Instant::now();
+    let mut stop = None;
+    let mut frames_done = 0;
+    let mut last = None;
     for i in 0..args.frames {
-        if i > 0 {
-            frame = renderer.render()?;
-        }
+        let frame = renderer.render_with(&mut |p| {
+            bar.update(i, p);
+            let more = p.passes_done < p.passes || i + 1 < args.frames;
+            if interrupt.requested() {
+                stop = Some(Stop::Interrupted);
+                Flow::Stop
+            } else if more
+                && args
+                    .time_limit
+                    .is_some_and(|limit| started.elapsed().as_secs_f64() >= limit)
+            {
+                stop = Some(Stop::TimeLimit);
+                Flow::Stop
+            } else {
+                Flow::Continue
+            }
+        });
+        let frame = match frame {
+            Ok(frame) => frame,
+            Err(e) => {
+                bar.finish();
+                return Err(e.into());
+            }
+        };
+        frames_done += 1;
         if let Some(p) = profile.as_mut() {
             p.add_frame(&frame.stats);
         }
+        last = Some(frame);
+        if stop.is_some() {
+            break;
+        }
     }
+    bar.finish();
+    let frame = last.context("no frame rendered")?;
     check_validation(&context)?;
     let mut written = Vec::new();
-    HostSpan::time(&mut written, "write png", || {
-        luch::output::write_png(&frame, &args.output)
-    })?;
+    HostSpan::time(
+        &mut written,
+        &format!("write {}", format.extension()),
+        || luch::output::write_image(&frame, &args.output, format),
+    )?;
     let mut aov_lines = Vec::new();
     for &aov in &aovs {
         let out = HostSpan::time(&mut written, &format!("write aov {}", aov.name()), || {
@@ -401,24 +501,44 @@ fn render(args: RenderArgs) -> anyhow::Result<()> {
             p.add_host_span(span);
         }
     }
-    say!(
-        "{}",
-        frame
-            .stats
-            .summary(&context.info.name, frame.width, frame.height)
-    );
-    for line in aov_lines {
-        say!("{line}");
+    let mut summary = frame
+        .stats
+        .summary(&context.info.name, frame.width, frame.height);
+    let note = samples_note(&frame, frames_done, args.frames, stop);
+    if !note.is_empty() {
+        summary += &format!(" | {note}");
     }
+    let mut lines = vec![summary];
+    lines.extend(aov_lines);
     if let (Some(path), Some(p)) = (&args.profile, &profile) {
         p.write(path)?;
-        say!("profile | {}", path.display());
+        lines.push(format!("profile | {}", path.display()));
     }
     if let (Some(path), Some(p)) = (&args.trace_events, &profile) {
         p.write_trace_events(path)?;
-        say!("trace events | {}", path.display());
+        lines.push(format!("trace events | {}", path.display()));
     }
-    Ok(())
+    if !args.quiet {
+        for line in lines {
+            say!("{line}");
+        }
+    }
+    // A Ctrl-C while the outputs were written counts too: the run was interrupted.
+    if stop == Some(Stop::Interrupted) || interrupt.requested() {
+        let frames = if args.frames > 1 {
+            format!(" in frame {frames_done} of {}", args.frames)
+        } else {
+            String::new()
+        };
+        eprintln!(
+            "interrupted after {} of {} passes{frames}: {}",
+            frame.passes,
+            frame.passes_planned,
+            samples_per_pixel(frame.passes)
+        );
+        return Ok(Outcome::Interrupted);
+    }
+    Ok(Outcome::Done)
 }
 
 fn open_context(device: &Option<String>, validate: bool) -> anyhow::Result<Arc<Context>> {
@@ -595,12 +715,13 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Render(args) => render(args),
-        Command::Trace(args) => trace(args),
-        Command::Bench(args) => bench(args),
-        Command::Devices { device } => devices(device),
+        Command::Trace(args) => trace(args).map(|()| Outcome::Done),
+        Command::Bench(args) => bench(args).map(|()| Outcome::Done),
+        Command::Devices { device } => devices(device).map(|()| Outcome::Done),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(Outcome::Done) => ExitCode::SUCCESS,
+        Ok(Outcome::Interrupted) => ExitCode::from(interrupt::EXIT_INTERRUPTED),
         Err(e) => {
             eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
             ExitCode::FAILURE
