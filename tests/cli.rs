@@ -317,13 +317,49 @@ const BAD_INPUT: &[Case] = &[
     render("--geometry-access bda", "'bda' for '--geometry-access"),
     render("--atomics subgroup", "'subgroup' for '--atomics"),
     render("--bogus", "'--bogus'"),
+    // Sampling and progressive rendering.
+    render("--samples 0", "'0' for '--samples"),
+    render("--samples 65", "'65' for '--samples"),
+    render("--sampler foo", "unknown sampler \"foo\""),
+    render("--filter foo", "unknown filter \"foo\""),
+    render(
+        "--filter-radius 0",
+        "invalid sampling: filter_radius 0: must be in (0, 8] pixels",
+    ),
+    render(
+        "--filter-radius -1",
+        "invalid sampling: filter_radius -1: must be in (0, 8] pixels",
+    ),
+    render("--aa-depth 0", "'0' for '--aa-depth"),
+    render(
+        "--aa-threshold -1",
+        "invalid sampling: aa_threshold -1: must be a number >= 0",
+    ),
+    render("--tile-size 0", "'0' for '--tile-size"),
+    render(
+        "--time-limit 0",
+        "'0' for '--time-limit <SECONDS>': must be a positive number of seconds",
+    ),
+    render(
+        "--time-limit -3",
+        "'-3' for '--time-limit <SECONDS>': must be a positive number of seconds",
+    ),
+    render("--time-limit nan", "'nan' for '--time-limit"),
+    render("--time-limit inf", "'inf' for '--time-limit"),
+    render("--time-limit soon", "'soon' for '--time-limit"),
     command("render {scene}", "--output"),
     command("", "no command given"),
     command("paint", "'paint'"),
     // Output paths.
-    render("", "output {out}: only .png is supported").output("image.jpg", Before::Nothing),
-    render("", "output {out}: only .png is supported").output("image", Before::Nothing),
-    render("", "output {out}: only .png is supported").output("image.png.tmp", Before::Nothing),
+    render("", "output {out}: only .png and .exr are supported")
+        .output("image.jpg", Before::Nothing)
+        .whole(),
+    render("", "output {out}: only .png and .exr are supported").output("out.jpg", Before::Nothing),
+    render("", "output {out}: only .png and .exr are supported").output("image", Before::Nothing),
+    render("", "output {out}: only .png and .exr are supported")
+        .output("image.png.tmp", Before::Nothing),
+    render("", "output {out}: only .png and .exr are supported")
+        .output("image.exr.tmp", Before::Nothing),
     render("", "output {out}: directory {dir} does not exist")
         .output("image.png", Before::NoDirectory)
         .device(),
@@ -746,6 +782,11 @@ fn help_and_version() {
         "--linear",
         "--film",
         "--wave-size",
+        "--samples",
+        "--time-limit",
+        "--quiet",
+        "Ctrl-C",
+        ".exr",
     ] {
         assert_contains(&run.stdout, option);
     }
