@@ -1,4 +1,5 @@
-//! The `luch` command line: parse, call the library, print the error chain, exit 1.
+//! The `luch` command line: parse, call the library, print the error chain, exit 1 (130 after
+//! Ctrl-C, see interrupt.rs).
 
 mod interrupt;
 mod progress;
