@@ -556,7 +556,7 @@ impl Renderer {
         &self,
         tile: Tile,
         pass: u32,
-        mut state: Option<&mut TileState>,
+        state: Option<&mut TileState>,
         stats: &mut FrameStats,
         counters: &mut Counters,
     ) -> Result<()> {
