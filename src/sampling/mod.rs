@@ -191,6 +191,78 @@ pub fn random4(key: [u32; 2], sample: u32, bounce: u32, dim: u32, seed: u32) -> 
     pcg4d(v).map(|c| (c >> 8) as f32 * (1.0 / 16_777_216.0))
 }
 
+/// Offset from the pixel's centre, in pixels within [-1/2, 1/2)², of sample `s` of the N×N
+/// samples of pixel `pixel` (image coordinates; margin pixels may be negative): the CPU twin of
+/// `sample_offset` in glsl/common/sampling.glsl, which draws every sampler but grid and random
+/// as one uniform point per stratum.
+pub fn sample_offset(sampling: &Sampling, pixel: [i32; 2], s: u32) -> [f32; 2] {
+    let n = sampling.samples;
+    let stratum = [(s % n) as f32, (s / n) as f32];
+    let u = match sampling.sampler {
+        Sampler::Grid => [0.5, 0.5],
+        Sampler::Jittered | Sampler::Random | Sampler::Adaptive => {
+            let r = random4(
+                [pixel[0] as u32, pixel[1] as u32],
+                s,
+                0,
+                gpu::DIM_PIXEL,
+                sampling.seed,
+            );
+            [r[0], r[1]]
+        }
+    };
+    if sampling.sampler == Sampler::Random {
+        return [u[0] - 0.5, u[1] - 0.5];
+    }
+    [
+        (stratum[0] + u[0]) / n as f32 - 0.5,
+        (stratum[1] + u[1]) / n as f32 - 0.5,
+    ]
+}
+
+/// One axis of filter `filter` of radius `r` at offset `x` (pixels): the CPU twin of
+/// `filter_1d` in glsl/common/sampling.glsl.
+pub fn filter_1d(filter: Filter, x: f32, r: f32) -> f32 {
+    let x = x.abs();
+    if x > r {
+        return 0.0;
+    }
+    match filter {
+        Filter::Box => 1.0,
+        Filter::Tent => 1.0 - x / r,
+        Filter::Gaussian => {
+            let s = r / 3.0;
+            let k = -0.5 / (s * s);
+            ((k * x * x).exp() - (k * r * r).exp()).max(0.0)
+        }
+        Filter::Mitchell => {
+            let t = 2.0 * x / r;
+            const B: f32 = 1.0 / 3.0;
+            const C: f32 = 1.0 / 3.0;
+            let (t2, t3) = (t * t, t * t * t);
+            if t < 1.0 {
+                ((12.0 - 9.0 * B - 6.0 * C) * t3
+                    + (-18.0 + 12.0 * B + 6.0 * C) * t2
+                    + (6.0 - 2.0 * B))
+                    / 6.0
+            } else {
+                ((-B - 6.0 * C) * t3
+                    + (6.0 * B + 30.0 * C) * t2
+                    + (-12.0 * B - 48.0 * C) * t
+                    + (8.0 * B + 24.0 * C))
+                    / 6.0
+            }
+        }
+    }
+}
+
+/// The weight of a sample at offset `d` (pixels) from a pixel's centre: the separable filter
+/// of glsl/common/sampling.glsl's `filter_weight`.
+pub fn filter_weight(sampling: &Sampling, d: [f32; 2]) -> f32 {
+    let r = sampling.radius();
+    filter_1d(sampling.filter, d[0], r) * filter_1d(sampling.filter, d[1], r)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,5 +289,77 @@ mod tests {
         assert!((mean - 0.5).abs() < 0.005, "mean {mean}");
         assert!((var - 1.0 / 12.0).abs() < 0.002, "variance {var}");
         assert!(draws.iter().all(|&x| (0.0..1.0).contains(&x)));
+    }
+
+    #[test]
+    fn grid_samples_lie_at_strata_centres() {
+        let sampling = Sampling {
+            samples: 3,
+            ..Sampling::default()
+        };
+        let third = 1.0 / 3.0;
+        for s in 0..9 {
+            let [x, y] = sample_offset(&sampling, [5, -2], s);
+            let expect = [
+                [-third, 0.0, third][(s % 3) as usize],
+                [-third, 0.0, third][(s / 3) as usize],
+            ];
+            assert!(
+                (x - expect[0]).abs() < 1e-6 && (y - expect[1]).abs() < 1e-6,
+                "sample {s}: ({x}, {y}), expected {expect:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn jittered_samples_lie_in_their_strata_and_random_ones_in_the_pixel() {
+        for n in [1, 2, 3, 5] {
+            let jittered = Sampling {
+                samples: n,
+                sampler: Sampler::Jittered,
+                seed: 9,
+                ..Sampling::default()
+            };
+            let random = Sampling {
+                sampler: Sampler::Random,
+                ..jittered
+            };
+            for pixel in [[0, 0], [7, 3], [-2, 40]] {
+                for s in 0..n * n {
+                    let [x, y] = sample_offset(&jittered, pixel, s);
+                    let (i, j) = ((s % n) as f32, (s / n) as f32);
+                    let cell = |v: f32, k: f32| {
+                        let lo = k / n as f32 - 0.5;
+                        v >= lo - 1e-6 && v < lo + 1.0 / n as f32 + 1e-6
+                    };
+                    assert!(cell(x, i) && cell(y, j), "{n}x{n} sample {s}: ({x}, {y})");
+                    let [x, y] = sample_offset(&random, pixel, s);
+                    assert!((-0.5..0.5).contains(&x) && (-0.5..0.5).contains(&y));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn filters_fall_to_zero_at_their_radius_and_peak_at_the_centre() {
+        for filter in Filter::ALL {
+            for r in [0.5, 1.0, 1.5, 2.0, 3.7] {
+                let peak = filter_1d(filter, 0.0, r);
+                assert!(peak > 0.0);
+                assert_eq!(filter_1d(filter, r * 1.0001, r), 0.0, "{filter:?} r {r}");
+                if filter != Filter::Box {
+                    assert!(filter_1d(filter, r, r).abs() < 1e-6, "{filter:?} r {r}");
+                }
+                for k in 1..100 {
+                    let x = r * k as f32 / 100.0;
+                    assert!(filter_1d(filter, x, r) <= peak, "{filter:?} r {r} x {x}");
+                    assert_eq!(filter_1d(filter, x, r), filter_1d(filter, -x, r));
+                }
+            }
+        }
+        // Mitchell–Netravali (B = C = 1/3) at its knots on the unit radius 2: 8/9 at 0, 1/18
+        // at 1 (t = 1), 0 at 2.
+        assert!((filter_1d(Filter::Mitchell, 0.0, 2.0) - 8.0 / 9.0).abs() < 1e-6);
+        assert!((filter_1d(Filter::Mitchell, 1.0, 2.0) - 1.0 / 18.0).abs() < 1e-6);
     }
 }
