@@ -162,7 +162,11 @@ fn jittered_sampling_converges_faster_than_random() {
             "jittered {} spp: edge RMSE {e:.5} (random's expected {random:.5})",
             n * n
         );
-        assert!(e < random, "jittered {} spp: RMSE {e}, random's {random}", n * n);
+        assert!(
+            e < random,
+            "jittered {} spp: RMSE {e}, random's {random}",
+            n * n
+        );
         rmse.push(e);
     }
     for w in rmse.windows(2) {

@@ -166,6 +166,9 @@ fn no_aperture_is_the_pinhole_camera_bit_for_bit() {
     let bits = |f: &luch::render::Frame| -> Vec<u32> {
         f.film.iter().flatten().map(|v| v.to_bits()).collect()
     };
-    assert!(bits(&pinhole) == bits(&closed), "aperture 0 changes the film");
+    assert!(
+        bits(&pinhole) == bits(&closed),
+        "aperture 0 changes the film"
+    );
     assert_eq!(pinhole.rgba8, closed.rgba8);
 }

@@ -134,7 +134,10 @@ fn check(context: &std::sync::Arc<luch::vk::Context>, filter: Filter, radius: f3
         worst_cdf = worst_cdf.max((got - integral).abs());
     }
     // The twin weighs the same samples with the same f32 formula: agreement to float rounding.
-    assert!(worst_twin < 1e-5, "{what}: edge profile off the CPU twin by {worst_twin}");
+    assert!(
+        worst_twin < 1e-5,
+        "{what}: edge profile off the CPU twin by {worst_twin}"
+    );
     // 4 samples across a pixel integrate the filter by a midpoint rule, exact for the box and
     // within 0.01 for the smooth filters (set on lavapipe).
     let bound = 0.01;

@@ -65,7 +65,11 @@ fn check(sampler: Sampler, filter: Filter, splits: &[(Option<u32>, Option<u32>)]
     let reference = renderer.render().unwrap();
     assert_eq!(reference.passes, 4, "{what}: samples 2 is 2×2 passes");
     // The same renderer again, as `--frames 2` does.
-    assert_same(&reference, &renderer.render().unwrap(), &format!("{what}, again"));
+    assert_same(
+        &reference,
+        &renderer.render().unwrap(),
+        &format!("{what}, again"),
+    );
     for &(wave_size, tile_size) in splits {
         let options = RenderOptions {
             wave_size,

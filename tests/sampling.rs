@@ -185,7 +185,13 @@ fn kernels_put_samples_where_the_cpu_twin_does() {
         ..grid
     };
     let a = check_edge_column(&context, jittered);
-    let b = check_edge_column(&context, Sampling { seed: 6, ..jittered });
+    let b = check_edge_column(
+        &context,
+        Sampling {
+            seed: 6,
+            ..jittered
+        },
+    );
     let changed = a.iter().zip(&b).filter(|(x, y)| x != y).count();
     assert!(
         changed >= a.len() / 3,

@@ -9,7 +9,11 @@
 # Times are wall clock of the whole process; luch's GPU time is the sum of its stage times
 # and POV-Ray's trace time is from its statistics. PSNR is over 8-bit sRGB RGB, as is the share
 # of pixels within 2 levels of POV-Ray's in every channel.
-# Environment: LUCH (luch binary; default target/release/luch, built if missing), RUNS.
+# Environment: LUCH (luch binary; default target/release/luch, built if missing), RUNS, AA.
+# AA=N antialiases both: luch --samples N (N×N samples at the strata centres, box filter) and
+# POV-Ray +A0.0 +AM1 +RN -J (every pixel supersampled, non-adaptive, no jitter). POV-Ray's
+# pixel is not quite luch's: it averages its subsamples with the pixel's first sample, the
+# centre, which so counts twice.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -17,11 +21,22 @@ root=$(cd "$here/../.." && pwd)
 scene=$(realpath "${1:-$root/scenes/whitted.toml}")
 out=${2:-$root/target/povray}
 runs=${RUNS:-3}
+aa=${AA:-}
 
 die() { echo "compare.sh: $*" >&2; exit 1; }
 
 [[ -f $scene ]] || die "no scene file $scene"
 [[ $runs =~ ^[1-9][0-9]*$ ]] || die "RUNS must be a positive integer, got '$runs'"
+[[ -z $aa || $aa =~ ^[1-9][0-9]*$ ]] || die "AA must be a positive integer, got '$aa'"
+if [[ -n $aa ]]; then
+    luch_aa=(--samples "$aa" --sampler grid --filter box)
+    pov_aa=(+A0.0 +AM1 +R"$aa" -J)
+    aa_text="antialiased: luch --samples $aa (grid, box), POV-Ray ${pov_aa[*]}"
+else
+    luch_aa=()
+    pov_aa=(-A)
+    aa_text="no antialiasing"
+fi
 command -v povray >/dev/null || die "POV-Ray not found: apt-get install -y povray"
 
 # A Python 3.11+ (tomllib) with PIL and numpy; Debian's /usr/bin/python3 has them once
@@ -52,7 +67,7 @@ elapsed() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.3f\n", b - a }'; }
 run_luch() {  # prints wall seconds and GPU milliseconds
     local t0 t1
     t0=$EPOCHREALTIME
-    "$luch" render "$scene" -o "$out/luch.png" > "$out/luch.log" 2>&1 \
+    "$luch" render "$scene" -o "$out/luch.png" ${luch_aa[@]+"${luch_aa[@]}"} > "$out/luch.log" 2>&1 \
         || { tail -n 5 "$out/luch.log" >&2; die "luch failed (log: $out/luch.log)"; }
     t1=$EPOCHREALTIME
     # The summary line reads "... | GPU camera_rays 60.33, ..., resolve_film 24.40 ms | ...".
@@ -67,7 +82,7 @@ run_povray() {  # prints wall seconds and trace seconds
     t0=$EPOCHREALTIME
     # POV-Ray's default I/O policy (Debian's povray.conf) lets it write only in the current
     # directory or under /tmp, so it runs in the output directory with relative names.
-    (cd "$out" && povray +Iscene.pov +Opovray.png +FN +W"$width" +H"$height" -A +WT"$threads" \
+    (cd "$out" && povray +Iscene.pov +Opovray.png +FN +W"$width" +H"$height" "${pov_aa[@]}" +WT"$threads" \
         -D -P File_Gamma=sRGB > povray.log 2>&1) \
         || { tail -n 5 "$out/povray.log" >&2; die "POV-Ray failed (log: $out/povray.log)"; }
     t1=$EPOCHREALTIME
@@ -77,7 +92,7 @@ run_povray() {  # prints wall seconds and trace seconds
 }
 
 name=$scene; [[ $scene == "$root"/* ]] && name=${scene#"$root"/}
-echo "scene $name: ${width}x$height, max_depth $depth, no antialiasing; median of $runs runs each after one warm-up"
+echo "scene $name: ${width}x$height, max_depth $depth, $aa_text; median of $runs runs each after one warm-up"
 run_luch > /dev/null
 run_povray > /dev/null
 luch_wall=() luch_gpu=() pov_wall=() pov_trace=()
@@ -101,11 +116,26 @@ pov_version=$(povray --version 2>&1 | grep -m1 -oE 'POV-Ray [0-9]+(\.[0-9]+)*' |
 { read -r psnr; read -r agreement; } < <("$py" "$here/psnr.py" "$out/luch.png" "$out/povray.png" \
     --stats --diff "$out/diff.png") || die "PSNR failed"
 [[ -n ${agreement:-} ]] || die "PSNR failed"
+if [[ -n $aa ]]; then
+    # luch weighted as POV-Ray weighs its samples (the centre twice): renders of the centre
+    # alone and of the N×N grid, linear, combined.
+    "$luch" render "$scene" -o "$out/luch_centre.png" --linear > /dev/null 2>&1 || die "luch failed"
+    "$luch" render "$scene" -o "$out/luch_grid.png" --linear "${luch_aa[@]}" > /dev/null 2>&1 \
+        || die "luch failed"
+    "$py" "$here/pov_aa_weights.py" "$out/luch_centre.png" "$out/luch_grid.png" \
+        "$out/luch_povweights.png" "$aa" || die "weighting failed"
+    { read -r psnr_w; read -r agreement_w; } < <("$py" "$here/psnr.py" "$out/luch_povweights.png" \
+        "$out/povray.png" --stats) || die "PSNR failed"
+fi
 
 printf 'luch      wall %6.2f s   GPU   %6.2f s   %s\n' "$lw" "$(awk -v g="$lg" 'BEGIN { print g / 1000 }')" "$where"
 printf 'POV-Ray   wall %6.2f s   trace %6.2f s   %s, +WT%s\n' "$pw" "$pt" "$pov_version" "$threads"
 printf 'ratio     luch / POV-Ray wall %.2f\n' "$(awk -v a="$lw" -v b="$pw" 'BEGIN { print a / b }')"
 printf 'PSNR      %s dB (8-bit sRGB RGB, luch vs POV-Ray)\n' "$psnr"
 printf 'pixels    %s (levels of the largest channel difference)\n' "$agreement"
+if [[ -n $aa ]]; then
+    printf 'weighted  %s dB, pixels %s (luch with the centre counted twice, as POV-Ray does)\n' \
+        "$psnr_w" "$agreement_w"
+fi
 printf 'runs      luch %s s; POV-Ray %s s\n' "${luch_wall[*]}" "${pov_wall[*]}"
 echo "images    $out/luch.png $out/povray.png $out/diff.png (|luch - POV-Ray| x 8)"

@@ -18,6 +18,7 @@ use super::report::{markdown_table, validation_note, Summary};
 use super::schema;
 use super::BenchOptions;
 use crate::render::{Atomics, FrameStats, GeometryAccess, RenderOptions, Renderer};
+use crate::sampling::Sampler;
 use crate::scene::Scene;
 use crate::vk::{Context, ContextDesc};
 use crate::{Error, Result};
@@ -27,6 +28,10 @@ pub const SWEEP_WORKGROUP_SIZE: &str = "workgroup-size";
 pub const SWEEP_WAVE_SIZE: &str = "wave-size";
 pub const SWEEP_GEOMETRY_ACCESS: &str = "geometry-access";
 pub const SWEEP_ATOMICS: &str = "atomics";
+/// N of N×N samples per pixel (a pass each), overriding the scene's `[render] samples`.
+pub const SWEEP_SAMPLES: &str = "samples";
+/// The sampler, overriding the scene's `[render] sampler`.
+pub const SWEEP_SAMPLER: &str = "sampler";
 
 /// One combination of swept values; `None` is the renderer's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -36,6 +41,8 @@ pub struct Setting {
     pub wave_size: Option<u32>,
     pub geometry_access: Option<GeometryAccess>,
     pub atomics: Option<Atomics>,
+    pub samples: Option<u32>,
+    pub sampler: Option<Sampler>,
 }
 
 impl Setting {
@@ -57,6 +64,12 @@ impl Setting {
         if let Some(v) = self.atomics {
             parts.push(format!("{SWEEP_ATOMICS}={}", v.name()));
         }
+        if let Some(v) = self.samples {
+            parts.push(format!("{SWEEP_SAMPLES}={v}"));
+        }
+        if let Some(v) = self.sampler {
+            parts.push(format!("{SWEEP_SAMPLER}={}", v.name()));
+        }
         if parts.is_empty() {
             "default".into()
         } else {
@@ -73,6 +86,15 @@ impl Setting {
             atomics: self.atomics.unwrap_or_default(),
             ..Default::default()
         }
+    }
+
+    /// `scene` with this setting's sampling.
+    fn scene(&self, scene: &Scene) -> Scene {
+        let mut scene = scene.clone();
+        let sampling = &mut scene.render.sampling;
+        sampling.samples = self.samples.unwrap_or(sampling.samples);
+        sampling.sampler = self.sampler.unwrap_or(sampling.sampler);
+        scene
     }
 }
 
@@ -113,6 +135,15 @@ pub fn settings(sweep: &[(String, Vec<String>)]) -> Result<Vec<Setting>> {
                     },
                     SWEEP_WORKGROUP_SIZE => s.workgroup_size = Some(positive_int()?),
                     SWEEP_WAVE_SIZE => s.wave_size = Some(positive_int()?),
+                    SWEEP_SAMPLES => s.samples = Some(positive_int()?),
+                    SWEEP_SAMPLER => match Sampler::ALL.into_iter().find(|k| k.name() == value) {
+                        Some(k) => s.sampler = Some(k),
+                        None => {
+                            return Err(invalid(format!(
+                                "{key}={value}: must be grid, jittered, adaptive or random"
+                            )))
+                        }
+                    },
                     SWEEP_ATOMICS => match Atomics::parse(value) {
                         Some(a) => s.atomics = Some(a),
                         None => {
@@ -130,7 +161,8 @@ pub fn settings(sweep: &[(String, Vec<String>)]) -> Result<Vec<Setting>> {
                     _ => {
                         return Err(invalid(format!(
                             "unknown key {key:?}; known keys: {}, {SWEEP_WORKGROUP_SIZE}, \
-                             {SWEEP_WAVE_SIZE}, {SWEEP_GEOMETRY_ACCESS}, {SWEEP_ATOMICS}",
+                             {SWEEP_WAVE_SIZE}, {SWEEP_GEOMETRY_ACCESS}, {SWEEP_ATOMICS}, \
+                             {SWEEP_SAMPLES}, {SWEEP_SAMPLER}",
                             super::SWEEP_GRID_DENSITY
                         )))
                     }
@@ -224,7 +256,7 @@ pub fn run(options: &BenchOptions) -> Result<SceneReport> {
             .unwrap_or_default();
         let renderers = settings
             .iter()
-            .map(|s| Renderer::new(&context, scene, s.options()))
+            .map(|s| Renderer::new(&context, &s.scene(scene), s.options()))
             .collect::<Result<Vec<_>>>()?;
         for r in &renderers {
             r.render()?;
@@ -385,6 +417,8 @@ impl SceneReport {
                         wave_size: r.setting.wave_size,
                         geometry_access: r.setting.geometry_access,
                         atomics: r.setting.atomics,
+                        samples: r.setting.samples,
+                        sampler: r.setting.sampler.map(|k| k.name().to_string()),
                     },
                     rays: r.rays,
                     shadow_rays: r.shadow_rays,

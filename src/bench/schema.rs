@@ -77,6 +77,12 @@ pub struct RunSetting {
     pub geometry_access: Option<GeometryAccess>,
     #[serde(with = "names::atomics_opt")]
     pub atomics: Option<Atomics>,
+    /// N of N×N samples per pixel; absent unless swept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<u32>,
+    /// The sampler's name (grid, jittered, adaptive, random); absent unless swept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sampler: Option<String>,
 }
 
 /// Suite `grid`: the acceleration structure per mesh and grid density.

@@ -383,6 +383,32 @@ fn render_suite_sweeps_geometry_access_and_atomics() {
 }
 
 #[test]
+fn render_suite_sweeps_samples_and_sampler() {
+    let sweep = vec![
+        (
+            scenes::SWEEP_SAMPLES.to_string(),
+            vec!["1".into(), "2".into(), "4".into()],
+        ),
+        (
+            scenes::SWEEP_SAMPLER.to_string(),
+            vec!["grid".into(), "jittered".into()],
+        ),
+    ];
+    let settings = scenes::settings(&sweep).expect("valid sweep");
+    assert_eq!(settings.len(), 6);
+    assert_eq!(settings[3].samples, Some(2));
+    assert_eq!(
+        settings[3].sampler,
+        Some(crate::sampling::Sampler::Jittered)
+    );
+    assert_eq!(settings[5].label(), "samples=4 sampler=jittered");
+    for bad in [("samples", "0"), ("sampler", "halton")] {
+        let sweep = vec![(bad.0.to_string(), vec![bad.1.to_string()])];
+        assert!(scenes::settings(&sweep).is_err(), "{bad:?}");
+    }
+}
+
+#[test]
 fn kernels_suite_times_every_rung() {
     let options = BenchOptions {
         suite: SUITE_KERNELS.into(),
