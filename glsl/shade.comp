@@ -2,8 +2,11 @@
 // Stage: shade every ray of the bounce at its closest hit (Whitted 1980, Phong illumination).
 //   I = Ia·ka·Od + Σ f_att·Ip·[kd·Od·(N·L) + ks·Os·(R·V)^n] + kr·I_r + kt·Ot·I_t
 // A miss adds background × weight. The ambient term goes straight to the film; each light's
-// term becomes a shadow ray carrying its unoccluded contribution; I_r and I_t become rays of the
-// next bounce carrying weight·kr and weight·kt·Ot — unless cut off by depth or contribution.
+// term becomes a shadow ray carrying its unoccluded contribution (an area light: one per sample,
+// each with its share of the light, Cook et al. 1984); I_r and I_t become rays of the next bounce
+// carrying weight·kr and weight·kt·Ot, in the perfect direction or, on a rough surface, drawn
+// from a Phong lobe around it — unless cut off by depth or contribution. Fog scales all of a
+// ray's light by the transmittance T of its segment and adds weight·(1 − T)·fog colour.
 //
 // Statistics and queue slots take one global atomic per event, or, with WORKGROUP_TALLIES
 // (tally.glsl), one per workgroup: each invocation first decides what it will push, the
@@ -21,6 +24,8 @@
 #define TALLY_COUNT 9
 
 #include "film.glsl"
+#include "fog.glsl"
+#include "lights.glsl"
 #include "surface.glsl"
 #include "tally.glsl"
 
@@ -78,18 +83,22 @@ struct Shading {
     vec3 v;      // towards the viewer
     vec3 above;  // p offset along the geometric normal towards the ray's side
     vec3 od;
-    vec3 weight;
+    vec3 weight;  // the ray's weight, times its fog transmittance
     uint material;
+    uint pixel;   // the ray's sample slot and depth: the key of its random numbers
+    uint depth;
 };
 
-// Light l's unoccluded Phong term at the hit: false when it adds nothing. With workgroup
-// tallies both passes of main call it for the same hit; the writing pass fills exactly the
-// slots the deciding pass reserved, whatever a compiler makes of the two inlined copies.
-bool light_contribution(Shading sh, uint l, out vec3 contribution) {
+// The unoccluded Phong term at the hit of light l's shadow sample k, which lies at `target`:
+// false when it adds nothing. With workgroup tallies both passes of main call it for the same
+// hit; the writing pass fills exactly the slots the deciding pass reserved, whatever a compiler
+// makes of the two inlined copies.
+bool light_contribution(Shading sh, uint l, uint k, out vec3 contribution, out vec3 target) {
     contribution = vec3(0.0);
     GpuMaterial m = materials[sh.material];
     GpuLight light = lights[l];
-    vec3 to_light = light.position.xyz - sh.p;
+    target = light_sample_point(light, l, k, sh.p, sh.pixel, sh.depth);
+    vec3 to_light = target - sh.p;
     float dist = length(to_light);
     vec3 L = to_light / dist;
     float n_dot_l = dot(sh.n, L);
@@ -110,11 +119,11 @@ bool light_contribution(Shading sh, uint l, out vec3 contribution) {
     return max3(contribution) > 0.0;
 }
 
-void write_shadow_ray(uint slot, Shading sh, uint pixel, uint l, vec3 contribution) {
+void write_shadow_ray(uint slot, Shading sh, uint pixel, vec3 target, vec3 contribution) {
     ShadowRay shadow;
     shadow.origin = sh.above;
     shadow.pixel = pixel;
-    shadow.to_light = lights[l].position.xyz - sh.above;
+    shadow.to_light = target - sh.above;
     shadow.pad0 = 0.0;
     shadow.contribution = contribution;
     shadow.pad1 = 0.0;
@@ -154,13 +163,13 @@ bool keep_spawn(uint depth, vec3 weight) {
 }
 
 // Pushes a shadow ray into the shadow queue now (one atomic), or counts it as dropped.
-void push_shadow_ray(Shading sh, uint pixel, uint l, vec3 contribution) {
+void push_shadow_ray(Shading sh, uint pixel, vec3 target, vec3 contribution) {
     uint slot = atomicAdd(counters.shadow_count, 1u);
     if (slot >= frame.shadow_capacity) {
         atomicAdd(stats[stats_index(pc.bounce)].shadow_dropped, 1u);
         return;
     }
-    write_shadow_ray(slot, sh, pixel, l, contribution);
+    write_shadow_ray(slot, sh, pixel, target, contribution);
 }
 
 // Pushes a secondary ray into the next bounce's queue now (one atomic), or counts it as dropped.
@@ -188,15 +197,30 @@ void main() {
     if (queued) {
         ray = rays_in[i];
         HitItem hit = hits[i];
+        bool fog = (frame.effects.x & EFFECT_FOG) != 0u;
         if (hit.t < 0.0) {
             count_event(TALLY_MISSES);
-            SHADE_FILM_ADD(ray.pixel, ray.weight * frame.background.rgb);
+            if (fog) {
+                // A miss is a segment of infinite length: uniform fog hides the background
+                // entirely, as POV-Ray's does; ground fog lets some through upwards.
+                float T = fog_transmittance(ray.origin, ray.direction, T_INFINITY);
+                SHADE_FILM_ADD(ray.pixel, ray.weight * mix(frame.fog.rgb, frame.background.rgb, T));
+            } else {
+                SHADE_FILM_ADD(ray.pixel, ray.weight * frame.background.rgb);
+            }
         } else {
             count_event(TALLY_HITS);
             vec3 d = ray.direction;
             sh.p = ray.origin + hit.t * d;
             sh.v = -d;
             sh.weight = ray.weight;
+            sh.pixel = ray.pixel;
+            sh.depth = ray.depth;
+            if (fog) {
+                float T = fog_transmittance(ray.origin, d, hit.t);
+                SHADE_FILM_ADD(ray.pixel, ray.weight * (1.0 - T) * frame.fog.rgb);
+                sh.weight *= T;
+            }
             Surface surface = surface_at(hit, sh.p);
             sh.material = surface.material;
             GpuMaterial m = materials[surface.material];
@@ -224,41 +248,62 @@ void main() {
                 aov[ray.pixel].albedo = vec4(sh.od, 1.0);
             }
 #endif
-            SHADE_FILM_ADD(ray.pixel, ray.weight * frame.ambient.rgb * ka * sh.od);
+            SHADE_FILM_ADD(ray.pixel, sh.weight * frame.ambient.rgb * ka * sh.od);
 
             for (uint l = 0u; l < frame.light_count; ++l) {
-                vec3 c;
-                if (light_contribution(sh, l, c)) {
-                    if (WORKGROUP_TALLIES) {
-                        ++shadow_count;
-                    } else {
-                        push_shadow_ray(sh, ray.pixel, l, c);
+                uint samples = lights[l].samples;
+                for (uint k = 0u; k < samples; ++k) {
+                    vec3 c;
+                    vec3 target;
+                    if (light_contribution(sh, l, k, c, target)) {
+                        if (WORKGROUP_TALLIES) {
+                            ++shadow_count;
+                        } else {
+                            push_shadow_ray(sh, ray.pixel, target, c);
+                        }
                     }
                 }
             }
 
+            // Rough surfaces draw their secondary rays from a lobe around the perfect direction,
+            // kept on the side of the surface the ray belongs to.
+            bool rough = (frame.effects.x & EFFECT_ROUGH) != 0u;
+            float reflection_roughness = rough ? m.roughness.x : 0.0;
+            float transmission_roughness = rough ? m.roughness.y : 0.0;
             Spawn wanted[2];
             uint wanted_count = 0u;
             if (kr > 0.0) {
-                vec3 weight = ray.weight * kr;
+                vec3 weight = sh.weight * kr;
                 if (keep_spawn(ray.depth, weight)) {
-                    wanted[wanted_count++] = Spawn(sh.above, reflect(d, sh.n), weight);
+                    vec3 r = reflect(d, sh.n);
+                    if (reflection_roughness > 0.0) {
+                        vec2 u = sample_random4(ray.pixel, ray.depth, DIM_REFLECTION).xy;
+                        r = rough_direction(r, reflection_roughness, ng, u);
+                    }
+                    wanted[wanted_count++] = Spawn(sh.above, r, weight);
                 }
             }
             if (kt > 0.0) {
-                vec3 weight = ray.weight * kt * m.transmission_color_specular.rgb;
+                vec3 weight = sh.weight * kt * m.transmission_color_specular.rgb;
                 // Planes and lone triangles are thin sheets: transmitted light passes straight
                 // through.
                 Spawn s = Spawn(below, d, weight);
+                bool reflected = false;
                 if (surface.closed) {
                     // Snell's law across the surface; the outside is vacuum.
                     float eta = entering ? 1.0 / ior : ior;
                     vec3 t = refract(d, sh.n, eta);
                     // Total internal reflection: the transmitted share is reflected instead.
-                    s = t == vec3(0.0) ? Spawn(sh.above, reflect(d, sh.n), weight)
-                                       : Spawn(below, normalize(t), weight);
+                    reflected = t == vec3(0.0);
+                    s = reflected ? Spawn(sh.above, reflect(d, sh.n), weight)
+                                  : Spawn(below, normalize(t), weight);
                 }
                 if (keep_spawn(ray.depth, weight)) {
+                    if (transmission_roughness > 0.0) {
+                        vec2 u = sample_random4(ray.pixel, ray.depth, DIM_TRANSMISSION).xy;
+                        s.direction = rough_direction(s.direction, transmission_roughness,
+                                                      reflected ? ng : -ng, u);
+                    }
                     wanted[wanted_count++] = s;
                 }
             }
@@ -310,16 +355,23 @@ void main() {
     }
     uint shadow_base = tally[TALLY_SHADOW_BASE] + shadow_slot;
     uint written = 0u;
+    // Shadow samples not yet visited, this one included.
+    uint remaining = frame.effects.y;
     for (uint l = 0u; l < frame.light_count && written < shadow_count; ++l) {
-        vec3 c;
-        bool lit = light_contribution(sh, l, c);
-        // Should the two passes ever disagree, the last reserved slots get rays that carry
-        // nothing, so the queue never holds a slot nobody wrote.
-        if (lit || frame.light_count - l <= shadow_count - written) {
-            uint slot = shadow_base + written++;
-            if (slot < frame.shadow_capacity) {
-                write_shadow_ray(slot, sh, ray.pixel, l, lit ? c : vec3(0.0));
+        uint samples = lights[l].samples;
+        for (uint k = 0u; k < samples && written < shadow_count; ++k) {
+            vec3 c;
+            vec3 target;
+            bool lit = light_contribution(sh, l, k, c, target);
+            // Should the two passes ever disagree, the last reserved slots get rays that carry
+            // nothing, so the queue never holds a slot nobody wrote.
+            if (lit || remaining <= shadow_count - written) {
+                uint slot = shadow_base + written++;
+                if (slot < frame.shadow_capacity) {
+                    write_shadow_ray(slot, sh, ray.pixel, target, lit ? c : vec3(0.0));
+                }
             }
+            --remaining;
         }
     }
 }

@@ -145,6 +145,9 @@ fn gpu_structs_match_compiled_kernels() {
             sampling,
             lens_filter,
             shutter,
+            effects,
+            fog,
+            fog_height,
         }
     );
     // FrameParams is a uniform block member, never an array: its size is its last member's
@@ -206,6 +209,7 @@ fn gpu_structs_match_compiled_kernels() {
             transmission_color_specular,
             checker_color_size,
             shininess_kr_kt_ior,
+            roughness,
         }
     );
     check_struct!(
@@ -213,7 +217,13 @@ fn gpu_structs_match_compiled_kernels() {
         GpuLight {
             position,
             intensity,
-            attenuation
+            attenuation,
+            axis_u,
+            axis_v,
+            shape,
+            samples,
+            strata_x,
+            strata_y
         }
     );
     check_struct!(

@@ -43,6 +43,20 @@ Equivalence (see glsl/shade.comp and the POV-Ray 3.7 sources, source/backend/ren
   leaves: POV-Ray tells entering from leaving by the identity of the interior crossed.
 - Blob: blob { threshold T sphere { c, r, strength s } ... sturm }, POV-Ray 3.7's field
   s (1 - (d/r)^2)^2, which is luch's.
+- Area lights become area_light with the same total colour (POV-Ray, like luch, spreads it over
+  the array) and an sx x sy array, luch's strata, with jitter. Caveats: POV-Ray's array puts its
+  outer lights on the rectangle's edges (luch jitters each sample inside its stratum, so POV's
+  penumbra is a little wider for a small array); a disk is a circular array spanning the
+  diameter (POV squeezes the square grid into the disc, luch maps it area-preservingly); a
+  sphere is circular orient, a disc of the sphere's radius turned to face each point, which
+  luch's visible-cap sampling matches only where the light is far away compared to its radius;
+  orient needs a square array, so a sphere's is n x n with n = round(sqrt(samples)). Extra
+  samples beyond luch's strata are dropped.
+- Fog: uniform fog is POV-Ray's standard fog (fog_type 1, distance D), exact, the background
+  included (a ray that hits nothing is fogged over an infinite length in both). Ground fog is
+  approximate: luch's density exp(-h y)/D has no POV-Ray form; fog_type 2 with fog_offset 0 and
+  fog_alt 2/h has the same density and slope at height 0 (POV's falls as 1/(1 + y/fog_alt)^2
+  above fog_offset, and stays at 1/D below it where luch's grows).
 Anything that cannot be made equivalent (meshes, a checker on a curved or transformed solid or
 in a CSG, ...) is an error: exit 1 with one line.
 """
@@ -313,11 +327,49 @@ def scene_distances(scene, light_pos):
     return max(min(ds), 1e-3), max(ds) * 1.5  # planes reach beyond every listed point
 
 
+def strata(samples):
+    """luch's sx x sy grid of a light's samples (src/sampling/light.rs)."""
+    sx = max(1, math.isqrt(samples))
+    return sx, max(1, samples // sx)
+
+
+def perpendicular_pair(n):
+    """Two unit vectors completing unit n to an orthonormal basis."""
+    a = [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0]
+    u = norm(cross(n, a))
+    return u, cross(n, u)
+
+
+def area_light(light):
+    """The area_light modifier of a luch area light ("" for a point light)."""
+    shape = light.get("shape", "point")
+    if shape == "point":
+        return ""
+    samples = light.get("samples", 16)
+    if shape == "rectangle":
+        e1, e2 = light["edge1"], light["edge2"]
+        (n1, n2), extra = strata(samples), ""
+    else:
+        r = light["radius"]
+        u, v = perpendicular_pair(norm(light["normal"]) if shape == "disk" else [0.0, 1.0, 0.0])
+        e1, e2 = scale(u, 2 * r), scale(v, 2 * r)
+        if shape == "disk":
+            (n1, n2), extra = strata(samples), " circular"
+        else:
+            n1 = n2 = max(1, round(math.sqrt(samples)))
+            extra = " circular orient"
+    return (f"  area_light {pvec(e1)}, {pvec(e2)}, {n1}, {n2} jitter{extra}"
+            f"  // luch {shape}, {samples} samples\n")
+
+
 def light_block(scene, i, light):
     pos = light["position"]
     ip = scale(light.get("color", [1.0, 1.0, 1.0]), light.get("intensity", 1.0))
     c0, c1, c2 = light.get("attenuation", [1.0, 0.0, 0.0])
+    area = area_light(light)
     if c1 == 0 and c2 == 0:  # constant: a scale of the light's colour
+        if area:
+            return f"light_source {{ {pvec(pos)}, rgb {vec(scale(ip, min(1, 1 / c0)))}\n{area}}}\n"
         return f"light_source {{ {pvec(pos)}, rgb {vec(scale(ip, min(1, 1 / c0)))} }}\n"
     # POV: colour * 2 / (1 + (d/D)^p). With k = 1/(2 c0): k*2/(1+(d/D)^p) = 1/(c0 + c0 (d/D)^p),
     # which is luch's 1/(c0 + c1 d) for p = 1, D = c0/c1 and 1/(c0 + c2 d^2) for p = 2,
@@ -347,7 +399,21 @@ def light_block(scene, i, light):
              f"{num(k)}*2/(1+(d/{D:.4g})^{p:g}), largest error {100 * err:.2f} % for d in "
              f"[{lo:.3g}, {hi:.3g}]")
     return (f"light_source {{ {pvec(pos)}, rgb {vec(scale(ip, k))}\n"
-            f"  fade_distance {num(D)} fade_power {num(p)}  // luch attenuation {[c0, c1, c2]}\n}}\n")
+            f"  fade_distance {num(D)} fade_power {num(p)}  // luch attenuation {[c0, c1, c2]}\n"
+            f"{area}}}\n")
+
+
+def fog_block(scene):
+    fog = scene.get("fog")
+    if fog is None:
+        return ""
+    c, d, h = fog["color"], fog["distance"], fog.get("height_falloff", 0.0)
+    if h == 0:
+        return f"fog {{ fog_type 1 distance {num(d)} color rgb {vec(c)} }}\n"
+    warn(f"fog.height_falloff {h}: luch's exponential ground fog is approximated by POV-Ray's "
+         f"fog_type 2 (fog_offset 0, fog_alt {2 / h:.4g})")
+    return (f"fog {{ fog_type 2 distance {num(d)} color rgb {vec(c)}\n"
+            f"  fog_offset 0 fog_alt {num(2 / h)} up <0, 1, 0>  // luch height_falloff {num(h)}\n}}\n")
 
 
 def proportional(a, b):
@@ -370,6 +436,10 @@ def texture_block(name, m, obj, at):
     transform depends on the object."""
     where = f"{at} (material {name!r})"
     ka, kd, ks, kr, kt = m["ambient"], m["diffuse"], m["specular"], m["reflectivity"], m["transmissivity"]
+    rough = [k for k in ("reflection_roughness", "transmission_roughness") if m.get(k, 0) > 0]
+    if rough:
+        warn(f"{where}: {' and '.join(rough)} dropped: POV-Ray has no sampled glossy lobe "
+             "(its nearest is averaged micro-normals); converted as a perfect mirror / clear")
     os_grey = proportional(m["specular_color"], [1.0, 1.0, 1.0])
     if os_grey is None and ks > 0:
         fail(f"{where}: specular_color {m['specular_color']} is not grey; POV-Ray's phong "
@@ -590,6 +660,7 @@ def convert(path, scene):
         "}\n",
         f"background {{ rgb {vec(scene.get('background', [0.0, 0.0, 0.0]))} }}\n",
         camera_block(scene),
+        fog_block(scene),
     ]
     out += [light_block(scene, i, l) for i, l in enumerate(scene.get("lights", []))]
     out += [object_block(scene, i, o) for i, o in enumerate(scene.get("objects", []))]

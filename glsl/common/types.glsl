@@ -60,6 +60,9 @@ struct FrameParams {
     uvec4 sampling;       // seed, samples per pixel axis, SAMPLER_*, FILTER_*
     vec4 lens_filter;     // lens radius, focus distance, filter radius (pixels), adaptive threshold
     vec4 shutter;         // open, close; zw unused
+    uvec4 effects;        // EFFECT_* bits, shadow rays per hit at most; zw unused
+    vec4 fog;             // rgb colour; w 1 / distance (0: no fog)
+    vec4 fog_height;      // x height falloff h (0: uniform fog); yzw unused
 };
 
 // Rust: gpu::GpuObject
@@ -81,13 +84,20 @@ struct GpuMaterial {
     vec4 transmission_color_specular;  // Ot, ks
     vec4 checker_color_size;           // second checker colour, cell size (0: no checker)
     vec4 shininess_kr_kt_ior;          // n, kr, kt, index of refraction
+    vec4 roughness;                    // reflection, transmission roughness in [0, 1]; zw unused
 };
 
 // Rust: gpu::GpuLight
 struct GpuLight {
-    vec4 position;     // xyz; w unused
-    vec4 intensity;    // rgb = colour * intensity (Ip); w unused
+    vec4 position;     // xyz centre; w unused
+    vec4 intensity;    // rgb = colour * intensity (Ip) / samples: one shadow ray's share
     vec4 attenuation;  // c0, c1, c2; w unused
+    vec4 axis_u;       // rectangle: edge1; disk: radius * u; w: sphere radius
+    vec4 axis_v;       // rectangle: edge2; disk: radius * v (u, v, normal right-handed)
+    uint shape;        // LIGHT_*
+    uint samples;      // shadow rays per shading sample
+    uint strata_x;     // the first strata_x * strata_y samples are jittered on that grid
+    uint strata_y;
 };
 
 // Rust: gpu::RayItem — one ray of a bounce queue.

@@ -100,6 +100,23 @@ pub const DIM_TRANSMISSION: u32 = 4;
 pub const DIM_LIGHT: u32 = 16;
 /// Most shadow rays one area light casts per shading sample.
 pub const MAX_LIGHT_SAMPLES: u32 = 256;
+/// Lights whose samples draw dimensions of their own: a dimension is 16 bits of the random
+/// key, so light `l` must have `DIM_LIGHT + (l + 1) * MAX_LIGHT_SAMPLES <= 1 << 16`.
+pub const MAX_AREA_LIGHT_INDEX: u32 =
+    (1 << 16) / MAX_LIGHT_SAMPLES - DIM_LIGHT.div_ceil(MAX_LIGHT_SAMPLES) - 1;
+
+/// Light shapes (`GpuLight::shape`).
+pub const LIGHT_POINT: u32 = 0;
+pub const LIGHT_RECTANGLE: u32 = 1;
+pub const LIGHT_DISK: u32 = 2;
+pub const LIGHT_SPHERE: u32 = 3;
+
+/// Bits of `FrameParams::effects.x`: which distribution effects the scene uses, so the kernels
+/// skip the others with a branch that is uniform across the whole frame.
+/// Some material has a reflection or transmission roughness above 0.
+pub const EFFECT_ROUGH: u32 = 1;
+/// The scene has fog.
+pub const EFFECT_FOG: u32 = 2;
 
 pub const BINDING_FRAME: u32 = 0;
 pub const BINDING_OBJECTS: u32 = 1;
@@ -175,6 +192,12 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("DIM_TRANSMISSION", DIM_TRANSMISSION),
     ("DIM_LIGHT", DIM_LIGHT),
     ("MAX_LIGHT_SAMPLES", MAX_LIGHT_SAMPLES),
+    ("LIGHT_POINT", LIGHT_POINT),
+    ("LIGHT_RECTANGLE", LIGHT_RECTANGLE),
+    ("LIGHT_DISK", LIGHT_DISK),
+    ("LIGHT_SPHERE", LIGHT_SPHERE),
+    ("EFFECT_ROUGH", EFFECT_ROUGH),
+    ("EFFECT_FOG", EFFECT_FOG),
     ("OUTPUT_SRGB", OUTPUT_SRGB),
     ("OUTPUT_LINEAR", OUTPUT_LINEAR),
     ("BINDING_FRAME", BINDING_FRAME),

@@ -46,6 +46,13 @@ pub struct FrameParams {
     pub lens_filter: [f32; 4],
     /// x shutter open, y shutter close (times at which objects are interpolated); zw unused.
     pub shutter: [f32; 4],
+    /// x the distribution effects the scene uses (`EFFECT_*` bits), y the shadow rays one hit
+    /// queues at most (the sum of the lights' samples); zw unused.
+    pub effects: [u32; 4],
+    /// rgb fog colour; w 1 / fog distance (0: no fog).
+    pub fog: [f32; 4],
+    /// x fog height falloff h (0: uniform fog); yzw unused.
+    pub fog_height: [f32; 4],
 }
 
 /// A uniform grid: bounds, resolution and where its cells and references start in the shared
@@ -128,17 +135,33 @@ pub struct GpuMaterial {
     pub checker_color_size: [f32; 4],
     /// n, kr, kt, ior
     pub shininess_kr_kt_ior: [f32; 4],
+    /// Reflection and transmission roughness in [0, 1] (0: perfect mirror, sharp refraction);
+    /// zw unused.
+    pub roughness: [f32; 4],
 }
 
-/// A point light.
+/// A light: a point, or an area sampled by `samples` shadow rays (glsl/common/lights.glsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuLight {
+    /// xyz centre; w unused.
     pub position: [f32; 4],
-    /// Colour × intensity (Ip).
+    /// Colour × intensity (Ip) divided by `samples`: each shadow ray's share.
     pub intensity: [f32; 4],
     /// c0, c1, c2.
     pub attenuation: [f32; 4],
+    /// Rectangle: the first edge; disk: radius × a unit vector in its plane; w sphere radius.
+    pub axis_u: [f32; 4],
+    /// Rectangle: the second edge; disk: radius × the unit vector normal × `axis_u`.
+    pub axis_v: [f32; 4],
+    /// `LIGHT_*`.
+    pub shape: u32,
+    /// Shadow rays per shading sample (1 for a point light).
+    pub samples: u32,
+    /// The first `strata_x × strata_y` samples are jittered over that grid of the shape's
+    /// parameter square; the rest are uniform over it.
+    pub strata_x: u32,
+    pub strata_y: u32,
 }
 
 /// One ray of a bounce queue.
@@ -291,13 +314,13 @@ pub struct PushConstants {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<FrameParams>() == 320);
+    assert!(std::mem::size_of::<FrameParams>() == 368);
     assert!(std::mem::size_of::<GpuGrid>() == 80);
     assert!(std::mem::size_of::<GpuMesh>() == 96);
     assert!(std::mem::size_of::<GpuInstance>() == 112);
     assert!(std::mem::size_of::<GpuObject>() == 80);
-    assert!(std::mem::size_of::<GpuMaterial>() == 80);
-    assert!(std::mem::size_of::<GpuLight>() == 48);
+    assert!(std::mem::size_of::<GpuMaterial>() == 96);
+    assert!(std::mem::size_of::<GpuLight>() == 96);
     assert!(std::mem::size_of::<RayItem>() == 48);
     assert!(std::mem::size_of::<HitItem>() == 24);
     assert!(std::mem::size_of::<ShadowRay>() == 48);

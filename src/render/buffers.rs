@@ -28,12 +28,13 @@ pub struct QueueSizes {
 pub const DEFAULT_WAVE_SIZE: u32 = 1 << 18;
 
 impl QueueSizes {
-    /// Chooses queue sizes for `pixels` pixels and `lights` lights within the device's limits;
-    /// explicit values in `options` win (clamped to those limits).
+    /// Chooses queue sizes for `pixels` pixels whose hits each queue up to
+    /// `shadow_rays_per_hit` shadow rays ([`Scene::shadow_rays_per_hit`]: one per light sample)
+    /// within the device's limits; explicit values in `options` win (clamped to those limits).
     pub fn new(
         context: &Context,
         pixels: u32,
-        lights: u32,
+        shadow_rays_per_hit: u32,
         workgroup_size: u32,
         options: &RenderOptions,
     ) -> QueueSizes {
@@ -52,14 +53,19 @@ impl QueueSizes {
             .ray_capacity
             .unwrap_or((2 * wave).max(1 << 16))
             .clamp(1, limit);
+        // Area lights make many shadow rays per hit: the queue grows with them up to the limit
+        // (2^22 shadow rays, 192 MiB) and the wave shrinks to fit.
+        let per_hit = shadow_rays_per_hit;
+        let shadow_cap = if per_hit > 8 { limit } else { 1 << 21 };
         let shadow_capacity = options
             .shadow_capacity
-            .unwrap_or(ray_capacity.saturating_mul(lights.max(1)).min(1 << 21))
+            .unwrap_or(ray_capacity.saturating_mul(per_hit.max(1)).min(shadow_cap))
             .clamp(1, limit);
-        // Camera rays must fit their queue, and each one that hits queues a shadow ray per light.
+        // Camera rays must fit their queue, and each one that hits queues a shadow ray per light
+        // sample.
         wave = wave.min(ray_capacity);
-        if lights > 0 && options.wave_size.is_none() {
-            wave = wave.min((shadow_capacity / lights).max(1));
+        if per_hit > 0 && options.wave_size.is_none() {
+            wave = wave.min((shadow_capacity / per_hit).max(1));
         }
         QueueSizes {
             wave_size: wave,

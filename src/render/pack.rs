@@ -4,7 +4,8 @@ use glam::{Affine3A, Vec3};
 
 use super::{OutputEncoding, QueueSizes};
 use crate::gpu::{self, FrameParams, GpuGrid, GpuLight, GpuMaterial, GpuObject};
-use crate::scene::{FovAxis, Material, Object, Scene, ShadowMode, Shape};
+use crate::sampling::{light::strata, lobe::orthonormal_basis};
+use crate::scene::{FovAxis, LightShape, Material, Object, Scene, ShadowMode, Shape};
 
 /// What the frame constants take besides the scene, decided while a renderer is made.
 pub struct FrameSetup {
@@ -100,6 +101,7 @@ pub fn materials(materials: &[Material]) -> Vec<GpuMaterial> {
                 transmission_color_specular: v4(m.transmission_color, m.specular),
                 checker_color_size: checker,
                 shininess_kr_kt_ior: [m.shininess, m.reflectivity, m.transmissivity, m.ior],
+                roughness: [m.reflection_roughness, m.transmission_roughness, 0.0, 0.0],
             }
         })
         .collect()
@@ -109,12 +111,53 @@ pub fn lights(scene: &Scene) -> Vec<GpuLight> {
     scene
         .lights
         .iter()
-        .map(|l| GpuLight {
-            position: v4(l.position, 1.0),
-            intensity: v4(l.color * l.intensity, 0.0),
-            attenuation: [l.attenuation[0], l.attenuation[1], l.attenuation[2], 0.0],
+        .map(|l| {
+            let (shape, axis_u, axis_v) = match l.shape {
+                LightShape::Point => (gpu::LIGHT_POINT, [0.0; 4], [0.0; 4]),
+                LightShape::Rectangle { edge1, edge2 } => {
+                    (gpu::LIGHT_RECTANGLE, v4(edge1, 0.0), v4(edge2, 0.0))
+                }
+                LightShape::Disk { normal, radius } => {
+                    let (u, v) = orthonormal_basis(normal);
+                    (gpu::LIGHT_DISK, v4(radius * u, 0.0), v4(radius * v, 0.0))
+                }
+                LightShape::Sphere { radius } => {
+                    (gpu::LIGHT_SPHERE, [0.0, 0.0, 0.0, radius], [0.0; 4])
+                }
+            };
+            let samples = l.samples.max(1);
+            let (strata_x, strata_y) = strata(samples);
+            // Each of the samples shines with its share of the light: dividing by 1 keeps a
+            // point light's contribution exact.
+            GpuLight {
+                position: v4(l.position, 1.0),
+                intensity: v4(l.color * l.intensity / samples as f32, 0.0),
+                attenuation: [l.attenuation[0], l.attenuation[1], l.attenuation[2], 0.0],
+                axis_u,
+                axis_v,
+                shape,
+                samples,
+                strata_x,
+                strata_y,
+            }
         })
         .collect()
+}
+
+/// The `EFFECT_*` bits of the distribution effects the scene uses.
+pub fn effects(scene: &Scene) -> u32 {
+    let rough = scene
+        .materials
+        .iter()
+        .any(|m| m.reflection_roughness > 0.0 || m.transmission_roughness > 0.0);
+    let mut bits = 0;
+    if rough {
+        bits |= gpu::EFFECT_ROUGH;
+    }
+    if scene.fog.is_some() {
+        bits |= gpu::EFFECT_FOG;
+    }
+    bits
 }
 
 /// Frame constants; queue capacities and the output encoding are filled in by the renderer.
@@ -169,5 +212,10 @@ pub fn frame_params(scene: &Scene, setup: &FrameSetup) -> FrameParams {
             sampling.aa_threshold,
         ],
         shutter: [c.shutter[0], c.shutter[1], 0.0, 0.0],
+        effects: [effects(scene), scene.shadow_rays_per_hit(), 0, 0],
+        fog: scene
+            .fog
+            .map_or([0.0; 4], |f| v4(f.color, 1.0 / f.distance)),
+        fog_height: [scene.fog.map_or(0.0, |f| f.height_falloff), 0.0, 0.0, 0.0],
     }
 }

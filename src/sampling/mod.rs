@@ -3,6 +3,9 @@
 
 use crate::gpu;
 
+pub mod light;
+pub mod lobe;
+
 /// Where a pixel's samples lie.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Sampler {

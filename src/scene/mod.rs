@@ -28,7 +28,7 @@ pub struct Scene {
     pub background: Vec3,
     /// Global ambient light `Ia`, linear RGB.
     pub ambient: Vec3,
-    pub lights: Vec<PointLight>,
+    pub lights: Vec<Light>,
     /// Materials; an object refers to one by index.
     pub materials: Vec<Material>,
     /// `materials[i]` was declared as `[materials.<material_names[i]>]`.
@@ -37,6 +37,27 @@ pub struct Scene {
     /// Triangle meshes, each stored once however many objects place it.
     pub meshes: Vec<Arc<Mesh>>,
     pub render: RenderSettings,
+    /// Fog along every ray (not shadow rays); `None` for clear air.
+    pub fog: Option<Fog>,
+}
+
+impl Fog {
+    /// The share `T = exp(−τ)` of light that crosses the segment `origin + t·dir` (unit `dir`),
+    /// t in [0, s], where `τ = ∫ exp(−h·y)/distance dt`:
+    /// `τ = (exp(−h·y₀) − exp(−h·y₁)) / (h·dy·distance)` with y₀, y₁ the heights of the ends
+    /// and dy the direction's height component, or `τ = exp(−h·y₀)·s·(1 − x/2)/distance` with
+    /// `x = h·dy·s` when |x| is small. The twin of `fog_transmittance` in glsl/common/fog.glsl.
+    pub fn transmittance(&self, origin: Vec3, dir: Vec3, s: f32) -> f32 {
+        let (h, inv_distance) = (self.height_falloff, 1.0 / self.distance);
+        let x = h * dir.y * s;
+        let base = (-h * origin.y).exp();
+        let tau = if x.abs() < 1e-3 {
+            base * s * (1.0 - 0.5 * x) * inv_distance
+        } else {
+            (base - (-h * (origin.y + dir.y * s)).exp()) / (h * dir.y) * inv_distance
+        };
+        (-tau).exp()
+    }
 }
 
 /// A look-at pinhole camera in a right-handed, y-up world.
@@ -109,14 +130,79 @@ impl Default for RenderSettings {
     }
 }
 
-/// A point light with distance attenuation `f_att = min(1, 1/(c0 + c1·d + c2·d²))`.
+/// A light with distance attenuation `f_att = min(1, 1/(c0 + c1·d + c2·d²))`: a point, or an
+/// area whose power is spread over `samples` points, each shining like a point light of
+/// `color × intensity / samples` (POV-Ray's `area_light`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PointLight {
+pub struct Light {
+    /// The point light's position; the centre of an area light.
     pub position: Vec3,
     pub color: Vec3,
     pub intensity: f32,
     /// `[c0, c1, c2]`.
     pub attenuation: [f32; 3],
+    pub shape: LightShape,
+    /// Shadow rays per shading sample: 1 for a point light, 1 to
+    /// [`MAX_LIGHT_SAMPLES`](crate::gpu::MAX_LIGHT_SAMPLES) for an area light.
+    pub samples: u32,
+}
+
+impl Default for Light {
+    fn default() -> Self {
+        Light {
+            position: Vec3::ZERO,
+            color: Vec3::ONE,
+            intensity: 1.0,
+            attenuation: [1.0, 0.0, 0.0],
+            shape: LightShape::Point,
+            samples: 1,
+        }
+    }
+}
+
+/// Default shadow rays of an area light per shading sample.
+pub const DEFAULT_AREA_LIGHT_SAMPLES: u32 = 16;
+
+/// What a light's points fill, around its `position`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightShape {
+    Point,
+    /// The parallelogram `position + s·edge1 + t·edge2`, s and t in [−½, ½].
+    Rectangle {
+        edge1: Vec3,
+        edge2: Vec3,
+    },
+    /// The disk of `radius` around `position` perpendicular to the unit `normal`.
+    Disk {
+        normal: Vec3,
+        radius: f32,
+    },
+    /// The ball of `radius` around `position`; each shading point samples the cap it sees.
+    Sphere {
+        radius: f32,
+    },
+}
+
+impl Light {
+    /// Half the extent of the light's shape along each axis (zero for a point).
+    pub fn half_extent(&self) -> Vec3 {
+        match self.shape {
+            LightShape::Point => Vec3::ZERO,
+            LightShape::Rectangle { edge1, edge2 } => 0.5 * (edge1.abs() + edge2.abs()),
+            LightShape::Disk { radius, .. } | LightShape::Sphere { radius } => Vec3::splat(radius),
+        }
+    }
+}
+
+/// Fog as POV-Ray's: a ray segment of length s keeps `T = exp(−τ)` of its light and takes
+/// `(1 − T)·color` from the fog, with optical depth `τ = ∫ exp(−h·y) / distance` along it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fog {
+    pub color: Vec3,
+    /// Length over which uniform fog keeps 1/e of the light.
+    pub distance: f32,
+    /// h: density falls as `exp(−h·y)` with the world height y; 0 is uniform fog.
+    pub height_falloff: f32,
 }
 
 /// The lecture's Phong material:
@@ -144,6 +230,11 @@ pub struct Material {
     /// Index of refraction of the material's inside (outside is vacuum, 1.0).
     pub ior: f32,
     pub checker: Option<Checker>,
+    /// Spread of the reflected ray around the mirror direction, in [0, 1]; 0 is a mirror
+    /// (see [`crate::sampling::lobe`]).
+    pub reflection_roughness: f32,
+    /// Spread of the transmitted ray around the refracted direction, in [0, 1]; 0 is clear.
+    pub transmission_roughness: f32,
 }
 
 impl Default for Material {
@@ -160,6 +251,8 @@ impl Default for Material {
             transmission_color: Vec3::ONE,
             ior: 1.0,
             checker: None,
+            reflection_roughness: 0.0,
+            transmission_roughness: 0.0,
         }
     }
 }
@@ -237,6 +330,7 @@ impl Scene {
             )],
             meshes: vec![Arc::new(mesh)],
             render: RenderSettings::default(),
+            fog: None,
         }
     }
 
@@ -245,14 +339,19 @@ impl Scene {
         file::parse(text, path)
     }
 
+    /// The most shadow rays the shading of one hit queues: one per sample of each light.
+    pub fn shadow_rays_per_hit(&self) -> u32 {
+        self.lights.iter().map(|l| l.samples).sum()
+    }
+
     /// Distance scale of the scene: the extent of the bounded objects, the camera and the lights.
     /// Ray offsets are taken relative to it so that tiny and huge scenes both work.
     pub fn scale(&self) -> f32 {
         let mut lo = self.camera.position;
         let mut hi = self.camera.position;
-        for p in self.lights.iter().map(|l| l.position) {
-            lo = lo.min(p);
-            hi = hi.max(p);
+        for l in &self.lights {
+            lo = lo.min(l.position - l.half_extent());
+            hi = hi.max(l.position + l.half_extent());
         }
         for (a, b) in (0..self.objects.len()).filter_map(|i| self.object_bounds(i)) {
             lo = lo.min(a);

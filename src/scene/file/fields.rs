@@ -449,7 +449,7 @@ pub(super) enum Ctx {
 impl Ctx {
     pub(super) fn child(self, key: &str) -> Ctx {
         match (self, key) {
-            (Ctx::Root, "camera" | "render") => Ctx::Section,
+            (Ctx::Root, "camera" | "render" | "fog") => Ctx::Section,
             (Ctx::Root, "lights" | "objects") | (Ctx::Section, "children" | "components") => {
                 Ctx::Sections
             }

@@ -31,13 +31,13 @@ use glam::{Affine3A, DVec3, Mat4, Quat, Vec3};
 
 use super::mesh::Mesh;
 use super::{
-    Camera, Checker, Filter, FovAxis, Material, Object, PointLight, RenderSettings, Sampler,
-    Sampling, Scene, ShadowMode, Shape, MAX_DEPTH_LIMIT,
+    Camera, Checker, Filter, Fog, FovAxis, Light, LightShape, Material, Object, RenderSettings,
+    Sampler, Sampling, Scene, ShadowMode, Shape, DEFAULT_AREA_LIGHT_SAMPLES, MAX_DEPTH_LIMIT,
 };
 use crate::shape::{
     Cone, Csg, Cuboid, Cylinder, Disk, Kind, Operation, Plane, Quadric, Sphere, Torus, Triangle,
 };
-use crate::Result;
+use crate::{gpu, Result};
 
 mod blob;
 mod csg;
@@ -71,6 +71,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
             "lights",
             "materials",
             "objects",
+            "fog",
         ],
         "the scene",
     )?;
@@ -94,10 +95,15 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
         Some(field) => field
             .tables()?
             .into_iter()
-            .map(light)
+            .enumerate()
+            .map(|(i, t)| light(t, i))
             .collect::<Result<Vec<_>>>()?,
         None => Vec::new(),
     };
+    let fog = top
+        .take("fog")
+        .map(|f| f.table().and_then(fog))
+        .transpose()?;
     let (mut material_names, mut materials) = match top.take("materials") {
         Some(field) => field
             .table()?
@@ -186,6 +192,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
         objects,
         meshes,
         render: render.unwrap_or_default(),
+        fog,
     })
 }
 
@@ -426,11 +433,44 @@ fn render(mut t: Fields<'_>) -> Result<RenderSettings> {
     })
 }
 
-fn light(mut t: Fields<'_>) -> Result<PointLight> {
-    t.reject_unknown(
-        &["position", "color", "intensity", "attenuation"],
-        "a light",
-    )?;
+/// Light `index` of the file.
+fn light(mut t: Fields<'_>, index: usize) -> Result<Light> {
+    const COMMON: [&str; 5] = ["position", "color", "intensity", "attenuation", "shape"];
+    let shape_field = t.take("shape");
+    let shape_at = shape_field.as_ref().map_or(t.at, |f| f.at);
+    let kind = shape_field
+        .map(|f| {
+            f.choice(
+                "light shape",
+                &[
+                    ("point", gpu::LIGHT_POINT),
+                    ("rectangle", gpu::LIGHT_RECTANGLE),
+                    ("disk", gpu::LIGHT_DISK),
+                    ("sphere", gpu::LIGHT_SPHERE),
+                ],
+            )
+        })
+        .transpose()?
+        .unwrap_or(gpu::LIGHT_POINT);
+    let (own, owner): (&[&str], &str) = match kind {
+        gpu::LIGHT_RECTANGLE => (&["edge1", "edge2", "samples"], "a rectangle light"),
+        gpu::LIGHT_DISK => (&["normal", "radius", "samples"], "a disk light"),
+        gpu::LIGHT_SPHERE => (&["radius", "samples"], "a sphere light"),
+        _ => (&[], "a point light"),
+    };
+    let allowed: Vec<&str> = COMMON.iter().chain(own).copied().collect();
+    t.reject_unknown(&allowed, owner)?;
+    if kind != gpu::LIGHT_POINT && index as u32 > gpu::MAX_AREA_LIGHT_INDEX {
+        return Err(t.cx.error(
+            shape_at,
+            format!(
+                "{}.shape: an area light must be among the first {} lights (their samples' \
+                 random numbers run out); move it up",
+                t.path,
+                gpu::MAX_AREA_LIGHT_INDEX + 1
+            ),
+        ));
+    }
     let position = t.require("position")?.vec3()?;
     let color = t.take("color").map(Field::color).transpose()?;
     let intensity = t.take("intensity").map(Field::non_negative).transpose()?;
@@ -448,11 +488,75 @@ fn light(mut t: Fields<'_>) -> Result<PointLight> {
         }
         None => [1.0, 0.0, 0.0],
     };
-    Ok(PointLight {
+    let radius = |t: &mut Fields<'_>| t.require("radius")?.number_where("> 0", |x| x > 0.0);
+    let shape = match kind {
+        gpu::LIGHT_RECTANGLE => {
+            let edge = |t: &mut Fields<'_>, key: &str| -> Result<(Vec3, usize, String)> {
+                let f = t.require(key)?;
+                let (at, path) = (f.at, f.path.clone());
+                let v = f.vec3()?;
+                if normalize(v).is_none() {
+                    return Err(t
+                        .cx
+                        .error(at, format!("{path}: must not be zero, got {}", V(v))));
+                }
+                Ok((v, at, path))
+            };
+            let (edge1, _, path1) = edge(&mut t, "edge1")?;
+            let (edge2, at2, path2) = edge(&mut t, "edge2")?;
+            let (a, b) = (edge1.as_dvec3(), edge2.as_dvec3());
+            if a.cross(b).length() <= 1e-6 * a.length() * b.length() {
+                return Err(t.cx.error(
+                    at2,
+                    format!(
+                        "{path2}: parallel to {path1} ({}); the edges must span a rectangle",
+                        V(edge1)
+                    ),
+                ));
+            }
+            LightShape::Rectangle { edge1, edge2 }
+        }
+        gpu::LIGHT_DISK => {
+            let normal = unit_normal(t.require("normal")?)?;
+            LightShape::Disk {
+                normal,
+                radius: radius(&mut t)?,
+            }
+        }
+        gpu::LIGHT_SPHERE => LightShape::Sphere {
+            radius: radius(&mut t)?,
+        },
+        _ => LightShape::Point,
+    };
+    let samples = match t.take("samples") {
+        // The bounds fit in u32, so the conversion cannot fail once the range check passed.
+        Some(f) => u32::try_from(f.integer(1, i64::from(gpu::MAX_LIGHT_SAMPLES))?).unwrap_or(1),
+        None if kind == gpu::LIGHT_POINT => 1,
+        None => DEFAULT_AREA_LIGHT_SAMPLES,
+    };
+    Ok(Light {
         position,
         color: color.unwrap_or(Vec3::ONE),
         intensity: intensity.unwrap_or(1.0),
         attenuation,
+        shape,
+        samples,
+    })
+}
+
+fn fog(mut t: Fields<'_>) -> Result<Fog> {
+    t.reject_unknown(&["color", "distance", "height_falloff"], "fog")?;
+    let color = t.require("color")?.color()?;
+    let distance = t.require("distance")?.number_where("> 0", |x| x > 0.0)?;
+    let height_falloff = t
+        .take("height_falloff")
+        .map(Field::non_negative)
+        .transpose()?
+        .unwrap_or(0.0);
+    Ok(Fog {
+        color,
+        distance,
+        height_falloff,
     })
 }
 
@@ -470,6 +574,8 @@ fn material(mut t: Fields<'_>) -> Result<Material> {
             "transmission_color",
             "ior",
             "checker",
+            "reflection_roughness",
+            "transmission_roughness",
         ],
         "a material",
     )?;
@@ -488,6 +594,18 @@ fn material(mut t: Fields<'_>) -> Result<Material> {
     let reflectivity = scalar("reflectivity", d.reflectivity, "in [0, 1]", unit)?;
     let transmissivity = scalar("transmissivity", d.transmissivity, "in [0, 1]", unit)?;
     let ior = scalar("ior", d.ior, "> 0", |x| x > 0.0)?;
+    let reflection_roughness = scalar(
+        "reflection_roughness",
+        d.reflection_roughness,
+        "in [0, 1]",
+        unit,
+    )?;
+    let transmission_roughness = scalar(
+        "transmission_roughness",
+        d.transmission_roughness,
+        "in [0, 1]",
+        unit,
+    )?;
     let mut color = |key: &str, default: Vec3| {
         t.take(key)
             .map(Field::color)
@@ -513,6 +631,8 @@ fn material(mut t: Fields<'_>) -> Result<Material> {
         transmission_color,
         ior,
         checker,
+        reflection_roughness,
+        transmission_roughness,
     })
 }
 

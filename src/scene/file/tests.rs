@@ -123,11 +123,12 @@ fn full_scene() {
         ..RenderSettings::default()
     };
     assert_eq!(s.render, render);
-    let light = |position, color, intensity, attenuation| PointLight {
+    let light = |position, color, intensity, attenuation| Light {
         position,
         color,
         intensity,
         attenuation,
+        ..Light::default()
     };
     assert_eq!(
         s.lights,
@@ -1858,4 +1859,194 @@ fn never_panics() {
             }
         }
     }
+}
+
+/// Bad lights, roughness and fog: (text from line 4, after `MINIMAL`; a fragment of the
+/// message; line; column).
+const BAD_LIGHTS_ROUGHNESS_FOG: &[(&str, &str, usize, usize)] = &[
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"tube\"\n",
+        r#"lights[0].shape: unknown light shape "tube" (expected "point", "rectangle", "disk" or "sphere")"#,
+        6,
+        9,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"rectangle\"\nedge1 = [1, 0, 0]\nedge2 = [-2, 0, 0]\n",
+        "lights[0].edge2: parallel to lights[0].edge1 ([1, 0, 0]); the edges must span a rectangle",
+        8,
+        9,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"rectangle\"\nedge1 = [0, 0, 0]\nedge2 = [0, 0, 1]\n",
+        "lights[0].edge1: must not be zero, got [0, 0, 0]",
+        7,
+        9,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"rectangle\"\nedge1 = [1, 0, 0]\n",
+        "lights[0].edge2: required field is missing",
+        4,
+        1,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"disk\"\nnormal = [0, -1, 0]\nradius = 0\n",
+        "lights[0].radius: must be > 0, got 0",
+        8,
+        10,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"disk\"\nnormal = [0, 0, 0]\nradius = 1\n",
+        "lights[0].normal: must not be zero, got [0, 0, 0]",
+        7,
+        10,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"sphere\"\nradius = -1\n",
+        "lights[0].radius: must be > 0, got -1",
+        7,
+        10,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"sphere\"\nradius = 1\nsamples = 0\n",
+        "lights[0].samples: must be >= 1, got 0",
+        8,
+        11,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"sphere\"\nradius = 1\nsamples = 257\n",
+        "lights[0].samples: must be <= 256, got 257",
+        8,
+        11,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"sphere\"\nradius = 1\nsamples = 2.5\n",
+        "lights[0].samples: must be an integer, got 2.5",
+        8,
+        11,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nsamples = 4\n",
+        "lights[0].samples: unknown field (a point light has: position, color, intensity, \
+         attenuation, shape)",
+        6,
+        1,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"disk\"\nnormal = [0, 1, 0]\nradius = 1\nedge1 = [1, 0, 0]\n",
+        "lights[0].edge1: unknown field (a disk light has: position, color, intensity, \
+         attenuation, shape, normal, radius, samples)",
+        9,
+        1,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"sphere\"\nnormal = [0, 1, 0]\nradius = 1\n",
+        "lights[0].normal: unknown field (a sphere light has: position, color, intensity, \
+         attenuation, shape, radius, samples)",
+        7,
+        1,
+    ),
+    (
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"rectangle\"\nedge1 = [1, 0, 0]\nedge2 = [0, 0, 1]\nradius = 1\n",
+        "lights[0].radius: unknown field (a rectangle light has: position, color, intensity, \
+         attenuation, shape, edge1, edge2, samples)",
+        9,
+        1,
+    ),
+    (
+        "[materials.m]\nreflection_roughness = 1.5\n",
+        "materials.m.reflection_roughness: must be in [0, 1], got 1.5",
+        5,
+        24,
+    ),
+    (
+        "[materials.m]\ntransmission_roughness = -0.1\n",
+        "materials.m.transmission_roughness: must be in [0, 1], got -0.1",
+        5,
+        26,
+    ),
+    (
+        "[fog]\ncolor = [1, 1, 1]\ndistance = 0\n",
+        "fog.distance: must be > 0, got 0",
+        6,
+        12,
+    ),
+    (
+        "[fog]\ncolor = [1, 1, 1]\ndistance = 5\nheight_falloff = -1\n",
+        "fog.height_falloff: must be >= 0, got -1",
+        7,
+        18,
+    ),
+    (
+        "[fog]\ncolor = [1, 1, 1]\n",
+        "fog.distance: required field is missing",
+        4,
+        1,
+    ),
+    (
+        "[fog]\ncolor = [1, 1, 1]\ndistance = 5\ndensity = 2\n",
+        "fog.density: unknown field (fog has: color, distance, height_falloff)",
+        7,
+        1,
+    ),
+];
+
+#[test]
+fn bad_lights_roughness_and_fog() {
+    for &(extra, expected, line, col) in BAD_LIGHTS_ROUGHNESS_FOG {
+        let (l, c, msg) = fail(&with(extra));
+        assert!(msg.contains(expected), "{msg:?} lacks {expected:?}");
+        assert_eq!((l, c), (line, col), "wrong position for {msg:?}");
+    }
+}
+
+#[test]
+fn area_lights_roughness_and_fog() {
+    let s = parse_str(&with(
+        "[[lights]]\nposition = [0, 5, 0]\nshape = \"rectangle\"\nedge1 = [2, 0, 0]\n\
+         edge2 = [0, 0, 1]\n\
+         [[lights]]\nposition = [1, 5, 0]\nshape = \"disk\"\nnormal = [0, -3, 0]\nradius = 0.5\n\
+         samples = 9\n\
+         [[lights]]\nposition = [2, 5, 0]\nshape = \"sphere\"\nradius = 0.25\nsamples = 1\n\
+         [[lights]]\nposition = [3, 5, 0]\nshape = \"point\"\n\
+         [materials.m]\nreflection_roughness = 0.2\ntransmission_roughness = 1\n\
+         [fog]\ncolor = [0.5, 0.6, 0.7]\ndistance = 20\nheight_falloff = 0.5\n",
+    ))
+    .unwrap();
+    let shapes: Vec<_> = s.lights.iter().map(|l| (l.shape, l.samples)).collect();
+    assert_eq!(
+        shapes,
+        [
+            (
+                LightShape::Rectangle {
+                    edge1: Vec3::new(2.0, 0.0, 0.0),
+                    edge2: Vec3::Z
+                },
+                DEFAULT_AREA_LIGHT_SAMPLES
+            ),
+            (
+                LightShape::Disk {
+                    normal: -Vec3::Y,
+                    radius: 0.5
+                },
+                9
+            ),
+            (LightShape::Sphere { radius: 0.25 }, 1),
+            (LightShape::Point, 1),
+        ]
+    );
+    assert_eq!(s.shadow_rays_per_hit(), 16 + 9 + 1 + 1);
+    let m = s.materials[0];
+    assert_eq!(
+        (m.reflection_roughness, m.transmission_roughness),
+        (0.2, 1.0)
+    );
+    assert_eq!(
+        s.fog,
+        Some(Fog {
+            color: Vec3::new(0.5, 0.6, 0.7),
+            distance: 20.0,
+            height_falloff: 0.5
+        })
+    );
+    assert_eq!(parse_str(MINIMAL).unwrap().fog, None);
 }
