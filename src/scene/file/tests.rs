@@ -1980,7 +1980,7 @@ const BAD_LIGHTS_ROUGHNESS_FOG: &[(&str, &str, usize, usize)] = &[
         "[fog]\ncolor = [1, 1, 1]\n",
         "fog.distance: required field is missing",
         4,
-        1,
+        2,
     ),
     (
         "[fog]\ncolor = [1, 1, 1]\ndistance = 5\ndensity = 2\n",
