@@ -50,8 +50,8 @@ Equivalence (see glsl/shade.comp and the POV-Ray 3.7 sources, source/backend/ren
   diameter (POV squeezes the square grid into the disc, luch maps it area-preservingly); a
   sphere is circular orient, a disc of the sphere's radius turned to face each point, which
   luch's visible-cap sampling matches only where the light is far away compared to its radius;
-  orient needs a square array, so a sphere's is n x n with n = round(sqrt(samples)). Extra
-  samples beyond luch's strata are dropped.
+  orient needs a square array, so a sphere's is n x n with n = round(sqrt(samples)); circular
+  arrays are at least 2 x 2. Extra samples beyond luch's strata are dropped.
 - Fog: uniform fog is POV-Ray's standard fog (fog_type 1, distance D), exact, the background
   included (a ray that hits nothing is fogged over an infinite length in both). Ground fog is
   approximate: luch's density exp(-h y)/D has no POV-Ray form; fog_type 2 with fog_offset 0 and
@@ -353,10 +353,11 @@ def area_light(light):
         r = light["radius"]
         u, v = perpendicular_pair(norm(light["normal"]) if shape == "disk" else [0.0, 1.0, 0.0])
         e1, e2 = scale(u, 2 * r), scale(v, 2 * r)
+        # POV-Ray's circular arrays need at least 2 x 2 lights.
         if shape == "disk":
-            (n1, n2), extra = strata(samples), " circular"
+            (n1, n2), extra = [max(2, n) for n in strata(samples)], " circular"
         else:
-            n1 = n2 = max(1, round(math.sqrt(samples)))
+            n1 = n2 = max(2, round(math.sqrt(samples)))
             extra = " circular orient"
     return (f"  area_light {pvec(e1)}, {pvec(e2)}, {n1}, {n2} jitter{extra}"
             f"  // luch {shape}, {samples} samples\n")
