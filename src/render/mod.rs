@@ -322,7 +322,7 @@ impl Renderer {
         let sizes = QueueSizes::new(
             context,
             tile_sizes.slots,
-            scene.lights.len() as u32,
+            scene.shadow_rays_per_hit(),
             workgroup_size,
             &options,
         );
