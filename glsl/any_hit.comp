@@ -11,6 +11,7 @@ void main() {
         return;
     }
     RayItem ray = rays_in[i];
+    ray_time = query_time(ray.pixel);
     HitItem hit;
     hit.t = scene_occluded(ray.origin, ray.direction, ray.tmax) ? 1.0 : -1.0;
     hit.object = 0xffffffffu;

@@ -11,6 +11,7 @@ void main() {
         return;
     }
     RayItem ray = rays_in[i];
+    ray_time = query_time(ray.pixel);
     float t;
     uint triangle;
     vec2 uv;

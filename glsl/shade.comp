@@ -197,6 +197,7 @@ void main() {
             sh.p = ray.origin + hit.t * d;
             sh.v = -d;
             sh.weight = ray.weight;
+            ray_time = query_time(ray.pixel);
             Surface surface = surface_at(hit, sh.p);
             sh.material = surface.material;
             GpuMaterial m = materials[surface.material];

@@ -16,6 +16,7 @@ void main() {
     uint i = gl_GlobalInvocationID.x;
     if (i < counters.shadow_count) {
         ShadowRay shadow = shadow_rays[i];
+        ray_time = query_time(shadow.pixel);
         vec3 transmit = shadow_transmittance(shadow.origin, shadow.to_light);
 #if AOV
         if (shadow.pixel < frame.pixel_count) {

@@ -103,6 +103,7 @@ fn placed(blob: &Blob, offset: Vec3, warped: bool) -> Object {
         shape: Shape::Blob(blob),
         transform,
         material: 0,
+        motion: None,
     }
 }
 

@@ -182,7 +182,7 @@ fn gpu_structs_match_compiled_kernels() {
             mesh,
             object,
             use_mesh_materials,
-            pad0
+            motion
         }
     );
     check_struct!(

@@ -178,7 +178,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
         } else if (kind == OBJECT_MESH) {
             GpuInstance inst = instances[objects[index].instance];
             vec3 lo, ld;
-            instance_ray(inst, o, d, lo, ld);
+            instance_ray_at(inst, o, d, lo, ld);
             // Hits before this cell were searched in the earlier cells, which reference the
             // instance too (it is referenced by every cell its bounds overlap).
             float t_local = min(t_best, c.exit);
@@ -245,7 +245,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
         } else if (kind == OBJECT_MESH) {
             GpuInstance inst = instances[objects[index].instance];
             vec3 lo, ld;
-            instance_ray(inst, o, d, lo, ld);
+            instance_ray_at(inst, o, d, lo, ld);
             float t_local = min(tmax, c.exit);
             uint tri;
             vec2 uv;
@@ -327,7 +327,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
         if (kind == OBJECT_MESH) {
             GpuInstance inst = instances[objects[index].instance];
             vec3 lo, ld;
-            instance_ray(inst, o, d, lo, ld);
+            instance_ray_at(inst, o, d, lo, ld);
             transmit *= mesh_transmittance(inst, meshes[inst.mesh], objects[index].material, lo, ld, max(c.entry, 0.0),
                                            min(c.exit, 1.0));
         } else {

@@ -7,6 +7,8 @@
 #define LUCH_SHAPES_GLSL
 
 #include "bindings.glsl"
+#include "motion.glsl"
+#include "scene_kinds.glsl"
 #include "shapes/blob.glsl"
 #include "shapes/box.glsl"
 #include "shapes/cone.glsl"
@@ -33,13 +35,18 @@ vec3 transform_normal(GpuInstance inst, vec3 n) {
                           dot(inst.normal_to_world[2].xyz, n)));
 }
 
-// The analytic kinds the scene holds (SPEC_SCENE_KINDS): a case for a kind the scene lacks is
-// compiled away. SIMD implementations such as lavapipe run every side of a divergent branch
-// under a mask, so without it every kind's test would cost every ray.
-layout(constant_id = SPEC_SCENE_KINDS) const uint SCENE_KINDS = 0xffffffffu;
+// instance_ray at the query's time: a moving instance's ray is first moved back to time 0.
+void instance_ray_at(GpuInstance inst, vec3 o, vec3 d, out vec3 lo, out vec3 ld) {
+    if (scene_moves() && inst.motion != 0u) {
+        motion_unmove(inst.motion, o, d);
+    }
+    instance_ray(inst, o, d, lo, ld);
+}
 
-bool scene_has(uint kind) {
-    return (SCENE_KINDS & (1u << kind)) != 0u;
+// transform_normal at the query's time: a moving instance's normal is turned with it.
+vec3 transform_normal_at(GpuInstance inst, vec3 n) {
+    vec3 w = transform_normal(inst, n);
+    return scene_moves() && inst.motion != 0u ? motion_turn(inst.motion, w) : w;
 }
 
 // Crossings of analytic object `index` with the line o + t·d given in its parameters' frame.
@@ -92,9 +99,9 @@ Crossings object_crossings_local(uint index, uint kind, vec3 o, vec3 d, Watertig
 void object_line(uint index, vec3 o, vec3 d, out vec3 lo, out vec3 ld) {
     lo = o;
     ld = d;
-    uint instance = (SCENE_KINDS & SCENE_KINDS_TRANSFORMED) != 0u ? objects[index].instance : NO_INSTANCE;
+    uint instance = scene_transformed() ? objects[index].instance : NO_INSTANCE;
     if (instance != NO_INSTANCE) {
-        instance_ray(instances[instance], o, d, lo, ld);
+        instance_ray_at(instances[instance], o, d, lo, ld);
     }
 }
 
@@ -103,6 +110,10 @@ void object_line(uint index, vec3 o, vec3 d, out vec3 lo, out vec3 ld) {
 Crossings object_crossings(uint index, uint kind, vec3 o, vec3 d, WatertightRay wr) {
     vec3 lo, ld;
     object_line(index, o, d, lo, ld);
+    // A moving triangle is crossed in its time-0 frame (a static one is always in world space).
+    if (scene_moves() && scene_has(OBJECT_TRIANGLE) && kind == OBJECT_TRIANGLE && objects[index].instance != NO_INSTANCE) {
+        wr = watertight_ray(ld);
+    }
     return object_crossings_local(index, kind, lo, ld, wr);
 }
 
@@ -154,14 +165,14 @@ vec3 object_normal_local(uint index, uint kind, vec3 p, uint part) {
 // world-space point p.
 vec3 object_normal(uint index, vec3 p, uint part) {
     uint kind = objects[index].kind;
-    uint instance = (SCENE_KINDS & SCENE_KINDS_TRANSFORMED) != 0u ? objects[index].instance : NO_INSTANCE;
+    uint instance = scene_transformed() ? objects[index].instance : NO_INSTANCE;
     if (instance == NO_INSTANCE) {
         return object_normal_local(index, kind, p, part);
     }
     GpuInstance inst = instances[instance];
     vec3 lp, unused;
-    instance_ray(inst, p, vec3(0.0), lp, unused);
-    return transform_normal(inst, object_normal_local(index, kind, lp, part));
+    instance_ray_at(inst, p, vec3(0.0), lp, unused);
+    return transform_normal_at(inst, object_normal_local(index, kind, lp, part));
 }
 
 // Whether object `index` encloses a volume (refracts as its normal says), else a thin sheet

@@ -38,14 +38,14 @@ Surface surface_at(HitItem hit, vec3 p) {
     uvec4 idx = mesh_triangle(m, hit.primitive);
     vec3 v0 = mesh_vertex(m, idx.x);
     vec3 face = cross(mesh_vertex(m, idx.y) - v0, mesh_vertex(m, idx.z) - v0);
-    s.geometric_normal = transform_normal(inst, face);
+    s.geometric_normal = transform_normal_at(inst, face);
     s.shading_normal = s.geometric_normal;
     if (m.has_normals != 0u) {
         vec3 n = (1.0 - hit.u - hit.v) * geometry_normal(m.vertex_base + idx.x).xyz
                + hit.u * geometry_normal(m.vertex_base + idx.y).xyz
                + hit.v * geometry_normal(m.vertex_base + idx.z).xyz;
         if (dot(n, n) > 0.0) {
-            s.shading_normal = transform_normal(inst, n);
+            s.shading_normal = transform_normal_at(inst, n);
             // Keep the interpolated normal on the geometric normal's side.
             if (dot(s.shading_normal, s.geometric_normal) < 0.0) {
                 s.shading_normal = -s.shading_normal;

@@ -30,7 +30,7 @@ struct GpuInstance {
     uint mesh;                // mesh objects: the mesh placed
     uint object;
     uint use_mesh_materials;
-    uint pad0;
+    uint motion;              // index of the motion record (rows (v, θ), (c, 0), (axis, 0)); 0: static
 };
 
 // Rust: gpu::FrameParams (uniform, std140)

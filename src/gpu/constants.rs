@@ -21,6 +21,9 @@ pub const SPEC_SCENE_KINDS: u32 = 3;
 pub const SPEC_CSG_LEAVES: u32 = 4;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some analytic object carries a transform.
 pub const SCENE_KINDS_TRANSFORMED: u32 = 1 << 31;
+/// The bit of [`SPEC_SCENE_KINDS`] set when some object moves over the shutter (motion blur):
+/// without it the kernels' time code compiles away.
+pub const SCENE_KINDS_MOVING: u32 = 1 << 30;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -134,6 +137,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SPEC_SCENE_KINDS", SPEC_SCENE_KINDS),
     ("SPEC_CSG_LEAVES", SPEC_CSG_LEAVES),
     ("SCENE_KINDS_TRANSFORMED", SCENE_KINDS_TRANSFORMED),
+    ("SCENE_KINDS_MOVING", SCENE_KINDS_MOVING),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),

@@ -92,7 +92,10 @@ pub struct GpuInstance {
     pub object: u32,
     /// Whether the mesh's own MTL materials are used (else the object's material).
     pub use_mesh_materials: u32,
-    pub pad0: u32,
+    /// A moving object: the index of the record that holds its motion (always the next one),
+    /// whose `world_to_object` rows are (v, θ), (c, 0), (axis, 0) of
+    /// `shape::motion::motion_rows`; 0 for an object that does not move.
+    pub motion: u32,
 }
 
 /// One object: its kind (`OBJECT_*`), parameters a..d as its shape unit packs them

@@ -9,13 +9,18 @@
 //! The object records are the scene's objects in scene order, followed by the records that
 //! some objects own: a CSG's leaves (its flattened postfix program, contiguous, each a
 //! primitive placed in world space by its own transform) and a blob's components.
+//!
+//! A moving object (or each leaf of a moving CSG) always has an instance, the identity when its
+//! parameters are in world space, and its motion is the instance record after that one
+//! (`GpuInstance::motion`); its top-level bounds are swept over the shutter.
 
-use glam::{Affine3A, Vec3};
+use glam::{Affine3A, DMat3, DMat4, DVec4, Vec3};
 
 use crate::accel::{Boxes, Grid, GridStats, Primitives, Spheres, Triangles};
 use crate::gpu::{GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject, NO_INSTANCE};
 use crate::scene::{Object, Scene, Shape};
-use crate::shape::Kind;
+use crate::shape::motion::motion_rows;
+use crate::shape::{Kind, Motion};
 
 /// What a scene puts on the GPU besides lights and the frame constants.
 #[derive(Clone, Debug, Default)]
@@ -57,17 +62,62 @@ pub struct GeometryStats {
 impl SceneGeometry {
     /// The `SPEC_SCENE_KINDS` bits of the scene's analytic objects.
     pub fn scene_kinds(&self) -> u32 {
-        self.objects
-            .iter()
-            .filter(|o| o.kind != crate::gpu::OBJECT_MESH)
-            .fold(0, |bits, o| {
-                let transformed = if o.instance != NO_INSTANCE {
-                    crate::gpu::SCENE_KINDS_TRANSFORMED
-                } else {
-                    0
-                };
-                bits | (1 << o.kind) | transformed
-            })
+        let moving = if self.instances.iter().any(|i| i.motion != 0) {
+            crate::gpu::SCENE_KINDS_MOVING | crate::gpu::SCENE_KINDS_TRANSFORMED
+        } else {
+            0
+        };
+        moving
+            | self
+                .objects
+                .iter()
+                .filter(|o| o.kind != crate::gpu::OBJECT_MESH)
+                .fold(0, |bits, o| {
+                    let transformed = if o.instance != NO_INSTANCE {
+                        crate::gpu::SCENE_KINDS_TRANSFORMED
+                    } else {
+                        0
+                    };
+                    bits | (1 << o.kind) | transformed
+                })
+    }
+
+    /// The geometry as it stands at time `t`: every moving instance replaced by its static
+    /// transform at `t` (composed in f64), with the same records and grids — for CPU
+    /// references of motion blur, which the kernels match to rounding (they apply the motion
+    /// and the instance's own transform one after the other).
+    pub fn at_time(&self, t: f32) -> SceneGeometry {
+        let mut g = self.clone();
+        for i in 0..g.instances.len() {
+            let motion = g.instances[i].motion as usize;
+            if motion == 0 {
+                continue;
+            }
+            let [velocity, origin, axis] = self.instances[motion].world_to_object;
+            let displacement = Motion {
+                translate: Vec3::new(velocity[0], velocity[1], velocity[2]),
+                axis: Vec3::new(axis[0], axis[1], axis[2]),
+                radians: velocity[3],
+            }
+            .displacement_f64(
+                Vec3::new(origin[0], origin[1], origin[2]).as_dvec3(),
+                t as f64,
+            );
+            let inst = &mut g.instances[i];
+            let row = |r: [f32; 4]| DVec4::from(r.map(f64::from));
+            let w = inst.world_to_object.map(row);
+            let world_to_object = DMat4::from_cols(w[0], w[1], w[2], DVec4::W).transpose()
+                * DMat4::from(displacement.inverse());
+            let n = inst.normal_to_world.map(row);
+            let normal = DMat3::from(displacement.matrix3)
+                * DMat3::from_cols(n[0].truncate(), n[1].truncate(), n[2].truncate()).transpose();
+            for r in 0..3 {
+                inst.world_to_object[r] = world_to_object.row(r).as_vec4().to_array();
+                inst.normal_to_world[r] = normal.row(r).as_vec3().extend(0.0).to_array();
+            }
+            inst.motion = 0;
+        }
+        g
     }
 
     /// Bytes of every array, for statistics.
@@ -109,7 +159,7 @@ impl Primitives for SceneObjects<'_> {
                 spheres: &[(xyz(o.a), o.a[3])],
             }
             .overlaps(0, lo, hi),
-            Some(Kind::Triangle) => Triangles {
+            Some(Kind::Triangle) if world => Triangles {
                 positions: &[xyz(o.a), xyz(o.b), xyz(o.c)],
                 triangles: &[[0, 1, 2]],
             }
@@ -161,9 +211,12 @@ fn instance(transform: Affine3A, mesh: u32, object: u32, use_mesh_materials: boo
         mesh,
         object,
         use_mesh_materials: use_mesh_materials as u32,
-        pad0: 0,
+        motion: 0,
     }
 }
+
+/// How a record moves: the motion of its top-level object and that object's origin.
+type Moving = Option<(Motion, Vec3)>;
 
 /// The records objects own, stored after the scene's objects from index `base`.
 struct Owned {
@@ -185,6 +238,7 @@ impl Owned {
 /// transform becomes an instance, and a blob's components go to `owned`.
 fn record(
     object: &Object,
+    moving: Moving,
     index: u32,
     instances: &mut Vec<GpuInstance>,
     owned: &mut Owned,
@@ -221,6 +275,10 @@ fn record(
         }
         _ => super::pack::object(object),
     };
+    let to_world = match (to_world, moving) {
+        (None, Some(_)) => Some(Affine3A::IDENTITY),
+        (to_world, _) => to_world,
+    };
     if let Some(transform) = to_world {
         let (mesh, use_mesh_materials) = match object.shape {
             Shape::Mesh {
@@ -230,7 +288,18 @@ fn record(
             _ => (NO_INSTANCE, false),
         };
         o.instance = instances.len() as u32;
-        instances.push(instance(transform, mesh, index, use_mesh_materials));
+        let mut placed = instance(transform, mesh, index, use_mesh_materials);
+        if let Some((motion, origin)) = moving {
+            placed.motion = o.instance + 1;
+            instances.push(placed);
+            instances.push(GpuInstance {
+                world_to_object: motion_rows(&motion, origin),
+                object: index,
+                ..Default::default()
+            });
+        } else {
+            instances.push(placed);
+        }
     }
     o
 }
@@ -287,6 +356,9 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
         records: Vec::new(),
     };
     for (i, object) in scene.objects.iter().enumerate() {
+        let moving = object
+            .motion
+            .map(|m| (m, Vec3::from(object.transform.translation)));
         if let Shape::Plane(_) = object.shape {
             g.planes.push(i as u32);
         }
@@ -302,7 +374,7 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
                         ..leaf.object.clone()
                     };
                     let index = first + k as u32;
-                    let mut record = record(&placed, index, &mut g.instances, &mut owned);
+                    let mut record = record(&placed, moving, index, &mut g.instances, &mut owned);
                     record.program = leaf.program();
                     owned.records[(index - owned.base) as usize] = record;
                 }
@@ -319,12 +391,13 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
                     ..Default::default()
                 }
             }
-            _ => record(object, i as u32, &mut g.instances, &mut owned),
+            _ => record(object, moving, i as u32, &mut g.instances, &mut owned),
         };
         g.objects.push(o);
     }
     g.objects.extend(owned.records);
-    g.stats.instances = g.instances.len();
+    // Each moving instance is followed by its motion record, which is no instance itself.
+    g.stats.instances = g.instances.len() - g.instances.iter().filter(|i| i.motion != 0).count();
 
     let top = SceneObjects {
         objects: &g.objects[..scene.objects.len()],

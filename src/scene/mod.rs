@@ -172,15 +172,35 @@ pub struct Checker {
 }
 
 impl Scene {
-    /// World-space bounds of object `i`: its object-space bounds' 8 corners, transformed;
-    /// `None` for planes.
+    /// World-space bounds of object `i` over the whole shutter: its object-space bounds' 8
+    /// corners, transformed, and for a moving object swept along its motion
+    /// ([`crate::shape::Motion::swept_bounds`]); `None` for planes.
     pub fn object_bounds(&self, i: usize) -> Option<(Vec3, Vec3)> {
         let object = self.objects.get(i)?;
         let local = match &object.shape {
             Shape::Mesh { mesh, .. } => self.meshes.get(*mesh as usize)?.bounds(),
             shape => shape.bounds()?,
         };
-        Some(crate::shape::transform_bounds(object.transform, local))
+        let bounds = crate::shape::transform_bounds(object.transform, local);
+        Some(match &object.motion {
+            Some(m) => m.swept_bounds(
+                object.transform.translation.into(),
+                bounds,
+                self.camera.shutter,
+            ),
+            None => bounds,
+        })
+    }
+
+    /// The scene as it stands at time `t`: every moving object placed by its transform at `t`
+    /// and no longer moving (for CPU references of motion blur).
+    pub fn at_time(&self, t: f32) -> Scene {
+        let mut scene = self.clone();
+        for object in &mut scene.objects {
+            object.transform = object.transform_at(t);
+            object.motion = None;
+        }
+        scene
     }
 }
 

@@ -260,6 +260,7 @@ impl Csg {
                     shape: shape.clone(),
                     transform,
                     material: child.material,
+                    motion: None,
                 }),
             }
         }
@@ -321,6 +322,7 @@ impl Csg {
                                 shape,
                                 transform,
                                 material: child.material,
+                                motion: None,
                             },
                             ops: Vec::new(),
                         });
@@ -334,6 +336,7 @@ impl Csg {
                         shape: shape.clone(),
                         transform,
                         material: child.material,
+                        motion: None,
                     },
                     ops: Vec::new(),
                 }),

@@ -19,6 +19,7 @@ pub mod csg;
 mod cuboid;
 mod cylinder;
 mod disk;
+pub mod motion;
 pub mod plane;
 pub mod poly;
 mod quadric;
@@ -34,6 +35,7 @@ pub use csg::{Csg, Operation};
 pub use cuboid::Cuboid;
 pub use cylinder::Cylinder;
 pub use disk::Disk;
+pub use motion::Motion;
 pub use plane::Plane;
 pub use quadric::Quadric;
 pub use sphere::Sphere;
@@ -74,6 +76,9 @@ pub struct Object {
     pub transform: Affine3A,
     /// Index into `Scene::materials`.
     pub material: u32,
+    /// How a top-level object moves over the shutter ([`motion`]); `None` for a static object
+    /// and for every CSG child, which moves with its CSG.
+    pub motion: Option<Motion>,
 }
 
 impl Object {
@@ -83,6 +88,15 @@ impl Object {
             shape,
             transform: Affine3A::IDENTITY,
             material,
+            motion: None,
+        }
+    }
+
+    /// The object's transform at time `t`: its own at time 0, moved by its motion.
+    pub fn transform_at(&self, t: f32) -> Affine3A {
+        match &self.motion {
+            Some(m) => m.displacement(self.transform.translation.into(), t) * self.transform,
+            None => self.transform,
         }
     }
 }

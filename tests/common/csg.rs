@@ -25,6 +25,7 @@ pub fn leaf(shape: Shape, transform: Affine3A, material: u32) -> Object {
         shape,
         transform,
         material,
+        motion: None,
     }
 }
 
@@ -36,6 +37,7 @@ pub fn node(operation: Operation, children: Vec<Object>, transform: Affine3A) ->
         }),
         transform,
         material: 0,
+        motion: None,
     }
 }
 

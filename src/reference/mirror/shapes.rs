@@ -84,6 +84,10 @@ pub(super) fn object_crossings(
     wr: &WatertightRay,
 ) -> Crossings {
     let (lo, ld) = object_line(instances, obj, o, d);
+    // A moving triangle is crossed in its frame (a static one is always in world space).
+    if obj.kind == Kind::Triangle.code() && obj.instance != NO_INSTANCE {
+        return object_crossings_local(obj, lo, ld, &watertight_ray(ld));
+    }
     object_crossings_local(obj, lo, ld, wr)
 }
 

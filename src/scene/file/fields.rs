@@ -438,7 +438,7 @@ pub(super) enum Ctx {
     /// The document root.
     Root,
     /// `[camera]`, `[render]`, one light, material or object, a material's checker, an
-    /// object's rotate, a quadric's bounds, a csg's child or a blob's component.
+    /// object's rotate or motion, a quadric's bounds, a csg's child or a blob's component.
     Section,
     /// `lights`, `objects`, a csg's `children` and a blob's `components`: arrays of sections.
     Sections,
@@ -454,7 +454,9 @@ impl Ctx {
                 Ctx::Sections
             }
             (Ctx::Root, "materials") => Ctx::Materials,
-            (Ctx::Materials, _) | (Ctx::Section, "checker" | "rotate" | "bounds") => Ctx::Section,
+            (Ctx::Materials, _) | (Ctx::Section, "checker" | "rotate" | "bounds" | "motion") => {
+                Ctx::Section
+            }
             _ => Ctx::Value,
         }
     }

@@ -35,7 +35,8 @@ use super::{
     Sampling, Scene, ShadowMode, Shape, MAX_DEPTH_LIMIT,
 };
 use crate::shape::{
-    Cone, Csg, Cuboid, Cylinder, Disk, Kind, Operation, Plane, Quadric, Sphere, Torus, Triangle,
+    Cone, Csg, Cuboid, Cylinder, Disk, Kind, Motion, Operation, Plane, Quadric, Sphere, Torus,
+    Triangle,
 };
 use crate::Result;
 
@@ -138,6 +139,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
         let ParsedObject {
             shape: ParsedShape::Mesh { file, at, path },
             transform,
+            motion,
             material: reference,
             ..
         } = parsed_object
@@ -173,6 +175,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Scene> {
             },
             transform,
             material: names.index(reference.as_ref())?,
+            motion,
         });
     }
 
@@ -553,13 +556,15 @@ enum ParsedShape {
     },
 }
 
-/// The fields that place an object (see [`object_transform`]).
-const TRANSFORM_FIELDS: [&str; 4] = ["translate", "rotate", "scale", "matrix"];
+/// The fields that place an object (see [`object_transform`]) and move it ([`object_motion`]).
+const TRANSFORM_FIELDS: [&str; 5] = ["translate", "rotate", "scale", "matrix", "motion"];
 
 /// An object (or csg child) as read.
 struct ParsedObject {
     shape: ParsedShape,
     transform: Affine3A,
+    /// Top-level objects only; csg children move with their csg.
+    motion: Option<Motion>,
     material: Option<MaterialRef>,
     /// Where its table is, and its path (`objects[2]`, `objects[0].children[1]`).
     at: usize,
@@ -655,6 +660,7 @@ fn resolve(
         shape,
         transform: p.transform,
         material,
+        motion: p.motion,
     })
 }
 
@@ -711,6 +717,13 @@ fn object(mut t: Fields<'_>, scene_dir: &Path, in_csg: bool) -> Result<ParsedObj
         csg::check_child_kind(&t, kind)?;
     }
     let transform = object_transform(&mut t)?;
+    let motion = match t.take("motion") {
+        Some(f) if in_csg => {
+            return f.fail("a csg child moves with its csg; give the top-level csg the motion")
+        }
+        Some(f) => object_motion(f)?,
+        None => None,
+    };
     let cx = t.cx;
     let positive = |f: Field<'_>| f.number_where("> 0", |x| x > 0.0);
     let shape = match kind {
@@ -880,6 +893,7 @@ fn object(mut t: Fields<'_>, scene_dir: &Path, in_csg: bool) -> Result<ParsedObj
     Ok(ParsedObject {
         shape,
         transform,
+        motion,
         material,
         at: t.at,
         path: t.path,
@@ -984,14 +998,7 @@ fn object_transform(t: &mut Fields<'_>) -> Result<Affine3A> {
         .unwrap_or(Vec3::ZERO);
     let rotation = match t.take("rotate") {
         Some(f) => {
-            let (at, path) = (f.at, f.path.clone());
-            let mut r = f.table()?;
-            r.reject_unknown(&["axis", "degrees"], "rotate")?;
-            let axis = r.require("axis")?.vec3()?;
-            let degrees = r.require("degrees")?.number()?;
-            let Some(axis) = normalize(axis) else {
-                return Err(t.cx.error(at, format!("{path}.axis: must not be zero")));
-            };
+            let (axis, degrees) = axis_angle(f)?;
             Quat::from_axis_angle(axis, degrees.to_radians())
         }
         None => Quat::IDENTITY,
@@ -1017,6 +1024,43 @@ fn object_transform(t: &mut Fields<'_>) -> Result<Affine3A> {
     Ok(Affine3A::from_scale_rotation_translation(
         scale, rotation, translate,
     ))
+}
+
+/// A `rotate = { axis = vector, degrees = number }`: the unit axis and the angle in degrees.
+fn axis_angle(f: Field<'_>) -> Result<(Vec3, f32)> {
+    let (at, path, cx) = (f.at, f.path.clone(), f.cx);
+    let mut r = f.table()?;
+    r.reject_unknown(&["axis", "degrees"], "rotate")?;
+    let axis = r.require("axis")?.vec3()?;
+    let degrees = r.require("degrees")?.number()?;
+    let Some(axis) = normalize(axis) else {
+        return Err(cx.error(at, format!("{path}.axis: must not be zero")));
+    };
+    Ok((axis, degrees))
+}
+
+/// An object's `motion = { translate = vector, rotate = { axis, degrees } }`: where it has
+/// moved at time 1 (see [`crate::shape::motion`]); `None` when it does not move.
+fn object_motion(f: Field<'_>) -> Result<Option<Motion>> {
+    let mut m = f.table()?;
+    m.reject_unknown(&["translate", "rotate"], "motion")?;
+    let translate = m
+        .take("translate")
+        .map(Field::vec3)
+        .transpose()?
+        .unwrap_or(Vec3::ZERO);
+    let (axis, degrees) = match m.take("rotate") {
+        Some(r) => axis_angle(r)?,
+        None => (Vec3::Y, 0.0),
+    };
+    let radians = degrees.to_radians();
+    Ok(
+        (translate != Vec3::ZERO || radians != 0.0).then_some(Motion {
+            translate,
+            axis,
+            radians,
+        }),
+    )
 }
 
 /// Normalises `v` after scaling it by its largest component, so that vectors whose squared

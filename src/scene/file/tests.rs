@@ -632,7 +632,7 @@ const BAD_NEW_KINDS: &[(&str, &str, usize, usize)] = &[
     (
         "type = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nradius = 1\n",
         "objects[0].radius: unknown field (a box has: type, material, min, max, translate, \
-         rotate, scale, matrix)",
+         rotate, scale, matrix, motion)",
         8,
         1,
     ),
@@ -1026,6 +1026,7 @@ fn nested_csg() {
         shape,
         transform,
         material,
+        motion: None,
     };
     let csg = |operation, children| {
         Shape::Csg(Csg {
@@ -1186,6 +1187,7 @@ fn blob() {
         shape: blob,
         transform: Affine3A::from_translation(Vec3::Y),
         material: 0,
+        motion: None,
     };
     assert_eq!(s.objects, [expected]);
     assert!(s.objects[0].shape.is_solid());
@@ -1858,4 +1860,99 @@ fn never_panics() {
             }
         }
     }
+}
+
+const SPHERE_FIELDS: &str = "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n";
+
+/// (fields after a sphere's, expected message, line, column) of objects that move wrongly.
+const BAD_MOTION: &[(&str, &str, usize, usize)] = &[
+    (
+        "motion = { translate = [1, 0, 0], speed = 2 }\n",
+        "objects[0].motion.speed: unknown field (motion has: translate, rotate)",
+        8,
+        35,
+    ),
+    (
+        "motion = [1, 0, 0]\n",
+        "objects[0].motion: expected a table, got an array",
+        8,
+        10,
+    ),
+    (
+        "motion = { translate = [1, 0] }\n",
+        "objects[0].motion.translate: expected an array of 3 numbers",
+        8,
+        24,
+    ),
+    (
+        "motion = { translate = [1, \"x\", 0] }\n",
+        "objects[0].motion.translate[1]: expected a number",
+        8,
+        28,
+    ),
+    (
+        "motion = { rotate = { axis = [0, 0, 0], degrees = 90 } }\n",
+        "objects[0].motion.rotate.axis: must not be zero",
+        8,
+        21,
+    ),
+    (
+        "motion = { rotate = { axis = [0, 1, 0] } }\n",
+        "objects[0].motion.rotate.degrees: required field is missing",
+        8,
+        21,
+    ),
+    (
+        "motion = { rotate = { axis = [0, 1, 0], angle = 90 } }\n",
+        "objects[0].motion.rotate.angle: unknown field (rotate has: axis, degrees)",
+        8,
+        41,
+    ),
+    (
+        "motion = { rotate = 90 }\n",
+        "objects[0].motion.rotate: expected a table, got an integer",
+        8,
+        21,
+    ),
+];
+
+#[test]
+fn bad_motion() {
+    for &(fields, expected, line, col) in BAD_MOTION {
+        let (l, c, msg) = fail(&with_object(&format!("{SPHERE_FIELDS}{fields}")));
+        assert!(msg.contains(expected), "{msg:?} lacks {expected:?}");
+        assert_eq!((l, c), (line, col), "wrong position for {msg:?}");
+    }
+    // A csg child moves with its csg.
+    let (l, c, msg) = fail(&with_object(
+        "type = \"csg\"\noperation = \"union\"\nchildren = [{ type = \"sphere\", center = [0, 0, 0], radius = 1, motion = { translate = [1, 0, 0] } }]\n",
+    ));
+    assert!(
+        msg.contains("objects[0].children[0].motion: a csg child moves with its csg"),
+        "{msg:?}"
+    );
+    assert_eq!((l, c), (7, 73), "wrong position for {msg:?}");
+}
+
+#[test]
+fn motion() {
+    let s = parse_str(&with_object(&format!(
+        "{SPHERE_FIELDS}translate = [1, 2, 3]\nmotion = {{ translate = [0, 0, 2], rotate = {{ axis = [0, 2, 0], degrees = 720 }} }}\n\
+         [[objects]]\n{SPHERE_FIELDS}motion = {{ translate = [0, 0, 0] }}\n\
+         [[objects]]\n{SPHERE_FIELDS}motion = {{ translate = [1, 0, 0] }}\n"
+    )))
+    .unwrap();
+    let m = s.objects[0].motion.expect("object 0 moves");
+    assert_eq!(m.translate, Vec3::new(0.0, 0.0, 2.0));
+    assert_eq!(m.axis, Vec3::Y);
+    // Whole turns are kept: the angle is interpolated, not the orientation.
+    assert_eq!(m.radians, 720f32.to_radians());
+    // A motion that moves nothing is none.
+    assert_eq!(s.objects[1].motion, None);
+    let m = s.objects[2].motion.expect("object 2 moves");
+    assert_eq!((m.translate, m.radians), (Vec3::X, 0.0));
+    // Halfway: a full turn about the object's origin (1, 2, 3) and half the translation.
+    let half = s.objects[0].transform_at(0.5);
+    let p = half.transform_point3(Vec3::new(1.0, 0.0, 0.0));
+    assert!((p - Vec3::new(2.0, 2.0, 4.0)).length() < 1e-5, "{p}");
 }

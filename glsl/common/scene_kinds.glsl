@@ -1,0 +1,25 @@
+// What the scene holds (SPEC_SCENE_KINDS, src/render/geometry.rs's scene_kinds): the kinds of
+// analytic object, whether any carries a transform and whether any moves.
+#ifndef LUCH_SCENE_KINDS_GLSL
+#define LUCH_SCENE_KINDS_GLSL
+
+// The analytic kinds the scene holds: a case for a kind the scene lacks is compiled away. SIMD
+// implementations such as lavapipe run every side of a divergent branch under a mask, so
+// without it every kind's test would cost every ray.
+layout(constant_id = SPEC_SCENE_KINDS) const uint SCENE_KINDS = 0xffffffffu;
+
+bool scene_has(uint kind) {
+    return (SCENE_KINDS & (1u << kind)) != 0u;
+}
+
+// Whether some analytic object carries a transform (an instance record).
+bool scene_transformed() {
+    return (SCENE_KINDS & SCENE_KINDS_TRANSFORMED) != 0u;
+}
+
+// Whether some object moves over the shutter (motion.glsl).
+bool scene_moves() {
+    return (SCENE_KINDS & SCENE_KINDS_MOVING) != 0u;
+}
+
+#endif
