@@ -460,6 +460,7 @@ fn csg_scene() -> Scene {
                     Vec3::new(0.0, 1.0, 0.0),
                 ),
                 material: blue,
+                motion: None,
             },
             Object::new(
                 Shape::Sphere(Sphere {
@@ -477,6 +478,7 @@ fn csg_scene() -> Scene {
             Vec3::new(0.0, 0.2, 0.0),
         ),
         material: red,
+        motion: None,
     });
     scene
 }

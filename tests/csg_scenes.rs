@@ -294,6 +294,7 @@ fn glass_die_refracts_as_snells_law_says() {
         shape: Shape::Csg(csg),
         transform: place(Vec3::ONE, Vec3::new(1.0, -1.0, 0.0), 0.3, Vec3::ZERO),
         material: glass,
+        motion: None,
     });
     let (compared, through_hole_walls) = compare_with_traced_paths(&scene, "glass die");
     if compared == 0 && !common::in_ci() {

@@ -116,6 +116,7 @@ fn spheres_match_reference() {
         transform: glam::Affine3A::IDENTITY,
         shape: Shape::Sphere(Sphere { center, radius }),
         material: 0,
+        motion: None,
     }]);
     let rays = random_rays(&mut rng, RAYS);
     let (compared, hits) = compare(
@@ -144,6 +145,7 @@ fn planes_match_reference() {
         transform: glam::Affine3A::IDENTITY,
         shape: Shape::Plane(Plane { point, normal }),
         material: 0,
+        motion: None,
     }]);
     let rays = random_rays(&mut rng, RAYS);
     let n = normal.as_dvec3();
@@ -172,6 +174,7 @@ fn triangles_match_reference() {
         transform: glam::Affine3A::IDENTITY,
         shape: Shape::Triangle(Triangle { vertices: v }),
         material: 0,
+        motion: None,
     }]);
     let rays = random_rays(&mut rng, RAYS);
     let vd = v.map(|p| p.as_dvec3());
@@ -213,6 +216,7 @@ fn nearest_of_many_objects_wins() {
                 radius: rng.range(0.1, 0.6),
             }),
             material: 0,
+            motion: None,
         });
     }
     for _ in 0..24 {
@@ -227,6 +231,7 @@ fn nearest_of_many_objects_wins() {
                 ],
             }),
             material: 0,
+            motion: None,
         });
     }
     objects.push(Object {
@@ -236,6 +241,7 @@ fn nearest_of_many_objects_wins() {
             normal: Vec3::Y,
         }),
         material: 0,
+        motion: None,
     });
     let scene = scene_with(objects.clone());
     let rays = random_rays(&mut rng, RAYS);

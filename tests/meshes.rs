@@ -40,6 +40,7 @@ fn mesh_object(mesh: u32, transform: Affine3A) -> Object {
         },
         transform,
         material: 0,
+        motion: None,
     }
 }
 

@@ -195,10 +195,14 @@ struct Agreement {
     coverage_differs: usize,
     /// Pixels both hit at depths more than 1e-3 (relative) apart.
     depth_differs: usize,
+    /// Pixels where the f32 mirror of the kernels, over the packed geometry at the pixel's time
+    /// (`SceneGeometry::at_time`), hits or misses otherwise than the GPU, or at another depth.
+    mirror_differs: usize,
 }
 
 fn agreement(scene: &Scene, frame: &Frame, rays: &[luch::gpu::RayItem]) -> Agreement {
     let aov = frame.aov.as_ref().expect("aov");
+    let geometry = luch::render::geometry::build(scene, luch::accel::DEFAULT_DENSITY);
     let mut a = Agreement::default();
     for y in 0..scene.camera.height {
         for x in 0..scene.camera.width {
@@ -209,6 +213,17 @@ fn agreement(scene: &Scene, frame: &Frame, rays: &[luch::gpu::RayItem]) -> Agree
             let d = DVec3::from(ray.direction.map(f64::from));
             let reference = luch::reference::scene_closest_hit(&at, o, d, f64::INFINITY);
             let gpu = (aov[i].albedo[3] > 0.5).then_some(aov[i].normal_depth[3] as f64);
+            let (mirror, _) = luch::reference::mirror::scene_closest(
+                &geometry.at_time(pixel_time(scene, x, y) as f32),
+                ray.origin,
+                ray.direction,
+                ray.tmax,
+            );
+            a.mirror_differs += match (gpu, mirror) {
+                (Some(t), Some(m)) => ((t - m.t as f64).abs() > 1e-4 * t) as usize,
+                (None, None) => 0,
+                _ => 1,
+            };
             a.gpu_hits += gpu.is_some() as usize;
             a.reference_hits += reference.is_some() as usize;
             match (gpu, reference) {
@@ -233,6 +248,7 @@ fn assert_agrees(name: &str, scene: &Scene) -> Option<Agreement> {
         "{name}: {a:?} over {pixels} pixels"
     );
     assert!(a.depth_differs * 1000 <= pixels, "{name}: {a:?}");
+    assert!(a.mirror_differs * 1000 <= pixels, "{name}: {a:?}");
     Some(a)
 }
 
@@ -249,7 +265,10 @@ fn spinning_box_covers_its_angular_sweep() {
     };
     let a = agreement(&scene, &frame, &rays);
     eprintln!("spinning box: {a:?}");
-    assert!(a.coverage_differs <= 16 && a.depth_differs <= 16, "{a:?}");
+    assert!(
+        a.coverage_differs <= 16 && a.depth_differs <= 16 && a.mirror_differs <= 16,
+        "{a:?}"
+    );
     let covered = coverage(&frame);
     // Hits per 10° bin of the polar angle, over the ring 0.8 to 1.8 units from the axis.
     let mut bins = [0usize; 36];

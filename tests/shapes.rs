@@ -209,6 +209,7 @@ fn scene_of(shape: Shape, transform: Affine3A) -> Scene {
         shape,
         transform,
         material: 0,
+        motion: None,
     }];
     scene
 }

@@ -28,6 +28,11 @@
 //! differently; the cell and test counts do not depend on such last-bit differences except for
 //! rays that graze a cell boundary or an edge.
 //!
+//! Moving objects (motion blur) are mirrored at one time by the packed geometry as it stands
+//! then, [`SceneGeometry::at_time`]: its instances compose each motion with the object's own
+//! transform, which the kernels apply one after the other, so there the hits agree to rounding
+//! rather than bit for bit.
+//!
 //! `math` holds the GLSL built-ins, the sphere's roots and the watertight triangle test;
 //! `shapes` the shape units and their dispatch; `blob` the blob's field and crossings
 //! (shapes/blob.glsl); `csg` the CSG sweep (csg.glsl); this file the walk (grid_walk.glsl) and
