@@ -109,7 +109,7 @@ impl SceneGeometry {
             let world_to_object = DMat4::from_cols(w[0], w[1], w[2], DVec4::W).transpose()
                 * DMat4::from(displacement.inverse());
             let n = inst.normal_to_world.map(row);
-            let normal = DMat3::from(displacement.matrix3)
+            let normal = displacement.matrix3
                 * DMat3::from_cols(n[0].truncate(), n[1].truncate(), n[2].truncate()).transpose();
             for r in 0..3 {
                 inst.world_to_object[r] = world_to_object.row(r).as_vec4().to_array();
