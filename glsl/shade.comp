@@ -221,6 +221,7 @@ void main() {
                 SHADE_FILM_ADD(ray.pixel, ray.weight * (1.0 - T) * frame.fog.rgb);
                 sh.weight *= T;
             }
+            ray_time = query_time(ray.pixel);
             Surface surface = surface_at(hit, sh.p);
             sh.material = surface.material;
             GpuMaterial m = materials[surface.material];
