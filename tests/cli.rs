@@ -533,7 +533,7 @@ fn image_beyond_storage_buffer_range_renders_in_tiles() {
         OsStr::new("--max-depth"),
         OsStr::new("0"),
     ]);
-    assert!(run.status.success(), "{}", run.stderr);
+    assert_eq!(run.code, Some(0), "{}", run.stderr);
     let image = image::open(&output).unwrap().to_rgba8();
     assert_eq!(image.width().to_string(), side);
     // sRGB of 0.25, 0.5, 1.0.

@@ -1893,19 +1893,6 @@ const BAD_LIGHTS_ROUGHNESS_FOG: &[(&str, &str, usize, usize)] = &[
     (
         "[[lights]]\nposition = [0, 5, 0]\nshape = \"disk\"\nnormal = [0, -1, 0]\nradius = 0\n",
         "lights[0].radius: must be > 0, got 0",
-const SPHERE_FIELDS: &str = "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n";
-
-/// (fields after a sphere's, expected message, line, column) of objects that move wrongly.
-const BAD_MOTION: &[(&str, &str, usize, usize)] = &[
-    (
-        "motion = { translate = [1, 0, 0], speed = 2 }\n",
-        "objects[0].motion.speed: unknown field (motion has: translate, rotate)",
-        8,
-        35,
-    ),
-    (
-        "motion = [1, 0, 0]\n",
-        "objects[0].motion: expected a table, got an array",
         8,
         10,
     ),
@@ -2002,40 +1989,6 @@ const BAD_MOTION: &[(&str, &str, usize, usize)] = &[
         "fog.density: unknown field (fog has: color, distance, height_falloff)",
         7,
         1,
-        "motion = { translate = [1, 0] }\n",
-        "objects[0].motion.translate: expected an array of 3 numbers",
-        8,
-        24,
-    ),
-    (
-        "motion = { translate = [1, \"x\", 0] }\n",
-        "objects[0].motion.translate[1]: expected a number",
-        8,
-        28,
-    ),
-    (
-        "motion = { rotate = { axis = [0, 0, 0], degrees = 90 } }\n",
-        "objects[0].motion.rotate.axis: must not be zero",
-        8,
-        21,
-    ),
-    (
-        "motion = { rotate = { axis = [0, 1, 0] } }\n",
-        "objects[0].motion.rotate.degrees: required field is missing",
-        8,
-        21,
-    ),
-    (
-        "motion = { rotate = { axis = [0, 1, 0], angle = 90 } }\n",
-        "objects[0].motion.rotate.angle: unknown field (rotate has: axis, degrees)",
-        8,
-        41,
-    ),
-    (
-        "motion = { rotate = 90 }\n",
-        "objects[0].motion.rotate: expected a table, got an integer",
-        8,
-        21,
     ),
 ];
 
@@ -2098,6 +2051,63 @@ fn area_lights_roughness_and_fog() {
         })
     );
     assert_eq!(parse_str(MINIMAL).unwrap().fog, None);
+}
+
+const SPHERE_FIELDS: &str = "type = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n";
+
+/// (fields after a sphere's, expected message, line, column) of objects that move wrongly.
+const BAD_MOTION: &[(&str, &str, usize, usize)] = &[
+    (
+        "motion = { translate = [1, 0, 0], speed = 2 }\n",
+        "objects[0].motion.speed: unknown field (motion has: translate, rotate)",
+        8,
+        35,
+    ),
+    (
+        "motion = [1, 0, 0]\n",
+        "objects[0].motion: expected a table, got an array",
+        8,
+        10,
+    ),
+    (
+        "motion = { translate = [1, 0] }\n",
+        "objects[0].motion.translate: expected an array of 3 numbers",
+        8,
+        24,
+    ),
+    (
+        "motion = { translate = [1, \"x\", 0] }\n",
+        "objects[0].motion.translate[1]: expected a number",
+        8,
+        28,
+    ),
+    (
+        "motion = { rotate = { axis = [0, 0, 0], degrees = 90 } }\n",
+        "objects[0].motion.rotate.axis: must not be zero",
+        8,
+        21,
+    ),
+    (
+        "motion = { rotate = { axis = [0, 1, 0] } }\n",
+        "objects[0].motion.rotate.degrees: required field is missing",
+        8,
+        21,
+    ),
+    (
+        "motion = { rotate = { axis = [0, 1, 0], angle = 90 } }\n",
+        "objects[0].motion.rotate.angle: unknown field (rotate has: axis, degrees)",
+        8,
+        41,
+    ),
+    (
+        "motion = { rotate = 90 }\n",
+        "objects[0].motion.rotate: expected a table, got an integer",
+        8,
+        21,
+    ),
+];
+
+#[test]
 fn bad_motion() {
     for &(fields, expected, line, col) in BAD_MOTION {
         let (l, c, msg) = fail(&with_object(&format!("{SPHERE_FIELDS}{fields}")));
