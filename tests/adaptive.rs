@@ -124,16 +124,15 @@ fn each_level_adds_exactly_the_points_of_the_squares_that_split() {
             w * h + corners,
             "depth {depth}, no split"
         );
-        // Split everywhere: per pixel every point of its (2^D + 1)² lattice but its corners,
-        // and the centres of the squares of levels 0 to D - 1.
+        // Split everywhere: per pixel every point of its (2^D + 1)² lattice (the centres of the
+        // squares above level D are lattice points too) but its corners.
         let frame = common::render(
             &context,
             &adaptive(FLOOR, 0.0, depth),
             RenderOptions::default(),
         );
         let side = (1u64 << depth) + 1;
-        let centres = ((1u64 << (2 * depth)) - 1) / 3;
-        let expected = w * h * (side * side - 4 + centres) + corners;
+        let expected = w * h * (side * side - 4) + corners;
         assert_eq!(
             camera_rays(&frame),
             expected,

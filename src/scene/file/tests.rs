@@ -2147,3 +2147,96 @@ fn motion() {
     let p = half.transform_point3(Vec3::new(1.0, 0.0, 0.0));
     assert!((p - Vec3::new(2.0, 2.0, 4.0)).length() < 1e-5, "{p}");
 }
+
+/// Bad camera lens and shutter and bad sampling settings: (text from line 4, inside `[camera]`
+/// unless it opens `[render]`; a fragment of the message).
+const BAD_LENS_AND_SAMPLING: &[(&str, &str)] = &[
+    (
+        "aperture = -0.5\n",
+        "camera.aperture: must be >= 0, got -0.5",
+    ),
+    (
+        "focus_distance = 0\n",
+        "camera.focus_distance: must be > 0, got 0",
+    ),
+    (
+        "shutter = [1, 0.5]\n",
+        "camera.shutter: close 0.5 is before open 1 (give [open, close])",
+    ),
+    (
+        "shutter = [0]\n",
+        "camera.shutter: expected an array of 2 numbers",
+    ),
+    (
+        "[render]\nsamples = 0\n",
+        "render.samples: must be >= 1, got 0",
+    ),
+    (
+        "[render]\nsamples = 65\n",
+        "render.samples: must be <= 64, got 65",
+    ),
+    (
+        "[render]\nsampler = \"stratified\"\n",
+        r#"render.sampler: unknown sampler "stratified" (expected "grid", "jittered", "adaptive" or "random")"#,
+    ),
+    (
+        "[render]\nfilter = \"lanczos\"\n",
+        r#"render.filter: unknown filter "lanczos" (expected "box", "tent", "gaussian" or "mitchell")"#,
+    ),
+    (
+        "[render]\nfilter_radius = 0\n",
+        "render.filter_radius: must be in (0, 8] pixels, got 0",
+    ),
+    (
+        "[render]\naa_depth = 4\n",
+        "render.aa_depth: must be <= 3, got 4",
+    ),
+    (
+        "[render]\naa_threshold = -1\n",
+        "render.aa_threshold: must be >= 0, got -1",
+    ),
+    ("[render]\nseed = -1\n", "render.seed: must be >= 0, got -1"),
+];
+
+#[test]
+fn bad_lens_shutter_and_sampling() {
+    for &(extra, expected) in BAD_LENS_AND_SAMPLING {
+        let (l, c, msg) = fail(&with(extra));
+        assert!(msg.contains(expected), "{msg:?} lacks {expected:?}");
+        // The value of the field's line: after `key = `.
+        let line = extra.lines().count() + 3;
+        let key = extra.lines().last().unwrap().split(" = ").next().unwrap();
+        assert_eq!((l, c), (line, key.len() + 4), "wrong position for {msg:?}");
+    }
+}
+
+#[test]
+fn lens_shutter_and_sampling() {
+    let s = parse_str(&with(
+        "aperture = 0.1\nfocus_distance = 4\nshutter = [0.25, 0.5]\n[render]\nsamples = 3\n\
+         sampler = \"adaptive\"\nfilter = \"mitchell\"\nfilter_radius = 1.5\nseed = 7\n\
+         aa_threshold = 0.2\naa_depth = 2\n",
+    ))
+    .unwrap();
+    assert_eq!(
+        (s.camera.aperture, s.camera.focus_distance, s.camera.shutter),
+        (0.1, Some(4.0), [0.25, 0.5])
+    );
+    assert_eq!(
+        s.render.sampling,
+        Sampling {
+            samples: 3,
+            sampler: Sampler::Adaptive,
+            filter: Filter::Mitchell,
+            filter_radius: Some(1.5),
+            seed: 7,
+            aa_threshold: 0.2,
+            aa_depth: 2,
+        }
+    );
+    let d = parse_str(MINIMAL).unwrap();
+    assert_eq!(d.render.sampling, Sampling::default());
+    // The focus defaults to the distance to look_at: |(0, 1, 5)| = √26.
+    assert!((d.camera.focus() - 26f32.sqrt()).abs() < 1e-6);
+    assert_eq!((d.camera.aperture, d.camera.shutter), (0.0, [0.0, 1.0]));
+}
