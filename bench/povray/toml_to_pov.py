@@ -3,6 +3,7 @@
 
     toml_to_pov.py SCENE.toml [-o SCENE.pov]    write the POV-Ray scene (stdout without -o)
     toml_to_pov.py SCENE.toml --info            print "WIDTH HEIGHT MAX_DEPTH" of the scene
+    --blur-samples N                            POV-Ray lens samples per pixel (default 64)
 
 Render the result without antialiasing at the scene's resolution, e.g.
     povray +Iscene.pov +Oout.png +W1920 +H1080 -A +FN File_Gamma=sRGB
@@ -12,6 +13,10 @@ Equivalence (see glsl/shade.comp and the POV-Ray 3.7 sources, source/backend/ren
 - Camera: luch traces pixel centres along F + sx*tan_x*R + sy*tan_y*U, sx, sy in [-1, 1];
   POV-Ray's perspective camera traces direction + x0*right + y0*up, x0, y0 in [-1/2, 1/2],
   also through pixel centres, so right = 2*tan_x*R and up = 2*tan_y*U.
+- Depth of field: luch's lens radius `aperture` A is POV-Ray's aperture 4A (POV's lens is a
+  disk of radius aperture/4; see focal_blur below for the source lines), its focus plane at
+  `focus_distance` is focal_point = position + focus_distance * view direction, and every
+  pixel takes blur_samples N, N lens samples (box-filtered over the pixel, as luch's box).
 - Phong: ambient ka (times ambient_light Ia), diffuse kd with brilliance 1, phong ks with
   phong_size n (POV's phong is the R.V highlight times the light colour only, as long as
   metallic is off; a grey specular_color is folded into the amount), reflection kr with no
@@ -242,7 +247,7 @@ def material(scene, name):
 
 # --- conversion -------------------------------------------------------------------------------
 
-def camera_block(scene):
+def camera_block(scene, blur_samples=64):
     c = camera_of(scene)
     pos, look_at, up = c["position"], c["look_at"], c["up"]
     forward = norm(sub(look_at, pos))
@@ -260,7 +265,51 @@ def camera_block(scene):
         f"// angle {hfov:.6f}; given as explicit vectors (right = 2 tan(h/2) R, up = 2 tan(v/2) U).\n"
         "camera {\n  perspective\n"
         f"  location {pvec(pos)}\n  direction {pvec(forward)}\n"
-        f"  right {pvec(scale(right, 2 * tan_x))}\n  up {pvec(scale(up, 2 * tan_y))}\n}}\n"
+        f"  right {pvec(scale(right, 2 * tan_x))}\n  up {pvec(scale(up, 2 * tan_y))}\n"
+        + focal_blur(c, pos, look_at, forward, blur_samples) + "}\n"
+    )
+
+
+def focal_blur(c, pos, look_at, forward, blur_samples):
+    """POV-Ray 3.7's focal blur for luch's thin lens ("" for a pinhole, aperture 0).
+
+    luch (glsl/common/sampling.glsl, camera_ray): the ray starts at position + A*(dx R + dy U),
+    (dx, dy) uniform on the unit disk (concentric map), A = `aperture`, and passes through the
+    pinhole ray's point on the plane perpendicular to the view direction at `focus_distance`.
+    POV-Ray 3.7.0.10, source/backend/render/tracepixel.cpp:
+    - JitterCameraRay (lines 1041-1072): r = Aperture * 0.5 (line 1046); the eye moves by
+      r * (Sample_Grid[i] + jitter) along the unit vectors XPerp, YPerp perpendicular to the view
+      direction (lines 1052-1063), and the ray, direction*Focal_Distance/|direction| minus that
+      move (lines 1069-1070), passes through the pinhole ray's point on the plane perpendicular
+      to the view direction at Focal_Distance (`direction` + x0 right + y0 up is not normalised
+      before, line 315, so its component along the view is |direction|).
+    - FocalBlurData (lines 1076-1243): the lens samples Sample_Grid lie in a disk of radius 0.5,
+      not 1: the 4-point grid at +-0.25, hexagonal grids of 7, 19 or 37 points out to 0.433,
+      and beyond 37 samples points drawn on the disk of radius 0.5 (GetSubRandomOnDiscGenerator
+      (0, 0.5, ...), line 1204, rejected where lengthSqr > 0.25, line 1213); each is jittered
+      by up to +-Max_Jitter, half the hex spacing for exactly 7, 19 or 37 samples, else
+      0.5/sqrt(N) (lines 1160-1174, 1048-1053). The lens is thus a disk of radius
+      0.5 * Aperture/2, a quarter of POV-Ray's aperture: aperture = 4 A.
+    - Focal_Distance is |focal_point - location| (source/backend/parser/parse.cpp, lines
+      1952-1956); the point on the view axis at focus_distance F gives the plane at F.
+    - blur_samples MIN, MAX (parse.cpp lines 2054-2068): at least MIN, at most MAX lens samples
+      per pixel, each at a jittered point of the pixel (a box-filtered pixel, lines 971-985);
+      after each batch the pixel stops once MIN are taken and the variance of their mean is
+      below variance * chdtri(n, confidence) / chdtri(MAX - 1, confidence) (lines 1020-1036,
+      1078-1084). MIN = MAX here: every pixel takes all MAX samples (confidence and variance
+      are written but cannot stop a pixel early). The points are POV's own placement (a hex
+      grid, then quasi-random), not luch's concentric map: both about uniform on the disk.
+    Render without POV-Ray's antialiasing (-A): the focal-blur path already supersamples."""
+    a = float(c.get("aperture", 0.0))
+    if a <= 0.0:
+        return ""
+    focus = float(c.get("focus_distance", math.dist(pos, look_at)))
+    point = add(pos, scale(forward, focus))
+    return (
+        f"  // luch aperture {num(a)} (lens radius), focus_distance {num(focus)}: POV-Ray's\n"
+        "  // lens radius is aperture/4 (bench/povray/toml_to_pov.py, focal_blur)\n"
+        f"  aperture {num(4.0 * a)}\n  focal_point {pvec(point)}\n"
+        f"  blur_samples {blur_samples}, {blur_samples}\n  confidence 0.99\n  variance 0.0001\n"
     )
 
 
@@ -645,7 +694,7 @@ def object_block(scene, i, o):
     return f"{shape}\n  {tex}\n{inner}}}\n"
 
 
-def convert(path, scene):
+def convert(path, scene, blur_samples=64):
     render = {"max_depth": 5, "min_contribution": 0.00390625}
     render.update(scene.get("render", {}))
     ia = scene.get("ambient", [0.0, 0.0, 0.0])
@@ -660,7 +709,7 @@ def convert(path, scene):
         f"  ambient_light rgb {vec(ia)}\n"
         "}\n",
         f"background {{ rgb {vec(scene.get('background', [0.0, 0.0, 0.0]))} }}\n",
-        camera_block(scene),
+        camera_block(scene, blur_samples),
         fog_block(scene),
     ]
     out += [light_block(scene, i, l) for i, l in enumerate(scene.get("lights", []))]
@@ -673,13 +722,17 @@ def main():
     ap.add_argument("scene")
     ap.add_argument("-o", "--output")
     ap.add_argument("--info", action="store_true", help='print "WIDTH HEIGHT MAX_DEPTH" and exit')
+    ap.add_argument("--blur-samples", type=int, default=64, metavar="N",
+                    help="lens samples per pixel of POV-Ray's focal blur (camera aperture > 0; default 64)")
     args = ap.parse_args()
     scene = load(args.scene)
     if args.info:
         c = camera_of(scene)
         print(c["width"], c["height"], scene.get("render", {}).get("max_depth", 5))
         return
-    pov = convert(args.scene, scene)
+    if args.blur_samples < 1:
+        fail(f"--blur-samples must be at least 1, got {args.blur_samples}")
+    pov = convert(args.scene, scene, args.blur_samples)
     if args.output:
         with open(args.output, "w") as f:
             f.write(pov)
