@@ -512,8 +512,9 @@ fn check_frame(frame: &Frame, settings: &Settings, expect: &Expect) {
     assert_eq!(frame.dispatch_count, dispatches.len());
     assert_eq!(
         dispatches.len(),
-        waves_traced * per_wave + 1,
-        "waves × dispatches per wave + 1 (resolve_film) dispatches"
+        waves_traced * per_wave + 2,
+        "waves × dispatches per wave + accumulate_film (one pass of one tile) + resolve_film \
+         dispatches"
     );
 
     // The wave log: indexes in order, batches of up to 32 waves, kept waves cover every pixel
@@ -567,8 +568,12 @@ fn check_frame(frame: &Frame, settings: &Settings, expect: &Expect) {
             }
         }
     }
+    // The pass's accumulation is recorded under the last wave traced; the resolve covers the
+    // tile.
+    expected_stages.push((Stage::AccumulateFilm, waves_traced as u32 - 1, 0));
     expected_stages.push((Stage::ResolveFilm, 0, 0));
-    let resolve_batch = last_batch + 1;
+    let accumulate_batch = last_batch + 1;
+    let resolve_batch = last_batch + 2;
     let mut previous_end = 0.0;
     let mut gpu_total = 0.0;
     let mut stage_counts: BTreeMap<Stage, (usize, f64)> = BTreeMap::new();
@@ -589,6 +594,11 @@ fn check_frame(frame: &Frame, settings: &Settings, expect: &Expect) {
         let w = &wave_log[wave];
         if stage == Stage::ResolveFilm {
             assert_eq!(d.batch, resolve_batch, "the resolve is one batch more");
+        } else if stage == Stage::AccumulateFilm {
+            assert_eq!(
+                d.batch, accumulate_batch,
+                "the accumulation is a batch of its own"
+            );
         } else {
             assert_eq!(d.batch, w.batch, "dispatch {i} in its wave's batch");
         }
@@ -611,7 +621,7 @@ fn check_frame(frame: &Frame, settings: &Settings, expect: &Expect) {
         let entry = stage_counts.entry(stage).or_default();
         entry.0 += 1;
         entry.1 += time;
-        if stage != Stage::CameraRays && stage != Stage::ResolveFilm {
+        if !stage.outside_bounces() {
             bounce_ms[bounce] += time;
         }
         // Queue traffic, from the wave's counters.
@@ -623,7 +633,7 @@ fn check_frame(frame: &Frame, settings: &Settings, expect: &Expect) {
             Stage::Shade => (c.rays, next_rays + c.shadow_rays),
             Stage::PrepareShadows => (c.shadow_rays, c.shadow_rays),
             Stage::ShadowTest => (c.shadow_rays, c.shadow_unoccluded),
-            Stage::ResolveFilm => (pixels, pixels),
+            Stage::AccumulateFilm | Stage::ResolveFilm => (pixels, pixels),
             other => panic!("unexpected stage {other:?}"),
         };
         assert_eq!(
@@ -719,10 +729,10 @@ fn check_frame(frame: &Frame, settings: &Settings, expect: &Expect) {
         want.push(format!("submit and wait batch {b}"));
         want.push(format!("read statistics batch {b}"));
     }
+    // One pass of one tile: its accumulation, then the tile's resolve, which also reads back
+    // the film and any AOVs.
+    want.push("accumulate film".to_string());
     want.push("resolve and readback".to_string());
-    if !expect.aov.is_empty() {
-        want.push("aov readback".to_string());
-    }
     assert_eq!(names, want, "frame host spans");
     // The GPU's first timestamp lies within the first submission: read from the calibrated
     // device clock, or, without it, placed at the submission's start.
@@ -1010,7 +1020,7 @@ fn profile_scene_statistics_count_meshes_once() {
     let frame = &p.frames[0];
     assert_eq!(
         frame.dispatch_count,
-        frame.wave_log.len() * dispatches_per_wave(MAX_DEPTH as u32) as usize + 1
+        frame.wave_log.len() * dispatches_per_wave(MAX_DEPTH as u32) as usize + 2
     );
     for (i, w) in frame.wave_log.iter().enumerate() {
         check_wave_conservation(w, i);
