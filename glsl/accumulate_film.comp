@@ -13,16 +13,43 @@
 
 layout(local_size_x = WORKGROUP_SIZE, local_size_x_id = SPEC_WORKGROUP_SIZE) in;
 
+#if AOV
+// Adds the pass's costs of the pixel's own slot into tile pixel i's totals; its first-hit
+// surfaces are the first pass's.
+void accumulate_aov(uint i, uint own) {
+    AovPixel pass_aov = aov[own];
+    AovPixel total = aov_total[i];
+    total.cells += pass_aov.cells;
+    total.tests += pass_aov.tests;
+    total.rays += pass_aov.rays;
+    total.shadow_rays += pass_aov.shadow_rays;
+    total.intervals += pass_aov.intervals;
+    if (pc.sample_index == 0u) {
+        total.normal_depth = pass_aov.normal_depth;
+        total.albedo = pass_aov.albedo;
+    }
+    aov_total[i] = total;
+}
+#endif
+
 void main() {
     int apron = int(pc.apron);
     uint width = pc.tile_width;
     uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
     for (uint i = gl_GlobalInvocationID.x; i < pc.pixel_count; i += stride) {
-        if (frame.sampling.z == SAMPLER_ADAPTIVE) {
+        if (frame_uses(SCENE_KINDS_ADAPTIVE)) {
             accum[i] = vec4(adaptive_value(i, pc.sample_index), 1.0);
             continue;
         }
         ivec2 local = ivec2(int(i % width), int(i / width));
+        if (!frame_uses(SCENE_KINDS_FILTER) && apron == 0 && frame.lens_filter.z >= 0.5) {
+            // The box filter within the pixel: each sample of the pixel weighs 1.
+            accum[i] += vec4(film_read(uint(local.y) * pc.tile_stride + uint(local.x)), 1.0);
+#if AOV
+            accumulate_aov(i, uint(local.y) * pc.tile_stride + uint(local.x));
+#endif
+            continue;
+        }
         ivec2 pixel = ivec2(pc.tile_x0, pc.tile_y0) + apron + local;
         vec2 centre = vec2(pixel) + 0.5;
         vec4 sum = vec4(0.0);
@@ -39,19 +66,7 @@ void main() {
         }
         accum[i] += sum;
 #if AOV
-        uint own = uint(local.y + apron) * pc.tile_stride + uint(local.x + apron);
-        AovPixel pass_aov = aov[own];
-        AovPixel total = aov_total[i];
-        total.cells += pass_aov.cells;
-        total.tests += pass_aov.tests;
-        total.rays += pass_aov.rays;
-        total.shadow_rays += pass_aov.shadow_rays;
-        total.intervals += pass_aov.intervals;
-        if (pc.sample_index == 0u) {
-            total.normal_depth = pass_aov.normal_depth;
-            total.albedo = pass_aov.albedo;
-        }
-        aov_total[i] = total;
+        accumulate_aov(i, uint(local.y + apron) * pc.tile_stride + uint(local.x + apron));
 #endif
     }
 }

@@ -26,7 +26,7 @@ void queue_point(uvec2 at) {
         return;
     }
     vec2 film_at = vec2(tile_pixel(local_pixel)) + vec2(at) / float(lattice_steps());
-    vec2 lens = frame.lens_filter.x > 0.0 ? sample_random4(slot, 0u, DIM_LENS).xy : vec2(0.0);
+    vec2 lens = frame_uses(SCENE_KINDS_LENS) && frame.lens_filter.x > 0.0 ? sample_random4(slot, 0u, DIM_LENS).xy : vec2(0.0);
     RayItem ray;
     camera_ray(film_at, lens, ray.origin, ray.direction);
     ray.pixel = slot;

@@ -15,7 +15,7 @@ void main() {
     ivec2 pixel = slot_pixel(slot);
     // Pixel (0, 0) is the top-left corner of the image.
     vec2 film = vec2(pixel) + 0.5 + sample_offset(pixel, pc.sample_index);
-    vec2 lens = frame.lens_filter.x > 0.0 ? sample_random4(slot, 0u, DIM_LENS).xy : vec2(0.0);
+    vec2 lens = frame_uses(SCENE_KINDS_LENS) && frame.lens_filter.x > 0.0 ? sample_random4(slot, 0u, DIM_LENS).xy : vec2(0.0);
     RayItem ray;
     camera_ray(film, lens, ray.origin, ray.direction);
     ray.pixel = slot;

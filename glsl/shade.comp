@@ -197,7 +197,7 @@ void main() {
     if (queued) {
         ray = rays_in[i];
         HitItem hit = hits[i];
-        bool fog = (frame.effects.x & EFFECT_FOG) != 0u;
+        bool fog = frame_uses(SCENE_KINDS_FOG) && (frame.effects.x & EFFECT_FOG) != 0u;
         if (hit.t < 0.0) {
             count_event(TALLY_MISSES);
             if (fog) {
@@ -268,7 +268,7 @@ void main() {
 
             // Rough surfaces draw their secondary rays from a lobe around the perfect direction,
             // kept on the side of the surface the ray belongs to.
-            bool rough = (frame.effects.x & EFFECT_ROUGH) != 0u;
+            bool rough = frame_uses(SCENE_KINDS_ROUGH) && (frame.effects.x & EFFECT_ROUGH) != 0u;
             float reflection_roughness = rough ? m.roughness.x : 0.0;
             float transmission_roughness = rough ? m.roughness.y : 0.0;
             Spawn wanted[2];

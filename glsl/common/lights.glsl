@@ -42,7 +42,7 @@ vec3 sphere_cap_point(vec3 c, float radius, vec3 p, vec2 u) {
 // Where shadow sample k of light l goes from shading point p, for the sample keyed by
 // (slot, bounce). A point light is its position.
 vec3 light_sample_point(GpuLight light, uint l, uint k, vec3 p, uint slot, uint bounce) {
-    if (light.shape == LIGHT_POINT) {
+    if (!frame_uses(SCENE_KINDS_AREA_LIGHTS) || light.shape == LIGHT_POINT) {
         return light.position.xyz;
     }
     vec2 u = sample_random4(slot, bounce, DIM_LIGHT + l * MAX_LIGHT_SAMPLES + k).xy;

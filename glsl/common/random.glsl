@@ -6,6 +6,7 @@
 #define LUCH_RANDOM_GLSL
 
 #include "bindings.glsl"
+#include "scene_kinds.glsl"
 
 uvec4 pcg4d(uvec4 v) {
     v = v * 1664525u + 1013904223u;
@@ -49,7 +50,7 @@ ivec2 tile_pixel(uint local) {
 // What a slot's random numbers are keyed by: its pixel, or for the adaptive sampler its point
 // of the image-wide lattice (so a point shared by neighbouring pixels draws the same numbers).
 uvec2 sample_key(uint slot) {
-    if (frame.sampling.z == SAMPLER_ADAPTIVE) {
+    if (frame_uses(SCENE_KINDS_ADAPTIVE)) {
         uint point = slot % lattice_points();
         ivec2 pixel = tile_pixel(slot / lattice_points());
         uvec2 at = uvec2(point % lattice_side(), point / lattice_side());
@@ -61,7 +62,7 @@ uvec2 sample_key(uint slot) {
 // Random numbers of the sample a ray of slot `slot` belongs to: this pass's sample of its pixel,
 // or its adaptive lattice point (the same at every level).
 vec4 sample_random4(uint slot, uint bounce, uint dim) {
-    uint sample_index = frame.sampling.z == SAMPLER_ADAPTIVE ? 0u : pc.sample_index;
+    uint sample_index = frame_uses(SCENE_KINDS_ADAPTIVE) ? 0u : pc.sample_index;
     return random4(sample_key(slot), sample_index, bounce, dim);
 }
 

@@ -4,6 +4,7 @@
 #define LUCH_SAMPLING_GLSL
 
 #include "random.glsl"
+#include "scene_kinds.glsl"
 
 // Offset from the pixel's centre, in pixels within [-1/2, 1/2)², of sample `s` of the N×N
 // samples of the pixel at `pixel`: grid strata centres, one uniform point per stratum
@@ -13,7 +14,7 @@ vec2 sample_offset(ivec2 pixel, uint s) {
     uint kind = frame.sampling.z;
     vec2 stratum = vec2(float(s % n), float(s / n));
     vec2 u = vec2(0.5);
-    if (kind != SAMPLER_GRID) {
+    if (frame_uses(SCENE_KINDS_JITTER) && kind != SAMPLER_GRID) {
         u = random4(uvec2(pixel), s, 0u, DIM_PIXEL).xy;
     }
     if (kind == SAMPLER_RANDOM) {
@@ -49,7 +50,7 @@ void camera_ray(vec2 film, vec2 lens, out vec3 origin, out vec3 dir) {
     dir = normalize(frame.camera_forward.xyz + sx * frame.camera_right.xyz + sy * frame.camera_up.xyz);
     origin = frame.camera_origin.xyz;
     float aperture = frame.lens_filter.x;
-    if (aperture > 0.0) {
+    if (frame_uses(SCENE_KINDS_LENS) && aperture > 0.0) {
         float focus = frame.lens_filter.y;
         vec3 in_focus = origin + dir * (focus / dot(dir, frame.camera_forward.xyz));
         vec2 d = aperture * concentric_disk(lens);
@@ -92,6 +93,10 @@ float filter_1d(uint kind, float x, float r) {
 float filter_weight(vec2 d) {
     uint kind = frame.sampling.w;
     float r = frame.lens_filter.z;
+    if (!frame_uses(SCENE_KINDS_FILTER)) {
+        // The box filter.
+        return abs(d.x) <= r && abs(d.y) <= r ? 1.0 : 0.0;
+    }
     return filter_1d(kind, d.x, r) * filter_1d(kind, d.y, r);
 }
 

@@ -22,4 +22,10 @@ bool scene_moves() {
     return (SCENE_KINDS & SCENE_KINDS_MOVING) != 0u;
 }
 
+// Whether the frame uses an effect (a SCENE_KINDS_* effect bit): its code is compiled away
+// where it does not.
+bool frame_uses(uint effect) {
+    return (SCENE_KINDS & effect) != 0u;
+}
+
 #endif

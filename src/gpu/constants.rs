@@ -24,6 +24,18 @@ pub const SCENE_KINDS_TRANSFORMED: u32 = 1 << 31;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some object moves over the shutter (motion blur):
 /// without it the kernels' time code compiles away.
 pub const SCENE_KINDS_MOVING: u32 = 1 << 30;
+/// The bits of [`SPEC_SCENE_KINDS`] for the effects a frame uses, so that the code of those it
+/// does not use is compiled away: some light is an area light; some material is rough; fog;
+/// a lens (aperture > 0); random sub-pixel positions (jittered or random sampler); a filter
+/// other than the box.
+pub const SCENE_KINDS_AREA_LIGHTS: u32 = 1 << 29;
+pub const SCENE_KINDS_ROUGH: u32 = 1 << 28;
+pub const SCENE_KINDS_FOG: u32 = 1 << 27;
+pub const SCENE_KINDS_LENS: u32 = 1 << 26;
+pub const SCENE_KINDS_JITTER: u32 = 1 << 25;
+pub const SCENE_KINDS_FILTER: u32 = 1 << 24;
+/// The adaptive sampler.
+pub const SCENE_KINDS_ADAPTIVE: u32 = 1 << 23;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -159,6 +171,13 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SPEC_CSG_LEAVES", SPEC_CSG_LEAVES),
     ("SCENE_KINDS_TRANSFORMED", SCENE_KINDS_TRANSFORMED),
     ("SCENE_KINDS_MOVING", SCENE_KINDS_MOVING),
+    ("SCENE_KINDS_AREA_LIGHTS", SCENE_KINDS_AREA_LIGHTS),
+    ("SCENE_KINDS_ROUGH", SCENE_KINDS_ROUGH),
+    ("SCENE_KINDS_FOG", SCENE_KINDS_FOG),
+    ("SCENE_KINDS_LENS", SCENE_KINDS_LENS),
+    ("SCENE_KINDS_JITTER", SCENE_KINDS_JITTER),
+    ("SCENE_KINDS_FILTER", SCENE_KINDS_FILTER),
+    ("SCENE_KINDS_ADAPTIVE", SCENE_KINDS_ADAPTIVE),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),

@@ -187,6 +187,45 @@ pub struct Renderer {
     context: Arc<Context>,
 }
 
+/// The `SCENE_KINDS_*` bits of the effects `scene` uses (see src/gpu/constants.rs).
+fn effect_bits(scene: &Scene) -> u32 {
+    let s = &scene.render.sampling;
+    let c = &scene.camera;
+    [
+        (
+            scene
+                .lights
+                .iter()
+                .any(|l| l.shape != crate::scene::LightShape::Point),
+            gpu::SCENE_KINDS_AREA_LIGHTS,
+        ),
+        (
+            scene
+                .materials
+                .iter()
+                .any(|m| m.reflection_roughness > 0.0 || m.transmission_roughness > 0.0),
+            gpu::SCENE_KINDS_ROUGH,
+        ),
+        (scene.fog.is_some(), gpu::SCENE_KINDS_FOG),
+        (c.aperture > 0.0, gpu::SCENE_KINDS_LENS),
+        (
+            s.sampler != crate::sampling::Sampler::Grid,
+            gpu::SCENE_KINDS_JITTER,
+        ),
+        (
+            s.filter != crate::sampling::Filter::Box,
+            gpu::SCENE_KINDS_FILTER,
+        ),
+        (
+            s.sampler == crate::sampling::Sampler::Adaptive,
+            gpu::SCENE_KINDS_ADAPTIVE,
+        ),
+    ]
+    .into_iter()
+    .filter(|(used, _)| *used)
+    .fold(0, |bits, (_, bit)| bits | bit)
+}
+
 /// Submissions and waves counted over a frame.
 #[derive(Default)]
 struct Counters {
@@ -359,7 +398,7 @@ impl Renderer {
             workgroup_size,
             addressed_arrays: buffers.addressed_arrays,
             workgroup_tallies: options.atomics == Atomics::PerWorkgroup,
-            scene_kinds: geometry.scene_kinds(),
+            scene_kinds: geometry.scene_kinds() | effect_bits(scene),
             csg_leaves: geometry.csg_leaves,
         };
         let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {
