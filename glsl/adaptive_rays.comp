@@ -43,8 +43,12 @@ void main() {
     }
     level = pc.sample_index;
     local_pixel = pc.first_pixel + i;
-    uint points[64];
-    uint count = adaptive_points(local_pixel, split_masks(local_pixel, level), level, points);
+    uint masks = split_masks(local_pixel, level);
+    if (level > 0u && masks == 0u) {
+        // Nothing of the pixel split: most pixels of most levels.
+        return;
+    }
+    uint count = adaptive_points(local_pixel, masks, level);
     for (uint j = 0u; j < count; ++j) {
         queue_point(uvec2(points[j] & 0xffu, points[j] >> 8u));
     }

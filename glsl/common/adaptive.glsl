@@ -116,7 +116,10 @@ uint split_masks(uint local, uint traced) {
 // the pixel keeps and the centre; level k > 0 adds, for each split square of level k - 1, its
 // edge midpoints (the midpoint of an edge shared with a split neighbour once, by the square right
 // of or below that edge) and, above the deepest level, its children's centres. At most 64.
-uint adaptive_points(uint local, uint masks, uint k, out uint points[64]) {
+// The list adaptive_points fills (a global: an array parameter would be copied out).
+uint points[64];
+
+uint adaptive_points(uint local, uint masks, uint k) {
     uint count = 0u;
     uint m = lattice_steps();
     if (k == 0u) {
@@ -139,25 +142,20 @@ uint adaptive_points(uint local, uint masks, uint k, out uint points[64]) {
             if (!is_split(masks, parent, sx, sy)) {
                 continue;
             }
-            uvec2 at = uvec2(sx, sy) * h;
-            uvec2 add[8];
-            uint adds = 0u;
+            uint at = (sx * h) | ((sy * h) << 8u);
             if (sy == 0u || !is_split(masks, parent, sx, sy - 1u)) {
-                add[adds++] = at + uvec2(g, 0u);
+                points[count++] = at + g;
             }
             if (sx == 0u || !is_split(masks, parent, sx - 1u, sy)) {
-                add[adds++] = at + uvec2(0u, g);
+                points[count++] = at + (g << 8u);
             }
-            add[adds++] = at + uvec2(h, g);
-            add[adds++] = at + uvec2(g, h);
+            points[count++] = at + h + (g << 8u);
+            points[count++] = at + g + (h << 8u);
             if (k < adaptive_depth()) {
-                add[adds++] = at + uvec2(q, q);
-                add[adds++] = at + uvec2(g + q, q);
-                add[adds++] = at + uvec2(q, g + q);
-                add[adds++] = at + uvec2(g + q, g + q);
-            }
-            for (uint j = 0u; j < adds; ++j) {
-                points[count++] = add[j].x | (add[j].y << 8u);
+                points[count++] = at + q + (q << 8u);
+                points[count++] = at + g + q + (q << 8u);
+                points[count++] = at + q + ((g + q) << 8u);
+                points[count++] = at + g + q + ((g + q) << 8u);
             }
         }
     }
