@@ -324,9 +324,16 @@ enum Outcome {
     Interrupted,
 }
 
-/// "1 sample per pixel", "3 samples per pixel".
-fn samples_per_pixel(n: u32) -> String {
-    format!("{n} sample{} per pixel", if n == 1 { "" } else { "s" })
+/// What the passes of `frame` hold: "1 sample per pixel", "3 samples per pixel", or for the
+/// adaptive sampler "2 adaptive levels".
+fn samples_per_pixel(frame: &Frame) -> String {
+    let n = frame.passes;
+    let s = if n == 1 { "" } else { "s" };
+    if frame.adaptive {
+        format!("{n} adaptive level{s}")
+    } else {
+        format!("{n} sample{s} per pixel")
+    }
 }
 
 /// What the summary line says about passes and frames: nothing for a whole one-pass render.
@@ -337,10 +344,10 @@ fn samples_note(frame: &Frame, frames_done: u32, frames: u32, stop: Option<Stop>
             "{} of {} passes: {}",
             frame.passes,
             frame.passes_planned,
-            samples_per_pixel(frame.passes)
+            samples_per_pixel(frame)
         ));
     } else if frame.passes_planned > 1 {
-        parts.push(samples_per_pixel(frame.passes));
+        parts.push(samples_per_pixel(frame));
     }
     if frames_done < frames {
         parts.push(format!("frame {frames_done} of {frames}"));
@@ -535,7 +542,7 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
             "interrupted after {} of {} passes{frames}: {}",
             frame.passes,
             frame.passes_planned,
-            samples_per_pixel(frame.passes)
+            samples_per_pixel(&frame)
         );
         return Ok(Outcome::Interrupted);
     }

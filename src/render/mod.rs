@@ -161,6 +161,8 @@ pub struct Frame {
     /// Passes accumulated (each one sample per pixel), and how many the settings ask for.
     pub passes: u32,
     pub passes_planned: u32,
+    /// Whether the passes are adaptive levels rather than one sample per pixel each.
+    pub adaptive: bool,
     /// Per-pixel costs and first-hit surfaces, row-major, when rendered with
     /// [`RenderOptions::aov`].
     pub aov: Option<Vec<AovPixel>>,
@@ -570,6 +572,7 @@ impl Renderer {
             film,
             passes: done,
             passes_planned: passes,
+            adaptive: self.adaptive,
             aov,
             stats,
         })
