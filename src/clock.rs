@@ -17,6 +17,9 @@ pub fn now_ns() -> f64 {
 #[derive(Clone, Debug, PartialEq)]
 pub struct HostSpan {
     pub name: String,
+    /// The device whose work it was, by its place among the devices sharing a frame; 0 for
+    /// work of the process or of a frame on one device.
+    pub device: u32,
     /// [`now_ns`] at its start.
     pub start_ns: f64,
     pub duration_ns: f64,
@@ -27,6 +30,7 @@ impl HostSpan {
     pub fn since(name: impl Into<String>, start_ns: f64) -> HostSpan {
         HostSpan {
             name: name.into(),
+            device: 0,
             start_ns,
             duration_ns: now_ns() - start_ns,
         }
@@ -38,6 +42,7 @@ impl HostSpan {
         let result = work();
         spans.push(HostSpan {
             name: name.to_string(),
+            device: 0,
             start_ns,
             duration_ns: now_ns() - start_ns,
         });

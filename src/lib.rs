@@ -9,6 +9,7 @@ pub mod aov;
 pub mod bench;
 pub mod clock;
 pub mod error;
+pub mod farm;
 pub mod gpu;
 pub mod output;
 pub mod profile;

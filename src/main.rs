@@ -1,6 +1,7 @@
 //! The `luch` command line: parse, call the library, print the error chain, exit 1 (130 after
 //! Ctrl-C, see interrupt.rs).
 
+mod events;
 mod interrupt;
 mod progress;
 
@@ -12,14 +13,19 @@ use std::time::Instant;
 use anyhow::{anyhow, bail, Context as _};
 use clap::{Parser, Subcommand, ValueEnum};
 
+use events::{EventLog, LogFormat};
 use luch::aov::Aov;
+use luch::farm::{TileHeader, TileSpec};
 use luch::output::ImageFormat;
 use luch::profile::{HostSpan, Profile, SceneSummary};
 use luch::render::{
     Atomics, FilmAtomics, Flow, Frame, GeometryAccess, OutputEncoding, RenderOptions, Renderer,
 };
 use luch::scene::{Filter, Sampler, Scene, MAX_DEPTH_LIMIT};
-use luch::vk::{enumerate_devices, Context, ContextDesc, DeviceSelector, Validation};
+use luch::vk::{
+    choose_devices, enumerate_devices, Context, ContextDesc, DeviceSelector, Validation,
+};
+use serde_json::json;
 
 /// Prints a line on stdout (in a function returning `anyhow::Result`).
 macro_rules! say {
@@ -68,8 +74,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Render a scene file to a PNG or an OpenEXR image, pass by pass.
+    /// Render a scene file to a PNG or an OpenEXR image, pass by pass (or one tile of it).
     Render(RenderArgs),
+    /// Put the tiles of a render (`render --tile I/N`) together into one image.
+    Merge(MergeArgs),
     /// Batch ray query: closest (or any) hits of rays from a CSV file, written as CSV.
     Trace(TraceArgs),
     /// Benchmarks: whole renders of the scenes in scenes/bench per stage (suite render), grid
@@ -178,8 +186,21 @@ struct RenderArgs {
     /// Seed of the random numbers (overrides `[render] seed`; default 0).
     #[arg(long)]
     seed: Option<u32>,
+    /// Render only tile I (from 0) of N of the frame, a band of whole rows, into an OpenEXR
+    /// tile file (-o tile_I.exr); `luch merge` puts the N tiles together, bit for bit the image
+    /// of one render.
+    #[arg(long, value_name = "I/N", value_parser = luch::farm::TileSpec::parse)]
+    tile: Option<TileSpec>,
+    /// Render on several Vulkan devices at once, which take the frame's tiles from one queue:
+    /// `all`, or a comma-separated list of indices from `luch devices` and name substrings.
+    #[arg(long, value_name = "all|I,J|NAME")]
+    devices: Option<String>,
+    /// `human` (a progress bar on a terminal, then summary lines) or `json` (one JSON object per
+    /// line on stdout: start, progress, done or error).
+    #[arg(long, value_enum, default_value_t = LogFormat::Human)]
+    log_format: LogFormat,
     /// Side of the square tiles the image is traced in (default: the whole image up to 4
-    /// Mpixels, else 2048).
+    /// Mpixels, else 2048; with several devices, small enough to give each at least 8).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     tile_size: Option<u32>,
     /// Stop after the pass that crosses this many seconds from the start of rendering; the
@@ -235,6 +256,22 @@ fn parse_aov(name: &str) -> Result<Aov, String> {
         let names: Vec<_> = Aov::ALL.iter().map(|a| a.name()).collect();
         format!("unknown AOV {name:?}; one of {}", names.join(", "))
     })
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// The tile files of one render (`luch render --tile I/N`), each tile once, in any order.
+    #[arg(required = true, value_name = "TILE.exr")]
+    tiles: Vec<PathBuf>,
+    /// Output image: .png (the renderer's 8-bit pixels) or .exr (the linear float film).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// `human` (a summary line) or `json` (one JSON object per line on stdout).
+    #[arg(long, value_enum, default_value_t = LogFormat::Human)]
+    log_format: LogFormat,
+    /// Nothing on stdout; errors still go to stderr.
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -360,7 +397,7 @@ fn samples_note(frame: &Frame, frames_done: u32, frames: u32, stop: Option<Stop>
     parts.join(", ")
 }
 
-fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
+fn render(args: RenderArgs, log: Option<&EventLog>) -> anyhow::Result<Outcome> {
     // Before anything else, so that a Ctrl-C during setup still ends with an image.
     let interrupt = interrupt::Interrupt::install()?;
     let format = ImageFormat::of_path(&args.output).ok_or_else(|| {
@@ -369,6 +406,16 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
             args.output.display()
         )
     })?;
+    if args.tile.is_some() && format != ImageFormat::Exr {
+        bail!(
+            "output {}: a tile (--tile) is written as an OpenEXR tile file; name it .exr and \
+             assemble the tiles with `luch merge`",
+            args.output.display()
+        );
+    }
+    if args.device.is_some() && args.devices.is_some() {
+        bail!("--device and --devices: give one of them");
+    }
     // Each AOV once, in the order first asked for.
     let mut aovs = Vec::new();
     for aov in &args.aovs {
@@ -379,9 +426,12 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
     let mut outputs = vec![args.output.clone()];
     outputs.extend(args.profile.clone());
     outputs.extend(args.trace_events.clone());
-    for &aov in &aovs {
-        outputs.push(luch::aov::aov_path(&args.output, aov, "png"));
-        outputs.push(luch::aov::aov_path(&args.output, aov, "exr"));
+    // A tile keeps its AOVs inside; `luch merge` writes them beside the image.
+    if args.tile.is_none() {
+        for &aov in &aovs {
+            outputs.push(luch::aov::aov_path(&args.output, aov, "png"));
+            outputs.push(luch::aov::aov_path(&args.output, aov, "exr"));
+        }
     }
     check_outputs(&outputs)?;
     let mut host_spans = Vec::new();
@@ -412,8 +462,22 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
     if let Some(msg) = sampling.error() {
         bail!("invalid sampling: {msg}");
     }
-    let context = HostSpan::time(&mut host_spans, "device open", || {
-        open_context(&args.device, args.validate)
+    let window = args
+        .tile
+        .map(|t| t.window(scene.camera.width, scene.camera.height))
+        .transpose()?;
+    let selectors: Vec<DeviceSelector> = match &args.devices {
+        Some(text) => choose_devices(text, &enumerate_devices()?)?
+            .into_iter()
+            .map(DeviceSelector::Index)
+            .collect(),
+        None => vec![selector(&args.device)],
+    };
+    let contexts = HostSpan::time(&mut host_spans, "device open", || {
+        selectors
+            .iter()
+            .map(|s| open_context_on(s.clone(), args.validate))
+            .collect::<anyhow::Result<Vec<_>>>()
     })?;
     let options = RenderOptions {
         film: match args.film {
@@ -435,31 +499,80 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
         binding_limit: None,
         atomics: args.atomics,
         tile_size: args.tile_size,
+        window,
+        devices: contexts.len() as u32,
     };
-    let renderer = Renderer::new(&context, &scene, options)?;
+    let renderers = new_renderers(&contexts, &scene, options)?;
+    let device_names: Vec<String> = contexts.iter().map(|c| c.info.name.clone()).collect();
+    let device_label = device_names.join(" + ");
     let mut profile = (args.profile.is_some() || args.trace_events.is_some()).then(|| {
-        let mut p = Profile::new(
-            &context.info,
+        let infos: Vec<_> = contexts.iter().map(|c| c.info.clone()).collect();
+        let mut p = Profile::shared(
+            &infos,
             &SceneSummary::new(&scene, &args.scene),
-            &renderer,
+            &renderers[0],
         );
         for span in host_spans {
             p.add_host_span(span);
         }
+        for (d, r) in (1..).zip(&renderers[1..]) {
+            for span in r.setup_spans() {
+                p.add_host_span(HostSpan {
+                    device: d,
+                    ..span.clone()
+                });
+            }
+        }
         p
     });
-    let bar = progress::PassBar::new(renderer.passes(), args.frames, args.quiet);
+    let passes = renderers[0].passes();
+    let tile_text = args.tile.map(|t| format!("{}/{}", t.index, t.count));
+    if let Some(log) = log {
+        let w = renderers[0].window();
+        log.emit(
+            "start",
+            json!({
+                "scene": args.scene.display().to_string(),
+                "output": args.output.display().to_string(),
+                "width": scene.camera.width,
+                "height": scene.camera.height,
+                "window": [w.x, w.y, w.width, w.height],
+                "devices": device_names,
+                "passes": passes,
+                "frames": args.frames,
+            }),
+        )?;
+    }
+    let bar = progress::PassBar::new(passes, args.frames, args.quiet || log.is_some());
     interrupt.notify_through(bar.bar());
     let started = Instant::now();
     let mut stop = None;
     let mut frames_done = 0;
     let mut last = None;
+    let mut log_error = None;
     for i in 0..args.frames {
-        let frame = renderer.render_with(&mut |p| {
+        let frame = luch::render::render_shared(&renderers, &mut |p| {
             bar.update(i, p);
+            if let (Some(log), None) = (log, &log_error) {
+                log_error = log
+                    .emit(
+                        "progress",
+                        json!({
+                            "frame": i,
+                            "pass": p.passes_done,
+                            "passes": p.passes,
+                            "rays": p.rays,
+                            "shadow_rays": p.shadow_rays,
+                            "seconds": p.seconds,
+                        }),
+                    )
+                    .err();
+            }
             let more = p.passes_done < p.passes || i + 1 < args.frames;
             if interrupt.requested() {
                 stop = Some(Stop::Interrupted);
+                Flow::Stop
+            } else if log_error.is_some() {
                 Flow::Stop
             } else if more
                 && args
@@ -479,6 +592,10 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
                 return Err(e.into());
             }
         };
+        if let Some(e) = log_error {
+            bar.finish();
+            return Err(e);
+        }
         frames_done += 1;
         if let Some(p) = profile.as_mut() {
             p.add_frame(&frame.stats);
@@ -490,19 +607,33 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
     }
     bar.finish();
     let frame = last.context("no frame rendered")?;
-    check_validation(&context)?;
+    for context in &contexts {
+        check_validation(context)?;
+    }
     let mut written = Vec::new();
-    HostSpan::time(
-        &mut written,
-        &format!("write {}", format.extension()),
-        || luch::output::write_image(&frame, &args.output, format),
-    )?;
     let mut aov_lines = Vec::new();
-    for &aov in &aovs {
-        let out = HostSpan::time(&mut written, &format!("write aov {}", aov.name()), || {
-            luch::aov::write_aov(&frame, aov, &args.output)
-        })?;
-        aov_lines.push(out.summary());
+    match args.tile {
+        Some(spec) => {
+            let key = luch::farm::RenderKey::new(&scene, &options, &aovs);
+            let header = TileHeader::new(&args.scene, &key, spec, &frame, &aovs, &device_label);
+            HostSpan::time(&mut written, "write tile", || {
+                luch::farm::write_tile(&args.output, &header, &frame)
+            })?;
+        }
+        None => {
+            HostSpan::time(
+                &mut written,
+                &format!("write {}", format.extension()),
+                || luch::output::write_image(&frame, &args.output, format),
+            )?;
+            for &aov in &aovs {
+                let out =
+                    HostSpan::time(&mut written, &format!("write aov {}", aov.name()), || {
+                        luch::aov::write_aov(&frame, aov, &args.output)
+                    })?;
+                aov_lines.push(out.summary());
+            }
+        }
     }
     if let Some(p) = profile.as_mut() {
         for span in written {
@@ -511,7 +642,13 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
     }
     let mut summary = frame
         .stats
-        .summary(&context.info.name, frame.width, frame.height);
+        .summary(&device_label, frame.width, frame.height);
+    if let Some(t) = &tile_text {
+        summary += &format!(
+            " | tile {t} of {}x{}",
+            frame.image_width, frame.image_height
+        );
+    }
     let note = samples_note(&frame, frames_done, args.frames, stop);
     if !note.is_empty() {
         summary += &format!(" | {note}");
@@ -526,13 +663,36 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
         p.write_trace_events(path)?;
         lines.push(format!("trace events | {}", path.display()));
     }
-    if !args.quiet {
-        for line in lines {
-            say!("{line}");
+    let interrupted = stop == Some(Stop::Interrupted) || interrupt.requested();
+    match log {
+        Some(log) => log.emit(
+            "done",
+            json!({
+                "output": args.output.display().to_string(),
+                "passes": frame.passes,
+                "passes_planned": frame.passes_planned,
+                "frames": frames_done,
+                "rays": frame.stats.rays(),
+                "shadow_rays": frame.stats.shadow_rays(),
+                "gpu_ms": frame.stats.gpu_seconds().map(|s| s * 1e3),
+                "render_s": frame.stats.wall_seconds,
+                "mrays_per_s": frame.stats.mrays_per_second(),
+                "stopped": match (interrupted, stop) {
+                    (true, _) => Some("interrupted"),
+                    (false, Some(Stop::TimeLimit)) => Some("time limit"),
+                    _ => None,
+                },
+            }),
+        )?,
+        None if !args.quiet => {
+            for line in lines {
+                say!("{line}");
+            }
         }
+        None => {}
     }
     // A Ctrl-C while the outputs were written counts too: the run was interrupted.
-    if stop == Some(Stop::Interrupted) || interrupt.requested() {
+    if interrupted {
         let frames = if args.frames > 1 {
             format!(" in frame {frames_done} of {}", args.frames)
         } else {
@@ -549,9 +709,112 @@ fn render(args: RenderArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Done)
 }
 
+/// A renderer of `scene` on each context, set up side by side (each device compiles its own
+/// pipelines and takes its own upload).
+fn new_renderers(
+    contexts: &[Arc<Context>],
+    scene: &Scene,
+    options: RenderOptions,
+) -> anyhow::Result<Vec<Renderer>> {
+    if let [context] = contexts {
+        return Ok(vec![Renderer::new(context, scene, options)?]);
+    }
+    std::thread::scope(|s| {
+        let handles: Vec<_> = contexts
+            .iter()
+            .map(|c| s.spawn(move || Renderer::new(c, scene, options)))
+            .collect();
+        handles
+            .into_iter()
+            .zip(contexts)
+            .map(|(h, c)| {
+                h.join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                    .with_context(|| format!("device {}", c.info.name))
+            })
+            .collect()
+    })
+}
+
+fn merge(args: MergeArgs, log: Option<&EventLog>) -> anyhow::Result<()> {
+    let format = ImageFormat::of_path(&args.output).ok_or_else(|| {
+        anyhow!(
+            "output {}: only .png and .exr are supported",
+            args.output.display()
+        )
+    })?;
+    let mut outputs = vec![args.output.clone()];
+    // The AOVs the tiles hold are written beside the image; known once the headers are read.
+    let headers = args
+        .tiles
+        .iter()
+        .map(|p| luch::farm::read_header(p))
+        .collect::<luch::Result<Vec<_>>>()?;
+    for name in headers.first().map(|h| h.aovs.clone()).unwrap_or_default() {
+        if let Some(aov) = luch::aov::Aov::parse(&name) {
+            outputs.push(luch::aov::aov_path(&args.output, aov, "png"));
+            outputs.push(luch::aov::aov_path(&args.output, aov, "exr"));
+        }
+    }
+    check_outputs(&outputs)?;
+    if args.tiles.contains(&args.output) {
+        bail!("output {} is one of the tiles", args.output.display());
+    }
+    if let Some(log) = log {
+        log.emit(
+            "start",
+            json!({
+                "command": "merge",
+                "tiles": args.tiles.len(),
+                "output": args.output.display().to_string(),
+            }),
+        )?;
+    }
+    let started = Instant::now();
+    let merged = luch::farm::merge(&args.tiles)?;
+    let frame = &merged.frame;
+    luch::output::write_image(frame, &args.output, format)?;
+    let mut lines = vec![format!(
+        "merged {} tiles | {}x{} | {} | {:.2} s",
+        merged.header.tiles,
+        frame.width,
+        frame.height,
+        args.output.display(),
+        started.elapsed().as_secs_f64()
+    )];
+    for &aov in &merged.aovs {
+        lines.push(luch::aov::write_aov(frame, aov, &args.output)?.summary());
+    }
+    match log {
+        Some(log) => log.emit(
+            "done",
+            json!({
+                "command": "merge",
+                "output": args.output.display().to_string(),
+                "tiles": merged.header.tiles,
+                "width": frame.width,
+                "height": frame.height,
+                "passes": frame.passes,
+                "merge_s": started.elapsed().as_secs_f64(),
+            }),
+        )?,
+        None if !args.quiet => {
+            for line in lines {
+                say!("{line}");
+            }
+        }
+        None => {}
+    }
+    Ok(())
+}
+
 fn open_context(device: &Option<String>, validate: bool) -> anyhow::Result<Arc<Context>> {
+    open_context_on(selector(device), validate)
+}
+
+fn open_context_on(device: DeviceSelector, validate: bool) -> anyhow::Result<Arc<Context>> {
     Ok(Arc::new(Context::new(&ContextDesc {
-        device: selector(device),
+        device,
         validation: if validate {
             Validation::Required
         } else {
@@ -721,8 +984,19 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
+    // With `--log-format json` an error is also an `error` event on stdout.
+    let (json_log, tile) = match &cli.command {
+        Command::Render(a) => (
+            a.log_format == LogFormat::Json,
+            a.tile.map(|t| format!("{}/{}", t.index, t.count)),
+        ),
+        Command::Merge(a) => (a.log_format == LogFormat::Json, None),
+        _ => (false, None),
+    };
+    let log = json_log.then(|| EventLog::new(Instant::now(), tile));
     let result = match cli.command {
-        Command::Render(args) => render(args),
+        Command::Render(args) => render(args, log.as_ref()),
+        Command::Merge(args) => merge(args, log.as_ref()).map(|()| Outcome::Done),
         Command::Trace(args) => trace(args).map(|()| Outcome::Done),
         Command::Bench(args) => bench(args).map(|()| Outcome::Done),
         Command::Devices { device } => devices(device).map(|()| Outcome::Done),
@@ -731,7 +1005,11 @@ fn main() -> ExitCode {
         Ok(Outcome::Done) => ExitCode::SUCCESS,
         Ok(Outcome::Interrupted) => ExitCode::from(interrupt::EXIT_INTERRUPTED),
         Err(e) => {
-            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            let message = format!("{e:#}").replace('\n', " ");
+            if let Some(log) = &log {
+                let _ = log.emit("error", json!({ "message": message }));
+            }
+            eprintln!("error: {message}");
             ExitCode::FAILURE
         }
     }

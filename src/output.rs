@@ -66,17 +66,38 @@ pub fn write_png(frame: &Frame, path: &Path) -> Result<()> {
     })
 }
 
-/// Writes `width`×`height` row-major RGB floats as an OpenEXR file at `path`.
+/// Writes `width`×`height` row-major RGB floats as an OpenEXR file at `path`: channels R, G, B
+/// in 32-bit float, ZIP-compressed scanlines in increasing order, so that the same pixels are
+/// always the same file (a farm's merged image is the one-process render's, byte for byte).
 pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]]) -> Result<()> {
-    let raw: Vec<f32> = pixels.iter().flatten().copied().collect();
-    let image = image::Rgb32FImage::from_raw(width, height, raw).ok_or_else(|| Error::Output {
-        path: path.to_path_buf(),
-        msg: "pixel buffer does not match the image size".into(),
-    })?;
+    use exr::prelude::{
+        AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, SmallVec,
+        Vec2, WritableImage,
+    };
+    if pixels.len() != width as usize * height as usize {
+        return Err(Error::Output {
+            path: path.to_path_buf(),
+            msg: "pixel buffer does not match the image size".into(),
+        });
+    }
+    let channel = |name: &str, c: usize| {
+        AnyChannel::new(
+            name,
+            FlatSamples::F32(pixels.iter().map(|p| p[c]).collect()),
+        )
+    };
+    let channels: SmallVec<[AnyChannel<FlatSamples>; 4]> =
+        [channel("R", 0), channel("G", 1), channel("B", 2)]
+            .into_iter()
+            .collect();
+    let image = Image::from_layer(Layer::new(
+        Vec2(width as usize, height as usize),
+        LayerAttributes::default(),
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(channels),
+    ));
     write_atomically(path, |temp| {
-        image
-            .save_with_format(temp, image::ImageFormat::OpenExr)
-            .map_err(|e| e.to_string())
+        image.write().to_file(temp).map_err(|e| e.to_string())
     })
 }
 

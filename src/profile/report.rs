@@ -43,10 +43,10 @@ impl SceneSummary {
 /// A profile being assembled: one per `luch render --profile`. [`Profile::schema`] is what it
 /// writes.
 pub struct Profile {
-    device: schema::Device,
+    devices: Vec<schema::Device>,
     scene: schema::Scene,
     settings: schema::Settings,
-    device_name: String,
+    device_names: Vec<String>,
     host: Vec<HostSpan>,
     frames: Vec<FrameStats>,
 }
@@ -58,6 +58,7 @@ fn ms(ns: f64) -> f64 {
 fn span(span: &HostSpan) -> schema::Span {
     schema::Span {
         name: span.name.clone(),
+        device: span.device,
         start_ms: ms(span.start_ns),
         duration_ms: ms(span.duration_ns),
     }
@@ -122,6 +123,13 @@ impl schema::Device {
 impl Profile {
     /// Starts a profile of `renderer` rendering the scene `scene`.
     pub fn new(info: &DeviceInfo, scene: &SceneSummary, renderer: &Renderer) -> Profile {
+        Profile::shared(std::slice::from_ref(info), scene, renderer)
+    }
+
+    /// Starts a profile of renderers on `devices` sharing each frame
+    /// ([`crate::render::render_shared`]), `renderer` the first of them; the setup spans of the
+    /// others are added with [`Profile::add_host_span`].
+    pub fn shared(devices: &[DeviceInfo], scene: &SceneSummary, renderer: &Renderer) -> Profile {
         let g = renderer.geometry_stats();
         let options = renderer.options();
         let sizes = renderer.queue_sizes();
@@ -167,10 +175,10 @@ impl Profile {
                 .collect(),
         };
         Profile {
-            device: schema::Device::new(info),
+            devices: devices.iter().map(schema::Device::new).collect(),
             scene,
             settings,
-            device_name: info.name.clone(),
+            device_names: devices.iter().map(|d| d.name.clone()).collect(),
             host: renderer.setup_spans().to_vec(),
             frames: Vec::new(),
         }
@@ -216,10 +224,11 @@ impl Profile {
                 let gpu: f64 = stats
                     .dispatch_log
                     .iter()
-                    .filter(|d| d.wave == w.index && d.batch == w.batch)
+                    .filter(|d| d.device == w.device && d.wave == w.index && d.batch == w.batch)
                     .filter_map(|d| d.gpu_ns)
                     .sum();
                 schema::Wave {
+                    device: w.device,
                     index: w.index,
                     batch: w.batch,
                     first_pixel: w.first_pixel,
@@ -234,6 +243,7 @@ impl Profile {
             .dispatch_log
             .iter()
             .map(|d| schema::Dispatch {
+                device: d.device,
                 stage: d.stage,
                 wave: d.wave,
                 bounce: d.bounce,
@@ -297,7 +307,8 @@ impl Profile {
             format: schema::PROFILE_FORMAT.to_string(),
             version: schema::PROFILE_VERSION,
             luch_version: env!("CARGO_PKG_VERSION").to_string(),
-            device: self.device.clone(),
+            device: self.devices.first().cloned().unwrap_or_default(),
+            devices: self.devices.clone(),
             scene: self.scene.clone(),
             settings: self.settings.clone(),
             host: self.host.iter().map(span).collect(),
@@ -315,9 +326,9 @@ impl Profile {
         &self.frames
     }
 
-    /// The profiled device's name.
-    pub fn device_name(&self) -> &str {
-        &self.device_name
+    /// The profiled devices' names, in order.
+    pub fn device_names(&self) -> &[String] {
+        &self.device_names
     }
 
     /// Host spans outside the frames.

@@ -17,7 +17,7 @@ use crate::render::{Atomics, FilmAtomics, GeometryAccess, Stage};
 /// Identifies the format; bumped when a field is added, changes meaning or goes away (the types
 /// refuse fields they do not name). 2: object counts of every kind. 3: CSG intervals under
 /// `costs`.
-pub const PROFILE_VERSION: u32 = 3;
+pub const PROFILE_VERSION: u32 = 4;
 
 /// The value of [`Profile::format`].
 pub const PROFILE_FORMAT: &str = "luch-profile";
@@ -32,7 +32,10 @@ pub struct Profile {
     pub version: u32,
     /// The luch release that wrote it.
     pub luch_version: String,
+    /// The device of the first renderer (the only one unless several shared the frames).
     pub device: Device,
+    /// Every device that rendered, in order: a record's `device` is an index into it.
+    pub devices: Vec<Device>,
     pub scene: Scene,
     pub settings: Settings,
     /// Host work outside the frames, in start order.
@@ -45,6 +48,8 @@ pub struct Profile {
 #[serde(deny_unknown_fields)]
 pub struct Span {
     pub name: String,
+    /// Index into `devices` of the device whose work it was (0 for the process's own).
+    pub device: u32,
     pub start_ms: f64,
     pub duration_ms: f64,
 }
@@ -364,6 +369,9 @@ pub struct FrameBounce {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Wave {
+    /// Index into `devices` of the device that traced it.
+    pub device: u32,
+    /// Order in which its device traced it.
     pub index: u32,
     /// Submission it ran in.
     pub batch: u32,
@@ -381,9 +389,11 @@ pub struct Wave {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Dispatch {
+    /// Index into `devices` of the device that ran it.
+    pub device: u32,
     #[serde(with = "names::stage")]
     pub stage: Stage,
-    /// Index into `wave_log`.
+    /// The `index` of its wave in `wave_log`, among the waves of the same `device`.
     pub wave: u32,
     pub bounce: u32,
     /// Submission it ran in.

@@ -1,7 +1,8 @@
 //! A render's timeline in the Chrome trace-event format (the JSON object form), which Perfetto
 //! and chrome://tracing open: a host track with slices for scene load, grid build, upload,
 //! recording, submission and readback; a GPU-queue track with one slice per dispatch, named
-//! after its stage and bounce; and counter tracks for the ray- and shadow-queue sizes.
+//! after its stage and bounce; and counter tracks for the ray- and shadow-queue sizes. When
+//! several devices share the frames, each has a host track and a GPU-queue track of its own.
 //!
 //! GPU times come from timestamp queries on the device's clock. They are placed on the host's
 //! clock at each frame's `gpu_anchor_ns`: calibrated against a reading of the device clock where
@@ -20,6 +21,16 @@ use crate::render::{FrameStats, Stage};
 const PID: u32 = 1;
 const HOST_TID: u32 = 1;
 const GPU_TID: u32 = 2;
+
+/// The track of device `device`'s host work: the process's own for device 0.
+fn host_tid(device: u32) -> u32 {
+    HOST_TID + 2 * device
+}
+
+/// The track of device `device`'s GPU queue.
+fn gpu_tid(device: u32) -> u32 {
+    GPU_TID + 2 * device
+}
 /// The counter tracks: the ray queue's size at each `closest_hit`, the shadow queue's at each
 /// `shadow_test`.
 const RAY_QUEUE: &str = "ray queue";
@@ -35,7 +46,7 @@ fn host_slice(span: &HostSpan) -> TraceEvent {
         cat: Some(Category::Host),
         ph: Phase::Complete,
         pid: PID,
-        tid: Some(HOST_TID),
+        tid: Some(host_tid(span.device)),
         ts: Some(us(span.start_ns)),
         dur: Some(us(span.duration_ns)),
         args: None,
@@ -90,7 +101,7 @@ fn frame_events(index: usize, frame: &FrameStats, events: &mut Vec<TraceEvent>) 
             cat: Some(Category::Gpu),
             ph: Phase::Complete,
             pid: PID,
-            tid: Some(GPU_TID),
+            tid: Some(gpu_tid(d.device)),
             ts: Some(us(ts)),
             dur: Some(us(duration)),
             args: Some(EventArgs::Dispatch(DispatchArgs {
@@ -117,17 +128,25 @@ fn frame_events(index: usize, frame: &FrameStats, events: &mut Vec<TraceEvent>) 
 pub fn trace_events(profile: &Profile) -> Trace {
     let track = |name: String| EventArgs::TrackName(TrackName { name });
     let sort = |sort_index| EventArgs::SortIndex(SortIndex { sort_index });
-    let mut events = vec![
-        metadata("process_name", None, track("luch".into())),
-        metadata("thread_name", Some(HOST_TID), track("host".into())),
-        metadata(
-            "thread_name",
-            Some(GPU_TID),
-            track(format!("GPU queue ({})", profile.device_name())),
-        ),
-        metadata("thread_sort_index", Some(HOST_TID), sort(0)),
-        metadata("thread_sort_index", Some(GPU_TID), sort(1)),
-    ];
+    let mut events = vec![metadata("process_name", None, track("luch".into()))];
+    let names = profile.device_names();
+    for (d, name) in (0..).zip(names) {
+        let host = match (d, names.len()) {
+            (_, 1) => "host".to_string(),
+            (0, _) => format!("host (device 0: {name})"),
+            _ => format!("host of device {d} ({name})"),
+        };
+        let gpu = match names.len() {
+            1 => format!("GPU queue ({name})"),
+            _ => format!("GPU queue of device {d} ({name})"),
+        };
+        events.extend([
+            metadata("thread_name", Some(host_tid(d)), track(host)),
+            metadata("thread_name", Some(gpu_tid(d)), track(gpu)),
+            metadata("thread_sort_index", Some(host_tid(d)), sort(2 * d)),
+            metadata("thread_sort_index", Some(gpu_tid(d)), sort(2 * d + 1)),
+        ]);
+    }
     events.extend(profile.host_spans().iter().map(host_slice));
     for (i, frame) in profile.frames().iter().enumerate() {
         frame_events(i, frame, &mut events);
@@ -137,7 +156,7 @@ pub fn trace_events(profile: &Profile) -> Trace {
         display_time_unit: "ms".to_string(),
         other_data: TraceInfo {
             generator: format!("luch {}", env!("CARGO_PKG_VERSION")),
-            device: profile.device_name().to_string(),
+            device: profile.device_names().join(", "),
         },
     }
 }

@@ -22,7 +22,8 @@ mod stats;
 pub mod tiles;
 
 use std::collections::VecDeque;
-use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use ash::vk;
 
@@ -126,6 +127,12 @@ pub struct RenderOptions {
     /// Side of the square tiles the image is traced in; `None` for one tile when the image
     /// holds at most [`tiles::DEFAULT_TILE_PIXELS`] pixels, else the largest squares that do.
     pub tile_size: Option<u32>,
+    /// The part of the image to render (a farm's tile, see [`tiles::band`]); `None` for the
+    /// whole image. Its pixels are the same bits as in a render of the whole image.
+    pub window: Option<Tile>,
+    /// Renderers (devices) that share each frame's tiles ([`render_shared`]); tiles are then
+    /// sized so that each gets several. 0 means 1.
+    pub devices: u32,
 }
 
 /// Where a progressive render stands after a pass.
@@ -152,8 +159,14 @@ pub enum Flow {
 /// A rendered frame.
 #[derive(Clone, Debug)]
 pub struct Frame {
+    /// The size of the pixel arrays: the window rendered ([`RenderOptions::window`]), the whole
+    /// image unless a window was asked for.
     pub width: u32,
     pub height: u32,
+    /// Where the arrays lie in the image, and the image's size.
+    pub window: Tile,
+    pub image_width: u32,
+    pub image_height: u32,
     /// Row-major RGBA8, top row first.
     pub rgba8: Vec<u8>,
     /// The linear film, RGB per pixel: the filtered mean of its samples.
@@ -182,11 +195,201 @@ pub struct Renderer {
     geometry_bytes: usize,
     setup_spans: Vec<HostSpan>,
     tiles: Vec<Tile>,
+    /// The part of the image its frames cover.
+    window: Tile,
     /// The filter margin of every tile, in pixels.
     apron: u32,
     /// Whether the sampler is adaptive: a pass is a level, and the tile's film its lattice.
     adaptive: bool,
     context: Arc<Context>,
+}
+
+/// What one renderer counted over a frame it shares.
+struct DeviceWork {
+    stats: FrameStats,
+    counters: Counters,
+}
+
+/// Renders one frame with several renderers of the same scene and settings, one per device:
+/// each pass's tiles, and then their resolves, are taken from one queue by whichever renderer
+/// is free, so a fast device takes more of them than a slow one. Passes stay in step (every
+/// tile's pass k before any tile's pass k + 1), so `after_pass` sees whole passes, and the
+/// tiles' accumulations wait on the host between passes. With devices that compute alike the
+/// frame is the same bits as one renderer's: every pixel is accumulated from the same samples
+/// in the same order, whichever device traced them.
+///
+/// The frame's statistics are the sum over the devices; each dispatch, wave and host span of
+/// a device other than the first carries its index ([`DispatchRecord::device`]), GPU times
+/// placed on the first device's timeline by each device's anchor.
+pub fn render_shared(
+    renderers: &[Renderer],
+    after_pass: &mut dyn FnMut(&Progress) -> Flow,
+) -> Result<Frame> {
+    let Some(first) = renderers.first() else {
+        return Err(crate::Error::InvalidArgument {
+            what: "devices",
+            msg: "no renderer to render with".into(),
+        });
+    };
+    for r in &renderers[1..] {
+        if r.tiles != first.tiles || r.passes() != first.passes() || r.apron != first.apron {
+            return Err(crate::Error::InvalidArgument {
+                what: "devices",
+                msg: format!(
+                    "{} and {} were set up for different frames (tiles or passes differ)",
+                    first.context.info.name, r.context.info.name
+                ),
+            });
+        }
+    }
+    let started = std::time::Instant::now();
+    let tiles = &first.tiles;
+    let passes = first.passes();
+    // One renderer with one tile keeps the accumulation on the device.
+    let on_host = renderers.len() > 1 || tiles.len() > 1;
+    let states: Vec<Mutex<TileState>> = match on_host {
+        true => tiles
+            .iter()
+            .map(|t| Mutex::new(first.tile_state(*t)))
+            .collect(),
+        false => Vec::new(),
+    };
+    let mut work: Vec<DeviceWork> = renderers
+        .iter()
+        .map(|r| DeviceWork {
+            stats: FrameStats::new(r.frame.max_depth),
+            counters: Counters::default(),
+        })
+        .collect();
+    let lock = |t: usize| {
+        states
+            .get(t)
+            .map(|m| m.lock().unwrap_or_else(|e| e.into_inner()))
+    };
+    let mut done = 0;
+    for pass in 0..passes {
+        take_in_turn(renderers, &mut work, tiles.len(), &|r, w, t| {
+            let mut state = lock(t);
+            r.trace_tile_pass(
+                tiles[t],
+                pass,
+                state.as_deref_mut(),
+                &mut w.stats,
+                &mut w.counters,
+            )
+        })?;
+        done += 1;
+        let progress = Progress {
+            passes_done: done,
+            passes,
+            rays: work.iter().map(|w| w.stats.rays()).sum(),
+            shadow_rays: work.iter().map(|w| w.stats.shadow_rays()).sum(),
+            seconds: started.elapsed().as_secs_f64(),
+        };
+        if after_pass(&progress) == Flow::Stop {
+            break;
+        }
+    }
+    let resolved: Vec<Mutex<Option<ResolvedTile>>> =
+        tiles.iter().map(|_| Mutex::new(None)).collect();
+    take_in_turn(renderers, &mut work, tiles.len(), &|r, w, t| {
+        let state = lock(t);
+        let tile = r.resolve_tile(tiles[t], state.as_deref(), &mut w.stats, &mut w.counters)?;
+        *resolved[t].lock().unwrap_or_else(|e| e.into_inner()) = Some(tile);
+        Ok(())
+    })?;
+    let window = first.window;
+    let pixel_count = window.pixels() as usize;
+    let mut rgba8 = vec![0u8; 4 * pixel_count];
+    let mut film = vec![[0f32; 3]; pixel_count];
+    let mut aov = first
+        .options
+        .aov
+        .then(|| vec![AovPixel::default(); pixel_count]);
+    for (tile, resolved) in tiles.iter().zip(resolved) {
+        let resolved = resolved
+            .into_inner()
+            .unwrap_or_else(|e| e.into_inner())
+            .expect("every tile is resolved once take_in_turn returns");
+        let width = window.width as usize;
+        for row in 0..tile.height as usize {
+            let at =
+                (tile.y - window.y) as usize * width + row * width + (tile.x - window.x) as usize;
+            let n = tile.width as usize;
+            let from = row * n;
+            rgba8[4 * at..4 * (at + n)].copy_from_slice(&resolved.rgba8[4 * from..4 * (from + n)]);
+            film[at..at + n].copy_from_slice(&resolved.film[from..from + n]);
+            if let (Some(aov), Some(tile_aov)) = (aov.as_mut(), resolved.aov.as_ref()) {
+                aov[at..at + n].copy_from_slice(&tile_aov[from..from + n]);
+            }
+        }
+    }
+    let mut stats = FrameStats::merge(work.into_iter().map(|w| w.stats).collect());
+    stats.costs = aov
+        .as_deref()
+        .map(|pixels| CostTotals::of(pixels, &stats.bounces));
+    stats.wall_seconds = started.elapsed().as_secs_f64();
+    Ok(Frame {
+        width: window.width,
+        height: window.height,
+        window,
+        image_width: first.frame.width,
+        image_height: first.frame.height,
+        rgba8,
+        film,
+        passes: done,
+        passes_planned: passes,
+        adaptive: first.adaptive,
+        aov,
+        stats,
+    })
+}
+
+/// Runs `job(renderer, its work, i)` for every i in 0..count, each i on whichever renderer takes
+/// it first: in order on this thread for one renderer, else on one thread per renderer, all
+/// taking the next i from one counter. After an error no renderer takes another i, and the
+/// first error is returned.
+fn take_in_turn(
+    renderers: &[Renderer],
+    work: &mut [DeviceWork],
+    count: usize,
+    job: &(dyn Fn(&Renderer, &mut DeviceWork, usize) -> Result<()> + Sync),
+) -> Result<()> {
+    if let ([renderer], [w]) = (renderers, &mut *work) {
+        return (0..count).try_for_each(|i| job(renderer, w, i));
+    }
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let results: Vec<Result<()>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = renderers
+            .iter()
+            .zip(work.iter_mut())
+            .map(|(renderer, w)| {
+                let (next, failed) = (&next, &failed);
+                scope.spawn(move || {
+                    while !failed.load(Ordering::Acquire) {
+                        let i = next.fetch_add(1, Ordering::AcqRel);
+                        if i >= count {
+                            break;
+                        }
+                        if let Err(e) = job(renderer, w, i) {
+                            failed.store(true, Ordering::Release);
+                            return Err(e);
+                        }
+                    }
+                    Ok(())
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
+    });
+    results.into_iter().collect()
 }
 
 /// The `SCENE_KINDS_*` bits of the effects `scene` uses (see src/gpu/constants.rs).
@@ -316,6 +519,19 @@ impl Renderer {
                 msg: "must be at least 1".into(),
             });
         }
+        let window = options.window.unwrap_or(Tile::whole(c.width, c.height));
+        if window.pixels() == 0
+            || window.x as u64 + window.width as u64 > c.width as u64
+            || window.y as u64 + window.height as u64 > c.height as u64
+        {
+            return Err(crate::Error::InvalidArgument {
+                what: "window",
+                msg: format!(
+                    "{}x{} at ({}, {}) is not a non-empty part of the {}x{} image",
+                    window.width, window.height, window.x, window.y, c.width, c.height
+                ),
+            });
+        }
         let sampling = &scene.render.sampling;
         let adaptive = sampling.sampler == crate::sampling::Sampler::Adaptive;
         if adaptive && sampling.filter != crate::sampling::Filter::Box {
@@ -347,10 +563,10 @@ impl Renderer {
         let film_limit = context.info.max_storage_buffer_range as u64
             / (slots_per_pixel as u64 * gpu::FILM_BYTES_PER_PIXEL);
         let tiles = tiles::tiles(
-            c.width,
-            c.height,
+            window,
             options.tile_size,
             tiles::DEFAULT_TILE_PIXELS.min(film_limit.max(1)),
+            options.devices.max(1),
         );
         let tile_sizes = TileSizes {
             slots: tiles
@@ -418,6 +634,7 @@ impl Renderer {
             geometry_stats: geometry.stats,
             setup_spans,
             tiles,
+            window,
             apron,
             adaptive,
             context: context.clone(),
@@ -496,86 +713,17 @@ impl Renderer {
     /// Renders the frame pass by pass, calling `after_pass` after each; when it answers
     /// [`Flow::Stop`] the passes done so far are resolved and returned.
     pub fn render_with(&self, after_pass: &mut dyn FnMut(&Progress) -> Flow) -> Result<Frame> {
-        let started = std::time::Instant::now();
-        let mut stats = FrameStats::new(self.frame.max_depth);
-        let mut counters = Counters::default();
-        let passes = self.passes();
-        let mut states: Vec<TileState> = if self.tiles.len() > 1 {
-            self.tiles
-                .iter()
-                .map(|t| TileState {
-                    accum: vec![0; t.pixels() as usize * ACCUM_BYTES_PER_PIXEL as usize],
-                    aov_total: vec![
-                        0;
-                        if self.options.aov {
-                            t.pixels() as usize
-                        } else {
-                            0
-                        } * std::mem::size_of::<AovPixel>()
-                    ],
-                    film: match self.adaptive {
-                        true => vec![0; self.lattice_bytes(*t) as usize],
-                        false => Vec::new(),
-                    },
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let mut done = 0;
-        for pass in 0..passes {
-            for (t, tile) in self.tiles.iter().enumerate() {
-                self.trace_tile_pass(*tile, pass, states.get_mut(t), &mut stats, &mut counters)?;
-            }
-            done += 1;
-            let progress = Progress {
-                passes_done: done,
-                passes,
-                rays: stats.bounces.iter().map(|b| b.rays as u64).sum(),
-                shadow_rays: stats.bounces.iter().map(|b| b.shadow_rays as u64).sum(),
-                seconds: started.elapsed().as_secs_f64(),
-            };
-            if after_pass(&progress) == Flow::Stop {
-                break;
-            }
-        }
-        let pixel_count = (self.frame.width * self.frame.height) as usize;
-        let mut rgba8 = vec![0u8; 4 * pixel_count];
-        let mut film = vec![[0f32; 3]; pixel_count];
-        let mut aov = self
-            .options
-            .aov
-            .then(|| vec![AovPixel::default(); pixel_count]);
-        for (t, tile) in self.tiles.iter().enumerate() {
-            let resolved = self.resolve_tile(*tile, states.get(t), &mut stats, &mut counters)?;
-            let width = self.frame.width as usize;
-            for row in 0..tile.height as usize {
-                let at = (tile.y as usize + row) * width + tile.x as usize;
-                let n = tile.width as usize;
-                let from = row * n;
-                rgba8[4 * at..4 * (at + n)]
-                    .copy_from_slice(&resolved.rgba8[4 * from..4 * (from + n)]);
-                film[at..at + n].copy_from_slice(&resolved.film[from..from + n]);
-                if let (Some(aov), Some(tile_aov)) = (aov.as_mut(), resolved.aov.as_ref()) {
-                    aov[at..at + n].copy_from_slice(&tile_aov[from..from + n]);
-                }
-            }
-        }
-        stats.costs = aov
-            .as_deref()
-            .map(|pixels| CostTotals::of(pixels, &stats.bounces));
-        stats.wall_seconds = started.elapsed().as_secs_f64();
-        Ok(Frame {
-            width: self.frame.width,
-            height: self.frame.height,
-            rgba8,
-            film,
-            passes: done,
-            passes_planned: passes,
-            adaptive: self.adaptive,
-            aov,
-            stats,
-        })
+        render_shared(std::slice::from_ref(self), after_pass)
+    }
+
+    /// The window of the image this renderer traces.
+    pub fn window(&self) -> Tile {
+        self.window
+    }
+
+    /// The device it renders on.
+    pub fn context(&self) -> &Arc<Context> {
+        &self.context
     }
 
     /// The push constants every dispatch of this tile and pass starts from.
@@ -763,6 +911,7 @@ impl Renderer {
                     .any(|b| b.dropped > 0 || b.shadow_dropped > 0);
                 let retraced = overflowed && count > 1;
                 stats.wave_log.push(WaveRecord {
+                    device: 0,
                     index: wave,
                     batch: batch_index,
                     first_pixel: first,
@@ -859,6 +1008,19 @@ impl Renderer {
             .host_spans
             .push(HostSpan::since("accumulate film", start));
         Ok(())
+    }
+
+    /// A tile's empty accumulation, for frames whose accumulations wait on the host.
+    fn tile_state(&self, tile: Tile) -> TileState {
+        let aov_pixels = if self.options.aov { tile.pixels() } else { 0 };
+        TileState {
+            accum: vec![0; tile.pixels() as usize * ACCUM_BYTES_PER_PIXEL as usize],
+            aov_total: vec![0; aov_pixels as usize * std::mem::size_of::<AovPixel>()],
+            film: match self.adaptive {
+                true => vec![0; self.lattice_bytes(tile) as usize],
+                false => Vec::new(),
+            },
+        }
     }
 
     /// Bytes of a tile's adaptive lattice.

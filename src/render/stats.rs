@@ -12,6 +12,9 @@ use crate::vk::TimedSpans;
 /// One dispatched kernel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DispatchRecord {
+    /// The renderer that ran it, by its place among those sharing the frame
+    /// ([`crate::render::render_shared`]); 0 for a frame rendered on one device.
+    pub device: u32,
     pub stage: Stage,
     /// The frame's wave index ([`WaveRecord::index`]); 0 for the resolve.
     pub wave: u32,
@@ -32,7 +35,9 @@ pub struct DispatchRecord {
 /// One traced wave of pixels.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WaveRecord {
-    /// Order in which the frame traced it, retraced halves included.
+    /// The renderer that traced it (see [`DispatchRecord::device`]).
+    pub device: u32,
+    /// Order in which its renderer traced it in the frame, retraced halves included.
     pub index: u32,
     pub batch: u32,
     pub first_pixel: u32,
@@ -195,6 +200,7 @@ impl FrameStats {
             let (items_in, items_out) =
                 stage_items(span.stage, span.bounce, span.pixel_count, wave);
             self.dispatch_log.push(DispatchRecord {
+                device: 0,
                 stage: span.stage,
                 wave: span.wave,
                 bounce: span.bounce,
@@ -205,6 +211,55 @@ impl FrameStats {
                 items_out,
             });
         }
+    }
+
+    /// The statistics of a frame shared by several renderers, from each one's (in their order):
+    /// counts and times summed, logs concatenated with each record's device set, and GPU start
+    /// times moved onto the first renderer's timeline by the difference of their anchors.
+    pub(crate) fn merge(devices: Vec<FrameStats>) -> FrameStats {
+        let mut devices = devices.into_iter();
+        let mut total = devices.next().unwrap_or_default();
+        for (d, stats) in (1..).zip(devices) {
+            for (t, b) in total.bounces.iter_mut().zip(&stats.bounces) {
+                t.accumulate(b);
+            }
+            for (stage, ns) in stats.stage_ns {
+                *total.stage_ns.entry(stage).or_default() += ns;
+            }
+            for (t, ns) in total.bounce_ns.iter_mut().zip(&stats.bounce_ns) {
+                *t += ns;
+            }
+            total.waves += stats.waves;
+            total.retried_waves += stats.retried_waves;
+            let shift = match (total.gpu_anchor_ns, stats.gpu_anchor_ns) {
+                (Some(base), Some(anchor)) => anchor - base,
+                _ => 0.0,
+            };
+            total.gpu_clock_calibrated &= stats.gpu_clock_calibrated;
+            total
+                .dispatch_log
+                .extend(stats.dispatch_log.into_iter().map(|r| DispatchRecord {
+                    device: d,
+                    gpu_start_ns: r.gpu_start_ns.map(|ns| ns + shift),
+                    ..r
+                }));
+            total.wave_log.extend(
+                stats
+                    .wave_log
+                    .into_iter()
+                    .map(|w| WaveRecord { device: d, ..w }),
+            );
+            total.host_spans.extend(
+                stats
+                    .host_spans
+                    .into_iter()
+                    .map(|h| HostSpan { device: d, ..h }),
+            );
+        }
+        total
+            .host_spans
+            .sort_by(|a, b| a.start_ns.total_cmp(&b.start_ns));
+        total
     }
 
     /// Places the GPU timeline on the host clock from a reading of the device's clock

@@ -84,6 +84,81 @@ impl DeviceSelector {
     }
 }
 
+/// The devices `--devices` names among `devices`, as indices, in the order named: `all` (every
+/// usable device), or a comma-separated list of indices and case-insensitive name substrings
+/// (a substring names every usable device whose name holds it). A device named twice, an index
+/// that does not exist, a substring that names none and an unusable device are errors.
+pub fn choose_devices(text: &str, devices: &[DeviceInfo]) -> Result<Vec<usize>> {
+    let invalid = |msg: String| Error::InvalidArgument {
+        what: "--devices",
+        msg: format!("{text:?}: {msg}"),
+    };
+    let found = || {
+        devices
+            .iter()
+            .map(|d| format!("{}: {}", d.index, d.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if devices.is_empty() {
+        return DeviceSelector::Auto.choose(devices).map(|d| vec![d.index]);
+    }
+    let usable = |d: &&DeviceInfo| d.unusable_reason().is_none();
+    let mut chosen: Vec<usize> = Vec::new();
+    if text.trim().eq_ignore_ascii_case("all") {
+        chosen.extend(devices.iter().filter(usable).map(|d| d.index));
+        if chosen.is_empty() {
+            return Err(invalid(format!("no usable device (found {})", found())));
+        }
+        return Ok(chosen);
+    }
+    for item in text.split(',').map(str::trim) {
+        if item.is_empty() {
+            return Err(invalid("an empty entry".into()));
+        }
+        let named: Vec<usize> = match DeviceSelector::parse(item) {
+            DeviceSelector::Index(i) => {
+                let d = devices.get(i).ok_or_else(|| {
+                    invalid(format!(
+                        "no Vulkan device with index {i} (found {})",
+                        found()
+                    ))
+                })?;
+                if let Some(reason) = d.unusable_reason() {
+                    return Err(invalid(format!("device {i} ({}): {reason}", d.name)));
+                }
+                vec![i]
+            }
+            _ => {
+                let needle = item.to_lowercase();
+                let named: Vec<usize> = devices
+                    .iter()
+                    .filter(usable)
+                    .filter(|d| d.name.to_lowercase().contains(&needle))
+                    .map(|d| d.index)
+                    .collect();
+                if named.is_empty() {
+                    return Err(invalid(format!(
+                        "no usable Vulkan device whose name contains {item:?} (found {})",
+                        found()
+                    )));
+                }
+                named
+            }
+        };
+        for i in named {
+            if chosen.contains(&i) {
+                return Err(invalid(format!(
+                    "names device {i} ({}) twice",
+                    devices[i].name
+                )));
+            }
+            chosen.push(i);
+        }
+    }
+    Ok(chosen)
+}
+
 /// Whether to run with the Khronos validation layer.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Validation {
