@@ -26,7 +26,7 @@ void main() {
     hits[i] = hit;
 #if AOV
     // Batch queries (Renderer::intersect) may carry any pixel index.
-    if (ray.pixel < frame.pixel_count) {
+    if (ray.pixel < uint(aov.length())) {
         atomicAdd(aov[ray.pixel].cells, cost_cells);
         atomicAdd(aov[ray.pixel].tests, cost_tests);
         if (cost_intervals != 0u) {

@@ -243,7 +243,7 @@ void main() {
             vec3 below = sh.p - eps * ng;
             sh.od = diffuse_color(m, sh.p, outward);
 #if AOV
-            if (ray.depth == 0u && ray.pixel < frame.pixel_count) {
+            if (ray.depth == 0u && ray.pixel < uint(aov.length())) {
                 // Camera rays are one per pixel: plain stores, no atomics needed.
                 aov[ray.pixel].normal_depth = vec4(sh.n, hit.t);
                 aov[ray.pixel].albedo = vec4(sh.od, 1.0);

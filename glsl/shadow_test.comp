@@ -19,7 +19,7 @@ void main() {
         ray_time = query_time(shadow.pixel);
         vec3 transmit = shadow_transmittance(shadow.origin, shadow.to_light);
 #if AOV
-        if (shadow.pixel < frame.pixel_count) {
+        if (shadow.pixel < uint(aov.length())) {
             atomicAdd(aov[shadow.pixel].cells, cost_cells);
             atomicAdd(aov[shadow.pixel].tests, cost_tests);
             if (cost_intervals != 0u) {

@@ -371,6 +371,55 @@ const BAD_INPUT: &[Case] = &[
     render("--device nosuchdevicename", "\"nosuchdevicename\"").device(),
     command("devices --device 99", "no Vulkan device with index 99").device(),
     command("devices --device nosuchdevicename", "\"nosuchdevicename\"").device(),
+    // Farm tiles and devices.
+    render(
+        "--tile 3/2",
+        "\"3/2\": tile 3 of 2 does not exist; tiles are numbered 0 to 1",
+    )
+    .output("tile.exr", Before::Nothing),
+    render("--tile a/b", "\"a/b\": expected I/N").output("tile.exr", Before::Nothing),
+    render("--tile 0/0", "\"0/0\": N must be at least 1").output("tile.exr", Before::Nothing),
+    render("--tile 1", "\"1\": expected I/N").output("tile.exr", Before::Nothing),
+    render("--tile 2/-4", "expected I/N").output("tile.exr", Before::Nothing),
+    render(
+        "--tile 0/2",
+        "output {out}: a tile (--tile) is written as an OpenEXR tile file",
+    ),
+    render(
+        "--tile 0/25",
+        "invalid --tile: 0/25: an image 24 pixels high has at most 24 tiles",
+    )
+    .output("tile.exr", Before::Nothing),
+    render(
+        "--device 0 --devices all",
+        "--device and --devices: give one of them",
+    ),
+    render(
+        "--devices 99",
+        "invalid --devices: \"99\": no Vulkan device with index 99",
+    )
+    .device(),
+    render(
+        "--devices 0,0",
+        "invalid --devices: \"0,0\": names device 0 (",
+    )
+    .device(),
+    render("--devices 0,", "invalid --devices: \"0,\": an empty entry").device(),
+    render(
+        "--devices nosuchdevicename",
+        "no usable Vulkan device whose name contains \"nosuchdevicename\"",
+    )
+    .device(),
+    command("merge -o {out}", "required arguments were not provided"),
+    command(
+        "merge {dir}/none.exr -o {out}",
+        "{dir}/none.exr: No such file or directory",
+    ),
+    command("merge {scene} -o {out}", "{scene}: not an OpenEXR file"),
+    command(
+        "merge {scene} -o {dir}/image.jpg",
+        "only .png and .exr are supported",
+    ),
     // Beyond what the host keeps of a frame: refused before any tracing.
     render(
         "--width 60000 --height 60000",

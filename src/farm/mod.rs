@@ -217,7 +217,7 @@ mod tests {
     #[test]
     fn keys_differ_by_the_settings_that_differ_and_by_the_scene() {
         let scene = Scene::from_toml(
-            "[camera]\nwidth = 8\nheight = 6\n[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 5]\nradius = 1\n",
+            "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 1]\nwidth = 8\nheight = 6\n[[objects]]\ntype = \"sphere\"\ncenter = [0, 0, 5]\nradius = 1\n",
             std::path::Path::new("key.toml"),
         )
         .unwrap();

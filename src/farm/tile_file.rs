@@ -226,7 +226,8 @@ fn bad(path: &Path, msg: impl std::fmt::Display) -> Error {
 
 /// Reads only the [`TileHeader`] of the tile file at `path`.
 pub fn read_header(path: &Path) -> Result<TileHeader> {
-    let meta = exr::meta::MetaData::read_from_file(path, false)
+    let file = std::fs::File::open(path).map_err(|e| bad(path, e))?;
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::BufReader::new(file), false)
         .map_err(|e| bad(path, format!("not an OpenEXR file ({e})")))?;
     let text = meta
         .headers

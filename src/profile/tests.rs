@@ -95,6 +95,7 @@ pub(crate) fn check_doc_section(heading: &str, samples: &[Value], maps: &[&str],
 /// A profile with one of everything, `Some` wherever a field may be `null`.
 fn sample_profile() -> Profile {
     let dispatch = Dispatch {
+        device: 0,
         stage: Stage::Shade,
         wave: 0,
         bounce: 0,
@@ -125,6 +126,7 @@ fn sample_profile() -> Profile {
             buffers: vec![Buffer::default()],
             ..Default::default()
         },
+        devices: vec![Default::default()],
         host: vec![Span::default()],
         frames: vec![frame],
         ..Default::default()
