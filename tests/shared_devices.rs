@@ -123,8 +123,7 @@ fn two_logical_devices_render_the_one_devices_frame() {
     )
     .expect("renderer");
     let err = render_shared(&[a, b], &mut |_| Flow::Continue)
-        .err()
-        .expect("refused")
+        .expect_err("refused")
         .to_string();
     assert!(err.contains("set up for different frames"), "{err}");
     common::assert_no_validation_messages(&first);

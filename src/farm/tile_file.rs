@@ -298,7 +298,7 @@ fn read_pixels(path: &Path, header: &TileHeader) -> Result<TilePixels> {
             .channel_data
             .list
             .iter()
-            .find(|c| c.name == Text::from(name))
+            .find(|c| c.name.bytes() == name.as_bytes())
             .map(|c| &c.sample_data)
             .filter(|s| s.len() == n)
             .ok_or_else(|| bad(path, format!("channel {name} is missing")))
