@@ -24,26 +24,41 @@ timed() {
 overhead() {
     local scene=$1
     shift
-    echo "| tiles | rows per tile | process s | peak MiB | fixed s (load, open, grid, upload, pipelines) | frame s | fixed share |"
-    echo "|---|---|---|---|---|---|---|"
     # Warm Mesa's shader cache first.
     "$luch" render "$scene" -o "$out/warm.png" -q
+    echo "| tiles | rows per tile | all tiles' processes s | per tile s | peak MiB | fixed s (load, open, grid, upload, pipelines) | frames s | fixed share | processes / one process |"
+    echo "|---|---|---|---|---|---|---|---|---|"
+    local one=""
     for n in "$@"; do
-        read -r wall mib < <(timed "$luch" render "$scene" --tile "0/$n" -o "$out/tile.exr" -q \
-            --profile "$out/tile.json")
-        python3 - "$out/tile.json" "$n" "$wall" "$mib" <<'EOF'
+        : >"$out/tiles.txt"
+        for ((i = 0; i < n; i++)); do
+            read -r wall mib < <(timed "$luch" render "$scene" --tile "$i/$n" \
+                -o "$out/tile.exr" -q --profile "$out/tile_$i.json")
+            echo "$wall $mib $out/tile_$i.json" >>"$out/tiles.txt"
+        done
+        one=$(python3 - "$out/tiles.txt" "$n" "$one" <<'PY'
 import json, sys
-p = json.load(open(sys.argv[1]))
-n, wall, mib = int(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
-fixed_names = ("scene load", "device open", "grid build", "upload", "pipelines")
-spans = {name: sum(s["duration_ms"] for s in p["host"] if s["name"] == name) / 1e3
-         for name in fixed_names}
-fixed = sum(spans.values())
-frame = sum(f["wall_ms"] for f in p["frames"]) / 1e3
-rows = p["scene"]["height"] // n
-parts = ", ".join(f"{spans[k]:.2f}" for k in fixed_names)
-print(f"| {n} | {rows} | {wall:.2f} | {mib} | {fixed:.2f} ({parts}) | {frame:.2f} | {fixed / wall:.0%} |")
-EOF
+rows = [line.split() for line in open(sys.argv[1])]
+n, one = int(sys.argv[2]), sys.argv[3]
+names = ("scene load", "device open", "grid build", "upload", "pipelines")
+fixed = {k: 0.0 for k in names}
+walls, frames, peak = 0.0, 0.0, 0
+for wall, mib, path in rows:
+    p = json.load(open(path))
+    for k in names:
+        fixed[k] += sum(s["duration_ms"] for s in p["host"] if s["name"] == k) / 1e3
+    frames += sum(f["wall_ms"] for f in p["frames"]) / 1e3
+    walls += float(wall)
+    peak = max(peak, int(mib))
+    height = p["scene"]["height"]
+total = sum(fixed.values())
+one = float(one) if one else walls
+parts = ", ".join(f"{fixed[k]:.2f}" for k in names)
+print(f"| {n} | {height // n} | {walls:.2f} | {walls / n:.2f} | {peak} | {total:.2f} ({parts}) "
+      f"| {frames:.2f} | {total / walls:.0%} | {walls / one:.2f} |", file=sys.stderr)
+print(one)
+PY
+        )
     done
 }
 
