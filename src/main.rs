@@ -719,21 +719,38 @@ fn new_renderers(
     if let [context] = contexts {
         return Ok(vec![Renderer::new(context, scene, options)?]);
     }
-    std::thread::scope(|s| {
-        let handles: Vec<_> = contexts
+    let build = |options: RenderOptions| -> anyhow::Result<Vec<Renderer>> {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = contexts
+                .iter()
+                .map(|c| s.spawn(move || Renderer::new(c, scene, options)))
+                .collect();
+            handles
+                .into_iter()
+                .zip(contexts)
+                .map(|(h, c)| {
+                    h.join()
+                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                        .with_context(|| format!("device {}", c.info.name))
+                })
+                .collect()
+        })
+    };
+    let renderers = build(options)?;
+    // Devices whose binding limits differ choose different default tiles; all must trace the
+    // same ones, so they take the smallest side any chose.
+    if renderers.iter().any(|r| r.tiles() != renderers[0].tiles()) {
+        let side = renderers
             .iter()
-            .map(|c| s.spawn(move || Renderer::new(c, scene, options)))
-            .collect();
-        handles
-            .into_iter()
-            .zip(contexts)
-            .map(|(h, c)| {
-                h.join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-                    .with_context(|| format!("device {}", c.info.name))
-            })
-            .collect()
-    })
+            .filter_map(|r| r.tiles().first().map(|t| t.width.max(t.height)))
+            .min();
+        drop(renderers);
+        return build(RenderOptions {
+            tile_size: side,
+            ..options
+        });
+    }
+    Ok(renderers)
 }
 
 fn merge(args: MergeArgs, log: Option<&EventLog>) -> anyhow::Result<()> {
