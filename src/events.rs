@@ -2,7 +2,7 @@
 //! progress bar and the summary lines. Every object has `event` (`start`, `progress`, `done`
 //! or `error`), `time` (seconds since the Unix epoch), `elapsed_s` (since the command
 //! started) and `tile` (`"I/N"`, or null without `--tile`); the rest depends on the event
-//! (README, "Rendering on a farm").
+//! (docs/farm.md, "Monitoring with the JSON log lines").
 
 use std::io::Write as _;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};

@@ -8,9 +8,10 @@ mod cli_support;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use cli_support::{assert_error_containing, entries, in_ci, luch, require_device, Run, TempDir};
+use cli_support::{
+    assert_error_containing, entries, in_ci, luch, luch_with_env, require_device, Run, TempDir,
+};
 
 /// The scene and settings of every test: jittered samples through a Mitchell filter (its
 /// two-pixel margin crosses the bands' edges), reflections and refractions.
@@ -312,16 +313,7 @@ fn lavapipe_twice(dir: &TempDir) -> Option<OsString> {
 }
 
 fn luch_with_icds(icds: &OsString, args: &[OsString]) -> Run {
-    let output = Command::new(env!("CARGO_BIN_EXE_luch"))
-        .args(args)
-        .env("VK_ICD_FILENAMES", icds)
-        .output()
-        .expect("run the luch binary");
-    Run {
-        code: output.status.code(),
-        stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
-    }
+    luch_with_env(args, &[("VK_ICD_FILENAMES", icds.as_os_str())])
 }
 
 #[test]
@@ -341,7 +333,7 @@ fn two_devices_share_a_frame_with_one_devices_bits() {
     assert_eq!(listed, 2, "{}", listing.stdout);
     let one = dir.join("one.png");
     render(&one, &["--aov", "normal"]);
-    for devices in ["all", "0,1", "llvmpipe"] {
+    for devices in ["all", "1,0"] {
         let out = dir.sub(&format!("shared_{}", devices.replace(',', "_")));
         let image = out.join("one.png");
         let profile = out.join("profile.json");

@@ -79,6 +79,7 @@ fn read_profile(path: &Path) -> Profile {
         "version",
         "luch_version",
         "device",
+        "devices",
         "scene",
         "settings",
         "host",

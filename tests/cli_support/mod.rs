@@ -107,8 +107,19 @@ where
     I: IntoIterator<Item = S>,
     S: AsRef<OsStr>,
 {
+    luch_with_env(args, &[])
+}
+
+/// Runs the `luch` binary with `args` and the environment variables `env` set, and waits for
+/// it.
+pub fn luch_with_env<I, S>(args: I, env: &[(&str, &OsStr)]) -> Run
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
     let output = Command::new(env!("CARGO_BIN_EXE_luch"))
         .args(args)
+        .envs(env.iter().copied())
         .output()
         .expect("run the luch binary");
     Run {
