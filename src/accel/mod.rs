@@ -11,6 +11,7 @@
 //! - [`grid`]: the [`Grid`] layout, its resolution rule and the conservative cell margin.
 //! - `builder`: the parallel, deterministic build (bounds, overlap, prefix sum, fill).
 
+pub mod bvh;
 pub mod grid;
 pub mod overlap;
 
@@ -19,6 +20,7 @@ mod builder;
 #[cfg(test)]
 mod tests;
 
+pub use bvh::{Bvh, BvhNode, BvhStats};
 pub use grid::{Grid, GridStats, MAX_CELLS, MAX_CELLS_PER_AXIS};
 pub use overlap::{Boxes, Primitives, Spheres, Triangles};
 

@@ -2,6 +2,7 @@
 //! on random soups and the bunny, the resolution rule, and the traversal against brute force.
 
 mod builder;
+mod bvh;
 mod overlap;
 mod resolution;
 mod scenes;

@@ -1,0 +1,419 @@
+//! The BVH build: bounds of every primitive (parallel over contiguous chunks), then a top-down
+//! split of the primitive list in place, each node's list partitioned into its children's, the
+//! two subtrees of a large node built on two threads; last, the tree is flattened depth first
+//! into the layout of [`Bvh`], siblings adjacent.
+//!
+//! Every choice of a node depends only on the primitives in its list and their order, which
+//! depends only on its ancestors' choices; the bounds passes are exact `min`/`max` and counts.
+//! So the tree is bit-identical whatever the number of threads.
+//!
+//! The depth bound: with `n` primitives at level `d`, a node needs `h(n) = ⌈log2 ⌈n / L⌉⌉` more
+//! levels to reach leaves of at most `L = MAX_LEAF_PRIMITIVES` by halving. A node with
+//! `d + h(n) >= MAX_DEPTH` is split at its median, which lowers `h` by one, and any other split
+//! leaves `h` of the children at most `h(n)`; so `d + h(n) <= MAX_DEPTH` holds at every node from
+//! the root down, and a node at `MAX_DEPTH` has `h = 0`: it fits in a leaf.
+
+use std::ops::Range;
+use std::time::Instant;
+
+use glam::Vec3;
+
+use super::{
+    half_area, Bvh, BvhNode, BvhStats, Split, BINS, INTERSECTION_COST, MAX_DEPTH,
+    MAX_LEAF_PRIMITIVES, TRAVERSAL_COST,
+};
+use crate::accel::Primitives;
+
+/// Below this many primitives a node's two subtrees build on the calling thread: a thread costs
+/// tens of microseconds, which a subtree this small does not repay.
+const PARALLEL_MIN_PRIMITIVES: usize = 4096;
+
+/// Most primitives a BVH holds: its `2N - 1` nodes must have u32 indices.
+const MAX_PRIMITIVES: usize = 1 << 31;
+
+/// A primitive on its way into a leaf.
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    lo: Vec3,
+    hi: Vec3,
+    centroid: Vec3,
+    primitive: u32,
+}
+
+/// A built subtree, before flattening.
+enum Tree {
+    Leaf {
+        lo: Vec3,
+        hi: Vec3,
+        first: u32,
+        count: u32,
+    },
+    Interior {
+        lo: Vec3,
+        hi: Vec3,
+        children: Box<[Tree; 2]>,
+    },
+}
+
+/// Builds the BVH; `threads >= 1`.
+pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (Bvh, BvhStats) {
+    let start = Instant::now();
+    let offered = prims.len();
+    // Primitive, reference and node indices are u32, and `N` primitives make up to `2N - 1`
+    // nodes.
+    let usable = offered.min(MAX_PRIMITIVES);
+    if usable < offered {
+        log::warn!(
+            "bvh: {} primitives past index 2^31 are skipped",
+            offered - usable
+        );
+    }
+    let bounds_threads = if usable < PARALLEL_MIN_PRIMITIVES {
+        1
+    } else {
+        threads
+    };
+    let mut entries = in_chunks(usable, bounds_threads, |range| {
+        range
+            .filter_map(|i| {
+                let (lo, hi) = prims.bounds(i)?;
+                let valid = lo.is_finite() && hi.is_finite() && lo.cmple(hi).all();
+                valid.then(|| Entry {
+                    lo,
+                    hi,
+                    centroid: (lo + hi) * 0.5,
+                    // `i < 2^31` by the `usable` cap.
+                    primitive: i as u32,
+                })
+            })
+            .collect::<Vec<_>>()
+    })
+    .concat();
+    let bounded = entries.len();
+
+    let bvh = if entries.is_empty() {
+        Bvh::default()
+    } else {
+        let tree = subtree(&mut entries, 0, 0, split, threads);
+        let mut nodes = Vec::with_capacity(2 * bounded.div_ceil(2));
+        nodes.push(BvhNode::default());
+        flatten(&tree, 0, &mut nodes);
+        drop(tree);
+        Bvh {
+            nodes,
+            references: entries.iter().map(|e| e.primitive).collect(),
+        }
+    };
+
+    let bytes = bvh.bytes();
+    let stats = BvhStats {
+        build_seconds: start.elapsed().as_secs_f64(),
+        primitives: offered,
+        skipped: offered - bounded,
+        nodes: bvh.nodes.len(),
+        leaves: bvh.nodes.iter().filter(|n| n.is_leaf()).count(),
+        max_depth: bvh.depth(),
+        references: bvh.references.len(),
+        bytes,
+        bytes_per_primitive: if offered > 0 {
+            bytes as f64 / offered as f64
+        } else {
+            0.0
+        },
+        sah_cost: bvh.sah_cost(),
+    };
+    log::debug!("bvh ({split:?}) built: {stats:?}");
+    (bvh, stats)
+}
+
+/// Runs `work` on `threads` contiguous ranges splitting `0..len`, and returns the results in
+/// range order. One thread runs inline.
+fn in_chunks<T: Send>(
+    len: usize,
+    threads: usize,
+    work: impl Fn(Range<usize>) -> T + Sync,
+) -> Vec<T> {
+    if threads <= 1 || len == 0 {
+        return vec![work(0..len)];
+    }
+    let chunk = len.div_ceil(threads);
+    let ranges: Vec<Range<usize>> = (0..len)
+        .step_by(chunk)
+        .map(|start| start..(start + chunk).min(len))
+        .collect();
+    std::thread::scope(|scope| {
+        let work = &work;
+        let handles: Vec<_> = ranges
+            .into_iter()
+            .map(|range| scope.spawn(move || work(range)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|handle| {
+                handle
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
+    })
+}
+
+/// The subtree over `entries` (not empty), which start at reference `first`, at `level`.
+fn subtree(
+    entries: &mut [Entry],
+    first: usize,
+    level: usize,
+    split: Split,
+    threads: usize,
+) -> Tree {
+    let n = entries.len();
+    let (lo, hi, c_lo, c_hi) = entries.iter().fold(
+        (
+            Vec3::INFINITY,
+            Vec3::NEG_INFINITY,
+            Vec3::INFINITY,
+            Vec3::NEG_INFINITY,
+        ),
+        |(lo, hi, c_lo, c_hi), e| {
+            (
+                lo.min(e.lo),
+                hi.max(e.hi),
+                c_lo.min(e.centroid),
+                c_hi.max(e.centroid),
+            )
+        },
+    );
+    // `first + n <= 2^31` by the `usable` cap in `build`.
+    let leaf = Tree::Leaf {
+        lo,
+        hi,
+        first: first as u32,
+        count: n as u32,
+    };
+    if n == 1 {
+        return leaf;
+    }
+    let must_halve = level + levels_to_leaves(n) >= MAX_DEPTH;
+    let sah = match split {
+        Split::Sah if !must_halve => best_sah_split(entries, (lo, hi), (c_lo, c_hi)),
+        _ => None,
+    };
+    let mid = match sah {
+        Some(choice) => {
+            if n <= MAX_LEAF_PRIMITIVES && f64::from(INTERSECTION_COST) * n as f64 <= choice.cost {
+                return leaf;
+            }
+            let binning = Binning::new(c_lo, c_hi, choice.axis);
+            partition(entries, |e| binning.bin(e.centroid) <= choice.last_left_bin)
+        }
+        None if n <= MAX_LEAF_PRIMITIVES => return leaf,
+        None => median_split(entries, c_lo, c_hi),
+    };
+
+    let (left, right) = entries.split_at_mut(mid);
+    let children = if threads > 1 && n >= PARALLEL_MIN_PRIMITIVES {
+        let right_threads = threads / 2;
+        std::thread::scope(|scope| {
+            let right =
+                scope.spawn(move || subtree(right, first + mid, level + 1, split, right_threads));
+            let left = subtree(left, first, level + 1, split, threads - right_threads);
+            let right = right
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            [left, right]
+        })
+    } else {
+        [
+            subtree(left, first, level + 1, split, 1),
+            subtree(right, first + mid, level + 1, split, 1),
+        ]
+    };
+    Tree::Interior {
+        lo,
+        hi,
+        children: Box::new(children),
+    }
+}
+
+/// `⌈log2 ⌈n / MAX_LEAF_PRIMITIVES⌉⌉`: the levels below a node of `n` primitives that halving
+/// needs to reach leaves of at most `MAX_LEAF_PRIMITIVES`.
+fn levels_to_leaves(n: usize) -> usize {
+    n.div_ceil(MAX_LEAF_PRIMITIVES)
+        .next_power_of_two()
+        .trailing_zeros() as usize
+}
+
+/// The SAH's choice for a node: primitives in bins `0..=last_left_bin` of `axis` go left.
+#[derive(Clone, Copy, Debug)]
+struct SahSplit {
+    axis: usize,
+    last_left_bin: usize,
+    /// `TRAVERSAL_COST + INTERSECTION_COST · Σ area(child) · count(child) / area(node)`.
+    cost: f64,
+}
+
+/// Maps centroids to bins along one axis (Wald 2007: `k1 · (c − c_min)`, truncated).
+struct Binning {
+    axis: usize,
+    c_lo: f32,
+    scale: f32,
+}
+
+impl Binning {
+    fn new(c_lo: Vec3, c_hi: Vec3, axis: usize) -> Self {
+        Binning {
+            axis,
+            c_lo: c_lo[axis],
+            scale: BINS as f32 / (c_hi[axis] - c_lo[axis]),
+        }
+    }
+
+    /// The bin of `centroid`; `as` saturates, so an overflowing scale or the rounding of the
+    /// largest centroid past the last bin stays in range, and NaN (`0 · ∞`) goes to bin 0.
+    fn bin(&self, centroid: Vec3) -> usize {
+        (((centroid[self.axis] - self.c_lo) * self.scale) as usize).min(BINS - 1)
+    }
+}
+
+/// Bounds and count of the primitives in one bin.
+#[derive(Clone, Copy)]
+struct Bin {
+    lo: Vec3,
+    hi: Vec3,
+    count: u32,
+}
+
+impl Bin {
+    const EMPTY: Bin = Bin {
+        lo: Vec3::INFINITY,
+        hi: Vec3::NEG_INFINITY,
+        count: 0,
+    };
+
+    fn grow(&mut self, other: &Bin) {
+        self.lo = self.lo.min(other.lo);
+        self.hi = self.hi.max(other.hi);
+        self.count += other.count;
+    }
+
+    fn half_area(&self) -> f64 {
+        half_area(self.lo.to_array(), self.hi.to_array())
+    }
+}
+
+/// The cheapest split over the bins of the three axes, ties to the lower axis and bin; `None`
+/// when no axis separates the centroids into two non-empty sides.
+fn best_sah_split(
+    entries: &[Entry],
+    (lo, hi): (Vec3, Vec3),
+    (c_lo, c_hi): (Vec3, Vec3),
+) -> Option<SahSplit> {
+    let axes: Vec<usize> = (0..3).filter(|&a| c_hi[a] > c_lo[a]).collect();
+    let binnings: Vec<Binning> = axes.iter().map(|&a| Binning::new(c_lo, c_hi, a)).collect();
+    let mut bins = vec![[Bin::EMPTY; BINS]; binnings.len()];
+    for e in entries {
+        for (binning, bins) in binnings.iter().zip(bins.iter_mut()) {
+            let bin = &mut bins[binning.bin(e.centroid)];
+            bin.lo = bin.lo.min(e.lo);
+            bin.hi = bin.hi.max(e.hi);
+            bin.count += 1;
+        }
+    }
+    // In f64: the areas of scenes past 1e19 units overflow f32.
+    let node_area = half_area(lo.to_array(), hi.to_array());
+    let mut best: Option<SahSplit> = None;
+    for (binning, bins) in binnings.iter().zip(&bins) {
+        // right[i]: bins i + 1 .. BINS together.
+        let mut right = [Bin::EMPTY; BINS];
+        let mut acc = Bin::EMPTY;
+        for i in (1..BINS).rev() {
+            acc.grow(&bins[i]);
+            right[i - 1] = acc;
+        }
+        let mut left = Bin::EMPTY;
+        for (i, bin) in bins.iter().enumerate().take(BINS - 1) {
+            left.grow(bin);
+            let r = &right[i];
+            if left.count == 0 || r.count == 0 {
+                continue;
+            }
+            let weighted =
+                left.half_area() * f64::from(left.count) + r.half_area() * f64::from(r.count);
+            // A node of zero area (possible only for boxes, not triangles): every child is hit.
+            let ratio = if node_area > 0.0 {
+                weighted / node_area
+            } else {
+                f64::from(left.count + r.count)
+            };
+            let cost = f64::from(TRAVERSAL_COST) + f64::from(INTERSECTION_COST) * ratio;
+            if best.is_none_or(|b| cost < b.cost) {
+                best = Some(SahSplit {
+                    axis: binning.axis,
+                    last_left_bin: i,
+                    cost,
+                });
+            }
+        }
+    }
+    best
+}
+
+/// Reorders `entries` so that those satisfying `left` come first; returns how many do.
+fn partition(entries: &mut [Entry], left: impl Fn(&Entry) -> bool) -> usize {
+    let mut mid = 0;
+    for i in 0..entries.len() {
+        if left(&entries[i]) {
+            entries.swap(mid, i);
+            mid += 1;
+        }
+    }
+    mid
+}
+
+/// Splits `entries` at half their count along the widest axis of the centroids (ties to the
+/// lower axis), centroid ties broken by primitive index, so that even coincident centroids
+/// halve; returns the left count.
+fn median_split(entries: &mut [Entry], c_lo: Vec3, c_hi: Vec3) -> usize {
+    let extent = c_hi - c_lo;
+    let axis = (0..3).fold(0, |best, a| if extent[a] > extent[best] { a } else { best });
+    let mid = entries.len() / 2;
+    entries.select_nth_unstable_by(mid, |a, b| {
+        a.centroid[axis]
+            .total_cmp(&b.centroid[axis])
+            .then(a.primitive.cmp(&b.primitive))
+    });
+    mid
+}
+
+/// Writes `tree` into `nodes[index]`, appending its children as an adjacent pair and then their
+/// subtrees, depth first.
+fn flatten(tree: &Tree, index: usize, nodes: &mut Vec<BvhNode>) {
+    match tree {
+        &Tree::Leaf {
+            lo,
+            hi,
+            first,
+            count,
+        } => {
+            nodes[index] = BvhNode {
+                lo: lo.to_array(),
+                left_or_first: first,
+                hi: hi.to_array(),
+                count,
+            };
+        }
+        Tree::Interior { lo, hi, children } => {
+            let left = nodes.len();
+            nodes.extend([BvhNode::default(); 2]);
+            // At most `2 · 2^31 - 1` nodes by the `usable` cap in `build`.
+            nodes[index] = BvhNode {
+                lo: lo.to_array(),
+                left_or_first: left as u32,
+                hi: hi.to_array(),
+                count: 0,
+            };
+            flatten(&children[0], left, nodes);
+            flatten(&children[1], left + 1, nodes);
+        }
+    }
+}
