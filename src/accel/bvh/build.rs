@@ -308,12 +308,14 @@ fn best_sah_split(
     (lo, hi): (Vec3, Vec3),
     (c_lo, c_hi): (Vec3, Vec3),
 ) -> Option<SahSplit> {
-    let axes: Vec<usize> = (0..3).filter(|&a| c_hi[a] > c_lo[a]).collect();
-    let binnings: Vec<Binning> = axes.iter().map(|&a| Binning::new(c_lo, c_hi, a)).collect();
-    let mut bins = vec![[Bin::EMPTY; BINS]; binnings.len()];
+    // The same per-axis f32 operations as `Binning::bin`, three axes at once; an axis of zero
+    // extent (scale ∞, every centroid in bin 0) is binned but never split.
+    let scale = Vec3::splat(BINS as f32) / (c_hi - c_lo);
+    let mut bins = [[Bin::EMPTY; BINS]; 3];
     for e in entries {
-        for (binning, bins) in binnings.iter().zip(bins.iter_mut()) {
-            let bin = &mut bins[binning.bin(e.centroid)];
+        let k = (e.centroid - c_lo) * scale;
+        for (a, bins) in bins.iter_mut().enumerate() {
+            let bin = &mut bins[(k[a] as usize).min(BINS - 1)];
             bin.lo = bin.lo.min(e.lo);
             bin.hi = bin.hi.max(e.hi);
             bin.count += 1;
@@ -321,41 +323,47 @@ fn best_sah_split(
     }
     // In f64: the areas of scenes past 1e19 units overflow f32.
     let node_area = half_area(lo.to_array(), hi.to_array());
-    let mut best: Option<SahSplit> = None;
-    for (binning, bins) in binnings.iter().zip(&bins) {
-        // right[i]: bins i + 1 .. BINS together.
-        let mut right = [Bin::EMPTY; BINS];
+    // The cheapest split by `area · count` summed over both sides; the node's area divides it
+    // once, for the chosen split.
+    let mut best: Option<(usize, usize, f64, u32)> = None;
+    for (axis, bins) in bins.iter().enumerate() {
+        if c_hi[axis] <= c_lo[axis] {
+            continue;
+        }
+        // right_cost[i]: area · count of bins i + 1 .. BINS together.
+        let mut right_cost = [0.0f64; BINS];
+        let mut right_count = [0u32; BINS];
         let mut acc = Bin::EMPTY;
         for i in (1..BINS).rev() {
             acc.grow(&bins[i]);
-            right[i - 1] = acc;
+            right_cost[i - 1] = acc.half_area() * f64::from(acc.count);
+            right_count[i - 1] = acc.count;
         }
         let mut left = Bin::EMPTY;
         for (i, bin) in bins.iter().enumerate().take(BINS - 1) {
             left.grow(bin);
-            let r = &right[i];
-            if left.count == 0 || r.count == 0 {
+            if left.count == 0 || right_count[i] == 0 {
                 continue;
             }
-            let weighted =
-                left.half_area() * f64::from(left.count) + r.half_area() * f64::from(r.count);
-            // A node of zero area (possible only for boxes, not triangles): every child is hit.
-            let ratio = if node_area > 0.0 {
-                weighted / node_area
-            } else {
-                f64::from(left.count + r.count)
-            };
-            let cost = f64::from(TRAVERSAL_COST) + f64::from(INTERSECTION_COST) * ratio;
-            if best.is_none_or(|b| cost < b.cost) {
-                best = Some(SahSplit {
-                    axis: binning.axis,
-                    last_left_bin: i,
-                    cost,
-                });
+            let weighted = left.half_area() * f64::from(left.count) + right_cost[i];
+            if best.is_none_or(|b| weighted < b.2) {
+                best = Some((axis, i, weighted, left.count + right_count[i]));
             }
         }
     }
-    best
+    best.map(|(axis, last_left_bin, weighted, count)| {
+        // A node of zero area (possible only for boxes, not triangles): every child is hit.
+        let ratio = if node_area > 0.0 {
+            weighted / node_area
+        } else {
+            f64::from(count)
+        };
+        SahSplit {
+            axis,
+            last_left_bin,
+            cost: f64::from(TRAVERSAL_COST) + f64::from(INTERSECTION_COST) * ratio,
+        }
+    })
 }
 
 /// Reorders `entries` so that those satisfying `left` come first; returns how many do.

@@ -28,8 +28,8 @@ pub use walk::{Query, Segment, WalkCost};
 /// The builder guarantees it for every input (see `build`): a node that could not otherwise
 /// reach leaves of at most [`MAX_LEAF_PRIMITIVES`] within the levels left is split at its
 /// median, which halves it. 32 levels hold 4 · 2^32 primitives that way, and the binned SAH
-/// reaches 20–30 levels on the scanned meshes, so the bound costs nothing there while keeping the
-/// GPU walk's stack at 32 words.
+/// reaches 13, 18 and 20 levels on the bunny and the 48 k and 202 k dragons, so the bound costs
+/// nothing there while keeping the GPU walk's stack at 32 words.
 pub const MAX_DEPTH: usize = 32;
 
 /// Most primitives in a leaf. Nodes with more are always split; nodes with at most this many

@@ -436,7 +436,12 @@ fn compare(name: &str, mesh: &Mesh, bvh: &Bvh, count: usize, seed: u64) -> (usiz
                 Some(t)
             );
         }
-        assert!(any_cost.tests <= cost.tests.max(1) || closest.is_some());
+        // Until its first hit the any-hit walk is the closest-hit walk, then it stops.
+        if closest.is_none() {
+            assert_eq!(any_cost, cost, "{name}: {ray:?}");
+        } else {
+            assert!(any_cost.nodes <= cost.nodes && any_cost.tests <= cost.tests);
+        }
         total.nodes += cost.nodes;
         total.tests += cost.tests;
     }
