@@ -473,6 +473,67 @@ fn walk_matches_brute_force() {
     }
 }
 
+/// Axis-aligned right triangles, whose boxes are flat and whose legs lie on their boxes' faces,
+/// hit by rays aimed from afar at their vertices and legs: the hits lie on box faces and edges,
+/// where an unpadded slab test can round a box away.
+#[test]
+fn hits_on_box_faces_match_brute_force() {
+    let mut rng = Rng::seeded(77);
+    let mut mesh = Mesh::default();
+    let mut targets = Vec::new();
+    for _ in 0..3000 {
+        let normal = rng.below(3);
+        let (u, v) = ((normal + 1) % 3, (normal + 2) % 3);
+        let corner = rng.in_box(Vec3::ZERO, Vec3::ONE);
+        let (mut a, mut b) = (corner, corner);
+        a[u] += rng.range(0.01, 0.1);
+        b[v] += rng.range(0.01, 0.1);
+        mesh.push([corner, a, b]);
+        let s = rng.unit();
+        targets.extend([
+            corner,
+            a,
+            b,
+            corner + (a - corner) * s,
+            corner + (b - corner) * s,
+        ]);
+    }
+    let (bvh, _) = Bvh::build(&mesh.prims());
+    let mut hits = 0;
+    for (k, &target) in targets.iter().enumerate().step_by(3) {
+        let origin = Vec3::splat(0.5) + rng.direction() * rng.range(2.0, 50.0);
+        let ray = Ray {
+            origin,
+            dir: target - origin,
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        };
+        let segment = Segment {
+            origin,
+            dir: ray.dir,
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        };
+        let (closest, _) = bvh.walk(&segment, Query::Closest, |prim, tmax| {
+            intersect_triangle(mesh.vertices(prim as usize), &Ray { tmax, ..ray })
+        });
+        match (brute_force(&mesh, &ray), closest) {
+            (None, None) => {}
+            (Some((t, tied)), Some((prim, got_t))) => {
+                assert_eq!(got_t, t, "ray {k}: {ray:?}");
+                assert!(tied.contains(&prim), "ray {k}: {prim} of {tied:?}");
+                hits += 1;
+            }
+            (expected, got) => panic!("ray {k}: walk {got:?}, brute force {expected:?}: {ray:?}"),
+        }
+    }
+    eprintln!(
+        "box faces: {hits} hits of {} rays agree",
+        targets.len().div_ceil(3)
+    );
+    assert!(hits > targets.len() / 12, "{hits}");
+}
+
 #[test]
 fn median_tree_walks_the_same() {
     let mesh = bunny().expect("bunny");
