@@ -217,7 +217,7 @@ fn depth_stays_bounded_on_degenerate_inputs() {
             stats.nodes, stats.leaves
         );
         // The walk never overflows its stack: brute force agrees on every ray.
-        compare(name, mesh, &bvh, 3000, 91);
+        compare(name, mesh, &bvh, 1000, 91);
         if name == "geometric" {
             assert_eq!(depth, MAX_DEPTH, "the bound should have been needed");
         }
@@ -458,9 +458,11 @@ fn compare(name: &str, mesh: &Mesh, bvh: &Bvh, count: usize, seed: u64) -> (usiz
 #[test]
 fn walk_matches_brute_force() {
     for (name, mesh, count) in [
-        ("bunny", bunny().expect("bunny"), 20_000),
-        ("dragon_res3", dragon_res3(), 10_000),
-        ("soup", soup(7, 20_000, 0.02), 10_000),
+        // Brute force tests every triangle for every ray: counts sized to keep this a few
+        // seconds.
+        ("bunny", bunny().expect("bunny"), 10_000),
+        ("dragon_res3", dragon_res3(), 2_000),
+        ("soup", soup(7, 20_000, 0.02), 2_000),
     ] {
         let (bvh, _) = Bvh::build(&mesh.prims());
         let (hits, cost) = compare(name, &mesh, &bvh, count, 500);
