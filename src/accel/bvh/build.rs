@@ -16,7 +16,7 @@
 use std::ops::Range;
 use std::time::Instant;
 
-use glam::Vec3;
+use glam::Vec3A;
 
 use super::{
     half_area, Bvh, BvhNode, BvhStats, Split, BINS, INTERSECTION_COST, MAX_DEPTH,
@@ -34,23 +34,23 @@ const MAX_PRIMITIVES: usize = 1 << 31;
 /// A primitive on its way into a leaf.
 #[derive(Clone, Copy, Debug)]
 struct Entry {
-    lo: Vec3,
-    hi: Vec3,
-    centroid: Vec3,
+    lo: Vec3A,
+    hi: Vec3A,
+    centroid: Vec3A,
     primitive: u32,
 }
 
 /// A built subtree, before flattening.
 enum Tree {
     Leaf {
-        lo: Vec3,
-        hi: Vec3,
+        lo: Vec3A,
+        hi: Vec3A,
         first: u32,
         count: u32,
     },
     Interior {
-        lo: Vec3,
-        hi: Vec3,
+        lo: Vec3A,
+        hi: Vec3A,
         children: Box<[Tree; 2]>,
     },
 }
@@ -78,10 +78,12 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
             .filter_map(|i| {
                 let (lo, hi) = prims.bounds(i)?;
                 let valid = lo.is_finite() && hi.is_finite() && lo.cmple(hi).all();
+                // Vec3A: the binning's min and max are one SIMD instruction each, with the
+                // same results lane by lane.
                 valid.then(|| Entry {
-                    lo,
-                    hi,
-                    centroid: (lo + hi) * 0.5,
+                    lo: lo.into(),
+                    hi: hi.into(),
+                    centroid: ((lo + hi) * 0.5).into(),
                     // `i < 2^31` by the `usable` cap.
                     primitive: i as u32,
                 })
@@ -169,10 +171,10 @@ fn subtree(
     let n = entries.len();
     let (lo, hi, c_lo, c_hi) = entries.iter().fold(
         (
-            Vec3::INFINITY,
-            Vec3::NEG_INFINITY,
-            Vec3::INFINITY,
-            Vec3::NEG_INFINITY,
+            Vec3A::INFINITY,
+            Vec3A::NEG_INFINITY,
+            Vec3A::INFINITY,
+            Vec3A::NEG_INFINITY,
         ),
         |(lo, hi, c_lo, c_hi), e| {
             (
@@ -260,7 +262,7 @@ struct Binning {
 }
 
 impl Binning {
-    fn new(c_lo: Vec3, c_hi: Vec3, axis: usize) -> Self {
+    fn new(c_lo: Vec3A, c_hi: Vec3A, axis: usize) -> Self {
         Binning {
             axis,
             c_lo: c_lo[axis],
@@ -270,7 +272,7 @@ impl Binning {
 
     /// The bin of `centroid`; `as` saturates, so an overflowing scale or the rounding of the
     /// largest centroid past the last bin stays in range, and NaN (`0 · ∞`) goes to bin 0.
-    fn bin(&self, centroid: Vec3) -> usize {
+    fn bin(&self, centroid: Vec3A) -> usize {
         (((centroid[self.axis] - self.c_lo) * self.scale) as usize).min(BINS - 1)
     }
 }
@@ -278,15 +280,15 @@ impl Binning {
 /// Bounds and count of the primitives in one bin.
 #[derive(Clone, Copy)]
 struct Bin {
-    lo: Vec3,
-    hi: Vec3,
+    lo: Vec3A,
+    hi: Vec3A,
     count: u32,
 }
 
 impl Bin {
     const EMPTY: Bin = Bin {
-        lo: Vec3::INFINITY,
-        hi: Vec3::NEG_INFINITY,
+        lo: Vec3A::INFINITY,
+        hi: Vec3A::NEG_INFINITY,
         count: 0,
     };
 
@@ -305,12 +307,12 @@ impl Bin {
 /// when no axis separates the centroids into two non-empty sides.
 fn best_sah_split(
     entries: &[Entry],
-    (lo, hi): (Vec3, Vec3),
-    (c_lo, c_hi): (Vec3, Vec3),
+    (lo, hi): (Vec3A, Vec3A),
+    (c_lo, c_hi): (Vec3A, Vec3A),
 ) -> Option<SahSplit> {
     // The same per-axis f32 operations as `Binning::bin`, three axes at once; an axis of zero
     // extent (scale ∞, every centroid in bin 0) is binned but never split.
-    let scale = Vec3::splat(BINS as f32) / (c_hi - c_lo);
+    let scale = Vec3A::splat(BINS as f32) / (c_hi - c_lo);
     let mut bins = [[Bin::EMPTY; BINS]; 3];
     for e in entries {
         let k = (e.centroid - c_lo) * scale;
@@ -381,7 +383,7 @@ fn partition(entries: &mut [Entry], left: impl Fn(&Entry) -> bool) -> usize {
 /// Splits `entries` at half their count along the widest axis of the centroids (ties to the
 /// lower axis), centroid ties broken by primitive index, so that even coincident centroids
 /// halve; returns the left count.
-fn median_split(entries: &mut [Entry], c_lo: Vec3, c_hi: Vec3) -> usize {
+fn median_split(entries: &mut [Entry], c_lo: Vec3A, c_hi: Vec3A) -> usize {
     let extent = c_hi - c_lo;
     let axis = (0..3).fold(0, |best, a| if extent[a] > extent[best] { a } else { best });
     let mid = entries.len() / 2;
