@@ -6,43 +6,14 @@
 
 mod common;
 
-use std::path::Path;
-
-use luch::render::{Frame, RenderOptions, Renderer};
+use luch::render::{RenderOptions, Renderer};
 use luch::sampling::{Filter, Sampler, Sampling};
 use luch::scene::Scene;
 
+use common::frames::assert_same_frame as assert_same;
+
 fn whitted(sampling: Sampling) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/whitted.toml");
-    let mut scene = Scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    scene.camera.width = 48;
-    scene.camera.height = 27;
-    scene.render.sampling = sampling;
-    scene
-}
-
-fn film_bits(frame: &Frame) -> Vec<u32> {
-    frame.film.iter().flatten().map(|v| v.to_bits()).collect()
-}
-
-/// Asserts two frames are the same bits, film and pixels, naming the first pixel that differs.
-fn assert_same(a: &Frame, b: &Frame, what: &str) {
-    if let Some(i) = film_bits(a)
-        .iter()
-        .zip(film_bits(b))
-        .position(|(x, y)| *x != y)
-    {
-        let p = i / 3;
-        panic!(
-            "{what}: film differs first at pixel ({}, {}): {:?} vs {:?}",
-            p as u32 % a.width,
-            p as u32 / a.width,
-            a.film[p],
-            b.film[p]
-        );
-    }
-    assert_eq!(a.rgba8, b.rgba8, "{what}: rgba8 differs");
-    assert_eq!(a.passes, b.passes, "{what}");
+    common::frames::whitted(48, 27, sampling)
 }
 
 /// Renders `sampling` with the default waves and one tile, twice with the same renderer, then

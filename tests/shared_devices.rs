@@ -4,7 +4,6 @@
 
 mod common;
 
-use std::path::Path;
 use std::sync::Arc;
 
 use luch::render::{render_shared, Flow, Frame, RenderOptions, Renderer};
@@ -12,10 +11,7 @@ use luch::scene::{Filter, Sampler, Scene};
 use luch::vk::{Context, ContextDesc, DeviceSelector, Validation};
 
 fn whitted(sampler: Sampler, filter: Filter, samples: u32) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/whitted.toml");
-    let mut scene = Scene::load(&path).expect("scenes/whitted.toml");
-    scene.camera.width = 72;
-    scene.camera.height = 40;
+    let mut scene = common::frames::whitted(72, 40, Default::default());
     scene.render.max_depth = 3;
     let s = &mut scene.render.sampling;
     (s.sampler, s.filter, s.samples, s.aa_depth) = (sampler, filter, samples, 2);
@@ -31,14 +27,8 @@ fn passes(passes: u32) -> impl FnMut(&luch::render::Progress) -> Flow {
 }
 
 fn assert_same_frame(one: &Frame, shared: &Frame, what: &str) {
-    let bits = |f: &Frame| -> Vec<u32> { f.film.iter().flatten().map(|v| v.to_bits()).collect() };
-    assert!(bits(one) == bits(shared), "{what}: the films differ");
-    assert!(one.rgba8 == shared.rgba8, "{what}: the pixels differ");
+    common::frames::assert_same_frame(one, shared, what);
     assert_eq!(one.aov, shared.aov, "{what}: the AOVs differ");
-    assert_eq!(
-        (one.passes, one.passes_planned),
-        (shared.passes, shared.passes_planned)
-    );
     assert_eq!(one.stats.rays(), shared.stats.rays(), "{what}: rays");
     assert_eq!(one.stats.shadow_rays(), shared.stats.shadow_rays());
 }

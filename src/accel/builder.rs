@@ -103,13 +103,13 @@ pub(super) fn build(prims: &impl Primitives, density: f64, threads: usize) -> (G
 }
 
 /// Bounds the builder accepts: finite, `lo <= hi` on every axis.
-fn valid_bounds(lo: Vec3, hi: Vec3) -> bool {
+pub(super) fn valid_bounds(lo: Vec3, hi: Vec3) -> bool {
     lo.is_finite() && hi.is_finite() && lo.cmple(hi).all()
 }
 
 /// Runs `work` on `threads` contiguous ranges splitting `0..len`, and returns the results in
-/// range order. One thread runs inline.
-fn in_chunks<T: Send>(
+/// range order. One thread runs inline. The grid and the BVH builders share it.
+pub(super) fn in_chunks<T: Send>(
     len: usize,
     threads: usize,
     work: impl Fn(Range<usize>) -> T + Sync,

@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod csg;
+pub mod frames;
 pub mod geometry;
 pub mod optics;
 

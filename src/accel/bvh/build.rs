@@ -13,7 +13,6 @@
 //! leaves `h` of the children at most `h(n)`; so `d + h(n) <= MAX_DEPTH` holds at every node from
 //! the root down, and a node at `MAX_DEPTH` has `h = 0`: it fits in a leaf.
 
-use std::ops::Range;
 use std::time::Instant;
 
 use glam::Vec3A;
@@ -22,6 +21,7 @@ use super::{
     half_area, Bvh, BvhNode, BvhStats, Split, BINS, INTERSECTION_COST, MAX_DEPTH,
     MAX_LEAF_PRIMITIVES, TRAVERSAL_COST,
 };
+use crate::accel::builder::{in_chunks, valid_bounds};
 use crate::accel::Primitives;
 
 /// Below this many primitives a node's two subtrees build on the calling thread: a thread costs
@@ -77,7 +77,7 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
         range
             .filter_map(|i| {
                 let (lo, hi) = prims.bounds(i)?;
-                let valid = lo.is_finite() && hi.is_finite() && lo.cmple(hi).all();
+                let valid = valid_bounds(lo, hi);
                 // Vec3A: the binning's min and max are one SIMD instruction each, with the
                 // same results lane by lane.
                 valid.then(|| Entry {
@@ -126,38 +126,6 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
     };
     log::debug!("bvh ({split:?}) built: {stats:?}");
     (bvh, stats)
-}
-
-/// Runs `work` on `threads` contiguous ranges splitting `0..len`, and returns the results in
-/// range order. One thread runs inline.
-fn in_chunks<T: Send>(
-    len: usize,
-    threads: usize,
-    work: impl Fn(Range<usize>) -> T + Sync,
-) -> Vec<T> {
-    if threads <= 1 || len == 0 {
-        return vec![work(0..len)];
-    }
-    let chunk = len.div_ceil(threads);
-    let ranges: Vec<Range<usize>> = (0..len)
-        .step_by(chunk)
-        .map(|start| start..(start + chunk).min(len))
-        .collect();
-    std::thread::scope(|scope| {
-        let work = &work;
-        let handles: Vec<_> = ranges
-            .into_iter()
-            .map(|range| scope.spawn(move || work(range)))
-            .collect();
-        handles
-            .into_iter()
-            .map(|handle| {
-                handle
-                    .join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            })
-            .collect()
-    })
 }
 
 /// The subtree over `entries` (not empty), which start at reference `first`, at `level`.
