@@ -14,6 +14,7 @@ use anyhow::{anyhow, bail, Context as _};
 use clap::{Parser, Subcommand, ValueEnum};
 
 use events::{EventLog, LogFormat};
+use luch::accel::AccelChoice;
 use luch::aov::Aov;
 use luch::farm::{TileHeader, TileSpec};
 use luch::output::ImageFormat;
@@ -130,6 +131,10 @@ struct RenderArgs {
     /// Grid density λ: cells per primitive (Cleary–Wyvill).
     #[arg(long)]
     grid_density: Option<f32>,
+    /// Acceleration structure of both levels (grid, bvh), or of each: top:bvh,mesh:grid
+    /// (overrides the scene's [render] accel; default grid).
+    #[arg(long, value_parser = parse_accel)]
+    accel: Option<AccelChoice>,
     /// Rays each ray queue holds (default: twice the wave size, at least 65536).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     ray_capacity: Option<u32>,
@@ -241,6 +246,10 @@ fn parse_filter(name: &str) -> Result<Filter, String> {
         })
 }
 
+fn parse_accel(text: &str) -> Result<AccelChoice, String> {
+    AccelChoice::parse(text)
+}
+
 fn parse_geometry_access(name: &str) -> Result<GeometryAccess, String> {
     GeometryAccess::parse(name).ok_or_else(|| {
         format!("unknown geometry access {name:?}; one of auto, descriptor, address")
@@ -297,6 +306,10 @@ struct TraceArgs {
     /// Grid density λ: cells per primitive (Cleary–Wyvill).
     #[arg(long)]
     grid_density: Option<f32>,
+    /// Acceleration structure of both levels (grid, bvh), or of each: top:bvh,mesh:grid
+    /// (overrides the scene's [render] accel; default grid).
+    #[arg(long, value_parser = parse_accel)]
+    accel: Option<AccelChoice>,
     /// How kernels read geometry and grids: auto (descriptor bindings for arrays that fit
     /// maxStorageBufferRange, device addresses for larger ones), descriptor, or address.
     #[arg(long, default_value = "auto", value_parser = parse_geometry_access)]
@@ -493,6 +506,7 @@ fn render(args: RenderArgs, log: Option<&EventLog>) -> anyhow::Result<Outcome> {
         ray_capacity: args.ray_capacity,
         shadow_capacity: args.shadow_capacity,
         grid_density: args.grid_density,
+        accel: args.accel,
         workgroup_size: args.workgroup_size,
         aov: !aovs.is_empty(),
         geometry_access: args.geometry_access,
@@ -875,6 +889,7 @@ fn trace(args: TraceArgs) -> anyhow::Result<()> {
     let context = open_context(&args.device, args.validate)?;
     let options = RenderOptions {
         grid_density: args.grid_density,
+        accel: args.accel,
         geometry_access: args.geometry_access,
         ..Default::default()
     };

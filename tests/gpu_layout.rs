@@ -139,9 +139,10 @@ fn gpu_structs_match_compiled_kernels() {
             pixel_count,
             plane_count,
             top_grid,
+            top_tree,
             positions_normals_address,
             triangles_cells_address,
-            references_address,
+            references_nodes_address,
             sampling,
             lens_filter,
             shutter,
@@ -167,10 +168,12 @@ fn gpu_structs_match_compiled_kernels() {
             reference_base
         }
     );
+    check_struct!(all, GpuTree { min, max, nodes });
     check_struct!(
         all,
         GpuMesh {
             grid,
+            tree,
             vertex_base,
             triangle_base,
             material_base,

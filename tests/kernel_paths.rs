@@ -7,8 +7,8 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use luch::gpu::{
-    GEOMETRY_ARRAYS_ALL, GEOMETRY_ARRAY_CELLS, GEOMETRY_ARRAY_NORMALS, GEOMETRY_ARRAY_POSITIONS,
-    GEOMETRY_ARRAY_REFERENCES, GEOMETRY_ARRAY_TRIANGLES,
+    GEOMETRY_ARRAYS_ALL, GEOMETRY_ARRAY_CELLS, GEOMETRY_ARRAY_NODES, GEOMETRY_ARRAY_NORMALS,
+    GEOMETRY_ARRAY_POSITIONS, GEOMETRY_ARRAY_REFERENCES, GEOMETRY_ARRAY_TRIANGLES,
 };
 use luch::render::{addressed_arrays, Atomics, Frame, GeometryAccess, RenderOptions, Renderer};
 use luch::scene::Scene;
@@ -191,7 +191,8 @@ fn auto_addresses_exactly_the_arrays_above_the_binding_limit() {
         "mesh normals",
         "mesh triangles",
         "grid cells",
-        "grid references",
+        "references",
+        "tree nodes",
     ];
     let bits = [
         GEOMETRY_ARRAY_POSITIONS,
@@ -199,6 +200,7 @@ fn auto_addresses_exactly_the_arrays_above_the_binding_limit() {
         GEOMETRY_ARRAY_TRIANGLES,
         GEOMETRY_ARRAY_CELLS,
         GEOMETRY_ARRAY_REFERENCES,
+        GEOMETRY_ARRAY_NODES,
     ];
     let buffers = renderer.buffer_bytes();
     let sizes: Vec<u64> = names
@@ -257,7 +259,7 @@ fn auto_addresses_exactly_the_arrays_above_the_binding_limit() {
 
 #[test]
 fn addressed_arrays_follow_access_and_limit() {
-    let sizes = [100, 200, 300, 50, 400];
+    let sizes = [100, 200, 300, 50, 400, 16];
     assert_eq!(addressed_arrays(GeometryAccess::Auto, sizes, 1000), Ok(0));
     assert_eq!(
         addressed_arrays(GeometryAccess::Address, sizes, 1000),

@@ -398,7 +398,7 @@ fn check_profile(p: &Profile, run: &Run, expect: &Expect, listing: &str) {
     let mut want_host: Vec<String> = [
         "scene load",
         "device open",
-        "grid build",
+        "accel build",
         "upload",
         "pipelines",
         "write png",
@@ -1168,7 +1168,7 @@ fn trace_events_match_the_profile() {
     for name in [
         "scene load",
         "device open",
-        "grid build",
+        "accel build",
         "upload",
         "pipelines",
     ] {

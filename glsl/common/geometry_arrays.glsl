@@ -1,5 +1,5 @@
-// The geometry and acceleration arrays — mesh positions, normals and triangles, grid cells and
-// grid references — and the one layer of accessors every kernel reads them through.
+// The geometry and acceleration arrays — mesh positions, normals and triangles, grid cells,
+// references and tree nodes — and the one layer of accessors every kernel reads them through.
 //
 // Each array is read through a descriptor-bound storage buffer when it fits
 // maxStorageBufferRange, and by buffer device address (VK_KHR_buffer_device_address) when it
@@ -23,6 +23,7 @@ layout(std430, set = 0, binding = BINDING_NORMALS) readonly buffer NormalBlock {
 layout(std430, set = 0, binding = BINDING_TRIANGLES) readonly buffer TriangleBlock { uvec4 bound_triangles[]; };
 layout(std430, set = 0, binding = BINDING_CELLS) readonly buffer CellBlock { uvec2 bound_cells[]; };
 layout(std430, set = 0, binding = BINDING_REFERENCES) readonly buffer ReferenceBlock { uint bound_references[]; };
+layout(std430, set = 0, binding = BINDING_NODES) readonly buffer NodeBlock { uvec4 bound_nodes[]; };
 
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Vec4Array { vec4 items[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UVec4Array { uvec4 items[]; };
@@ -60,11 +61,18 @@ uvec2 grid_cell(uint i) {
                : bound_cells[i];
 }
 
-// Grid reference: a primitive index, by index into the shared reference array.
+// Grid or tree reference: a primitive index, by index into the shared reference array.
 uint grid_reference(uint i) {
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_REFERENCES) != 0u
-               ? UintArray(frame.references_address.xy).items[i]
+               ? UintArray(frame.references_nodes_address.xy).items[i]
                : bound_references[i];
+}
+
+// One 16-byte word of the shared tree-node array (a BVH node is two: bvh_walk.glsl).
+uvec4 accel_node(uint i) {
+    return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_NODES) != 0u
+               ? UVec4Array(frame.references_nodes_address.zw).items[i]
+               : bound_nodes[i];
 }
 
 #endif

@@ -1,16 +1,16 @@
 // The three scene queries — closest hit, occlusion and transmittance — over the two-level
-// uniform-grid structure: planes are tested apart, a top-level grid holds the bounded objects
-// (analytic objects and mesh instances), and each mesh has a grid of its triangles in its object
-// space. Each query is written once per level over the candidates a walk yields
-// (grid_walk.glsl's GridCandidates), and every analytic object is tested through the one
-// dispatch of shapes.glsl. src/reference/mirror.rs mirrors every query step for step.
+// structure: planes are tested apart, a top level (grid or BVH) holds the bounded objects
+// (analytic objects and mesh instances), and each mesh has a structure of its triangles in its
+// object space. Each query is written once per level over the candidates a walk yields
+// (accel.glsl's Candidates, whatever the kind), and every analytic object is tested through
+// the one dispatch of shapes.glsl. src/reference/mirror.rs mirrors every query step for step.
 #ifndef LUCH_QUERIES_GLSL
 #define LUCH_QUERIES_GLSL
 
 #include "costs.glsl"
 #include "csg.glsl"
 #include "filters.glsl"
-#include "grid_walk.glsl"
+#include "accel.glsl"
 #include "shapes.glsl"
 
 // CSGs and blobs, whose crossings are swept in t order (compiled away without them).
@@ -102,19 +102,19 @@ vec3 mesh_vertex(GpuMesh m, uint index) {
 // Closest triangle of a mesh hit in [tmin, t_best] (object-space ray); updates t_best. With
 // `any_hit`, returns at the first triangle hit in the range instead.
 bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout float t_best, inout uint triangle, inout vec2 uv_best) {
-    GridCandidates c;
-    if (!grid_candidates_begin(m.grid, o, d, tmin, t_best, c)) {
+    Candidates c;
+    if (!candidates_begin(mesh_accel(), m.grid, m.tree, o, d, tmin, t_best, c)) {
         return false;
     }
     WatertightRay wr = watertight_ray(d);
     bool found = false;
     uint tri;
-    while (grid_candidates_next(m.grid, c, tri)) {
+    while (candidates_next(mesh_accel(), m.grid, c, tri)) {
         uvec4 idx = mesh_triangle(m, tri);
         vec2 uv;
         COUNT_TEST(OBJECT_MESH);
-        // The test's range ends at this cell's exit: a hit beyond it is found again in the cell
-        // that holds it.
+        // The test's range ends at the candidate's exit: a hit beyond it is found again in the
+        // grid cell that holds it.
         float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z), tmin,
                                        min(t_best, c.exit), uv);
         if (t >= 0.0) {
@@ -125,7 +125,7 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
             if (any_hit) {
                 return true;
             }
-            grid_candidates_limit(c, t);
+            candidates_limit(mesh_accel(), c, t);
         }
     }
     return found;
@@ -149,8 +149,8 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
             best = int(planes[p]);
         }
     }
-    GridCandidates c;
-    if (!grid_candidates_begin(frame.top_grid, o, d, 0.0, t_best, c)) {
+    Candidates c;
+    if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, t_best, c)) {
         return best;
     }
     // The last CSG or blob tested, and its first crossing: a ray meets one in every cell its
@@ -158,7 +158,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     // larger t_best is still the first below the current one.
     SweptObject swept = swept_none();
     uint index;
-    while (grid_candidates_next(frame.top_grid, c, index)) {
+    while (candidates_next(top_accel(), frame.top_grid, c, index)) {
         uint kind = objects[index].kind;
         if (is_swept(kind)) {
             if (swept.index != index) {
@@ -173,7 +173,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 primitive = swept.part;
                 uv_best = vec2(0.0);
                 best = int(index);
-                grid_candidates_limit(c, t_best);
+                candidates_limit(top_accel(), c, t_best);
             }
         } else if (kind == OBJECT_MESH) {
             GpuInstance inst = instances[objects[index].instance];
@@ -190,7 +190,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 primitive = tri;
                 uv_best = uv;
                 best = int(index);
-                grid_candidates_limit(c, t_best);
+                candidates_limit(top_accel(), c, t_best);
             }
         } else {
             COUNT_TEST(kind);
@@ -203,7 +203,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 primitive = part;
                 uv_best = uv;
                 best = int(index);
-                grid_candidates_limit(c, t_best);
+                candidates_limit(top_accel(), c, t_best);
             }
         }
     }
@@ -222,14 +222,14 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
             return true;
         }
     }
-    GridCandidates c;
-    if (!grid_candidates_begin(frame.top_grid, o, d, 0.0, tmax, c)) {
+    Candidates c;
+    if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, tmax, c)) {
         return false;
     }
     // The last CSG or blob tested (all of which miss: a hit returns).
     uint swept = 0xffffffffu;
     uint index;
-    while (grid_candidates_next(frame.top_grid, c, index)) {
+    while (candidates_next(top_accel(), frame.top_grid, c, index)) {
         uint kind = objects[index].kind;
         if (is_swept(kind)) {
             if (swept != index) {
@@ -277,13 +277,13 @@ uint mesh_material(GpuInstance inst, GpuMesh m, uint triangle, uint object_mater
 // is counted once, in the cell whose [entry, exit) holds it.
 vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 o, vec3 d, float t0, float t1) {
     vec3 transmit = vec3(1.0);
-    GridCandidates c;
-    if (!grid_candidates_begin(m.grid, o, d, t0, t1, c)) {
+    Candidates c;
+    if (!candidates_begin(mesh_accel(), m.grid, m.tree, o, d, t0, t1, c)) {
         return transmit;
     }
     WatertightRay wr = watertight_ray(d);
     uint tri;
-    while (grid_candidates_next(m.grid, c, tri)) {
+    while (candidates_next(mesh_accel(), m.grid, c, tri)) {
         uvec4 idx = mesh_triangle(m, tri);
         vec2 uv;
         COUNT_TEST(OBJECT_MESH);
@@ -317,12 +317,12 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
         return vec3(0.0);
     }
-    GridCandidates c;
-    if (!grid_candidates_begin(frame.top_grid, o, d, 0.0, 1.0, c)) {
+    Candidates c;
+    if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, 1.0, c)) {
         return transmit;
     }
     uint index;
-    while (grid_candidates_next(frame.top_grid, c, index)) {
+    while (candidates_next(top_accel(), frame.top_grid, c, index)) {
         uint kind = objects[index].kind;
         if (kind == OBJECT_MESH) {
             GpuInstance inst = instances[objects[index].instance];

@@ -14,9 +14,17 @@ struct GpuGrid {
     uvec4 reference_base;  // x: first reference
 };
 
+// Rust: gpu::GpuTree
+struct GpuTree {
+    vec4 min;
+    vec4 max;
+    uvec4 nodes;           // first node word, node count (0: empty), first reference, depth
+};
+
 // Rust: gpu::GpuMesh
 struct GpuMesh {
     GpuGrid grid;
+    GpuTree tree;
     uint vertex_base;
     uint triangle_base;
     uint material_base;    // first MTL material, or 0xffffffff
@@ -54,9 +62,10 @@ struct FrameParams {
     uint pixel_count;
     uint plane_count;
     GpuGrid top_grid;
+    GpuTree top_tree;
     uvec4 positions_normals_address;
     uvec4 triangles_cells_address;
-    uvec4 references_address;
+    uvec4 references_nodes_address;
     uvec4 sampling;       // seed, samples per pixel axis (adaptive: depth), SAMPLER_*, FILTER_*
     vec4 lens_filter;     // lens radius, focus distance, filter radius (pixels), adaptive threshold
     vec4 shutter;         // open, close; zw unused

@@ -1,6 +1,7 @@
-//! Acceleration structure: a uniform grid over primitives, built on the CPU. The kernels walk
-//! it (glsl/common/grid_walk.glsl), and so does the one CPU reference of that walk,
-//! `crate::reference::mirror`, which the builder's tests use.
+//! Acceleration structures over primitives, built on the CPU: the uniform grid and the BVH,
+//! either one at each level of the scene's two-level structure ([`AccelChoice`]). The kernels
+//! walk them (glsl/common/grid_walk.glsl, bvh_walk.glsl, behind glsl/common/accel.glsl), and so
+//! does the one CPU reference of those walks, `crate::reference::mirror`.
 //!
 //! The grid follows Cleary & Wyvill, "Analysis of an algorithm for fast ray tracing using uniform
 //! space subdivision" (The Visual Computer 4(2), 1988) for its resolution, and Amanatides & Woo,
@@ -10,9 +11,12 @@
 //!   (Akenine-Möller 2001 for triangles, Arvo 1990 for spheres).
 //! - [`grid`]: the [`Grid`] layout, its resolution rule and the conservative cell margin.
 //! - `builder`: the parallel, deterministic build (bounds, overlap, prefix sum, fill).
+//! - [`bvh`]: the binned-SAH BVH, its build and its walk.
+//! - [`kind`]: which structure each level uses.
 
 pub mod bvh;
 pub mod grid;
+pub mod kind;
 pub mod overlap;
 
 mod builder;
@@ -22,6 +26,7 @@ mod tests;
 
 pub use bvh::{Bvh, BvhNode, BvhStats};
 pub use grid::{Grid, GridStats, MAX_CELLS, MAX_CELLS_PER_AXIS};
+pub use kind::{AccelChoice, AccelKind};
 pub use overlap::{Boxes, Primitives, Spheres, Triangles};
 
 /// Default grid density λ: the target number of cells per primitive. Chosen by measurement

@@ -121,6 +121,14 @@ impl RenderKey {
             ),
             ("grid_density", optional(options.grid_density)),
             (
+                "accel",
+                options
+                    .accel
+                    .or(scene.render.accel)
+                    .unwrap_or_default()
+                    .to_string(),
+            ),
+            (
                 "aov",
                 aovs.iter().map(|a| a.name()).collect::<Vec<_>>().join(","),
             ),

@@ -19,6 +19,30 @@ pub const SPEC_SCENE_KINDS: u32 = 3;
 /// Specialization-constant id of the most leaves one CSG of the scene has (at least 1): the size
 /// of each ray's per-leaf state in the CSG sweep (glsl/common/csg.glsl).
 pub const SPEC_CSG_LEAVES: u32 = 4;
+/// Specialization-constant id of the acceleration structures of the two levels: the top
+/// level's `ACCEL_*` code in bits 0..4, the meshes' in bits [`ACCEL_MESH_SHIFT`]..+4. Only the
+/// walks in use are compiled (glsl/common/accel.glsl).
+pub const SPEC_ACCELS: u32 = 5;
+/// Where the meshes' `ACCEL_*` code starts in [`SPEC_ACCELS`].
+pub const ACCEL_MESH_SHIFT: u32 = 4;
+/// The acceleration structures (`crate::accel::AccelKind`): the uniform grid, the BVH.
+pub const ACCEL_GRID: u32 = 0;
+pub const ACCEL_BVH: u32 = 1;
+/// Entries of the BVH walk's stack: the deepest level the builder makes
+/// (`crate::accel::bvh::MAX_DEPTH`).
+pub const BVH_STACK_SIZE: u32 = 32;
+/// The BVH slab test's rounding margin (Ize, "Robust BVH Ray Traversal", JCGT 2(2), 2013):
+/// each slab distance `(bound − o) · (1/d)` takes three roundings, so entry distances are
+/// scaled towards −∞ and exit distances towards +∞ by `2γ₃`, γ₃ = 3u / (1 − 3u), u = 2⁻²⁴.
+/// These are the two factors: a positive distance is multiplied by `BVH_SLACK_LOW` to move it
+/// down and by `BVH_SLACK_HIGH` to move it up, and a negative one the other way round.
+pub const BVH_SLACK_LOW: f32 = 1.0 - BVH_SLAB_SLACK;
+pub const BVH_SLACK_HIGH: f32 = 1.0 + BVH_SLAB_SLACK;
+const BVH_SLAB_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+/// Direction components of smaller magnitude are replaced by this, signed, before a BVH walk
+/// takes their reciprocal: the ray then moves less than `1e-30 · t` along that axis, and no
+/// slab distance is `0 · ∞ = NaN` (GLSL leaves `min` and `max` of a NaN undefined).
+pub const BVH_MIN_DIRECTION: f32 = 1e-30;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some analytic object carries a transform.
 pub const SCENE_KINDS_TRANSFORMED: u32 = 1 << 31;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some object moves over the shutter (motion blur):
@@ -74,12 +98,14 @@ pub const GEOMETRY_ARRAY_NORMALS: u32 = 2;
 pub const GEOMETRY_ARRAY_TRIANGLES: u32 = 4;
 pub const GEOMETRY_ARRAY_CELLS: u32 = 8;
 pub const GEOMETRY_ARRAY_REFERENCES: u32 = 16;
+pub const GEOMETRY_ARRAY_NODES: u32 = 32;
 /// Every `GEOMETRY_ARRAY_*` bit.
 pub const GEOMETRY_ARRAYS_ALL: u32 = GEOMETRY_ARRAY_POSITIONS
     | GEOMETRY_ARRAY_NORMALS
     | GEOMETRY_ARRAY_TRIANGLES
     | GEOMETRY_ARRAY_CELLS
-    | GEOMETRY_ARRAY_REFERENCES;
+    | GEOMETRY_ARRAY_REFERENCES
+    | GEOMETRY_ARRAY_NODES;
 
 pub const SHADOWS_FILTERED: u32 = 0;
 pub const SHADOWS_OPAQUE: u32 = 1;
@@ -158,8 +184,10 @@ pub const BINDING_CELLS: u32 = 19;
 pub const BINDING_REFERENCES: u32 = 20;
 pub const BINDING_ACCUM: u32 = 21;
 pub const BINDING_AOV_TOTAL: u32 = 22;
+/// The tree nodes of every BVH (16-byte words, two per node).
+pub const BINDING_NODES: u32 = 23;
 /// Number of bindings in the one descriptor set layout all kernels share.
-pub const BINDING_COUNT: u32 = 23;
+pub const BINDING_COUNT: u32 = 24;
 
 /// Every constant above, as the macros the kernels see.
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
@@ -169,6 +197,11 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SPEC_WORKGROUP_TALLIES", SPEC_WORKGROUP_TALLIES),
     ("SPEC_SCENE_KINDS", SPEC_SCENE_KINDS),
     ("SPEC_CSG_LEAVES", SPEC_CSG_LEAVES),
+    ("SPEC_ACCELS", SPEC_ACCELS),
+    ("ACCEL_MESH_SHIFT", ACCEL_MESH_SHIFT),
+    ("ACCEL_GRID", ACCEL_GRID),
+    ("ACCEL_BVH", ACCEL_BVH),
+    ("BVH_STACK_SIZE", BVH_STACK_SIZE),
     ("SCENE_KINDS_TRANSFORMED", SCENE_KINDS_TRANSFORMED),
     ("SCENE_KINDS_MOVING", SCENE_KINDS_MOVING),
     ("SCENE_KINDS_AREA_LIGHTS", SCENE_KINDS_AREA_LIGHTS),
@@ -183,6 +216,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),
     ("GEOMETRY_ARRAY_CELLS", GEOMETRY_ARRAY_CELLS),
     ("GEOMETRY_ARRAY_REFERENCES", GEOMETRY_ARRAY_REFERENCES),
+    ("GEOMETRY_ARRAY_NODES", GEOMETRY_ARRAY_NODES),
     ("MAX_BOUNCES", MAX_BOUNCES),
     ("MAX_WAVES_PER_SUBMIT", MAX_WAVES_PER_SUBMIT),
     ("FILM_CHANNELS", FILM_CHANNELS),
@@ -251,10 +285,16 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_REFERENCES", BINDING_REFERENCES),
     ("BINDING_ACCUM", BINDING_ACCUM),
     ("BINDING_AOV_TOTAL", BINDING_AOV_TOTAL),
+    ("BINDING_NODES", BINDING_NODES),
 ];
 
 /// The float constants, as the macros the kernels see (written in full precision).
-pub const SHADER_FLOAT_DEFINES: &[(&str, f32)] = &[("T_INFINITY", T_INFINITY)];
+pub const SHADER_FLOAT_DEFINES: &[(&str, f32)] = &[
+    ("T_INFINITY", T_INFINITY),
+    ("BVH_SLACK_LOW", BVH_SLACK_LOW),
+    ("BVH_SLACK_HIGH", BVH_SLACK_HIGH),
+    ("BVH_MIN_DIRECTION", BVH_MIN_DIRECTION),
+];
 
 /// One compiled kernel: (stage name, SPIR-V name suffix, variant macros).
 pub type KernelBuild = (

@@ -32,12 +32,14 @@ pub struct FrameParams {
     pub plane_count: u32,
     /// The top-level grid over every bounded object (planes are tested apart).
     pub top_grid: GpuGrid,
+    /// The top-level tree, when the top level is not a grid (`SPEC_ACCELS`).
+    pub top_tree: GpuTree,
     /// Device addresses (lo, hi) of the geometry arrays: mesh vertex positions, vertex normals.
     pub positions_normals_address: [u32; 4],
     /// ... mesh triangles, grid cells.
     pub triangles_cells_address: [u32; 4],
-    /// ... grid references; zw unused.
-    pub references_address: [u32; 4],
+    /// ... grid and tree references, tree nodes.
+    pub references_nodes_address: [u32; 4],
     /// x seed, y samples per pixel axis (N of N×N; the depth for the adaptive sampler), z
     /// sampler (`SAMPLER_*`), w filter (`FILTER_*`).
     pub sampling: [u32; 4],
@@ -72,11 +74,28 @@ pub struct GpuGrid {
     pub reference_base: [u32; 4],
 }
 
-/// A triangle mesh stored once: where its vertices and triangles start, and its grid.
+/// A tree-shaped acceleration structure (a BVH): its root box, and where its nodes and
+/// references start in the shared node and reference arrays. Node and reference indices
+/// inside the tree are relative to those starts.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTree {
+    /// xyz; w unused.
+    pub min: [f32; 4],
+    /// xyz; w unused.
+    pub max: [f32; 4],
+    /// x the first node's 16-byte word in the node array, y the node count (0: an empty
+    /// tree), z the first reference, w the tree's depth.
+    pub nodes: [u32; 4],
+}
+
+/// A triangle mesh stored once: where its vertices and triangles start, and its acceleration
+/// structure (the grid or the tree, as `SPEC_ACCELS` says).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuMesh {
     pub grid: GpuGrid,
+    pub tree: GpuTree,
     pub vertex_base: u32,
     pub triangle_base: u32,
     /// Index of the mesh's first MTL material in the material array; `u32::MAX` for none.
@@ -324,9 +343,10 @@ pub struct PushConstants {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<FrameParams>() == 368);
+    assert!(std::mem::size_of::<FrameParams>() == 416);
     assert!(std::mem::size_of::<GpuGrid>() == 80);
-    assert!(std::mem::size_of::<GpuMesh>() == 96);
+    assert!(std::mem::size_of::<GpuTree>() == 48);
+    assert!(std::mem::size_of::<GpuMesh>() == 144);
     assert!(std::mem::size_of::<GpuInstance>() == 112);
     assert!(std::mem::size_of::<GpuObject>() == 80);
     assert!(std::mem::size_of::<GpuMaterial>() == 96);

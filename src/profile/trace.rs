@@ -1,5 +1,5 @@
 //! A render's timeline in the Chrome trace-event format (the JSON object form), which Perfetto
-//! and chrome://tracing open: a host track with slices for scene load, grid build, upload,
+//! and chrome://tracing open: a host track with slices for scene load, accel build, upload,
 //! recording, submission and readback; a GPU-queue track with one slice per dispatch, named
 //! after its stage and bounce; and counter tracks for the ray- and shadow-queue sizes. When
 //! several devices share the frames, each has a host track and a GPU-queue track of its own.

@@ -86,7 +86,7 @@ impl QueueSizes {
 }
 
 /// How the kernels reach the geometry and acceleration arrays (mesh positions, normals and
-/// triangles, grid cells and references).
+/// triangles, grid cells, references and tree nodes).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum GeometryAccess {
     /// Each array through a descriptor binding when it fits `maxStorageBufferRange`, by device
@@ -129,7 +129,7 @@ struct GeometryArray {
 }
 
 /// The geometry arrays, in the order of [`FrameBuffers::geometry`].
-const GEOMETRY_ARRAYS: [GeometryArray; 5] = [
+const GEOMETRY_ARRAYS: [GeometryArray; 6] = [
     GeometryArray {
         bit: gpu::GEOMETRY_ARRAY_POSITIONS,
         binding: gpu::BINDING_POSITIONS,
@@ -153,7 +153,12 @@ const GEOMETRY_ARRAYS: [GeometryArray; 5] = [
     GeometryArray {
         bit: gpu::GEOMETRY_ARRAY_REFERENCES,
         binding: gpu::BINDING_REFERENCES,
-        name: "grid references",
+        name: "references",
+    },
+    GeometryArray {
+        bit: gpu::GEOMETRY_ARRAY_NODES,
+        binding: gpu::BINDING_NODES,
+        name: "tree nodes",
     },
 ];
 
@@ -162,7 +167,7 @@ const GEOMETRY_ARRAYS: [GeometryArray; 5] = [
 /// `Err` names the first array that [`GeometryAccess::Descriptor`] cannot bind.
 pub fn addressed_arrays(
     access: GeometryAccess,
-    bytes: [u64; 5],
+    bytes: [u64; 6],
     limit: u64,
 ) -> std::result::Result<u32, (&'static str, u64)> {
     let mut bits = 0;
@@ -215,9 +220,10 @@ pub struct FrameBuffers {
     pub instances: Buffer,
     /// The pass's AOVs per sample slot; one element when the frame records none.
     pub aov: Buffer,
-    /// Mesh positions, normals, triangles, grid cells and references ([`GEOMETRY_ARRAYS`]),
-    /// each bound or reached by device address as [`FrameBuffers::addressed_arrays`] says.
-    pub geometry: [Buffer; 5],
+    /// Mesh positions, normals, triangles, grid cells, references and tree nodes
+    /// ([`GEOMETRY_ARRAYS`]), each bound or reached by device address as
+    /// [`FrameBuffers::addressed_arrays`] says.
+    pub geometry: [Buffer; 6],
     /// `GEOMETRY_ARRAY_*` bits of the arrays the kernels reach by device address.
     pub addressed_arrays: u32,
 }
@@ -305,12 +311,13 @@ impl FrameBuffers {
                 )));
             }
         }
-        let arrays: [&[u8]; 5] = [
+        let arrays: [&[u8]; 6] = [
             bytemuck::cast_slice(&geometry.positions),
             bytemuck::cast_slice(&geometry.normals),
             bytemuck::cast_slice(&geometry.triangles),
             bytemuck::cast_slice(&geometry.cells),
             bytemuck::cast_slice(&geometry.references),
+            bytemuck::cast_slice(&geometry.nodes),
         ];
         let array_limit = binding_limit.map_or(limit, |l| l.min(limit));
         let addressed_arrays =
@@ -322,21 +329,30 @@ impl FrameBuffers {
                     ))
                 },
             )?;
-        let [positions, normals, triangles, cells, references] = [0, 1, 2, 3, 4].map(|i| {
-            Buffer::with_data(
-                context,
-                arrays[i],
-                geometry_usage(),
-                GEOMETRY_ARRAYS[i].name,
-            )
-        });
-        let geometry_buffers = [positions?, normals?, triangles?, cells?, references?];
+        let [positions, normals, triangles, cells, references, nodes] =
+            [0, 1, 2, 3, 4, 5].map(|i| {
+                Buffer::with_data(
+                    context,
+                    arrays[i],
+                    geometry_usage(),
+                    GEOMETRY_ARRAYS[i].name,
+                )
+            });
+        let geometry_buffers = [
+            positions?,
+            normals?,
+            triangles?,
+            cells?,
+            references?,
+            nodes?,
+        ];
         let frame = super::pack::frame_params(
             scene,
             &FrameSetup {
                 sizes,
                 encoding: options.encoding,
                 top_grid: geometry.top_grid,
+                top_tree: geometry.top_tree,
                 addresses: geometry_buffers.each_ref().map(|b| b.device_address()),
             },
         );

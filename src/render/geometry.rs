@@ -1,10 +1,12 @@
-//! Scene geometry as the GPU reads it: a two-level uniform-grid structure.
+//! Scene geometry as the GPU reads it: a two-level acceleration structure, each level a uniform
+//! grid or a BVH ([`AccelChoice`]).
 //!
-//! The top-level grid holds every bounded object — spheres and triangles by exact overlap,
-//! mesh instances by their world-space bounds; planes are unbounded and tested apart. Each mesh
-//! is stored once, with its own grid in object space; an instance is a transform plus a mesh, so
-//! a ray reaching an instance's cell goes into object space by M⁻¹ and walks the mesh's grid,
-//! and normals come back by (M⁻¹)ᵀ. All grids share one cell array and one reference array.
+//! The top level holds every bounded object — in a grid, spheres and triangles by exact
+//! overlap and the others by their world-space bounds; in a BVH, each by its bounds; planes are
+//! unbounded and tested apart. Each mesh is stored once, with its own structure in object
+//! space; an instance is a transform plus a mesh, so a ray reaching an instance goes into
+//! object space by M⁻¹ and walks the mesh's structure, and normals come back by (M⁻¹)ᵀ. All
+//! grids share one cell array, all trees one node array, and both one reference array.
 //!
 //! The object records are the scene's objects in scene order, followed by the records that
 //! some objects own: a CSG's leaves (its flattened postfix program, contiguous, each a
@@ -16,8 +18,10 @@
 
 use glam::{Affine3A, DMat3, DMat4, DVec4, Vec3};
 
-use crate::accel::{Boxes, Grid, GridStats, Primitives, Spheres, Triangles};
-use crate::gpu::{GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject, NO_INSTANCE};
+use crate::accel::{
+    AccelChoice, AccelKind, Boxes, Bvh, BvhNode, Grid, GridStats, Primitives, Spheres, Triangles,
+};
+use crate::gpu::{GpuGrid, GpuInstance, GpuMaterial, GpuMesh, GpuObject, GpuTree, NO_INSTANCE};
 use crate::scene::{Object, Scene, Shape};
 use crate::shape::motion::motion_rows;
 use crate::shape::{Kind, Motion};
@@ -41,13 +45,77 @@ pub struct SceneGeometry {
     pub triangles: Vec<[u32; 4]>,
     pub cells: Vec<[u32; 2]>,
     pub references: Vec<u32>,
+    /// Every tree's nodes, as 16-byte words (a BVH node is two).
+    pub nodes: Vec<[u32; 4]>,
+    /// The kinds of the two levels.
+    pub accels: AccelChoice,
+    /// The top level: its grid when [`AccelChoice::top`] is a grid, else its tree.
     pub top_grid: GpuGrid,
+    pub top_tree: GpuTree,
     pub stats: GeometryStats,
 }
 
-/// What building the grids did.
+/// What building one acceleration structure did, whatever its kind.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AccelStats {
+    pub kind: AccelKind,
+    /// Wall time of the build.
+    pub build_seconds: f64,
+    /// Primitives offered.
+    pub primitives: usize,
+    /// Bytes the kernels read for it: cells or nodes, and references.
+    pub bytes: usize,
+    /// Grid cells, or tree nodes.
+    pub nodes: usize,
+    /// Entries in the reference array.
+    pub references: usize,
+    /// The deepest leaf's level (0 for a grid).
+    pub depth: usize,
+}
+
+impl AccelStats {
+    fn grid(stats: &GridStats, resolution: [u32; 3]) -> AccelStats {
+        AccelStats {
+            kind: AccelKind::Grid,
+            build_seconds: stats.build_seconds,
+            primitives: stats.primitives,
+            bytes: stats.bytes,
+            nodes: resolution.iter().map(|&r| r as usize).product(),
+            references: stats.references,
+            depth: 0,
+        }
+    }
+
+    fn bvh(stats: &crate::accel::BvhStats) -> AccelStats {
+        AccelStats {
+            kind: AccelKind::Bvh,
+            build_seconds: stats.build_seconds,
+            primitives: stats.primitives,
+            bytes: stats.bytes,
+            nodes: stats.nodes,
+            references: stats.references,
+            depth: stats.max_depth,
+        }
+    }
+
+    /// Bytes per primitive offered (0 without primitives).
+    pub fn bytes_per_primitive(&self) -> f64 {
+        if self.primitives == 0 {
+            0.0
+        } else {
+            self.bytes as f64 / self.primitives as f64
+        }
+    }
+}
+
+/// What building the acceleration structures did.
 #[derive(Clone, Debug, Default)]
 pub struct GeometryStats {
+    /// The top level and each mesh's structure, whatever their kinds (meshes in
+    /// `Scene::meshes` order).
+    pub top_accel: AccelStats,
+    pub mesh_accels: Vec<AccelStats>,
+    /// The grids' own figures, where a level is a grid (default records where it is not).
     pub top_grid: GridStats,
     /// Cells per axis of the top-level grid.
     pub top_resolution: [u32; 3],
@@ -131,6 +199,21 @@ impl SceneGeometry {
             + std::mem::size_of_val(self.triangles.as_slice())
             + std::mem::size_of_val(self.cells.as_slice())
             + std::mem::size_of_val(self.references.as_slice())
+            + std::mem::size_of_val(self.nodes.as_slice())
+    }
+
+    /// The nodes of `tree`, as the BVH walk reads them.
+    pub fn bvh_nodes(&self, tree: &GpuTree) -> &[BvhNode] {
+        let first = tree.nodes[0] as usize;
+        let words = 2 * tree.nodes[1] as usize;
+        self.nodes
+            .get(first..first + words)
+            .map_or(&[], bytemuck::cast_slice)
+    }
+
+    /// The references of `tree`, indexed as its leaves index them.
+    pub fn tree_references(&self, tree: &GpuTree) -> &[u32] {
+        self.references.get(tree.nodes[2] as usize..).unwrap_or(&[])
     }
 }
 
@@ -193,6 +276,31 @@ pub(crate) fn append_grid(
     cells.extend_from_slice(&grid.cells);
     references.extend_from_slice(&grid.references);
     gpu
+}
+
+/// Appends a BVH's nodes and references to the shared arrays and describes it for the GPU.
+pub(crate) fn append_bvh(
+    bvh: &Bvh,
+    nodes: &mut Vec<[u32; 4]>,
+    references: &mut Vec<u32>,
+) -> GpuTree {
+    let (lo, hi) = bvh
+        .nodes
+        .first()
+        .map_or(([0.0; 3], [0.0; 3]), |root| (root.lo, root.hi));
+    let tree = GpuTree {
+        min: [lo[0], lo[1], lo[2], 0.0],
+        max: [hi[0], hi[1], hi[2], 0.0],
+        nodes: [
+            nodes.len() as u32,
+            bvh.nodes.len() as u32,
+            references.len() as u32,
+            bvh.depth() as u32,
+        ],
+    };
+    nodes.extend_from_slice(bytemuck::cast_slice(&bvh.nodes));
+    references.extend_from_slice(&bvh.references);
+    tree
 }
 
 fn rows(m: glam::Mat3A, t: Vec3) -> [[f32; 4]; 3] {
@@ -304,20 +412,36 @@ fn record(
     o
 }
 
-/// Builds every grid and flattens the scene for upload; `density` is the grids' λ.
-pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
+/// Builds every acceleration structure, of the kinds `accels` says, and flattens the scene for
+/// upload; `density` is the grids' λ.
+pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry {
     let mut g = SceneGeometry {
         materials: super::pack::materials(&scene.materials),
+        accels,
         ..Default::default()
     };
     for mesh in &scene.meshes {
-        let (grid, stats) = Grid::build(
-            &Triangles {
-                positions: &mesh.positions,
-                triangles: &mesh.triangles,
-            },
-            density,
-        );
+        let triangles = Triangles {
+            positions: &mesh.positions,
+            triangles: &mesh.triangles,
+        };
+        let (mut gpu_grid, mut gpu_tree) = (GpuGrid::default(), GpuTree::default());
+        let (stats, resolution) = match accels.mesh {
+            AccelKind::Grid => {
+                let (grid, stats) = Grid::build(&triangles, density);
+                gpu_grid = append_grid(&grid, &mut g.cells, &mut g.references);
+                g.stats
+                    .mesh_accels
+                    .push(AccelStats::grid(&stats, grid.resolution));
+                (stats, grid.resolution)
+            }
+            AccelKind::Bvh => {
+                let (bvh, stats) = Bvh::build(&triangles);
+                gpu_tree = append_bvh(&bvh, &mut g.nodes, &mut g.references);
+                g.stats.mesh_accels.push(AccelStats::bvh(&stats));
+                (GridStats::default(), [0; 3])
+            }
+        };
         let material_base = if mesh.materials.is_empty() {
             u32::MAX
         } else {
@@ -326,7 +450,8 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
             base
         };
         g.meshes.push(GpuMesh {
-            grid: append_grid(&grid, &mut g.cells, &mut g.references),
+            grid: gpu_grid,
+            tree: gpu_tree,
             vertex_base: g.positions.len() as u32,
             triangle_base: g.triangles.len() as u32,
             material_base,
@@ -348,7 +473,7 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
             }));
         g.stats.triangles += mesh.triangles.len();
         g.stats.mesh_grids.push(stats);
-        g.stats.mesh_resolutions.push(grid.resolution);
+        g.stats.mesh_resolutions.push(resolution);
     }
 
     let mut owned = Owned {
@@ -405,11 +530,30 @@ pub fn build(scene: &Scene, density: f32) -> SceneGeometry {
             .map(|i| scene.object_bounds(i))
             .collect(),
     };
-    let (grid, stats) = Grid::build(&top, density);
-    g.top_grid = append_grid(&grid, &mut g.cells, &mut g.references);
-    g.stats.top_grid = stats;
-    g.stats.top_resolution = grid.resolution;
+    match accels.top {
+        AccelKind::Grid => {
+            let (grid, stats) = Grid::build(&top, density);
+            g.top_grid = append_grid(&grid, &mut g.cells, &mut g.references);
+            g.stats.top_accel = AccelStats::grid(&stats, grid.resolution);
+            g.stats.top_grid = stats;
+            g.stats.top_resolution = grid.resolution;
+        }
+        AccelKind::Bvh => {
+            let (bvh, stats) = Bvh::build(&top);
+            g.top_tree = append_bvh(&bvh, &mut g.nodes, &mut g.references);
+            g.stats.top_accel = AccelStats::bvh(&stats);
+        }
+    }
     // Every array is bound or addressed, so none may be empty.
+    if g.cells.is_empty() {
+        g.cells.push([0; 2]);
+    }
+    if g.references.is_empty() {
+        g.references.push(0);
+    }
+    if g.nodes.is_empty() {
+        g.nodes.push([0; 4]);
+    }
     if g.positions.is_empty() {
         g.positions.push([0.0; 4]);
         g.normals.push([0.0; 4]);

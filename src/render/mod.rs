@@ -37,6 +37,7 @@ pub use stages::{dispatches_per_wave, Stage};
 pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
 pub use tiles::Tile;
 
+use crate::accel::AccelChoice;
 use crate::clock::{now_ns, HostSpan};
 use crate::error::Result;
 use crate::gpu::{self, AovPixel, BounceStats, PushConstants, QueueCounters};
@@ -111,6 +112,9 @@ pub struct RenderOptions {
     pub shadow_capacity: Option<u32>,
     /// The grids' density λ (Cleary–Wyvill); `None` for [`crate::accel::DEFAULT_DENSITY`].
     pub grid_density: Option<f32>,
+    /// The acceleration structure of each level; `None` for the scene's `[render] accel`,
+    /// which defaults to [`AccelChoice::default`].
+    pub accel: Option<AccelChoice>,
     /// Invocations per workgroup of the ray kernels; `None` for [`gpu::WORKGROUP_SIZE`].
     pub workgroup_size: Option<u32>,
     /// Run the AOV kernel variants, which record per-pixel costs and first-hit surfaces
@@ -604,8 +608,9 @@ impl Renderer {
             }
         }
         let mut setup_spans = Vec::new();
-        let geometry = HostSpan::time(&mut setup_spans, "grid build", || {
-            geometry::build(scene, density)
+        let accels = options.accel.or(scene.render.accel).unwrap_or_default();
+        let geometry = HostSpan::time(&mut setup_spans, "accel build", || {
+            geometry::build(scene, density, accels)
         });
         let (buffers, frame) = HostSpan::time(&mut setup_spans, "upload", || {
             FrameBuffers::new(context, scene, &geometry, sizes, tile_sizes, &options)
@@ -618,6 +623,7 @@ impl Renderer {
             workgroup_tallies: options.atomics == Atomics::PerWorkgroup,
             scene_kinds: geometry.scene_kinds() | effect_bits(scene),
             csg_leaves: geometry.csg_leaves,
+            accels: accels.spec_bits(),
         };
         let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {
             Kernels::new(context, variant)
@@ -664,7 +670,7 @@ impl Renderer {
         }
     }
 
-    /// Host-side work of [`Renderer::new`]: grid build, upload, pipeline creation.
+    /// Host-side work of [`Renderer::new`]: accel build, upload, pipeline creation.
     pub fn setup_spans(&self) -> &[HostSpan] {
         &self.setup_spans
     }

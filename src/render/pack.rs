@@ -3,7 +3,7 @@
 use glam::{Affine3A, Vec3};
 
 use super::{OutputEncoding, QueueSizes};
-use crate::gpu::{self, FrameParams, GpuGrid, GpuLight, GpuMaterial, GpuObject};
+use crate::gpu::{self, FrameParams, GpuGrid, GpuLight, GpuMaterial, GpuObject, GpuTree};
 use crate::sampling::{light::strata, lobe::orthonormal_basis};
 use crate::scene::{FovAxis, LightShape, Material, Object, Sampler, Scene, ShadowMode, Shape};
 
@@ -11,11 +11,12 @@ use crate::scene::{FovAxis, LightShape, Material, Object, Sampler, Scene, Shadow
 pub struct FrameSetup {
     pub sizes: QueueSizes,
     pub encoding: OutputEncoding,
-    /// The top-level grid over the scene's bounded objects.
+    /// The top-level grid or tree over the scene's bounded objects.
     pub top_grid: GpuGrid,
-    /// Device addresses (lo, hi) of the mesh positions, normals and triangles and the grid
-    /// cells and references.
-    pub addresses: [[u32; 2]; 5],
+    pub top_tree: GpuTree,
+    /// Device addresses (lo, hi) of the mesh positions, normals and triangles, the grid
+    /// cells, the references and the tree nodes.
+    pub addresses: [[u32; 2]; 6],
 }
 
 /// Ray origins are pushed off surfaces by this fraction of the scene's extent.
@@ -164,7 +165,7 @@ pub fn effects(scene: &Scene) -> u32 {
 pub fn frame_params(scene: &Scene, setup: &FrameSetup) -> FrameParams {
     let basis = CameraBasis::new(scene);
     let c = &scene.camera;
-    let [positions, normals, triangles, cells, references] = setup.addresses;
+    let [positions, normals, triangles, cells, references, nodes] = setup.addresses;
     let sampling = &scene.render.sampling;
     FrameParams {
         camera_origin: v4(c.position, RAY_EPSILON_SCALE * scene.scale()),
@@ -196,9 +197,10 @@ pub fn frame_params(scene: &Scene, setup: &FrameSetup) -> FrameParams {
             OutputEncoding::Linear => gpu::OUTPUT_LINEAR,
         },
         top_grid: setup.top_grid,
+        top_tree: setup.top_tree,
         positions_normals_address: [positions[0], positions[1], normals[0], normals[1]],
         triangles_cells_address: [triangles[0], triangles[1], cells[0], cells[1]],
-        references_address: [references[0], references[1], 0, 0],
+        references_nodes_address: [references[0], references[1], nodes[0], nodes[1]],
         sampling: [
             sampling.seed,
             match sampling.sampler {

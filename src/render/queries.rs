@@ -152,6 +152,7 @@ impl Renderer {
                 workgroup_tallies: variant.workgroup_tallies || probe.workgroup_tallies,
                 scene_kinds: variant.scene_kinds,
                 csg_leaves: variant.csg_leaves,
+                accels: variant.accels,
             },
         )?;
         Ok(ProbeKernel { pipeline })

@@ -129,6 +129,8 @@ pub struct KernelVariant {
     pub scene_kinds: u32,
     /// The most leaves of one CSG in the scene (`SPEC_CSG_LEAVES`).
     pub csg_leaves: u32,
+    /// The acceleration structures of the two levels (`SPEC_ACCELS`).
+    pub accels: u32,
 }
 
 /// One recorded dispatch and its timestamp span.
@@ -175,6 +177,7 @@ impl Kernels {
                         workgroup_tallies: variant.workgroup_tallies,
                         scene_kinds: variant.scene_kinds,
                         csg_leaves: variant.csg_leaves,
+                        accels: variant.accels,
                     },
                 )
             })

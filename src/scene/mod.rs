@@ -117,6 +117,9 @@ pub struct RenderSettings {
     pub shadows: ShadowMode,
     /// Samples per pixel, sampler, filter and seed.
     pub sampling: Sampling,
+    /// The acceleration structure of each level (`accel`); `None` for the default. The
+    /// command line's `--accel` takes precedence.
+    pub accel: Option<crate::accel::AccelChoice>,
 }
 
 impl Default for RenderSettings {
@@ -126,6 +129,7 @@ impl Default for RenderSettings {
             min_contribution: 1.0 / 256.0,
             shadows: ShadowMode::Filtered,
             sampling: Sampling::default(),
+            accel: None,
         }
     }
 }

@@ -179,6 +179,8 @@ pub struct Specialization {
     pub scene_kinds: u32,
     /// The most leaves of one CSG in the scene, at least 1 ([`gpu::SPEC_CSG_LEAVES`]).
     pub csg_leaves: u32,
+    /// The acceleration structures of the two levels ([`gpu::SPEC_ACCELS`]).
+    pub accels: u32,
 }
 
 /// A compute pipeline made from one embedded kernel.
@@ -235,6 +237,10 @@ impl ComputePipeline {
                 .constant_id(gpu::SPEC_CSG_LEAVES)
                 .offset(16)
                 .size(4),
+            vk::SpecializationMapEntry::default()
+                .constant_id(gpu::SPEC_ACCELS)
+                .offset(20)
+                .size(4),
         ];
         let values = [
             specialization.workgroup_size,
@@ -242,6 +248,7 @@ impl ComputePipeline {
             specialization.workgroup_tallies as u32,
             specialization.scene_kinds,
             specialization.csg_leaves.max(1),
+            specialization.accels,
         ];
         let data: &[u8] = bytemuck::cast_slice(&values);
         let specialization = vk::SpecializationInfo::default()

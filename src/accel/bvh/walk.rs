@@ -1,24 +1,26 @@
-//! The CPU walk of a [`Bvh`]: an ordered, stack-based traversal that yields candidate
-//! primitives to the caller's intersector, so that closest hit and any hit are one walk. It is
-//! written as the GPU walk will be: a fixed stack of [`MAX_DEPTH`] entries, both children's
-//! boxes tested at their parent, the nearer entered first and the farther pushed with its entry
-//! distance, so that a pop beyond the best hit so far is dropped without a fetch.
+//! The CPU walk of a [`Bvh`]: an ordered, stack-based traversal that yields the primitives of
+//! the leaves a ray meets as a stream ([`BvhCandidates`]), the twin, operation for operation,
+//! of the kernels' walk (glsl/common/bvh_walk.glsl). [`Bvh::walk`] runs closest and any hit
+//! over it through one callback. The walk has a fixed stack of [`MAX_DEPTH`] entries; both
+//! children's boxes are tested at their parent, the nearer entered next and the farther pushed
+//! with its entry distance, so that a pop beyond the best hit so far is dropped without a
+//! fetch.
 //!
 //! The slab test (Kay & Kajiya, "Ray tracing complex scenes", SIGGRAPH 1986) is made
 //! conservative as in Ize, "Robust BVH Ray Traversal" (JCGT 2(2), 2013): each slab distance is
-//! `(bound − o) · (1/d)`, three roundings, so the entry distance is shrunk and the exit distance
-//! grown by `2γ₃` of their magnitudes; a primitive that touches a box, or misses it by less than
-//! that rounding, is never culled. A zero direction component gives `1/d = ±∞`: a box whose slab
-//! holds the origin spans all `t`, one beyond it none, and an origin exactly on the slab's plane
-//! (`0 · ∞ = NaN`) counts as inside, since `f32::max` and `f32::min` drop a NaN operand. A ray
-//! with a NaN anywhere in it misses, as in the grid walk.
+//! `(bound − o) · (1/d)`, three roundings, so the entry distance is scaled down and the exit
+//! distance up by `2γ₃` ([`BVH_SLACK_LOW`], [`BVH_SLACK_HIGH`]); a primitive that touches a
+//! box, or misses it by less than that rounding, is never culled. Direction components below
+//! [`BVH_MIN_DIRECTION`] in magnitude are replaced by it, signed, so that no slab distance is
+//! `0 · ∞ = NaN`: GLSL's `min` and `max` of a NaN are undefined, and with this the walk needs
+//! neither. A ray with a NaN anywhere in it is outside what is defined (the GPU's answer for
+//! it is the driver's); the CPU walk returns no hit for it.
 
 use glam::Vec3;
 
-use super::{Bvh, BvhNode, MAX_DEPTH};
+use crate::gpu::{BVH_MIN_DIRECTION, BVH_SLACK_HIGH, BVH_SLACK_LOW};
 
-/// `γ₃ = 3u / (1 − 3u)` with `u = 2^-24`, the f32 unit roundoff (Higham; Ize 2013), doubled.
-const SLAB_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+use super::{Bvh, BvhNode, MAX_DEPTH};
 
 /// The ray segment a walk covers: `origin + t · dir` for `t` in `[tmin, tmax]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,118 +80,215 @@ impl Bvh {
         if origin.is_nan() || dir.is_nan() || tmin.is_nan() || tmax.is_nan() {
             return (None, cost);
         }
-        let slab = Slab::new(origin, dir, tmin);
-        let Some(root) = self.nodes.first() else {
+        let Some(mut walk) = BvhCandidates::begin(
+            &self.nodes,
+            &self.references,
+            origin.to_array(),
+            dir.to_array(),
+            tmin,
+            tmax,
+        ) else {
             return (None, cost);
         };
-        if slab.entry(root, tmax).is_none() {
-            return (None, cost);
-        }
-
         let mut best: Option<(u32, f32)> = None;
-        let mut stack = [(0u32, 0.0f32); MAX_DEPTH];
-        let mut pushed = 0;
-        let mut current = Some(0u32);
-        loop {
-            let limit = best.map_or(tmax, |b| b.1);
-            let index = match current.take() {
-                Some(index) => index,
-                None => {
-                    if pushed == 0 {
-                        return (best, cost);
-                    }
-                    pushed -= 1;
-                    let (index, entry) = stack[pushed];
-                    // The entry distance is already shrunk by the slack.
-                    if entry > limit {
-                        continue;
-                    }
-                    index
+        while let Some(primitive) = walk.next(&mut cost.nodes) {
+            cost.tests += 1;
+            if let Some(t) = intersect(primitive, walk.limit()) {
+                best = Some((primitive, t));
+                if query == Query::Any {
+                    break;
                 }
-            };
-            let Some(node) = self.nodes.get(index as usize) else {
-                return (best, cost);
-            };
-            cost.nodes += 1;
-            if node.is_leaf() {
-                let first = node.left_or_first as usize;
-                let refs = self
-                    .references
-                    .get(first..first + node.count as usize)
-                    .unwrap_or(&[]);
-                for &primitive in refs {
-                    cost.tests += 1;
-                    let limit = best.map_or(tmax, |b| b.1);
-                    if let Some(t) = intersect(primitive, limit) {
-                        best = Some((primitive, t));
-                        if query == Query::Any {
-                            return (best, cost);
-                        }
-                    }
-                }
-                continue;
+                walk.set_limit(t);
             }
-            let left = node.left_or_first;
-            let entry = |child: u32| {
-                self.nodes
-                    .get(child as usize)
-                    .and_then(|n| slab.entry(n, limit))
-                    .map(|t| (child, t))
-            };
-            match (entry(left), entry(left + 1)) {
-                (Some(a), Some(b)) => {
-                    let (near, far) = if b.1 < a.1 { (b, a) } else { (a, b) };
-                    if pushed == MAX_DEPTH {
-                        return (best, cost);
-                    }
-                    stack[pushed] = far;
-                    pushed += 1;
-                    current = Some(near.0);
+        }
+        (best, cost)
+    }
+}
+
+/// No node to enter next (`BVH_NONE`).
+const NONE: u32 = u32::MAX;
+/// Bits of a packed node that hold its leaf's primitive count (`BVH_COUNT_BITS`): a node on the
+/// stack is `left_or_first << COUNT_BITS | count`.
+const COUNT_BITS: u32 = 3;
+const _: () = assert!(super::MAX_LEAF_PRIMITIVES < 1 << COUNT_BITS);
+
+/// Most nodes or references a tree may have for its nodes to pack into one stack word.
+pub const MAX_PACKED_INDEX: usize = 1 << (32 - COUNT_BITS);
+
+/// `BvhCandidates` of glsl/common/bvh_walk.glsl: a walk through the tree `nodes` (whose leaves
+/// index `references`) yielding the primitives of the leaves whose boxes the segment meets,
+/// leaf by leaf, nearer boxes first. [`BvhCandidates::set_limit`] shortens the walk to a best
+/// hit found.
+#[derive(Clone, Debug)]
+pub struct BvhCandidates<'a> {
+    nodes: &'a [BvhNode],
+    references: &'a [u32],
+    o: [f32; 3],
+    inv: [f32; 3],
+    tmin: f32,
+    limit: f32,
+    node: u32,
+    depth: usize,
+    stack: [u32; MAX_DEPTH],
+    stack_entry: [f32; MAX_DEPTH],
+    next: usize,
+    end: usize,
+}
+
+impl<'a> BvhCandidates<'a> {
+    /// `bvh_candidates_begin`: the walk over `[tmin, tmax]` of `o + t·d`, or `None` when the
+    /// segment misses the root's box (or the tree is empty).
+    pub fn begin(
+        nodes: &'a [BvhNode],
+        references: &'a [u32],
+        o: [f32; 3],
+        d: [f32; 3],
+        tmin: f32,
+        tmax: f32,
+    ) -> Option<Self> {
+        let safe = d.map(|c| {
+            if c.abs() < BVH_MIN_DIRECTION {
+                if c < 0.0 {
+                    -BVH_MIN_DIRECTION
+                } else {
+                    BVH_MIN_DIRECTION
                 }
-                (Some((child, _)), None) | (None, Some((child, _))) => current = Some(child),
+            } else {
+                c
+            }
+        });
+        let mut walk = BvhCandidates {
+            nodes,
+            references,
+            o,
+            inv: safe.map(|c| 1.0 / c),
+            tmin,
+            limit: tmax,
+            node: NONE,
+            depth: 0,
+            stack: [0; MAX_DEPTH],
+            stack_entry: [0.0; MAX_DEPTH],
+            next: 0,
+            end: 0,
+        };
+        let (_, root) = walk.boxed(0)?;
+        walk.node = root;
+        Some(walk)
+    }
+
+    /// The walk's far end: `tmax`, then the best hit so far.
+    pub fn limit(&self) -> f32 {
+        self.limit
+    }
+
+    /// `bvh_candidates_limit`: ends the walk at `t` (boxes beyond it are not entered).
+    pub fn set_limit(&mut self, t: f32) {
+        self.limit = glsl_min(self.limit, t);
+    }
+
+    /// `bvh_box`: the conservative entry distance into node `index`'s box if `[tmin, limit]`
+    /// meets it, and the node packed for the stack. A node past the end is missed.
+    fn boxed(&self, index: u32) -> Option<(f32, u32)> {
+        let node = self.nodes.get(index as usize)?;
+        let packed = (node.left_or_first << COUNT_BITS) | node.count;
+        let (mut near3, mut far3) = ([0.0f32; 3], [0.0f32; 3]);
+        for a in 0..3 {
+            let t0 = (node.lo[a] - self.o[a]) * self.inv[a];
+            let t1 = (node.hi[a] - self.o[a]) * self.inv[a];
+            (near3[a], far3[a]) = (glsl_min(t0, t1), glsl_max(t0, t1));
+        }
+        let mut near = glsl_max(near3[0], glsl_max(near3[1], near3[2]));
+        let mut far = glsl_min(far3[0], glsl_min(far3[1], far3[2]));
+        near *= if near > 0.0 {
+            BVH_SLACK_LOW
+        } else {
+            BVH_SLACK_HIGH
+        };
+        far *= if far > 0.0 {
+            BVH_SLACK_HIGH
+        } else {
+            BVH_SLACK_LOW
+        };
+        let entry = glsl_max(near, self.tmin);
+        (entry <= glsl_min(far, self.limit)).then_some((entry, packed))
+    }
+
+    /// `bvh_next_leaf`: walks on to the next leaf whose box the segment meets and makes its
+    /// references current, counting every node entered into `nodes`; false at the end.
+    fn next_leaf(&mut self, nodes: &mut u32) -> bool {
+        loop {
+            let node = if self.node != NONE {
+                std::mem::replace(&mut self.node, NONE)
+            } else {
+                if self.depth == 0 {
+                    return false;
+                }
+                self.depth -= 1;
+                // The entry distance is already shrunk by the slack.
+                if self.stack_entry[self.depth] > self.limit {
+                    continue;
+                }
+                self.stack[self.depth]
+            };
+            *nodes += 1;
+            let first = node >> COUNT_BITS;
+            let count = node & ((1 << COUNT_BITS) - 1);
+            if count > 0 {
+                self.next = first as usize;
+                self.end = self.next + count as usize;
+                return true;
+            }
+            match (self.boxed(first), self.boxed(first + 1)) {
+                (Some((ta, a)), Some((tb, b))) => {
+                    // A full stack ends the walk (the builder keeps every tree within it).
+                    if self.depth == MAX_DEPTH {
+                        return false;
+                    }
+                    let swap = tb < ta;
+                    self.stack[self.depth] = if swap { a } else { b };
+                    self.stack_entry[self.depth] = if swap { ta } else { tb };
+                    self.depth += 1;
+                    self.node = if swap { b } else { a };
+                }
+                (Some((_, a)), None) => self.node = a,
+                (None, Some((_, b))) => self.node = b,
                 (None, None) => {}
             }
         }
     }
-}
 
-/// A ray's reciprocal direction, ready for slab tests.
-struct Slab {
-    origin: Vec3,
-    inv_dir: Vec3,
-    /// Per axis, whether the direction's sign bit is set (so −0 counts as negative).
-    negative: [bool; 3],
-    tmin: f32,
-}
-
-impl Slab {
-    fn new(origin: Vec3, dir: Vec3, tmin: f32) -> Self {
-        Slab {
-            origin,
-            inv_dir: dir.recip(),
-            negative: [0, 1, 2].map(|a| dir[a].is_sign_negative()),
-            tmin,
+    /// `bvh_candidates_next`: the next candidate primitive, walking on through the leaves as
+    /// they run out, counting the nodes entered into `nodes`; `None` at the walk's end. A
+    /// reference past the end of `references` ends the walk.
+    pub fn next(&mut self, nodes: &mut u32) -> Option<u32> {
+        while self.next == self.end {
+            if !self.next_leaf(nodes) {
+                return None;
+            }
         }
+        let Some(&primitive) = self.references.get(self.next) else {
+            self.next = self.end;
+            return None;
+        };
+        self.next += 1;
+        Some(primitive)
     }
+}
 
-    /// The conservative entry distance into `node`'s box if the segment `[tmin, limit]` meets it.
-    fn entry(&self, node: &BvhNode, limit: f32) -> Option<f32> {
-        let (mut near, mut far) = (f32::NEG_INFINITY, f32::INFINITY);
-        for a in 0..3 {
-            let (first, last) = if self.negative[a] {
-                (node.hi[a], node.lo[a])
-            } else {
-                (node.lo[a], node.hi[a])
-            };
-            near = near.max((first - self.origin[a]) * self.inv_dir[a]);
-            far = far.min((last - self.origin[a]) * self.inv_dir[a]);
-        }
-        let near = near - SLAB_SLACK * near.abs();
-        let far = far + SLAB_SLACK * far.abs();
-        // `±∞ ∓ ∞` would be NaN; an infinite distance keeps its value.
-        let near = if near.is_nan() { f32::INFINITY } else { near };
-        let far = if far.is_nan() { f32::NEG_INFINITY } else { far };
-        let entry = near.max(self.tmin);
-        (entry <= far.min(limit)).then_some(entry)
+/// GLSL's `min` on non-NaN operands as lavapipe evaluates it: `b < a ? b : a`.
+fn glsl_min(a: f32, b: f32) -> f32 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// GLSL's `max` on non-NaN operands: `a < b ? b : a`.
+fn glsl_max(a: f32, b: f32) -> f32 {
+    if a < b {
+        b
+    } else {
+        a
     }
 }

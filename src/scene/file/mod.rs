@@ -342,6 +342,7 @@ fn render(mut t: Fields<'_>) -> Result<RenderSettings> {
             "seed",
             "aa_threshold",
             "aa_depth",
+            "accel",
         ],
         "[render]",
     )?;
@@ -420,7 +421,15 @@ fn render(mut t: Fields<'_>) -> Result<RenderSettings> {
         crate::sampling::MAX_AA_DEPTH,
         d.aa_depth,
     )?;
+    let accel = t
+        .take("accel")
+        .map(|f| {
+            let text = f.string()?;
+            crate::accel::AccelChoice::parse(text).or_else(|msg| f.fail(msg))
+        })
+        .transpose()?;
     Ok(RenderSettings {
+        accel,
         max_depth,
         min_contribution,
         shadows,

@@ -1,0 +1,70 @@
+// The one accelerator interface the scene queries are written over (queries.glsl): a walk
+// through one level's structure — the top level over the scene's objects, or a mesh's over its
+// triangles — as a stream of candidate primitives in t order, each with the [entry, exit)
+// range of t in which its hits count. A hit beyond `exit` is found again later in the walk
+// (a grid references a primitive from every cell it overlaps); a BVH yields each primitive once,
+// over the whole segment. `candidates_limit` ends the walk at a closest hit found.
+//
+// Which structure each level uses is the specialization constant SPEC_ACCELS
+// (src/accel/kind.rs): the driver compiles only the walks in use. src/reference/mirror.rs
+// mirrors this dispatch.
+#ifndef LUCH_ACCEL_GLSL
+#define LUCH_ACCEL_GLSL
+
+#include "bvh_walk.glsl"
+#include "grid_walk.glsl"
+
+layout(constant_id = SPEC_ACCELS) const uint ACCELS = 0u;
+
+// The ACCEL_* code of the top level, and of the meshes.
+uint top_accel() {
+    return ACCELS & 15u;
+}
+
+uint mesh_accel() {
+    return (ACCELS >> ACCEL_MESH_SHIFT) & 15u;
+}
+
+// A walk of either kind; only the kind in use is ever touched.
+struct Candidates {
+    GridCandidates grid;
+    BvhCandidates bvh;
+    float entry;  // the current candidate's range of t
+    float exit;
+};
+
+// Starts the walk of a level of kind `kind` — grid g or tree t — over [tmin, tmax] of o + t·d;
+// false when it yields nothing.
+bool candidates_begin(uint kind, GpuGrid g, GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out Candidates c) {
+    c.entry = -T_INFINITY;
+    c.exit = T_INFINITY;
+    if (kind == ACCEL_BVH) {
+        return bvh_candidates_begin(t, o, d, tmin, tmax, c.bvh);
+    }
+    bool any = grid_candidates_begin(g, o, d, tmin, tmax, c.grid);
+    c.entry = c.grid.entry;
+    c.exit = c.grid.exit;
+    return any;
+}
+
+// The next candidate and its range; false at the walk's end.
+bool candidates_next(uint kind, GpuGrid g, inout Candidates c, out uint candidate) {
+    if (kind == ACCEL_BVH) {
+        return bvh_candidates_next(c.bvh, candidate);
+    }
+    bool more = grid_candidates_next(g, c.grid, candidate);
+    c.entry = c.grid.entry;
+    c.exit = c.grid.exit;
+    return more;
+}
+
+// Ends the walk at t: nothing beyond t is yielded but the current grid cell's candidates.
+void candidates_limit(uint kind, inout Candidates c, float t) {
+    if (kind == ACCEL_BVH) {
+        bvh_candidates_limit(c.bvh, t);
+    } else {
+        grid_candidates_limit(c.grid, t);
+    }
+}
+
+#endif

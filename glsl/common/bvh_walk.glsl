@@ -1,0 +1,146 @@
+// The walk of one BVH (src/accel/bvh): an ordered, stack-based traversal that yields the
+// primitives of the leaves whose boxes the ray meets, nearer boxes first, as a stream of
+// candidates like the grid walk's (grid_walk.glsl). Both children's boxes are tested at their
+// parent (Kay & Kajiya 1986 slab tests); the nearer is entered next and the farther pushed with
+// its entry distance, so that a pop beyond the best hit so far is dropped without a fetch. Each
+// primitive is in one leaf only, so a candidate's range is the whole segment.
+// src/accel/bvh/walk.rs is its CPU twin, operation for operation.
+#ifndef LUCH_BVH_WALK_GLSL
+#define LUCH_BVH_WALK_GLSL
+
+#include "costs.glsl"
+#include "geometry_arrays.glsl"
+
+// Node words: node i of a tree is words 2i (lo.xyz, left child or first reference) and 2i + 1
+// (hi.xyz, primitive count; 0 for an interior node) from the tree's first word. A node on the
+// walk's stack is (left child or first reference) << BVH_COUNT_BITS | count.
+#define BVH_COUNT_BITS 3u
+#define BVH_NONE 0xffffffffu
+
+// BVH_SLACK_LOW and BVH_SLACK_HIGH, the slab tests' rounding margin (Ize 2013), and
+// BVH_MIN_DIRECTION come as macros from src/gpu/constants.rs, which says why.
+
+struct BvhCandidates {
+    vec3 o;
+    vec3 inv;       // reciprocal direction, safe from zero components
+    float tmin;
+    float limit;    // the walk's far end: tmax, then the best hit so far
+    uint nodes;     // the tree's first node word
+    uint references;// the tree's first reference
+    uint node;      // the node to enter next (packed), or BVH_NONE
+    uint depth;     // entries on the stack
+    uint stack[BVH_STACK_SIZE];
+    float stack_entry[BVH_STACK_SIZE];
+    uint next;      // the current leaf's next reference (index into the reference array)
+    uint end;       // one past its last reference
+};
+
+// The conservative entry distance into node `index`'s box, if [tmin, limit] meets it, and the
+// node packed for the stack.
+bool bvh_box(BvhCandidates c, uint index, out float entry, out uint packed) {
+    uvec4 lo = accel_node(c.nodes + 2u * index);
+    uvec4 hi = accel_node(c.nodes + 2u * index + 1u);
+    packed = (lo.w << BVH_COUNT_BITS) | hi.w;
+    vec3 t0 = (uintBitsToFloat(lo.xyz) - c.o) * c.inv;
+    vec3 t1 = (uintBitsToFloat(hi.xyz) - c.o) * c.inv;
+    vec3 near3 = min(t0, t1);
+    vec3 far3 = max(t0, t1);
+    float near = max(near3.x, max(near3.y, near3.z));
+    float far = min(far3.x, min(far3.y, far3.z));
+    near *= near > 0.0 ? BVH_SLACK_LOW : BVH_SLACK_HIGH;
+    far *= far > 0.0 ? BVH_SLACK_HIGH : BVH_SLACK_LOW;
+    entry = max(near, c.tmin);
+    return entry <= min(far, c.limit);
+}
+
+// Starts the walk of tree t over [tmin, tmax] of o + t·d; false when the ray misses its root.
+bool bvh_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out BvhCandidates c) {
+    vec3 safe = mix(d, mix(vec3(BVH_MIN_DIRECTION), vec3(-BVH_MIN_DIRECTION), lessThan(d, vec3(0.0))),
+                    lessThan(abs(d), vec3(BVH_MIN_DIRECTION)));
+    c.o = o;
+    c.inv = 1.0 / safe;
+    c.tmin = tmin;
+    c.limit = tmax;
+    c.nodes = t.nodes.x;
+    c.references = t.nodes.z;
+    c.node = BVH_NONE;
+    c.depth = 0u;
+    c.next = 0u;
+    c.end = 0u;
+    float entry;
+    uint root;
+    if (t.nodes.y == 0u || !bvh_box(c, 0u, entry, root)) {
+        return false;
+    }
+    c.node = root;
+    return true;
+}
+
+// Walks on to the next leaf whose box the ray meets and makes its references current; false
+// at the walk's end.
+bool bvh_next_leaf(inout BvhCandidates c) {
+    for (;;) {
+        uint node;
+        if (c.node != BVH_NONE) {
+            node = c.node;
+            c.node = BVH_NONE;
+        } else {
+            if (c.depth == 0u) {
+                return false;
+            }
+            --c.depth;
+            // The entry distance is already shrunk by the slack.
+            if (c.stack_entry[c.depth] > c.limit) {
+                continue;
+            }
+            node = c.stack[c.depth];
+        }
+        COUNT_CELL();
+        uint first = node >> BVH_COUNT_BITS;
+        uint count = node & ((1u << BVH_COUNT_BITS) - 1u);
+        if (count > 0u) {
+            c.next = c.references + first;
+            c.end = c.next + count;
+            return true;
+        }
+        float ta, tb;
+        uint a, b;
+        bool hit_a = bvh_box(c, first, ta, a);
+        bool hit_b = bvh_box(c, first + 1u, tb, b);
+        if (hit_a && hit_b) {
+            // A full stack ends the walk (the builder keeps every tree within it).
+            if (c.depth == BVH_STACK_SIZE) {
+                return false;
+            }
+            bool swap = tb < ta;
+            c.stack[c.depth] = swap ? a : b;
+            c.stack_entry[c.depth] = swap ? ta : tb;
+            ++c.depth;
+            c.node = swap ? b : a;
+        } else if (hit_a) {
+            c.node = a;
+        } else if (hit_b) {
+            c.node = b;
+        }
+    }
+    return false;
+}
+
+// The next candidate, walking on through the leaves as they run out; false at the walk's end.
+bool bvh_candidates_next(inout BvhCandidates c, out uint candidate) {
+    candidate = 0u;
+    while (c.next == c.end) {
+        if (!bvh_next_leaf(c)) {
+            return false;
+        }
+    }
+    candidate = grid_reference(c.next++);
+    return true;
+}
+
+// Ends the walk at t: boxes beyond t are not entered (a closest hit at t was found).
+void bvh_candidates_limit(inout BvhCandidates c, float t) {
+    c.limit = min(c.limit, t);
+}
+
+#endif
