@@ -9,6 +9,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use glam::{Affine3A, DVec3, Quat, Vec3};
+use luch::accel::{AccelChoice, AccelKind};
 use luch::gpu::{AovPixel, GpuGrid, RayItem};
 use luch::gpu::{SHADOWS_FILTERED, SHADOWS_OPAQUE};
 use luch::profile::{Profile, SceneSummary};
@@ -136,18 +137,37 @@ fn camera_ray_costs_equal_the_cpu_mirror() {
     check_camera_ray_costs(&context, &scene);
 }
 
+/// The same with a BVH at either level or both: the nodes the BVH walks enter count as its
+/// cells, and they and the tests equal the mirror's.
+#[test]
+fn camera_ray_costs_through_bvhs_equal_the_cpu_mirror() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    for accel in ["bvh", "top:bvh,mesh:grid", "top:grid,mesh:bvh"] {
+        let mut scene = scene(96, 64, "[render]\nmax_depth = 0");
+        scene.render.accel = Some(AccelChoice::parse(accel).expect("accel"));
+        eprintln!("accel {accel}");
+        check_camera_ray_costs(&context, &scene);
+    }
+}
+
 /// The same on the showcase scene of every object kind, most of them transformed: the mirror's
-/// f32 shape units walk and test as the kernels do.
+/// f32 shape units walk and test as the kernels do, through the grid and through the BVH.
 #[test]
 fn camera_ray_costs_of_every_kind_equal_the_cpu_mirror() {
     let Some(context) = common::context() else {
         return;
     };
-    let mut scene = Scene::load(std::path::Path::new("scenes/objects.toml")).expect("objects.toml");
-    scene.lights.clear();
-    scene.render.max_depth = 0;
-    (scene.camera.width, scene.camera.height) = (128, 72);
-    check_camera_ray_costs(&context, &scene);
+    for accel in [AccelKind::Grid, AccelKind::Bvh] {
+        let mut scene =
+            Scene::load(std::path::Path::new("scenes/objects.toml")).expect("objects.toml");
+        scene.lights.clear();
+        scene.render.max_depth = 0;
+        scene.render.accel = Some(AccelChoice::both(accel));
+        (scene.camera.width, scene.camera.height) = (128, 72);
+        check_camera_ray_costs(&context, &scene);
+    }
 }
 
 /// Renders `scene` with AOVs and checks every pixel's cell and test counts, and its depth,
@@ -156,7 +176,11 @@ fn check_camera_ray_costs(context: &Arc<Context>, scene: &Scene) {
     let (frame, aov, rays) = render_aov(context, scene);
     assert_eq!(rays.len(), aov.len());
     // The same geometry the renderer uploads (grid density left at its default).
-    let geometry = geometry::build(scene, luch::accel::DEFAULT_DENSITY);
+    let geometry = geometry::build(
+        scene,
+        luch::accel::DEFAULT_DENSITY,
+        scene.render.accel.unwrap_or_default(),
+    );
     let started = std::time::Instant::now();
     let cpu: Vec<(Option<ClosestHit>, Cost)> = rays
         .iter()
@@ -316,8 +340,22 @@ fn csg_and_blob_costs_with_shadows_equal_the_cpu_mirror() {
     let Some(context) = common::context() else {
         return;
     };
-    let scene = csg_blob_scene();
-    let renderer = Renderer::new(&context, &scene, aov_options()).expect("renderer");
+    check_csg_and_blob_costs(&context, csg_blob_scene());
+}
+
+/// The same through a top-level BVH, where each CSG and blob is met once.
+#[test]
+fn csg_and_blob_costs_with_shadows_through_a_bvh_equal_the_cpu_mirror() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let mut scene = csg_blob_scene();
+    scene.render.accel = Some(AccelChoice::both(AccelKind::Bvh));
+    check_csg_and_blob_costs(&context, scene);
+}
+
+fn check_csg_and_blob_costs(context: &Arc<Context>, scene: Scene) {
+    let renderer = Renderer::new(context, &scene, aov_options()).expect("renderer");
     let frame = renderer.render().expect("render");
     let rays = renderer.camera_rays().expect("camera rays");
     let shadows = renderer.shadow_queue().expect("shadow queue");
@@ -333,7 +371,11 @@ fn csg_and_blob_costs_with_shadows_equal_the_cpu_mirror() {
         ShadowMode::Filtered => SHADOWS_FILTERED,
         ShadowMode::Opaque => SHADOWS_OPAQUE,
     };
-    let geometry = geometry::build(&scene, luch::accel::DEFAULT_DENSITY);
+    let geometry = geometry::build(
+        &scene,
+        luch::accel::DEFAULT_DENSITY,
+        scene.render.accel.unwrap_or_default(),
+    );
     let mut cpu: Vec<(Cost, u32)> = rays
         .iter()
         .map(|r| (scene_closest(&geometry, r.origin, r.direction, r.tmax).1, 0))
@@ -594,7 +636,7 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
     common::assert_no_validation_messages(&context);
     let aov = frame.aov.clone().expect("an AOV render returns AOVs");
     assert_eq!(rays.len(), aov.len());
-    let geometry = geometry::build(&scene, density);
+    let geometry = geometry::build(&scene, density, Default::default());
     assert_eq!(
         geometry.stats.top_resolution,
         [1, 1, 1],

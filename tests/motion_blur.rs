@@ -202,7 +202,8 @@ struct Agreement {
 
 fn agreement(scene: &Scene, frame: &Frame, rays: &[luch::gpu::RayItem]) -> Agreement {
     let aov = frame.aov.as_ref().expect("aov");
-    let geometry = luch::render::geometry::build(scene, luch::accel::DEFAULT_DENSITY);
+    let geometry =
+        luch::render::geometry::build(scene, luch::accel::DEFAULT_DENSITY, Default::default());
     let mut a = Agreement::default();
     for y in 0..scene.camera.height {
         for x in 0..scene.camera.width {

@@ -38,6 +38,8 @@
 //! (shapes/blob.glsl); `csg` the CSG sweep (csg.glsl); this file the walk (grid_walk.glsl) and
 //! the queries (queries.glsl).
 
+use crate::accel::bvh::walk::BvhCandidates;
+use crate::accel::AccelKind;
 use crate::gpu::{
     GpuGrid, GpuInstance, GpuMesh, OBJECT_BLOB, OBJECT_CSG, OBJECT_MESH, SHADOWS_OPAQUE, T_INFINITY,
 };
@@ -249,6 +251,128 @@ pub fn grid_closest(
     }
 }
 
+// ---- accel.glsl ----
+
+/// `grid_candidates_*` of grid_walk.glsl: a grid walk as a stream of the references of the
+/// cells it visits.
+struct GridCandidates<'a> {
+    grid: &'a GpuGrid,
+    geometry: &'a SceneGeometry,
+    w: GridWalk,
+    refs: &'a [u32],
+    next: usize,
+}
+
+impl GridCandidates<'_> {
+    /// `grid_candidates_enter_cell`.
+    fn enter_cell(&mut self, cost: &mut Cost) {
+        cost.cells += 1;
+        self.refs = cell_refs(self.geometry, self.grid, &self.w);
+        self.next = 0;
+    }
+}
+
+/// The walk of one kind (`Candidates` of accel.glsl holds one of each; one is used).
+enum Walk<'a> {
+    Grid(GridCandidates<'a>),
+    Bvh(BvhCandidates<'a>),
+}
+
+/// `Candidates`: a walk through one level's structure as a stream of candidate primitives,
+/// each with the `[entry, exit)` range of t in which its hits count.
+struct Candidates<'a> {
+    walk: Walk<'a>,
+    entry: f32,
+    exit: f32,
+}
+
+/// Which structure a walk goes through: the top level, or a mesh's.
+#[derive(Clone, Copy)]
+enum Level<'a> {
+    Top,
+    Mesh(&'a GpuMesh),
+}
+
+impl<'a> Candidates<'a> {
+    /// `candidates_begin`: the walk of `level` over [tmin, tmax] of `o + t·d`, counting the
+    /// first cell it enters; `None` when it yields nothing.
+    #[allow(clippy::too_many_arguments)]
+    fn begin(
+        geometry: &'a SceneGeometry,
+        level: Level<'a>,
+        o: V3,
+        d: V3,
+        tmin: f32,
+        tmax: f32,
+        cost: &mut Cost,
+    ) -> Option<Self> {
+        let (kind, grid, tree) = match level {
+            Level::Top => (geometry.accels.top, &geometry.top_grid, &geometry.top_tree),
+            Level::Mesh(m) => (geometry.accels.mesh, &m.grid, &m.tree),
+        };
+        match kind {
+            AccelKind::Grid => {
+                let w = walk_begin(grid, o, d, tmin, tmax)?;
+                let mut c = GridCandidates {
+                    grid,
+                    geometry,
+                    w,
+                    refs: &[],
+                    next: 0,
+                };
+                c.enter_cell(cost);
+                let (entry, exit) = (c.w.t_entry, walk_exit(&c.w));
+                Some(Candidates {
+                    walk: Walk::Grid(c),
+                    entry,
+                    exit,
+                })
+            }
+            AccelKind::Bvh => {
+                let walk = BvhCandidates::begin(
+                    geometry.bvh_nodes(tree),
+                    geometry.tree_references(tree),
+                    o,
+                    d,
+                    tmin,
+                    tmax,
+                )?;
+                Some(Candidates {
+                    walk: Walk::Bvh(walk),
+                    entry: -T_INFINITY,
+                    exit: T_INFINITY,
+                })
+            }
+        }
+    }
+
+    /// `candidates_next`: the next candidate, counting the cells or nodes entered for it.
+    fn next(&mut self, cost: &mut Cost) -> Option<u32> {
+        match &mut self.walk {
+            Walk::Grid(c) => {
+                while c.next == c.refs.len() {
+                    if !walk_next(c.grid, &mut c.w) {
+                        return None;
+                    }
+                    c.enter_cell(cost);
+                    (self.entry, self.exit) = (c.w.t_entry, walk_exit(&c.w));
+                }
+                c.next += 1;
+                Some(c.refs[c.next - 1])
+            }
+            Walk::Bvh(c) => c.next(&mut cost.cells),
+        }
+    }
+
+    /// `candidates_limit`: ends the walk at t.
+    fn limit(&mut self, t: f32) {
+        match &mut self.walk {
+            Walk::Grid(c) => c.w.t_end = min(c.w.t_end, t),
+            Walk::Bvh(c) => c.set_limit(t),
+        }
+    }
+}
+
 // ---- queries.glsl: meshes ----
 
 /// Object-space vertices of triangle `tri` of mesh `m`, and its MTL slot.
@@ -271,31 +395,27 @@ fn mesh_closest(
     best: &mut (f32, u32, [f32; 2]),
     cost: &mut Cost,
 ) -> bool {
-    let wr = watertight_ray(d);
-    let arrays = GridArrays {
-        grid: &m.grid,
-        cells: &geometry.cells,
-        references: &geometry.references,
+    let Some(mut c) = Candidates::begin(geometry, Level::Mesh(m), o, d, tmin, best.0, cost) else {
+        return false;
     };
-    // The barycentrics of the last hit returned, which the walk always keeps.
-    let mut uv = [0.0; 2];
-    let (hit, walk_cost) = grid_closest(arrays, o, d, tmin, best.0, any_hit, |tri, lo, hi| {
+    let wr = watertight_ray(d);
+    let mut found = false;
+    while let Some(tri) = c.next(cost) {
         let (v, _) = mesh_triangle(geometry, m, tri);
-        let (t, hit_uv) = intersect_watertight(&wr, o, v, lo, hi);
-        (t >= 0.0).then(|| {
-            uv = hit_uv;
-            t
-        })
-    });
-    cost.cells += walk_cost.cells;
-    cost.tests += walk_cost.tests;
-    match hit {
-        Some((tri, t)) => {
+        cost.tests += 1;
+        // The test's range ends at the candidate's exit: a hit beyond it is found again in the
+        // grid cell that holds it.
+        let (t, uv) = intersect_watertight(&wr, o, v, tmin, min(best.0, c.exit));
+        if t >= 0.0 {
             *best = (t, tri, uv);
-            true
+            found = true;
+            if any_hit {
+                return true;
+            }
+            c.limit(t);
         }
-        None => false,
     }
+    found
 }
 
 // ---- queries.glsl: analytic objects ----
@@ -425,63 +545,54 @@ pub fn scene_closest(
             v: uv[1],
         })
     };
-    let top = &geometry.top_grid;
-    let Some(mut w) = walk_begin(top, o, d, 0.0, t_best) else {
+    let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, t_best, &mut cost) else {
         return (hit(best, t_best, triangle, uv_best), cost);
     };
     // The last CSG or blob tested and its first crossing (the kernel's SweptObject).
     let mut swept: Option<(u32, Option<FirstCrossing>)> = None;
-    loop {
-        cost.cells += 1;
-        let cell_entry = w.t_entry;
-        let cell_exit = walk_exit(&w);
-        for &index in cell_refs(geometry, top, &w) {
-            let obj = &geometry.objects[index as usize];
-            let limit = min(t_best, cell_exit);
-            if obj.kind == OBJECT_CSG || obj.kind == OBJECT_BLOB {
-                let first = match swept {
-                    Some((i, first)) if i == index => first,
-                    _ => {
-                        cost.tests += 1;
-                        let first =
-                            object_first(geometry, index, o, d, &wr, 0.0, t_best, &mut cost);
-                        swept = Some((index, first));
-                        first
-                    }
-                };
-                if let Some((t, part, _)) = first.filter(|&(t, _, _)| t < t_best && t <= cell_exit)
-                {
-                    (t_best, triangle, uv_best) = (t, part, [0.0; 2]);
-                    best = index as i64;
+    while let Some(index) = c.next(&mut cost) {
+        let obj = &geometry.objects[index as usize];
+        if obj.kind == OBJECT_CSG || obj.kind == OBJECT_BLOB {
+            let first = match swept {
+                Some((i, first)) if i == index => first,
+                _ => {
+                    cost.tests += 1;
+                    let first = object_first(geometry, index, o, d, &wr, 0.0, t_best, &mut cost);
+                    swept = Some((index, first));
+                    first
                 }
-            } else if obj.kind == OBJECT_MESH {
-                let inst = &geometry.instances[obj.instance as usize];
-                let (lo, ld) = instance_ray(inst, o, d);
-                let mesh = &geometry.meshes[inst.mesh as usize];
-                let mut local = (limit, 0, [0.0; 2]);
-                let tmin = max(cell_entry, 0.0);
-                if mesh_closest(geometry, mesh, lo, ld, tmin, false, &mut local, &mut cost)
-                    && local.0 > 0.0
-                    && local.0 < t_best
-                {
-                    (t_best, triangle, uv_best) = local;
-                    best = index as i64;
-                }
-            } else {
-                cost.tests += 1;
-                // A hit beyond this cell is found again in the cell that holds it.
-                let first = object_first(geometry, index, o, d, &wr, 0.0, t_best, &mut cost);
-                if let Some((t, part, uv)) = first.filter(|&(t, _, _)| t <= cell_exit) {
-                    (t_best, triangle, uv_best) = (t, part, uv);
-                    best = index as i64;
-                }
+            };
+            // A hit beyond this cell is found again in the cell that holds it.
+            if let Some((t, part, _)) = first.filter(|&(t, _, _)| t < t_best && t <= c.exit) {
+                (t_best, triangle, uv_best) = (t, part, [0.0; 2]);
+                best = index as i64;
+                c.limit(t_best);
             }
-        }
-        if best >= 0 && t_best <= cell_exit {
-            break;
-        }
-        if !walk_next(top, &mut w) {
-            break;
+        } else if obj.kind == OBJECT_MESH {
+            let inst = &geometry.instances[obj.instance as usize];
+            let (lo, ld) = instance_ray(inst, o, d);
+            let mesh = &geometry.meshes[inst.mesh as usize];
+            // Hits before this cell were searched in the earlier cells, which reference the
+            // instance too.
+            let mut local = (min(t_best, c.exit), 0, [0.0; 2]);
+            let tmin = max(c.entry, 0.0);
+            if mesh_closest(geometry, mesh, lo, ld, tmin, false, &mut local, &mut cost)
+                && local.0 > 0.0
+                && local.0 < t_best
+            {
+                (t_best, triangle, uv_best) = local;
+                best = index as i64;
+                c.limit(t_best);
+            }
+        } else {
+            cost.tests += 1;
+            // A hit beyond this cell is found again in the cell that holds it.
+            let first = object_first(geometry, index, o, d, &wr, 0.0, t_best, &mut cost);
+            if let Some((t, part, uv)) = first.filter(|&(t, _, _)| t <= c.exit) {
+                (t_best, triangle, uv_best) = (t, part, uv);
+                best = index as i64;
+                c.limit(t_best);
+            }
         }
     }
     (hit(best, t_best, triangle, uv_best), cost)
@@ -511,44 +622,35 @@ pub fn scene_occluded(
             return (true, cost);
         }
     }
-    let top = &geometry.top_grid;
-    let Some(mut w) = walk_begin(top, o, d, 0.0, tmax) else {
+    let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, tmax, &mut cost) else {
         return (false, cost);
     };
     // The last CSG or blob tested (each one tested missed: a hit returns).
     let mut swept: Option<u32> = None;
-    loop {
-        cost.cells += 1;
-        let cell_entry = w.t_entry;
-        let cell_exit = walk_exit(&w);
-        for &index in cell_refs(geometry, top, &w) {
-            let obj = &geometry.objects[index as usize];
-            let occluded = if obj.kind == OBJECT_CSG || obj.kind == OBJECT_BLOB {
-                if swept == Some(index) {
-                    false
-                } else {
-                    swept = Some(index);
-                    cost.tests += 1;
-                    object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()
-                }
-            } else if obj.kind == OBJECT_MESH {
-                let inst = &geometry.instances[obj.instance as usize];
-                let (lo, ld) = instance_ray(inst, o, d);
-                let mesh = &geometry.meshes[inst.mesh as usize];
-                let mut local = (min(tmax, cell_exit), 0, [0.0; 2]);
-                let tmin = max(cell_entry, 0.0);
-                mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, &mut cost)
-                    && local.0 > 0.0
+    while let Some(index) = c.next(&mut cost) {
+        let obj = &geometry.objects[index as usize];
+        let occluded = if obj.kind == OBJECT_CSG || obj.kind == OBJECT_BLOB {
+            if swept == Some(index) {
+                false
             } else {
+                swept = Some(index);
                 cost.tests += 1;
                 object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()
-            };
-            if occluded {
-                return (true, cost);
             }
-        }
-        if !walk_next(top, &mut w) {
-            break;
+        } else if obj.kind == OBJECT_MESH {
+            let inst = &geometry.instances[obj.instance as usize];
+            let (lo, ld) = instance_ray(inst, o, d);
+            let mesh = &geometry.meshes[inst.mesh as usize];
+            let mut local = (min(tmax, c.exit), 0, [0.0; 2]);
+            let tmin = max(c.entry, 0.0);
+            mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, &mut cost)
+                && local.0 > 0.0
+        } else {
+            cost.tests += 1;
+            object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()
+        };
+        if occluded {
+            return (true, cost);
         }
     }
     (false, cost)
@@ -590,33 +692,25 @@ fn mesh_transmittance(
 ) -> V3 {
     let mut transmit = [1.0; 3];
     let m = &geometry.meshes[inst.mesh as usize];
-    let Some(mut w) = walk_begin(&m.grid, o, d, t0, t1) else {
+    let Some(mut c) = Candidates::begin(geometry, Level::Mesh(m), o, d, t0, t1, cost) else {
         return transmit;
     };
     let wr = watertight_ray(d);
-    loop {
-        cost.cells += 1;
-        let cell_entry = w.t_entry;
-        let cell_exit = walk_exit(&w);
-        for &tri in cell_refs(geometry, &m.grid, &w) {
-            let (v, slot) = mesh_triangle(geometry, m, tri);
-            cost.tests += 1;
-            let (t, _) = intersect_watertight(&wr, o, v, max(cell_entry, t0), cell_exit);
-            if t >= 0.0 && t < cell_exit && t < t1 {
-                // `mesh_material`
-                let material = if inst.use_mesh_materials != 0 && m.material_base != u32::MAX {
-                    m.material_base + slot
-                } else {
-                    object_material
-                };
-                transmit = mul3(transmit, crossing_filter(geometry, shadow_mode, material));
-                if blocked(transmit) {
-                    return [0.0; 3];
-                }
+    while let Some(tri) = c.next(cost) {
+        let (v, slot) = mesh_triangle(geometry, m, tri);
+        cost.tests += 1;
+        let (t, _) = intersect_watertight(&wr, o, v, max(c.entry, t0), c.exit);
+        if t >= 0.0 && t < c.exit && t < t1 {
+            // `mesh_material`
+            let material = if inst.use_mesh_materials != 0 && m.material_base != u32::MAX {
+                m.material_base + slot
+            } else {
+                object_material
+            };
+            transmit = mul3(transmit, crossing_filter(geometry, shadow_mode, material));
+            if blocked(transmit) {
+                return [0.0; 3];
             }
-        }
-        if !walk_next(&m.grid, &mut w) {
-            break;
         }
     }
     transmit
@@ -649,54 +743,45 @@ pub fn shadow_transmittance(
     if blocked(transmit) {
         return ([0.0; 3], cost);
     }
-    let top = &geometry.top_grid;
-    let Some(mut w) = walk_begin(top, o, d, 0.0, 1.0) else {
+    let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, 1.0, &mut cost) else {
         return (transmit, cost);
     };
-    loop {
-        cost.cells += 1;
-        let cell_entry = w.t_entry;
-        let cell_exit = walk_exit(&w);
-        for &index in cell_refs(geometry, top, &w) {
-            let obj = &geometry.objects[index as usize];
-            if obj.kind == OBJECT_MESH {
-                let inst = &geometry.instances[obj.instance as usize];
-                let (lo, ld) = instance_ray(inst, o, d);
-                let (t0, t1) = (max(cell_entry, 0.0), min(cell_exit, 1.0));
-                let f = mesh_transmittance(
-                    geometry,
-                    shadow_mode,
-                    inst,
-                    obj.material,
-                    lo,
-                    ld,
-                    t0,
-                    t1,
-                    &mut cost,
-                );
-                transmit = mul3(transmit, f);
-            } else {
-                cost.tests += 1;
-                // Each crossing is counted once, in the cell whose [entry, exit) holds it.
-                let f = object_transmittance(
-                    geometry,
-                    shadow_mode,
-                    index,
-                    o,
-                    d,
-                    &wr,
-                    (0.0, 1.0),
-                    (cell_entry, cell_exit),
-                    &mut cost,
-                );
-                transmit = mul3(transmit, f);
-            }
-            if blocked(transmit) {
-                return ([0.0; 3], cost);
-            }
+    while let Some(index) = c.next(&mut cost) {
+        let obj = &geometry.objects[index as usize];
+        if obj.kind == OBJECT_MESH {
+            let inst = &geometry.instances[obj.instance as usize];
+            let (lo, ld) = instance_ray(inst, o, d);
+            let (t0, t1) = (max(c.entry, 0.0), min(c.exit, 1.0));
+            let f = mesh_transmittance(
+                geometry,
+                shadow_mode,
+                inst,
+                obj.material,
+                lo,
+                ld,
+                t0,
+                t1,
+                &mut cost,
+            );
+            transmit = mul3(transmit, f);
+        } else {
+            cost.tests += 1;
+            // Each crossing is counted once, in the cell whose [entry, exit) holds it.
+            let f = object_transmittance(
+                geometry,
+                shadow_mode,
+                index,
+                o,
+                d,
+                &wr,
+                (0.0, 1.0),
+                (c.entry, c.exit),
+                &mut cost,
+            );
+            transmit = mul3(transmit, f);
         }
-        if !walk_next(top, &mut w) {
-            break;
+        if blocked(transmit) {
+            return ([0.0; 3], cost);
         }
     }
     (transmit, cost)

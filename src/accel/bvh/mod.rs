@@ -20,7 +20,7 @@ use glam::Vec3;
 
 use super::Primitives;
 
-pub use walk::{Query, Segment, WalkCost};
+pub use walk::{BvhCandidates, Query, Segment, WalkCost, MAX_PACKED_INDEX};
 
 /// Deepest level a node may have (the root is level 0), and so the size of the walk's fixed
 /// stack: a walk pushes at most one node per level it descends.

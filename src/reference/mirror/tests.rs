@@ -140,7 +140,7 @@ fn ill_conditioned(scene: &Scene, o: DVec3, d: DVec3, tmax: f32) -> bool {
 #[test]
 fn closest_hits_agree_with_f64_brute_force() {
     let scene = scene();
-    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY);
+    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY, Default::default());
     let (mut hits, mut ambiguous) = (0, 0);
     let rays = rays(&mut Rng(0x7a5e_0001), 3000);
     for &(o, d, tmax) in &rays {
@@ -168,7 +168,7 @@ fn closest_hits_agree_with_f64_brute_force() {
 #[test]
 fn any_hit_agrees_with_closest_hit() {
     let scene = scene();
-    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY);
+    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY, Default::default());
     for &(o, d, tmax) in &rays(&mut Rng(0x7a5e_0002), 3000) {
         let (closest, _) = scene_closest(&g, o.to_array(), d.to_array(), tmax);
         let (occluded, cost) = scene_occluded(&g, o.to_array(), d.to_array(), tmax);
@@ -184,7 +184,7 @@ fn any_hit_agrees_with_closest_hit() {
 #[test]
 fn costs_are_what_the_walk_must_cost() {
     let scene = scene();
-    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY);
+    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY, Default::default());
     let planes = g.planes.len() as u32;
     assert_eq!(planes, 2);
     let top = g.top_grid;
@@ -268,7 +268,7 @@ fn costs_are_what_the_walk_must_cost() {
 #[test]
 fn shadow_rays_filter_through_glass() {
     let scene = scene();
-    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY);
+    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY, Default::default());
     // Down through the glass sphere's centre, above the floor: two crossings of kt·Ot.
     let (o, to) = ([0.0, 2.0, 2.5], [0.0, 0.0, -5.0]);
     let (t, cost) = shadow_transmittance(&g, SHADOWS_FILTERED, o, to);
@@ -326,7 +326,7 @@ fn f64_crossings(scene: &Scene, o: DVec3, d: DVec3) -> Vec<(usize, usize)> {
 #[test]
 fn filtered_shadows_count_every_crossing() {
     let scene = scene();
-    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY);
+    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY, Default::default());
     let mut rng = Rng(0x7a5e_0003);
     let (mut checked, mut ambiguous) = (0, 0);
     for _ in 0..1500 {
