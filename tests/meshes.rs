@@ -11,6 +11,7 @@ use std::sync::Arc;
 use glam::{Affine3A, DVec3, Quat, Vec3};
 use luch::gpu::{HitItem, RayItem, T_INFINITY};
 use luch::reference;
+use luch::accel::{AccelChoice, AccelKind};
 use luch::render::{RenderOptions, Renderer};
 use luch::scene::{Mesh, Object, Scene, Shape};
 use luch::shape::{Sphere, Triangle};
@@ -207,7 +208,7 @@ fn same(a: Option<reference::SceneHit>, object: usize, primitive: usize, t: f64)
 /// f32 rounding errors changes the f64 answer (a hit on an edge or vertex, a grazing hit, a
 /// near tie between two triangles). Then f32 may legitimately give any of the nudged answers.
 fn ill_conditioned(
-    brute: &BruteForce,
+    brute: &BruteForce<'_>,
     o: DVec3,
     d: DVec3,
     tmax: f64,
@@ -244,18 +245,60 @@ fn ill_conditioned(
     unstable && (gpu_among_nudged || miss_among_nudged || gpu.t >= 0.0)
 }
 
+/// Checks the closest and any hits of `rays` against brute force through every kind of
+/// accelerator, both levels of one kind (and, with `mixed`, each level of another kind).
 fn check(scene: &Scene, rays: &[RayItem], what: &str) {
+    check_accels(scene, rays, what, false);
+}
+
+fn check_accels(scene: &Scene, rays: &[RayItem], what: &str, mixed: bool) {
     let Some(context) = common::context() else {
         return;
     };
-    let renderer = Renderer::new(&context, scene, RenderOptions::default()).expect("renderer");
-    let hits: Vec<HitItem> = renderer.intersect(rays, false).expect("closest hits");
-    let any: Vec<HitItem> = renderer.intersect(rays, true).expect("any hits");
-    common::assert_no_validation_messages(&context);
     let brute = BruteForce::new(scene);
+    let cpu: Vec<_> = rays
+        .iter()
+        .map(|ray| {
+            let o = Vec3::from(ray.origin).as_dvec3();
+            let d = Vec3::from(ray.direction).as_dvec3();
+            brute.closest(o, d, ray.tmax as f64)
+        })
+        .collect();
+    let mut accels: Vec<AccelChoice> = AccelKind::ALL.map(AccelChoice::both).to_vec();
+    if mixed {
+        for top in AccelKind::ALL {
+            for mesh in AccelKind::ALL {
+                if top != mesh {
+                    accels.push(AccelChoice { top, mesh });
+                }
+            }
+        }
+    }
+    for accel in accels {
+        let options = RenderOptions {
+            accel: Some(accel),
+            ..Default::default()
+        };
+        let renderer = Renderer::new(&context, scene, options).expect("renderer");
+        let hits: Vec<HitItem> = renderer.intersect(rays, false).expect("closest hits");
+        let any: Vec<HitItem> = renderer.intersect(rays, true).expect("any hits");
+        common::assert_no_validation_messages(&context);
+        check_hits(scene, &brute, rays, &cpu, &hits, &any, &format!("{what} ({accel})"));
+    }
+}
+
+fn check_hits(
+    scene: &Scene,
+    brute: &BruteForce<'_>,
+    rays: &[RayItem],
+    cpu: &[Option<reference::SceneHit>],
+    hits: &[HitItem],
+    any: &[HitItem],
+    what: &str,
+) {
     let scale = scene.scale() as f64;
     let (mut hit_count, mut ambiguous) = (0usize, 0usize);
-    for (k, ((ray, gpu), any)) in rays.iter().zip(&hits).zip(&any).enumerate() {
+    for (k, (((ray, gpu), any), &cpu)) in rays.iter().zip(hits).zip(any).zip(cpu).enumerate() {
         assert_eq!(
             any.t >= 0.0,
             gpu.t >= 0.0,
@@ -264,7 +307,6 @@ fn check(scene: &Scene, rays: &[RayItem], what: &str) {
         let o = Vec3::from(ray.origin).as_dvec3();
         let d = Vec3::from(ray.direction).as_dvec3();
         let tmax = ray.tmax as f64;
-        let cpu = brute.closest(o, d, tmax);
         let agrees = match cpu {
             None => gpu.t < 0.0,
             Some(c) => {
@@ -303,7 +345,7 @@ fn check(scene: &Scene, rays: &[RayItem], what: &str) {
             cos < 0.01 && u > -0.01 && v > -0.01 && 1.0 - u - v > -0.01
         });
         assert!(
-            grazing || ill_conditioned(&brute, o, d, tmax, scale, gpu),
+            grazing || ill_conditioned(brute, o, d, tmax, scale, gpu),
             "{what} ray {k}: GPU {} but CPU {:?}; f64 on the GPU's triangle (t, u, v, det, vertices): {raw:?}: {ray:?}",
             if gpu.t >= 0.0 {
                 format!("hits {}/{} at {} (uv {} {})", gpu.object, gpu.primitive, gpu.t, gpu.u, gpu.v)
@@ -424,7 +466,7 @@ fn instanced_meshes_with_analytic_objects_match_brute_force() {
         hi = hi.max(b);
     }
     let rays = rays_for(&scene, &mut Rng(0x1257_0004), lo, hi, RAYS);
-    check(&scene, &rays, "instances");
+    check_accels(&scene, &rays, "instances", true);
 }
 
 #[test]
