@@ -13,9 +13,10 @@ use crate::render::Frame;
 /// One output variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Aov {
-    /// Grid cells visited by the pixel's rays and shadow rays.
+    /// Nodes or cells visited by the pixel's rays and shadow rays: grid cells and BVH nodes,
+    /// whatever structure each level uses.
     Cells,
-    /// Primitive intersection tests of those walks.
+    /// Primitives tested by those walks.
     Tests,
     /// Leaf crossings taken by the CSG sweeps of those walks.
     Intervals,
@@ -54,6 +55,20 @@ impl Aov {
             Aov::Normal => "normal",
             Aov::Depth => "depth",
             Aov::Albedo => "albedo",
+        }
+    }
+
+    /// What the AOV counts or shows, as the render summary names it.
+    pub fn meaning(self) -> &'static str {
+        match self {
+            Aov::Cells => "nodes or cells visited",
+            Aov::Tests => "primitives tested",
+            Aov::Intervals => "CSG leaf crossings",
+            Aov::Rays => "rays in the ray tree",
+            Aov::ShadowRays => "shadow rays",
+            Aov::Normal => "first-hit normal",
+            Aov::Depth => "first-hit distance",
+            Aov::Albedo => "first-hit diffuse colour",
         }
     }
 
@@ -106,8 +121,9 @@ impl AovOutput {
             None => String::new(),
         };
         format!(
-            "aov {}{range} | {} | {}",
+            "aov {}{range} ({}) | {} | {}",
             self.aov.name(),
+            self.aov.meaning(),
             self.png.display(),
             self.exr.display()
         )

@@ -326,7 +326,8 @@ struct BenchArgs {
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
     repeat: u64,
     /// Parameter sweep, KEY=V1,V2,...; may be repeated (every combination is run). Keys:
-    /// grid-density, workgroup-size, wave-size, geometry-access, atomics (suite render);
+    /// grid-density, workgroup-size, wave-size, geometry-access, atomics, samples, sampler,
+    /// accel (suite render; a mixed accel is written top:bvh+mesh:grid);
     /// grid-density (suite grid); none (suite kernels).
     #[arg(long)]
     sweep: Vec<String>,

@@ -1295,13 +1295,17 @@ fn aovs_are_written_and_agree_with_the_profile() {
         );
         let line = lines[0];
         assert!(
+            line.contains(&format!("({}) |", aov.meaning())),
+            "aov line {line:?}"
+        );
+        assert!(
             line.ends_with(&format!("| {} | {}", png.display(), exr.display())),
             "aov line {line:?}"
         );
         if aov.is_scalar() {
             let prefix = format!("aov {name} range ");
             assert!(line.starts_with(&prefix), "no range in {line:?}");
-            let range = line[prefix.len()..].split(" | ").next().unwrap();
+            let range = line[prefix.len()..].split(" (").next().unwrap();
             let (lo, hi) = range.split_once("..").expect("LO..HI");
             let lo: f32 = lo.parse().expect("range low");
             let hi: f32 = hi.parse().expect("range high");

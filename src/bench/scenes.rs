@@ -17,6 +17,7 @@ use std::sync::Arc;
 use super::report::{markdown_table, validation_note, Summary};
 use super::schema;
 use super::BenchOptions;
+use crate::accel::AccelChoice;
 use crate::render::{Atomics, FrameStats, GeometryAccess, RenderOptions, Renderer};
 use crate::sampling::Sampler;
 use crate::scene::Scene;
@@ -32,6 +33,9 @@ pub const SWEEP_ATOMICS: &str = "atomics";
 pub const SWEEP_SAMPLES: &str = "samples";
 /// The sampler, overriding the scene's `[render] sampler`.
 pub const SWEEP_SAMPLER: &str = "sampler";
+/// The acceleration structures (`--accel`'s values, with `+` for the comma of a mixed one:
+/// `top:bvh+mesh:grid`), overriding the scene's `[render] accel`.
+pub const SWEEP_ACCEL: &str = "accel";
 
 /// One combination of swept values; `None` is the renderer's default.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -43,6 +47,7 @@ pub struct Setting {
     pub atomics: Option<Atomics>,
     pub samples: Option<u32>,
     pub sampler: Option<Sampler>,
+    pub accel: Option<AccelChoice>,
 }
 
 impl Setting {
@@ -70,6 +75,9 @@ impl Setting {
         if let Some(v) = self.sampler {
             parts.push(format!("{SWEEP_SAMPLER}={}", v.name()));
         }
+        if let Some(v) = self.accel {
+            parts.push(format!("{SWEEP_ACCEL}={v}"));
+        }
         if parts.is_empty() {
             "default".into()
         } else {
@@ -80,6 +88,7 @@ impl Setting {
     fn options(&self) -> RenderOptions {
         RenderOptions {
             grid_density: self.grid_density,
+            accel: self.accel,
             workgroup_size: self.workgroup_size,
             wave_size: self.wave_size,
             geometry_access: self.geometry_access.unwrap_or_default(),
@@ -150,6 +159,12 @@ pub fn settings(sweep: &[(String, Vec<String>)]) -> Result<Vec<Setting>> {
                             return Err(invalid(format!("{key}={value}: must be ray or workgroup")))
                         }
                     },
+                    // Values are split at commas, so a mixed choice is written
+                    // top:bvh+mesh:grid there.
+                    SWEEP_ACCEL => match AccelChoice::parse(&value.replace('+', ",")) {
+                        Ok(a) => s.accel = Some(a),
+                        Err(msg) => return Err(invalid(format!("{key}={value}: {msg}"))),
+                    },
                     SWEEP_GEOMETRY_ACCESS => match GeometryAccess::parse(value) {
                         Some(a) => s.geometry_access = Some(a),
                         None => {
@@ -162,7 +177,7 @@ pub fn settings(sweep: &[(String, Vec<String>)]) -> Result<Vec<Setting>> {
                         return Err(invalid(format!(
                             "unknown key {key:?}; known keys: {}, {SWEEP_WORKGROUP_SIZE}, \
                              {SWEEP_WAVE_SIZE}, {SWEEP_GEOMETRY_ACCESS}, {SWEEP_ATOMICS}, \
-                             {SWEEP_SAMPLES}, {SWEEP_SAMPLER}",
+                             {SWEEP_SAMPLES}, {SWEEP_SAMPLER}, {SWEEP_ACCEL}",
                             super::SWEEP_GRID_DENSITY
                         )))
                     }
@@ -419,6 +434,7 @@ impl SceneReport {
                         atomics: r.setting.atomics,
                         samples: r.setting.samples,
                         sampler: r.setting.sampler.map(|k| k.name().to_string()),
+                        accel: r.setting.accel.map(|a| a.to_string()),
                     },
                     rays: r.rays,
                     shadow_rays: r.shadow_rays,

@@ -83,6 +83,10 @@ pub struct RunSetting {
     /// The sampler's name (grid, jittered, adaptive, random); absent unless swept.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sampler: Option<String>,
+    /// The acceleration structures as `--accel` names them (`bvh`, `top:bvh,mesh:grid`);
+    /// absent unless swept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel: Option<String>,
 }
 
 /// Suite `grid`: the acceleration structure per mesh and grid density.

@@ -10,6 +10,7 @@ use super::{schema, HostSpan};
 use crate::accel::GridStats;
 use crate::error::Result;
 use crate::gpu::BounceStats;
+use crate::render::geometry::AccelStats;
 use crate::render::{FrameStats, Renderer};
 use crate::scene::Scene;
 use crate::vk::{version_string, DeviceInfo};
@@ -84,6 +85,19 @@ fn rate(items: u64, ns: Option<f64>) -> Option<f64> {
     ns.filter(|&ns| ns > 0.0).map(|ns| items as f64 / ns * 1e3)
 }
 
+fn accel(stats: &AccelStats) -> schema::Accel {
+    schema::Accel {
+        kind: stats.kind.name().to_string(),
+        primitives: stats.primitives,
+        nodes: stats.nodes,
+        references: stats.references,
+        depth: stats.depth,
+        bytes: stats.bytes,
+        bytes_per_primitive: stats.bytes_per_primitive(),
+        build_ms: stats.build_seconds * 1e3,
+    }
+}
+
 fn grid(stats: &GridStats, resolution: [u32; 3]) -> schema::Grid {
     schema::Grid {
         resolution,
@@ -142,6 +156,9 @@ impl Profile {
             objects: scene.objects.clone(),
             lights: scene.lights,
             mesh_triangles: g.triangles,
+            accel: g.accels.to_string(),
+            top_accel: accel(&g.top_accel),
+            mesh_accels: g.mesh_accels.iter().map(accel).collect(),
             top_grid: grid(&g.top_grid, g.top_resolution),
             mesh_grids: g
                 .mesh_grids
@@ -162,6 +179,7 @@ impl Profile {
                 .grid_density
                 .unwrap_or(crate::accel::DEFAULT_DENSITY)
                 .into(),
+            accel: g.accels.to_string(),
             workgroup_size: renderer.workgroup_size(),
             wave_size: sizes.wave_size,
             ray_capacity: sizes.ray_capacity,

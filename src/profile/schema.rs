@@ -17,7 +17,7 @@ use crate::render::{Atomics, FilmAtomics, GeometryAccess, Stage};
 /// Identifies the format; bumped when a field is added, changes meaning or goes away (the types
 /// refuse fields they do not name). 2: object counts of every kind. 3: CSG intervals under
 /// `costs`.
-pub const PROFILE_VERSION: u32 = 4;
+pub const PROFILE_VERSION: u32 = 5;
 
 /// The value of [`Profile::format`].
 pub const PROFILE_FORMAT: &str = "luch-profile";
@@ -128,6 +128,13 @@ pub struct Scene {
     pub lights: usize,
     /// Triangles of all meshes, each mesh counted once.
     pub mesh_triangles: usize,
+    /// The acceleration structures, as `--accel` names them (`grid`, `top:bvh,mesh:grid`).
+    pub accel: String,
+    /// The top level's structure and each mesh's (in the order the scene first uses it),
+    /// whatever their kinds.
+    pub top_accel: Accel,
+    pub mesh_accels: Vec<Accel>,
+    /// The grids' own figures; all zero where that level is not a grid.
     pub top_grid: Grid,
     /// One per mesh, in the order the scene first uses it.
     pub mesh_grids: Vec<Grid>,
@@ -201,6 +208,28 @@ pub struct Grid {
     pub build_ms: f64,
 }
 
+/// One acceleration structure, whatever its kind.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Accel {
+    /// `grid` or `bvh`.
+    pub kind: String,
+    /// Primitives offered to the build.
+    pub primitives: usize,
+    /// Grid cells, or tree nodes.
+    pub nodes: usize,
+    /// Entries of the reference array.
+    pub references: usize,
+    /// The deepest leaf's level (0 for a grid).
+    pub depth: usize,
+    /// Bytes the kernels read for it (cells or nodes, and references).
+    pub bytes: usize,
+    /// `bytes` per primitive offered.
+    pub bytes_per_primitive: f64,
+    /// Host time of the build.
+    pub build_ms: f64,
+}
+
 /// A GPU buffer, by its debug name.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -218,6 +247,8 @@ pub struct Settings {
     pub film: FilmAtomics,
     /// λ, cells per primitive.
     pub grid_density: f64,
+    /// The acceleration structures in effect, as `--accel` names them.
+    pub accel: String,
     pub workgroup_size: u32,
     pub wave_size: u32,
     pub ray_capacity: u32,

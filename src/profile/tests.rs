@@ -123,6 +123,7 @@ fn sample_profile() -> Profile {
     Profile {
         scene: Scene {
             mesh_grids: vec![Grid::default()],
+            mesh_accels: vec![Accel::default()],
             buffers: vec![Buffer::default()],
             ..Default::default()
         },

@@ -111,6 +111,8 @@ impl AccelStats {
 /// What building the acceleration structures did.
 #[derive(Clone, Debug, Default)]
 pub struct GeometryStats {
+    /// The kinds of the two levels.
+    pub accels: AccelChoice,
     /// The top level and each mesh's structure, whatever their kinds (meshes in
     /// `Scene::meshes` order).
     pub top_accel: AccelStats,
@@ -420,6 +422,7 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
         accels,
         ..Default::default()
     };
+    g.stats.accels = accels;
     for mesh in &scene.meshes {
         let triangles = Triangles {
             positions: &mesh.positions,
