@@ -316,6 +316,18 @@ const BAD_INPUT: &[Case] = &[
     render("--film bogus", "'bogus' for '--film"),
     render("--geometry-access bda", "'bda' for '--geometry-access"),
     render("--atomics subgroup", "'subgroup' for '--atomics"),
+    render(
+        "--accel octree2",
+        "'octree2' for '--accel <ACCEL>': unknown accelerator \"octree2\" (expected one of grid, bvh",
+    ),
+    render(
+        "--accel top:bvh,top:grid",
+        "'top:bvh,top:grid' for '--accel <ACCEL>': level top given twice",
+    ),
+    render(
+        "--accel side:bvh",
+        "unknown level \"side\" (expected top or mesh)",
+    ),
     render("--bogus", "'--bogus'"),
     // Sampling and progressive rendering.
     render("--samples 0", "'0' for '--samples"),

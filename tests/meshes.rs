@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use glam::{Affine3A, DVec3, Quat, Vec3};
+use luch::accel::{AccelChoice, AccelKind};
 use luch::gpu::{HitItem, RayItem, T_INFINITY};
 use luch::reference;
-use luch::accel::{AccelChoice, AccelKind};
 use luch::render::{RenderOptions, Renderer};
 use luch::scene::{Mesh, Object, Scene, Shape};
 use luch::shape::{Sphere, Triangle};
@@ -283,7 +283,15 @@ fn check_accels(scene: &Scene, rays: &[RayItem], what: &str, mixed: bool) {
         let hits: Vec<HitItem> = renderer.intersect(rays, false).expect("closest hits");
         let any: Vec<HitItem> = renderer.intersect(rays, true).expect("any hits");
         common::assert_no_validation_messages(&context);
-        check_hits(scene, &brute, rays, &cpu, &hits, &any, &format!("{what} ({accel})"));
+        check_hits(
+            scene,
+            &brute,
+            rays,
+            &cpu,
+            &hits,
+            &any,
+            &format!("{what} ({accel})"),
+        );
     }
 }
 

@@ -13,6 +13,12 @@ const QUAD: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
 /// Traces `rays` (written to `rays.csv`) against `scene` into `hits.csv`; the run and the CSV
 /// written (empty when none).
 fn trace(dir: &TempDir, scene: &Path, rays: &str, any: bool) -> (Run, String) {
+    let extra: &[&str] = if any { &["--any-hit"] } else { &[] };
+    trace_with(dir, scene, rays, extra)
+}
+
+/// [`trace`] with `extra` arguments.
+fn trace_with(dir: &TempDir, scene: &Path, rays: &str, extra: &[&str]) -> (Run, String) {
     let rays = dir.write("rays.csv", rays);
     let out = dir.join("hits.csv");
     let mut args: Vec<&Path> = vec![
@@ -24,9 +30,7 @@ fn trace(dir: &TempDir, scene: &Path, rays: &str, any: bool) -> (Run, String) {
         Path::new("-o"),
         &out,
     ];
-    if any {
-        args.push(Path::new("--any-hit"));
-    }
+    args.extend(extra.iter().map(Path::new));
     let run = luch(&args);
     let csv = std::fs::read_to_string(&out).unwrap_or_default();
     (run, csv)
@@ -70,6 +74,29 @@ fn bare_obj_hits_in_input_order_with_triangle_and_barycentrics() {
     let (run, csv) = trace(&dir, &obj, rays, true);
     assert_eq!(run.code, Some(0), "{}", run.describe());
     assert_eq!(csv, "hit\n1\n0\n1\n0\n");
+}
+
+/// `--accel` picks the structure of each level; the hits are the same through each.
+#[test]
+fn every_accelerator_finds_the_same_hits() {
+    require_device!();
+    let dir = TempDir::new("accel");
+    let obj = dir.write("quad.obj", QUAD);
+    let rays = "0.75,0.25,2,0,0,-1\n5,5,2,0,0,-1\n0.25,0.75,2,0,0,-4\n0.25,0.75,2,0,0,-4,0.4\n\
+                0.5,0.5,-1,0.1,0.2,1\n1,1,1,-1,-1,-1\n";
+    let (run, grid) = trace_with(&dir, &obj, rays, &["--accel", "grid"]);
+    assert_eq!(run.code, Some(0), "{}", run.describe());
+    assert_eq!(grid.lines().count(), 7, "{grid}");
+    assert_eq!(
+        grid.lines().filter(|l| !l.starts_with("inf")).count(),
+        5,
+        "{grid}"
+    );
+    for accel in ["bvh", "top:bvh,mesh:grid", "top:grid,mesh:bvh"] {
+        let (run, csv) = trace_with(&dir, &obj, rays, &["--accel", accel]);
+        assert_eq!(run.code, Some(0), "{accel}: {}", run.describe());
+        assert_eq!(csv, grid, "--accel {accel}");
+    }
 }
 
 #[test]

@@ -22,7 +22,8 @@
 
 struct BvhCandidates {
     vec3 o;
-    vec3 inv;       // reciprocal direction, safe from zero components
+    vec3 inv;       // reciprocal direction (1 on still axes)
+    bvec3 still;    // axes along which the ray does not move (|d| < BVH_MIN_DIRECTION)
     float tmin;
     float limit;    // the walk's far end: tmax, then the best hit so far
     uint nodes;     // the tree's first node word
@@ -41,10 +42,18 @@ bool bvh_box(BvhCandidates c, uint index, out float entry, out uint packed) {
     uvec4 lo = accel_node(c.nodes + 2u * index);
     uvec4 hi = accel_node(c.nodes + 2u * index + 1u);
     packed = (lo.w << BVH_COUNT_BITS) | hi.w;
-    vec3 t0 = (uintBitsToFloat(lo.xyz) - c.o) * c.inv;
-    vec3 t1 = (uintBitsToFloat(hi.xyz) - c.o) * c.inv;
-    vec3 near3 = min(t0, t1);
-    vec3 far3 = max(t0, t1);
+    vec3 box_lo = uintBitsToFloat(lo.xyz);
+    vec3 box_hi = uintBitsToFloat(hi.xyz);
+    // Along a still axis the ray is inside the slab for every t, or for none.
+    uvec3 outside = uvec3(lessThan(c.o, box_lo)) | uvec3(greaterThan(c.o, box_hi));
+    if (any(bvec3(uvec3(c.still) & outside))) {
+        entry = 0.0;
+        return false;
+    }
+    vec3 t0 = (box_lo - c.o) * c.inv;
+    vec3 t1 = (box_hi - c.o) * c.inv;
+    vec3 near3 = mix(min(t0, t1), vec3(-T_INFINITY), c.still);
+    vec3 far3 = mix(max(t0, t1), vec3(T_INFINITY), c.still);
     float near = max(near3.x, max(near3.y, near3.z));
     float far = min(far3.x, min(far3.y, far3.z));
     near *= near > 0.0 ? BVH_SLACK_LOW : BVH_SLACK_HIGH;
@@ -55,10 +64,9 @@ bool bvh_box(BvhCandidates c, uint index, out float entry, out uint packed) {
 
 // Starts the walk of tree t over [tmin, tmax] of o + t·d; false when the ray misses its root.
 bool bvh_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out BvhCandidates c) {
-    vec3 safe = mix(d, mix(vec3(BVH_MIN_DIRECTION), vec3(-BVH_MIN_DIRECTION), lessThan(d, vec3(0.0))),
-                    lessThan(abs(d), vec3(BVH_MIN_DIRECTION)));
+    c.still = lessThan(abs(d), vec3(BVH_MIN_DIRECTION));
     c.o = o;
-    c.inv = 1.0 / safe;
+    c.inv = 1.0 / mix(d, vec3(1.0), c.still);
     c.tmin = tmin;
     c.limit = tmax;
     c.nodes = t.nodes.x;

@@ -39,9 +39,10 @@ pub const BVH_STACK_SIZE: u32 = 32;
 pub const BVH_SLACK_LOW: f32 = 1.0 - BVH_SLAB_SLACK;
 pub const BVH_SLACK_HIGH: f32 = 1.0 + BVH_SLAB_SLACK;
 const BVH_SLAB_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
-/// Direction components of smaller magnitude are replaced by this, signed, before a BVH walk
-/// takes their reciprocal: the ray then moves less than `1e-30 · t` along that axis, and no
-/// slab distance is `0 · ∞ = NaN` (GLSL leaves `min` and `max` of a NaN undefined).
+/// Along an axis whose direction component is smaller than this in magnitude, a BVH walk takes
+/// the ray as not moving (inside that slab for all t or for none): no slab distance is then
+/// `0 · ∞ = NaN` (GLSL leaves `min` and `max` of a NaN undefined), and the ray moves less than
+/// `1e-30 · t` along that axis anyway.
 pub const BVH_MIN_DIRECTION: f32 = 1e-30;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some analytic object carries a transform.
 pub const SCENE_KINDS_TRANSFORMED: u32 = 1 << 31;

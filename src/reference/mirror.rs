@@ -3,17 +3,20 @@
 //! [`SceneGeometry`], counting the cells and tests the AOV kernel variants count.
 //!
 //! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid_walk.glsl,
-//! queries.glsl, csg.glsl, shapes.glsl and shapes/): the same f32 operations on the same operands in the same order,
+//! accel.glsl, queries.glsl, csg.glsl, shapes.glsl and shapes/; the BVH walk of bvh_walk.glsl is
+//! `crate::accel::bvh::BvhCandidates`): the same f32 operations on the same operands in the same order,
 //! GLSL's `min`/`max`/`clamp`/`floor` and float-to-int conversion as Mesa's lavapipe runs them,
 //! and no fused multiply-add. The walk is the 3D-DDA of Amanatides & Woo 1987, "A Fast Voxel
 //! Traversal Algorithm for Ray Tracing" (t at the next boundary accumulated by `t_next +=
 //! t_delta`, ties to x, then y, then z), over the two-level structure: planes tested apart, a
-//! top-level grid of analytic objects and mesh instances, and per mesh a grid in object
-//! space. Triangles use the watertight test of Woop, Benthin & Wald 2013, "Watertight
+//! top level (grid or BVH, as [`SceneGeometry::accels`] says) of analytic objects and mesh
+//! instances, and per mesh a grid or BVH in object space; the queries run over either through
+//! one candidate stream (`Candidates`, accel.glsl's). Triangles use the watertight test of Woop, Benthin & Wald 2013, "Watertight
 //! Ray/Triangle Intersection" (JCGT 2(1)).
 //!
 //! So for ordinary rays the answers — and the [`Cost`] counts, which the AOV kernels record per
-//! pixel — agree exactly with the GPU: every walk-loop iteration is one cell (`COUNT_CELL()`),
+//! pixel — agree exactly with the GPU: every grid cell or BVH node entered is one cell
+//! (`COUNT_CELL()`),
 //! every intersection call one test (`COUNT_TEST()`); a plane is one test per query, a mesh
 //! instance reference is no test itself, but its mesh walk's cells and triangle tests count.
 //! A CSG reference is one test, its sweep one more per leaf (and per refill of a blob leaf's
@@ -643,8 +646,7 @@ pub fn scene_occluded(
             let mesh = &geometry.meshes[inst.mesh as usize];
             let mut local = (min(tmax, c.exit), 0, [0.0; 2]);
             let tmin = max(c.entry, 0.0);
-            mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, &mut cost)
-                && local.0 > 0.0
+            mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, &mut cost) && local.0 > 0.0
         } else {
             cost.tests += 1;
             object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()

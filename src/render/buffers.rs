@@ -282,6 +282,9 @@ impl FrameBuffers {
                 )));
             }
         }
+        if let Some(msg) = geometry.tree_limit_error() {
+            return Err(unsupported(msg));
+        }
         let storage_bindings = gpu::BINDING_COUNT - 1;
         if context.info.max_storage_buffers_per_stage < storage_bindings {
             return Err(unsupported(format!(

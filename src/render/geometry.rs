@@ -204,6 +204,41 @@ impl SceneGeometry {
             + std::mem::size_of_val(self.nodes.as_slice())
     }
 
+    /// What keeps the kernels from walking one of the trees, if anything: the BVH walk packs a
+    /// node's child or first reference into 29 bits of a stack word
+    /// ([`MAX_PACKED_INDEX`](crate::accel::bvh::MAX_PACKED_INDEX)).
+    pub fn tree_limit_error(&self) -> Option<String> {
+        let limit = crate::accel::bvh::MAX_PACKED_INDEX;
+        let trees = std::iter::once(("the top-level BVH".to_string(), &self.top_tree)).chain(
+            self.meshes
+                .iter()
+                .enumerate()
+                .map(|(i, m)| (format!("the BVH of mesh {i}"), &m.tree)),
+        );
+        for (what, tree) in trees {
+            let nodes = tree.nodes[1] as usize;
+            if nodes >= limit {
+                return Some(format!(
+                    "{what} has {nodes} nodes, above the BVH walk's limit of {} (29-bit node \
+                     indices)",
+                    limit - 1
+                ));
+            }
+            let references = self
+                .bvh_nodes(tree)
+                .iter()
+                .filter(|n| n.is_leaf())
+                .map(|n| n.left_or_first as usize + n.count as usize);
+            if let Some(end) = references.max().filter(|&end| end > limit) {
+                return Some(format!(
+                    "{what} has {end} references, above the BVH walk's limit of {limit} \
+                     (29-bit reference indices)"
+                ));
+            }
+        }
+        None
+    }
+
     /// The nodes of `tree`, as the BVH walk reads them.
     pub fn bvh_nodes(&self, tree: &GpuTree) -> &[BvhNode] {
         let first = tree.nodes[0] as usize;
@@ -563,4 +598,35 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
         g.triangles.push([0; 4]);
     }
     g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trees_beyond_the_walks_packed_indices_are_refused() {
+        let mut g = SceneGeometry::default();
+        assert_eq!(g.tree_limit_error(), None);
+        let limit = crate::accel::bvh::MAX_PACKED_INDEX as u32;
+        g.meshes.push(GpuMesh::default());
+        g.meshes[0].tree.nodes = [0, limit, 0, 1];
+        let msg = g.tree_limit_error().expect("too many nodes");
+        assert!(
+            msg.starts_with("the BVH of mesh 0 has 536870912 nodes, above the BVH walk's limit"),
+            "{msg}"
+        );
+        // A leaf whose references end past the limit.
+        g.meshes[0].tree.nodes = [0, 1, 0, 0];
+        let leaf = BvhNode {
+            left_or_first: limit - 2,
+            count: 3,
+            ..Default::default()
+        };
+        g.nodes = bytemuck::cast_slice(&[leaf]).to_vec();
+        let msg = g.tree_limit_error().expect("references past the limit");
+        assert!(msg.contains("536870913 references"), "{msg}");
+        g.nodes = bytemuck::cast_slice(&[BvhNode { count: 2, ..leaf }]).to_vec();
+        assert_eq!(g.tree_limit_error(), None);
+    }
 }

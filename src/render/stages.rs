@@ -409,6 +409,7 @@ mod tests {
                     workgroup_tallies: false,
                     scene_kinds: 0,
                     csg_leaves: 1,
+                    accels: 0,
                 };
                 for stage in Stage::ALL {
                     let name = stage.kernel_name(variant);

@@ -10,15 +10,16 @@
 //! conservative as in Ize, "Robust BVH Ray Traversal" (JCGT 2(2), 2013): each slab distance is
 //! `(bound − o) · (1/d)`, three roundings, so the entry distance is scaled down and the exit
 //! distance up by `2γ₃` ([`BVH_SLACK_LOW`], [`BVH_SLACK_HIGH`]); a primitive that touches a
-//! box, or misses it by less than that rounding, is never culled. Direction components below
-//! [`BVH_MIN_DIRECTION`] in magnitude are replaced by it, signed, so that no slab distance is
-//! `0 · ∞ = NaN`: GLSL's `min` and `max` of a NaN are undefined, and with this the walk needs
-//! neither. A ray with a NaN anywhere in it is outside what is defined (the GPU's answer for
-//! it is the driver's); the CPU walk returns no hit for it.
+//! box, or misses it by less than that rounding, is never culled. Along an axis whose direction
+//! component is below [`BVH_MIN_DIRECTION`] in magnitude (a still axis) the ray counts as not
+//! moving: it is inside that slab for every t when its origin is, and for none otherwise. So no
+//! slab distance is `0 · ∞ = NaN` — GLSL's `min` and `max` of a NaN are undefined — and a ray
+//! along a box's face is inside the box. A ray with a NaN anywhere in it is outside what is
+//! defined (the GPU's answer for it is the driver's); the CPU walk returns no hit for it.
 
 use glam::Vec3;
 
-use crate::gpu::{BVH_MIN_DIRECTION, BVH_SLACK_HIGH, BVH_SLACK_LOW};
+use crate::gpu::{BVH_MIN_DIRECTION, BVH_SLACK_HIGH, BVH_SLACK_LOW, T_INFINITY};
 
 use super::{Bvh, BvhNode, MAX_DEPTH};
 
@@ -124,7 +125,10 @@ pub struct BvhCandidates<'a> {
     nodes: &'a [BvhNode],
     references: &'a [u32],
     o: [f32; 3],
+    /// The reciprocal direction (1 on still axes).
     inv: [f32; 3],
+    /// The axes along which the ray does not move (`|d| <` [`BVH_MIN_DIRECTION`]).
+    still: [bool; 3],
     tmin: f32,
     limit: f32,
     node: u32,
@@ -146,22 +150,13 @@ impl<'a> BvhCandidates<'a> {
         tmin: f32,
         tmax: f32,
     ) -> Option<Self> {
-        let safe = d.map(|c| {
-            if c.abs() < BVH_MIN_DIRECTION {
-                if c < 0.0 {
-                    -BVH_MIN_DIRECTION
-                } else {
-                    BVH_MIN_DIRECTION
-                }
-            } else {
-                c
-            }
-        });
+        let still = d.map(|c| c.abs() < BVH_MIN_DIRECTION);
         let mut walk = BvhCandidates {
             nodes,
             references,
             o,
-            inv: safe.map(|c| 1.0 / c),
+            inv: [0, 1, 2].map(|a| 1.0 / if still[a] { 1.0 } else { d[a] }),
+            still,
             tmin,
             limit: tmax,
             node: NONE,
@@ -191,11 +186,19 @@ impl<'a> BvhCandidates<'a> {
     fn boxed(&self, index: u32) -> Option<(f32, u32)> {
         let node = self.nodes.get(index as usize)?;
         let packed = (node.left_or_first << COUNT_BITS) | node.count;
+        // Along a still axis the ray is inside the slab for every t, or for none.
+        if (0..3).any(|a| self.still[a] && (self.o[a] < node.lo[a] || self.o[a] > node.hi[a])) {
+            return None;
+        }
         let (mut near3, mut far3) = ([0.0f32; 3], [0.0f32; 3]);
         for a in 0..3 {
             let t0 = (node.lo[a] - self.o[a]) * self.inv[a];
             let t1 = (node.hi[a] - self.o[a]) * self.inv[a];
-            (near3[a], far3[a]) = (glsl_min(t0, t1), glsl_max(t0, t1));
+            (near3[a], far3[a]) = if self.still[a] {
+                (-T_INFINITY, T_INFINITY)
+            } else {
+                (glsl_min(t0, t1), glsl_max(t0, t1))
+            };
         }
         let mut near = glsl_max(near3[0], glsl_max(near3[1], near3[2]));
         let mut far = glsl_min(far3[0], glsl_min(far3[1], far3[2]));

@@ -2176,6 +2176,18 @@ const BAD_LENS_AND_SAMPLING: &[(&str, &str)] = &[
         "render.samples: must be <= 64, got 65",
     ),
     (
+        "[render]\naccel = \"kd\"\n",
+        r#"render.accel: unknown accelerator "kd" (expected one of grid, bvh)"#,
+    ),
+    (
+        "[render]\naccel = \"top:bvh,mesh:octopus\"\n",
+        r#"render.accel: unknown accelerator "octopus" (expected one of grid, bvh)"#,
+    ),
+    (
+        "[render]\naccel = 3\n",
+        "render.accel: expected a string, got an integer",
+    ),
+    (
         "[render]\nsampler = \"stratified\"\n",
         r#"render.sampler: unknown sampler "stratified" (expected "grid", "jittered", "adaptive" or "random")"#,
     ),
@@ -2239,4 +2251,20 @@ fn lens_shutter_and_sampling() {
     // The focus defaults to the distance to look_at: |(0, 1, 5)| = √26.
     assert!((d.camera.focus() - 26f32.sqrt()).abs() < 1e-6);
     assert_eq!((d.camera.aperture, d.camera.shutter), (0.0, [0.0, 1.0]));
+}
+
+#[test]
+fn render_accel_names_each_level() {
+    use crate::accel::{AccelChoice, AccelKind};
+    assert_eq!(parse_str(&with("")).unwrap().render.accel, None);
+    let both = parse_str(&with("[render]\naccel = \"bvh\"\n")).unwrap();
+    assert_eq!(both.render.accel, Some(AccelChoice::both(AccelKind::Bvh)));
+    let mixed = parse_str(&with("[render]\naccel = \"top:bvh,mesh:grid\"\n")).unwrap();
+    assert_eq!(
+        mixed.render.accel,
+        Some(AccelChoice {
+            top: AccelKind::Bvh,
+            mesh: AccelKind::Grid
+        })
+    );
 }
