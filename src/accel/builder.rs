@@ -196,7 +196,8 @@ impl Layout {
     }
 }
 
-fn round_down(x: f64) -> f32 {
+/// `x` rounded to an f32 at or below it.
+pub(super) fn round_down(x: f64) -> f32 {
     let f = x as f32;
     if f64::from(f) > x {
         f.next_down()
@@ -205,7 +206,8 @@ fn round_down(x: f64) -> f32 {
     }
 }
 
-fn round_up(x: f64) -> f32 {
+/// `x` rounded to an f32 at or above it.
+pub(super) fn round_up(x: f64) -> f32 {
     let f = x as f32;
     if f64::from(f) < x {
         f.next_up()

@@ -13,6 +13,8 @@
 
 pub mod bvh;
 pub mod grid;
+pub mod kdtree;
+pub mod octree;
 pub mod overlap;
 
 mod builder;

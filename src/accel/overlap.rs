@@ -8,6 +8,8 @@
 
 use glam::{DVec3, Vec3};
 
+use super::builder::{round_down, round_up};
+
 /// Anything a grid can hold.
 ///
 /// Primitives must be connected (triangles, boxes, spheres, any convex shape): the builder takes
@@ -27,6 +29,19 @@ pub trait Primitives: Sync {
 
     /// Exact overlap of primitive `i` with the closed box `[lo, hi]`.
     fn overlaps(&self, i: usize, lo: Vec3, hi: Vec3) -> bool;
+
+    /// Bounds of the part of primitive `i` inside the closed box `[lo, hi]`, for a primitive
+    /// that overlaps it: within the box, and containing that part up to f64 rounding (rounded
+    /// outward to f32). `None` when the primitive's bounds miss the box.
+    ///
+    /// The default is the primitive's bounds clipped to the box, which holds for any shape but
+    /// is loose where a slanted primitive crosses a corner of the box; triangles clip themselves
+    /// to it. The kd-tree's "perfect splits" need the tight version (Wald & Havran 2006).
+    fn clipped_bounds(&self, i: usize, lo: Vec3, hi: Vec3) -> Option<(Vec3, Vec3)> {
+        let (b_lo, b_hi) = self.bounds(i)?;
+        let (c_lo, c_hi) = (b_lo.max(lo), b_hi.min(hi));
+        c_lo.cmple(c_hi).all().then_some((c_lo, c_hi))
+    }
 }
 
 /// An indexed triangle mesh: `triangles[i]` indexes three entries of `positions`.
@@ -90,6 +105,84 @@ impl Primitives for Triangles<'_> {
             None => false,
         }
     }
+
+    /// The bounds of the triangle clipped to the box (Sutherland–Hodgman in f64), rounded
+    /// outward; where rounding clips a merely touching triangle away entirely, its bounds
+    /// clipped to the box instead.
+    fn clipped_bounds(&self, i: usize, lo: Vec3, hi: Vec3) -> Option<(Vec3, Vec3)> {
+        let (b_lo, b_hi) = self.bounds(i)?;
+        let (c_lo, c_hi) = (b_lo.max(lo), b_hi.min(hi));
+        if !c_lo.cmple(c_hi).all() {
+            return None;
+        }
+        let Some((p_lo, p_hi)) = self
+            .vertices(i)
+            .and_then(|v| clip_triangle(v.map(|p| p.as_dvec3()), lo.as_dvec3(), hi.as_dvec3()))
+        else {
+            return Some((c_lo, c_hi));
+        };
+        let p_lo = Vec3::from_array(p_lo.to_array().map(round_down));
+        let p_hi = Vec3::from_array(p_hi.to_array().map(round_up));
+        Some((p_lo.max(c_lo), p_hi.min(c_hi)))
+    }
+}
+
+/// Room for the vertices of a triangle clipped by the six planes of a box: each plane adds at
+/// most one to a convex polygon (9 in all), with slack for rounding near a plane.
+const CLIPPED_VERTICES: usize = 16;
+
+/// Bounds of the polygon left of triangle `v` clipped to the closed box `[lo, hi]`
+/// (Sutherland & Hodgman, "Reentrant polygon clipping", CACM 17(1), 1974); `None` when nothing
+/// is left. Intersection points are put exactly on their plane. Should rounding ever make the
+/// polygon outgrow its room, the box itself is returned, which is conservative.
+fn clip_triangle(v: [DVec3; 3], lo: DVec3, hi: DVec3) -> Option<(DVec3, DVec3)> {
+    let mut buffers = [[DVec3::ZERO; CLIPPED_VERTICES]; 2];
+    buffers[0][..3].copy_from_slice(&v);
+    let (mut len, mut current) = (3, 0);
+    for a in 0..3 {
+        for (sign, bound) in [(1.0, lo[a]), (-1.0, hi[a])] {
+            // Keep the side where sign * (p[a] - bound) >= 0.
+            let dist = |p: DVec3| sign * (p[a] - bound);
+            let [first, second] = &mut buffers;
+            let (polygon, kept) = if current == 0 {
+                (&first[..len], second)
+            } else {
+                (&second[..len], first)
+            };
+            // Most planes of a box cut nothing off.
+            if polygon.iter().all(|&p| dist(p) >= 0.0) {
+                continue;
+            }
+            let mut count = 0;
+            for (i, &p) in polygon.iter().enumerate() {
+                let q = polygon[(i + 1) % len];
+                let (dp, dq) = (dist(p), dist(q));
+                if count + 2 > CLIPPED_VERTICES {
+                    return Some((lo, hi));
+                }
+                if dp >= 0.0 {
+                    kept[count] = p;
+                    count += 1;
+                }
+                if (dp >= 0.0) != (dq >= 0.0) {
+                    let mut x = p + (q - p) * (dp / (dp - dq));
+                    x[a] = bound;
+                    kept[count] = x;
+                    count += 1;
+                }
+            }
+            if count == 0 {
+                return None;
+            }
+            len = count;
+            current ^= 1;
+        }
+    }
+    let polygon = &buffers[current];
+    let points = &polygon[..len];
+    let lo = points.iter().fold(DVec3::INFINITY, |m, &p| m.min(p));
+    let hi = points.iter().fold(DVec3::NEG_INFINITY, |m, &p| m.max(p));
+    Some((lo, hi))
 }
 
 impl Primitives for Boxes<'_> {

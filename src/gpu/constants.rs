@@ -51,6 +51,24 @@ pub const T_INFINITY: f32 = 3.0e38;
 /// Largest contribution one ray adds to one channel of the fixed-point film.
 pub const FILM_FIXED_MAX_CONTRIBUTION: u32 = 4096;
 
+/// Deepest level of a kd-tree leaf (the root is level 0), and so the number of entries of the
+/// kd-tree walk's fixed stack (`crate::accel::kdtree`, glsl/common/kdtree_walk.glsl).
+pub const KDTREE_MAX_DEPTH: u32 = 32;
+/// Deepest level of an octree leaf, and so the number of frames of the octree walk's fixed
+/// stack (`crate::accel::octree`, glsl/common/octree_walk.glsl).
+pub const OCTREE_MAX_DEPTH: u32 = 10;
+/// `KdNode::flags` (`crate::accel::kdtree`): the axis bits of a leaf, and the flags of an
+/// interior node's empty children below and above its plane.
+pub const KDTREE_LEAF: u32 = 3;
+pub const KDTREE_BELOW_EMPTY: u32 = 4;
+pub const KDTREE_ABOVE_EMPTY: u32 = 8;
+/// `OctreeNode::flags` (`crate::accel::octree`): the bit of a leaf.
+pub const OCTREE_LEAF: u32 = 1 << 31;
+/// The kd-tree and octree walks take a ray whose direction has a component below `2^-e` in
+/// magnitude, zero included, as parallel to that axis's planes, with `e` this exponent, so that
+/// every reciprocal they compute is finite (`crate::accel::kdtree::walk`).
+pub const TREE_WALK_DIRECTION_EXPONENT: u32 = 64;
+
 pub const OBJECT_SPHERE: u32 = 0;
 pub const OBJECT_PLANE: u32 = 1;
 pub const OBJECT_TRIANGLE: u32 = 2;
@@ -188,6 +206,13 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("FILM_CHANNELS", FILM_CHANNELS),
     ("FILM_FIXED_SCALE", FILM_FIXED_SCALE),
     ("FILM_FIXED_MAX_CONTRIBUTION", FILM_FIXED_MAX_CONTRIBUTION),
+    ("KDTREE_MAX_DEPTH", KDTREE_MAX_DEPTH),
+    ("OCTREE_MAX_DEPTH", OCTREE_MAX_DEPTH),
+    ("KDTREE_LEAF", KDTREE_LEAF),
+    ("KDTREE_BELOW_EMPTY", KDTREE_BELOW_EMPTY),
+    ("KDTREE_ABOVE_EMPTY", KDTREE_ABOVE_EMPTY),
+    ("OCTREE_LEAF", OCTREE_LEAF),
+    ("TREE_WALK_DIRECTION_EXPONENT", TREE_WALK_DIRECTION_EXPONENT),
     ("OBJECT_SPHERE", OBJECT_SPHERE),
     ("OBJECT_PLANE", OBJECT_PLANE),
     ("OBJECT_TRIANGLE", OBJECT_TRIANGLE),

@@ -14,7 +14,7 @@ use crate::accel::bvh::{
 use crate::accel::{Boxes, Primitives};
 
 /// A mesh loaded through the scene loader (gzip included), as a test mesh.
-fn load(relative: &str) -> Mesh {
+pub(super) fn load(relative: &str) -> Mesh {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(relative);
     let mesh = crate::scene::Mesh::load(&path).unwrap_or_else(|e| panic!("{relative}: {e}"));
     Mesh {
@@ -23,14 +23,14 @@ fn load(relative: &str) -> Mesh {
     }
 }
 
-fn dragon_res3() -> Mesh {
+pub(super) fn dragon_res3() -> Mesh {
     let mesh = load("tests/data/dragon_res3.obj.gz");
     assert_eq!(mesh.triangles.len(), 47_794);
     mesh
 }
 
 /// The test meshes: bunny, dragon_res3 and a random soup.
-fn meshes() -> Vec<(&'static str, Mesh)> {
+pub(super) fn meshes() -> Vec<(&'static str, Mesh)> {
     vec![
         ("bunny", bunny().expect("bunny")),
         ("dragon_res3", dragon_res3()),
@@ -313,7 +313,7 @@ fn degenerate_rays_end() {
 }
 
 /// Nearest hit over all triangles, and all triangles at that distance.
-fn brute_force(mesh: &Mesh, ray: &Ray) -> Option<(f32, Vec<u32>)> {
+pub(super) fn brute_force(mesh: &Mesh, ray: &Ray) -> Option<(f32, Vec<u32>)> {
     let mut best: Option<(f32, Vec<u32>)> = None;
     for i in 0..mesh.triangles.len() {
         let Some(t) = intersect_triangle(mesh.vertices(i), ray) else {
@@ -331,7 +331,7 @@ fn brute_force(mesh: &Mesh, ray: &Ray) -> Option<(f32, Vec<u32>)> {
 /// Rays around the mesh's box, in a fixed mix: from outside aimed inside, starting inside,
 /// axis-parallel (signed zeros, origins on vertex planes, so on box faces), parallel to one axis
 /// plane, limited segments, mostly missing, and unnormalised.
-fn rays(mesh: &Mesh, seed: u64, count: usize) -> Vec<Ray> {
+pub(super) fn rays(mesh: &Mesh, seed: u64, count: usize) -> Vec<Ray> {
     let mut rng = Rng::seeded(seed);
     let (lo, hi) = mesh
         .positions

@@ -3,6 +3,8 @@
 
 mod builder;
 mod bvh;
+mod kdtree;
+mod octree;
 mod overlap;
 mod resolution;
 mod scenes;

@@ -120,3 +120,70 @@ fn sphere_and_box_tests() {
         DVec3::splat(2.0)
     ));
 }
+
+/// `Triangles::clipped_bounds`: within the box and the triangle's bounds, containing every
+/// point of the triangle inside the box (sampled), tighter than the clipped bounds on a slanted
+/// triangle, and `None` only where the bounds miss the box.
+#[test]
+fn clipped_triangle_bounds_are_conservative_and_tight() {
+    use crate::accel::{Primitives, Triangles};
+    let mut rng = Rng::seeded(5);
+    let mut tighter = 0;
+    for _ in 0..20_000 {
+        let lo = rng.in_box(Vec3::splat(-1.0), Vec3::splat(1.0));
+        let hi = lo + rng.in_box(Vec3::splat(0.0), Vec3::splat(1.0));
+        let size = rng.range(0.05, 1.5);
+        let c = rng.in_box(Vec3::splat(-1.5), Vec3::splat(2.0));
+        let v = [0; 3].map(|_| c + rng.in_box(Vec3::splat(-size), Vec3::splat(size)));
+        let tris = Triangles {
+            positions: &v,
+            triangles: &[[0, 1, 2]],
+        };
+        let Some((b_lo, b_hi)) = tris.bounds(0) else {
+            continue;
+        };
+        let clipped = tris.clipped_bounds(0, lo, hi);
+        let bounds_meet = b_lo.max(lo).cmple(b_hi.min(hi)).all();
+        assert_eq!(clipped.is_some(), bounds_meet, "{v:?} {lo} {hi}");
+        if !tris.overlaps(0, lo, hi) {
+            continue;
+        }
+        let (c_lo, c_hi) = clipped.expect("overlapping bounds meet");
+        assert!(c_lo.cmpge(lo.max(b_lo)).all() && c_hi.cmple(hi.min(b_hi)).all());
+        for _ in 0..64 {
+            let (s, t) = (rng.unit(), rng.unit());
+            let (s, t) = if s + t > 1.0 {
+                (1.0 - s, 1.0 - t)
+            } else {
+                (s, t)
+            };
+            let p = v[0] + (v[1] - v[0]) * s + (v[2] - v[0]) * t;
+            if p.cmpge(lo).all() && p.cmple(hi).all() {
+                // The sample's own rounding: a few ulps.
+                let slack = Vec3::splat(4e-7) * (p.abs() + 1.0);
+                assert!(
+                    (c_lo - slack).cmple(p).all() && p.cmple(c_hi + slack).all(),
+                    "{p} outside {c_lo} {c_hi} for {v:?} in {lo} {hi}"
+                );
+            }
+        }
+        tighter += usize::from((c_lo, c_hi) != (lo.max(b_lo), hi.min(b_hi)));
+    }
+    assert!(tighter > 200, "{tighter}");
+
+    // A slanted triangle that meets the box only at its corner (1, 1, 0).
+    let v = [
+        Vec3::ZERO,
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 2.0, 0.0),
+    ];
+    let tris = Triangles {
+        positions: &v,
+        triangles: &[[0, 1, 2]],
+    };
+    let (lo, hi) = (Vec3::new(1.0, 1.0, -1.0), Vec3::new(2.0, 2.0, 1.0));
+    assert_eq!(
+        tris.clipped_bounds(0, lo, hi),
+        Some((Vec3::new(1.0, 1.0, 0.0), Vec3::new(1.0, 1.0, 0.0)))
+    );
+}
