@@ -12,6 +12,13 @@
 // (tally.glsl), one per workgroup: each invocation first decides what it will push, the
 // workgroup reserves its slots in the next ray queue and in the shadow queue with one atomic
 // each, and then every invocation writes into its share.
+//
+// SIMD implementations run this kernel for a batch of rays at once, every branch under a mask,
+// and lavapipe (Mesa 22) makes every buffer access and atomic a loop over the lanes: the
+// kernel's cost is close to the length of its code (docs/BENCHMARKS.md, "Kernel ladder"). So
+// the light loop reads the material's terms from `Shading`, loaded once, and the secondary rays
+// are kept in two named variables, not an array indexed per ray (which becomes scratch memory
+// read and written lane by lane).
 #define TALLY_HITS 0
 #define TALLY_MISSES 1
 #define TALLY_SPAWNED 2
@@ -31,12 +38,24 @@
 
 // Rungs of `luch bench --suite kernels` only, each removing one cost and keeping the rest:
 // STATISTICS 0 drops the statistics atomics (the counts of dropped rays, which overflow
-// handling reads, stay); FILM_ADDS 0 drops the film adds.
+// handling reads, stay); FILM_ADDS 0 drops the film adds; QUEUE_ATOMICS 0 gives each ray fixed
+// queue slots (its index times the most it can push) instead of taking them by atomics;
+// LIGHT_LOOP 0 drops the lights and so the shadow rays; SPAWNS 0 the secondary rays. Their
+// pictures are wrong; only their times count.
 #ifndef STATISTICS
 #define STATISTICS 1
 #endif
 #ifndef FILM_ADDS
 #define FILM_ADDS 1
+#endif
+#ifndef QUEUE_ATOMICS
+#define QUEUE_ATOMICS 1
+#endif
+#ifndef LIGHT_LOOP
+#define LIGHT_LOOP 1
+#endif
+#ifndef SPAWNS
+#define SPAWNS 1
 #endif
 #define SHADE_FILM_ADD(pixel, radiance) if (FILM_ADDS != 0) film_add(pixel, radiance)
 
@@ -87,6 +106,10 @@ struct Shading {
     uint material;
     uint pixel;   // the ray's sample slot and depth: the key of its random numbers
     uint depth;
+    // The material's terms of the light loop, loaded once.
+    vec4 specular_diffuse;  // Os, kd
+    float ks;
+    float shininess;
 };
 
 // The unoccluded Phong term at the hit of light l's shadow sample k, which lies at `target`:
@@ -95,7 +118,6 @@ struct Shading {
 // makes of the two inlined copies.
 bool light_contribution(Shading sh, uint l, uint k, out vec3 contribution, out vec3 target) {
     contribution = vec3(0.0);
-    GpuMaterial m = materials[sh.material];
     GpuLight light = lights[l];
     target = light_sample_point(light, l, k, sh.p, sh.pixel, sh.depth);
     vec3 to_light = target - sh.p;
@@ -105,15 +127,15 @@ bool light_contribution(Shading sh, uint l, uint k, out vec3 contribution, out v
     if (n_dot_l <= 0.0) {
         return false;
     }
-    float kd = m.specular_color_diffuse.w;
-    float ks = m.transmission_color_specular.w;
+    float kd = sh.specular_diffuse.w;
+    float ks = sh.ks;
     vec3 att = light.attenuation.xyz;
     float f_att = min(1.0, 1.0 / (att.x + att.y * dist + att.z * dist * dist));
     vec3 r = reflect(-L, sh.n);
     float r_dot_v = max(dot(r, sh.v), 0.0);
     vec3 phong = kd * sh.od * n_dot_l;
     if (ks > 0.0 && r_dot_v > 0.0) {
-        phong += ks * m.specular_color_diffuse.rgb * pow(r_dot_v, m.shininess_kr_kt_ior.x);
+        phong += ks * sh.specular_diffuse.rgb * pow(r_dot_v, sh.shininess);
     }
     contribution = sh.weight * f_att * light.intensity.rgb * phong;
     return max3(contribution) > 0.0;
@@ -163,8 +185,9 @@ bool keep_spawn(uint depth, vec3 weight) {
 }
 
 // Pushes a shadow ray into the shadow queue now (one atomic), or counts it as dropped.
-void push_shadow_ray(Shading sh, uint pixel, vec3 target, vec3 contribution) {
-    uint slot = atomicAdd(counters.shadow_count, 1u);
+// `fixed_slot` is its slot without queue atomics (QUEUE_ATOMICS 0).
+void push_shadow_ray(Shading sh, uint pixel, vec3 target, vec3 contribution, uint fixed_slot) {
+    uint slot = QUEUE_ATOMICS != 0 ? atomicAdd(counters.shadow_count, 1u) : fixed_slot;
     if (slot >= frame.shadow_capacity) {
         atomicAdd(stats[stats_index(pc.bounce)].shadow_dropped, 1u);
         return;
@@ -173,8 +196,9 @@ void push_shadow_ray(Shading sh, uint pixel, vec3 target, vec3 contribution) {
 }
 
 // Pushes a secondary ray into the next bounce's queue now (one atomic), or counts it as dropped.
-void push_ray(RayItem parent, Spawn s) {
-    uint slot = atomicAdd(counters.ray_count[(pc.bounce & 1u) ^ 1u], 1u);
+// `fixed_slot` is its slot without queue atomics (QUEUE_ATOMICS 0).
+void push_ray(RayItem parent, Spawn s, uint fixed_slot) {
+    uint slot = QUEUE_ATOMICS != 0 ? atomicAdd(counters.ray_count[(pc.bounce & 1u) ^ 1u], 1u) : fixed_slot;
     if (slot >= frame.ray_capacity) {
         atomicAdd(stats[stats_index(pc.bounce)].dropped, 1u);
         return;
@@ -190,10 +214,13 @@ void main() {
 
     RayItem ray;
     Shading sh;
-    // With workgroup tallies, what this invocation will push once its slots are reserved.
+    // With workgroup tallies, what this invocation will push once its slots are reserved: its
+    // shadow rays, and its reflected and transmitted rays, in that order.
     uint shadow_count = 0u;
-    uint spawn_count = 0u;
-    Spawn spawns[2];
+    Spawn reflection;
+    Spawn transmission;
+    bool reflects = false;
+    bool transmits = false;
     if (queued) {
         ray = rays_in[i];
         HitItem hit = hits[i];
@@ -225,6 +252,9 @@ void main() {
             Surface surface = surface_at(hit, sh.p);
             sh.material = surface.material;
             GpuMaterial m = materials[surface.material];
+            sh.specular_diffuse = m.specular_color_diffuse;
+            sh.ks = m.transmission_color_specular.w;
+            sh.shininess = m.shininess_kr_kt_ior.x;
             float ka = m.color_ambient.w;
             float kr = m.shininess_kr_kt_ior.y;
             float kt = m.shininess_kr_kt_ior.z;
@@ -251,7 +281,9 @@ void main() {
 #endif
             SHADE_FILM_ADD(ray.pixel, sh.weight * frame.ambient.rgb * ka * sh.od);
 
-            for (uint l = 0u; l < frame.light_count; ++l) {
+            // The ray's shadow samples so far: frame.effects.y of them per hit.
+            uint sample_index = 0u;
+            for (uint l = 0u; LIGHT_LOOP != 0 && l < frame.light_count; ++l) {
                 uint samples = lights[l].samples;
                 for (uint k = 0u; k < samples; ++k) {
                     vec3 c;
@@ -260,9 +292,10 @@ void main() {
                         if (WORKGROUP_TALLIES) {
                             ++shadow_count;
                         } else {
-                            push_shadow_ray(sh, ray.pixel, target, c);
+                            push_shadow_ray(sh, ray.pixel, target, c, i * frame.effects.y + sample_index);
                         }
                     }
+                    ++sample_index;
                 }
             }
 
@@ -271,9 +304,7 @@ void main() {
             bool rough = frame_uses(SCENE_KINDS_ROUGH) && (frame.effects.x & EFFECT_ROUGH) != 0u;
             float reflection_roughness = rough ? m.roughness.x : 0.0;
             float transmission_roughness = rough ? m.roughness.y : 0.0;
-            Spawn wanted[2];
-            uint wanted_count = 0u;
-            if (kr > 0.0) {
+            if (SPAWNS != 0 && kr > 0.0) {
                 vec3 weight = sh.weight * kr;
                 if (keep_spawn(ray.depth, weight)) {
                     vec3 r = reflect(d, sh.n);
@@ -281,10 +312,11 @@ void main() {
                         vec2 u = sample_random4(ray.pixel, ray.depth, DIM_REFLECTION).xy;
                         r = rough_direction(r, reflection_roughness, ng, u);
                     }
-                    wanted[wanted_count++] = Spawn(sh.above, r, weight);
+                    reflection = Spawn(sh.above, r, weight);
+                    reflects = true;
                 }
             }
-            if (kt > 0.0) {
+            if (SPAWNS != 0 && kt > 0.0) {
                 vec3 weight = sh.weight * kt * m.transmission_color_specular.rgb;
                 // Planes and lone triangles are thin sheets: transmitted light passes straight
                 // through.
@@ -305,14 +337,16 @@ void main() {
                         s.direction = rough_direction(s.direction, transmission_roughness,
                                                       reflected ? ng : -ng, u);
                     }
-                    wanted[wanted_count++] = s;
+                    transmission = s;
+                    transmits = true;
                 }
             }
-            for (uint k = 0u; k < wanted_count; ++k) {
-                if (WORKGROUP_TALLIES) {
-                    spawns[spawn_count++] = wanted[k];
-                } else {
-                    push_ray(ray, wanted[k]);
+            if (!WORKGROUP_TALLIES) {
+                if (reflects) {
+                    push_ray(ray, reflection, 2u * i);
+                }
+                if (transmits) {
+                    push_ray(ray, transmission, 2u * i + 1u);
                 }
             }
         }
@@ -322,6 +356,7 @@ void main() {
     }
 
     // Workgroup tallies: reserve the workgroup's slots, flush its statistics, then write.
+    uint spawn_count = uint(reflects) + uint(transmits);
     uint ray_slot = tally_add(TALLY_RAYS, spawn_count);
     uint shadow_slot = tally_add(TALLY_SHADOW_RAYS, shadow_count);
     tally_end();
@@ -349,10 +384,12 @@ void main() {
     barrier();
 
     uint ray_base = tally[TALLY_RAY_BASE] + ray_slot;
-    for (uint k = 0u; k < spawn_count; ++k) {
-        if (ray_base + k < frame.ray_capacity) {
-            write_ray(ray_base + k, ray, spawns[k]);
-        }
+    if (reflects && ray_base < frame.ray_capacity) {
+        write_ray(ray_base, ray, reflection);
+    }
+    uint transmission_slot = ray_base + uint(reflects);
+    if (transmits && transmission_slot < frame.ray_capacity) {
+        write_ray(transmission_slot, ray, transmission);
     }
     uint shadow_base = tally[TALLY_SHADOW_BASE] + shadow_slot;
     uint written = 0u;

@@ -329,6 +329,10 @@ struct BenchArgs {
     /// Directory of the scene files of suite render (and whitted_1080p.toml of suite kernels).
     #[arg(long, default_value = luch::bench::DEFAULT_SCENES_DIR)]
     scenes: PathBuf,
+    /// Suite kernels: run only this rung, by its name (`shade`) or its rays and name
+    /// (`bunny random: closest_hit (address)`); may be repeated. For a profiler.
+    #[arg(long)]
+    rung: Vec<String>,
     /// Vulkan device: an index from `luch devices` or a name substring.
     #[arg(long)]
     device: Option<String>,
@@ -905,6 +909,7 @@ fn bench(args: BenchArgs) -> anyhow::Result<()> {
         max_triangles: args.max_triangles,
         mesh_dir: args.mesh_dir,
         scenes_dir: args.scenes,
+        rungs: args.rung,
         device: selector(&args.device),
         ..Default::default()
     };

@@ -410,6 +410,10 @@ const BAD_INPUT: &[Case] = &[
         "no usable Vulkan device whose name contains \"nosuchdevicename\"",
     )
     .device(),
+    command(
+        "bench --suite grid --rung shade",
+        "only suite kernels has rungs to choose",
+    ),
     command("merge -o {out}", "required arguments were not provided"),
     command(
         "merge {dir}/none.exr -o {out}",

@@ -12,8 +12,9 @@
 //! one warm-up run per kernel (Mesa compiles a kernel on its first dispatch).
 //!
 //! Suite `kernels` ([`kernels`]) is a ladder of single kernels over the same rays — an empty
-//! dispatch, ray load/store, geometry loads through bindings and by device address, the grid
-//! walk without primitive tests, closest_hit, and shade with and without statistics.
+//! dispatch, ray load/store, slab tests, geometry loads through bindings and by device address,
+//! triangle tests in three layouts, queue pushes and film adds with and without atomics, the
+//! grid walk without primitive tests, closest_hit, and shade with and without its atomics.
 //!
 //! Results and their analysis: docs/BENCHMARKS.md.
 //!
@@ -40,6 +41,8 @@ use crate::scene::{Camera, FovAxis, Mesh, Scene};
 use crate::vk::{Context, ContextDesc, DeviceSelector, Validation};
 use crate::{Error, Result};
 
+mod kernel_data;
+mod kernel_report;
 pub mod kernels;
 mod meshes;
 mod report;
@@ -48,7 +51,7 @@ pub mod schema;
 #[cfg(test)]
 mod tests;
 
-pub use kernels::{KernelReport, Rung};
+pub use kernel_report::{Check, KernelReport, Rung};
 pub use meshes::torus;
 pub use report::{BenchReport, DensityRun, MeshResult, RayTiming, Summary};
 pub use scenes::{SceneReport, SceneRun, Setting};
@@ -97,6 +100,10 @@ pub struct BenchOptions {
     pub mesh_dir: PathBuf,
     /// The scene files of suite `render`: every `.toml` in this directory.
     pub scenes_dir: PathBuf,
+    /// Suite `kernels` runs only the rungs named here (a rung's name, `shade`, or its rays and
+    /// name, `bunny random: closest_hit (address)`); all of them when empty. Other suites take
+    /// none.
+    pub rungs: Vec<String>,
     pub device: DeviceSelector,
     pub validation: Validation,
 }
@@ -112,6 +119,7 @@ impl Default for BenchOptions {
             random_rays: 1 << 18,
             mesh_dir: PathBuf::from("scenes/meshes"),
             scenes_dir: PathBuf::from(DEFAULT_SCENES_DIR),
+            rungs: Vec::new(),
             device: DeviceSelector::Auto,
             validation: Validation::Off,
         }
@@ -178,6 +186,12 @@ impl SuiteReport {
 
 /// Runs the suite `options.suite`.
 pub fn run(options: &BenchOptions) -> Result<SuiteReport> {
+    if options.suite != SUITE_KERNELS && !options.rungs.is_empty() {
+        return Err(Error::InvalidArgument {
+            what: "bench rung",
+            msg: format!("only suite {SUITE_KERNELS} has rungs to choose"),
+        });
+    }
     if options.suite == SUITE_RENDER {
         scenes::run(options).map(SuiteReport::Render)
     } else if options.suite == SUITE_KERNELS {

@@ -190,5 +190,12 @@ pub struct KernelRung {
     pub rays: usize,
     /// GPU seconds of one dispatch.
     pub gpu_seconds: Summary,
+    /// The GPU seconds of each timed run, round by round (round k ran every rung once).
+    pub samples: Vec<f64>,
     pub mrays_per_second: f64,
+    /// What its hit records were compared with (`CPU`, or another rung of the same rays);
+    /// `None` for a rung whose records are not checked.
+    pub checked_against: Option<String>,
+    /// Rays whose records differ from that reference; `None` when not checked.
+    pub mismatches: Option<usize>,
 }

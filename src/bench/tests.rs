@@ -264,6 +264,11 @@ fn the_doc_names_every_bench_field_and_no_other() {
             rays_name: String::new(),
             rays: 1,
             gpu_seconds: some,
+            samples: vec![1.0],
+            check: Some(Check {
+                against: "CPU".into(),
+                mismatches: 0,
+            }),
         }],
         validation_messages: Vec::new(),
     });
@@ -426,26 +431,81 @@ fn kernels_suite_times_every_rung() {
     for want in [
         "empty",
         "ray load/store",
+        "slab test, mesh bounds",
+        "slab test (1 box)",
+        "slab tests (8 boxes)",
         "geometry loads (descriptor)",
         "geometry loads (address)",
+        "triangle tests, indexed (descriptor)",
+        "triangle tests, indexed (address)",
+        "triangle tests, vertex triplets",
+        "triangle tests, Woop",
+        "ray stores",
+        "queue push (atomic slot)",
+        "film stores",
+        "film adds (fixed point)",
         "grid walk (descriptor)",
         "grid walk, DDA only (descriptor)",
         "grid walk (address)",
         "closest_hit (descriptor)",
         "closest_hit (address)",
         "shade",
+        "shade, every ray a miss",
+        "shade, rays sorted by object",
         "shade, workgroup atomics",
         "shade without statistics",
         "shade without film adds",
+        "shade without queue atomics",
+        "shade without atomics",
+        "shade without the light loop",
+        "shade without secondary rays",
     ] {
         assert!(names.contains(&want), "no rung {want:?} in {names:?}");
+    }
+    // The slab rungs equal the CPU's tests and the triangle layouts the indexed triangles', on
+    // both ray sets.
+    for set in ["bunny primary", "bunny random"] {
+        let checked: Vec<(&str, &str)> = report
+            .rungs
+            .iter()
+            .filter(|r| r.rays_name == set)
+            .filter_map(|r| {
+                r.check
+                    .as_ref()
+                    .map(|c| (r.name.as_str(), c.against.as_str()))
+            })
+            .collect();
+        assert_eq!(
+            checked.iter().map(|c| c.0).collect::<Vec<_>>(),
+            [
+                "slab test, mesh bounds",
+                "slab test (1 box)",
+                "slab tests (8 boxes)",
+                "triangle tests, indexed (address)",
+                "triangle tests, vertex triplets",
+                "triangle tests, Woop",
+            ],
+            "{set}"
+        );
+        assert!(checked[..3].iter().all(|c| c.1 == "CPU"), "{checked:?}");
+        assert!(checked[3..]
+            .iter()
+            .all(|c| c.1.starts_with("triangle tests, indexed (descriptor)")));
+    }
+    for r in &report.rungs {
+        if let Some(c) = &r.check {
+            assert_eq!(c.mismatches, 0, "{} on {}: {c:?}", r.name, r.rays_name);
+        }
     }
     for r in &report.rungs {
         let expected = match r.rays_name.as_str() {
             "bunny primary" => 64 * 64,
-            _ => 4096,
+            "bunny random" => 4096,
+            // Whole 1920-pixel rows of whitted_1080p, as many as fit in 4096 rays.
+            _ => 4096 / 1920 * 1920,
         };
         assert_eq!(r.rays, expected, "{r:?}");
+        assert_eq!(r.samples.len(), 1, "{r:?}");
         assert!(
             r.gpu_seconds.median > 0.0 && r.mrays_per_second() > 0.0,
             "{r:?}"
@@ -458,6 +518,60 @@ fn kernels_suite_times_every_rung() {
     assert!(report
         .table()
         .contains("| closest_hit (address) | closest_hit |"));
+    assert!(report.table().contains("against CPU: 0 differ"));
+}
+
+#[test]
+fn kernels_suite_runs_the_rungs_named() {
+    let options = BenchOptions {
+        suite: SUITE_KERNELS.into(),
+        rungs: vec![
+            "shade".into(),
+            "bunny random: triangle tests, Woop".into(),
+            "triangle tests, indexed (descriptor)".into(),
+        ],
+        ..options()
+    };
+    let Some(report) = ran(kernels::run(&options)) else {
+        return;
+    };
+    let ran: Vec<(&str, &str)> = report
+        .rungs
+        .iter()
+        .map(|r| (r.rays_name.as_str(), r.name.as_str()))
+        .collect();
+    assert_eq!(
+        ran,
+        [
+            ("bunny primary", "triangle tests, indexed (descriptor)"),
+            ("bunny random", "triangle tests, indexed (descriptor)"),
+            ("bunny random", "triangle tests, Woop"),
+            ("whitted_1080p camera", "shade"),
+        ]
+    );
+    // The Woop rung's reference ran, so it is checked.
+    assert_eq!(
+        report.rungs[2].check.as_ref().map(|c| c.mismatches),
+        Some(0)
+    );
+    let unknown = BenchOptions {
+        rungs: vec!["no such rung".into()],
+        ..options.clone()
+    };
+    match kernels::run(&unknown) {
+        Err(e @ Error::InvalidArgument { .. }) => {
+            assert!(
+                e.to_string().contains("\"no such rung\" names no rung"),
+                "{e}"
+            )
+        }
+        other => panic!("expected InvalidArgument, got {other:?}"),
+    }
+    let grid = BenchOptions {
+        suite: SUITE_GRID.into(),
+        ..options
+    };
+    assert!(matches!(run(&grid), Err(Error::InvalidArgument { .. })));
 }
 
 #[test]

@@ -161,6 +161,18 @@ pub const BINDING_AOV_TOTAL: u32 = 22;
 /// Number of bindings in the one descriptor set layout all kernels share.
 pub const BINDING_COUNT: u32 = 23;
 
+/// Triangles each ray of the triangle rungs of `luch bench --suite kernels` tests (and whose
+/// loads the geometry-loads rung makes).
+pub const BENCH_TRIANGLES: u32 = 8;
+/// Boxes each ray of the slab rung tests: four BVH nodes' box pairs.
+pub const BENCH_BOXES: u32 = 8;
+/// The bench data of the kernels suite (src/bench/kernel_data.rs, glsl/common/bench.glsl) holds
+/// boxes in this many vec4 each (min, max): the mesh's, then each triangle's ...
+pub const BENCH_BOX_VEC4S: u32 = 2;
+/// ... then, in an array of its own, each triangle's vertices in this many vec4 (a vertex
+/// triplet), and then in a third array the rows of its Woop transform in as many.
+pub const BENCH_TRIANGLE_VEC4S: u32 = 3;
+
 /// Every constant above, as the macros the kernels see.
 pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("WORKGROUP_SIZE", WORKGROUP_SIZE),
@@ -251,6 +263,10 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_REFERENCES", BINDING_REFERENCES),
     ("BINDING_ACCUM", BINDING_ACCUM),
     ("BINDING_AOV_TOTAL", BINDING_AOV_TOTAL),
+    ("BENCH_TRIANGLES", BENCH_TRIANGLES),
+    ("BENCH_BOXES", BENCH_BOXES),
+    ("BENCH_BOX_VEC4S", BENCH_BOX_VEC4S),
+    ("BENCH_TRIANGLE_VEC4S", BENCH_TRIANGLE_VEC4S),
 ];
 
 /// The float constants, as the macros the kernels see (written in full precision).
@@ -327,6 +343,33 @@ pub const KERNEL_BUILDS: &[KernelBuild] = &[
     ("bench_geometry_loads", "", &[]),
     ("bench_grid_walk", "", &[]),
     ("bench_grid_walk", "_dda", &[("DDA_ONLY", "1")]),
+    ("bench_slabs", "", &[]),
+    ("bench_slabs", "_one", &[("SLAB_BOXES", "1")]),
+    (
+        "bench_slabs",
+        "_bounds",
+        &[("SLAB_BOXES", "1"), ("SLAB_MESH_BOUNDS", "1")],
+    ),
+    ("bench_triangles", "", &[("TRIANGLE_LAYOUT", "0")]),
+    ("bench_triangles", "_triplets", &[("TRIANGLE_LAYOUT", "1")]),
+    ("bench_triangles", "_woop", &[("TRIANGLE_LAYOUT", "2")]),
+    ("bench_queue_push", "", &[("PLAIN_STORES", "0")]),
+    ("bench_queue_push", "_plain", &[("PLAIN_STORES", "1")]),
+    (
+        "bench_film",
+        "",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("PLAIN_STORES", "0")],
+    ),
+    (
+        "bench_film",
+        "_float",
+        &[("FILM_FLOAT_ATOMICS", "1"), ("PLAIN_STORES", "0")],
+    ),
+    (
+        "bench_film",
+        "_plain",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("PLAIN_STORES", "1")],
+    ),
     (
         "shade",
         "_no_stats",
@@ -336,5 +379,30 @@ pub const KERNEL_BUILDS: &[KernelBuild] = &[
         "shade",
         "_no_film",
         &[("FILM_FLOAT_ATOMICS", "0"), ("FILM_ADDS", "0")],
+    ),
+    (
+        "shade",
+        "_no_queue_atomics",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("QUEUE_ATOMICS", "0")],
+    ),
+    (
+        "shade",
+        "_no_atomics",
+        &[
+            ("FILM_FLOAT_ATOMICS", "0"),
+            ("STATISTICS", "0"),
+            ("FILM_ADDS", "0"),
+            ("QUEUE_ATOMICS", "0"),
+        ],
+    ),
+    (
+        "shade",
+        "_no_lights",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("LIGHT_LOOP", "0")],
+    ),
+    (
+        "shade",
+        "_no_spawns",
+        &[("FILM_FLOAT_ATOMICS", "0"), ("SPAWNS", "0")],
     ),
 ];

@@ -168,6 +168,70 @@ impl Renderer {
         hits: Option<&[HitItem]>,
         parameter: u32,
     ) -> Result<Option<f64>> {
+        Ok(self.run_probe(kernel, rays, hits, parameter, false)?.0)
+    }
+
+    /// [`Renderer::time_kernel`], returning the hit records the kernel left, one per ray.
+    pub fn probe_hits(
+        &self,
+        kernel: &ProbeKernel,
+        rays: &[RayItem],
+        hits: Option<&[HitItem]>,
+        parameter: u32,
+    ) -> Result<Vec<HitItem>> {
+        Ok(self.run_probe(kernel, rays, hits, parameter, true)?.1)
+    }
+
+    /// Puts `bytes` at the start of the shadow queue, for probe kernels that read data of their
+    /// own there (the kernels suite's bench data, glsl/common/bench.glsl): the descriptor layout
+    /// has no binding to spare, and no probe kernel that reads such data queues shadow rays.
+    /// The data stays until a frame or a kernel writes shadow rays.
+    pub fn write_probe_data(&self, bytes: &[u8]) -> Result<()> {
+        let target = &self.buffers.shadow_rays;
+        if bytes.len() as u64 > target.size {
+            return Err(crate::Error::InvalidArgument {
+                what: "probe data",
+                msg: format!(
+                    "{} bytes for a shadow queue of {} bytes; give the renderer a larger \
+                     shadow capacity",
+                    bytes.len(),
+                    target.size
+                ),
+            });
+        }
+        if bytes.is_empty() {
+            return Ok(());
+        }
+        let mut staging = Buffer::new(
+            &self.context,
+            BufferDesc::staging(bytes.len() as u64),
+            "probe data staging",
+        )?;
+        staging.write(bytes)?;
+        let recorder = CommandRecorder::begin(&self.context, "probe data")?;
+        // SAFETY: recording; the target holds at least `bytes` (checked above).
+        unsafe {
+            self.context.device.cmd_copy_buffer(
+                recorder.cmd,
+                staging.handle,
+                target.handle,
+                &[vk::BufferCopy::default().size(bytes.len() as u64)],
+            );
+        }
+        compute_barrier(&self.context, recorder.cmd);
+        recorder.submit_and_wait()
+    }
+
+    /// One probe dispatch (see [`Renderer::time_kernel`]); with `read_hits`, the hit records
+    /// after it.
+    fn run_probe(
+        &self,
+        kernel: &ProbeKernel,
+        rays: &[RayItem],
+        hits: Option<&[HitItem]>,
+        parameter: u32,
+        read_hits: bool,
+    ) -> Result<(Option<f64>, Vec<HitItem>)> {
         let recorder = CommandRecorder::begin(&self.context, "probe kernel")?;
         let cmd = recorder.cmd;
         let _staging = self.record_queue_upload(cmd, rays, hits)?;
@@ -191,13 +255,29 @@ impl Renderer {
             Groups::Indirect(self.buffers.counters.handle, RAY_DISPATCH_OFFSET),
             &mut timestamps,
         );
+        let hit_bytes = (rays.len() * std::mem::size_of::<HitItem>()) as u64;
+        let readback = if read_hits && hit_bytes > 0 {
+            let readback =
+                self.record_readback(cmd, &self.buffers.hits, hit_bytes, "probe hits readback")?;
+            host_read_barrier(&self.context, cmd);
+            Some(readback)
+        } else {
+            None
+        };
         recorder.submit_and_wait()?;
-        Ok(read_spans(timestamps.as_ref())?.and_then(|timed| {
+        let seconds = read_spans(timestamps.as_ref())?.and_then(|timed| {
             timed
                 .spans
                 .get(span? as usize)
                 .map(|&(b, e)| (e - b).max(0.0) * 1e-9)
-        }))
+        });
+        let hits = match readback {
+            Some(r) => {
+                bytemuck::cast_slice::<u8, HitItem>(&r.read()?[..hit_bytes as usize]).to_vec()
+            }
+            None => Vec::new(),
+        };
+        Ok((seconds, hits))
     }
 
     /// The shadow rays the last shadow test of the last [`Renderer::render`] read, as the shading
