@@ -13,7 +13,7 @@ use crate::render::Frame;
 /// One output variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Aov {
-    /// Nodes or cells visited by the pixel's rays and shadow rays: grid cells and BVH nodes,
+    /// Nodes or cells visited by the pixel's rays and shadow rays: grid cells and tree nodes,
     /// whatever structure each level uses.
     Cells,
     /// Primitives tested by those walks.

@@ -131,7 +131,8 @@ struct RenderArgs {
     /// Grid density λ: cells per primitive (Cleary–Wyvill).
     #[arg(long)]
     grid_density: Option<f32>,
-    /// Acceleration structure of both levels (grid, bvh), or of each: top:bvh,mesh:grid
+    /// Acceleration structure of both levels (grid, bvh, kdtree, octree), or of each:
+    /// top:bvh,mesh:grid
     /// (overrides the scene's [render] accel; default grid).
     #[arg(long, value_parser = parse_accel)]
     accel: Option<AccelChoice>,
@@ -306,7 +307,8 @@ struct TraceArgs {
     /// Grid density λ: cells per primitive (Cleary–Wyvill).
     #[arg(long)]
     grid_density: Option<f32>,
-    /// Acceleration structure of both levels (grid, bvh), or of each: top:bvh,mesh:grid
+    /// Acceleration structure of both levels (grid, bvh, kdtree, octree), or of each:
+    /// top:bvh,mesh:grid
     /// (overrides the scene's [render] accel; default grid).
     #[arg(long, value_parser = parse_accel)]
     accel: Option<AccelChoice>,

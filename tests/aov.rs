@@ -137,14 +137,15 @@ fn camera_ray_costs_equal_the_cpu_mirror() {
     check_camera_ray_costs(&context, &scene);
 }
 
-/// The same with a BVH at either level or both: the nodes the BVH walks enter count as its
+/// The same through the trees at either level or both: the nodes the walks enter count as
 /// cells, and they and the tests equal the mirror's.
 #[test]
-fn camera_ray_costs_through_bvhs_equal_the_cpu_mirror() {
+fn camera_ray_costs_through_trees_equal_the_cpu_mirror() {
     let Some(context) = common::context() else {
         return;
     };
-    for accel in ["bvh", "top:bvh,mesh:grid", "top:grid,mesh:bvh"] {
+    // Every tree at each level, in three renders.
+    for accel in ["bvh", "top:kdtree,mesh:octree", "top:octree,mesh:kdtree"] {
         let mut scene = scene(96, 64, "[render]\nmax_depth = 0");
         scene.render.accel = Some(AccelChoice::parse(accel).expect("accel"));
         eprintln!("accel {accel}");
@@ -159,7 +160,7 @@ fn camera_ray_costs_of_every_kind_equal_the_cpu_mirror() {
     let Some(context) = common::context() else {
         return;
     };
-    for accel in [AccelKind::Grid, AccelKind::Bvh] {
+    for accel in AccelKind::ALL {
         let mut scene =
             Scene::load(std::path::Path::new("scenes/objects.toml")).expect("objects.toml");
         scene.lights.clear();
@@ -343,15 +344,19 @@ fn csg_and_blob_costs_with_shadows_equal_the_cpu_mirror() {
     check_csg_and_blob_costs(&context, csg_blob_scene());
 }
 
-/// The same through a top-level BVH, where each CSG and blob is met once.
+/// The same through each tree: a BVH meets each CSG and blob once, a kd-tree and an octree in
+/// every leaf they overlap.
 #[test]
-fn csg_and_blob_costs_with_shadows_through_a_bvh_equal_the_cpu_mirror() {
+fn csg_and_blob_costs_with_shadows_through_trees_equal_the_cpu_mirror() {
     let Some(context) = common::context() else {
         return;
     };
-    let mut scene = csg_blob_scene();
-    scene.render.accel = Some(AccelChoice::both(AccelKind::Bvh));
-    check_csg_and_blob_costs(&context, scene);
+    for kind in AccelKind::ALL.into_iter().skip(1) {
+        eprintln!("accel {}", kind.name());
+        let mut scene = csg_blob_scene();
+        scene.render.accel = Some(AccelChoice::both(kind));
+        check_csg_and_blob_costs(&context, scene);
+    }
 }
 
 fn check_csg_and_blob_costs(context: &Arc<Context>, scene: Scene) {

@@ -246,7 +246,8 @@ fn ill_conditioned(
 }
 
 /// Checks the closest and any hits of `rays` against brute force through every kind of
-/// accelerator, both levels of one kind (and, with `mixed`, each level of another kind).
+/// accelerator, both levels of one kind (and, with `mixed`, each kind at one level with the
+/// grid at the other).
 fn check(scene: &Scene, rays: &[RayItem], what: &str) {
     check_accels(scene, rays, what, false);
 }
@@ -266,12 +267,16 @@ fn check_accels(scene: &Scene, rays: &[RayItem], what: &str, mixed: bool) {
         .collect();
     let mut accels: Vec<AccelChoice> = AccelKind::ALL.map(AccelChoice::both).to_vec();
     if mixed {
-        for top in AccelKind::ALL {
-            for mesh in AccelKind::ALL {
-                if top != mesh {
-                    accels.push(AccelChoice { top, mesh });
-                }
-            }
+        for kind in AccelKind::ALL.into_iter().skip(1) {
+            let grid = AccelKind::Grid;
+            accels.push(AccelChoice {
+                top: kind,
+                mesh: grid,
+            });
+            accels.push(AccelChoice {
+                top: grid,
+                mesh: kind,
+            });
         }
     }
     for accel in accels {

@@ -92,7 +92,13 @@ fn every_accelerator_finds_the_same_hits() {
         5,
         "{grid}"
     );
-    for accel in ["bvh", "top:bvh,mesh:grid", "top:grid,mesh:bvh"] {
+    for accel in [
+        "bvh",
+        "kdtree",
+        "octree",
+        "top:bvh,mesh:grid",
+        "top:grid,mesh:octree",
+    ] {
         let (run, csv) = trace_with(&dir, &obj, rays, &["--accel", accel]);
         assert_eq!(run.code, Some(0), "{accel}: {}", run.describe());
         assert_eq!(csv, grid, "--accel {accel}");

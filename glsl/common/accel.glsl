@@ -2,8 +2,8 @@
 // through one level's structure — the top level over the scene's objects, or a mesh's over its
 // triangles — as a stream of candidate primitives in t order, each with the [entry, exit)
 // range of t in which its hits count. A hit beyond `exit` is found again later in the walk
-// (a grid references a primitive from every cell it overlaps); a BVH yields each primitive once,
-// over the whole segment. `candidates_limit` ends the walk at a closest hit found.
+// (a grid, kd-tree or octree references a primitive from every cell or leaf it overlaps); a BVH
+// yields each primitive once, over the whole segment. `candidates_limit` ends the walk at a closest hit found.
 //
 // Which structure each level uses is the specialization constant SPEC_ACCELS
 // (src/accel/kind.rs): the driver compiles only the walks in use. src/reference/mirror.rs
@@ -13,6 +13,8 @@
 
 #include "bvh_walk.glsl"
 #include "grid_walk.glsl"
+#include "kdtree_walk.glsl"
+#include "octree_walk.glsl"
 
 layout(constant_id = SPEC_ACCELS) const uint ACCELS = 0u;
 
@@ -29,17 +31,25 @@ uint mesh_accel() {
 struct Candidates {
     GridCandidates grid;
     BvhCandidates bvh;
+    KdTreeCandidates kdtree;
+    OctreeCandidates octree;
     float entry;  // the current candidate's range of t
     float exit;
 };
 
-// Starts the walk of a level of kind `kind` — grid g or tree t — over [tmin, tmax] of o + t·d;
+// Starts the walk of a level of kind `kind` (ACCEL_*) — grid g or tree t — over [tmin, tmax] of o + t·d;
 // false when it yields nothing.
 bool candidates_begin(uint kind, GpuGrid g, GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out Candidates c) {
     c.entry = -T_INFINITY;
     c.exit = T_INFINITY;
     if (kind == ACCEL_BVH) {
         return bvh_candidates_begin(t, o, d, tmin, tmax, c.bvh);
+    }
+    if (kind == ACCEL_KDTREE) {
+        return kdtree_candidates_begin(t, o, d, tmin, tmax, c.kdtree);
+    }
+    if (kind == ACCEL_OCTREE) {
+        return octree_candidates_begin(t, o, d, tmin, tmax, c.octree);
     }
     bool any = grid_candidates_begin(g, o, d, tmin, tmax, c.grid);
     c.entry = c.grid.entry;
@@ -48,9 +58,21 @@ bool candidates_begin(uint kind, GpuGrid g, GpuTree t, vec3 o, vec3 d, float tmi
 }
 
 // The next candidate and its range; false at the walk's end.
-bool candidates_next(uint kind, GpuGrid g, inout Candidates c, out uint candidate) {
+bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out uint candidate) {
     if (kind == ACCEL_BVH) {
         return bvh_candidates_next(c.bvh, candidate);
+    }
+    if (kind == ACCEL_KDTREE) {
+        bool more = kdtree_candidates_next(t, c.kdtree, candidate);
+        c.entry = c.kdtree.entry;
+        c.exit = c.kdtree.exit;
+        return more;
+    }
+    if (kind == ACCEL_OCTREE) {
+        bool more = octree_candidates_next(t, c.octree, candidate);
+        c.entry = c.octree.entry;
+        c.exit = c.octree.exit;
+        return more;
     }
     bool more = grid_candidates_next(g, c.grid, candidate);
     c.entry = c.grid.entry;
@@ -62,6 +84,10 @@ bool candidates_next(uint kind, GpuGrid g, inout Candidates c, out uint candidat
 void candidates_limit(uint kind, inout Candidates c, float t) {
     if (kind == ACCEL_BVH) {
         bvh_candidates_limit(c.bvh, t);
+    } else if (kind == ACCEL_KDTREE) {
+        kdtree_candidates_limit(c.kdtree, t);
+    } else if (kind == ACCEL_OCTREE) {
+        octree_candidates_limit(c.octree, t);
     } else {
         grid_candidates_limit(c.grid, t);
     }

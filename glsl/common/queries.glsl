@@ -109,7 +109,7 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
     WatertightRay wr = watertight_ray(d);
     bool found = false;
     uint tri;
-    while (candidates_next(mesh_accel(), m.grid, c, tri)) {
+    while (candidates_next(mesh_accel(), m.grid, m.tree, c, tri)) {
         uvec4 idx = mesh_triangle(m, tri);
         vec2 uv;
         COUNT_TEST(OBJECT_MESH);
@@ -158,7 +158,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     // larger t_best is still the first below the current one.
     SweptObject swept = swept_none();
     uint index;
-    while (candidates_next(top_accel(), frame.top_grid, c, index)) {
+    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
         uint kind = objects[index].kind;
         if (is_swept(kind)) {
             if (swept.index != index) {
@@ -229,7 +229,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
     // The last CSG or blob tested (all of which miss: a hit returns).
     uint swept = 0xffffffffu;
     uint index;
-    while (candidates_next(top_accel(), frame.top_grid, c, index)) {
+    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
         uint kind = objects[index].kind;
         if (is_swept(kind)) {
             if (swept != index) {
@@ -283,7 +283,7 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
     }
     WatertightRay wr = watertight_ray(d);
     uint tri;
-    while (candidates_next(mesh_accel(), m.grid, c, tri)) {
+    while (candidates_next(mesh_accel(), m.grid, m.tree, c, tri)) {
         uvec4 idx = mesh_triangle(m, tri);
         vec2 uv;
         COUNT_TEST(OBJECT_MESH);
@@ -322,7 +322,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
         return transmit;
     }
     uint index;
-    while (candidates_next(top_accel(), frame.top_grid, c, index)) {
+    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
         uint kind = objects[index].kind;
         if (kind == OBJECT_MESH) {
             GpuInstance inst = instances[objects[index].instance];

@@ -15,17 +15,28 @@ pub enum AccelKind {
     Grid,
     /// The binned-SAH bounding volume hierarchy ([`super::Bvh`]).
     Bvh,
+    /// The SAH kd-tree ([`super::kdtree::KdTree`]).
+    KdTree,
+    /// The adaptive octree ([`super::octree::Octree`]).
+    Octree,
 }
 
 impl AccelKind {
     /// Every kind, in the order the CLI lists them.
-    pub const ALL: [AccelKind; 2] = [AccelKind::Grid, AccelKind::Bvh];
+    pub const ALL: [AccelKind; 4] = [
+        AccelKind::Grid,
+        AccelKind::Bvh,
+        AccelKind::KdTree,
+        AccelKind::Octree,
+    ];
 
     /// The name of the kind on the command line, in scene files and in profiles.
     pub fn name(self) -> &'static str {
         match self {
             AccelKind::Grid => "grid",
             AccelKind::Bvh => "bvh",
+            AccelKind::KdTree => "kdtree",
+            AccelKind::Octree => "octree",
         }
     }
 
@@ -34,6 +45,8 @@ impl AccelKind {
         match self {
             AccelKind::Grid => gpu::ACCEL_GRID,
             AccelKind::Bvh => gpu::ACCEL_BVH,
+            AccelKind::KdTree => gpu::ACCEL_KDTREE,
+            AccelKind::Octree => gpu::ACCEL_OCTREE,
         }
     }
 
@@ -42,7 +55,7 @@ impl AccelKind {
         Self::ALL.into_iter().find(|k| k.name() == text)
     }
 
-    /// The names of every kind, joined for an error message: `grid, bvh`.
+    /// The names of every kind, joined for an error message: `grid, bvh, kdtree, octree`.
     pub fn names() -> String {
         Self::ALL.map(AccelKind::name).join(", ")
     }
@@ -152,7 +165,7 @@ mod tests {
         for (text, message) in [
             (
                 "octopus",
-                "unknown accelerator \"octopus\" (expected one of grid, bvh)",
+                "unknown accelerator \"octopus\" (expected one of grid, bvh, kdtree, octree)",
             ),
             ("", "unknown accelerator \"\""),
             ("top:bvh,top:grid", "level top given twice"),

@@ -25,9 +25,12 @@ pub const SPEC_CSG_LEAVES: u32 = 4;
 pub const SPEC_ACCELS: u32 = 5;
 /// Where the meshes' `ACCEL_*` code starts in [`SPEC_ACCELS`].
 pub const ACCEL_MESH_SHIFT: u32 = 4;
-/// The acceleration structures (`crate::accel::AccelKind`): the uniform grid, the BVH.
+/// The acceleration structures (`crate::accel::AccelKind`): the uniform grid, the BVH, the
+/// kd-tree, the octree.
 pub const ACCEL_GRID: u32 = 0;
 pub const ACCEL_BVH: u32 = 1;
+pub const ACCEL_KDTREE: u32 = 2;
+pub const ACCEL_OCTREE: u32 = 3;
 /// Entries of the BVH walk's stack: the deepest level the builder makes
 /// (`crate::accel::bvh::MAX_DEPTH`).
 pub const BVH_STACK_SIZE: u32 = 32;
@@ -232,6 +235,8 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("ACCEL_MESH_SHIFT", ACCEL_MESH_SHIFT),
     ("ACCEL_GRID", ACCEL_GRID),
     ("ACCEL_BVH", ACCEL_BVH),
+    ("ACCEL_KDTREE", ACCEL_KDTREE),
+    ("ACCEL_OCTREE", ACCEL_OCTREE),
     ("BVH_STACK_SIZE", BVH_STACK_SIZE),
     ("SCENE_KINDS_TRANSFORMED", SCENE_KINDS_TRANSFORMED),
     ("SCENE_KINDS_MOVING", SCENE_KINDS_MOVING),

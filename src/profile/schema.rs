@@ -212,7 +212,7 @@ pub struct Grid {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Accel {
-    /// `grid` or `bvh`.
+    /// `grid`, `bvh`, `kdtree` or `octree`.
     pub kind: String,
     /// Primitives offered to the build.
     pub primitives: usize,

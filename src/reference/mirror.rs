@@ -3,19 +3,21 @@
 //! [`SceneGeometry`], counting the cells and tests the AOV kernel variants count.
 //!
 //! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid_walk.glsl,
-//! accel.glsl, queries.glsl, csg.glsl, shapes.glsl and shapes/; the BVH walk of bvh_walk.glsl is
-//! `crate::accel::bvh::BvhCandidates`): the same f32 operations on the same operands in the same order,
+//! accel.glsl, queries.glsl, csg.glsl, shapes.glsl and shapes/; the tree walks of bvh_walk.glsl,
+//! kdtree_walk.glsl and octree_walk.glsl are `crate::accel::bvh::BvhCandidates`,
+//! `crate::accel::kdtree::KdTreeWalk` and `crate::accel::octree::OctreeWalk`): the same f32 operations on the same operands in the same order,
 //! GLSL's `min`/`max`/`clamp`/`floor` and float-to-int conversion as Mesa's lavapipe runs them,
 //! and no fused multiply-add. The walk is the 3D-DDA of Amanatides & Woo 1987, "A Fast Voxel
 //! Traversal Algorithm for Ray Tracing" (t at the next boundary accumulated by `t_next +=
 //! t_delta`, ties to x, then y, then z), over the two-level structure: planes tested apart, a
-//! top level (grid or BVH, as [`SceneGeometry::accels`] says) of analytic objects and mesh
-//! instances, and per mesh a grid or BVH in object space; the queries run over either through
+//! top level (grid, BVH, kd-tree or octree, as [`SceneGeometry::accels`] says) of analytic
+//! objects and mesh instances, and per mesh one of those in object space; the queries run over
+//! any of them through
 //! one candidate stream (`Candidates`, accel.glsl's). Triangles use the watertight test of Woop, Benthin & Wald 2013, "Watertight
 //! Ray/Triangle Intersection" (JCGT 2(1)).
 //!
 //! So for ordinary rays the answers — and the [`Cost`] counts, which the AOV kernels record per
-//! pixel — agree exactly with the GPU: every grid cell or BVH node entered is one cell
+//! pixel — agree exactly with the GPU: every grid cell or tree node entered is one cell
 //! (`COUNT_CELL()`),
 //! every intersection call one test (`COUNT_TEST()`); a plane is one test per query, a mesh
 //! instance reference is no test itself, but its mesh walk's cells and triangle tests count.
@@ -41,7 +43,12 @@
 //! (shapes/blob.glsl); `csg` the CSG sweep (csg.glsl); this file the walk (grid_walk.glsl) and
 //! the queries (queries.glsl).
 
+use glam::Vec3;
+
 use crate::accel::bvh::walk::BvhCandidates;
+use crate::accel::bvh::{Segment, WalkCost};
+use crate::accel::kdtree::{KdTreeWalk, LeafWalk};
+use crate::accel::octree::OctreeWalk;
 use crate::accel::AccelKind;
 use crate::gpu::{
     GpuGrid, GpuInstance, GpuMesh, OBJECT_BLOB, OBJECT_CSG, OBJECT_MESH, SHADOWS_OPAQUE, T_INFINITY,
@@ -275,10 +282,39 @@ impl GridCandidates<'_> {
     }
 }
 
+/// `KdTreeCandidates` and `OctreeCandidates`: a spatial tree's leaves as a stream of their
+/// references (each leaf's range of t is its candidates' range).
+struct TreeCandidates<'a, W> {
+    walk: W,
+    references: &'a [u32],
+    next: usize,
+    end: usize,
+}
+
+impl<W: LeafWalk> TreeCandidates<'_, W> {
+    /// The next reference and its leaf's range, walking on through the leaves as they run
+    /// out, counting every node entered as a cell.
+    fn next(&mut self, cost: &mut Cost, range: &mut (f32, f32)) -> Option<u32> {
+        while self.next == self.end {
+            let mut walk_cost = WalkCost::default();
+            let leaf = self.walk.next_leaf(&mut walk_cost);
+            cost.cells += walk_cost.nodes;
+            let leaf = leaf?;
+            *range = (leaf.entry, leaf.exit);
+            self.next = leaf.first as usize;
+            self.end = self.next + leaf.count as usize;
+        }
+        self.next += 1;
+        self.references.get(self.next - 1).copied()
+    }
+}
+
 /// The walk of one kind (`Candidates` of accel.glsl holds one of each; one is used).
 enum Walk<'a> {
     Grid(GridCandidates<'a>),
     Bvh(BvhCandidates<'a>),
+    KdTree(TreeCandidates<'a, KdTreeWalk<'a>>),
+    Octree(TreeCandidates<'a, OctreeWalk<'a>>),
 }
 
 /// `Candidates`: a walk through one level's structure as a stream of candidate primitives,
@@ -346,6 +382,38 @@ impl<'a> Candidates<'a> {
                     exit: T_INFINITY,
                 })
             }
+            AccelKind::KdTree | AccelKind::Octree => {
+                let segment = Segment {
+                    origin: Vec3::from_array(o),
+                    dir: Vec3::from_array(d),
+                    tmin,
+                    tmax,
+                };
+                let (min, max) = (Vec3::from(xyz(tree.min)), Vec3::from(xyz(tree.max)));
+                let references = geometry.tree_references(tree);
+                let walk = if kind == AccelKind::KdTree {
+                    let nodes = geometry.tree_nodes(tree);
+                    Walk::KdTree(TreeCandidates {
+                        walk: KdTreeWalk::begin_in(nodes, min, max, &segment)?,
+                        references,
+                        next: 0,
+                        end: 0,
+                    })
+                } else {
+                    let nodes = geometry.tree_nodes(tree);
+                    Walk::Octree(TreeCandidates {
+                        walk: OctreeWalk::begin_in(nodes, min, max, &segment)?,
+                        references,
+                        next: 0,
+                        end: 0,
+                    })
+                };
+                Some(Candidates {
+                    walk,
+                    entry: -T_INFINITY,
+                    exit: T_INFINITY,
+                })
+            }
         }
     }
 
@@ -364,6 +432,18 @@ impl<'a> Candidates<'a> {
                 Some(c.refs[c.next - 1])
             }
             Walk::Bvh(c) => c.next(&mut cost.cells),
+            Walk::KdTree(c) => {
+                let mut range = (self.entry, self.exit);
+                let next = c.next(cost, &mut range);
+                (self.entry, self.exit) = range;
+                next
+            }
+            Walk::Octree(c) => {
+                let mut range = (self.entry, self.exit);
+                let next = c.next(cost, &mut range);
+                (self.entry, self.exit) = range;
+                next
+            }
         }
     }
 
@@ -372,6 +452,8 @@ impl<'a> Candidates<'a> {
         match &mut self.walk {
             Walk::Grid(c) => c.w.t_end = min(c.w.t_end, t),
             Walk::Bvh(c) => c.set_limit(t),
+            Walk::KdTree(c) => c.walk.limit(t),
+            Walk::Octree(c) => c.walk.limit(t),
         }
     }
 }

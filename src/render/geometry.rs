@@ -1,8 +1,9 @@
 //! Scene geometry as the GPU reads it: a two-level acceleration structure, each level a uniform
-//! grid or a BVH ([`AccelChoice`]).
+//! grid, a BVH, a kd-tree or an octree ([`AccelChoice`]).
 //!
 //! The top level holds every bounded object — in a grid, spheres and triangles by exact
-//! overlap and the others by their world-space bounds; in a BVH, each by its bounds; planes are
+//! overlap and the others by their world-space bounds (a kd-tree's and an octree's leaves
+//! likewise); in a BVH, each by its bounds; planes are
 //! unbounded and tested apart. Each mesh is stored once, with its own structure in object
 //! space; an instance is a transform plus a mesh, so a ray reaching an instance goes into
 //! object space by M⁻¹ and walks the mesh's structure, and normals come back by (M⁻¹)ᵀ. All
@@ -18,6 +19,8 @@
 
 use glam::{Affine3A, DMat3, DMat4, DVec4, Vec3};
 
+use crate::accel::kdtree::KdTree;
+use crate::accel::octree::Octree;
 use crate::accel::{
     AccelChoice, AccelKind, Boxes, Bvh, BvhNode, Grid, GridStats, Primitives, Spheres, Triangles,
 };
@@ -83,6 +86,30 @@ impl AccelStats {
             nodes: resolution.iter().map(|&r| r as usize).product(),
             references: stats.references,
             depth: 0,
+        }
+    }
+
+    fn kdtree(stats: &crate::accel::kdtree::KdTreeStats) -> AccelStats {
+        AccelStats {
+            kind: AccelKind::KdTree,
+            build_seconds: stats.build_seconds,
+            primitives: stats.primitives,
+            bytes: stats.bytes,
+            nodes: stats.nodes,
+            references: stats.references,
+            depth: stats.max_depth,
+        }
+    }
+
+    fn octree(stats: &crate::accel::octree::OctreeStats) -> AccelStats {
+        AccelStats {
+            kind: AccelKind::Octree,
+            build_seconds: stats.build_seconds,
+            primitives: stats.primitives,
+            bytes: stats.bytes,
+            nodes: stats.nodes,
+            references: stats.references,
+            depth: stats.max_depth,
         }
     }
 
@@ -248,6 +275,15 @@ impl SceneGeometry {
             .map_or(&[], bytemuck::cast_slice)
     }
 
+    /// The nodes of a kd-tree or octree `tree` (16 bytes each), as its walk reads them.
+    pub fn tree_nodes<T: bytemuck::Pod>(&self, tree: &GpuTree) -> &[T] {
+        let first = tree.nodes[0] as usize;
+        let words = tree.nodes[1] as usize * std::mem::size_of::<T>() / 16;
+        self.nodes
+            .get(first..first + words)
+            .map_or(&[], bytemuck::cast_slice)
+    }
+
     /// The references of `tree`, indexed as its leaves index them.
     pub fn tree_references(&self, tree: &GpuTree) -> &[u32] {
         self.references.get(tree.nodes[2] as usize..).unwrap_or(&[])
@@ -313,6 +349,54 @@ pub(crate) fn append_grid(
     cells.extend_from_slice(&grid.cells);
     references.extend_from_slice(&grid.references);
     gpu
+}
+
+/// The shared arrays structures are appended to.
+struct AccelArrays<'a> {
+    cells: &'a mut Vec<[u32; 2]>,
+    references: &'a mut Vec<u32>,
+    nodes: &'a mut Vec<[u32; 4]>,
+}
+
+/// Builds the structure of kind `kind` over `prims` and appends it to the shared arrays `g`:
+/// its grid record or its tree record (the other left empty), and what the build did.
+fn build_level(
+    g: AccelArrays<'_>,
+    kind: AccelKind,
+    prims: &impl Primitives,
+    density: f32,
+) -> (GpuGrid, GpuTree, AccelStats, Option<(GridStats, [u32; 3])>) {
+    let (mut grid_record, mut tree_record) = (GpuGrid::default(), GpuTree::default());
+    let (stats, grid) = match kind {
+        AccelKind::Grid => {
+            let (grid, stats) = Grid::build(prims, density);
+            grid_record = append_grid(&grid, g.cells, g.references);
+            (
+                AccelStats::grid(&stats, grid.resolution),
+                Some((stats, grid.resolution)),
+            )
+        }
+        AccelKind::Bvh => {
+            let (bvh, stats) = Bvh::build(prims);
+            tree_record = append_bvh(&bvh, g.nodes, g.references);
+            (AccelStats::bvh(&stats), None)
+        }
+        AccelKind::KdTree => {
+            let (tree, stats) = KdTree::build(prims);
+            tree_record = tree.record(g.nodes.len() as u32, g.references.len() as u32);
+            g.nodes.extend_from_slice(bytemuck::cast_slice(&tree.nodes));
+            g.references.extend_from_slice(&tree.references);
+            (AccelStats::kdtree(&stats), None)
+        }
+        AccelKind::Octree => {
+            let (tree, stats) = Octree::build(prims);
+            tree_record = tree.record(g.nodes.len() as u32, g.references.len() as u32);
+            g.nodes.extend_from_slice(bytemuck::cast_slice(&tree.nodes));
+            g.references.extend_from_slice(&tree.references);
+            (AccelStats::octree(&stats), None)
+        }
+    };
+    (grid_record, tree_record, stats, grid)
 }
 
 /// Appends a BVH's nodes and references to the shared arrays and describes it for the GPU.
@@ -463,23 +547,15 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
             positions: &mesh.positions,
             triangles: &mesh.triangles,
         };
-        let (mut gpu_grid, mut gpu_tree) = (GpuGrid::default(), GpuTree::default());
-        let (stats, resolution) = match accels.mesh {
-            AccelKind::Grid => {
-                let (grid, stats) = Grid::build(&triangles, density);
-                gpu_grid = append_grid(&grid, &mut g.cells, &mut g.references);
-                g.stats
-                    .mesh_accels
-                    .push(AccelStats::grid(&stats, grid.resolution));
-                (stats, grid.resolution)
-            }
-            AccelKind::Bvh => {
-                let (bvh, stats) = Bvh::build(&triangles);
-                gpu_tree = append_bvh(&bvh, &mut g.nodes, &mut g.references);
-                g.stats.mesh_accels.push(AccelStats::bvh(&stats));
-                (GridStats::default(), [0; 3])
-            }
+        let arrays = AccelArrays {
+            cells: &mut g.cells,
+            references: &mut g.references,
+            nodes: &mut g.nodes,
         };
+        let (gpu_grid, gpu_tree, accel_stats, grid) =
+            build_level(arrays, accels.mesh, &triangles, density);
+        g.stats.mesh_accels.push(accel_stats);
+        let (stats, resolution) = grid.unwrap_or_default();
         let material_base = if mesh.materials.is_empty() {
             u32::MAX
         } else {
@@ -568,19 +644,15 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
             .map(|i| scene.object_bounds(i))
             .collect(),
     };
-    match accels.top {
-        AccelKind::Grid => {
-            let (grid, stats) = Grid::build(&top, density);
-            g.top_grid = append_grid(&grid, &mut g.cells, &mut g.references);
-            g.stats.top_accel = AccelStats::grid(&stats, grid.resolution);
-            g.stats.top_grid = stats;
-            g.stats.top_resolution = grid.resolution;
-        }
-        AccelKind::Bvh => {
-            let (bvh, stats) = Bvh::build(&top);
-            g.top_tree = append_bvh(&bvh, &mut g.nodes, &mut g.references);
-            g.stats.top_accel = AccelStats::bvh(&stats);
-        }
+    let arrays = AccelArrays {
+        cells: &mut g.cells,
+        references: &mut g.references,
+        nodes: &mut g.nodes,
+    };
+    let (top_grid, top_tree, top_stats, grid) = build_level(arrays, accels.top, &top, density);
+    (g.top_grid, g.top_tree, g.stats.top_accel) = (top_grid, top_tree, top_stats);
+    if let Some((stats, resolution)) = grid {
+        (g.stats.top_grid, g.stats.top_resolution) = (stats, resolution);
     }
     // Every array is bound or addressed, so none may be empty.
     if g.cells.is_empty() {

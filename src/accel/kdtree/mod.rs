@@ -113,24 +113,8 @@ impl KdNode {
     }
 }
 
-/// The 48-byte record of one tree (kd-tree or octree) the GPU receives, the twin of GLSL's
-/// `struct GpuTree { vec4 min; vec4 max; uvec4 nodes; }`.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct TreeRecord {
-    /// The root box's low corner (xyz; w = 0).
-    pub min: [f32; 4],
-    /// The root box's high corner (xyz; w = 0).
-    pub max: [f32; 4],
-    /// The tree's first node in the shared node array, its node count, its first reference in
-    /// the shared reference array, and its depth (deepest leaf's level).
-    pub nodes: [u32; 4],
-}
-
-const _: () = assert!(size_of::<TreeRecord>() == 48);
-const _: () = assert!(offset_of!(TreeRecord, min) == 0);
-const _: () = assert!(offset_of!(TreeRecord, max) == 16);
-const _: () = assert!(offset_of!(TreeRecord, nodes) == 32);
+/// The 48-byte record of one tree the GPU receives (GLSL's `GpuTree`).
+pub use crate::gpu::GpuTree as TreeRecord;
 
 impl TreeRecord {
     /// The record of a tree with root box `(min, max)`, `node_count` nodes from `first_node`,

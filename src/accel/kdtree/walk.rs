@@ -24,7 +24,7 @@
 
 use glam::Vec3;
 
-use super::{KdTree, MAX_DEPTH};
+use super::{KdNode, KdTree, MAX_DEPTH};
 use crate::accel::bvh::{Query, Segment, WalkCost};
 use crate::gpu::{TREE_WALK_DIRECTION_EXPONENT, T_INFINITY};
 
@@ -173,7 +173,7 @@ impl TreeRay {
 /// A walk through a [`KdTree`], yielding its leaves in t order.
 #[derive(Clone, Debug)]
 pub struct KdTreeWalk<'a> {
-    tree: &'a KdTree,
+    nodes: &'a [KdNode],
     ray: TreeRay,
     /// Nodes still to visit, each with its `[near, far]` range of t, the nearest on top.
     stack: [(u32, f32, f32); MAX_DEPTH],
@@ -186,15 +186,21 @@ impl<'a> KdTreeWalk<'a> {
     /// Starts the walk of `segment` through `tree`; `None` when it meets no node (an empty tree,
     /// a segment that misses the root box, or one with a NaN or infinity in it).
     pub fn begin(tree: &'a KdTree, segment: &Segment) -> Option<Self> {
+        Self::begin_in(&tree.nodes, tree.min, tree.max, segment)
+    }
+
+    /// [`KdTreeWalk::begin`] through the nodes `nodes` of a tree whose root box is
+    /// `[min, max]`, wherever they are stored (the packed node array the kernels read).
+    pub fn begin_in(nodes: &'a [KdNode], min: Vec3, max: Vec3, segment: &Segment) -> Option<Self> {
         let ray = TreeRay::new(segment)?;
-        if tree.nodes.is_empty() {
+        if nodes.is_empty() {
             return None;
         }
-        let (near, far) = ray.clip(tree.min, tree.max)?;
+        let (near, far) = ray.clip(min, max)?;
         let mut stack = [(0u32, 0.0f32, 0.0f32); MAX_DEPTH];
         stack[0] = (0, near, far);
         Some(KdTreeWalk {
-            tree,
+            nodes,
             ray,
             stack,
             pushed: 1,
@@ -213,7 +219,7 @@ impl<'a> KdTreeWalk<'a> {
     /// On a tree deeper than [`MAX_DEPTH`], which the builder never makes, the walk ends when its
     /// stack is full rather than grow it, as the GPU's must.
     pub fn next_leaf(&mut self, cost: &mut WalkCost) -> Option<Leaf> {
-        let nodes = &self.tree.nodes;
+        let nodes = self.nodes;
         while self.pushed > 0 {
             self.pushed -= 1;
             let (mut index, mut near, far) = self.stack[self.pushed];

@@ -23,7 +23,7 @@
 
 use glam::Vec3;
 
-use super::{Octree, MAX_DEPTH};
+use super::{Octree, OctreeNode, MAX_DEPTH};
 use crate::accel::bvh::{Query, Segment, WalkCost};
 use crate::accel::kdtree::walk::{max, min, query_leaves, Leaf, LeafWalk, TreeRay, AXIS_BITS};
 use crate::gpu::T_INFINITY;
@@ -100,7 +100,7 @@ fn exit_bit(ray: &TreeRay, t1: Vec3) -> u32 {
 /// A walk through an [`Octree`], yielding its leaves in t order.
 #[derive(Clone, Debug)]
 pub struct OctreeWalk<'a> {
-    tree: &'a Octree,
+    nodes: &'a [OctreeNode],
     ray: TreeRay,
     /// Bit 4, 2, 1 set when the ray goes down along x, y, z: octant `c` along the ray is
     /// octant `c ^ mirror` of the node.
@@ -117,16 +117,27 @@ impl<'a> OctreeWalk<'a> {
     /// Starts the walk of `segment` through `tree`; `None` when it meets no node (an empty tree,
     /// a segment that misses the root cube, or one with a NaN or infinity in it).
     pub fn begin(tree: &'a Octree, segment: &Segment) -> Option<Self> {
+        Self::begin_in(&tree.nodes, tree.min, tree.max, segment)
+    }
+
+    /// [`OctreeWalk::begin`] through the nodes `nodes` of an octree whose root cube is
+    /// `[min, max]`, wherever they are stored (the packed node array the kernels read).
+    pub fn begin_in(
+        nodes: &'a [OctreeNode],
+        min: Vec3,
+        max: Vec3,
+        segment: &Segment,
+    ) -> Option<Self> {
         let ray = TreeRay::new(segment)?;
-        if tree.nodes.is_empty() {
+        if nodes.is_empty() {
             return None;
         }
-        ray.clip(tree.min, tree.max)?;
-        let (mut t0, mut t1) = ray.slabs(tree.min, tree.max);
+        ray.clip(min, max)?;
+        let (mut t0, mut t1) = ray.slabs(min, max);
         let mut mirror = 0;
         for a in 0..3 {
             if ray.is_parallel(a) {
-                (t0[a], t1[a]) = (tree.min[a], tree.max[a]);
+                (t0[a], t1[a]) = (min[a], max[a]);
             } else if ray.inv[a] < 0.0 {
                 mirror |= AXIS_BITS[a];
             }
@@ -134,7 +145,7 @@ impl<'a> OctreeWalk<'a> {
         let mut frames = [Frame::default(); MAX_DEPTH];
         (frames[0].t0, frames[0].t1) = (t0, t1);
         Some(OctreeWalk {
-            tree,
+            nodes,
             ray,
             mirror,
             root_pending: true,
@@ -214,7 +225,7 @@ impl<'a> OctreeWalk<'a> {
         exit: f32,
         cost: &mut WalkCost,
     ) -> Option<Leaf> {
-        let Some(node) = self.tree.nodes.get(index as usize) else {
+        let Some(node) = self.nodes.get(index as usize) else {
             self.depth = 0;
             return None;
         };
