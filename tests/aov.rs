@@ -364,7 +364,7 @@ fn check_csg_and_blob_costs(context: &Arc<Context>, scene: Scene) {
     let frame = renderer.render().expect("render");
     let rays = renderer.camera_rays().expect("camera rays");
     let shadows = renderer.shadow_queue().expect("shadow queue");
-    common::assert_no_validation_messages(&context);
+    common::assert_no_validation_messages(context);
     let aov = frame.aov.clone().expect("an AOV render returns AOVs");
     assert_eq!(rays.len(), aov.len());
     assert!(
