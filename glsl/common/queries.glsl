@@ -1,5 +1,5 @@
 // The three scene queries — closest hit, occlusion and transmittance — over the two-level
-// structure: planes are tested apart, a top level (grid or BVH) holds the bounded objects
+// structure: planes are tested apart, a top level (grid, BVH, kd-tree or octree) holds the bounded objects
 // (analytic objects and mesh instances), and each mesh has a structure of its triangles in its
 // object space. Each query is written once per level over the candidates a walk yields
 // (accel.glsl's Candidates, whatever the kind), and every analytic object is tested through
