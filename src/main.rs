@@ -330,7 +330,7 @@ struct BenchArgs {
     /// Parameter sweep, KEY=V1,V2,...; may be repeated (every combination is run). Keys:
     /// grid-density, workgroup-size, wave-size, geometry-access, atomics, samples, sampler,
     /// accel (suite render; a mixed accel is written top:bvh+mesh:grid);
-    /// grid-density (suite grid); none (suite kernels).
+    /// grid-density, accel (suite grid: one kind for both levels); none (suite kernels).
     #[arg(long)]
     sweep: Vec<String>,
     /// Largest procedurally generated mesh, in triangles.

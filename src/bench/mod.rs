@@ -24,8 +24,10 @@
 //! grid at once, which costs the same transfers and almost no traversal; the report keeps that
 //! overhead and a "net" rate with it subtracted.
 //!
-//! A sweep (`grid-density=1,2,4`) reruns everything per grid density λ and adds summary tables,
-//! λ against each rate, from which the best λ can be read.
+//! A sweep (`grid-density=1,2,4`, `accel=grid,bvh,kdtree,octree`) reruns everything per grid
+//! density λ and per acceleration structure (a tree once, whatever λ) and adds summary tables,
+//! each setting against each rate, from which the best can be read. Every mesh's batches are
+//! timed round-robin over the settings.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -33,7 +35,9 @@ use std::time::Instant;
 
 use glam::Vec3;
 
-use crate::accel::{Grid, Triangles, DEFAULT_DENSITY};
+use crate::accel::kdtree::KdTree;
+use crate::accel::octree::Octree;
+use crate::accel::{AccelChoice, AccelKind, Bvh, Grid, Triangles, DEFAULT_DENSITY};
 use crate::gpu::{HitItem, RayItem};
 use crate::render::{CameraBasis, RenderOptions, Renderer};
 use crate::rng::Rng;
@@ -53,7 +57,7 @@ mod tests;
 
 pub use kernel_report::{Check, KernelReport, Rung};
 pub use meshes::torus;
-pub use report::{BenchReport, DensityRun, MeshResult, RayTiming, Summary};
+pub use report::{BenchReport, MeshResult, RayTiming, StructureRun, Summary};
 pub use scenes::{SceneReport, SceneRun, Setting};
 pub use schema::{BenchJson, BENCH_VERSION};
 
@@ -71,6 +75,9 @@ pub const DEFAULT_SCENES_DIR: &str = "scenes/bench";
 /// The sweep key for the grid density λ.
 pub const SWEEP_GRID_DENSITY: &str = "grid-density";
 
+/// The sweep key for the acceleration structure.
+pub const SWEEP_ACCEL: &str = "accel";
+
 /// Triangles of the smallest generated mesh; each next one has four times as many.
 pub const PROCEDURAL_BASE_TRIANGLES: usize = 50_000;
 
@@ -87,8 +94,9 @@ pub struct BenchOptions {
     pub suite: String,
     /// Timed runs per measurement (after the warm-up); medians are over these.
     pub repeat: usize,
-    /// Parameters to sweep, as `(key, values)`; only `grid-density` (λ values) is known.
-    /// Without it the suite runs once at [`DEFAULT_DENSITY`].
+    /// Parameters to sweep, as `(key, values)`. Suite `grid` knows `grid-density` (λ values)
+    /// and `accel` (one kind each, for both levels); without them it runs once, on the grid at
+    /// [`DEFAULT_DENSITY`].
     pub sweep: Vec<(String, Vec<String>)>,
     /// Largest generated mesh, in triangles (the bunny and the dragon are always measured).
     pub max_triangles: usize,
@@ -206,7 +214,7 @@ pub fn run(options: &BenchOptions) -> Result<SuiteReport> {
 /// Options are checked before any device work: a repeat of 0, an unknown suite or sweep key, a
 /// repeated key, or a λ that is not a positive number is [`Error::InvalidArgument`].
 pub fn run_grid(options: &BenchOptions) -> Result<BenchReport> {
-    let densities = check(options)?;
+    let settings = check(options)?;
     let context = Arc::new(Context::new(&ContextDesc {
         device: options.device.clone(),
         validation: options.validation,
@@ -218,9 +226,10 @@ pub fn run_grid(options: &BenchOptions) -> Result<BenchReport> {
         repeat: options.repeat,
         primary_size: options.primary_size,
         random_rays: options.random_rays,
-        runs: densities
+        runs: settings
             .iter()
-            .map(|&density| DensityRun {
+            .map(|&(accel, density)| StructureRun {
+                accel,
                 density,
                 meshes: Vec::new(),
             })
@@ -232,7 +241,7 @@ pub fn run_grid(options: &BenchOptions) -> Result<BenchReport> {
         let seed = 0x9e37_79b9_7f4a_7c15u64 ^ mesh.triangles.len() as u64;
         let bench = MeshBench::new(&name, mesh, options, seed);
         let started = Instant::now();
-        let results = bench.measure(&context, &densities, options.repeat)?;
+        let results = bench.measure(&context, &settings, options.repeat)?;
         log::info!(
             "bench: {name} ({} triangles) measured in {:.1} s",
             bench.mesh().triangles.len(),
@@ -246,8 +255,9 @@ pub fn run_grid(options: &BenchOptions) -> Result<BenchReport> {
     Ok(report)
 }
 
-/// Checks the options; returns the densities to run.
-fn check(options: &BenchOptions) -> Result<Vec<f32>> {
+/// Checks the options; returns the settings to run: each structure swept, the grid at each
+/// density swept (a tree ignores λ and runs once).
+fn check(options: &BenchOptions) -> Result<Vec<(AccelKind, Option<f32>)>> {
     let invalid = |what, msg: String| Error::InvalidArgument { what, msg };
     if options.suite != SUITE_GRID {
         return Err(invalid(
@@ -274,19 +284,45 @@ fn check(options: &BenchOptions) -> Result<Vec<f32>> {
             "primary size and random rays must be at least 1".into(),
         ));
     }
-    let mut densities = None;
+    let (mut densities, mut accels) = (None, None);
     for (key, values) in &options.sweep {
-        if key != SWEEP_GRID_DENSITY {
+        if key != SWEEP_GRID_DENSITY && key != SWEEP_ACCEL {
             return Err(invalid(
                 "bench sweep",
-                format!("unknown key {key:?}; known keys: {SWEEP_GRID_DENSITY}"),
+                format!(
+                    "unknown key {key:?}; known keys (suite grid): {SWEEP_GRID_DENSITY}, {SWEEP_ACCEL}"
+                ),
             ));
         }
-        if densities.is_some() {
+        let seen = if key == SWEEP_ACCEL {
+            accels.is_some()
+        } else {
+            densities.is_some()
+        };
+        if seen {
             return Err(invalid("bench sweep", format!("{key} given twice")));
         }
         if values.is_empty() {
             return Err(invalid("bench sweep", format!("{key} has no values")));
+        }
+        if key == SWEEP_ACCEL {
+            let kinds = values
+                .iter()
+                .map(|v| {
+                    AccelKind::parse(v.trim()).ok_or_else(|| {
+                        invalid(
+                            "bench accel",
+                            format!(
+                                "{v:?}: suite grid measures one mesh, so one kind for both \
+                                 levels: {}",
+                                AccelKind::names()
+                            ),
+                        )
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+            accels = Some(kinds);
+            continue;
         }
         let parsed = values
             .iter()
@@ -300,7 +336,85 @@ fn check(options: &BenchOptions) -> Result<Vec<f32>> {
             .collect::<Result<Vec<f32>>>()?;
         densities = Some(parsed);
     }
-    Ok(densities.unwrap_or_else(|| vec![DEFAULT_DENSITY]))
+    let densities = densities.unwrap_or_else(|| vec![DEFAULT_DENSITY]);
+    let mut settings = Vec::new();
+    for kind in accels.unwrap_or_else(|| vec![AccelKind::Grid]) {
+        if kind == AccelKind::Grid {
+            settings.extend(densities.iter().map(|&d| (kind, Some(d))));
+        } else {
+            settings.push((kind, None));
+        }
+    }
+    Ok(settings)
+}
+
+/// What one build of a mesh's structure made.
+struct Built {
+    seconds: f64,
+    /// The grid's cells per axis; `None` for a tree.
+    resolution: Option<[u32; 3]>,
+    /// Grid cells or tree nodes.
+    nodes: usize,
+    /// Cells or leaves without references.
+    empty: usize,
+    references: usize,
+    bytes: usize,
+    /// The deepest leaf's level (0 for a grid).
+    depth: usize,
+}
+
+/// Builds the structure of kind `kind` over `triangles` (a grid at `density`) on the CPU.
+fn build_structure(kind: AccelKind, triangles: &Triangles<'_>, density: f32) -> Built {
+    match kind {
+        AccelKind::Grid => {
+            let (grid, s) = Grid::build(triangles, density);
+            Built {
+                seconds: s.build_seconds,
+                resolution: Some(grid.resolution),
+                nodes: grid.resolution.iter().map(|&n| n as usize).product(),
+                empty: s.empty_cells,
+                references: s.references,
+                bytes: s.bytes,
+                depth: 0,
+            }
+        }
+        AccelKind::Bvh => {
+            let s = Bvh::build(triangles).1;
+            Built {
+                seconds: s.build_seconds,
+                resolution: None,
+                nodes: s.nodes,
+                empty: 0,
+                references: s.references,
+                bytes: s.bytes,
+                depth: s.max_depth,
+            }
+        }
+        AccelKind::KdTree => {
+            let s = KdTree::build(triangles).1;
+            Built {
+                seconds: s.build_seconds,
+                resolution: None,
+                nodes: s.nodes,
+                empty: s.empty_leaves,
+                references: s.references,
+                bytes: s.bytes,
+                depth: s.max_depth,
+            }
+        }
+        AccelKind::Octree => {
+            let s = Octree::build(triangles).1;
+            Built {
+                seconds: s.build_seconds,
+                resolution: None,
+                nodes: s.nodes,
+                empty: s.empty_leaves,
+                references: s.references,
+                bytes: s.bytes,
+                depth: s.max_depth,
+            }
+        }
+    }
 }
 
 /// One mesh, its scene and its ray batches, measured at any density.
@@ -367,12 +481,13 @@ impl MeshBench {
         &self.scene.meshes[0]
     }
 
-    /// Measures the mesh at every density. Repeats are taken round-robin over densities and
-    /// batches, so that a slow spell of a shared machine falls on all of them alike.
+    /// Measures the mesh in every setting (structure and grid density). Repeats are taken
+    /// round-robin over settings and batches, so that a slow spell of a shared machine falls on
+    /// all of them alike.
     fn measure(
         &self,
         context: &Arc<Context>,
-        densities: &[f32],
+        settings: &[(AccelKind, Option<f32>)],
         repeat: usize,
     ) -> Result<Vec<MeshResult>> {
         let mesh = self.mesh();
@@ -380,24 +495,27 @@ impl MeshBench {
             positions: &mesh.positions,
             triangles: &mesh.triangles,
         };
-        let mut build = vec![Vec::with_capacity(repeat); densities.len()];
-        let mut grids = vec![None; densities.len()];
-        for _ in 0..repeat {
-            for (d, &density) in densities.iter().enumerate() {
-                let (grid, stats) = Grid::build(&triangles, density);
-                build[d].push(stats.build_seconds);
-                grids[d] = Some((grid.resolution, stats));
+        let mut build = vec![Vec::with_capacity(repeat); settings.len()];
+        let mut built = Vec::with_capacity(settings.len());
+        for r in 0..repeat {
+            for (d, &(kind, density)) in settings.iter().enumerate() {
+                let b = build_structure(kind, &triangles, density.unwrap_or(DEFAULT_DENSITY));
+                build[d].push(b.seconds);
+                if r == 0 {
+                    built.push(b);
+                }
             }
         }
         let batch = self.primary.len().max(self.random.len()).max(1) as u32;
-        let renderers = densities
+        let renderers = settings
             .iter()
-            .map(|&density| {
+            .map(|&(kind, density)| {
                 Renderer::new(
                     context,
                     &self.scene,
                     RenderOptions {
-                        grid_density: Some(density),
+                        grid_density: density,
+                        accel: Some(AccelChoice::both(kind)),
                         ray_capacity: Some(batch),
                         ..Default::default()
                     },
@@ -416,11 +534,11 @@ impl MeshBench {
             renderer.intersect(&self.primary, false)?;
             renderer.intersect(&self.primary, true)?;
         }
-        let mut seconds = vec![vec![Vec::with_capacity(repeat); batches.len()]; densities.len()];
+        let mut seconds = vec![vec![Vec::with_capacity(repeat); batches.len()]; settings.len()];
         let mut gpu_seconds: Vec<Vec<Vec<f64>>> =
-            vec![vec![Vec::with_capacity(repeat); batches.len()]; densities.len()];
+            vec![vec![Vec::with_capacity(repeat); batches.len()]; settings.len()];
         let mut hits: Vec<Vec<Vec<HitItem>>> =
-            vec![vec![Vec::new(); batches.len()]; densities.len()];
+            vec![vec![Vec::new(); batches.len()]; settings.len()];
         for _ in 0..repeat {
             for (d, renderer) in renderers.iter().enumerate() {
                 for (k, &(rays, any_hit)) in batches.iter().enumerate() {
@@ -434,14 +552,8 @@ impl MeshBench {
                 }
             }
         }
-        let mut results = Vec::with_capacity(densities.len());
-        for (d, renderer) in renderers.iter().enumerate() {
-            let Some((resolution, stats)) = grids[d].take() else {
-                return Err(Error::InvalidArgument {
-                    what: "bench repeat",
-                    msg: "must be at least 1".into(),
-                });
-            };
+        let mut results = Vec::with_capacity(settings.len());
+        for ((d, renderer), structure) in renderers.iter().enumerate().zip(built) {
             let overhead = Summary::of(&seconds[d][4]);
             let overhead_rays = self.misses.len();
             let timing = |k: usize| {
@@ -462,11 +574,12 @@ impl MeshBench {
             results.push(MeshResult {
                 name: self.name.clone(),
                 triangles: mesh.triangles.len(),
-                resolution,
-                cells: resolution.iter().map(|&n| n as usize).product(),
-                empty_cells: stats.empty_cells,
-                references: stats.references,
-                grid_bytes: stats.bytes,
+                resolution: structure.resolution,
+                nodes: structure.nodes,
+                empty: structure.empty,
+                references: structure.references,
+                depth: structure.depth,
+                accel_bytes: structure.bytes,
                 geometry_bytes: renderer.geometry_bytes(),
                 build_seconds: Summary::of(&build[d]),
                 primary_closest: timing(0),

@@ -6,6 +6,7 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use super::schema;
+use crate::accel::AccelKind;
 
 /// Median, minimum and maximum of repeated measurements.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -88,20 +89,25 @@ impl RayTiming {
     }
 }
 
-/// Everything measured on one mesh at one density.
+/// Everything measured on one mesh in one setting.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MeshResult {
     pub name: String,
     pub triangles: usize,
-    pub resolution: [u32; 3],
-    pub cells: usize,
-    pub empty_cells: usize,
+    /// The grid's cells per axis; `None` for a tree.
+    pub resolution: Option<[u32; 3]>,
+    /// Grid cells or tree nodes.
+    pub nodes: usize,
+    /// Cells or leaves without references.
+    pub empty: usize,
     pub references: usize,
-    /// Bytes of the mesh's grid (cells and references).
-    pub grid_bytes: usize,
+    /// The deepest leaf's level (0 for a grid).
+    pub depth: usize,
+    /// Bytes of the mesh's structure (cells or nodes, and references).
+    pub accel_bytes: usize,
     /// Bytes of all scene geometry uploaded: vertices, normals, triangles, grids, objects.
     pub geometry_bytes: usize,
-    /// CPU build of the mesh's grid, seconds.
+    /// CPU build of the mesh's structure, seconds.
     pub build_seconds: Summary,
     pub primary_closest: RayTiming,
     pub primary_any: RayTiming,
@@ -118,14 +124,22 @@ pub struct MeshResult {
 }
 
 impl MeshResult {
-    /// Grid references per triangle.
+    /// References per triangle.
     pub fn references_per_triangle(&self) -> f64 {
         self.references as f64 / self.triangles.max(1) as f64
     }
 
-    /// Bytes of the mesh's grid per triangle.
-    pub fn grid_bytes_per_triangle(&self) -> f64 {
-        self.grid_bytes as f64 / self.triangles.max(1) as f64
+    /// Bytes of the mesh's structure per triangle.
+    pub fn accel_bytes_per_triangle(&self) -> f64 {
+        self.accel_bytes as f64 / self.triangles.max(1) as f64
+    }
+
+    /// The structure's shape: a grid's resolution, a tree's nodes and depth.
+    fn structure(&self) -> String {
+        match self.resolution {
+            Some([x, y, z]) => format!("{x}×{y}×{z}"),
+            None => format!("{} nodes, depth {}", self.nodes, self.depth),
+        }
     }
 
     /// Bytes of all uploaded geometry per triangle.
@@ -134,11 +148,23 @@ impl MeshResult {
     }
 }
 
-/// The suite at one grid density.
+/// The suite in one setting: one structure, and a grid's density.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct DensityRun {
-    pub density: f32,
+pub struct StructureRun {
+    pub accel: AccelKind,
+    /// The grid density λ; `None` for a tree.
+    pub density: Option<f32>,
     pub meshes: Vec<MeshResult>,
+}
+
+impl StructureRun {
+    /// `grid λ=2`, `bvh`.
+    pub fn label(&self) -> String {
+        match self.density {
+            Some(d) => format!("{} λ={d}", self.accel.name()),
+            None => self.accel.name().to_string(),
+        }
+    }
 }
 
 /// What [`run`](super::run) measured.
@@ -150,15 +176,16 @@ pub struct BenchReport {
     pub repeat: usize,
     pub primary_size: u32,
     pub random_rays: usize,
-    /// One per swept density, in the order given.
-    pub runs: Vec<DensityRun>,
+    /// One per setting: each swept structure in the order given, the grid at each swept
+    /// density.
+    pub runs: Vec<StructureRun>,
     /// Validation-layer messages (only with validation on); empty when all was well.
     pub validation_messages: Vec<String>,
 }
 
 impl BenchReport {
-    /// Human-readable tables (Markdown): one per density, then — for a sweep — λ against each
-    /// rate per mesh.
+    /// Human-readable tables (Markdown): one per setting, then — for a sweep — the settings
+    /// against each rate per mesh.
     pub fn table(&self) -> String {
         let mut out = String::new();
         let _ = writeln!(
@@ -180,13 +207,16 @@ impl BenchReport {
              that hit the mesh."
         );
         for run in &self.runs {
-            let _ = writeln!(out, "\n### grid density λ = {}\n", run.density);
+            let _ = match run.density {
+                Some(d) => writeln!(out, "\n### {}, grid density λ = {d}\n", run.accel.name()),
+                None => writeln!(out, "\n### {}\n", run.accel.name()),
+            };
             let headers = [
                 "mesh",
                 "triangles",
-                "grid",
+                "structure",
                 "refs/tri",
-                "grid B/tri",
+                "accel B/tri",
                 "total B/tri",
                 "build ms",
                 "closest primary",
@@ -201,13 +231,12 @@ impl BenchReport {
                 .meshes
                 .iter()
                 .map(|m| {
-                    let [x, y, z] = m.resolution;
                     vec![
                         m.name.clone(),
                         m.triangles.to_string(),
-                        format!("{x}×{y}×{z}"),
+                        m.structure(),
                         format!("{:.2}", m.references_per_triangle()),
-                        format!("{:.1}", m.grid_bytes_per_triangle()),
+                        format!("{:.1}", m.accel_bytes_per_triangle()),
                         format!("{:.1}", m.geometry_bytes_per_triangle()),
                         format!("{:.1}", m.build_seconds.median * 1e3),
                         rate(&m.primary_closest),
@@ -258,9 +287,9 @@ impl BenchReport {
                 }),
             ];
             for (title, metric) in metrics {
-                let _ = writeln!(out, "\n### λ vs {title}\n");
+                let _ = writeln!(out, "\n### setting vs {title}\n");
                 let mut headers = vec!["mesh".to_string()];
-                headers.extend(self.runs.iter().map(|r| format!("λ={}", r.density)));
+                headers.extend(self.runs.iter().map(StructureRun::label));
                 let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
                 let rows: Vec<Vec<String>> = (0..self.runs[0].meshes.len())
                     .map(|i| {
@@ -295,7 +324,8 @@ impl BenchReport {
                 .runs
                 .iter()
                 .map(|run| schema::GridRun {
-                    grid_density: run.density.into(),
+                    accel: run.accel.name().to_string(),
+                    grid_density: run.density.map(f64::from),
                     meshes: run.meshes.iter().map(MeshResult::schema).collect(),
                 })
                 .collect(),
@@ -314,12 +344,13 @@ impl MeshResult {
             name: self.name.clone(),
             triangles: self.triangles,
             resolution: self.resolution,
-            cells: self.cells,
-            empty_cells: self.empty_cells,
+            nodes: self.nodes,
+            empty: self.empty,
             references: self.references,
             references_per_triangle: self.references_per_triangle(),
-            grid_bytes: self.grid_bytes,
-            grid_bytes_per_triangle: self.grid_bytes_per_triangle(),
+            depth: self.depth,
+            accel_bytes: self.accel_bytes,
+            accel_bytes_per_triangle: self.accel_bytes_per_triangle(),
             geometry_bytes: self.geometry_bytes,
             geometry_bytes_per_triangle: self.geometry_bytes_per_triangle(),
             build_seconds: self.build_seconds,

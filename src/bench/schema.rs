@@ -13,7 +13,7 @@ use crate::render::{Atomics, GeometryAccess};
 
 /// Identifies the format of every suite's JSON; bumped when a field changes meaning or goes
 /// away.
-pub const BENCH_VERSION: u32 = 1;
+pub const BENCH_VERSION: u32 = 2;
 
 /// A suite's results, tagged by `suite` ([`super::SUITES`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -89,7 +89,7 @@ pub struct RunSetting {
     pub accel: Option<String>,
 }
 
-/// Suite `grid`: the acceleration structure per mesh and grid density.
+/// Suite `grid`: the acceleration structure per mesh, structure and grid density.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GridSuite {
@@ -104,33 +104,41 @@ pub struct GridSuite {
     pub random_rays: usize,
     /// What the times are.
     pub timing: String,
-    /// One per grid density, in the order given.
+    /// One per setting: each structure in the order given, the grid at each density.
     pub runs: Vec<GridRun>,
     pub validation_messages: Vec<String>,
 }
 
-/// Every mesh at one grid density.
+/// Every mesh in one setting.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GridRun {
-    pub grid_density: f64,
+    /// The structure of both levels, as `--accel` names it.
+    pub accel: String,
+    /// The grid density λ; `None` for a tree.
+    pub grid_density: Option<f64>,
     pub meshes: Vec<GridMesh>,
 }
 
-/// One mesh: its grid, and four ray timings.
+/// One mesh: its structure, and four ray timings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GridMesh {
     pub name: String,
     pub triangles: usize,
-    pub resolution: [u32; 3],
-    pub cells: usize,
-    pub empty_cells: usize,
+    /// The grid's cells per axis; `None` for a tree.
+    pub resolution: Option<[u32; 3]>,
+    /// Grid cells or tree nodes.
+    pub nodes: usize,
+    /// Cells or leaves without references.
+    pub empty: usize,
     pub references: usize,
     pub references_per_triangle: f64,
-    /// Bytes of the mesh's grid (cells and references).
-    pub grid_bytes: usize,
-    pub grid_bytes_per_triangle: f64,
+    /// The deepest leaf's level (0 for a grid).
+    pub depth: usize,
+    /// Bytes of the mesh's structure (cells or nodes, and references).
+    pub accel_bytes: usize,
+    pub accel_bytes_per_triangle: f64,
     /// Bytes of all scene geometry uploaded.
     pub geometry_bytes: usize,
     pub geometry_bytes_per_triangle: f64,

@@ -2,6 +2,7 @@
 
 use super::meshes::short_count;
 use super::*;
+use crate::accel::AccelKind;
 use crate::render::{Atomics, GeometryAccess};
 
 fn options() -> BenchOptions {
@@ -78,7 +79,33 @@ fn bad_options_are_invalid_arguments() {
         parse_sweep("grid-density=1, 2").ok(),
         Some(("grid-density".to_string(), vec!["1".into(), "2".into()]))
     );
-    assert_eq!(check(&o).ok(), Some(vec![DEFAULT_DENSITY]));
+    assert_eq!(
+        check(&o).ok(),
+        Some(vec![(AccelKind::Grid, Some(DEFAULT_DENSITY))])
+    );
+    // A tree runs once whatever the densities; the grid once per density.
+    let both = BenchOptions {
+        sweep: vec![
+            (SWEEP_ACCEL.into(), vec!["bvh".into(), "grid".into()]),
+            (SWEEP_GRID_DENSITY.into(), vec!["1".into(), "2".into()]),
+        ],
+        ..o.clone()
+    };
+    assert_eq!(
+        check(&both).ok(),
+        Some(vec![
+            (AccelKind::Bvh, None),
+            (AccelKind::Grid, Some(1.0)),
+            (AccelKind::Grid, Some(2.0)),
+        ])
+    );
+    for bad in ["kd", "top:bvh,mesh:grid", ""] {
+        let msg = invalid(&BenchOptions {
+            sweep: vec![(SWEEP_ACCEL.into(), vec!["grid".into(), bad.into()])],
+            ..o.clone()
+        });
+        assert!(msg.contains(&format!("{bad:?}")) && msg.contains("octree"), "{msg}");
+    }
 }
 
 #[test]
@@ -150,8 +177,9 @@ fn suite_json_reads_back_as_its_schema() {
         suite: SUITE_GRID.into(),
         device: "a \"quoted\"\\ device\n".into(),
         repeat: 2,
-        runs: vec![DensityRun {
-            density: 2.5,
+        runs: vec![StructureRun {
+            accel: AccelKind::Grid,
+            density: Some(2.5),
             meshes: vec![MeshResult {
                 name: "torus".into(),
                 triangles: 8,
@@ -169,7 +197,8 @@ fn suite_json_reads_back_as_its_schema() {
     assert_eq!(g.version, BENCH_VERSION);
     assert_eq!(g.device, grid.device, "strings are escaped and read back");
     let mesh = &g.runs[0].meshes[0];
-    assert_eq!(g.runs[0].grid_density, 2.5);
+    assert_eq!(g.runs[0].grid_density, Some(2.5));
+    assert_eq!(g.runs[0].accel, "grid");
     assert_eq!(mesh.primary_closest.net_seconds, None);
     assert_eq!(mesh.primary_closest.seconds.min, 1e-7);
     assert_eq!(mesh.addressed_arrays, ["grid cells"]);
@@ -227,8 +256,9 @@ fn the_doc_names_every_bench_field_and_no_other() {
         ..Default::default()
     };
     let grid = SuiteReport::Grid(BenchReport {
-        runs: vec![DensityRun {
-            density: 1.0,
+        runs: vec![StructureRun {
+            accel: AccelKind::Grid,
+            density: Some(1.0),
             meshes: vec![MeshResult {
                 primary_closest: timing.clone(),
                 primary_any: timing.clone(),
@@ -292,7 +322,10 @@ fn the_doc_names_every_bench_field_and_no_other() {
 #[test]
 fn smoke_run_reports_positive_numbers() {
     let options = BenchOptions {
-        sweep: vec![(SWEEP_GRID_DENSITY.into(), vec!["1".into(), "3".into()])],
+        sweep: vec![
+            (SWEEP_GRID_DENSITY.into(), vec!["1".into(), "3".into()]),
+            (SWEEP_ACCEL.into(), vec!["grid".into(), "bvh".into()]),
+        ],
         ..options()
     };
     let Some(report) = ran(run_grid(&options)) else {
@@ -303,13 +336,20 @@ fn smoke_run_reports_positive_numbers() {
         "{:?}",
         report.validation_messages
     );
-    assert_eq!(report.runs.len(), 2);
+    assert_eq!(report.runs.len(), 3);
+    assert_eq!(report.runs[2].accel, AccelKind::Bvh);
+    // The BVH walk meets the same surfaces as the grid's.
+    for (g, b) in report.runs[0].meshes.iter().zip(&report.runs[2].meshes) {
+        assert_eq!(g.primary_closest.hits, b.primary_closest.hits, "{}", g.name);
+        assert_eq!(g.random_closest.hits, b.random_closest.hits, "{}", g.name);
+        assert!(b.resolution.is_none() && b.depth > 0 && b.nodes > 1, "{b:?}");
+    }
     for run in &report.runs {
         let names: Vec<&str> = run.meshes.iter().map(|m| m.name.as_str()).collect();
         assert_eq!(names, ["bunny", "dragon", "torus-20k"]);
         for m in &run.meshes {
             assert!(m.triangles > 0 && m.references >= m.triangles, "{m:?}");
-            assert!(m.grid_bytes > 0 && m.geometry_bytes > m.grid_bytes, "{m:?}");
+            assert!(m.accel_bytes > 0 && m.geometry_bytes > m.accel_bytes, "{m:?}");
             assert!(m.build_seconds.median > 0.0, "{m:?}");
             assert_eq!(m.hit_disagreements, 0, "{m:?}");
             assert!(
@@ -330,16 +370,18 @@ fn smoke_run_reports_positive_numbers() {
     let BenchJson::Grid(json) = reread(&SuiteReport::Grid(report.clone())) else {
         panic!("suite grid reads as another suite");
     };
-    assert_eq!(json.runs.len(), 2);
-    assert_eq!(json.runs[1].grid_density, 3.0);
+    assert_eq!(json.runs.len(), 3);
+    assert_eq!(json.runs[1].grid_density, Some(3.0));
+    assert_eq!((json.runs[2].accel.as_str(), json.runs[2].grid_density), ("bvh", None));
     assert_eq!(json.runs[0].meshes.len(), report.runs[0].meshes.len());
     let table = report.table();
     eprintln!("{table}");
     assert!(
-        table.contains("λ vs closest-hit Mrays/s, random rays"),
+        table.contains("setting vs closest-hit Mrays/s, random rays"),
         "{table}"
     );
     assert!(table.contains("torus-20k"), "{table}");
+    assert!(table.contains("| bvh |") || table.contains(" bvh "), "{table}");
 }
 
 #[test]
