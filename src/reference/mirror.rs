@@ -291,16 +291,25 @@ struct TreeCandidates<'a, W> {
     end: usize,
 }
 
-impl<W: LeafWalk> TreeCandidates<'_, W> {
-    /// The next reference and its leaf's range, walking on through the leaves as they run
-    /// out, counting every node entered as a cell.
-    fn next(&mut self, cost: &mut Cost, range: &mut (f32, f32)) -> Option<u32> {
+impl<'a, W: LeafWalk> TreeCandidates<'a, W> {
+    fn new(walk: W, references: &'a [u32]) -> Self {
+        TreeCandidates {
+            walk,
+            references,
+            next: 0,
+            end: 0,
+        }
+    }
+
+    /// The next reference, walking on through the leaves as they run out and setting `entry`
+    /// and `exit` to each new leaf's range, counting every node entered as a cell.
+    fn next(&mut self, cost: &mut Cost, entry: &mut f32, exit: &mut f32) -> Option<u32> {
         while self.next == self.end {
             let mut walk_cost = WalkCost::default();
             let leaf = self.walk.next_leaf(&mut walk_cost);
             cost.cells += walk_cost.nodes;
             let leaf = leaf?;
-            *range = (leaf.entry, leaf.exit);
+            (*entry, *exit) = (leaf.entry, leaf.exit);
             self.next = leaf.first as usize;
             self.end = self.next + leaf.count as usize;
         }
@@ -392,21 +401,11 @@ impl<'a> Candidates<'a> {
                 let (min, max) = (Vec3::from(xyz(tree.min)), Vec3::from(xyz(tree.max)));
                 let references = geometry.tree_references(tree);
                 let walk = if kind == AccelKind::KdTree {
-                    let nodes = geometry.tree_nodes(tree);
-                    Walk::KdTree(TreeCandidates {
-                        walk: KdTreeWalk::begin_in(nodes, min, max, &segment)?,
-                        references,
-                        next: 0,
-                        end: 0,
-                    })
+                    let walk = KdTreeWalk::begin_in(geometry.tree_nodes(tree), min, max, &segment)?;
+                    Walk::KdTree(TreeCandidates::new(walk, references))
                 } else {
-                    let nodes = geometry.tree_nodes(tree);
-                    Walk::Octree(TreeCandidates {
-                        walk: OctreeWalk::begin_in(nodes, min, max, &segment)?,
-                        references,
-                        next: 0,
-                        end: 0,
-                    })
+                    let walk = OctreeWalk::begin_in(geometry.tree_nodes(tree), min, max, &segment)?;
+                    Walk::Octree(TreeCandidates::new(walk, references))
                 };
                 Some(Candidates {
                     walk,
@@ -432,18 +431,8 @@ impl<'a> Candidates<'a> {
                 Some(c.refs[c.next - 1])
             }
             Walk::Bvh(c) => c.next(&mut cost.cells),
-            Walk::KdTree(c) => {
-                let mut range = (self.entry, self.exit);
-                let next = c.next(cost, &mut range);
-                (self.entry, self.exit) = range;
-                next
-            }
-            Walk::Octree(c) => {
-                let mut range = (self.entry, self.exit);
-                let next = c.next(cost, &mut range);
-                (self.entry, self.exit) = range;
-                next
-            }
+            Walk::KdTree(c) => c.next(cost, &mut self.entry, &mut self.exit),
+            Walk::Octree(c) => c.next(cost, &mut self.entry, &mut self.exit),
         }
     }
 

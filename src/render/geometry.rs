@@ -58,6 +58,23 @@ pub struct SceneGeometry {
     pub stats: GeometryStats,
 }
 
+/// The [`AccelStats`] of a tree of kind `$kind` from its build statistics, which share these
+/// fields (`BvhStats`, `KdTreeStats`, `OctreeStats`).
+macro_rules! tree_stats {
+    ($kind:expr, $stats:expr) => {{
+        let s = $stats;
+        AccelStats {
+            kind: $kind,
+            build_seconds: s.build_seconds,
+            primitives: s.primitives,
+            bytes: s.bytes,
+            nodes: s.nodes,
+            references: s.references,
+            depth: s.max_depth,
+        }
+    }};
+}
+
 /// What building one acceleration structure did, whatever its kind.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct AccelStats {
@@ -86,42 +103,6 @@ impl AccelStats {
             nodes: resolution.iter().map(|&r| r as usize).product(),
             references: stats.references,
             depth: 0,
-        }
-    }
-
-    fn kdtree(stats: &crate::accel::kdtree::KdTreeStats) -> AccelStats {
-        AccelStats {
-            kind: AccelKind::KdTree,
-            build_seconds: stats.build_seconds,
-            primitives: stats.primitives,
-            bytes: stats.bytes,
-            nodes: stats.nodes,
-            references: stats.references,
-            depth: stats.max_depth,
-        }
-    }
-
-    fn octree(stats: &crate::accel::octree::OctreeStats) -> AccelStats {
-        AccelStats {
-            kind: AccelKind::Octree,
-            build_seconds: stats.build_seconds,
-            primitives: stats.primitives,
-            bytes: stats.bytes,
-            nodes: stats.nodes,
-            references: stats.references,
-            depth: stats.max_depth,
-        }
-    }
-
-    fn bvh(stats: &crate::accel::BvhStats) -> AccelStats {
-        AccelStats {
-            kind: AccelKind::Bvh,
-            build_seconds: stats.build_seconds,
-            primitives: stats.primitives,
-            bytes: stats.bytes,
-            nodes: stats.nodes,
-            references: stats.references,
-            depth: stats.max_depth,
         }
     }
 
@@ -379,21 +360,21 @@ fn build_level(
         AccelKind::Bvh => {
             let (bvh, stats) = Bvh::build(prims);
             tree_record = append_bvh(&bvh, g.nodes, g.references);
-            (AccelStats::bvh(&stats), None)
+            (tree_stats!(kind, stats), None)
         }
         AccelKind::KdTree => {
             let (tree, stats) = KdTree::build(prims);
             tree_record = tree.record(g.nodes.len() as u32, g.references.len() as u32);
             g.nodes.extend_from_slice(bytemuck::cast_slice(&tree.nodes));
             g.references.extend_from_slice(&tree.references);
-            (AccelStats::kdtree(&stats), None)
+            (tree_stats!(kind, stats), None)
         }
         AccelKind::Octree => {
             let (tree, stats) = Octree::build(prims);
             tree_record = tree.record(g.nodes.len() as u32, g.references.len() as u32);
             g.nodes.extend_from_slice(bytemuck::cast_slice(&tree.nodes));
             g.references.extend_from_slice(&tree.references);
-            (AccelStats::octree(&stats), None)
+            (tree_stats!(kind, stats), None)
         }
     };
     (grid_record, tree_record, stats, grid)
