@@ -164,23 +164,44 @@ pub(super) enum Groups {
 impl Kernels {
     pub fn new(context: &Arc<Context>, variant: KernelVariant) -> Result<Kernels> {
         let layout = KernelLayout::new(context)?;
-        let pipelines = Stage::ALL
-            .iter()
-            .map(|s| {
-                ComputePipeline::new(
-                    context,
-                    &layout,
-                    &s.kernel_name(variant),
-                    Specialization {
-                        workgroup_size: variant.workgroup_size,
-                        addressed_arrays: variant.addressed_arrays,
-                        workgroup_tallies: variant.workgroup_tallies,
-                        scene_kinds: variant.scene_kinds,
-                        csg_leaves: variant.csg_leaves,
-                        accels: variant.accels,
-                    },
-                )
-            })
+        let specialization = Specialization {
+            workgroup_size: variant.workgroup_size,
+            addressed_arrays: variant.addressed_arrays,
+            workgroup_tallies: variant.workgroup_tallies,
+            scene_kinds: variant.scene_kinds,
+            csg_leaves: variant.csg_leaves,
+            accels: variant.accels,
+        };
+        // A CPU driver compiles each kernel in vkCreateComputePipelines on the calling thread,
+        // for up to a second or more: the kernels are built on as many threads as there are
+        // cores, each taking the next kernel not yet taken (pipeline creation needs no
+        // external synchronization).
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let build = || {
+            let mut built = Vec::new();
+            loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(stage) = Stage::ALL.get(i) else {
+                    return built;
+                };
+                let name = stage.kernel_name(variant);
+                built.push((i, ComputePipeline::new(context, &layout, &name, specialization)));
+            }
+        };
+        let mut built: Vec<_> = std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads.min(Stage::ALL.len()))
+                .map(|_| scope.spawn(build))
+                .collect();
+            workers
+                .into_iter()
+                .flat_map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+        built.sort_by_key(|&(i, _)| i);
+        let pipelines = built
+            .into_iter()
+            .map(|(_, p)| p)
             .collect::<Result<Vec<_>>>()?;
         Ok(Kernels {
             pipelines,
