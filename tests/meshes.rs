@@ -79,6 +79,32 @@ impl<'a> BruteForce<'a> {
         BruteForce { scene, chunks }
     }
 
+    /// The closest hit of every ray, on every core.
+    fn closest_all(&self, rays: &[RayItem]) -> Vec<Option<reference::SceneHit>> {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let chunk = rays.len().div_ceil(threads).max(1);
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = rays
+                .chunks(chunk)
+                .map(|part| {
+                    scope.spawn(move || {
+                        part.iter()
+                            .map(|ray| {
+                                let o = Vec3::from(ray.origin).as_dvec3();
+                                let d = Vec3::from(ray.direction).as_dvec3();
+                                self.closest(o, d, ray.tmax as f64)
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .flat_map(|w| w.join().expect("brute force"))
+                .collect()
+        })
+    }
+
     fn closest(&self, o: DVec3, d: DVec3, tmax: f64) -> Option<reference::SceneHit> {
         let mut best: Option<reference::SceneHit> = None;
         for (i, object) in self.scene.objects.iter().enumerate() {
@@ -257,26 +283,13 @@ fn check_accels(scene: &Scene, rays: &[RayItem], what: &str, mixed: bool) {
         return;
     };
     let brute = BruteForce::new(scene);
-    let cpu: Vec<_> = rays
-        .iter()
-        .map(|ray| {
-            let o = Vec3::from(ray.origin).as_dvec3();
-            let d = Vec3::from(ray.direction).as_dvec3();
-            brute.closest(o, d, ray.tmax as f64)
-        })
-        .collect();
+    let cpu = brute.closest_all(rays);
     let mut accels: Vec<AccelChoice> = AccelKind::ALL.map(AccelChoice::both).to_vec();
     if mixed {
-        for kind in AccelKind::ALL.into_iter().skip(1) {
-            let grid = AccelKind::Grid;
-            accels.push(AccelChoice {
-                top: kind,
-                mesh: grid,
-            });
-            accels.push(AccelChoice {
-                top: grid,
-                mesh: kind,
-            });
+        // Each tree at each level is covered by tests/aov.rs; here one tree over the grid,
+        // and the grid over a tree.
+        for accel in ["top:bvh,mesh:grid", "top:grid,mesh:kdtree"] {
+            accels.push(AccelChoice::parse(accel).expect("accel"));
         }
     }
     for accel in accels {
