@@ -2,8 +2,10 @@
 # Render one scene with luch and with POV-Ray 3.7 on this machine and compare time and image.
 #
 #   bench/povray/compare.sh [SCENE.toml [OUT_DIR]]
+#   bench/povray/compare.sh --all [OUT_DIR]
 #
-# SCENE defaults to scenes/whitted.toml, OUT_DIR to target/povray. The scene is rendered at its
+# SCENE defaults to scenes/whitted.toml, OUT_DIR to target/povray. --all compares every scene of
+# SCENES below in turn, each in OUT_DIR/NAME, and ends with a table of the wall-time ratios. The scene is rendered at its
 # own resolution and depth, without antialiasing, RUNS times by each renderer (default 3, each
 # after one untimed warm-up run, which also fills Mesa's shader cache); medians are reported.
 # Times are wall clock of the whole process; luch's GPU time is the sum of its stage times
@@ -18,6 +20,27 @@ set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
+
+# The course's scenes that POV-Ray renders alike (no meshes): Whitted's, every object kind, CSG,
+# blobs, a thousand spheres, and a closed room of boxes given as boxes and as lone triangles.
+SCENES=(scenes/whitted.toml scenes/objects.toml scenes/csg.toml scenes/blobs.toml
+    scenes/bench/spheres_1000.toml scenes/bench/room_boxes.toml scenes/bench/room_triangles.toml)
+
+if [[ ${1:-} == --all ]]; then
+    out=${2:-$root/target/povray}
+    mkdir -p "$out"
+    table=("$(printf '%-16s %10s %10s %6s %9s' scene 'luch s' 'POV-Ray s' ratio 'PSNR dB')")
+    for s in "${SCENES[@]}"; do
+        name=$(basename "$s" .toml)
+        "$0" "$root/$s" "$out/$name" | tee "$out/$name.txt"
+        [[ ${PIPESTATUS[0]} == 0 ]] || exit 1
+        table+=("$(awk -v n="$name" '/^luch /{ l = $3 } /^POV-Ray /{ p = $3 } /^ratio /{ r = $6 }
+            /^PSNR /{ q = $2 } END { printf "%-16s %10s %10s %6s %9s", n, l, p, r, q }' "$out/$name.txt")")
+        echo
+    done
+    printf '%s\n' "${table[@]}"
+    exit 0
+fi
 scene=$(realpath "${1:-$root/scenes/whitted.toml}")
 out=${2:-$root/target/povray}
 runs=${RUNS:-3}

@@ -1,7 +1,8 @@
 //! Suite `render`: whole frames of the scenes under `scenes/bench/` (Whitted at 1080p, a
 //! thousand spheres, the bunny's primary rays, the bunny in mirror and glass, ten thousand
-//! objects of every kind), per setting of
-//! a sweep over grid density, workgroup size and wave size.
+//! objects of every kind, a thousand CSGs, a closed room of boxes as boxes and as triangles),
+//! per setting of a sweep over grid density, workgroup size, wave size, geometry access,
+//! atomics, sampling and acceleration structure.
 //!
 //! For each scene, one renderer per setting is built and warmed up (Mesa compiles each kernel
 //! on its first dispatch); then the settings are rendered round-robin, `repeat` times each, so
