@@ -61,8 +61,11 @@ def pieces():
         for sz in (-1, 1):
             x, z = tx + sx * 1.8, tz + sz * 1.0
             out.append(((x - 0.1, 0.0, z - 0.1), (x + 0.1, 1.6, z + 0.1), "wood"))
-    out.append(((tx - 1.4, 1.75, tz - 0.5), (tx - 0.4, 2.75, tz + 0.5), "mirror"))
-    out.append(((tx + 0.4, 1.75, tz - 0.4), (tx + 1.2, 2.35, tz + 0.4), "glass"))
+    # They stand a hair above the top: a face shared with it would make the first surface a
+    # refracted ray meets a tie, which the structures break in different orders.
+    lift = 1.75 + 0.002
+    out.append(((tx - 1.4, lift, tz - 0.5), (tx - 0.4, lift + 1.0, tz + 0.5), "mirror"))
+    out.append(((tx + 0.4, lift, tz - 0.4), (tx + 1.2, lift + 0.6, tz + 0.4), "glass"))
     # Pillars floor to ceiling.
     for x, z in ((-5.0, 3.0), (5.0, 3.0), (5.0, -4.0)):
         out.append(((x - 0.35, 0.0, z - 0.35), (x + 0.35, H, z + 0.35), "wall"))
