@@ -363,6 +363,23 @@ struct Built {
     depth: usize,
 }
 
+/// The [`Built`] of a tree from its build statistics `$stats` (whose types share these fields),
+/// its empty leaves given by `$empty` over them, named `$s`.
+macro_rules! tree_built {
+    ($stats:expr, |$s:ident| $empty:expr) => {{
+        let $s = $stats;
+        Built {
+            seconds: $s.build_seconds,
+            resolution: None,
+            nodes: $s.nodes,
+            empty: $empty,
+            references: $s.references,
+            bytes: $s.bytes,
+            depth: $s.max_depth,
+        }
+    }};
+}
+
 /// Builds the structure of kind `kind` over `triangles` (a grid at `density`) on the CPU.
 fn build_structure(kind: AccelKind, triangles: &Triangles<'_>, density: f32) -> Built {
     match kind {
@@ -378,42 +395,9 @@ fn build_structure(kind: AccelKind, triangles: &Triangles<'_>, density: f32) -> 
                 depth: 0,
             }
         }
-        AccelKind::Bvh => {
-            let s = Bvh::build(triangles).1;
-            Built {
-                seconds: s.build_seconds,
-                resolution: None,
-                nodes: s.nodes,
-                empty: 0,
-                references: s.references,
-                bytes: s.bytes,
-                depth: s.max_depth,
-            }
-        }
-        AccelKind::KdTree => {
-            let s = KdTree::build(triangles).1;
-            Built {
-                seconds: s.build_seconds,
-                resolution: None,
-                nodes: s.nodes,
-                empty: s.empty_leaves,
-                references: s.references,
-                bytes: s.bytes,
-                depth: s.max_depth,
-            }
-        }
-        AccelKind::Octree => {
-            let s = Octree::build(triangles).1;
-            Built {
-                seconds: s.build_seconds,
-                resolution: None,
-                nodes: s.nodes,
-                empty: s.empty_leaves,
-                references: s.references,
-                bytes: s.bytes,
-                depth: s.max_depth,
-            }
-        }
+        AccelKind::Bvh => tree_built!(Bvh::build(triangles).1, |s| 0),
+        AccelKind::KdTree => tree_built!(KdTree::build(triangles).1, |s| s.empty_leaves),
+        AccelKind::Octree => tree_built!(Octree::build(triangles).1, |s| s.empty_leaves),
     }
 }
 

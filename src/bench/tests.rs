@@ -104,7 +104,10 @@ fn bad_options_are_invalid_arguments() {
             sweep: vec![(SWEEP_ACCEL.into(), vec!["grid".into(), bad.into()])],
             ..o.clone()
         });
-        assert!(msg.contains(&format!("{bad:?}")) && msg.contains("octree"), "{msg}");
+        assert!(
+            msg.contains(&format!("{bad:?}")) && msg.contains("octree"),
+            "{msg}"
+        );
     }
 }
 
@@ -342,14 +345,20 @@ fn smoke_run_reports_positive_numbers() {
     for (g, b) in report.runs[0].meshes.iter().zip(&report.runs[2].meshes) {
         assert_eq!(g.primary_closest.hits, b.primary_closest.hits, "{}", g.name);
         assert_eq!(g.random_closest.hits, b.random_closest.hits, "{}", g.name);
-        assert!(b.resolution.is_none() && b.depth > 0 && b.nodes > 1, "{b:?}");
+        assert!(
+            b.resolution.is_none() && b.depth > 0 && b.nodes > 1,
+            "{b:?}"
+        );
     }
     for run in &report.runs {
         let names: Vec<&str> = run.meshes.iter().map(|m| m.name.as_str()).collect();
         assert_eq!(names, ["bunny", "dragon", "torus-20k"]);
         for m in &run.meshes {
             assert!(m.triangles > 0 && m.references >= m.triangles, "{m:?}");
-            assert!(m.accel_bytes > 0 && m.geometry_bytes > m.accel_bytes, "{m:?}");
+            assert!(
+                m.accel_bytes > 0 && m.geometry_bytes > m.accel_bytes,
+                "{m:?}"
+            );
             assert!(m.build_seconds.median > 0.0, "{m:?}");
             assert_eq!(m.hit_disagreements, 0, "{m:?}");
             assert!(
@@ -372,7 +381,10 @@ fn smoke_run_reports_positive_numbers() {
     };
     assert_eq!(json.runs.len(), 3);
     assert_eq!(json.runs[1].grid_density, Some(3.0));
-    assert_eq!((json.runs[2].accel.as_str(), json.runs[2].grid_density), ("bvh", None));
+    assert_eq!(
+        (json.runs[2].accel.as_str(), json.runs[2].grid_density),
+        ("bvh", None)
+    );
     assert_eq!(json.runs[0].meshes.len(), report.runs[0].meshes.len());
     let table = report.table();
     eprintln!("{table}");
@@ -381,7 +393,10 @@ fn smoke_run_reports_positive_numbers() {
         "{table}"
     );
     assert!(table.contains("torus-20k"), "{table}");
-    assert!(table.contains("| bvh |") || table.contains(" bvh "), "{table}");
+    assert!(
+        table.contains("| bvh |") || table.contains(" bvh "),
+        "{table}"
+    );
 }
 
 #[test]

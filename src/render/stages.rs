@@ -186,7 +186,10 @@ impl Kernels {
                     return built;
                 };
                 let name = stage.kernel_name(variant);
-                built.push((i, ComputePipeline::new(context, &layout, &name, specialization)));
+                built.push((
+                    i,
+                    ComputePipeline::new(context, &layout, &name, specialization),
+                ));
             }
         };
         let mut built: Vec<_> = std::thread::scope(|scope| {
