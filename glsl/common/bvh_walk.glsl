@@ -20,6 +20,13 @@
 // BVH_SLACK_LOW and BVH_SLACK_HIGH, the slab tests' rounding margin (Ize 2013), and
 // BVH_MIN_DIRECTION come as macros from src/gpu/constants.rs, which says why.
 
+// The stacks of the two levels' walks (the top level's, and the mesh walk nested in it), at
+// module scope: an array inside the walk's state is copied in and out of every call that
+// takes the state, and llvmpipe keeps such arrays in scratch memory, lane by lane; these are
+// 1.2–4× faster there (docs/BENCHMARKS.md).
+uint bvh_stack[2 * BVH_STACK_SIZE];
+float bvh_stack_entry[2 * BVH_STACK_SIZE];
+
 struct BvhCandidates {
     vec3 o;
     vec3 inv;       // reciprocal direction (1 on still axes)
@@ -30,8 +37,7 @@ struct BvhCandidates {
     uint references;// the tree's first reference
     uint node;      // the node to enter next (packed), or BVH_NONE
     uint depth;     // entries on the stack
-    uint stack[BVH_STACK_SIZE];
-    float stack_entry[BVH_STACK_SIZE];
+    uint base;      // this walk's first entry in the module-scope stack
     uint next;      // the current leaf's next reference (index into the reference array)
     uint end;       // one past its last reference
 };
@@ -73,6 +79,8 @@ bool bvh_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out
     c.references = t.nodes.z;
     c.node = BVH_NONE;
     c.depth = 0u;
+    // The top level's walk takes the first stack, a mesh's (nested in it) the second.
+    c.base = t.nodes.x == frame.top_tree.nodes.x ? 0u : BVH_STACK_SIZE;
     c.next = 0u;
     c.end = 0u;
     float entry;
@@ -98,10 +106,10 @@ bool bvh_next_leaf(inout BvhCandidates c) {
             }
             --c.depth;
             // The entry distance is already shrunk by the slack.
-            if (c.stack_entry[c.depth] > c.limit) {
+            if (bvh_stack_entry[c.base + c.depth] > c.limit) {
                 continue;
             }
-            node = c.stack[c.depth];
+            node = bvh_stack[c.base + c.depth];
         }
         COUNT_CELL();
         uint first = node >> BVH_COUNT_BITS;
@@ -121,8 +129,8 @@ bool bvh_next_leaf(inout BvhCandidates c) {
                 return false;
             }
             bool swap = tb < ta;
-            c.stack[c.depth] = swap ? a : b;
-            c.stack_entry[c.depth] = swap ? ta : tb;
+            bvh_stack[c.base + c.depth] = swap ? a : b;
+            bvh_stack_entry[c.base + c.depth] = swap ? ta : tb;
             ++c.depth;
             c.node = swap ? b : a;
         } else if (hit_a) {
