@@ -99,15 +99,19 @@ bool tree_ray_clip(TreeRay r, vec3 lo, vec3 hi, out float entry, out float exit)
     return entry <= exit;
 }
 
+// The stacks of the two levels' walks (the top level's, and the mesh walk nested in it): nodes
+// still to visit with their [near, far] ranges of t, the nearest on top. They are at module
+// scope, not in the walk's state, for the reason bvh_walk.glsl gives.
+uint kdtree_stack_node[2 * KDTREE_MAX_DEPTH];
+float kdtree_stack_near[2 * KDTREE_MAX_DEPTH];
+float kdtree_stack_far[2 * KDTREE_MAX_DEPTH];
+
 // The state of a kd-tree walk (Rust: KdTreeWalk), and the current leaf's candidates.
 struct KdTreeCandidates {
     TreeRay ray;
     float t_end; // where the walk ends: tmax, or a hit passed to the limit
     uint pushed; // entries on the stack
-    // Nodes still to visit with their [near, far] ranges of t, the nearest on top.
-    uint stack_node[KDTREE_MAX_DEPTH];
-    float stack_near[KDTREE_MAX_DEPTH];
-    float stack_far[KDTREE_MAX_DEPTH];
+    uint base;   // this walk's first entry in the module-scope stacks
     float entry; // the current leaf's range of t
     float exit;
     uint next; // its next reference (index into the reference array)
@@ -118,6 +122,7 @@ struct KdTreeCandidates {
 bool kdtree_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out KdTreeCandidates c) {
     c.t_end = 0.0;
     c.pushed = 0u;
+    c.base = 0u;
     c.entry = 0.0;
     c.exit = 0.0;
     c.next = 0u;
@@ -128,9 +133,11 @@ bool kdtree_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, 
         !tree_ray_clip(c.ray, t.min.xyz, t.max.xyz, entry, exit)) {
         return false;
     }
-    c.stack_node[0] = 0u;
-    c.stack_near[0] = entry;
-    c.stack_far[0] = exit;
+    // The top level's walk takes the first stack, a mesh's (nested in it) the second.
+    c.base = t.nodes.x == frame.top_tree.nodes.x ? 0u : KDTREE_MAX_DEPTH;
+    kdtree_stack_node[c.base] = 0u;
+    kdtree_stack_near[c.base] = entry;
+    kdtree_stack_far[c.base] = exit;
     c.pushed = 1u;
     c.t_end = c.ray.tmax;
     return true;
@@ -140,13 +147,13 @@ bool kdtree_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, 
 bool kdtree_candidates_next_leaf(GpuTree t, inout KdTreeCandidates c) {
     while (c.pushed > 0u) {
         --c.pushed;
-        uint index = c.stack_node[c.pushed];
-        float near = c.stack_near[c.pushed];
+        uint index = kdtree_stack_node[c.base + c.pushed];
+        float near = kdtree_stack_near[c.base + c.pushed];
         if (near > c.t_end) {
             c.pushed = 0u;
             return false;
         }
-        float far = min(c.stack_far[c.pushed], c.t_end);
+        float far = min(kdtree_stack_far[c.base + c.pushed], c.t_end);
         for (;;) {
             if (index >= t.nodes.y) {
                 c.pushed = 0u;
@@ -198,9 +205,9 @@ bool kdtree_candidates_next_leaf(GpuTree t, inout KdTreeCandidates c) {
                         c.pushed = 0u;
                         return false;
                     }
-                    c.stack_node[c.pushed] = second;
-                    c.stack_near[c.pushed] = tp;
-                    c.stack_far[c.pushed] = far;
+                    kdtree_stack_node[c.base + c.pushed] = second;
+                    kdtree_stack_near[c.base + c.pushed] = tp;
+                    kdtree_stack_far[c.base + c.pushed] = far;
                     ++c.pushed;
                 }
                 index = first;

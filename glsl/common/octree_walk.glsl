@@ -13,18 +13,22 @@
 
 #include "kdtree_walk.glsl"
 
+// The frames of the two levels' walks (the top level's, and the mesh walk nested in it), at
+// module scope for the reason bvh_walk.glsl gives. Per interior node on the path: its first
+// child; its occupied children (bits 4-11) and the next octant along the ray (bits 0-3, 8: none
+// left); its t0 and t1.
+uint octree_frame_first[2 * OCTREE_MAX_DEPTH];
+uint octree_frame_state[2 * OCTREE_MAX_DEPTH];
+vec3 octree_frame_t0[2 * OCTREE_MAX_DEPTH];
+vec3 octree_frame_t1[2 * OCTREE_MAX_DEPTH];
+
 // The state of an octree walk (Rust: OctreeWalk), and the current leaf's candidates.
 struct OctreeCandidates {
     TreeRay ray;
     uint mirror;       // TREE_AXIS_BITS of the axes along which the ray goes down
-    bool root_pending; // the root is still to be entered, its t0 and t1 in frame 0
+    bool root_pending; // the root is still to be entered, its t0 and t1 in the first frame
     uint depth;        // frames on the stack
-    // Per interior node on the path: its first child; its occupied children (bits 4-11) and
-    // the next octant along the ray (bits 0-3, 8: none left); its t0 and t1.
-    uint frame_first[OCTREE_MAX_DEPTH];
-    uint frame_state[OCTREE_MAX_DEPTH];
-    vec3 frame_t0[OCTREE_MAX_DEPTH];
-    vec3 frame_t1[OCTREE_MAX_DEPTH];
+    uint base;         // this walk's first frame in the module-scope frames
     float t_end; // where the walk ends: tmax, or a hit passed to the limit
     float entry; // the current leaf's range of t
     float exit;
@@ -80,6 +84,7 @@ bool octree_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, 
     c.mirror = 0u;
     c.root_pending = false;
     c.depth = 0u;
+    c.base = 0u;
     c.t_end = 0.0;
     c.entry = 0.0;
     c.exit = 0.0;
@@ -102,8 +107,10 @@ bool octree_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, 
             c.mirror |= TREE_AXIS_BITS[a];
         }
     }
-    c.frame_t0[0] = t0;
-    c.frame_t1[0] = t1;
+    // The top level's walk takes the first frames, a mesh's (nested in it) the second.
+    c.base = t.nodes.x == frame.top_tree.nodes.x ? 0u : OCTREE_MAX_DEPTH;
+    octree_frame_t0[c.base] = t0;
+    octree_frame_t1[c.base] = t1;
     c.root_pending = true;
     c.t_end = c.ray.tmax;
     return true;
@@ -133,10 +140,11 @@ bool octree_enter(GpuTree t, inout OctreeCandidates c, uint index, vec3 t0, vec3
         c.depth = 0u;
         return false;
     }
-    c.frame_first[c.depth] = node.x;
-    c.frame_state[c.depth] = ((node.z & 0xffu) << 4) | octree_first_octant(c.ray, t0, t1, entry);
-    c.frame_t0[c.depth] = t0;
-    c.frame_t1[c.depth] = t1;
+    uint f = c.base + c.depth;
+    octree_frame_first[f] = node.x;
+    octree_frame_state[f] = ((node.z & 0xffu) << 4) | octree_first_octant(c.ray, t0, t1, entry);
+    octree_frame_t0[f] = t0;
+    octree_frame_t1[f] = t1;
     ++c.depth;
     return false;
 }
@@ -145,30 +153,30 @@ bool octree_enter(GpuTree t, inout OctreeCandidates c, uint index, vec3 t0, vec3
 bool octree_candidates_next_leaf(GpuTree t, inout OctreeCandidates c) {
     if (c.root_pending) {
         c.root_pending = false;
-        vec3 t0 = c.frame_t0[0];
-        vec3 t1 = c.frame_t1[0];
+        vec3 t0 = octree_frame_t0[c.base];
+        vec3 t1 = octree_frame_t1[c.base];
         vec2 range = octree_entry_exit(c.ray, t0, t1);
         if (octree_enter(t, c, 0u, t0, t1, max(range.x, c.ray.tmin), min(range.y, c.t_end))) {
             return true;
         }
     }
     while (c.depth > 0u) {
-        uint f = c.depth - 1u;
-        uint state = c.frame_state[f];
+        uint f = c.base + c.depth - 1u;
+        uint state = octree_frame_state[f];
         uint octant = state & 15u;
         if (octant >= 8u) {
             --c.depth;
             continue;
         }
-        vec3 t0 = c.frame_t0[f];
-        vec3 t1 = c.frame_t1[f];
+        vec3 t0 = octree_frame_t0[f];
+        vec3 t1 = octree_frame_t1[f];
         precise vec3 tm = (t0 + t1) * 0.5;
         bvec3 upper = bvec3((octant & 4u) != 0u, (octant & 2u) != 0u, (octant & 1u) != 0u);
         t0 = mix(t0, tm, upper);
         t1 = mix(tm, t1, upper);
         uint bit = octree_exit_bit(c.ray, t1);
         uint next = ((octant & bit) != 0u || (c.ray.parallel & bit) != 0u) ? 8u : (octant | bit);
-        c.frame_state[f] = (state & ~15u) | next;
+        octree_frame_state[f] = (state & ~15u) | next;
         vec2 range = octree_entry_exit(c.ray, t0, t1);
         if (range.x > c.t_end) {
             c.depth = 0u;
@@ -178,7 +186,7 @@ bool octree_candidates_next_leaf(GpuTree t, inout OctreeCandidates c) {
         if (range.y < c.ray.tmin || ((state >> 4) & (1u << child)) == 0u) {
             continue;
         }
-        if (octree_enter(t, c, c.frame_first[f] + child, t0, t1, max(range.x, c.ray.tmin),
+        if (octree_enter(t, c, octree_frame_first[f] + child, t0, t1, max(range.x, c.ray.tmin),
                          min(range.y, c.t_end))) {
             return true;
         }
