@@ -96,7 +96,8 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
     let bvh = if entries.is_empty() {
         Bvh::default()
     } else {
-        let tree = subtree(&mut entries, 0, 0, split, threads);
+        let bounds = NodeBounds::of(&entries);
+        let tree = subtree(&mut entries, bounds, 0, 0, split, threads);
         let mut nodes = Vec::with_capacity(2 * bounded.div_ceil(2));
         nodes.push(BvhNode::default());
         flatten(&tree, 0, &mut nodes);
@@ -128,31 +129,50 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
     (bvh, stats)
 }
 
-/// The subtree over `entries` (not empty), which start at reference `first`, at `level`.
+/// The bounds of a node's primitives and of their centroids.
+#[derive(Clone, Copy, Debug)]
+struct NodeBounds {
+    lo: Vec3A,
+    hi: Vec3A,
+    c_lo: Vec3A,
+    c_hi: Vec3A,
+}
+
+impl NodeBounds {
+    const EMPTY: NodeBounds = NodeBounds {
+        lo: Vec3A::INFINITY,
+        hi: Vec3A::NEG_INFINITY,
+        c_lo: Vec3A::INFINITY,
+        c_hi: Vec3A::NEG_INFINITY,
+    };
+
+    fn grow(&mut self, e: &Entry) {
+        self.lo = self.lo.min(e.lo);
+        self.hi = self.hi.max(e.hi);
+        self.c_lo = self.c_lo.min(e.centroid);
+        self.c_hi = self.c_hi.max(e.centroid);
+    }
+
+    fn of(entries: &[Entry]) -> NodeBounds {
+        entries.iter().fold(NodeBounds::EMPTY, |mut b, e| {
+            b.grow(e);
+            b
+        })
+    }
+}
+
+/// The subtree over `entries` (not empty), whose bounds are `bounds` and which start at
+/// reference `first`, at `level`.
 fn subtree(
     entries: &mut [Entry],
+    bounds: NodeBounds,
     first: usize,
     level: usize,
     split: Split,
     threads: usize,
 ) -> Tree {
     let n = entries.len();
-    let (lo, hi, c_lo, c_hi) = entries.iter().fold(
-        (
-            Vec3A::INFINITY,
-            Vec3A::NEG_INFINITY,
-            Vec3A::INFINITY,
-            Vec3A::NEG_INFINITY,
-        ),
-        |(lo, hi, c_lo, c_hi), e| {
-            (
-                lo.min(e.lo),
-                hi.max(e.hi),
-                c_lo.min(e.centroid),
-                c_hi.max(e.centroid),
-            )
-        },
-    );
+    let NodeBounds { lo, hi, c_lo, c_hi } = bounds;
     // `first + n <= 2^31` by the `usable` cap in `build`.
     let leaf = Tree::Leaf {
         lo,
@@ -168,7 +188,9 @@ fn subtree(
         Split::Sah if !must_halve => best_sah_split(entries, (lo, hi), (c_lo, c_hi)),
         _ => None,
     };
-    let mid = match sah {
+    // The children's bounds come out of the partition, exact min and max as a fold over each
+    // side would give, so no pass over the entries is spent on them.
+    let (mid, left_bounds, right_bounds) = match sah {
         Some(choice) => {
             if n <= MAX_LEAF_PRIMITIVES && f64::from(INTERSECTION_COST) * n as f64 <= choice.cost {
                 return leaf;
@@ -177,16 +199,35 @@ fn subtree(
             partition(entries, |e| binning.bin(e.centroid) <= choice.last_left_bin)
         }
         None if n <= MAX_LEAF_PRIMITIVES => return leaf,
-        None => median_split(entries, c_lo, c_hi),
+        None => {
+            let mid = median_split(entries, c_lo, c_hi);
+            let (left, right) = entries.split_at(mid);
+            (mid, NodeBounds::of(left), NodeBounds::of(right))
+        }
     };
 
     let (left, right) = entries.split_at_mut(mid);
     let children = if threads > 1 && n >= PARALLEL_MIN_PRIMITIVES {
         let right_threads = threads / 2;
         std::thread::scope(|scope| {
-            let right =
-                scope.spawn(move || subtree(right, first + mid, level + 1, split, right_threads));
-            let left = subtree(left, first, level + 1, split, threads - right_threads);
+            let right = scope.spawn(move || {
+                subtree(
+                    right,
+                    right_bounds,
+                    first + mid,
+                    level + 1,
+                    split,
+                    right_threads,
+                )
+            });
+            let left = subtree(
+                left,
+                left_bounds,
+                first,
+                level + 1,
+                split,
+                threads - right_threads,
+            );
             let right = right
                 .join()
                 .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
@@ -194,8 +235,8 @@ fn subtree(
         })
     } else {
         [
-            subtree(left, first, level + 1, split, 1),
-            subtree(right, first + mid, level + 1, split, 1),
+            subtree(left, left_bounds, first, level + 1, split, 1),
+            subtree(right, right_bounds, first + mid, level + 1, split, 1),
         ]
     };
     Tree::Interior {
@@ -300,24 +341,32 @@ fn best_sah_split(
         if c_hi[axis] <= c_lo[axis] {
             continue;
         }
-        // right_cost[i]: area · count of bins i + 1 .. BINS together.
+        // Only the occupied bins: a split after an empty bin has the cost of the split after
+        // the occupied bin before it, which is lower and so wins the tie, and an empty bin
+        // leaves every running bound and count as it is. The choice is the full sweep's.
+        let mut occupied = [0usize; BINS];
+        let mut m = 0;
+        for (i, bin) in bins.iter().enumerate() {
+            if bin.count > 0 {
+                occupied[m] = i;
+                m += 1;
+            }
+        }
+        // right_cost[j]: area · count of occupied bins j + 1 .. m together.
         let mut right_cost = [0.0f64; BINS];
         let mut right_count = [0u32; BINS];
         let mut acc = Bin::EMPTY;
-        for i in (1..BINS).rev() {
-            acc.grow(&bins[i]);
-            right_cost[i - 1] = acc.half_area() * f64::from(acc.count);
-            right_count[i - 1] = acc.count;
+        for j in (1..m).rev() {
+            acc.grow(&bins[occupied[j]]);
+            right_cost[j - 1] = acc.half_area() * f64::from(acc.count);
+            right_count[j - 1] = acc.count;
         }
         let mut left = Bin::EMPTY;
-        for (i, bin) in bins.iter().enumerate().take(BINS - 1) {
-            left.grow(bin);
-            if left.count == 0 || right_count[i] == 0 {
-                continue;
-            }
-            let weighted = left.half_area() * f64::from(left.count) + right_cost[i];
+        for j in 0..m.saturating_sub(1) {
+            left.grow(&bins[occupied[j]]);
+            let weighted = left.half_area() * f64::from(left.count) + right_cost[j];
             if best.is_none_or(|b| weighted < b.2) {
-                best = Some((axis, i, weighted, left.count + right_count[i]));
+                best = Some((axis, occupied[j], weighted, left.count + right_count[j]));
             }
         }
     }
@@ -336,16 +385,25 @@ fn best_sah_split(
     })
 }
 
-/// Reorders `entries` so that those satisfying `left` come first; returns how many do.
-fn partition(entries: &mut [Entry], left: impl Fn(&Entry) -> bool) -> usize {
+/// Reorders `entries` so that those satisfying `left` come first; returns how many do, and the
+/// bounds of both sides.
+fn partition(
+    entries: &mut [Entry],
+    left: impl Fn(&Entry) -> bool,
+) -> (usize, NodeBounds, NodeBounds) {
     let mut mid = 0;
+    let mut left_bounds = NodeBounds::EMPTY;
+    let mut right_bounds = NodeBounds::EMPTY;
     for i in 0..entries.len() {
         if left(&entries[i]) {
+            left_bounds.grow(&entries[i]);
             entries.swap(mid, i);
             mid += 1;
+        } else {
+            right_bounds.grow(&entries[i]);
         }
     }
-    mid
+    (mid, left_bounds, right_bounds)
 }
 
 /// Splits `entries` at half their count along the widest axis of the centroids (ties to the

@@ -569,7 +569,7 @@ fn bvh_build_speed() {
             eprintln!(
                 "{name}: {} triangles, {threads} threads: {:.2} ms, {:.2} Mtriangles/s; {} nodes, \
                  {} leaves, depth {}, {:.1} B/triangle, SAH cost {:.2}; a ray visits {:.1} nodes \
-                 and tests {:.1} triangles",
+                 and tests {:.1} triangles; tree hash {:016x}",
                 stats.primitives,
                 median * 1e3,
                 stats.primitives as f64 / median / 1e6,
@@ -579,10 +579,22 @@ fn bvh_build_speed() {
                 stats.bytes_per_primitive,
                 stats.sah_cost,
                 cost.0,
-                cost.1
+                cost.1,
+                tree_hash(&bvh)
             );
         }
     }
+}
+
+/// FNV-1a over the tree's nodes and references: a builder change that claims to leave every
+/// tree as it was must leave this as it was.
+fn tree_hash(bvh: &Bvh) -> u64 {
+    let bytes = bytemuck::cast_slice::<_, u8>(&bvh.nodes)
+        .iter()
+        .chain(bytemuck::cast_slice::<_, u8>(&bvh.references));
+    bytes.fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
 }
 
 /// Mean nodes visited and triangles tested by a closest-hit walk of `count` rays of [`rays`].
