@@ -132,8 +132,10 @@ fn camera_ray_costs_equal_the_cpu_mirror() {
     let Some(context) = common::context() else {
         return;
     };
-    // No lights and max_depth 0: each pixel's costs are those of its camera ray alone.
-    let scene = scene(96, 64, "[render]\nmax_depth = 0");
+    // No lights and max_depth 0: each pixel's costs are those of its camera ray alone. Through
+    // the grid at both levels; the trees are the next test's.
+    let mut scene = scene(96, 64, "[render]\nmax_depth = 0");
+    scene.render.accel = Some(AccelChoice::both(AccelKind::Grid));
     check_camera_ray_costs(&context, &scene);
 }
 
@@ -341,7 +343,10 @@ fn csg_and_blob_costs_with_shadows_equal_the_cpu_mirror() {
     let Some(context) = common::context() else {
         return;
     };
-    check_csg_and_blob_costs(&context, csg_blob_scene());
+    // Through the grid; the trees are the next test's.
+    let mut scene = csg_blob_scene();
+    scene.render.accel = Some(AccelChoice::both(AccelKind::Grid));
+    check_csg_and_blob_costs(&context, scene);
 }
 
 /// The same through each tree: a BVH meets each CSG and blob once, a kd-tree and an octree in
@@ -629,7 +634,9 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
     let Some(context) = common::context() else {
         return;
     };
-    let scene = csg_scene();
+    // Through a one-cell grid, which each ray crosses once.
+    let mut scene = csg_scene();
+    scene.render.accel = Some(AccelChoice::both(AccelKind::Grid));
     let density = 1.0;
     let options = RenderOptions {
         grid_density: Some(density),
@@ -641,7 +648,7 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
     common::assert_no_validation_messages(&context);
     let aov = frame.aov.clone().expect("an AOV render returns AOVs");
     assert_eq!(rays.len(), aov.len());
-    let geometry = geometry::build(&scene, density, Default::default());
+    let geometry = geometry::build(&scene, density, AccelChoice::both(AccelKind::Grid));
     assert_eq!(
         geometry.stats.top_resolution,
         [1, 1, 1],

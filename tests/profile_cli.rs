@@ -357,17 +357,21 @@ fn check_profile(p: &Profile, run: &Run, expect: &Expect, listing: &str) {
     assert_eq!(scene.lights as u64, LIGHTS);
     assert_eq!(scene.mesh_triangles, 0);
     assert!(scene.mesh_grids.is_empty());
-    let grid = &scene.top_grid;
-    let cells: u64 = grid.resolution.iter().map(|&n| u64::from(n)).product();
-    assert_eq!(grid.cells, cells, "cells = product of the resolution");
-    assert!(grid.empty_cells as u64 <= cells);
-    // The two spheres are offered to the grid (the plane is unbounded and may or may not be
-    // counted as offered).
-    assert!(grid.primitives >= 2);
-    assert!(grid.references >= 2, "each sphere is in a cell");
-    assert!(grid.build_ms >= 0.0);
-    assert!(grid.bytes > 0);
-    assert!(scene.geometry_bytes >= grid.bytes);
+    // The default accelerator, a BVH at both levels (docs/BENCHMARKS.md); a grid's own record
+    // is profile_scene_statistics_count_meshes_once's.
+    assert_eq!(scene.accel, "bvh");
+    let top = &scene.top_accel;
+    assert_eq!(top.kind, "bvh");
+    // The two spheres are offered to the BVH (the plane is unbounded and may or may not be
+    // counted as offered), each in one leaf.
+    assert!(top.primitives >= 2, "{top:?}");
+    assert_eq!(top.references, 2, "each sphere in one leaf: {top:?}");
+    assert!(top.nodes >= 1 && top.depth <= 32, "{top:?}");
+    // 32-byte nodes and 4-byte references.
+    assert_eq!(top.bytes, 32 * top.nodes + 4 * top.references);
+    assert!(top.build_ms >= 0.0);
+    assert_eq!(scene.top_grid.cells, 0, "no grid at either level");
+    assert!(scene.geometry_bytes >= top.bytes);
     assert!(!scene.buffers.is_empty());
     let mut names = BTreeSet::new();
     for b in &scene.buffers {
@@ -979,13 +983,18 @@ fn profile_scene_statistics_count_meshes_once() {
     dir.write("quad.obj", QUAD_OBJ);
     let scene = dir.write("scene.toml", MESH_SCENE);
     let profile = dir.join("profile.json");
+    // Through the grid at both levels, whose records this checks.
     let run = render(
         &scene,
         &dir.join("image.png"),
-        &["--profile", path_str(&profile)],
+        &["--profile", path_str(&profile), "--accel", "grid"],
     );
     let p = read_profile(&profile);
     let sc = &p.scene;
+    assert_eq!(
+        (sc.accel.as_str(), sc.top_accel.kind.as_str()),
+        ("grid", "grid")
+    );
     let objects = &sc.objects;
     assert_eq!(
         (

@@ -11,9 +11,10 @@ use crate::gpu;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum AccelKind {
     /// The uniform grid walked by 3D-DDA ([`super::Grid`]).
-    #[default]
     Grid,
-    /// The binned-SAH bounding volume hierarchy ([`super::Bvh`]).
+    /// The binned-SAH bounding volume hierarchy ([`super::Bvh`]); the default, chosen by
+    /// measurement on the render suite and the rooms (docs/BENCHMARKS.md).
+    #[default]
     Bvh,
     /// The SAH kd-tree ([`super::kdtree::KdTree`]).
     KdTree,
@@ -150,7 +151,15 @@ mod tests {
         };
         assert_eq!(AccelChoice::parse("top:bvh,mesh:grid"), Ok(mixed));
         assert_eq!(AccelChoice::parse(" mesh:grid , top: bvh"), Ok(mixed));
-        assert_eq!(AccelChoice::parse("top:bvh"), Ok(mixed));
+        // A level left out is the default kind's.
+        assert_eq!(AccelChoice::parse("mesh:grid"), Ok(mixed));
+        assert_eq!(
+            AccelChoice::parse("top:grid"),
+            Ok(AccelChoice {
+                top: AccelKind::Grid,
+                mesh: AccelKind::Bvh,
+            })
+        );
         for choice in [
             mixed,
             AccelChoice::both(AccelKind::Bvh),

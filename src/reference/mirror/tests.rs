@@ -184,7 +184,9 @@ fn any_hit_agrees_with_closest_hit() {
 #[test]
 fn costs_are_what_the_walk_must_cost() {
     let scene = scene();
-    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY, Default::default());
+    // Through the grid, whose cells the counts below are.
+    let grid = crate::accel::AccelChoice::both(crate::accel::AccelKind::Grid);
+    let g = geometry::build(&scene, crate::accel::DEFAULT_DENSITY, grid);
     let planes = g.planes.len() as u32;
     assert_eq!(planes, 2);
     let top = g.top_grid;
