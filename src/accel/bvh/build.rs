@@ -1,7 +1,7 @@
 //! The BVH build: bounds of every primitive (parallel over contiguous chunks), then a top-down
 //! split of the primitive list in place, each node's list partitioned into its children's, the
-//! two subtrees of a large node built on two threads; last, the tree is flattened depth first
-//! into the layout of [`Bvh`], siblings adjacent.
+//! second subtree of a large node built on another thread while one is free; last, the tree is
+//! flattened depth first into the layout of [`Bvh`], siblings adjacent.
 //!
 //! Every choice of a node depends only on the primitives in its list and their order, which
 //! depends only on its ancestors' choices; the bounds passes are exact `min`/`max` and counts.
@@ -13,6 +13,7 @@
 //! leaves `h` of the children at most `h(n)`; so `d + h(n) <= MAX_DEPTH` holds at every node from
 //! the root down, and a node at `MAX_DEPTH` has `h = 0`: it fits in a leaf.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::Vec3A;
@@ -97,7 +98,10 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
         Bvh::default()
     } else {
         let bounds = NodeBounds::of(&entries);
-        let tree = subtree(&mut entries, bounds, 0, 0, split, threads);
+        let workers = Workers {
+            idle: AtomicUsize::new(threads - 1),
+        };
+        let tree = subtree(&mut entries, bounds, 0, 0, split, &workers);
         let mut nodes = Vec::with_capacity(2 * bounded.div_ceil(2));
         nodes.push(BvhNode::default());
         flatten(&tree, 0, &mut nodes);
@@ -161,6 +165,29 @@ impl NodeBounds {
     }
 }
 
+/// The threads beyond the first that are free to build a subtree. A large node's second child
+/// goes to a free thread where there is one, and the thread is free again when that subtree is
+/// built, so a lopsided split leaves no thread idle while large nodes remain (a fixed halving
+/// of the threads at each split would).
+struct Workers {
+    idle: AtomicUsize,
+}
+
+impl Workers {
+    /// Takes a free thread, if there is one.
+    fn take(&self) -> bool {
+        self.idle
+            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |idle| {
+                idle.checked_sub(1)
+            })
+            .is_ok()
+    }
+
+    fn give_back(&self) {
+        self.idle.fetch_add(1, Ordering::AcqRel);
+    }
+}
+
 /// The subtree over `entries` (not empty), whose bounds are `bounds` and which start at
 /// reference `first`, at `level`.
 fn subtree(
@@ -169,7 +196,7 @@ fn subtree(
     first: usize,
     level: usize,
     split: Split,
-    threads: usize,
+    workers: &Workers,
 ) -> Tree {
     let n = entries.len();
     let NodeBounds { lo, hi, c_lo, c_hi } = bounds;
@@ -207,27 +234,16 @@ fn subtree(
     };
 
     let (left, right) = entries.split_at_mut(mid);
-    let children = if threads > 1 && n >= PARALLEL_MIN_PRIMITIVES {
-        let right_threads = threads / 2;
+    let spawned = n >= PARALLEL_MIN_PRIMITIVES && workers.take();
+    let children = if spawned {
         std::thread::scope(|scope| {
             let right = scope.spawn(move || {
-                subtree(
-                    right,
-                    right_bounds,
-                    first + mid,
-                    level + 1,
-                    split,
-                    right_threads,
-                )
+                let tree = subtree(right, right_bounds, first + mid, level + 1, split, workers);
+                // Free for another large node as soon as this subtree is done.
+                workers.give_back();
+                tree
             });
-            let left = subtree(
-                left,
-                left_bounds,
-                first,
-                level + 1,
-                split,
-                threads - right_threads,
-            );
+            let left = subtree(left, left_bounds, first, level + 1, split, workers);
             let right = right
                 .join()
                 .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
@@ -235,8 +251,8 @@ fn subtree(
         })
     } else {
         [
-            subtree(left, left_bounds, first, level + 1, split, 1),
-            subtree(right, right_bounds, first + mid, level + 1, split, 1),
+            subtree(left, left_bounds, first, level + 1, split, workers),
+            subtree(right, right_bounds, first + mid, level + 1, split, workers),
         ]
     };
     Tree::Interior {
