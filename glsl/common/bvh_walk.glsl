@@ -20,10 +20,7 @@
 // BVH_SLACK_LOW and BVH_SLACK_HIGH, the slab tests' rounding margin (Ize 2013), and
 // BVH_MIN_DIRECTION come as macros from src/gpu/constants.rs, which says why.
 
-// The stacks of the two levels' walks (the top level's, and the mesh walk nested in it), at
-// module scope: an array inside the walk's state is copied in and out of every call that
-// takes the state, and llvmpipe keeps such arrays in scratch memory, lane by lane; these are
-// 1.2–4× faster there (docs/BENCHMARKS.md).
+// The stacks of the two levels' walks, one half a level (tree_walk_level).
 uint bvh_stack[2 * BVH_STACK_SIZE];
 float bvh_stack_entry[2 * BVH_STACK_SIZE];
 
@@ -79,8 +76,7 @@ bool bvh_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out
     c.references = t.nodes.z;
     c.node = BVH_NONE;
     c.depth = 0u;
-    // The top level's walk takes the first stack, a mesh's (nested in it) the second.
-    c.base = t.nodes.x == frame.top_tree.nodes.x ? 0u : BVH_STACK_SIZE;
+    c.base = tree_walk_level(t) * BVH_STACK_SIZE;
     c.next = 0u;
     c.end = 0u;
     float entry;

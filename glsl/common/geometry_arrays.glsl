@@ -75,4 +75,13 @@ uvec4 accel_node(uint i) {
                : bound_nodes[i];
 }
 
+// Which level's module-scope walk state (stack or frames) a walk of tree t takes: 0 for the top
+// level's tree, 1 for a mesh's, whose walk runs nested inside the top level's. The state is at
+// module scope because an array inside a walk's state struct is copied in and out of every call
+// that takes the struct, and llvmpipe keeps such arrays in scratch memory, lane by lane
+// (docs/BENCHMARKS.md: 1.2–10× faster walks).
+uint tree_walk_level(GpuTree t) {
+    return t.nodes.x == frame.top_tree.nodes.x ? 0u : 1u;
+}
+
 #endif

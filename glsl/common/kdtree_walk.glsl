@@ -99,9 +99,8 @@ bool tree_ray_clip(TreeRay r, vec3 lo, vec3 hi, out float entry, out float exit)
     return entry <= exit;
 }
 
-// The stacks of the two levels' walks (the top level's, and the mesh walk nested in it): nodes
-// still to visit with their [near, far] ranges of t, the nearest on top. They are at module
-// scope, not in the walk's state, for the reason bvh_walk.glsl gives.
+// The stacks of the two levels' walks, one half a level (tree_walk_level): nodes still to visit
+// with their [near, far] ranges of t, the nearest on top.
 uint kdtree_stack_node[2 * KDTREE_MAX_DEPTH];
 float kdtree_stack_near[2 * KDTREE_MAX_DEPTH];
 float kdtree_stack_far[2 * KDTREE_MAX_DEPTH];
@@ -133,8 +132,7 @@ bool kdtree_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, 
         !tree_ray_clip(c.ray, t.min.xyz, t.max.xyz, entry, exit)) {
         return false;
     }
-    // The top level's walk takes the first stack, a mesh's (nested in it) the second.
-    c.base = t.nodes.x == frame.top_tree.nodes.x ? 0u : KDTREE_MAX_DEPTH;
+    c.base = tree_walk_level(t) * KDTREE_MAX_DEPTH;
     kdtree_stack_node[c.base] = 0u;
     kdtree_stack_near[c.base] = entry;
     kdtree_stack_far[c.base] = exit;

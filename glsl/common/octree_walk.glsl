@@ -13,10 +13,9 @@
 
 #include "kdtree_walk.glsl"
 
-// The frames of the two levels' walks (the top level's, and the mesh walk nested in it), at
-// module scope for the reason bvh_walk.glsl gives. Per interior node on the path: its first
-// child; its occupied children (bits 4-11) and the next octant along the ray (bits 0-3, 8: none
-// left); its t0 and t1.
+// The frames of the two levels' walks, one half a level (tree_walk_level). Per interior node on
+// the path: its first child; its occupied children (bits 4-11) and the next octant along the ray
+// (bits 0-3, 8: none left); its t0 and t1.
 uint octree_frame_first[2 * OCTREE_MAX_DEPTH];
 uint octree_frame_state[2 * OCTREE_MAX_DEPTH];
 vec3 octree_frame_t0[2 * OCTREE_MAX_DEPTH];
@@ -107,8 +106,7 @@ bool octree_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, 
             c.mirror |= TREE_AXIS_BITS[a];
         }
     }
-    // The top level's walk takes the first frames, a mesh's (nested in it) the second.
-    c.base = t.nodes.x == frame.top_tree.nodes.x ? 0u : OCTREE_MAX_DEPTH;
+    c.base = tree_walk_level(t) * OCTREE_MAX_DEPTH;
     octree_frame_t0[c.base] = t0;
     octree_frame_t1[c.base] = t1;
     c.root_pending = true;
