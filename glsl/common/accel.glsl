@@ -11,6 +11,7 @@
 #ifndef LUCH_ACCEL_GLSL
 #define LUCH_ACCEL_GLSL
 
+#include "bvh4_walk.glsl"
 #include "bvh_walk.glsl"
 #include "grid_walk.glsl"
 #include "kdtree_walk.glsl"
@@ -27,10 +28,11 @@ uint mesh_accel() {
     return (ACCELS >> ACCEL_MESH_SHIFT) & 15u;
 }
 
-// A walk of either kind; only the kind in use is ever touched.
+// A walk of any kind; only the kind in use is ever touched.
 struct Candidates {
     GridCandidates grid;
     BvhCandidates bvh;
+    Bvh4Candidates bvh4;
     KdTreeCandidates kdtree;
     OctreeCandidates octree;
     float entry;  // the current candidate's range of t
@@ -44,6 +46,9 @@ bool candidates_begin(uint kind, GpuGrid g, GpuTree t, vec3 o, vec3 d, float tmi
     c.exit = T_INFINITY;
     if (kind == ACCEL_BVH) {
         return bvh_candidates_begin(t, o, d, tmin, tmax, c.bvh);
+    }
+    if (kind == ACCEL_BVH4) {
+        return bvh4_candidates_begin(t, o, d, tmin, tmax, c.bvh4);
     }
     if (kind == ACCEL_KDTREE) {
         return kdtree_candidates_begin(t, o, d, tmin, tmax, c.kdtree);
@@ -61,6 +66,9 @@ bool candidates_begin(uint kind, GpuGrid g, GpuTree t, vec3 o, vec3 d, float tmi
 bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out uint candidate) {
     if (kind == ACCEL_BVH) {
         return bvh_candidates_next(c.bvh, candidate);
+    }
+    if (kind == ACCEL_BVH4) {
+        return bvh4_candidates_next(c.bvh4, candidate);
     }
     if (kind == ACCEL_KDTREE) {
         bool more = kdtree_candidates_next(t, c.kdtree, candidate);
@@ -84,6 +92,8 @@ bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out ui
 void candidates_limit(uint kind, inout Candidates c, float t) {
     if (kind == ACCEL_BVH) {
         bvh_candidates_limit(c.bvh, t);
+    } else if (kind == ACCEL_BVH4) {
+        bvh4_candidates_limit(c.bvh4, t);
     } else if (kind == ACCEL_KDTREE) {
         kdtree_candidates_limit(c.kdtree, t);
     } else if (kind == ACCEL_OCTREE) {

@@ -39,30 +39,34 @@ struct BvhCandidates {
     uint end;       // one past its last reference
 };
 
+// The conservative entry distance into the box [box_lo, box_hi], if [tmin, limit] of the ray
+// o + t·d meets it (inv: the reciprocal direction, 1 on still axes).
+bool bvh_slab(vec3 o, vec3 inv, bvec3 still, vec3 box_lo, vec3 box_hi, float tmin, float limit, out float entry) {
+    // Along a still axis the ray is inside the slab for every t, or for none.
+    uvec3 outside = uvec3(lessThan(o, box_lo)) | uvec3(greaterThan(o, box_hi));
+    if (any(bvec3(uvec3(still) & outside))) {
+        entry = 0.0;
+        return false;
+    }
+    vec3 t0 = (box_lo - o) * inv;
+    vec3 t1 = (box_hi - o) * inv;
+    vec3 near3 = mix(min(t0, t1), vec3(-T_INFINITY), still);
+    vec3 far3 = mix(max(t0, t1), vec3(T_INFINITY), still);
+    float near = max(near3.x, max(near3.y, near3.z));
+    float far = min(far3.x, min(far3.y, far3.z));
+    near *= near > 0.0 ? BVH_SLACK_LOW : BVH_SLACK_HIGH;
+    far *= far > 0.0 ? BVH_SLACK_HIGH : BVH_SLACK_LOW;
+    entry = max(near, tmin);
+    return entry <= min(far, limit);
+}
+
 // The conservative entry distance into node `index`'s box, if [tmin, limit] meets it, and the
 // node packed for the stack.
 bool bvh_box(BvhCandidates c, uint index, out float entry, out uint packed) {
     uvec4 lo = accel_node(c.nodes + 2u * index);
     uvec4 hi = accel_node(c.nodes + 2u * index + 1u);
     packed = (lo.w << BVH_COUNT_BITS) | hi.w;
-    vec3 box_lo = uintBitsToFloat(lo.xyz);
-    vec3 box_hi = uintBitsToFloat(hi.xyz);
-    // Along a still axis the ray is inside the slab for every t, or for none.
-    uvec3 outside = uvec3(lessThan(c.o, box_lo)) | uvec3(greaterThan(c.o, box_hi));
-    if (any(bvec3(uvec3(c.still) & outside))) {
-        entry = 0.0;
-        return false;
-    }
-    vec3 t0 = (box_lo - c.o) * c.inv;
-    vec3 t1 = (box_hi - c.o) * c.inv;
-    vec3 near3 = mix(min(t0, t1), vec3(-T_INFINITY), c.still);
-    vec3 far3 = mix(max(t0, t1), vec3(T_INFINITY), c.still);
-    float near = max(near3.x, max(near3.y, near3.z));
-    float far = min(far3.x, min(far3.y, far3.z));
-    near *= near > 0.0 ? BVH_SLACK_LOW : BVH_SLACK_HIGH;
-    far *= far > 0.0 ? BVH_SLACK_HIGH : BVH_SLACK_LOW;
-    entry = max(near, c.tmin);
-    return entry <= min(far, c.limit);
+    return bvh_slab(c.o, c.inv, c.still, uintBitsToFloat(lo.xyz), uintBitsToFloat(hi.xyz), c.tmin, c.limit, entry);
 }
 
 // Starts the walk of tree t over [tmin, tmax] of o + t·d; false when the ray misses its root.

@@ -20,13 +20,17 @@ pub enum AccelKind {
     KdTree,
     /// The adaptive octree ([`super::octree::Octree`]).
     Octree,
+    /// The 4-wide BVH with compressed child boxes ([`super::bvh4::Bvh4`]), collapsed from the
+    /// binary one.
+    Bvh4,
 }
 
 impl AccelKind {
     /// Every kind, in the order the CLI lists them.
-    pub const ALL: [AccelKind; 4] = [
+    pub const ALL: [AccelKind; 5] = [
         AccelKind::Grid,
         AccelKind::Bvh,
+        AccelKind::Bvh4,
         AccelKind::KdTree,
         AccelKind::Octree,
     ];
@@ -38,6 +42,7 @@ impl AccelKind {
             AccelKind::Bvh => "bvh",
             AccelKind::KdTree => "kdtree",
             AccelKind::Octree => "octree",
+            AccelKind::Bvh4 => "bvh4",
         }
     }
 
@@ -48,6 +53,7 @@ impl AccelKind {
             AccelKind::Bvh => gpu::ACCEL_BVH,
             AccelKind::KdTree => gpu::ACCEL_KDTREE,
             AccelKind::Octree => gpu::ACCEL_OCTREE,
+            AccelKind::Bvh4 => gpu::ACCEL_BVH4,
         }
     }
 
@@ -56,7 +62,7 @@ impl AccelKind {
         Self::ALL.into_iter().find(|k| k.name() == text)
     }
 
-    /// The names of every kind, joined for an error message: `grid, bvh, kdtree, octree`.
+    /// The names of every kind, joined for an error message: `grid, bvh, bvh4, kdtree, octree`.
     pub fn names() -> String {
         Self::ALL.map(AccelKind::name).join(", ")
     }
@@ -174,7 +180,7 @@ mod tests {
         for (text, message) in [
             (
                 "octopus",
-                "unknown accelerator \"octopus\" (expected one of grid, bvh, kdtree, octree)",
+                "unknown accelerator \"octopus\" (expected one of grid, bvh, bvh4, kdtree, octree)",
             ),
             ("", "unknown accelerator \"\""),
             ("top:bvh,top:grid", "level top given twice"),

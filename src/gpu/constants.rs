@@ -26,14 +26,19 @@ pub const SPEC_ACCELS: u32 = 5;
 /// Where the meshes' `ACCEL_*` code starts in [`SPEC_ACCELS`].
 pub const ACCEL_MESH_SHIFT: u32 = 4;
 /// The acceleration structures (`crate::accel::AccelKind`): the uniform grid, the BVH, the
-/// kd-tree, the octree.
+/// kd-tree, the octree, the 4-wide BVH.
 pub const ACCEL_GRID: u32 = 0;
 pub const ACCEL_BVH: u32 = 1;
 pub const ACCEL_KDTREE: u32 = 2;
 pub const ACCEL_OCTREE: u32 = 3;
+pub const ACCEL_BVH4: u32 = 4;
 /// Entries of the BVH walk's stack: the deepest level the builder makes
 /// (`crate::accel::bvh::MAX_DEPTH`).
 pub const BVH_STACK_SIZE: u32 = 32;
+/// Entries of the 4-wide BVH walk's stack (`crate::accel::bvh4::STACK_SIZE`): at least
+/// [`BVH_STACK_SIZE`], so that the collapse can always fall back to binary nodes
+/// (src/accel/bvh4/collapse.rs), and 16 more for the three pushes of a full node.
+pub const BVH4_STACK_SIZE: u32 = 48;
 /// The BVH slab test's rounding margin (Ize, "Robust BVH Ray Traversal", JCGT 2(2), 2013):
 /// each slab distance `(bound − o) · (1/d)` takes three roundings, so entry distances are
 /// scaled towards −∞ and exit distances towards +∞ by `2γ₃`, γ₃ = 3u / (1 − 3u), u = 2⁻²⁴.
@@ -237,7 +242,9 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("ACCEL_BVH", ACCEL_BVH),
     ("ACCEL_KDTREE", ACCEL_KDTREE),
     ("ACCEL_OCTREE", ACCEL_OCTREE),
+    ("ACCEL_BVH4", ACCEL_BVH4),
     ("BVH_STACK_SIZE", BVH_STACK_SIZE),
+    ("BVH4_STACK_SIZE", BVH4_STACK_SIZE),
     ("SCENE_KINDS_TRANSFORMED", SCENE_KINDS_TRANSFORMED),
     ("SCENE_KINDS_MOVING", SCENE_KINDS_MOVING),
     ("SCENE_KINDS_AREA_LIGHTS", SCENE_KINDS_AREA_LIGHTS),

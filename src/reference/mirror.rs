@@ -4,13 +4,15 @@
 //!
 //! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid_walk.glsl,
 //! accel.glsl, queries.glsl, csg.glsl, shapes.glsl and shapes/; the tree walks of bvh_walk.glsl,
-//! kdtree_walk.glsl and octree_walk.glsl are `crate::accel::bvh::BvhCandidates`,
-//! `crate::accel::kdtree::KdTreeWalk` and `crate::accel::octree::OctreeWalk`): the same f32 operations on the same operands in the same order,
+//! bvh4_walk.glsl, kdtree_walk.glsl and octree_walk.glsl are
+//! `crate::accel::bvh::BvhCandidates`, `crate::accel::bvh4::Bvh4Candidates`,
+//! `crate::accel::kdtree::KdTreeWalk` and `crate::accel::octree::OctreeWalk`): the same f32
+//! operations on the same operands in the same order,
 //! GLSL's `min`/`max`/`clamp`/`floor` and float-to-int conversion as Mesa's lavapipe runs them,
 //! and no fused multiply-add. The walk is the 3D-DDA of Amanatides & Woo 1987, "A Fast Voxel
 //! Traversal Algorithm for Ray Tracing" (t at the next boundary accumulated by `t_next +=
 //! t_delta`, ties to x, then y, then z), over the two-level structure: planes tested apart, a
-//! top level (grid, BVH, kd-tree or octree, as [`SceneGeometry::accels`] says) of analytic
+//! top level (grid, BVH, 4-wide BVH, kd-tree or octree, as [`SceneGeometry::accels`] says) of analytic
 //! objects and mesh instances, and per mesh one of those in object space; the queries run over
 //! any of them through
 //! one candidate stream (`Candidates`, accel.glsl's). Triangles use the watertight test of Woop, Benthin & Wald 2013, "Watertight
@@ -45,8 +47,9 @@
 
 use glam::Vec3;
 
-use crate::accel::bvh::walk::BvhCandidates;
+use crate::accel::bvh::walk::{BvhCandidates, CandidateStream};
 use crate::accel::bvh::{Segment, WalkCost};
+use crate::accel::bvh4::{Bvh4Candidates, Bvh4Node};
 use crate::accel::kdtree::{KdTreeWalk, LeafWalk};
 use crate::accel::octree::OctreeWalk;
 use crate::accel::AccelKind;
@@ -322,6 +325,7 @@ impl<'a, W: LeafWalk> TreeCandidates<'a, W> {
 enum Walk<'a> {
     Grid(GridCandidates<'a>),
     Bvh(BvhCandidates<'a>),
+    Bvh4(Bvh4Candidates<'a>),
     KdTree(TreeCandidates<'a, KdTreeWalk<'a>>),
     Octree(TreeCandidates<'a, OctreeWalk<'a>>),
 }
@@ -391,6 +395,22 @@ impl<'a> Candidates<'a> {
                     exit: T_INFINITY,
                 })
             }
+            AccelKind::Bvh4 => {
+                let walk = Bvh4Candidates::begin(
+                    geometry.tree_nodes::<Bvh4Node>(tree),
+                    geometry.tree_references(tree),
+                    (xyz(tree.min), xyz(tree.max)),
+                    o,
+                    d,
+                    tmin,
+                    tmax,
+                )?;
+                Some(Candidates {
+                    walk: Walk::Bvh4(walk),
+                    entry: -T_INFINITY,
+                    exit: T_INFINITY,
+                })
+            }
             AccelKind::KdTree | AccelKind::Octree => {
                 let segment = Segment {
                     origin: Vec3::from_array(o),
@@ -431,6 +451,7 @@ impl<'a> Candidates<'a> {
                 Some(c.refs[c.next - 1])
             }
             Walk::Bvh(c) => c.next(&mut cost.cells),
+            Walk::Bvh4(c) => c.next(&mut cost.cells),
             Walk::KdTree(c) => c.next(cost, &mut self.entry, &mut self.exit),
             Walk::Octree(c) => c.next(cost, &mut self.entry, &mut self.exit),
         }
@@ -441,6 +462,7 @@ impl<'a> Candidates<'a> {
         match &mut self.walk {
             Walk::Grid(c) => c.w.t_end = min(c.w.t_end, t),
             Walk::Bvh(c) => c.set_limit(t),
+            Walk::Bvh4(c) => c.set_limit(t),
             Walk::KdTree(c) => c.walk.limit(t),
             Walk::Octree(c) => c.walk.limit(t),
         }

@@ -19,6 +19,7 @@
 
 use glam::{Affine3A, DMat3, DMat4, DVec4, Vec3};
 
+use crate::accel::bvh4::{Bvh4, Bvh4Node};
 use crate::accel::kdtree::KdTree;
 use crate::accel::octree::Octree;
 use crate::accel::{
@@ -212,18 +213,38 @@ impl SceneGeometry {
             + std::mem::size_of_val(self.nodes.as_slice())
     }
 
-    /// What keeps the kernels from walking one of the trees, if anything: the BVH walk packs a
+    /// What keeps the kernels from walking one of the trees, if anything: the BVH walks pack a
     /// node's child or first reference into 29 bits of a stack word
     /// ([`MAX_PACKED_INDEX`](crate::accel::bvh::MAX_PACKED_INDEX)).
     pub fn tree_limit_error(&self) -> Option<String> {
         let limit = crate::accel::bvh::MAX_PACKED_INDEX;
-        let trees = std::iter::once(("the top-level BVH".to_string(), &self.top_tree)).chain(
+        let trees = std::iter::once((
+            "the top-level BVH".to_string(),
+            self.accels.top,
+            &self.top_tree,
+        ))
+        .chain(
             self.meshes
                 .iter()
                 .enumerate()
-                .map(|(i, m)| (format!("the BVH of mesh {i}"), &m.tree)),
+                .map(|(i, m)| (format!("the BVH of mesh {i}"), self.accels.mesh, &m.tree)),
         );
-        for (what, tree) in trees {
+        for (what, kind, tree) in trees {
+            let ends: Vec<usize> = match kind {
+                AccelKind::Bvh => self
+                    .bvh_nodes(tree)
+                    .iter()
+                    .filter(|n| n.is_leaf())
+                    .map(|n| n.left_or_first as usize + n.count as usize)
+                    .collect(),
+                AccelKind::Bvh4 => self
+                    .tree_nodes::<Bvh4Node>(tree)
+                    .iter()
+                    .flat_map(|n| n.leaves())
+                    .map(|(first, count)| first as usize + count as usize)
+                    .collect(),
+                AccelKind::Grid | AccelKind::KdTree | AccelKind::Octree => continue,
+            };
             let nodes = tree.nodes[1] as usize;
             if nodes >= limit {
                 return Some(format!(
@@ -232,12 +253,7 @@ impl SceneGeometry {
                     limit - 1
                 ));
             }
-            let references = self
-                .bvh_nodes(tree)
-                .iter()
-                .filter(|n| n.is_leaf())
-                .map(|n| n.left_or_first as usize + n.count as usize);
-            if let Some(end) = references.max().filter(|&end| end > limit) {
+            if let Some(end) = ends.into_iter().max().filter(|&end| end > limit) {
                 return Some(format!(
                     "{what} has {end} references, above the BVH walk's limit of {limit} \
                      (29-bit reference indices)"
@@ -256,7 +272,8 @@ impl SceneGeometry {
             .map_or(&[], bytemuck::cast_slice)
     }
 
-    /// The nodes of a kd-tree or octree `tree` (16 bytes each), as its walk reads them.
+    /// The nodes of a kd-tree, octree or 4-wide BVH `tree` (16 bytes each, or a multiple), as
+    /// its walk reads them.
     pub fn tree_nodes<T: bytemuck::Pod>(&self, tree: &GpuTree) -> &[T] {
         let first = tree.nodes[0] as usize;
         let words = tree.nodes[1] as usize * std::mem::size_of::<T>() / 16;
@@ -360,6 +377,13 @@ fn build_level(
         AccelKind::Bvh => {
             let (bvh, stats) = Bvh::build(prims);
             tree_record = append_bvh(&bvh, g.nodes, g.references);
+            (tree_stats!(kind, stats), None)
+        }
+        AccelKind::Bvh4 => {
+            let (tree, stats) = Bvh4::build(prims);
+            tree_record = tree.record(g.nodes.len() as u32, g.references.len() as u32);
+            g.nodes.extend_from_slice(bytemuck::cast_slice(&tree.nodes));
+            g.references.extend_from_slice(&tree.references);
             (tree_stats!(kind, stats), None)
         }
         AccelKind::KdTree => {

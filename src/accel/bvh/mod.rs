@@ -223,7 +223,7 @@ impl Bvh {
 }
 
 /// Half the surface area of the box `[lo, hi]`, in f64 (the SAH needs only ratios).
-fn half_area(lo: [f32; 3], hi: [f32; 3]) -> f64 {
+pub(crate) fn half_area(lo: [f32; 3], hi: [f32; 3]) -> f64 {
     let d = (Vec3::from_array(hi) - Vec3::from_array(lo)).as_dvec3();
     d.x * d.y + d.y * d.z + d.z * d.x
 }

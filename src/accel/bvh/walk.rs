@@ -69,9 +69,9 @@ impl Bvh {
         &self,
         segment: &Segment,
         query: Query,
-        mut intersect: impl FnMut(u32, f32) -> Option<f32>,
+        intersect: impl FnMut(u32, f32) -> Option<f32>,
     ) -> (Option<(u32, f32)>, WalkCost) {
-        let mut cost = WalkCost::default();
+        let cost = WalkCost::default();
         let Segment {
             origin,
             dir,
@@ -91,26 +91,103 @@ impl Bvh {
         ) else {
             return (None, cost);
         };
-        let mut best: Option<(u32, f32)> = None;
-        while let Some(primitive) = walk.next(&mut cost.nodes) {
-            cost.tests += 1;
-            if let Some(t) = intersect(primitive, walk.limit()) {
-                best = Some((primitive, t));
-                if query == Query::Any {
-                    break;
-                }
-                walk.set_limit(t);
+        run_query(&mut walk, query, intersect)
+    }
+}
+
+/// A walk that yields candidate primitives one at a time and can be shortened to a hit found:
+/// [`BvhCandidates`] and `crate::accel::bvh4::Bvh4Candidates`.
+pub trait CandidateStream {
+    /// The next candidate, counting the nodes entered for it into `nodes`; `None` at the end.
+    fn next(&mut self, nodes: &mut u32) -> Option<u32>;
+    /// The walk's far end: `tmax`, then the best hit so far.
+    fn limit(&self) -> f32;
+    /// Ends the walk at `t`.
+    fn set_limit(&mut self, t: f32);
+}
+
+/// Runs `query` over a candidate stream, as the kernels' queries do over a BVH's: each
+/// candidate goes to `intersect(primitive, limit)`, and a hit it returns becomes the best (a
+/// later one at the same distance replaces an earlier) and shortens the walk, or ends it for
+/// [`Query::Any`].
+pub(crate) fn run_query(
+    walk: &mut impl CandidateStream,
+    query: Query,
+    mut intersect: impl FnMut(u32, f32) -> Option<f32>,
+) -> (Option<(u32, f32)>, WalkCost) {
+    let mut cost = WalkCost::default();
+    let mut best: Option<(u32, f32)> = None;
+    while let Some(primitive) = walk.next(&mut cost.nodes) {
+        cost.tests += 1;
+        if let Some(t) = intersect(primitive, walk.limit()) {
+            best = Some((primitive, t));
+            if query == Query::Any {
+                break;
             }
+            walk.set_limit(t);
         }
-        (best, cost)
+    }
+    (best, cost)
+}
+
+/// The ray of a BVH walk, ready for slab tests: origin, reciprocal direction (1 on still axes)
+/// and still axes (`|d| <` [`BVH_MIN_DIRECTION`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SlabRay {
+    pub o: [f32; 3],
+    pub inv: [f32; 3],
+    pub still: [bool; 3],
+}
+
+impl SlabRay {
+    pub fn new(o: [f32; 3], d: [f32; 3]) -> SlabRay {
+        let still = d.map(|c| c.abs() < BVH_MIN_DIRECTION);
+        SlabRay {
+            o,
+            inv: [0, 1, 2].map(|a| 1.0 / if still[a] { 1.0 } else { d[a] }),
+            still,
+        }
+    }
+
+    /// `bvh_slab`: the conservative entry distance into the box `[lo, hi]` if `[tmin, limit]`
+    /// meets it.
+    pub fn entry(&self, lo: [f32; 3], hi: [f32; 3], tmin: f32, limit: f32) -> Option<f32> {
+        // Along a still axis the ray is inside the slab for every t, or for none.
+        if (0..3).any(|a| self.still[a] && (self.o[a] < lo[a] || self.o[a] > hi[a])) {
+            return None;
+        }
+        let (mut near3, mut far3) = ([0.0f32; 3], [0.0f32; 3]);
+        for a in 0..3 {
+            let t0 = (lo[a] - self.o[a]) * self.inv[a];
+            let t1 = (hi[a] - self.o[a]) * self.inv[a];
+            (near3[a], far3[a]) = if self.still[a] {
+                (-T_INFINITY, T_INFINITY)
+            } else {
+                (glsl_min(t0, t1), glsl_max(t0, t1))
+            };
+        }
+        let mut near = glsl_max(near3[0], glsl_max(near3[1], near3[2]));
+        let mut far = glsl_min(far3[0], glsl_min(far3[1], far3[2]));
+        near *= if near > 0.0 {
+            BVH_SLACK_LOW
+        } else {
+            BVH_SLACK_HIGH
+        };
+        far *= if far > 0.0 {
+            BVH_SLACK_HIGH
+        } else {
+            BVH_SLACK_LOW
+        };
+        let entry = glsl_max(near, tmin);
+        (entry <= glsl_min(far, limit)).then_some(entry)
     }
 }
 
 /// No node to enter next (`BVH_NONE`).
-const NONE: u32 = u32::MAX;
+pub(crate) const NONE: u32 = u32::MAX;
 /// Bits of a packed node that hold its leaf's primitive count (`BVH_COUNT_BITS`): a node on the
 /// stack is `left_or_first << COUNT_BITS | count`.
-const COUNT_BITS: u32 = 3;
+pub(crate) const COUNT_BITS: u32 = 3;
 const _: () = assert!(super::MAX_LEAF_PRIMITIVES < 1 << COUNT_BITS);
 
 /// Most nodes or references a tree may have for its nodes to pack into one stack word.
@@ -124,11 +201,7 @@ pub const MAX_PACKED_INDEX: usize = 1 << (32 - COUNT_BITS);
 pub struct BvhCandidates<'a> {
     nodes: &'a [BvhNode],
     references: &'a [u32],
-    o: [f32; 3],
-    /// The reciprocal direction (1 on still axes).
-    inv: [f32; 3],
-    /// The axes along which the ray does not move (`|d| <` [`BVH_MIN_DIRECTION`]).
-    still: [bool; 3],
+    ray: SlabRay,
     tmin: f32,
     limit: f32,
     node: u32,
@@ -150,13 +223,10 @@ impl<'a> BvhCandidates<'a> {
         tmin: f32,
         tmax: f32,
     ) -> Option<Self> {
-        let still = d.map(|c| c.abs() < BVH_MIN_DIRECTION);
         let mut walk = BvhCandidates {
             nodes,
             references,
-            o,
-            inv: [0, 1, 2].map(|a| 1.0 / if still[a] { 1.0 } else { d[a] }),
-            still,
+            ray: SlabRay::new(o, d),
             tmin,
             limit: tmax,
             node: NONE,
@@ -171,49 +241,13 @@ impl<'a> BvhCandidates<'a> {
         Some(walk)
     }
 
-    /// The walk's far end: `tmax`, then the best hit so far.
-    pub fn limit(&self) -> f32 {
-        self.limit
-    }
-
-    /// `bvh_candidates_limit`: ends the walk at `t` (boxes beyond it are not entered).
-    pub fn set_limit(&mut self, t: f32) {
-        self.limit = glsl_min(self.limit, t);
-    }
-
     /// `bvh_box`: the conservative entry distance into node `index`'s box if `[tmin, limit]`
     /// meets it, and the node packed for the stack. A node past the end is missed.
     fn boxed(&self, index: u32) -> Option<(f32, u32)> {
         let node = self.nodes.get(index as usize)?;
         let packed = (node.left_or_first << COUNT_BITS) | node.count;
-        // Along a still axis the ray is inside the slab for every t, or for none.
-        if (0..3).any(|a| self.still[a] && (self.o[a] < node.lo[a] || self.o[a] > node.hi[a])) {
-            return None;
-        }
-        let (mut near3, mut far3) = ([0.0f32; 3], [0.0f32; 3]);
-        for a in 0..3 {
-            let t0 = (node.lo[a] - self.o[a]) * self.inv[a];
-            let t1 = (node.hi[a] - self.o[a]) * self.inv[a];
-            (near3[a], far3[a]) = if self.still[a] {
-                (-T_INFINITY, T_INFINITY)
-            } else {
-                (glsl_min(t0, t1), glsl_max(t0, t1))
-            };
-        }
-        let mut near = glsl_max(near3[0], glsl_max(near3[1], near3[2]));
-        let mut far = glsl_min(far3[0], glsl_min(far3[1], far3[2]));
-        near *= if near > 0.0 {
-            BVH_SLACK_LOW
-        } else {
-            BVH_SLACK_HIGH
-        };
-        far *= if far > 0.0 {
-            BVH_SLACK_HIGH
-        } else {
-            BVH_SLACK_LOW
-        };
-        let entry = glsl_max(near, self.tmin);
-        (entry <= glsl_min(far, self.limit)).then_some((entry, packed))
+        let entry = self.ray.entry(node.lo, node.hi, self.tmin, self.limit)?;
+        Some((entry, packed))
     }
 
     /// `bvh_next_leaf`: walks on to the next leaf whose box the segment meets and makes its
@@ -259,11 +293,13 @@ impl<'a> BvhCandidates<'a> {
             }
         }
     }
+}
 
+impl CandidateStream for BvhCandidates<'_> {
     /// `bvh_candidates_next`: the next candidate primitive, walking on through the leaves as
     /// they run out, counting the nodes entered into `nodes`; `None` at the walk's end. A
     /// reference past the end of `references` ends the walk.
-    pub fn next(&mut self, nodes: &mut u32) -> Option<u32> {
+    fn next(&mut self, nodes: &mut u32) -> Option<u32> {
         while self.next == self.end {
             if !self.next_leaf(nodes) {
                 return None;
@@ -276,10 +312,19 @@ impl<'a> BvhCandidates<'a> {
         self.next += 1;
         Some(primitive)
     }
+
+    fn limit(&self) -> f32 {
+        self.limit
+    }
+
+    /// `bvh_candidates_limit`: ends the walk at `t` (boxes beyond it are not entered).
+    fn set_limit(&mut self, t: f32) {
+        self.limit = glsl_min(self.limit, t);
+    }
 }
 
 /// GLSL's `min` on non-NaN operands as lavapipe evaluates it: `b < a ? b : a`.
-fn glsl_min(a: f32, b: f32) -> f32 {
+pub(crate) fn glsl_min(a: f32, b: f32) -> f32 {
     if b < a {
         b
     } else {
@@ -288,7 +333,7 @@ fn glsl_min(a: f32, b: f32) -> f32 {
 }
 
 /// GLSL's `max` on non-NaN operands: `a < b ? b : a`.
-fn glsl_max(a: f32, b: f32) -> f32 {
+pub(crate) fn glsl_max(a: f32, b: f32) -> f32 {
     if a < b {
         b
     } else {

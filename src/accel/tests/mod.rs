@@ -3,6 +3,7 @@
 
 mod builder;
 mod bvh;
+mod bvh4;
 mod kdtree;
 mod octree;
 mod overlap;

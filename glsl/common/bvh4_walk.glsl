@@ -1,0 +1,169 @@
+// The walk of one 4-wide BVH with compressed child boxes (src/accel/bvh4; Ylitie, Karras &
+// Laine 2017 at width 4): at each node the four children's boxes, quantized to 8 bits per bound
+// within the node's, are tested by the binary walk's conservative slab test (bvh_slab), sorted
+// by entry distance with a five-exchange network, the nearest entered next and the others pushed
+// farthest first with their entry distances, so that a pop beyond the best hit so far is dropped
+// without a fetch. Each primitive is in one leaf only, so a candidate's range is the whole
+// segment. src/accel/bvh4/walk.rs is its CPU twin, operation for operation.
+#ifndef LUCH_BVH4_WALK_GLSL
+#define LUCH_BVH4_WALK_GLSL
+
+#include "bvh_walk.glsl"
+
+// Node words (Bvh4Node): node i of a tree is words 4i to 4i + 3 from the tree's first word:
+// origin.xyz and the scales' biased exponents (a byte an axis); the children's quantized low
+// bounds, an axis a word, a byte a child; their high bounds; the children, packed as the
+// binary walk's stack entries (BVH_COUNT_BITS), BVH_NONE for an unused slot.
+
+// The sort key of a missed child or an unused slot (+∞), and the largest key of a hit.
+#define BVH4_MISSED uintBitsToFloat(0x7f800000u)
+#define BVH4_KEY_MAX uintBitsToFloat(0x7f7fffffu)
+
+// The stacks of the two levels' walks, one half a level (tree_walk_level).
+uint bvh4_stack[2 * BVH4_STACK_SIZE];
+float bvh4_stack_entry[2 * BVH4_STACK_SIZE];
+
+struct Bvh4Candidates {
+    vec3 o;
+    vec3 inv;       // reciprocal direction (1 on still axes)
+    bvec3 still;    // axes along which the ray does not move (|d| < BVH_MIN_DIRECTION)
+    float tmin;
+    float limit;    // the walk's far end: tmax, then the best hit so far
+    uint nodes;     // the tree's first node word
+    uint references;// the tree's first reference
+    uint node;      // the node to enter next (packed), or BVH_NONE
+    uint depth;     // entries on the stack
+    uint base;      // this walk's first entry in the module-scope stack
+    uint next;      // the current leaf's next reference (index into the reference array)
+    uint end;       // one past its last reference
+};
+
+// Starts the walk of tree t over [tmin, tmax] of o + t·d; false when the ray misses its box.
+bool bvh4_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out Bvh4Candidates c) {
+    c.still = lessThan(abs(d), vec3(BVH_MIN_DIRECTION));
+    c.o = o;
+    c.inv = 1.0 / mix(d, vec3(1.0), c.still);
+    c.tmin = tmin;
+    c.limit = tmax;
+    c.nodes = t.nodes.x;
+    c.references = t.nodes.z;
+    c.node = 0u;
+    c.depth = 0u;
+    c.base = tree_walk_level(t) * BVH4_STACK_SIZE;
+    c.next = 0u;
+    c.end = 0u;
+    float entry;
+    return t.nodes.y != 0u && bvh_slab(o, c.inv, c.still, t.min.xyz, t.max.xyz, tmin, tmax, entry);
+}
+
+// The sort key of the child in the byte at `shift` of a node with origin p and scales s: its
+// entry distance (at most BVH4_KEY_MAX) if [tmin, limit] meets its box, else BVH4_MISSED.
+float bvh4_child(Bvh4Candidates c, vec3 p, vec3 s, uvec3 q_lo, uvec3 q_hi, uint shift, uint child) {
+    if (child == BVH_NONE) {
+        return BVH4_MISSED;
+    }
+    vec3 lo = p + vec3((q_lo >> shift) & 255u) * s;
+    vec3 hi = p + vec3((q_hi >> shift) & 255u) * s;
+    float entry;
+    return bvh_slab(c.o, c.inv, c.still, lo, hi, c.tmin, c.limit, entry) ? min(entry, BVH4_KEY_MAX) : BVH4_MISSED;
+}
+
+// Puts the smaller key (and its child) first.
+void bvh4_order(inout float key_a, inout uint child_a, inout float key_b, inout uint child_b) {
+    bool swap = key_b < key_a;
+    float key = key_a;
+    uint child = child_a;
+    key_a = swap ? key_b : key_a;
+    child_a = swap ? child_b : child_a;
+    key_b = swap ? key : key_b;
+    child_b = swap ? child : child_b;
+}
+
+// Pushes a hit child with its entry distance; false when the stack is full.
+bool bvh4_push(inout Bvh4Candidates c, float key, uint child) {
+    if (child == BVH_NONE) {
+        return true;
+    }
+    if (c.depth == BVH4_STACK_SIZE) {
+        return false;
+    }
+    bvh4_stack[c.base + c.depth] = child;
+    bvh4_stack_entry[c.base + c.depth] = key;
+    ++c.depth;
+    return true;
+}
+
+// Walks on to the next leaf whose box the ray meets and makes its references current; false
+// at the walk's end.
+bool bvh4_next_leaf(inout Bvh4Candidates c) {
+    for (;;) {
+        uint node;
+        if (c.node != BVH_NONE) {
+            node = c.node;
+            c.node = BVH_NONE;
+        } else {
+            if (c.depth == 0u) {
+                return false;
+            }
+            --c.depth;
+            // The entry distance is already shrunk by the slack.
+            if (bvh4_stack_entry[c.base + c.depth] > c.limit) {
+                continue;
+            }
+            node = bvh4_stack[c.base + c.depth];
+        }
+        COUNT_CELL();
+        uint index = node >> BVH_COUNT_BITS;
+        uint count = node & ((1u << BVH_COUNT_BITS) - 1u);
+        if (count > 0u) {
+            c.next = c.references + index;
+            c.end = c.next + count;
+            return true;
+        }
+        uint word = c.nodes + 4u * index;
+        uvec4 header = accel_node(word);
+        uvec3 q_lo = accel_node(word + 1u).xyz;
+        uvec3 q_hi = accel_node(word + 2u).xyz;
+        uvec4 kids = accel_node(word + 3u);
+        vec3 p = uintBitsToFloat(header.xyz);
+        vec3 s = uintBitsToFloat(((uvec3(header.w) >> uvec3(0u, 8u, 16u)) & 255u) << 23u);
+        float k0 = bvh4_child(c, p, s, q_lo, q_hi, 0u, kids.x);
+        float k1 = bvh4_child(c, p, s, q_lo, q_hi, 8u, kids.y);
+        float k2 = bvh4_child(c, p, s, q_lo, q_hi, 16u, kids.z);
+        float k3 = bvh4_child(c, p, s, q_lo, q_hi, 24u, kids.w);
+        uint c0 = k0 < BVH4_MISSED ? kids.x : BVH_NONE;
+        uint c1 = k1 < BVH4_MISSED ? kids.y : BVH_NONE;
+        uint c2 = k2 < BVH4_MISSED ? kids.z : BVH_NONE;
+        uint c3 = k3 < BVH4_MISSED ? kids.w : BVH_NONE;
+        bvh4_order(k0, c0, k1, c1);
+        bvh4_order(k2, c2, k3, c3);
+        bvh4_order(k0, c0, k2, c2);
+        bvh4_order(k1, c1, k3, c3);
+        bvh4_order(k1, c1, k2, c2);
+        // A full stack ends the walk (the collapse keeps every tree within it).
+        if (!(bvh4_push(c, k3, c3) && bvh4_push(c, k2, c2) && bvh4_push(c, k1, c1))) {
+            return false;
+        }
+        c.node = c0;
+    }
+    return false;
+}
+
+// The next candidate, walking on through the leaves as they run out; false at the walk's end.
+bool bvh4_candidates_next(inout Bvh4Candidates c, out uint candidate) {
+    candidate = 0u;
+    while (c.next == c.end) {
+        if (!bvh4_next_leaf(c)) {
+            return false;
+        }
+    }
+    candidate = grid_reference(c.next++);
+    return true;
+}
+
+// Ends the walk at t: boxes beyond t are not entered (a closest hit at t was found).
+void bvh4_candidates_limit(inout Bvh4Candidates c, float t) {
+    c.limit = min(c.limit, t);
+}
+
+#endif

@@ -1,0 +1,163 @@
+//! The collapse of a binary BVH into a 4-wide one, top down: a wide node starts from a binary
+//! node's two children and opens its interior child of largest surface area, in its place,
+//! until it holds [`WIDTH`] children or only leaves (the rule of the wide-BVH literature, which
+//! keeps the children a ray is likeliest to enter apart). Then each child's box is quantized,
+//! conservatively, within the node's.
+//!
+//! The stack bound: a walk pushes at most all but one of a node's children, so the pushes along
+//! a path add up to the sum of `children − 1` of its nodes. A node is opened only while that sum
+//! from the root, plus the height of the binary subtrees below its children (what they would
+//! push as binary nodes), stays within [`STACK_SIZE`]; so every path stays within it. Binary
+//! trees are at most `bvh::MAX_DEPTH` = 32 levels deep and the stack is 48, so two children
+//! always fit.
+
+use super::walk::{COUNT_BITS, NONE};
+use super::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
+use crate::accel::bvh::half_area;
+use crate::accel::{Bvh, BvhNode};
+
+/// The wide tree of `binary`, nodes in depth-first order from the root.
+pub(super) fn collapse(binary: Bvh) -> Bvh4 {
+    let Bvh { nodes, references } = binary;
+    let Some(root) = nodes.first() else {
+        return Bvh4::default();
+    };
+    let bounds = root.bounds();
+    let heights = heights(&nodes);
+    let mut wide = vec![Bvh4Node::default()];
+    // (binary node, pushes on the path above it, its wide node)
+    let mut pending = vec![(0usize, 0usize, 0usize)];
+    while let Some((binary_node, pushes, index)) = pending.pop() {
+        let kids = open(&nodes, &heights, binary_node, pushes);
+        let mut children = [NONE; WIDTH];
+        let below = pushes + kids.len() - 1;
+        for (slot, &kid) in kids.iter().enumerate() {
+            let node = &nodes[kid];
+            children[slot] = if node.is_leaf() {
+                (node.left_or_first << COUNT_BITS) | node.count
+            } else {
+                // The binary tree has fewer than 2^29 nodes (`MAX_PACKED_INDEX`, checked where
+                // trees are placed), and the wide one fewer still.
+                let wide_index = wide.len();
+                wide.push(Bvh4Node::default());
+                pending.push((kid, below, wide_index));
+                (wide_index as u32) << COUNT_BITS
+            };
+        }
+        // Children first in, first walked: the pending stack takes them in reverse.
+        let start = pending.len() - kids.iter().filter(|&&k| !nodes[k].is_leaf()).count();
+        pending[start..].reverse();
+        let boxes: Vec<_> = kids.iter().map(|&k| (nodes[k].lo, nodes[k].hi)).collect();
+        wide[index] = quantize(&nodes[binary_node], &boxes, children);
+    }
+    Bvh4 {
+        nodes: wide,
+        references,
+        bounds,
+    }
+}
+
+/// Levels below each binary node: 0 for a leaf. Children follow their parents in the flat
+/// layout, so one pass from the end sees every child before its parent.
+fn heights(nodes: &[BvhNode]) -> Vec<usize> {
+    let mut heights = vec![0; nodes.len()];
+    for i in (0..nodes.len()).rev() {
+        if !nodes[i].is_leaf() {
+            let left = nodes[i].left_or_first as usize;
+            heights[i] = 1 + heights[left].max(heights[left + 1]);
+        }
+    }
+    heights
+}
+
+/// The children of the wide node made from binary node `index`, `pushes` being the pushes on
+/// the path above it: a leaf is its own one child; an interior node's two children, then the
+/// interior child of largest area opened in its place (the first of equals) while there is
+/// room in the node and on the stack.
+fn open(nodes: &[BvhNode], heights: &[usize], index: usize, pushes: usize) -> Vec<usize> {
+    let node = &nodes[index];
+    if node.is_leaf() {
+        return vec![index];
+    }
+    let left = node.left_or_first as usize;
+    let mut kids = vec![left, left + 1];
+    while kids.len() < WIDTH {
+        let Some(pos) = kids
+            .iter()
+            .enumerate()
+            .filter(|&(_, &k)| !nodes[k].is_leaf())
+            .fold(None, |best: Option<(usize, f64)>, (pos, &k)| {
+                let area = half_area(nodes[k].lo, nodes[k].hi);
+                match best {
+                    Some((_, a)) if a >= area => best,
+                    _ => Some((pos, area)),
+                }
+            })
+            .map(|(pos, _)| pos)
+        else {
+            break;
+        };
+        let opened = nodes[kids[pos]].left_or_first as usize;
+        let mut wider = kids.clone();
+        wider.splice(pos..=pos, [opened, opened + 1]);
+        let tallest = wider.iter().map(|&k| heights[k]).max().unwrap_or(0);
+        if pushes + wider.len() - 1 + tallest > STACK_SIZE {
+            break;
+        }
+        kids = wider;
+    }
+    kids
+}
+
+/// The node of `children` (packed) with binary boxes `boxes` inside `parent`'s box: each bound
+/// quantized outwards, so that the box the walk computes contains the child's.
+fn quantize(parent: &BvhNode, boxes: &[([f32; 3], [f32; 3])], children: [u32; WIDTH]) -> Bvh4Node {
+    let (origin, top) = (parent.lo, parent.hi);
+    let exponents = [0, 1, 2].map(|a| exponent(f64::from(top[a]) - f64::from(origin[a])));
+    let scales = exponents.map(|e| f32::from_bits(e << 23));
+    let at = |a: usize, q: u32| origin[a] + q as f32 * scales[a];
+    let mut node = Bvh4Node {
+        origin: origin.map(f32::to_bits),
+        exponents: exponents[0] | exponents[1] << 8 | exponents[2] << 16,
+        lo: [0; 4],
+        hi: [0; 4],
+        children,
+    };
+    for (i, (lo, hi)) in boxes.iter().enumerate() {
+        for a in 0..3 {
+            let steps =
+                |bound: f32| (f64::from(bound) - f64::from(origin[a])) / f64::from(scales[a]);
+            let mut q_lo = steps(lo[a]).floor().clamp(0.0, 255.0) as u32;
+            while q_lo > 0 && at(a, q_lo) > lo[a] {
+                q_lo -= 1;
+            }
+            let mut q_hi = steps(hi[a]).ceil().clamp(0.0, 255.0) as u32;
+            while q_hi < 255 && at(a, q_hi) < hi[a] {
+                q_hi += 1;
+            }
+            node.lo[a] |= q_lo << (8 * i);
+            node.hi[a] |= q_hi << (8 * i);
+        }
+    }
+    node
+}
+
+/// The smallest biased f32 exponent `e` in `1..=254` whose scale `2^(e − 127)` spans `extent`
+/// in 255 steps (1 for an empty extent). A finite box's extent is below `2^129`, which 254
+/// spans.
+fn exponent(extent: f64) -> u32 {
+    let spans = |e: u32| 255.0 * 2f64.powi(e as i32 - 127) >= extent;
+    let guess = if extent > 0.0 {
+        ((extent / 255.0).log2().ceil() as i64 + 127).clamp(1, 254) as u32
+    } else {
+        1
+    };
+    let mut e = guess;
+    while e < 254 && !spans(e) {
+        e += 1;
+    }
+    while e > 1 && spans(e - 1) {
+        e -= 1;
+    }
+    e
+}

@@ -1,0 +1,203 @@
+//! The CPU walk of a [`Bvh4`], the twin, operation for operation, of the kernels' walk
+//! (glsl/common/bvh4_walk.glsl): at each node the four children's quantized boxes are tested
+//! by the binary walk's conservative slab test ([`SlabRay::entry`]), the hits sorted by entry
+//! distance with a five-exchange sorting network, the nearest entered next and the others pushed
+//! farthest first with their entry distances, so that pops come nearest first and a pop beyond
+//! the best hit so far is dropped without a fetch. The stack has [`STACK_SIZE`] entries, which
+//! the collapse keeps every tree within.
+
+use crate::accel::bvh::walk::{glsl_min, run_query, CandidateStream, SlabRay};
+pub(crate) use crate::accel::bvh::walk::{COUNT_BITS, NONE};
+use crate::accel::bvh::{Query, Segment, WalkCost};
+
+use super::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
+
+/// The count bits of a packed child.
+pub(crate) const COUNT_MASK: u32 = (1 << COUNT_BITS) - 1;
+
+/// The sort key of a child the ray misses, or of an unused slot: after every hit's, whose keys
+/// are at most `f32::MAX`.
+const MISSED: f32 = f32::INFINITY;
+
+impl Bvh4 {
+    /// [`crate::accel::Bvh::walk`] over this tree: the same contract, the same costs counted.
+    pub fn walk(
+        &self,
+        segment: &Segment,
+        query: Query,
+        intersect: impl FnMut(u32, f32) -> Option<f32>,
+    ) -> (Option<(u32, f32)>, WalkCost) {
+        let cost = WalkCost::default();
+        let Segment {
+            origin,
+            dir,
+            tmin,
+            tmax,
+        } = *segment;
+        if origin.is_nan() || dir.is_nan() || tmin.is_nan() || tmax.is_nan() {
+            return (None, cost);
+        }
+        let Some(mut walk) = Bvh4Candidates::begin(
+            &self.nodes,
+            &self.references,
+            (self.bounds.0.to_array(), self.bounds.1.to_array()),
+            origin.to_array(),
+            dir.to_array(),
+            tmin,
+            tmax,
+        ) else {
+            return (None, cost);
+        };
+        run_query(&mut walk, query, intersect)
+    }
+}
+
+/// `Bvh4Candidates` of glsl/common/bvh4_walk.glsl: a walk through the tree `nodes` (whose
+/// leaves index `references`) yielding the primitives of the leaves whose boxes the segment
+/// meets, leaf by leaf, nearer boxes first.
+#[derive(Clone, Debug)]
+pub struct Bvh4Candidates<'a> {
+    nodes: &'a [Bvh4Node],
+    references: &'a [u32],
+    ray: SlabRay,
+    tmin: f32,
+    limit: f32,
+    node: u32,
+    depth: usize,
+    stack: [u32; STACK_SIZE],
+    stack_entry: [f32; STACK_SIZE],
+    next: usize,
+    end: usize,
+}
+
+impl<'a> Bvh4Candidates<'a> {
+    /// `bvh4_candidates_begin`: the walk over `[tmin, tmax]` of `o + t·d`, or `None` when the
+    /// segment misses the root's box `bounds` (or the tree is empty).
+    pub fn begin(
+        nodes: &'a [Bvh4Node],
+        references: &'a [u32],
+        (lo, hi): ([f32; 3], [f32; 3]),
+        o: [f32; 3],
+        d: [f32; 3],
+        tmin: f32,
+        tmax: f32,
+    ) -> Option<Self> {
+        let ray = SlabRay::new(o, d);
+        if nodes.is_empty() {
+            return None;
+        }
+        ray.entry(lo, hi, tmin, tmax)?;
+        Some(Bvh4Candidates {
+            nodes,
+            references,
+            ray,
+            tmin,
+            limit: tmax,
+            // Node 0, packed.
+            node: 0,
+            depth: 0,
+            stack: [0; STACK_SIZE],
+            stack_entry: [0.0; STACK_SIZE],
+            next: 0,
+            end: 0,
+        })
+    }
+
+    /// `bvh4_child`: the sort key of slot `i` of `node` — its conservative entry distance, at
+    /// most `f32::MAX`, if the segment meets its box, else [`MISSED`] — and the child.
+    fn child(&self, node: &Bvh4Node, i: usize) -> (f32, u32) {
+        let child = node.children[i];
+        if child == NONE {
+            return (MISSED, NONE);
+        }
+        let (lo, hi) = node.child_box(i);
+        match self.ray.entry(lo, hi, self.tmin, self.limit) {
+            Some(entry) => (glsl_min(entry, f32::MAX), child),
+            None => (MISSED, NONE),
+        }
+    }
+
+    /// Pushes `child` with its entry distance unless it is `NONE`; false when the stack is full.
+    fn push(&mut self, (entry, child): (f32, u32)) -> bool {
+        if child == NONE {
+            return true;
+        }
+        if self.depth == STACK_SIZE {
+            return false;
+        }
+        self.stack[self.depth] = child;
+        self.stack_entry[self.depth] = entry;
+        self.depth += 1;
+        true
+    }
+
+    /// `bvh4_next_leaf`: walks on to the next leaf whose box the segment meets and makes its
+    /// references current, counting every node entered (leaves included) into `nodes`; false
+    /// at the end.
+    fn next_leaf(&mut self, nodes: &mut u32) -> bool {
+        loop {
+            let node = if self.node != NONE {
+                std::mem::replace(&mut self.node, NONE)
+            } else {
+                if self.depth == 0 {
+                    return false;
+                }
+                self.depth -= 1;
+                // The entry distance is already shrunk by the slack.
+                if self.stack_entry[self.depth] > self.limit {
+                    continue;
+                }
+                self.stack[self.depth]
+            };
+            *nodes += 1;
+            let index = node >> COUNT_BITS;
+            let count = node & COUNT_MASK;
+            if count > 0 {
+                self.next = index as usize;
+                self.end = self.next + count as usize;
+                return true;
+            }
+            let Some(wide) = self.nodes.get(index as usize) else {
+                continue;
+            };
+            let mut kids: [(f32, u32); WIDTH] = std::array::from_fn(|i| self.child(wide, i));
+            for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
+                if kids[b].0 < kids[a].0 {
+                    kids.swap(a, b);
+                }
+            }
+            // A full stack ends the walk (the collapse keeps every tree within it).
+            if !(self.push(kids[3]) && self.push(kids[2]) && self.push(kids[1])) {
+                return false;
+            }
+            self.node = kids[0].1;
+        }
+    }
+}
+
+impl CandidateStream for Bvh4Candidates<'_> {
+    /// `bvh4_candidates_next`: the next candidate primitive, walking on through the leaves as
+    /// they run out; a reference past the end of `references` ends the walk.
+    fn next(&mut self, nodes: &mut u32) -> Option<u32> {
+        while self.next == self.end {
+            if !self.next_leaf(nodes) {
+                return None;
+            }
+        }
+        let Some(&primitive) = self.references.get(self.next) else {
+            self.next = self.end;
+            return None;
+        };
+        self.next += 1;
+        Some(primitive)
+    }
+
+    fn limit(&self) -> f32 {
+        self.limit
+    }
+
+    /// `bvh4_candidates_limit`.
+    fn set_limit(&mut self, t: f32) {
+        self.limit = glsl_min(self.limit, t);
+    }
+}

@@ -1,0 +1,342 @@
+//! The 4-wide BVH: every bounded primitive in exactly one leaf, quantized boxes that contain
+//! their contents and are within one step of them, the walk's stack bound on every path,
+//! bit-identical builds across thread counts, and the walk's closest and any hit against brute
+//! force (the binary tree's checks, `super::bvh`).
+
+use glam::Vec3;
+
+use super::bvh::{meshes, rays};
+use super::kdtree::{compare, degenerate_meshes, Walk};
+use super::scenes::{bunny, intersect_triangle, soup, Mesh, Ray};
+use crate::accel::bvh::{Query, Segment, Split, WalkCost, MAX_LEAF_PRIMITIVES};
+use crate::accel::bvh4::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
+use crate::accel::{Boxes, Bvh, Primitives};
+
+const NONE: u32 = u32::MAX;
+
+/// Checks the tree against `prims` and returns the most pushes on any path from the root.
+///
+/// Every node but the root is one node's child once; each used slot holds a leaf of `1..=MAX_LEAF_PRIMITIVES` references in range or a node;
+/// leaf ranges partition `references`, and every bounded primitive is in one of them; a node's
+/// origin is the low corner of the exact union of its contents, and each child's quantized box
+/// contains the child's exact contents and lies within one scale step of them on every side.
+fn check_tree(tree: &Bvh4, prims: &impl Primitives) -> usize {
+    let bounded = (0..prims.len())
+        .filter(|&i| prims.bounds(i).is_some())
+        .count();
+    assert_eq!(tree.references.len(), bounded);
+    if bounded == 0 {
+        assert!(tree.nodes.is_empty());
+        return 0;
+    }
+    let mut seen_refs = vec![0u32; tree.references.len()];
+    let mut parents = vec![0u32; tree.nodes.len()];
+    let (lo, hi, pushes) = exact(tree, prims, 0, 0, &mut seen_refs, &mut parents);
+    assert_eq!((lo, hi), tree.bounds, "root box");
+    assert!(
+        seen_refs.iter().all(|&n| n == 1),
+        "leaf ranges overlap or miss"
+    );
+    let mut seen_prims = vec![0u32; prims.len()];
+    for &p in &tree.references {
+        seen_prims[p as usize] += 1;
+    }
+    for (i, &n) in seen_prims.iter().enumerate() {
+        assert_eq!(n, u32::from(prims.bounds(i).is_some()), "primitive {i}");
+    }
+    assert_eq!(parents[0], 0);
+    assert!(parents[1..].iter().all(|&n| n == 1), "unreachable nodes");
+    pushes
+}
+
+/// The exact box of node `index`'s contents, checking it and its children (see [`check_tree`]),
+/// and the most pushes on a path below it, `pushes` being those above.
+fn exact(
+    tree: &Bvh4,
+    prims: &impl Primitives,
+    index: usize,
+    pushes: usize,
+    seen_refs: &mut [u32],
+    parents: &mut [u32],
+) -> (Vec3, Vec3, usize) {
+    let node = tree.nodes[index];
+    let used = node.children.iter().filter(|&&c| c != NONE).count();
+    assert!((1..=WIDTH).contains(&used), "node {index}: {node:?}");
+    let below = pushes + used - 1;
+    let mut deepest = below;
+    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    let mut boxes = Vec::new();
+    for (slot, &child) in node.children.iter().enumerate() {
+        if child == NONE {
+            continue;
+        }
+        let (count, first) = (child & 7, (child >> 3) as usize);
+        let (c_lo, c_hi) = if count > 0 {
+            assert!(count as usize <= MAX_LEAF_PRIMITIVES);
+            let (mut c_lo, mut c_hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+            let range = first..first + count as usize;
+            for (seen, &prim) in seen_refs[range.clone()]
+                .iter_mut()
+                .zip(&tree.references[range])
+            {
+                *seen += 1;
+                let (p_lo, p_hi) = prims
+                    .bounds(prim as usize)
+                    .expect("referenced primitive has bounds");
+                (c_lo, c_hi) = (c_lo.min(p_lo), c_hi.max(p_hi));
+            }
+            (c_lo, c_hi)
+        } else {
+            parents[first] += 1;
+            let (c_lo, c_hi, d) = exact(tree, prims, first, below, seen_refs, parents);
+            deepest = deepest.max(d);
+            (c_lo, c_hi)
+        };
+        (lo, hi) = (lo.min(c_lo), hi.max(c_hi));
+        boxes.push((slot, c_lo, c_hi));
+    }
+    assert_eq!(Vec3::from_array(node.origin()), lo, "node {index}: origin");
+    let scales = Vec3::from_array(node.scales());
+    for (slot, c_lo, c_hi) in boxes {
+        let (q_lo, q_hi) = node.child_box(slot);
+        let (q_lo, q_hi) = (Vec3::from_array(q_lo), Vec3::from_array(q_hi));
+        assert!(
+            q_lo.cmple(c_lo).all() && c_hi.cmple(q_hi).all(),
+            "node {index} slot {slot}: {q_lo} {q_hi} does not contain {c_lo} {c_hi}"
+        );
+        assert!(
+            (c_lo - q_lo).cmple(scales).all() && (q_hi - c_hi).cmple(scales).all(),
+            "node {index} slot {slot}: {q_lo} {q_hi} is more than a step {scales} from {c_lo} \
+             {c_hi}"
+        );
+    }
+    // The scale is the smallest power of two that spans the node in 255 steps.
+    for a in 0..3 {
+        let extent = f64::from(hi[a]) - f64::from(lo[a]);
+        let scale = f64::from(scales[a]);
+        assert!(255.0 * scale >= extent, "node {index} axis {a}");
+        assert!(
+            scale <= f64::from(f32::MIN_POSITIVE) || 255.0 * scale / 2.0 < extent,
+            "node {index} axis {a}: scale {scale} for {extent}"
+        );
+    }
+    (lo, hi, deepest)
+}
+
+/// [`compare`] of `tree`'s walk over `count` rays of [`rays`].
+fn compare_walk(
+    name: &str,
+    mesh: &Mesh,
+    tree: &Bvh4,
+    count: usize,
+    seed: u64,
+) -> (usize, WalkCost) {
+    let walk: &Walk = &|s, q, f| tree.walk(s, q, f);
+    compare(name, mesh, walk, &rays(mesh, seed, count))
+}
+
+#[test]
+fn every_primitive_is_in_one_leaf_of_containing_boxes() {
+    let degenerate: Vec<_> = degenerate_meshes()
+        .into_iter()
+        .map(|(n, m)| (n, m, false))
+        .collect();
+    let ordinary = meshes().into_iter().map(|(n, m)| (n, m, true));
+    for (name, mesh, ordinary) in ordinary.chain(degenerate) {
+        let (tree, stats) = Bvh4::build(&mesh.prims());
+        let pushes = check_tree(&tree, &mesh.prims());
+        assert!(pushes <= STACK_SIZE, "{name}: {pushes} pushes");
+        // Nodes of ordinary meshes are mostly full: at most 0.6 of the binary tree's interior
+        // nodes (a third, were every node full; leaves cannot be opened).
+        let (binary, _) = Bvh::build(&mesh.prims());
+        let interior = binary.nodes.iter().filter(|n| !n.is_leaf()).count();
+        eprintln!(
+            "{name}: {} nodes for {interior} binary interior nodes, depth {}, {pushes} pushes at \
+             most, {:.1} B/triangle, SAH cost {:.2}",
+            stats.nodes, stats.max_depth, stats.bytes_per_primitive, stats.sah_cost
+        );
+        if ordinary {
+            assert!(5 * stats.nodes <= 3 * interior.max(1), "{name}: {stats:?}");
+        }
+        assert_eq!(stats.bytes, 64 * stats.nodes + 4 * stats.references);
+    }
+}
+
+#[test]
+fn skipped_primitives_are_not_referenced() {
+    let boxes = [
+        (Vec3::ZERO, Vec3::ONE),
+        (Vec3::splat(f32::NAN), Vec3::ONE),
+        (Vec3::splat(2.0), Vec3::splat(3.0)),
+        (Vec3::ONE, Vec3::splat(f32::INFINITY)),
+    ];
+    let prims = Boxes { boxes: &boxes };
+    let (tree, stats) = Bvh4::build(&prims);
+    assert_eq!(stats.skipped, 2);
+    let mut refs = tree.references.clone();
+    refs.sort_unstable();
+    assert_eq!(refs, [0, 2]);
+    check_tree(&tree, &prims);
+}
+
+#[test]
+fn builds_are_identical_across_thread_counts() {
+    for (name, mesh) in meshes() {
+        let (one, _) = Bvh4::build_with(&mesh.prims(), Split::Sah, 1);
+        for threads in [2, 3] {
+            let (tree, _) = Bvh4::build_with(&mesh.prims(), Split::Sah, threads);
+            assert!(tree == one, "{name}: {threads} threads");
+        }
+    }
+}
+
+#[test]
+fn the_stack_bound_holds_where_the_binary_tree_is_deepest() {
+    // 2^k triangles of sizes and gaps doubling: the binary tree reaches its depth bound (32),
+    // so a collapse that ignored the stack would push up to 3 a level.
+    let mut geometric = Mesh::default();
+    for i in 0..100 {
+        let s = 2f32.powi(i);
+        geometric.push([
+            Vec3::new(s, 0.0, 0.0),
+            Vec3::new(2.0 * s, 0.0, 0.0),
+            Vec3::splat(s),
+        ]);
+    }
+    let (binary, _) = Bvh::build(&geometric.prims());
+    assert_eq!(binary.depth(), crate::accel::bvh::MAX_DEPTH);
+    let tree = Bvh4::collapse(binary);
+    let pushes = check_tree(&tree, &geometric.prims());
+    eprintln!("geometric: {pushes} pushes, depth {}", tree.depth());
+    assert!(pushes <= STACK_SIZE && pushes > 32, "{pushes}");
+    compare_walk("geometric", &geometric, &tree, 1000, 91);
+}
+
+#[test]
+fn empty_and_single_primitive() {
+    let empty = Mesh::default();
+    let (tree, stats) = Bvh4::build(&empty.prims());
+    assert!(tree.nodes.is_empty() && tree.references.is_empty());
+    assert_eq!((stats.nodes, stats.sah_cost), (0, 0.0));
+    let ray = Segment {
+        origin: Vec3::new(-5.0, 0.0, 0.0),
+        dir: Vec3::X,
+        tmin: 0.0,
+        tmax: f32::INFINITY,
+    };
+    let (hit, cost) = tree.walk(&ray, Query::Closest, |_, _| panic!("no primitive"));
+    assert_eq!((hit, cost), (None, WalkCost::default()));
+
+    let boxes = [(Vec3::splat(-1.0), Vec3::splat(1.0))];
+    let (tree, _) = Bvh4::build(&Boxes { boxes: &boxes });
+    assert_eq!(tree.nodes.len(), 1);
+    assert_eq!(tree.nodes[0].children, [1, NONE, NONE, NONE]);
+    check_tree(&tree, &Boxes { boxes: &boxes });
+    // The root node and then its one leaf.
+    let (hit, cost) = tree.walk(&ray, Query::Closest, |p, _| Some(p as f32 + 4.0));
+    assert_eq!(hit, Some((0, 4.0)));
+    assert_eq!(cost, WalkCost { nodes: 2, tests: 1 });
+    let away = Segment {
+        dir: -Vec3::X,
+        ..ray
+    };
+    let (hit, cost) = tree.walk(&away, Query::Closest, |_, _| panic!("culled"));
+    assert_eq!((hit, cost), (None, WalkCost::default()));
+}
+
+#[test]
+fn degenerate_rays_end() {
+    let mesh = soup(41, 2000, 0.05);
+    let (tree, _) = Bvh4::build(&mesh.prims());
+    let inside = Vec3::splat(0.5);
+    let segment = |origin, dir, tmin, tmax| Segment {
+        origin,
+        dir,
+        tmin,
+        tmax,
+    };
+    let nodes = |s: &Segment| tree.walk(s, Query::Closest, |_, _| None).1.nodes;
+    // NaN anywhere, empty segments and rays away from the root box: no node.
+    for s in [
+        segment(inside, Vec3::new(f32::NAN, 1.0, 0.0), 0.0, 1.0),
+        segment(Vec3::splat(f32::NAN), Vec3::X, 0.0, 1.0),
+        segment(inside, Vec3::X, f32::NAN, 1.0),
+        segment(inside, Vec3::X, 0.0, f32::NAN),
+        segment(inside, Vec3::X, 2.0, 1.0),
+        segment(Vec3::splat(-10.0), -Vec3::ONE, 0.0, f32::INFINITY),
+    ] {
+        assert_eq!(nodes(&s), 0, "{s:?}");
+    }
+    // A zero direction visits the boxes that hold its origin; a tiny component (its reciprocal
+    // overflows) walks like an axis-parallel ray.
+    let total = (tree.nodes.len() + tree.leaves()) as u32;
+    for s in [
+        segment(inside, Vec3::ZERO, 0.0, f32::INFINITY),
+        segment(inside, Vec3::new(1e-45, 0.0, 1.0), 0.0, f32::INFINITY),
+        segment(inside, Vec3::new(-0.0, 0.0, 1.0), 0.0, f32::INFINITY),
+    ] {
+        let n = nodes(&s);
+        assert!((1..total).contains(&n), "{n} nodes for {s:?}");
+    }
+}
+
+#[test]
+fn walk_matches_brute_force() {
+    for (name, mesh, count) in [
+        ("bunny", bunny().expect("bunny"), 10_000),
+        ("dragon_res3", super::bvh::dragon_res3(), 2_000),
+        ("soup", soup(7, 20_000, 0.02), 2_000),
+    ] {
+        let (tree, _) = Bvh4::build(&mesh.prims());
+        let (binary, _) = Bvh::build(&mesh.prims());
+        let (hits, cost) = compare_walk(name, &mesh, &tree, count, 500);
+        assert!(hits > count / 5, "{name}: only {hits} hits");
+        // The same leaves, fewer nodes on the way: the binary walk over the same rays tests as
+        // many triangles or fewer (the quantized boxes are looser) and enters more nodes.
+        let mut binary_cost = WalkCost::default();
+        for ray in rays(&mesh, 500, count) {
+            let (_, c) = binary.walk(&segment(&ray), Query::Closest, |p, tmax| {
+                intersect_triangle(mesh.vertices(p as usize), &Ray { tmax, ..ray })
+            });
+            binary_cost.nodes += c.nodes;
+            binary_cost.tests += c.tests;
+        }
+        eprintln!("{name}: 4-wide {cost:?}, binary {binary_cost:?}");
+        assert!(cost.nodes < binary_cost.nodes, "{name}");
+        assert!(cost.tests >= binary_cost.tests, "{name}");
+        assert!(
+            f64::from(cost.tests) < 1.25 * f64::from(binary_cost.tests),
+            "{name}: quantization loosened the boxes too much"
+        );
+    }
+}
+
+#[test]
+fn median_tree_walks_the_same() {
+    let mesh = bunny().expect("bunny");
+    let (tree, _) = Bvh4::build_with(&mesh.prims(), Split::Median, 2);
+    check_tree(&tree, &mesh.prims());
+    compare_walk("bunny (median)", &mesh, &tree, 5000, 501);
+}
+
+#[test]
+fn node_words_are_pinned() {
+    let node = Bvh4Node {
+        origin: [1, 2, 3],
+        exponents: 4,
+        lo: [5, 6, 7, 0],
+        hi: [8, 9, 10, 0],
+        children: [11, 12, 13, 14],
+    };
+    let words: &[u32] = bytemuck::cast_slice(std::slice::from_ref(&node));
+    assert_eq!(words, [1, 2, 3, 4, 5, 6, 7, 0, 8, 9, 10, 0, 11, 12, 13, 14]);
+}
+
+fn segment(ray: &Ray) -> Segment {
+    Segment {
+        origin: ray.origin,
+        dir: ray.dir,
+        tmin: ray.tmin,
+        tmax: ray.tmax,
+    }
+}
