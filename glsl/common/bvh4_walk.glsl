@@ -1,9 +1,10 @@
 // The walk of one 4-wide BVH with compressed child boxes (src/accel/bvh4; Ylitie, Karras &
 // Laine 2017 at width 4): at each node the four children's boxes, quantized to 8 bits per bound
-// within the node's, are tested by the binary walk's conservative slab test (bvh_slab), sorted
-// by entry distance with a five-exchange network, the nearest entered next and the others pushed
-// farthest first with their entry distances, so that a pop beyond the best hit so far is dropped
-// without a fetch. Each primitive is in one leaf only, so a candidate's range is the whole
+// within the node's, are tested in the ray's parameter space — each plane's distance one
+// multiply and add from the node's origin and scale, moved out by a bound on its rounding —
+// then sorted by entry distance with a five-exchange network; the nearest is entered next and
+// the others pushed farthest first with their entry distances, so that a pop beyond the best
+// hit so far is dropped without a fetch. Each primitive is in one leaf only, so a candidate's range is the whole
 // segment. src/accel/bvh4/walk.rs is its CPU twin, operation for operation.
 #ifndef LUCH_BVH4_WALK_GLSL
 #define LUCH_BVH4_WALK_GLSL
@@ -25,8 +26,8 @@ float bvh4_stack_entry[2 * BVH4_STACK_SIZE];
 
 struct Bvh4Candidates {
     vec3 o;
-    vec3 inv;       // reciprocal direction (1 on still axes)
-    bvec3 still;    // axes along which the ray does not move (|d| < BVH_MIN_DIRECTION)
+    vec3 inv;       // reciprocal direction, ±1/BVH4_MIN_DIRECTION where |d| is below it
+    bvec3 negative; // axes along which inv < 0
     float tmin;
     float limit;    // the walk's far end: tmax, then the best hit so far
     uint nodes;     // the tree's first node word
@@ -40,9 +41,12 @@ struct Bvh4Candidates {
 
 // Starts the walk of tree t over [tmin, tmax] of o + t·d; false when the ray misses its box.
 bool bvh4_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out Bvh4Candidates c) {
-    c.still = lessThan(abs(d), vec3(BVH_MIN_DIRECTION));
+    // An axis slower than BVH4_MIN_DIRECTION walks as if at that speed, its sign kept.
+    bvec3 slow = lessThan(abs(d), vec3(BVH4_MIN_DIRECTION));
+    vec3 slowest = uintBitsToFloat((floatBitsToUint(d) & 0x80000000u) | floatBitsToUint(1.0 / BVH4_MIN_DIRECTION));
     c.o = o;
-    c.inv = 1.0 / mix(d, vec3(1.0), c.still);
+    c.inv = mix(1.0 / mix(d, vec3(1.0), slow), slowest, slow);
+    c.negative = lessThan(c.inv, vec3(0.0));
     c.tmin = tmin;
     c.limit = tmax;
     c.nodes = t.nodes.x;
@@ -52,20 +56,22 @@ bool bvh4_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, ou
     c.base = tree_walk_level(t) * BVH4_STACK_SIZE;
     c.next = 0u;
     c.end = 0u;
+    // The root's box, exactly as the binary walk tests boxes.
+    bvec3 still = lessThan(abs(d), vec3(BVH_MIN_DIRECTION));
     float entry;
-    return t.nodes.y != 0u && bvh_slab(o, c.inv, c.still, t.min.xyz, t.max.xyz, tmin, tmax, entry);
+    return t.nodes.y != 0u && bvh_slab(o, 1.0 / mix(d, vec3(1.0), still), still, t.min.xyz, t.max.xyz, tmin, tmax, entry);
 }
 
-// The sort key of the child in the byte at `shift` of a node with origin p and scales s: its
-// entry distance (at most BVH4_KEY_MAX) if [tmin, limit] meets its box, else BVH4_MISSED.
-float bvh4_child(Bvh4Candidates c, vec3 p, vec3 s, uvec3 q_lo, uvec3 q_hi, uint shift, uint child) {
-    if (child == BVH_NONE) {
-        return BVH4_MISSED;
-    }
-    vec3 lo = p + vec3((q_lo >> shift) & 255u) * s;
-    vec3 hi = p + vec3((q_hi >> shift) & 255u) * s;
-    float entry;
-    return bvh_slab(c.o, c.inv, c.still, lo, hi, c.tmin, c.limit, entry) ? min(entry, BVH4_KEY_MAX) : BVH4_MISSED;
+// The sort key of the child in the byte at `shift`: its conservative entry distance (at most
+// BVH4_KEY_MAX) if [tmin, limit] meets its box, else BVH4_MISSED. The slab distances of its
+// planes are q · step + base, from the node's (bvh4_next_leaf) and the planes' bytes, q_near
+// and q_far for the near and far plane of each slab as the ray's direction picks them.
+float bvh4_child(Bvh4Candidates c, vec3 step, vec3 base_near, vec3 base_far, uvec3 q_near, uvec3 q_far, uint shift, uint child) {
+    vec3 near3 = vec3((q_near >> shift) & 255u) * step + base_near;
+    vec3 far3 = vec3((q_far >> shift) & 255u) * step + base_far;
+    float entry = max(max(near3.x, max(near3.y, near3.z)), c.tmin);
+    float exit = min(min(far3.x, min(far3.y, far3.z)), c.limit);
+    return child != BVH_NONE && entry <= exit ? min(entry, BVH4_KEY_MAX) : BVH4_MISSED;
 }
 
 // Puts the smaller key (and its child) first.
@@ -106,7 +112,7 @@ bool bvh4_next_leaf(inout Bvh4Candidates c) {
                 return false;
             }
             --c.depth;
-            // The entry distance is already shrunk by the slack.
+            // The entry distance is already moved out by the pad.
             if (bvh4_stack_entry[c.base + c.depth] > c.limit) {
                 continue;
             }
@@ -127,10 +133,19 @@ bool bvh4_next_leaf(inout Bvh4Candidates c) {
         uvec4 kids = accel_node(word + 3u);
         vec3 p = uintBitsToFloat(header.xyz);
         vec3 s = uintBitsToFloat(((uvec3(header.w) >> uvec3(0u, 8u, 16u)) & 255u) << 23u);
-        float k0 = bvh4_child(c, p, s, q_lo, q_hi, 0u, kids.x);
-        float k1 = bvh4_child(c, p, s, q_lo, q_hi, 8u, kids.y);
-        float k2 = bvh4_child(c, p, s, q_lo, q_hi, 16u, kids.z);
-        float k3 = bvh4_child(c, p, s, q_lo, q_hi, 24u, kids.w);
+        // A plane p + q·s is at t = (p + q·s − o) / d = q · step + base, moved out by a pad that
+        // bounds the rounding of the two (BVH4_PAD).
+        vec3 base = (p - c.o) * c.inv;
+        vec3 step = s * c.inv;
+        vec3 pad = BVH4_PAD * (abs(base) + 255.0 * abs(step));
+        vec3 base_near = base - pad;
+        vec3 base_far = base + pad;
+        uvec3 q_near = uvec3(c.negative.x ? q_hi.x : q_lo.x, c.negative.y ? q_hi.y : q_lo.y, c.negative.z ? q_hi.z : q_lo.z);
+        uvec3 q_far = uvec3(c.negative.x ? q_lo.x : q_hi.x, c.negative.y ? q_lo.y : q_hi.y, c.negative.z ? q_lo.z : q_hi.z);
+        float k0 = bvh4_child(c, step, base_near, base_far, q_near, q_far, 0u, kids.x);
+        float k1 = bvh4_child(c, step, base_near, base_far, q_near, q_far, 8u, kids.y);
+        float k2 = bvh4_child(c, step, base_near, base_far, q_near, q_far, 16u, kids.z);
+        float k3 = bvh4_child(c, step, base_near, base_far, q_near, q_far, 24u, kids.w);
         uint c0 = k0 < BVH4_MISSED ? kids.x : BVH_NONE;
         uint c1 = k1 < BVH4_MISSED ? kids.y : BVH_NONE;
         uint c2 = k2 < BVH4_MISSED ? kids.z : BVH_NONE;

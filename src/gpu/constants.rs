@@ -52,6 +52,18 @@ const BVH_SLAB_SLACK: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32:
 /// `0 · ∞ = NaN` (GLSL leaves `min` and `max` of a NaN undefined), and the ray moves less than
 /// `1e-30 · t` along that axis anyway.
 pub const BVH_MIN_DIRECTION: f32 = 1e-30;
+/// The 4-wide BVH walk's pad on a slab distance, relative to the node's `|base| + 255 · |step|`
+/// (glsl/common/bvh4_walk.glsl): a plane's distance `fl(fl(q · step) + fl(base ∓ pad))` from
+/// `base = fl(fl(p − o) · fl(1/d))` and `step = fl(s · fl(1/d))` is within about
+/// `6u · (|base| + 255 · |step|)` of the real `(p + q·s − o) / d`, u = 2⁻²⁴; the pad is 16u
+/// of it, so that a near distance is never above its real value nor a far one below.
+pub const BVH4_PAD: f32 = 16.0 * f32::EPSILON * 0.5;
+/// Along an axis whose direction component is smaller than this in magnitude, the 4-wide BVH
+/// walk moves at this speed (its sign kept): every distance stays finite for coordinates
+/// within ±10¹⁸ (`|p − o| · 10²⁰` and a node's `scale · 10²⁰` below f32's range), and a ray
+/// that truly moves slower, or not at all, leaves a slab no sooner than `pad` (over 10¹³ times
+/// the node's size) unless it is outside it.
+pub const BVH4_MIN_DIRECTION: f32 = 1e-20;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some analytic object carries a transform.
 pub const SCENE_KINDS_TRANSFORMED: u32 = 1 << 31;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some object moves over the shutter (motion blur):
@@ -348,6 +360,8 @@ pub const SHADER_FLOAT_DEFINES: &[(&str, f32)] = &[
     ("BVH_SLACK_LOW", BVH_SLACK_LOW),
     ("BVH_SLACK_HIGH", BVH_SLACK_HIGH),
     ("BVH_MIN_DIRECTION", BVH_MIN_DIRECTION),
+    ("BVH4_PAD", BVH4_PAD),
+    ("BVH4_MIN_DIRECTION", BVH4_MIN_DIRECTION),
 ];
 
 /// One compiled kernel: (stage name, SPIR-V name suffix, variant macros).

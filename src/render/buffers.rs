@@ -282,7 +282,7 @@ impl FrameBuffers {
                 )));
             }
         }
-        if let Some(msg) = geometry.tree_limit_error() {
+        if let Some(msg) = geometry.tree_limit_error(scene.camera.position) {
             return Err(unsupported(msg));
         }
         let storage_bindings = gpu::BINDING_COUNT - 1;

@@ -216,8 +216,32 @@ impl SceneGeometry {
     /// What keeps the kernels from walking one of the trees, if anything: the BVH walks pack a
     /// node's child or first reference into 29 bits of a stack word
     /// ([`MAX_PACKED_INDEX`](crate::accel::bvh::MAX_PACKED_INDEX)).
-    pub fn tree_limit_error(&self) -> Option<String> {
+    ///
+    /// The 4-wide BVH's walk also needs every coordinate of its boxes, and the eye's (`eye`,
+    /// for the top level), within ±[`MAX_COORDINATE`](crate::accel::bvh4::MAX_COORDINATE).
+    pub fn tree_limit_error(&self, eye: Vec3) -> Option<String> {
         let limit = crate::accel::bvh::MAX_PACKED_INDEX;
+        let reach = crate::accel::bvh4::MAX_COORDINATE;
+        let far = |v: [f32; 4]| v[..3].iter().map(|c| c.abs()).fold(0.0f32, f32::max);
+        let top = (self.accels.top == AccelKind::Bvh4).then_some(&self.top_tree);
+        let meshes = self
+            .meshes
+            .iter()
+            .filter(|_| self.accels.mesh == AccelKind::Bvh4);
+        for (i, tree) in top.into_iter().chain(meshes.map(|m| &m.tree)).enumerate() {
+            let extent = far(tree.min).max(far(tree.max));
+            let extent = if i == 0 && top.is_some() {
+                extent.max(far(eye.extend(0.0).to_array()))
+            } else {
+                extent
+            };
+            if extent > reach {
+                return Some(format!(
+                    "the 4-wide BVH's walk needs coordinates within ±{reach:e}, and the scene \
+                     reaches {extent:e}; give --accel bvh"
+                ));
+            }
+        }
         let trees = std::iter::once((
             "the top-level BVH".to_string(),
             self.accels.top,
@@ -684,11 +708,11 @@ mod tests {
     #[test]
     fn trees_beyond_the_walks_packed_indices_are_refused() {
         let mut g = SceneGeometry::default();
-        assert_eq!(g.tree_limit_error(), None);
+        assert_eq!(g.tree_limit_error(Vec3::ZERO), None);
         let limit = crate::accel::bvh::MAX_PACKED_INDEX as u32;
         g.meshes.push(GpuMesh::default());
         g.meshes[0].tree.nodes = [0, limit, 0, 1];
-        let msg = g.tree_limit_error().expect("too many nodes");
+        let msg = g.tree_limit_error(Vec3::ZERO).expect("too many nodes");
         assert!(
             msg.starts_with("the BVH of mesh 0 has 536870912 nodes, above the BVH walk's limit"),
             "{msg}"
@@ -701,9 +725,11 @@ mod tests {
             ..Default::default()
         };
         g.nodes = bytemuck::cast_slice(&[leaf]).to_vec();
-        let msg = g.tree_limit_error().expect("references past the limit");
+        let msg = g
+            .tree_limit_error(Vec3::ZERO)
+            .expect("references past the limit");
         assert!(msg.contains("536870913 references"), "{msg}");
         g.nodes = bytemuck::cast_slice(&[BvhNode { count: 2, ..leaf }]).to_vec();
-        assert_eq!(g.tree_limit_error(), None);
+        assert_eq!(g.tree_limit_error(Vec3::ZERO), None);
     }
 }

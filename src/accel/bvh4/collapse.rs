@@ -11,6 +11,8 @@
 //! trees are at most `bvh::MAX_DEPTH` = 32 levels deep and the stack is 48, so two children
 //! always fit.
 
+use std::cmp::Ordering;
+
 use super::walk::{COUNT_BITS, NONE};
 use super::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
 use crate::accel::bvh::half_area;
@@ -110,12 +112,16 @@ fn open(nodes: &[BvhNode], heights: &[usize], index: usize, pushes: usize) -> Ve
 }
 
 /// The node of `children` (packed) with binary boxes `boxes` inside `parent`'s box: each bound
-/// quantized outwards, so that the box the walk computes contains the child's.
+/// quantized outwards, so that the real box `origin + q · scale` contains the child's. (At
+/// `q = 0` the plane is the origin, at most any low bound; at 255 it is at least the node's
+/// high corner, which the exponent's choice guarantees.)
 fn quantize(parent: &BvhNode, boxes: &[([f32; 3], [f32; 3])], children: [u32; WIDTH]) -> Bvh4Node {
     let (origin, top) = (parent.lo, parent.hi);
-    let exponents = [0, 1, 2].map(|a| exponent(f64::from(top[a]) - f64::from(origin[a])));
+    let exponents = [0, 1, 2].map(|a| exponent(origin[a], top[a]));
     let scales = exponents.map(|e| f32::from_bits(e << 23));
-    let at = |a: usize, q: u32| origin[a] + q as f32 * scales[a];
+    // The plane of byte q along axis a, `origin + q · scale` in real arithmetic (the walk's
+    // distances are to the real plane), against a bound.
+    let plane = |a: usize, q: u32, bound: f32| real_sum_cmp(origin[a], q as f32 * scales[a], bound);
     let mut node = Bvh4Node {
         origin: origin.map(f32::to_bits),
         exponents: exponents[0] | exponents[1] << 8 | exponents[2] << 16,
@@ -128,11 +134,11 @@ fn quantize(parent: &BvhNode, boxes: &[([f32; 3], [f32; 3])], children: [u32; WI
             let steps =
                 |bound: f32| (f64::from(bound) - f64::from(origin[a])) / f64::from(scales[a]);
             let mut q_lo = steps(lo[a]).floor().clamp(0.0, 255.0) as u32;
-            while q_lo > 0 && at(a, q_lo) > lo[a] {
+            while q_lo > 0 && plane(a, q_lo, lo[a]) == Ordering::Greater {
                 q_lo -= 1;
             }
             let mut q_hi = steps(hi[a]).ceil().clamp(0.0, 255.0) as u32;
-            while q_hi < 255 && at(a, q_hi) < hi[a] {
+            while q_hi < 255 && plane(a, q_hi, hi[a]) == Ordering::Less {
                 q_hi += 1;
             }
             node.lo[a] |= q_lo << (8 * i);
@@ -142,11 +148,15 @@ fn quantize(parent: &BvhNode, boxes: &[([f32; 3], [f32; 3])], children: [u32; WI
     node
 }
 
-/// The smallest biased f32 exponent `e` in `1..=254` whose scale `2^(e − 127)` spans `extent`
-/// in 255 steps (1 for an empty extent). A finite box's extent is below `2^129`, which 254
-/// spans.
-fn exponent(extent: f64) -> u32 {
-    let spans = |e: u32| 255.0 * 2f64.powi(e as i32 - 127) >= extent;
+/// The smallest biased f32 exponent `e` in `1..=254` whose scale `2^(e − 127)` spans
+/// `[origin, top]` in 255 steps, exactly: `origin + 255 · scale >= top` in real arithmetic (1
+/// for an empty extent). 254 spans every finite box.
+fn exponent(origin: f32, top: f32) -> u32 {
+    let spans = |e: u32| {
+        let scale = f32::from_bits(e << 23);
+        real_sum_cmp(origin, 255.0 * scale, top) != Ordering::Less
+    };
+    let extent = f64::from(top) - f64::from(origin);
     let guess = if extent > 0.0 {
         ((extent / 255.0).log2().ceil() as i64 + 127).clamp(1, 254) as u32
     } else {
@@ -160,4 +170,19 @@ fn exponent(extent: f64) -> u32 {
         e -= 1;
     }
     e
+}
+
+/// `a + b` in real arithmetic against `bound`, for f32 operands: exact, by the error term of
+/// Knuth's two-sum in f64.
+pub(super) fn real_sum_cmp(a: f32, b: f32, bound: f32) -> Ordering {
+    let (a, b) = (f64::from(a), f64::from(b));
+    let sum = a + b;
+    let b_part = sum - a;
+    let error = (a - (sum - b_part)) + (b - b_part);
+    // The real sum is `sum + error`, |error| at most half an ulp of `sum`, and `bound` is a
+    // double: unless `sum == bound`, the rounded sum orders as the real one.
+    match sum.partial_cmp(&f64::from(bound)) {
+        Some(Ordering::Equal) | None => error.partial_cmp(&0.0).unwrap_or(Ordering::Equal),
+        Some(order) => order,
+    }
 }

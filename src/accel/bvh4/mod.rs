@@ -26,6 +26,10 @@ use crate::gpu::BVH4_STACK_SIZE;
 
 pub use walk::Bvh4Candidates;
 
+/// The largest coordinate magnitude the walk takes, of boxes and of ray origins: its distances
+/// stay finite within it (`crate::gpu::BVH4_MIN_DIRECTION`).
+pub const MAX_COORDINATE: f32 = 1e18;
+
 /// Children a node holds at most.
 pub const WIDTH: usize = 4;
 

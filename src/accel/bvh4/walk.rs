@@ -1,14 +1,18 @@
 //! The CPU walk of a [`Bvh4`], the twin, operation for operation, of the kernels' walk
 //! (glsl/common/bvh4_walk.glsl): at each node the four children's quantized boxes are tested
-//! by the binary walk's conservative slab test ([`SlabRay::entry`]), the hits sorted by entry
-//! distance with a five-exchange sorting network, the nearest entered next and the others pushed
-//! farthest first with their entry distances, so that pops come nearest first and a pop beyond
-//! the best hit so far is dropped without a fetch. The stack has [`STACK_SIZE`] entries, which
-//! the collapse keeps every tree within.
+//! in the segment's parameter space, each plane's distance one multiply and add from the
+//! node's origin and scale, moved out by a bound on its rounding
+//! ([`BVH4_PAD`](crate::gpu::BVH4_PAD)); the hits are sorted by entry distance with a
+//! five-exchange sorting network, the nearest entered next and the others pushed farthest
+//! first with their entry distances, so that pops come nearest first and a pop beyond the best
+//! hit so far is dropped without a fetch. The stack has [`STACK_SIZE`] entries, which the
+//! collapse keeps every tree within. The root's box is tested as the binary walk tests boxes
+//! ([`SlabRay::entry`]).
 
-use crate::accel::bvh::walk::{glsl_min, run_query, CandidateStream, SlabRay};
+use crate::accel::bvh::walk::{glsl_max, glsl_min, run_query, CandidateStream, SlabRay};
 pub(crate) use crate::accel::bvh::walk::{COUNT_BITS, NONE};
 use crate::accel::bvh::{Query, Segment, WalkCost};
+use crate::gpu::{BVH4_MIN_DIRECTION, BVH4_PAD};
 
 use super::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
 
@@ -59,7 +63,11 @@ impl Bvh4 {
 pub struct Bvh4Candidates<'a> {
     nodes: &'a [Bvh4Node],
     references: &'a [u32],
-    ray: SlabRay,
+    o: [f32; 3],
+    /// The reciprocal direction, `±1 / BVH4_MIN_DIRECTION` where `|d|` is below it.
+    inv: [f32; 3],
+    /// The axes along which `inv < 0`.
+    negative: [bool; 3],
     tmin: f32,
     limit: f32,
     node: u32,
@@ -82,15 +90,25 @@ impl<'a> Bvh4Candidates<'a> {
         tmin: f32,
         tmax: f32,
     ) -> Option<Self> {
-        let ray = SlabRay::new(o, d);
         if nodes.is_empty() {
             return None;
         }
-        ray.entry(lo, hi, tmin, tmax)?;
+        // The root's box, exactly as the binary walk tests boxes.
+        SlabRay::new(o, d).entry(lo, hi, tmin, tmax)?;
+        // An axis slower than BVH4_MIN_DIRECTION walks as if at that speed, its sign kept.
+        let inv = d.map(|c| {
+            if c.abs() < BVH4_MIN_DIRECTION {
+                (1.0 / BVH4_MIN_DIRECTION).copysign(c)
+            } else {
+                1.0 / c
+            }
+        });
         Some(Bvh4Candidates {
             nodes,
             references,
-            ray,
+            o,
+            inv,
+            negative: inv.map(|c| c < 0.0),
             tmin,
             limit: tmax,
             // Node 0, packed.
@@ -103,17 +121,48 @@ impl<'a> Bvh4Candidates<'a> {
         })
     }
 
-    /// `bvh4_child`: the sort key of slot `i` of `node` — its conservative entry distance, at
-    /// most `f32::MAX`, if the segment meets its box, else [`MISSED`] — and the child.
-    fn child(&self, node: &Bvh4Node, i: usize) -> (f32, u32) {
-        let child = node.children[i];
-        if child == NONE {
-            return (MISSED, NONE);
+    /// The planes of `node` in the segment's parameter space, as `bvh4_next_leaf` makes them:
+    /// `(step, base_near, base_far)`, a plane of byte `q` being at `q · step + base`.
+    fn planes(&self, node: &Bvh4Node) -> ([f32; 3], [f32; 3], [f32; 3]) {
+        let (p, s) = (node.origin(), node.scales());
+        let (mut step, mut near, mut far) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+        for a in 0..3 {
+            let base = (p[a] - self.o[a]) * self.inv[a];
+            step[a] = s[a] * self.inv[a];
+            let pad = BVH4_PAD * (base.abs() + 255.0 * step[a].abs());
+            (near[a], far[a]) = (base - pad, base + pad);
         }
-        let (lo, hi) = node.child_box(i);
-        match self.ray.entry(lo, hi, self.tmin, self.limit) {
-            Some(entry) => (glsl_min(entry, f32::MAX), child),
-            None => (MISSED, NONE),
+        (step, near, far)
+    }
+
+    /// `bvh4_child`: the sort key of slot `i` of `node` — its conservative entry distance, at
+    /// most `f32::MAX`, if the segment meets its box, else [`MISSED`] — and the child (`NONE`
+    /// when missed).
+    fn child(
+        &self,
+        node: &Bvh4Node,
+        planes: &([f32; 3], [f32; 3], [f32; 3]),
+        i: usize,
+    ) -> (f32, u32) {
+        let (step, base_near, base_far) = planes;
+        let byte = |words: &[u32; 4], a: usize| ((words[a] >> (8 * i)) & 255) as f32;
+        let (mut near3, mut far3) = ([0.0f32; 3], [0.0f32; 3]);
+        for a in 0..3 {
+            let (q_near, q_far) = if self.negative[a] {
+                (&node.hi, &node.lo)
+            } else {
+                (&node.lo, &node.hi)
+            };
+            near3[a] = byte(q_near, a) * step[a] + base_near[a];
+            far3[a] = byte(q_far, a) * step[a] + base_far[a];
+        }
+        let entry = glsl_max(glsl_max(near3[0], glsl_max(near3[1], near3[2])), self.tmin);
+        let exit = glsl_min(glsl_min(far3[0], glsl_min(far3[1], far3[2])), self.limit);
+        let child = node.children[i];
+        if child != NONE && entry <= exit {
+            (glsl_min(entry, f32::MAX), child)
+        } else {
+            (MISSED, NONE)
         }
     }
 
@@ -143,7 +192,7 @@ impl<'a> Bvh4Candidates<'a> {
                     return false;
                 }
                 self.depth -= 1;
-                // The entry distance is already shrunk by the slack.
+                // The entry distance is already moved out by the pad.
                 if self.stack_entry[self.depth] > self.limit {
                     continue;
                 }
@@ -160,7 +209,9 @@ impl<'a> Bvh4Candidates<'a> {
             let Some(wide) = self.nodes.get(index as usize) else {
                 continue;
             };
-            let mut kids: [(f32, u32); WIDTH] = std::array::from_fn(|i| self.child(wide, i));
+            let planes = self.planes(wide);
+            let mut kids: [(f32, u32); WIDTH] =
+                std::array::from_fn(|i| self.child(wide, &planes, i));
             for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
                 if kids[b].0 < kids[a].0 {
                     kids.swap(a, b);

@@ -10,7 +10,7 @@ use super::kdtree::{compare, degenerate_meshes, Walk};
 use super::scenes::{bunny, intersect_triangle, soup, Mesh, Ray};
 use crate::accel::bvh::{Query, Segment, Split, WalkCost, MAX_LEAF_PRIMITIVES};
 use crate::accel::bvh4::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
-use crate::accel::{Boxes, Bvh, Primitives};
+use crate::accel::{Boxes, Bvh, BvhNode, Primitives};
 
 const NONE: u32 = u32::MAX;
 
@@ -190,26 +190,90 @@ fn builds_are_identical_across_thread_counts() {
     }
 }
 
+/// A binary tree of triangles by hand: a leaf of one, or two subtrees.
+enum Shape {
+    Leaf(usize),
+    Node(Box<Shape>, Box<Shape>),
+}
+
+/// Flattens `shape` into `nodes` at `index` (siblings adjacent, as the builder lays them out),
+/// appending its leaves' triangles to `references`; returns its box.
+fn flatten(
+    shape: &Shape,
+    prims: &impl Primitives,
+    index: usize,
+    nodes: &mut Vec<BvhNode>,
+    references: &mut Vec<u32>,
+) -> (Vec3, Vec3) {
+    let (lo, hi, left_or_first, count) = match shape {
+        Shape::Leaf(t) => {
+            references.push(*t as u32);
+            let (lo, hi) = prims.bounds(*t).expect("a triangle has bounds");
+            (lo, hi, references.len() as u32 - 1, 1)
+        }
+        Shape::Node(a, b) => {
+            let left = nodes.len();
+            nodes.extend([BvhNode::default(); 2]);
+            let (a_lo, a_hi) = flatten(a, prims, left, nodes, references);
+            let (b_lo, b_hi) = flatten(b, prims, left + 1, nodes, references);
+            (a_lo.min(b_lo), a_hi.max(b_hi), left as u32, 0)
+        }
+    };
+    nodes[index] = BvhNode {
+        lo: lo.to_array(),
+        left_or_first,
+        hi: hi.to_array(),
+        count,
+    };
+    (lo, hi)
+}
+
 #[test]
 fn the_stack_bound_holds_where_the_binary_tree_is_deepest() {
-    // 2^k triangles of sizes and gaps doubling: the binary tree reaches its depth bound (32),
-    // so a collapse that ignored the stack would push up to 3 a level.
-    let mut geometric = Mesh::default();
-    for i in 0..100 {
-        let s = 2f32.powi(i);
-        geometric.push([
-            Vec3::new(s, 0.0, 0.0),
-            Vec3::new(2.0 * s, 0.0, 0.0),
-            Vec3::splat(s),
+    // A spine as deep as binary trees go (bvh::MAX_DEPTH): each spine node's children are the
+    // rest of the spine, small, and a large subtree of three triangles two levels deep. The
+    // collapse opens the large side twice, so each wide node would hold the spine and three
+    // subtrees and push 3 a spine level, 90 in all, but for the stack bound.
+    let levels = crate::accel::bvh::MAX_DEPTH - 2;
+    let mut mesh = Mesh::default();
+    let mut triangle = |x0: f32, x1: f32, h: f32| {
+        mesh.push([
+            Vec3::new(x0, 0.0, 0.0),
+            Vec3::new(x1, h, 0.0),
+            Vec3::new(x0, 0.0, h),
         ]);
+        mesh.triangles.len() - 1
+    };
+    // Level k lies in x ∈ [3^-(k+1), 3^-k], below 3^-k in y and z; the levels below it in a
+    // third of that.
+    let mut big = Vec::new();
+    for k in 0..levels {
+        let (a, b) = (3f32.powi(-(k as i32) - 1), 3f32.powi(-(k as i32)));
+        let w = (b - a) / 3.0;
+        let ts = [0, 1, 2].map(|i| triangle(a + i as f32 * w, a + (i + 1) as f32 * w, b));
+        big.push(Shape::Node(
+            Box::new(Shape::Node(
+                Box::new(Shape::Leaf(ts[0])),
+                Box::new(Shape::Leaf(ts[1])),
+            )),
+            Box::new(Shape::Leaf(ts[2])),
+        ));
     }
-    let (binary, _) = Bvh::build(&geometric.prims());
+    let end = 3f32.powi(-(levels as i32) - 1);
+    let mut spine = Shape::Leaf(triangle(0.0, end, end));
+    for subtree in big.into_iter().rev() {
+        spine = Shape::Node(Box::new(spine), Box::new(subtree));
+    }
+    let prims = mesh.prims();
+    let (mut nodes, mut references) = (vec![BvhNode::default()], Vec::new());
+    flatten(&spine, &prims, 0, &mut nodes, &mut references);
+    let binary = Bvh { nodes, references };
     assert_eq!(binary.depth(), crate::accel::bvh::MAX_DEPTH);
     let tree = Bvh4::collapse(binary);
-    let pushes = check_tree(&tree, &geometric.prims());
-    eprintln!("geometric: {pushes} pushes, depth {}", tree.depth());
-    assert!(pushes <= STACK_SIZE && pushes > 32, "{pushes}");
-    compare_walk("geometric", &geometric, &tree, 1000, 91);
+    let pushes = check_tree(&tree, &prims);
+    eprintln!("spine: {pushes} pushes, depth {}", tree.depth());
+    assert!(pushes <= STACK_SIZE && pushes > STACK_SIZE - 3, "{pushes}");
+    compare_walk("spine", &mesh, &tree, 2000, 91);
 }
 
 #[test]
