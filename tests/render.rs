@@ -573,3 +573,35 @@ fn camera_sees_objects_where_the_reference_does() {
         "{agree} of {total} pixels agree with the reference"
     );
 }
+
+/// Renderers of one kernel variant share the kernels the context compiled once, and render what
+/// a renderer of their own would: the same bits. Another variant (here another accelerator)
+/// gets kernels of its own.
+#[test]
+fn renderers_of_one_variant_share_their_kernels() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let scene = whitted(96, 54, 2);
+    let renderer = |accel: &str| {
+        let options = RenderOptions {
+            accel: Some(luch::accel::AccelChoice::parse(accel).expect("accel")),
+            ..Default::default()
+        };
+        luch::render::Renderer::new(&context, &scene, options).expect("renderer")
+    };
+    let first = renderer("bvh");
+    let again = renderer("bvh");
+    let grid = renderer("grid");
+    assert!(first.shares_kernels(&again));
+    assert!(!first.shares_kernels(&grid));
+    let frames = [&first, &again, &grid].map(|r| r.render().expect("render"));
+    assert_eq!(frames[0].film, frames[1].film);
+    assert_eq!(frames[0].film, frames[2].film);
+    // A renderer dropped leaves the kernels to the next one of its variant.
+    drop((first, again));
+    let later = renderer("bvh");
+    assert!(later.shares_kernels(&renderer("bvh")));
+    assert_eq!(later.render().expect("render").film, frames[0].film);
+    common::assert_no_validation_messages(&context);
+}

@@ -190,7 +190,7 @@ pub struct Frame {
 pub struct Renderer {
     // Field order is drop order: descriptor sets and pipelines before the buffers they use.
     sets: DescriptorSets,
-    kernels: Kernels,
+    kernels: Arc<Kernels>,
     buffers: FrameBuffers,
     frame: gpu::FrameParams,
     sizes: QueueSizes,
@@ -732,6 +732,12 @@ impl Renderer {
         &self.context
     }
 
+    /// Whether `other` runs the same compiled kernels: renderers of one kernel variant on one
+    /// context share them through its cache.
+    pub fn shares_kernels(&self, other: &Renderer) -> bool {
+        Arc::ptr_eq(&self.kernels, &other.kernels)
+    }
+
     /// The push constants every dispatch of this tile and pass starts from.
     fn tile_push(&self, tile: Tile, pass: u32) -> PushConstants {
         PushConstants {
@@ -1219,6 +1225,7 @@ impl Renderer {
         spans: &'a mut Vec<StageSpan>,
     ) -> Recording<'a> {
         Recording {
+            context: &self.context,
             cmd,
             kernels: &self.kernels,
             sets: &self.sets,

@@ -248,9 +248,10 @@ impl Renderer {
         self.recording(cmd, &mut timestamps, &mut spans)
             .prepare_bounce(push);
         let span = self.kernels.record_dispatch(
+            &self.context,
             cmd,
             &self.sets,
-            &kernel.pipeline,
+            kernel.pipeline.pipeline,
             &format!("{} probe", kernel.pipeline.name),
             push,
             Groups::Indirect(self.buffers.counters.handle, RAY_DISPATCH_OFFSET),

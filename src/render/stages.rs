@@ -146,12 +146,27 @@ pub struct StageSpan {
     timestamp: Option<u32>,
 }
 
-/// Every pipeline of the wavefront and what recording a stage needs.
+/// Every pipeline of the wavefront and what recording a stage needs: one set a kernel variant
+/// per context, kept in the context's cache ([`Context::cached`]) and shared by its renderers.
+/// It holds the device, not the context, which drops its cache before its device.
 pub struct Kernels {
-    pipelines: Vec<ComputePipeline>,
+    // Field order is drop order: the pipelines (in `Drop`) before their layout.
+    pipelines: Vec<vk::Pipeline>,
     pub layout: KernelLayout,
     pub variant: KernelVariant,
-    context: Arc<Context>,
+    device: ash::Device,
+}
+
+impl Drop for Kernels {
+    fn drop(&mut self) {
+        // SAFETY: no submission using the pipelines is pending (their renderers are gone), and
+        // the device outlives them (see the type).
+        unsafe {
+            for &pipeline in &self.pipelines {
+                self.device.destroy_pipeline(pipeline, None);
+            }
+        }
+    }
 }
 
 /// How many workgroups a dispatch runs.
@@ -162,7 +177,14 @@ pub(super) enum Groups {
 }
 
 impl Kernels {
-    pub fn new(context: &Arc<Context>, variant: KernelVariant) -> Result<Kernels> {
+    /// The kernels of `variant` on `context`: those its cache holds, or new ones.
+    pub fn new(context: &Arc<Context>, variant: KernelVariant) -> Result<Arc<Kernels>> {
+        context.cached(&format!("kernels {variant:?}"), || {
+            Self::build(context, variant).map(Arc::new)
+        })
+    }
+
+    fn build(context: &Arc<Context>, variant: KernelVariant) -> Result<Kernels> {
         let layout = KernelLayout::new(context)?;
         let specialization = Specialization {
             workgroup_size: variant.workgroup_size,
@@ -207,16 +229,20 @@ impl Kernels {
             .map(|(_, p)| p)
             .collect::<Result<Vec<_>>>()?;
         Ok(Kernels {
-            pipelines,
+            pipelines: pipelines
+                .into_iter()
+                .map(ComputePipeline::into_raw)
+                .collect(),
             layout,
             variant,
-            context: context.clone(),
+            device: context.device.clone(),
         })
     }
 
     #[allow(clippy::too_many_arguments)]
     fn dispatch(
         &self,
+        context: &Context,
         cmd: vk::CommandBuffer,
         sets: &DescriptorSets,
         timestamps: &mut Option<TimestampPool>,
@@ -227,9 +253,10 @@ impl Kernels {
         groups: Groups,
     ) {
         let timestamp = self.record_dispatch(
+            context,
             cmd,
             sets,
-            &self.pipelines[stage as usize],
+            self.pipelines[stage as usize],
             &format!("{} wave {wave} bounce {}", stage.name(), push.bounce),
             push,
             groups,
@@ -250,20 +277,21 @@ impl Kernels {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn record_dispatch(
         &self,
+        context: &Context,
         cmd: vk::CommandBuffer,
         sets: &DescriptorSets,
-        pipeline: &ComputePipeline,
+        pipeline: vk::Pipeline,
         label: &str,
         push: PushConstants,
         groups: Groups,
         timestamps: &mut Option<TimestampPool>,
     ) -> Option<u32> {
-        let device = &self.context.device;
-        self.context.begin_label(cmd, label);
+        let device = &context.device;
+        context.begin_label(cmd, label);
         let timestamp = timestamps.as_mut().and_then(|t| t.begin(cmd));
         // SAFETY: cmd is recording; pipeline, layout and sets are alive and compatible.
         unsafe {
-            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline.pipeline);
+            device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
             device.cmd_bind_descriptor_sets(
                 cmd,
                 vk::PipelineBindPoint::COMPUTE,
@@ -289,14 +317,15 @@ impl Kernels {
         if let Some(t) = timestamps.as_mut() {
             t.end(cmd, timestamp);
         }
-        self.context.end_label(cmd);
-        compute_barrier(&self.context, cmd);
+        context.end_label(cmd);
+        compute_barrier(context, cmd);
         timestamp
     }
 }
 
 /// What the stage functions record into.
 pub struct Recording<'a> {
+    pub context: &'a Context,
     pub cmd: vk::CommandBuffer,
     pub kernels: &'a Kernels,
     pub sets: &'a DescriptorSets,
@@ -315,6 +344,7 @@ const SHADOW_DISPATCH_OFFSET: u64 =
 impl Recording<'_> {
     fn run(&mut self, stage: Stage, push: PushConstants, groups: Groups) {
         self.kernels.dispatch(
+            self.context,
             self.cmd,
             self.sets,
             self.timestamps,

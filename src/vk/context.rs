@@ -2,8 +2,9 @@
 //! messenger that records every message, the chosen physical device, one compute queue and the
 //! gpu-allocator instance all memory comes from. Destroyed last, after everything it created.
 
+use std::any::Any;
 use std::ffi::{c_void, CString};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
@@ -221,9 +222,14 @@ pub struct Context {
     /// VK_EXT_calibrated_timestamps, where the device can read its timestamp clock on demand.
     calibrated_timestamps: Option<ash::ext::calibrated_timestamps::Device>,
     message_log: Box<MessageLog>,
+    /// Device objects kept for reuse by key, most recently used last ([`Context::cached`]).
+    cache: Mutex<Vec<(String, Arc<dyn Any + Send + Sync>)>>,
     instance: ash::Instance,
     _entry: ash::Entry,
 }
+
+/// Most objects [`Context::cached`] keeps; the least recently used goes first.
+const CACHE_ENTRIES: usize = 8;
 
 impl Context {
     /// Opens the Vulkan loader, picks a device and creates the context.
@@ -369,11 +375,46 @@ impl Context {
             debug_instance,
             calibrated_timestamps,
             message_log,
+            cache: Mutex::new(Vec::new()),
             instance,
             _entry: entry,
         };
         context.set_name(context.queue, "compute queue");
         Ok(context)
+    }
+
+    /// The object cached under `key`, or `build`'s, kept for the next call with that key: the
+    /// same kernels for every renderer of one kernel variant, so that a process making many
+    /// renderers (a test binary, a `luch bench` sweep) compiles each variant once. Holds the
+    /// [`CACHE_ENTRIES`] most recently used.
+    ///
+    /// What is cached must not hold an `Arc` of this context (that would keep it alive forever);
+    /// the context drops it before its device, so it may hold the device's handles.
+    pub fn cached<T: Any + Send + Sync>(
+        &self,
+        key: &str,
+        build: impl FnOnce() -> Result<Arc<T>>,
+    ) -> Result<Arc<T>> {
+        let hit = |cache: &mut Vec<(String, Arc<dyn Any + Send + Sync>)>| {
+            let i = cache.iter().position(|(k, _)| k == key)?;
+            let entry = cache.remove(i);
+            let value = entry.1.clone().downcast::<T>().ok();
+            cache.push(entry);
+            value
+        };
+        if let Some(value) = self.cache.lock().ok().as_deref_mut().and_then(hit) {
+            return Ok(value);
+        }
+        // Built outside the lock: two threads may both build a key, and the later one is kept.
+        let value = build()?;
+        if let Ok(mut cache) = self.cache.lock() {
+            cache.retain(|(k, _)| k != key);
+            if cache.len() == CACHE_ENTRIES {
+                cache.remove(0);
+            }
+            cache.push((key.to_string(), value.clone()));
+        }
+        Ok(value)
     }
 
     /// The device's timestamp counter now, with the host time ([`crate::clock::now_ns`]) of
@@ -438,9 +479,13 @@ impl Context {
 
 impl Drop for Context {
     fn drop(&mut self) {
-        // SAFETY: everything created from the device holds an Arc to this context, so it is gone.
+        // SAFETY: everything created from the device holds an Arc to this context, so it is gone,
+        // but for what the cache holds, which is dropped here while the device lives.
         unsafe {
             let _ = self.device.device_wait_idle();
+            if let Ok(mut cache) = self.cache.lock() {
+                cache.clear();
+            }
             if let Ok(mut allocator) = self.allocator.lock() {
                 allocator.take();
             }

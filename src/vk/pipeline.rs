@@ -10,14 +10,17 @@ use crate::gpu;
 
 /// The descriptor-set layout (BINDING_* of src/gpu/constants.rs) and the pipeline layout with
 /// the push-constant range, shared by every kernel.
+///
+/// It holds the device, not the context, so that the context's cache can keep it (inside
+/// `render::stages::Kernels`); its owner must drop it while the device lives.
 pub struct KernelLayout {
     pub set_layout: vk::DescriptorSetLayout,
     pub pipeline_layout: vk::PipelineLayout,
-    context: Arc<Context>,
+    device: ash::Device,
 }
 
 impl KernelLayout {
-    pub fn new(context: &Arc<Context>) -> Result<KernelLayout> {
+    pub fn new(context: &Context) -> Result<KernelLayout> {
         let bindings: Vec<_> = (0..gpu::BINDING_COUNT)
             .map(|b| {
                 vk::DescriptorSetLayoutBinding::default()
@@ -35,7 +38,7 @@ impl KernelLayout {
         let mut layout = KernelLayout {
             set_layout,
             pipeline_layout: vk::PipelineLayout::null(),
-            context: context.clone(),
+            device: device.clone(),
         };
         context.set_name(set_layout, "wavefront descriptor set layout");
         let push = [vk::PushConstantRange::default()
@@ -56,13 +59,12 @@ impl KernelLayout {
 
 impl Drop for KernelLayout {
     fn drop(&mut self) {
-        // SAFETY: pipelines using the layout are dropped before it (owner's field order).
+        // SAFETY: pipelines using the layout are dropped before it (owner's field order), and
+        // the device outlives it (see the type).
         unsafe {
-            self.context
-                .device
+            self.device
                 .destroy_pipeline_layout(self.pipeline_layout, None);
-            self.context
-                .device
+            self.device
                 .destroy_descriptor_set_layout(self.set_layout, None);
         }
     }
@@ -275,6 +277,14 @@ impl ComputePipeline {
             name: name.to_string(),
             context: context.clone(),
         })
+    }
+}
+
+impl ComputePipeline {
+    /// The pipeline's handle, handed over to the caller to destroy.
+    pub fn into_raw(mut self) -> vk::Pipeline {
+        // Destroying a null handle, as the drop now does, is no-op.
+        std::mem::replace(&mut self.pipeline, vk::Pipeline::null())
     }
 }
 
