@@ -204,12 +204,7 @@ pub struct BvhCandidates<'a> {
     ray: SlabRay,
     tmin: f32,
     limit: f32,
-    node: u32,
-    depth: usize,
-    stack: [u32; MAX_DEPTH],
-    stack_entry: [f32; MAX_DEPTH],
-    next: usize,
-    end: usize,
+    state: WalkState<MAX_DEPTH>,
 }
 
 impl<'a> BvhCandidates<'a> {
@@ -229,15 +224,10 @@ impl<'a> BvhCandidates<'a> {
             ray: SlabRay::new(o, d),
             tmin,
             limit: tmax,
-            node: NONE,
-            depth: 0,
-            stack: [0; MAX_DEPTH],
-            stack_entry: [0.0; MAX_DEPTH],
-            next: 0,
-            end: 0,
+            state: WalkState::new(NONE),
         };
         let (_, root) = walk.boxed(0)?;
-        walk.node = root;
+        walk.state.node = root;
         Some(walk)
     }
 
@@ -253,45 +243,29 @@ impl<'a> BvhCandidates<'a> {
     /// `bvh_next_leaf`: walks on to the next leaf whose box the segment meets and makes its
     /// references current, counting every node entered into `nodes`; false at the end.
     fn next_leaf(&mut self, nodes: &mut u32) -> bool {
-        loop {
-            let node = if self.node != NONE {
-                std::mem::replace(&mut self.node, NONE)
-            } else {
-                if self.depth == 0 {
-                    return false;
-                }
-                self.depth -= 1;
-                // The entry distance is already shrunk by the slack.
-                if self.stack_entry[self.depth] > self.limit {
-                    continue;
-                }
-                self.stack[self.depth]
-            };
+        while let Some(node) = self.state.take(self.limit) {
             *nodes += 1;
             let first = node >> COUNT_BITS;
             let count = node & ((1 << COUNT_BITS) - 1);
             if count > 0 {
-                self.next = first as usize;
-                self.end = self.next + count as usize;
+                self.state.enter_leaf(first, count);
                 return true;
             }
             match (self.boxed(first), self.boxed(first + 1)) {
                 (Some((ta, a)), Some((tb, b))) => {
+                    let swap = tb < ta;
                     // A full stack ends the walk (the builder keeps every tree within it).
-                    if self.depth == MAX_DEPTH {
+                    if !self.state.push(if swap { (ta, a) } else { (tb, b) }) {
                         return false;
                     }
-                    let swap = tb < ta;
-                    self.stack[self.depth] = if swap { a } else { b };
-                    self.stack_entry[self.depth] = if swap { ta } else { tb };
-                    self.depth += 1;
-                    self.node = if swap { b } else { a };
+                    self.state.node = if swap { b } else { a };
                 }
-                (Some((_, a)), None) => self.node = a,
-                (None, Some((_, b))) => self.node = b,
+                (Some((_, a)), None) => self.state.node = a,
+                (None, Some((_, b))) => self.state.node = b,
                 (None, None) => {}
             }
         }
+        false
     }
 }
 
@@ -300,17 +274,12 @@ impl CandidateStream for BvhCandidates<'_> {
     /// they run out, counting the nodes entered into `nodes`; `None` at the walk's end. A
     /// reference past the end of `references` ends the walk.
     fn next(&mut self, nodes: &mut u32) -> Option<u32> {
-        while self.next == self.end {
+        while !self.state.in_leaf() {
             if !self.next_leaf(nodes) {
                 return None;
             }
         }
-        let Some(&primitive) = self.references.get(self.next) else {
-            self.next = self.end;
-            return None;
-        };
-        self.next += 1;
-        Some(primitive)
+        self.state.reference(self.references)
     }
 
     fn limit(&self) -> f32 {
@@ -320,6 +289,85 @@ impl CandidateStream for BvhCandidates<'_> {
     /// `bvh_candidates_limit`: ends the walk at `t` (boxes beyond it are not entered).
     fn set_limit(&mut self, t: f32) {
         self.limit = glsl_min(self.limit, t);
+    }
+}
+
+/// What both BVH walks keep besides their ray (`node`, `depth`, the module-scope stack and
+/// `next`/`end` of their GLSL structs): the node to enter next, the nodes pushed with their
+/// entry distances, at most `N`, and the current leaf's references.
+#[derive(Clone, Debug)]
+pub(crate) struct WalkState<const N: usize> {
+    /// The node to enter next (packed), or `NONE`.
+    pub node: u32,
+    depth: usize,
+    stack: [u32; N],
+    stack_entry: [f32; N],
+    next: usize,
+    end: usize,
+}
+
+impl<const N: usize> WalkState<N> {
+    pub fn new(node: u32) -> Self {
+        WalkState {
+            node,
+            depth: 0,
+            stack: [0; N],
+            stack_entry: [0.0; N],
+            next: 0,
+            end: 0,
+        }
+    }
+
+    /// The node to enter next: the one set, else the top of the stack, dropping those whose
+    /// entry distance (already moved out by the walk's slack or pad) is beyond `limit`; `None`
+    /// when the stack is empty.
+    pub fn take(&mut self, limit: f32) -> Option<u32> {
+        if self.node != NONE {
+            return Some(std::mem::replace(&mut self.node, NONE));
+        }
+        while self.depth > 0 {
+            self.depth -= 1;
+            if self.stack_entry[self.depth] > limit {
+                continue;
+            }
+            return Some(self.stack[self.depth]);
+        }
+        None
+    }
+
+    /// Pushes `child` with its entry distance, unless it is `NONE`; false when the stack is full.
+    pub fn push(&mut self, (entry, child): (f32, u32)) -> bool {
+        if child == NONE {
+            return true;
+        }
+        if self.depth == N {
+            return false;
+        }
+        self.stack[self.depth] = child;
+        self.stack_entry[self.depth] = entry;
+        self.depth += 1;
+        true
+    }
+
+    /// Makes the leaf of `count` references from `first` current.
+    pub fn enter_leaf(&mut self, first: u32, count: u32) {
+        self.next = first as usize;
+        self.end = self.next + count as usize;
+    }
+
+    /// Whether the current leaf has references left.
+    pub fn in_leaf(&self) -> bool {
+        self.next != self.end
+    }
+
+    /// The current leaf's next reference, from `references`; one past its end ends the walk.
+    pub fn reference(&mut self, references: &[u32]) -> Option<u32> {
+        let Some(&primitive) = references.get(self.next) else {
+            self.next = self.end;
+            return None;
+        };
+        self.next += 1;
+        Some(primitive)
     }
 }
 

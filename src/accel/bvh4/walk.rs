@@ -9,7 +9,7 @@
 //! collapse keeps every tree within. The root's box is tested as the binary walk tests boxes
 //! ([`SlabRay::entry`]).
 
-use crate::accel::bvh::walk::{glsl_max, glsl_min, run_query, CandidateStream, SlabRay};
+use crate::accel::bvh::walk::{glsl_max, glsl_min, run_query, CandidateStream, SlabRay, WalkState};
 pub(crate) use crate::accel::bvh::walk::{COUNT_BITS, NONE};
 use crate::accel::bvh::{Query, Segment, WalkCost};
 use crate::gpu::{BVH4_MIN_DIRECTION, BVH4_PAD};
@@ -70,12 +70,7 @@ pub struct Bvh4Candidates<'a> {
     negative: [bool; 3],
     tmin: f32,
     limit: f32,
-    node: u32,
-    depth: usize,
-    stack: [u32; STACK_SIZE],
-    stack_entry: [f32; STACK_SIZE],
-    next: usize,
-    end: usize,
+    state: WalkState<STACK_SIZE>,
 }
 
 impl<'a> Bvh4Candidates<'a> {
@@ -112,12 +107,7 @@ impl<'a> Bvh4Candidates<'a> {
             tmin,
             limit: tmax,
             // Node 0, packed.
-            node: 0,
-            depth: 0,
-            stack: [0; STACK_SIZE],
-            stack_entry: [0.0; STACK_SIZE],
-            next: 0,
-            end: 0,
+            state: WalkState::new(0),
         })
     }
 
@@ -166,44 +156,16 @@ impl<'a> Bvh4Candidates<'a> {
         }
     }
 
-    /// Pushes `child` with its entry distance unless it is `NONE`; false when the stack is full.
-    fn push(&mut self, (entry, child): (f32, u32)) -> bool {
-        if child == NONE {
-            return true;
-        }
-        if self.depth == STACK_SIZE {
-            return false;
-        }
-        self.stack[self.depth] = child;
-        self.stack_entry[self.depth] = entry;
-        self.depth += 1;
-        true
-    }
-
     /// `bvh4_next_leaf`: walks on to the next leaf whose box the segment meets and makes its
     /// references current, counting every node entered (leaves included) into `nodes`; false
     /// at the end.
     fn next_leaf(&mut self, nodes: &mut u32) -> bool {
-        loop {
-            let node = if self.node != NONE {
-                std::mem::replace(&mut self.node, NONE)
-            } else {
-                if self.depth == 0 {
-                    return false;
-                }
-                self.depth -= 1;
-                // The entry distance is already moved out by the pad.
-                if self.stack_entry[self.depth] > self.limit {
-                    continue;
-                }
-                self.stack[self.depth]
-            };
+        while let Some(node) = self.state.take(self.limit) {
             *nodes += 1;
             let index = node >> COUNT_BITS;
             let count = node & COUNT_MASK;
             if count > 0 {
-                self.next = index as usize;
-                self.end = self.next + count as usize;
+                self.state.enter_leaf(index, count);
                 return true;
             }
             let Some(wide) = self.nodes.get(index as usize) else {
@@ -218,11 +180,12 @@ impl<'a> Bvh4Candidates<'a> {
                 }
             }
             // A full stack ends the walk (the collapse keeps every tree within it).
-            if !(self.push(kids[3]) && self.push(kids[2]) && self.push(kids[1])) {
+            if !(self.state.push(kids[3]) && self.state.push(kids[2]) && self.state.push(kids[1])) {
                 return false;
             }
-            self.node = kids[0].1;
+            self.state.node = kids[0].1;
         }
+        false
     }
 }
 
@@ -230,17 +193,12 @@ impl CandidateStream for Bvh4Candidates<'_> {
     /// `bvh4_candidates_next`: the next candidate primitive, walking on through the leaves as
     /// they run out; a reference past the end of `references` ends the walk.
     fn next(&mut self, nodes: &mut u32) -> Option<u32> {
-        while self.next == self.end {
+        while !self.state.in_leaf() {
             if !self.next_leaf(nodes) {
                 return None;
             }
         }
-        let Some(&primitive) = self.references.get(self.next) else {
-            self.next = self.end;
-            return None;
-        };
-        self.next += 1;
-        Some(primitive)
+        self.state.reference(self.references)
     }
 
     fn limit(&self) -> f32 {
