@@ -275,6 +275,17 @@ fn empty_and_single_primitive() {
 fn degenerate_rays_end() {
     let mesh = soup(41, 2000, 0.05);
     let (bvh, _) = Bvh::build(&mesh.prims());
+    degenerate_rays(
+        &|s: &Segment| bvh.walk(s, Query::Closest, |_, _| None).1.nodes,
+        bvh.nodes.len() as u32,
+    );
+}
+
+/// A BVH walk's nodes for segments a soup in the unit cube cannot match: NaN anywhere, empty
+/// segments and rays away from the root box enter none; a zero direction enters the boxes that
+/// hold its origin, and a tiny component (its reciprocal overflows) walks like an
+/// axis-parallel ray: some nodes of the `total`, not all.
+pub(super) fn degenerate_rays(nodes: &dyn Fn(&Segment) -> u32, total: u32) {
     let inside = Vec3::splat(0.5);
     let segment = |origin, dir, tmin, tmax| Segment {
         origin,
@@ -282,33 +293,23 @@ fn degenerate_rays_end() {
         tmin,
         tmax,
     };
-    let never = |_: u32, _: f32| None;
-    // NaN anywhere: no node.
     for s in [
         segment(inside, Vec3::new(f32::NAN, 1.0, 0.0), 0.0, 1.0),
         segment(Vec3::splat(f32::NAN), Vec3::X, 0.0, 1.0),
         segment(inside, Vec3::X, f32::NAN, 1.0),
         segment(inside, Vec3::X, 0.0, f32::NAN),
-    ] {
-        assert_eq!(bvh.walk(&s, Query::Closest, never).1.nodes, 0, "{s:?}");
-    }
-    // Empty segments and rays away from the root box: no node.
-    for s in [
         segment(inside, Vec3::X, 2.0, 1.0),
         segment(Vec3::splat(-10.0), -Vec3::ONE, 0.0, f32::INFINITY),
     ] {
-        assert_eq!(bvh.walk(&s, Query::Closest, never).1.nodes, 0, "{s:?}");
+        assert_eq!(nodes(&s), 0, "{s:?}");
     }
-    // A zero direction visits the boxes that hold its origin; a tiny component (its reciprocal
-    // overflows) walks like an axis-parallel ray.
-    let total = bvh.nodes.len() as u32;
     for s in [
         segment(inside, Vec3::ZERO, 0.0, f32::INFINITY),
         segment(inside, Vec3::new(1e-45, 0.0, 1.0), 0.0, f32::INFINITY),
         segment(inside, Vec3::new(-0.0, 0.0, 1.0), 0.0, f32::INFINITY),
     ] {
-        let nodes = bvh.walk(&s, Query::Closest, never).1.nodes;
-        assert!((1..total).contains(&nodes), "{nodes} nodes for {s:?}");
+        let n = nodes(&s);
+        assert!((1..total).contains(&n), "{n} nodes for {s:?}");
     }
 }
 

@@ -312,36 +312,10 @@ fn empty_and_single_primitive() {
 fn degenerate_rays_end() {
     let mesh = soup(41, 2000, 0.05);
     let (tree, _) = Bvh4::build(&mesh.prims());
-    let inside = Vec3::splat(0.5);
-    let segment = |origin, dir, tmin, tmax| Segment {
-        origin,
-        dir,
-        tmin,
-        tmax,
-    };
-    let nodes = |s: &Segment| tree.walk(s, Query::Closest, |_, _| None).1.nodes;
-    // NaN anywhere, empty segments and rays away from the root box: no node.
-    for s in [
-        segment(inside, Vec3::new(f32::NAN, 1.0, 0.0), 0.0, 1.0),
-        segment(Vec3::splat(f32::NAN), Vec3::X, 0.0, 1.0),
-        segment(inside, Vec3::X, f32::NAN, 1.0),
-        segment(inside, Vec3::X, 0.0, f32::NAN),
-        segment(inside, Vec3::X, 2.0, 1.0),
-        segment(Vec3::splat(-10.0), -Vec3::ONE, 0.0, f32::INFINITY),
-    ] {
-        assert_eq!(nodes(&s), 0, "{s:?}");
-    }
-    // A zero direction visits the boxes that hold its origin; a tiny component (its reciprocal
-    // overflows) walks like an axis-parallel ray.
-    let total = (tree.nodes.len() + tree.leaves()) as u32;
-    for s in [
-        segment(inside, Vec3::ZERO, 0.0, f32::INFINITY),
-        segment(inside, Vec3::new(1e-45, 0.0, 1.0), 0.0, f32::INFINITY),
-        segment(inside, Vec3::new(-0.0, 0.0, 1.0), 0.0, f32::INFINITY),
-    ] {
-        let n = nodes(&s);
-        assert!((1..total).contains(&n), "{n} nodes for {s:?}");
-    }
+    super::bvh::degenerate_rays(
+        &|s: &Segment| tree.walk(s, Query::Closest, |_, _| None).1.nodes,
+        (tree.nodes.len() + tree.leaves()) as u32,
+    );
 }
 
 #[test]
