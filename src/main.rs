@@ -133,7 +133,7 @@ struct RenderArgs {
     grid_density: Option<f32>,
     /// Acceleration structure of both levels (grid, bvh, bvh4, kdtree, octree), or of each:
     /// top:bvh,mesh:grid
-    /// (overrides the scene's [render] accel; default bvh).
+    /// (overrides the scene's [render] accel; default top:bvh,mesh:bvh4).
     #[arg(long, value_parser = parse_accel)]
     accel: Option<AccelChoice>,
     /// Rays each ray queue holds (default: twice the wave size, at least 65536).
@@ -309,7 +309,7 @@ struct TraceArgs {
     grid_density: Option<f32>,
     /// Acceleration structure of both levels (grid, bvh, bvh4, kdtree, octree), or of each:
     /// top:bvh,mesh:grid
-    /// (overrides the scene's [render] accel; default bvh).
+    /// (overrides the scene's [render] accel; default top:bvh,mesh:bvh4).
     #[arg(long, value_parser = parse_accel)]
     accel: Option<AccelChoice>,
     /// How kernels read geometry and grids: auto (descriptor bindings for arrays that fit

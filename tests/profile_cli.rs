@@ -357,9 +357,9 @@ fn check_profile(p: &Profile, run: &Run, expect: &Expect, listing: &str) {
     assert_eq!(scene.lights as u64, LIGHTS);
     assert_eq!(scene.mesh_triangles, 0);
     assert!(scene.mesh_grids.is_empty());
-    // The default accelerator, a BVH at both levels (docs/BENCHMARKS.md); a grid's own record
-    // is profile_scene_statistics_count_meshes_once's.
-    assert_eq!(scene.accel, "bvh");
+    // The default accelerators, the binary BVH on top and the 4-wide one in meshes
+    // (docs/BENCHMARKS.md); a grid's own record is profile_scene_statistics_count_meshes_once's.
+    assert_eq!(scene.accel, "top:bvh,mesh:bvh4");
     let top = &scene.top_accel;
     assert_eq!(top.kind, "bvh");
     // The two spheres are offered to the BVH (the plane is unbounded and may or may not be

@@ -12,8 +12,8 @@ use crate::gpu;
 pub enum AccelKind {
     /// The uniform grid walked by 3D-DDA ([`super::Grid`]).
     Grid,
-    /// The binned-SAH bounding volume hierarchy ([`super::Bvh`]); the default, chosen by
-    /// measurement on the render suite and the rooms (docs/BENCHMARKS.md).
+    /// The binned-SAH bounding volume hierarchy ([`super::Bvh`]); the top level's default,
+    /// chosen by measurement on the render suite and the rooms (docs/BENCHMARKS.md).
     #[default]
     Bvh,
     /// The SAH kd-tree ([`super::kdtree::KdTree`]).
@@ -21,7 +21,7 @@ pub enum AccelKind {
     /// The adaptive octree ([`super::octree::Octree`]).
     Octree,
     /// The 4-wide BVH with compressed child boxes ([`super::bvh4::Bvh4`]), collapsed from the
-    /// binary one.
+    /// binary one; the meshes' default, chosen by measurement (docs/BENCHMARKS.md).
     Bvh4,
 }
 
@@ -69,12 +69,23 @@ impl AccelKind {
 }
 
 /// The kinds of the two levels.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct AccelChoice {
     /// The structure over the scene's bounded objects (analytic objects and mesh instances).
     pub top: AccelKind,
     /// The structure of each mesh's triangles, in its object space.
     pub mesh: AccelKind,
+}
+
+/// The binary BVH over the scene's objects and the 4-wide BVH in each mesh: the fastest pair
+/// on the render suite and the rooms (docs/BENCHMARKS.md, "The 4-wide BVH").
+impl Default for AccelChoice {
+    fn default() -> Self {
+        AccelChoice {
+            top: AccelKind::Bvh,
+            mesh: AccelKind::Bvh4,
+        }
+    }
 }
 
 impl AccelChoice {
@@ -87,7 +98,7 @@ impl AccelChoice {
     }
 
     /// Parses `KIND` (both levels) or `top:KIND,mesh:KIND` (either part may be left out, and
-    /// the level left out is the default kind). The error says what is wrong, naming the
+    /// the level left out keeps its default: `bvh` on top, `bvh4` in meshes). The error says what is wrong, naming the
     /// kinds there are.
     pub fn parse(text: &str) -> Result<AccelChoice, String> {
         let kind = |k: &str| {
@@ -157,15 +168,16 @@ mod tests {
         };
         assert_eq!(AccelChoice::parse("top:bvh,mesh:grid"), Ok(mixed));
         assert_eq!(AccelChoice::parse(" mesh:grid , top: bvh"), Ok(mixed));
-        // A level left out is the default kind's.
+        // A level left out keeps its default.
         assert_eq!(AccelChoice::parse("mesh:grid"), Ok(mixed));
         assert_eq!(
             AccelChoice::parse("top:grid"),
             Ok(AccelChoice {
                 top: AccelKind::Grid,
-                mesh: AccelKind::Bvh,
+                mesh: AccelKind::Bvh4,
             })
         );
+        assert_eq!(AccelChoice::default().to_string(), "top:bvh,mesh:bvh4");
         for choice in [
             mixed,
             AccelChoice::both(AccelKind::Bvh),

@@ -707,7 +707,10 @@ mod tests {
 
     #[test]
     fn trees_beyond_the_walks_packed_indices_are_refused() {
-        let mut g = SceneGeometry::default();
+        let mut g = SceneGeometry {
+            accels: AccelChoice::both(AccelKind::Bvh),
+            ..Default::default()
+        };
         assert_eq!(g.tree_limit_error(Vec3::ZERO), None);
         let limit = crate::accel::bvh::MAX_PACKED_INDEX as u32;
         g.meshes.push(GpuMesh::default());
