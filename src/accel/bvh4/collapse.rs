@@ -38,8 +38,8 @@ pub(super) fn collapse(binary: Bvh) -> Bvh4 {
             children[slot] = if node.is_leaf() {
                 (node.left_or_first << COUNT_BITS) | node.count
             } else {
-                // The binary tree has fewer than 2^29 nodes (`MAX_PACKED_INDEX`, checked where
-                // trees are placed), and the wide one fewer still.
+                // A tree of 2^29 nodes or more, whose indices would wrap here, is refused where
+                // trees are placed (`SceneGeometry::tree_limit_error`).
                 let wide_index = wide.len();
                 wide.push(Bvh4Node::default());
                 pending.push((kid, below, wide_index));

@@ -2,8 +2,8 @@
 //! each node holds up to four children, each child's box quantized to 8 bits per bound relative
 //! to its parent's box, as in Ylitie, Karras & Laine, "Efficient Incoherent Ray Traversal on
 //! GPUs Through Compressed Wide BVHs" (High-Performance Graphics 2017), at width 4. A node is 64
-//! bytes, four 16-byte words, against the binary tree's 32 bytes for one box: a walk reads two
-//! child boxes per word instead of a half.
+//! bytes, four 16-byte words for four child boxes, where the binary tree spends two words on
+//! each box.
 //!
 //! - `collapse`: the binary tree to the wide one (largest child opened first), within the walk's
 //!   stack, and the conservative quantization.
@@ -41,10 +41,10 @@ pub const STACK_SIZE: usize = BVH4_STACK_SIZE as usize;
 /// One node: the box of its children (origin and power-of-two scales), their boxes quantized
 /// within it, and the children (64 bytes, four 16-byte words).
 ///
-/// Child `i`'s box along axis `a` is `origin[a] + q · scale[a]` for its bound's byte `q` (byte `i`
-/// of `lo[a]` or `hi[a]`), in f32 — exact products, one rounding in the sum — with
-/// `scale[a] = 2^(exponent − 127)` for the exponent's byte `a` of `exponents`: the f32 bit
-/// pattern `exponent << 23`. The quantized box contains the child's box. A child is packed as a
+/// Child `i`'s box along axis `a` is `origin[a] + q · scale[a]` in real arithmetic for its
+/// bound's byte `q` (byte `i` of `lo[a]` or `hi[a]`), with `scale[a] = 2^(exponent − 127)` for
+/// the exponent's byte `a` of `exponents`: the f32 bit pattern `exponent << 23`. This quantized
+/// box contains the child's box; the walk measures its distances to these real planes. A child is packed as a
 /// BVH stack entry: `index << 3 | count`, a node of this tree (count 0) or a leaf of `count`
 /// references from `index`; an unused slot is `u32::MAX`, its bytes 0.
 #[repr(C)]
@@ -87,7 +87,8 @@ impl Bvh4Node {
             .map(|&c| (c >> walk::COUNT_BITS, c & walk::COUNT_MASK))
     }
 
-    /// Child `i`'s quantized box, as the walk computes it.
+    /// Child `i`'s quantized box, each plane rounded to f32 (which keeps it containing the
+    /// child's box: the rounding is monotone and the child's bounds are f32).
     pub fn child_box(&self, i: usize) -> ([f32; 3], [f32; 3]) {
         let (origin, scales) = (self.origin(), self.scales());
         let bound = |words: &[u32; 4], a: usize| {
