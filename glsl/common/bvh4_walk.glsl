@@ -27,6 +27,7 @@ float bvh4_stack_entry[2 * BVH4_STACK_SIZE];
 struct Bvh4Candidates {
     vec3 o;
     vec3 inv;       // reciprocal direction, ±1/BVH4_MIN_DIRECTION where |d| is below it
+    bvec3 slow;     // axes along which |d| < BVH4_MIN_DIRECTION
     bvec3 negative; // axes along which inv < 0
     float tmin;
     float limit;    // the walk's far end: tmax, then the best hit so far
@@ -41,11 +42,13 @@ struct Bvh4Candidates {
 
 // Starts the walk of tree t over [tmin, tmax] of o + t·d; false when the ray misses its box.
 bool bvh4_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out Bvh4Candidates c) {
-    // An axis slower than BVH4_MIN_DIRECTION walks as if at that speed, its sign kept.
-    bvec3 slow = lessThan(abs(d), vec3(BVH4_MIN_DIRECTION));
+    // An axis slower than BVH4_MIN_DIRECTION enters slabs as if at that speed, its sign kept
+    // (no later than the ray truly does), and leaves them at +∞ unless it is past them
+    // (bvh4_child).
+    c.slow = lessThan(abs(d), vec3(BVH4_MIN_DIRECTION));
     vec3 slowest = uintBitsToFloat((floatBitsToUint(d) & 0x80000000u) | floatBitsToUint(1.0 / BVH4_MIN_DIRECTION));
     c.o = o;
-    c.inv = mix(1.0 / mix(d, vec3(1.0), slow), slowest, slow);
+    c.inv = mix(1.0 / mix(d, vec3(1.0), c.slow), slowest, c.slow);
     c.negative = lessThan(c.inv, vec3(0.0));
     c.tmin = tmin;
     c.limit = tmax;
@@ -65,10 +68,12 @@ bool bvh4_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, ou
 // The sort key of the child in the byte at `shift`: its conservative entry distance (at most
 // BVH4_KEY_MAX) if [tmin, limit] meets its box, else BVH4_MISSED. The slab distances of its
 // planes are q · step + base, from the node's (bvh4_next_leaf) and the planes' bytes, q_near
-// and q_far for the near and far plane of each slab as the ray's direction picks them.
-float bvh4_child(Bvh4Candidates c, vec3 step, vec3 base_near, vec3 base_far, uvec3 q_near, uvec3 q_far, uint shift, uint child) {
+// and q_far for the near and far plane of each slab as the ray's direction picks them; a far
+// distance at or above far_open is +∞.
+float bvh4_child(Bvh4Candidates c, vec3 step, vec3 base_near, vec3 base_far, vec3 far_open, uvec3 q_near, uvec3 q_far, uint shift, uint child) {
     vec3 near3 = vec3((q_near >> shift) & 255u) * step + base_near;
     vec3 far3 = vec3((q_far >> shift) & 255u) * step + base_far;
+    far3 = mix(far3, vec3(BVH4_MISSED), greaterThanEqual(far3, far_open));
     float entry = max(max(near3.x, max(near3.y, near3.z)), c.tmin);
     float exit = min(min(far3.x, min(far3.y, far3.z)), c.limit);
     return child != BVH_NONE && entry <= exit ? min(entry, BVH4_KEY_MAX) : BVH4_MISSED;
@@ -134,18 +139,21 @@ bool bvh4_next_leaf(inout Bvh4Candidates c) {
         vec3 p = uintBitsToFloat(header.xyz);
         vec3 s = uintBitsToFloat(((uvec3(header.w) >> uvec3(0u, 8u, 16u)) & 255u) << 23u);
         // A plane p + q·s is at t = (p + q·s − o) / d = q · step + base, moved out by a pad that
-        // bounds the rounding of the two (BVH4_PAD).
+        // bounds the rounding of the two (BVH4_PAD). Along a slow axis, whose speed the walk
+        // overstates, a slab is entered no later than the ray truly enters it, and left at +∞
+        // unless the ray is past it (a far distance below 0: far_open).
         vec3 base = (p - c.o) * c.inv;
         vec3 step = s * c.inv;
         vec3 pad = BVH4_PAD * (abs(base) + 255.0 * abs(step));
         vec3 base_near = base - pad;
         vec3 base_far = base + pad;
+        vec3 far_open = mix(vec3(BVH4_MISSED), vec3(0.0), c.slow);
         uvec3 q_near = uvec3(c.negative.x ? q_hi.x : q_lo.x, c.negative.y ? q_hi.y : q_lo.y, c.negative.z ? q_hi.z : q_lo.z);
         uvec3 q_far = uvec3(c.negative.x ? q_lo.x : q_hi.x, c.negative.y ? q_lo.y : q_hi.y, c.negative.z ? q_lo.z : q_hi.z);
-        float k0 = bvh4_child(c, step, base_near, base_far, q_near, q_far, 0u, kids.x);
-        float k1 = bvh4_child(c, step, base_near, base_far, q_near, q_far, 8u, kids.y);
-        float k2 = bvh4_child(c, step, base_near, base_far, q_near, q_far, 16u, kids.z);
-        float k3 = bvh4_child(c, step, base_near, base_far, q_near, q_far, 24u, kids.w);
+        float k0 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 0u, kids.x);
+        float k1 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 8u, kids.y);
+        float k2 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 16u, kids.z);
+        float k3 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 24u, kids.w);
         uint c0 = k0 < BVH4_MISSED ? kids.x : BVH_NONE;
         uint c1 = k1 < BVH4_MISSED ? kids.y : BVH_NONE;
         uint c2 = k2 < BVH4_MISSED ? kids.z : BVH_NONE;

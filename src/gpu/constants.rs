@@ -59,10 +59,11 @@ pub const BVH_MIN_DIRECTION: f32 = 1e-30;
 /// of it, so that a near distance is never above its real value nor a far one below.
 pub const BVH4_PAD: f32 = 16.0 * f32::EPSILON * 0.5;
 /// Along an axis whose direction component is smaller than this in magnitude, the 4-wide BVH
-/// walk moves at this speed (its sign kept): every distance stays finite for coordinates
-/// within ±10¹⁸ (`|p − o| · 10²⁰` and a node's `scale · 10²⁰` below f32's range), and a ray
-/// that truly moves slower, or not at all, leaves a slab no sooner than `pad` (over 10¹³ times
-/// the node's size) unless it is outside it.
+/// walk enters slabs as if the ray moved at this speed (its sign kept), which is no later than
+/// it truly does, and leaves them at +∞ unless it is past them. Every distance stays finite for
+/// coordinates within ±10¹⁸ (`|p − o| · 10²⁰` and a node's `scale · 10²⁰` below f32's range).
+/// A ray that slow along every axis (an unnormalised direction shorter than 10⁻²⁰) is walked
+/// correctly but culls little.
 pub const BVH4_MIN_DIRECTION: f32 = 1e-20;
 /// The bit of [`SPEC_SCENE_KINDS`] set when some analytic object carries a transform.
 pub const SCENE_KINDS_TRANSFORMED: u32 = 1 << 31;

@@ -66,6 +66,8 @@ pub struct Bvh4Candidates<'a> {
     o: [f32; 3],
     /// The reciprocal direction, `±1 / BVH4_MIN_DIRECTION` where `|d|` is below it.
     inv: [f32; 3],
+    /// The axes along which `|d| <` [`BVH4_MIN_DIRECTION`].
+    slow: [bool; 3],
     /// The axes along which `inv < 0`.
     negative: [bool; 3],
     tmin: f32,
@@ -90,12 +92,15 @@ impl<'a> Bvh4Candidates<'a> {
         }
         // The root's box, exactly as the binary walk tests boxes.
         SlabRay::new(o, d).entry(lo, hi, tmin, tmax)?;
-        // An axis slower than BVH4_MIN_DIRECTION walks as if at that speed, its sign kept.
-        let inv = d.map(|c| {
-            if c.abs() < BVH4_MIN_DIRECTION {
-                (1.0 / BVH4_MIN_DIRECTION).copysign(c)
+        // An axis slower than BVH4_MIN_DIRECTION enters slabs as if at that speed, its sign
+        // kept (no later than the ray truly does), and leaves them at +∞ unless it is past them
+        // (`child`).
+        let slow = d.map(|c| c.abs() < BVH4_MIN_DIRECTION);
+        let inv = [0, 1, 2].map(|a| {
+            if slow[a] {
+                (1.0 / BVH4_MIN_DIRECTION).copysign(d[a])
             } else {
-                1.0 / c
+                1.0 / d[a]
             }
         });
         Some(Bvh4Candidates {
@@ -103,6 +108,7 @@ impl<'a> Bvh4Candidates<'a> {
             references,
             o,
             inv,
+            slow,
             negative: inv.map(|c| c < 0.0),
             tmin,
             limit: tmax,
@@ -145,6 +151,11 @@ impl<'a> Bvh4Candidates<'a> {
             };
             near3[a] = byte(q_near, a) * step[a] + base_near[a];
             far3[a] = byte(q_far, a) * step[a] + base_far[a];
+            // Along a slow axis a slab is left at +∞ unless the ray is past it.
+            let far_open = if self.slow[a] { 0.0 } else { f32::INFINITY };
+            if far3[a] >= far_open {
+                far3[a] = f32::INFINITY;
+            }
         }
         let entry = glsl_max(glsl_max(near3[0], glsl_max(near3[1], near3[2])), self.tmin);
         let exit = glsl_min(glsl_min(far3[0], glsl_min(far3[1], far3[2])), self.limit);

@@ -349,6 +349,26 @@ fn walk_matches_brute_force() {
     }
 }
 
+/// Far from the origin, near the walk's coordinate limit, and at scales where the node scales
+/// bottom out at the smallest normal exponent, the walk still agrees with brute force.
+#[test]
+fn walks_far_out_and_at_tiny_scales() {
+    for (name, scale, offset) in [
+        ("far out", 1e15, Vec3::new(3e16, -2e16, 1e16)),
+        ("tiny", 1e-30, Vec3::new(2e-30, 0.0, -1e-30)),
+        ("tinier", 1e-36, Vec3::ZERO),
+    ] {
+        let mut mesh = soup(11, 3000, 0.03);
+        for p in &mut mesh.positions {
+            *p = *p * scale + offset;
+        }
+        let (tree, _) = Bvh4::build(&mesh.prims());
+        check_tree(&tree, &mesh.prims());
+        let (hits, _) = compare_walk(name, &mesh, &tree, 1000, 17);
+        assert!(hits > 100, "{name}: {hits} hits");
+    }
+}
+
 #[test]
 fn median_tree_walks_the_same() {
     let mesh = bunny().expect("bunny");
