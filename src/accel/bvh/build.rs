@@ -1,7 +1,9 @@
 //! The BVH build: bounds of every primitive (parallel over contiguous chunks), then a top-down
-//! split of the primitive list in place, each node's list partitioned into its children's, the
-//! second subtree of a large node built on another thread while one is free; last, the tree is
-//! flattened depth first into the layout of [`Bvh`], siblings adjacent.
+//! split of the primitive list in place, each node's list partitioned into its children's. Nodes
+//! are written as they are made, depth first into the layout of [`Bvh`], siblings adjacent. The
+//! second subtree of a large node is built on another thread while one is free, into nodes of
+//! its own that are then moved into place; a large node's binning is split between its thread
+//! and the free ones.
 //!
 //! Every choice of a node depends only on the primitives in its list and their order, which
 //! depends only on its ancestors' choices; the bounds passes are exact `min`/`max` and counts.
@@ -29,6 +31,11 @@ use crate::accel::Primitives;
 /// tens of microseconds, which a subtree this small does not repay.
 const PARALLEL_MIN_PRIMITIVES: usize = 4096;
 
+/// From this many primitives a node's binning is split between its thread and the free ones:
+/// at the top of the tree, where one node holds every primitive and the other threads would
+/// otherwise wait for its split.
+const PARALLEL_BINNING_MIN_PRIMITIVES: usize = 32_768;
+
 /// Most primitives a BVH holds: its `2N - 1` nodes must have u32 indices.
 const MAX_PRIMITIVES: usize = 1 << 31;
 
@@ -39,21 +46,6 @@ struct Entry {
     hi: Vec3A,
     centroid: Vec3A,
     primitive: u32,
-}
-
-/// A built subtree, before flattening.
-enum Tree {
-    Leaf {
-        lo: Vec3A,
-        hi: Vec3A,
-        first: u32,
-        count: u32,
-    },
-    Interior {
-        lo: Vec3A,
-        hi: Vec3A,
-        children: Box<[Tree; 2]>,
-    },
 }
 
 /// Builds the BVH; `threads >= 1`.
@@ -74,38 +66,51 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
     } else {
         threads
     };
-    let mut entries = in_chunks(usable, bounds_threads, |range| {
-        range
-            .filter_map(|i| {
-                let (lo, hi) = prims.bounds(i)?;
-                let valid = valid_bounds(lo, hi);
-                // Vec3A: the binning's min and max are one SIMD instruction each, with the
-                // same results lane by lane.
-                valid.then(|| Entry {
-                    lo: lo.into(),
-                    hi: hi.into(),
-                    centroid: ((lo + hi) * 0.5).into(),
-                    // `i < 2^31` by the `usable` cap.
-                    primitive: i as u32,
-                })
+    let mut chunks = in_chunks(usable, bounds_threads, |range| {
+        // The first chunk has room for every entry, so the others append without moving it.
+        let capacity = if range.start == 0 {
+            usable
+        } else {
+            range.len()
+        };
+        let mut chunk = Vec::with_capacity(capacity);
+        chunk.extend(range.filter_map(|i| {
+            let (lo, hi) = prims.bounds(i)?;
+            let valid = valid_bounds(lo, hi);
+            // Vec3A: the binning's min and max are one SIMD instruction each, with the
+            // same results lane by lane.
+            valid.then(|| Entry {
+                lo: lo.into(),
+                hi: hi.into(),
+                centroid: ((lo + hi) * 0.5).into(),
+                // `i < 2^31` by the `usable` cap.
+                primitive: i as u32,
             })
-            .collect::<Vec<_>>()
+        }));
+        let bounds = NodeBounds::of(&chunk);
+        (chunk, bounds)
     })
-    .concat();
+    .into_iter();
+    let (mut entries, mut bounds) = chunks.next().unwrap_or((Vec::new(), NodeBounds::EMPTY));
+    for (chunk, chunk_bounds) in chunks {
+        entries.extend_from_slice(&chunk);
+        bounds = bounds.union(&chunk_bounds);
+    }
     let bounded = entries.len();
 
     let bvh = if entries.is_empty() {
         Bvh::default()
     } else {
-        let bounds = NodeBounds::of(&entries);
         let workers = Workers {
             idle: AtomicUsize::new(threads - 1),
         };
-        let tree = subtree(&mut entries, bounds, 0, 0, split, &workers);
-        let mut nodes = Vec::with_capacity(2 * bounded.div_ceil(2));
+        let mut nodes = Vec::with_capacity(2 * bounded - 1);
         nodes.push(BvhNode::default());
-        flatten(&tree, 0, &mut nodes);
-        drop(tree);
+        let context = Context {
+            split,
+            workers: &workers,
+        };
+        subtree(&mut entries, bounds, 0, 0, context, &mut nodes, 0);
         Bvh {
             nodes,
             references: entries.iter().map(|e| e.primitive).collect(),
@@ -157,6 +162,15 @@ impl NodeBounds {
         self.c_hi = self.c_hi.max(e.centroid);
     }
 
+    fn union(&self, other: &NodeBounds) -> NodeBounds {
+        NodeBounds {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.max(other.hi),
+            c_lo: self.c_lo.min(other.c_lo),
+            c_hi: self.c_hi.max(other.c_hi),
+        }
+    }
+
     fn of(entries: &[Entry]) -> NodeBounds {
         entries.iter().fold(NodeBounds::EMPTY, |mut b, e| {
             b.grow(e);
@@ -183,36 +197,59 @@ impl Workers {
             .is_ok()
     }
 
-    fn give_back(&self) {
-        self.idle.fetch_add(1, Ordering::AcqRel);
+    /// Takes up to `wanted` free threads; returns how many it took.
+    fn take_up_to(&self, wanted: usize) -> usize {
+        self.idle
+            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |idle| {
+                (idle > 0 && wanted > 0).then(|| idle - idle.min(wanted))
+            })
+            .map_or(0, |idle| idle.min(wanted))
+    }
+
+    fn give_back(&self, count: usize) {
+        self.idle.fetch_add(count, Ordering::AcqRel);
     }
 }
 
-/// The subtree over `entries` (not empty), whose bounds are `bounds` and which start at
-/// reference `first`, at `level`.
+/// What every node of one build shares.
+#[derive(Clone, Copy)]
+struct Context<'a> {
+    split: Split,
+    workers: &'a Workers,
+}
+
+/// Builds the subtree over `entries` (not empty), whose bounds are `bounds` and which start at
+/// reference `first`, at `level`: its root goes to `nodes[index]`, and the rest is appended to
+/// `nodes` depth first, each node's children an adjacent pair followed by their subtrees.
 fn subtree(
     entries: &mut [Entry],
     bounds: NodeBounds,
     first: usize,
     level: usize,
-    split: Split,
-    workers: &Workers,
-) -> Tree {
+    context: Context,
+    nodes: &mut Vec<BvhNode>,
+    index: usize,
+) {
     let n = entries.len();
     let NodeBounds { lo, hi, c_lo, c_hi } = bounds;
     // `first + n <= 2^31` by the `usable` cap in `build`.
-    let leaf = Tree::Leaf {
-        lo,
-        hi,
-        first: first as u32,
+    nodes[index] = BvhNode {
+        lo: lo.to_array(),
+        left_or_first: first as u32,
+        hi: hi.to_array(),
         count: n as u32,
     };
-    if n == 1 {
-        return leaf;
+    // Each `return` below leaves the node as written: a leaf.
+    // A split costs at least `TRAVERSAL_COST` (its children's share is never negative), so a
+    // node whose leaf costs no more than that is a leaf whatever the SAH would find.
+    if n == 1 || f64::from(INTERSECTION_COST) * n as f64 <= f64::from(TRAVERSAL_COST) {
+        return;
     }
     let must_halve = level + levels_to_leaves(n) >= MAX_DEPTH;
-    let sah = match split {
-        Split::Sah if !must_halve => best_sah_split(entries, (lo, hi), (c_lo, c_hi)),
+    let sah = match context.split {
+        Split::Sah if !must_halve => {
+            best_sah_split(entries, (lo, hi), (c_lo, c_hi), context.workers)
+        }
         _ => None,
     };
     // The children's bounds come out of the partition, exact min and max as a fold over each
@@ -220,12 +257,12 @@ fn subtree(
     let (mid, left_bounds, right_bounds) = match sah {
         Some(choice) => {
             if n <= MAX_LEAF_PRIMITIVES && f64::from(INTERSECTION_COST) * n as f64 <= choice.cost {
-                return leaf;
+                return;
             }
             let binning = Binning::new(c_lo, c_hi, choice.axis);
             partition(entries, |e| binning.bin(e.centroid) <= choice.last_left_bin)
         }
-        None if n <= MAX_LEAF_PRIMITIVES => return leaf,
+        None if n <= MAX_LEAF_PRIMITIVES => return,
         None => {
             let mid = median_split(entries, c_lo, c_hi);
             let (left, right) = entries.split_at(mid);
@@ -234,32 +271,61 @@ fn subtree(
     };
 
     let (left, right) = entries.split_at_mut(mid);
-    let spawned = n >= PARALLEL_MIN_PRIMITIVES && workers.take();
-    let children = if spawned {
-        std::thread::scope(|scope| {
+    let children = nodes.len();
+    nodes.extend([BvhNode::default(); 2]);
+    // At most `2 · 2^31 - 1` nodes by the `usable` cap in `build`.
+    nodes[index].left_or_first = children as u32;
+    nodes[index].count = 0;
+    let (first_right, level) = (first + mid, level + 1);
+    if n >= PARALLEL_MIN_PRIMITIVES && context.workers.take() {
+        let right = std::thread::scope(|scope| {
             let right = scope.spawn(move || {
-                let tree = subtree(right, right_bounds, first + mid, level + 1, split, workers);
+                let mut own = Vec::with_capacity(2 * right.len() - 1);
+                own.push(BvhNode::default());
+                subtree(
+                    right,
+                    right_bounds,
+                    first_right,
+                    level,
+                    context,
+                    &mut own,
+                    0,
+                );
                 // Free for another large node as soon as this subtree is done.
-                workers.give_back();
-                tree
+                context.workers.give_back(1);
+                own
             });
-            let left = subtree(left, left_bounds, first, level + 1, split, workers);
-            let right = right
+            subtree(left, left_bounds, first, level, context, nodes, children);
+            right
                 .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            [left, right]
-        })
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        });
+        // The right subtree's nodes follow the left's, its interior nodes' children moved by
+        // the same offset: `right[i]` (`i >= 1`) lands at `base + i - 1`.
+        let base = nodes.len();
+        nodes[children + 1] = moved(right[0], base - 1);
+        nodes.extend(right[1..].iter().map(|&node| moved(node, base - 1)));
     } else {
-        [
-            subtree(left, left_bounds, first, level + 1, split, workers),
-            subtree(right, right_bounds, first + mid, level + 1, split, workers),
-        ]
-    };
-    Tree::Interior {
-        lo,
-        hi,
-        children: Box::new(children),
+        subtree(left, left_bounds, first, level, context, nodes, children);
+        subtree(
+            right,
+            right_bounds,
+            first_right,
+            level,
+            context,
+            nodes,
+            children + 1,
+        );
     }
+}
+
+/// `node` with its children's index (if it has children) moved up by `offset`.
+fn moved(mut node: BvhNode, offset: usize) -> BvhNode {
+    if !node.is_leaf() {
+        // At most `2 · 2^31 - 1` nodes by the `usable` cap in `build`.
+        node.left_or_first = (node.left_or_first as usize + offset) as u32;
+    }
+    node
 }
 
 /// `⌈log2 ⌈n / MAX_LEAF_PRIMITIVES⌉⌉`: the levels below a node of `n` primitives that halving
@@ -334,20 +400,31 @@ fn best_sah_split(
     entries: &[Entry],
     (lo, hi): (Vec3A, Vec3A),
     (c_lo, c_hi): (Vec3A, Vec3A),
+    workers: &Workers,
 ) -> Option<SahSplit> {
-    // The same per-axis f32 operations as `Binning::bin`, three axes at once; an axis of zero
-    // extent (scale ∞, every centroid in bin 0) is binned but never split.
-    let scale = Vec3A::splat(BINS as f32) / (c_hi - c_lo);
-    let mut bins = [[Bin::EMPTY; BINS]; 3];
-    for e in entries {
-        let k = (e.centroid - c_lo) * scale;
-        for (a, bins) in bins.iter_mut().enumerate() {
-            let bin = &mut bins[(k[a] as usize).min(BINS - 1)];
-            bin.lo = bin.lo.min(e.lo);
-            bin.hi = bin.hi.max(e.hi);
-            bin.count += 1;
+    let helpers = if entries.len() >= PARALLEL_BINNING_MIN_PRIMITIVES {
+        workers.take_up_to(entries.len() / PARALLEL_BINNING_MIN_PRIMITIVES)
+    } else {
+        0
+    };
+    let bins = if helpers == 0 {
+        bin_entries(entries, c_lo, c_hi)
+    } else {
+        // Exact `min`/`max` and counts merge to the bins of one pass, in any order.
+        let parts = in_chunks(entries.len(), helpers + 1, |range| {
+            bin_entries(&entries[range], c_lo, c_hi)
+        });
+        workers.give_back(helpers);
+        let mut all = [[Bin::EMPTY; BINS]; 3];
+        for part in &parts {
+            for (all, part) in all.iter_mut().zip(part) {
+                for (all, part) in all.iter_mut().zip(part) {
+                    all.grow(part);
+                }
+            }
         }
-    }
+        all
+    };
     // In f64: the areas of scenes past 1e19 units overflow f32.
     let node_area = half_area(lo.to_array(), hi.to_array());
     // The cheapest split by `area · count` summed over both sides; the node's area divides it
@@ -401,6 +478,24 @@ fn best_sah_split(
     })
 }
 
+/// The bins of `entries` on the three axes over the centroid bounds `[c_lo, c_hi]`.
+fn bin_entries(entries: &[Entry], c_lo: Vec3A, c_hi: Vec3A) -> [[Bin; BINS]; 3] {
+    // The same per-axis f32 operations as `Binning::bin`, three axes at once; an axis of zero
+    // extent (scale ∞, every centroid in bin 0) is binned but never split.
+    let scale = Vec3A::splat(BINS as f32) / (c_hi - c_lo);
+    let mut bins = [[Bin::EMPTY; BINS]; 3];
+    for e in entries {
+        let k = (e.centroid - c_lo) * scale;
+        for (a, bins) in bins.iter_mut().enumerate() {
+            let bin = &mut bins[(k[a] as usize).min(BINS - 1)];
+            bin.lo = bin.lo.min(e.lo);
+            bin.hi = bin.hi.max(e.hi);
+            bin.count += 1;
+        }
+    }
+    bins
+}
+
 /// Reorders `entries` so that those satisfying `left` come first; returns how many do, and the
 /// bounds of both sides.
 fn partition(
@@ -435,37 +530,4 @@ fn median_split(entries: &mut [Entry], c_lo: Vec3A, c_hi: Vec3A) -> usize {
             .then(a.primitive.cmp(&b.primitive))
     });
     mid
-}
-
-/// Writes `tree` into `nodes[index]`, appending its children as an adjacent pair and then their
-/// subtrees, depth first.
-fn flatten(tree: &Tree, index: usize, nodes: &mut Vec<BvhNode>) {
-    match tree {
-        &Tree::Leaf {
-            lo,
-            hi,
-            first,
-            count,
-        } => {
-            nodes[index] = BvhNode {
-                lo: lo.to_array(),
-                left_or_first: first,
-                hi: hi.to_array(),
-                count,
-            };
-        }
-        Tree::Interior { lo, hi, children } => {
-            let left = nodes.len();
-            nodes.extend([BvhNode::default(); 2]);
-            // At most `2 · 2^31 - 1` nodes by the `usable` cap in `build`.
-            nodes[index] = BvhNode {
-                lo: lo.to_array(),
-                left_or_first: left as u32,
-                hi: hi.to_array(),
-                count: 0,
-            };
-            flatten(&children[0], left, nodes);
-            flatten(&children[1], left + 1, nodes);
-        }
-    }
 }
