@@ -538,3 +538,107 @@ fn bunny_silhouette_matches_reference_mask() {
         "{agree} of {total} pixels agree"
     );
 }
+
+/// Coincident surfaces: a tie goes to the lower object index, then the lower triangle, through
+/// every accelerator, so that every kind shows the same surface. The mesh holds each triangle
+/// of a soup twice at shuffled indices, it is placed twice at the same transform, and a sphere
+/// is placed twice too.
+#[test]
+fn coincident_faces_go_to_the_lowest_index_through_every_accelerator() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let mut rng = Rng(0xc01c_0005);
+    let base = soup(&mut rng, 3_000, 5.0, 0.3);
+    let n = base.triangles.len();
+    // slots[k]: the indices of soup triangle k's two copies.
+    let mut order: Vec<usize> = (0..2 * n).collect();
+    for i in (1..order.len()).rev() {
+        order.swap(i, rng.below(i + 1));
+    }
+    let triangles: Vec<[u32; 3]> = order.iter().map(|&k| base.triangles[k % n]).collect();
+    let mut slots = vec![Vec::new(); n];
+    for (slot, &k) in order.iter().enumerate() {
+        slots[k % n].push(slot as u32);
+    }
+    let mesh = Arc::new(Mesh { triangles, ..base });
+    let (lo, hi) = mesh.bounds();
+    let sphere = || {
+        Object::new(
+            Shape::Sphere(Sphere {
+                center: Vec3::new(9.0, 0.0, 0.0),
+                radius: 3.0,
+            }),
+            0,
+        )
+    };
+    let objects = vec![
+        mesh_object(0, Affine3A::IDENTITY),
+        sphere(),
+        mesh_object(0, Affine3A::IDENTITY),
+        sphere(),
+    ];
+    let scene = scene_of(vec![mesh.clone()], objects);
+    let rays = rays_for(
+        &scene,
+        &mut rng,
+        lo,
+        hi.max(Vec3::new(12.0, 3.0, 3.0)),
+        40_000,
+    );
+
+    let mut accels: Vec<AccelChoice> = AccelKind::ALL.map(AccelChoice::both).to_vec();
+    accels.push(AccelChoice::parse("top:bvh,mesh:grid").expect("accel"));
+    accels.push(AccelChoice::parse("top:grid,mesh:bvh4").expect("accel"));
+    let mut first: Option<(AccelChoice, Vec<HitItem>)> = None;
+    for accel in accels {
+        let options = RenderOptions {
+            accel: Some(accel),
+            ..Default::default()
+        };
+        let renderer = Renderer::new(&context, &scene, options).expect("renderer");
+        let hits: Vec<HitItem> = renderer.intersect(&rays, false).expect("closest hits");
+        common::assert_no_validation_messages(&context);
+        let (mut mesh_hits, mut sphere_hits) = (0usize, 0usize);
+        for (k, hit) in hits.iter().enumerate() {
+            if hit.t < 0.0 {
+                continue;
+            }
+            match hit.object {
+                0 => {
+                    let twins = &slots[order[hit.primitive as usize] % n];
+                    let lowest = *twins.iter().min().expect("two copies");
+                    assert_eq!(
+                        hit.primitive, lowest,
+                        "{accel}: ray {k} hit copy {} of twins {twins:?}: {:?}",
+                        hit.primitive, rays[k]
+                    );
+                    mesh_hits += 1;
+                }
+                1 => sphere_hits += 1,
+                other => panic!(
+                    "{accel}: ray {k} hit object {other}, the later copy: {:?}",
+                    rays[k]
+                ),
+            }
+        }
+        assert!(
+            mesh_hits > rays.len() / 10 && sphere_hits > rays.len() / 100,
+            "{accel}: {mesh_hits} mesh and {sphere_hits} sphere hits of {}",
+            rays.len()
+        );
+        match &first {
+            None => first = Some((accel, hits)),
+            Some((reference, expected)) => {
+                for (k, (a, b)) in expected.iter().zip(&hits).enumerate() {
+                    assert!(
+                        a.object == b.object
+                            && a.primitive == b.primitive
+                            && a.t.to_bits() == b.t.to_bits(),
+                        "ray {k}: {reference} hits {a:?} but {accel} hits {b:?}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -99,8 +99,9 @@ vec3 mesh_vertex(GpuMesh m, uint index) {
     return geometry_position(m.vertex_base + index).xyz;
 }
 
-// Closest triangle of a mesh hit in [tmin, t_best] (object-space ray); updates t_best. With
-// `any_hit`, returns at the first triangle hit in the range instead.
+// Closest triangle of a mesh hit in [tmin, t_best] (object-space ray); updates t_best, a tie
+// going to the lower triangle index whatever order the walk meets them in. With `any_hit`,
+// returns at the first triangle hit in the range instead.
 bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout float t_best, inout uint triangle, inout vec2 uv_best) {
     Candidates c;
     if (!candidates_begin(mesh_accel(), m.grid, m.tree, o, d, tmin, t_best, c)) {
@@ -117,7 +118,7 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
         // grid cell that holds it.
         float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z), tmin,
                                        min(t_best, c.exit), uv);
-        if (t >= 0.0) {
+        if (t >= 0.0 && (!found || t < t_best || tri < triangle)) {
             t_best = t;
             triangle = tri;
             uv_best = uv;
@@ -131,8 +132,24 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
     return found;
 }
 
+// Whether a hit at t on object `index`, primitive `prim`, beats the best so far (t_best on
+// object `best`, primitive `primitive`; best < 0 for none yet): nearer, or as near on a lower
+// object index, then a lower primitive. Coincident surfaces so show the same one through
+// every accelerator.
+bool hit_wins(float t, int index, uint prim, float t_best, int best, uint primitive) {
+    return t < t_best || (t == t_best && best >= 0 && (index < best || (index == best && prim < primitive)));
+}
+
+// The open far end of the search for hits that can still win against the best so far: past
+// t_best by one ulp once there is a best (a real hit, finite and positive), since a tie can
+// win; t_best (tmax) before.
+float tie_end(float t_best, int best) {
+    return best >= 0 ? uintBitsToFloat(floatBitsToUint(t_best) + 1u) : t_best;
+}
+
 // Nearest hit over the scene in (0, tmax): object index or -1, with t, the primitive (a mesh's
-// triangle, or the part of an analytic object's surface) and a triangle's barycentrics.
+// triangle, or the part of an analytic object's surface) and a triangle's barycentrics. A tie
+// goes to the lower object index, then the lower primitive (hit_wins).
 int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primitive, out vec2 uv_best) {
     int best = -1;
     t_best = tmax;
@@ -165,10 +182,10 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 COUNT_TEST(kind);
                 vec2 uv;
                 swept.index = index;
-                swept.hit = object_first(index, kind, o, d, wr, 0.0, t_best, swept.t, swept.part, uv);
+                swept.hit = object_first(index, kind, o, d, wr, 0.0, tie_end(t_best, best), swept.t, swept.part, uv);
             }
             // A hit beyond this cell is found again in the cell that holds it.
-            if (swept.hit && swept.t < t_best && swept.t <= c.exit) {
+            if (swept.hit && hit_wins(swept.t, int(index), swept.part, t_best, best, primitive) && swept.t <= c.exit) {
                 t_best = swept.t;
                 primitive = swept.part;
                 uv_best = vec2(0.0);
@@ -185,7 +202,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
             uint tri;
             vec2 uv;
             if (mesh_closest(meshes[inst.mesh], lo, ld, max(c.entry, 0.0), false, t_local, tri, uv) && t_local > 0.0 &&
-                t_local < t_best) {
+                hit_wins(t_local, int(index), tri, t_best, best, primitive)) {
                 t_best = t_local;
                 primitive = tri;
                 uv_best = uv;
@@ -198,7 +215,8 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
             uint part;
             vec2 uv;
             // A hit beyond this cell is found again in the cell that holds it.
-            if (object_first(index, kind, o, d, wr, 0.0, t_best, t, part, uv) && t <= c.exit) {
+            if (object_first(index, kind, o, d, wr, 0.0, tie_end(t_best, best), t, part, uv) &&
+                hit_wins(t, int(index), part, t_best, best, primitive) && t <= c.exit) {
                 t_best = t;
                 primitive = part;
                 uv_best = uv;

@@ -479,7 +479,8 @@ fn mesh_triangle(geometry: &SceneGeometry, m: &GpuMesh, tri: u32) -> ([V3; 3], u
 }
 
 /// `mesh_closest`: the closest triangle in [tmin, t_best] of an object-space ray, updating
-/// `best` = (t_best, triangle, uv); with `any_hit`, returns at the first hit.
+/// `best` = (t_best, triangle, uv), a tie going to the lower triangle; with `any_hit`, returns
+/// at the first hit.
 #[allow(clippy::too_many_arguments)]
 fn mesh_closest(
     geometry: &SceneGeometry,
@@ -502,7 +503,7 @@ fn mesh_closest(
         // The test's range ends at the candidate's exit: a hit beyond it is found again in the
         // grid cell that holds it.
         let (t, uv) = intersect_watertight(&wr, o, v, tmin, min(best.0, c.exit));
-        if t >= 0.0 {
+        if t >= 0.0 && (!found || t < best.0 || tri < best.1) {
             *best = (t, tri, uv);
             found = true;
             if any_hit {
@@ -603,6 +604,25 @@ fn object_transmittance(
 
 // ---- queries.glsl ----
 
+/// `hit_wins`: whether a hit at `t` on object `index`, primitive `prim`, beats the best so far
+/// (`t_best` on object `best`, primitive `primitive`; `best < 0` for none yet): nearer, or as
+/// near on a lower object, then a lower primitive.
+fn hit_wins(t: f32, index: u32, prim: u32, t_best: f32, best: i64, primitive: u32) -> bool {
+    let index = i64::from(index);
+    t < t_best
+        || (t == t_best && best >= 0 && (index < best || (index == best && prim < primitive)))
+}
+
+/// `tie_end`: the open far end of the search for hits that can still win: one ulp past `t_best`
+/// once there is a best (a finite, positive hit), `t_best` before.
+fn tie_end(t_best: f32, best: i64) -> f32 {
+    if best >= 0 {
+        f32::from_bits(t_best.to_bits() + 1)
+    } else {
+        t_best
+    }
+}
+
 /// `scene_closest`: the nearest hit in (0, tmax) of `origin + t·dir` over the whole scene, as
 /// the closest_hit kernel finds it, and what finding it cost.
 pub fn scene_closest(
@@ -653,13 +673,17 @@ pub fn scene_closest(
                 Some((i, first)) if i == index => first,
                 _ => {
                     cost.tests += 1;
-                    let first = object_first(geometry, index, o, d, &wr, 0.0, t_best, &mut cost);
+                    let end = tie_end(t_best, best);
+                    let first = object_first(geometry, index, o, d, &wr, 0.0, end, &mut cost);
                     swept = Some((index, first));
                     first
                 }
             };
             // A hit beyond this cell is found again in the cell that holds it.
-            if let Some((t, part, _)) = first.filter(|&(t, _, _)| t < t_best && t <= c.exit) {
+            let wins = |&(t, part, _): &FirstCrossing| {
+                hit_wins(t, index, part, t_best, best, triangle) && t <= c.exit
+            };
+            if let Some((t, part, _)) = first.filter(wins) {
                 (t_best, triangle, uv_best) = (t, part, [0.0; 2]);
                 best = index as i64;
                 c.limit(t_best);
@@ -674,7 +698,7 @@ pub fn scene_closest(
             let tmin = max(c.entry, 0.0);
             if mesh_closest(geometry, mesh, lo, ld, tmin, false, &mut local, &mut cost)
                 && local.0 > 0.0
-                && local.0 < t_best
+                && hit_wins(local.0, index, local.1, t_best, best, triangle)
             {
                 (t_best, triangle, uv_best) = local;
                 best = index as i64;
@@ -683,8 +707,12 @@ pub fn scene_closest(
         } else {
             cost.tests += 1;
             // A hit beyond this cell is found again in the cell that holds it.
-            let first = object_first(geometry, index, o, d, &wr, 0.0, t_best, &mut cost);
-            if let Some((t, part, uv)) = first.filter(|&(t, _, _)| t <= c.exit) {
+            let end = tie_end(t_best, best);
+            let first = object_first(geometry, index, o, d, &wr, 0.0, end, &mut cost);
+            let wins = |&(t, part, _): &FirstCrossing| {
+                hit_wins(t, index, part, t_best, best, triangle) && t <= c.exit
+            };
+            if let Some((t, part, uv)) = first.filter(wins) {
                 (t_best, triangle, uv_best) = (t, part, uv);
                 best = index as i64;
                 c.limit(t_best);

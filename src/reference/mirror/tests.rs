@@ -362,3 +362,55 @@ fn filtered_shadows_count_every_crossing() {
     }
     assert!(checked > 1400);
 }
+
+/// A tie goes to the lower object, then the lower triangle, through every kind: the scene with
+/// every object placed twice (the copies after the originals) and every mesh's triangles listed
+/// twice (the copies after the originals) gives each ray the original's hit, bit for bit.
+#[test]
+fn coincident_copies_lose_every_tie_through_every_kind() {
+    let single = scene();
+    let mut doubled = single.clone();
+    doubled.objects.extend(single.objects.iter().cloned());
+    doubled.meshes = single
+        .meshes
+        .iter()
+        .map(|mesh| {
+            let mut twice = (**mesh).clone();
+            twice.triangles.extend_from_slice(&mesh.triangles);
+            twice
+                .triangle_materials
+                .extend_from_slice(&mesh.triangle_materials);
+            twice.degenerate_triangles *= 2;
+            std::sync::Arc::new(twice)
+        })
+        .collect();
+    let rays = rays(&mut Rng(0x7a5e_0004), 2000);
+    for kind in crate::accel::AccelKind::ALL {
+        let accel = crate::accel::AccelChoice::both(kind);
+        let once = geometry::build(&single, crate::accel::DEFAULT_DENSITY, accel);
+        let twice = geometry::build(&doubled, crate::accel::DEFAULT_DENSITY, accel);
+        let mut hits = 0;
+        for &(o, d, tmax) in &rays {
+            let (expected, _) = scene_closest(&once, o.to_array(), d.to_array(), tmax);
+            let (hit, _) = scene_closest(&twice, o.to_array(), d.to_array(), tmax);
+            let bits = |h: Option<ClosestHit>| {
+                h.map(|h| {
+                    (
+                        h.object,
+                        h.triangle,
+                        h.t.to_bits(),
+                        h.u.to_bits(),
+                        h.v.to_bits(),
+                    )
+                })
+            };
+            assert_eq!(
+                bits(hit),
+                bits(expected),
+                "{kind:?}: ray {o} + t·{d} (tmax {tmax})"
+            );
+            hits += expected.is_some() as usize;
+        }
+        assert!(hits > rays.len() / 2, "{kind:?}: only {hits} hits");
+    }
+}
