@@ -131,7 +131,7 @@ struct RenderArgs {
     /// Grid density λ: cells per primitive (Cleary–Wyvill).
     #[arg(long)]
     grid_density: Option<f32>,
-    /// Acceleration structure of both levels (grid, bvh, bvh4, kdtree, octree), or of each:
+    /// Acceleration structure of both levels (grid, bvh, bvh4, bvh8, kdtree, octree), or of each:
     /// top:bvh,mesh:grid
     /// (overrides the scene's [render] accel; default top:bvh,mesh:bvh4).
     #[arg(long, value_parser = parse_accel)]
@@ -307,7 +307,7 @@ struct TraceArgs {
     /// Grid density λ: cells per primitive (Cleary–Wyvill).
     #[arg(long)]
     grid_density: Option<f32>,
-    /// Acceleration structure of both levels (grid, bvh, bvh4, kdtree, octree), or of each:
+    /// Acceleration structure of both levels (grid, bvh, bvh4, bvh8, kdtree, octree), or of each:
     /// top:bvh,mesh:grid
     /// (overrides the scene's [render] accel; default top:bvh,mesh:bvh4).
     #[arg(long, value_parser = parse_accel)]

@@ -12,6 +12,7 @@
 #define LUCH_ACCEL_GLSL
 
 #include "bvh4_walk.glsl"
+#include "bvh8_walk.glsl"
 #include "bvh_walk.glsl"
 #include "grid_walk.glsl"
 #include "kdtree_walk.glsl"
@@ -32,7 +33,7 @@ uint mesh_accel() {
 struct Candidates {
     GridCandidates grid;
     BvhCandidates bvh;
-    Bvh4Candidates bvh4;
+    Bvh4Candidates bvh4; // the 4-wide or the 8-wide walk
     KdTreeCandidates kdtree;
     OctreeCandidates octree;
     float entry;  // the current candidate's range of t
@@ -47,7 +48,7 @@ bool candidates_begin(uint kind, GpuGrid g, GpuTree t, vec3 o, vec3 d, float tmi
     if (kind == ACCEL_BVH) {
         return bvh_candidates_begin(t, o, d, tmin, tmax, c.bvh);
     }
-    if (kind == ACCEL_BVH4) {
+    if (kind == ACCEL_BVH4 || kind == ACCEL_BVH8) {
         return bvh4_candidates_begin(t, o, d, tmin, tmax, c.bvh4);
     }
     if (kind == ACCEL_KDTREE) {
@@ -69,6 +70,9 @@ bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out ui
     }
     if (kind == ACCEL_BVH4) {
         return bvh4_candidates_next(c.bvh4, candidate);
+    }
+    if (kind == ACCEL_BVH8) {
+        return bvh8_candidates_next(c.bvh4, candidate);
     }
     if (kind == ACCEL_KDTREE) {
         bool more = kdtree_candidates_next(t, c.kdtree, candidate);
@@ -92,7 +96,7 @@ bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out ui
 void candidates_limit(uint kind, inout Candidates c, float t) {
     if (kind == ACCEL_BVH) {
         bvh_candidates_limit(c.bvh, t);
-    } else if (kind == ACCEL_BVH4) {
+    } else if (kind == ACCEL_BVH4 || kind == ACCEL_BVH8) {
         bvh4_candidates_limit(c.bvh4, t);
     } else if (kind == ACCEL_KDTREE) {
         kdtree_candidates_limit(c.kdtree, t);

@@ -20,17 +20,20 @@ pub enum AccelKind {
     KdTree,
     /// The adaptive octree ([`super::octree::Octree`]).
     Octree,
-    /// The 4-wide BVH with compressed child boxes ([`super::bvh4::Bvh4`]), collapsed from the
+    /// The 4-wide BVH with compressed child boxes ([`super::wide::Bvh4`]), collapsed from the
     /// binary one; the meshes' default, chosen by measurement (docs/BENCHMARKS.md).
     Bvh4,
+    /// The same at width 8 ([`super::wide::Bvh8`]).
+    Bvh8,
 }
 
 impl AccelKind {
     /// Every kind, in the order the CLI lists them.
-    pub const ALL: [AccelKind; 5] = [
+    pub const ALL: [AccelKind; 6] = [
         AccelKind::Grid,
         AccelKind::Bvh,
         AccelKind::Bvh4,
+        AccelKind::Bvh8,
         AccelKind::KdTree,
         AccelKind::Octree,
     ];
@@ -43,6 +46,7 @@ impl AccelKind {
             AccelKind::KdTree => "kdtree",
             AccelKind::Octree => "octree",
             AccelKind::Bvh4 => "bvh4",
+            AccelKind::Bvh8 => "bvh8",
         }
     }
 
@@ -54,6 +58,7 @@ impl AccelKind {
             AccelKind::KdTree => gpu::ACCEL_KDTREE,
             AccelKind::Octree => gpu::ACCEL_OCTREE,
             AccelKind::Bvh4 => gpu::ACCEL_BVH4,
+            AccelKind::Bvh8 => gpu::ACCEL_BVH8,
         }
     }
 
@@ -62,7 +67,7 @@ impl AccelKind {
         Self::ALL.into_iter().find(|k| k.name() == text)
     }
 
-    /// The names of every kind, joined for an error message: `grid, bvh, bvh4, kdtree, octree`.
+    /// The names of every kind, joined for an error message: `grid, bvh, bvh4, bvh8, kdtree, octree`.
     pub fn names() -> String {
         Self::ALL.map(AccelKind::name).join(", ")
     }
@@ -192,7 +197,7 @@ mod tests {
         for (text, message) in [
             (
                 "octopus",
-                "unknown accelerator \"octopus\" (expected one of grid, bvh, bvh4, kdtree, octree)",
+                "unknown accelerator \"octopus\" (expected one of grid, bvh, bvh4, bvh8, kdtree, octree)",
             ),
             ("", "unknown accelerator \"\""),
             ("top:bvh,top:grid", "level top given twice"),

@@ -1,7 +1,7 @@
-//! Acceleration structures over primitives, built on the CPU: the uniform grid, the BVH (binary
-//! and 4-wide), the kd-tree and the octree, any one at each level of the scene's two-level
+//! Acceleration structures over primitives, built on the CPU: the uniform grid, the BVH (binary,
+//! 4-wide and 8-wide), the kd-tree and the octree, any one at each level of the scene's two-level
 //! structure ([`AccelChoice`]). The kernels walk them (glsl/common/grid_walk.glsl,
-//! bvh_walk.glsl, bvh4_walk.glsl, kdtree_walk.glsl, octree_walk.glsl, behind
+//! bvh_walk.glsl, bvh4_walk.glsl, bvh8_walk.glsl, kdtree_walk.glsl, octree_walk.glsl, behind
 //! glsl/common/accel.glsl), and so does the one CPU reference of those walks,
 //! `crate::reference::mirror`.
 //!
@@ -14,18 +14,18 @@
 //! - [`grid`]: the [`Grid`] layout, its resolution rule and the conservative cell margin.
 //! - `builder`: the parallel, deterministic build (bounds, overlap, prefix sum, fill).
 //! - [`bvh`]: the binned-SAH BVH, its build and its walk.
-//! - [`bvh4`]: the 4-wide BVH with compressed child boxes, collapsed from the binary one.
+//! - [`wide`]: the 4- and 8-wide BVHs with compressed child boxes, collapsed from the binary one.
 //! - [`kdtree`]: the SAH kd-tree (Wald & Havran 2006), its build and its walk.
 //! - [`octree`]: the adaptive octree and its parametric walk (Revelles et al. 2000).
 //! - [`kind`]: which structure each level uses.
 
 pub mod bvh;
-pub mod bvh4;
 pub mod grid;
 pub mod kdtree;
 pub mod kind;
 pub mod octree;
 pub mod overlap;
+pub mod wide;
 
 mod builder;
 

@@ -24,7 +24,7 @@
 //! grid at once, which costs the same transfers and almost no traversal; the report keeps that
 //! overhead and a "net" rate with it subtracted.
 //!
-//! A sweep (`grid-density=1,2,4`, `accel=grid,bvh,bvh4,kdtree,octree`) reruns everything per grid
+//! A sweep (`grid-density=1,2,4`, `accel=grid,bvh,bvh4,bvh8,kdtree,octree`) reruns everything per grid
 //! density λ and per acceleration structure (a tree once, whatever λ) and adds summary tables,
 //! each setting against each rate, from which the best can be read. Every mesh's batches are
 //! timed round-robin over the settings.
@@ -35,9 +35,9 @@ use std::time::Instant;
 
 use glam::Vec3;
 
-use crate::accel::bvh4::Bvh4;
 use crate::accel::kdtree::KdTree;
 use crate::accel::octree::Octree;
+use crate::accel::wide::{Bvh4, Bvh8};
 use crate::accel::{AccelChoice, AccelKind, Bvh, Grid, Triangles, DEFAULT_DENSITY};
 use crate::gpu::{HitItem, RayItem};
 use crate::render::{CameraBasis, RenderOptions, Renderer};
@@ -398,6 +398,7 @@ fn build_structure(kind: AccelKind, triangles: &Triangles<'_>, density: f32) -> 
         }
         AccelKind::Bvh => tree_built!(Bvh::build(triangles).1, |s| 0),
         AccelKind::Bvh4 => tree_built!(Bvh4::build(triangles).1, |s| 0),
+        AccelKind::Bvh8 => tree_built!(Bvh8::build(triangles).1, |s| 0),
         AccelKind::KdTree => tree_built!(KdTree::build(triangles).1, |s| s.empty_leaves),
         AccelKind::Octree => tree_built!(Octree::build(triangles).1, |s| s.empty_leaves),
     }

@@ -32,12 +32,13 @@ pub const ACCEL_BVH: u32 = 1;
 pub const ACCEL_KDTREE: u32 = 2;
 pub const ACCEL_OCTREE: u32 = 3;
 pub const ACCEL_BVH4: u32 = 4;
+pub const ACCEL_BVH8: u32 = 5;
 /// Entries of the BVH walk's stack: the deepest level the builder makes
 /// (`crate::accel::bvh::MAX_DEPTH`).
 pub const BVH_STACK_SIZE: u32 = 32;
-/// Entries of the 4-wide BVH walk's stack (`crate::accel::bvh4::STACK_SIZE`): at least
-/// [`BVH_STACK_SIZE`], so that the collapse can always fall back to binary nodes
-/// (src/accel/bvh4/collapse.rs), and 16 more for the three pushes of a full node.
+/// Entries of the wide BVH walks' stack (`crate::accel::wide::STACK_SIZE`, both widths): at
+/// least [`BVH_STACK_SIZE`], so that the collapse can always fall back to binary nodes
+/// (src/accel/wide/collapse.rs), and 16 more for the pushes of full nodes.
 pub const BVH4_STACK_SIZE: u32 = 48;
 /// The BVH slab test's rounding margin (Ize, "Robust BVH Ray Traversal", JCGT 2(2), 2013):
 /// each slab distance `(bound − o) · (1/d)` takes three roundings, so entry distances are
@@ -256,6 +257,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("ACCEL_KDTREE", ACCEL_KDTREE),
     ("ACCEL_OCTREE", ACCEL_OCTREE),
     ("ACCEL_BVH4", ACCEL_BVH4),
+    ("ACCEL_BVH8", ACCEL_BVH8),
     ("BVH_STACK_SIZE", BVH_STACK_SIZE),
     ("BVH4_STACK_SIZE", BVH4_STACK_SIZE),
     ("SCENE_KINDS_TRANSFORMED", SCENE_KINDS_TRANSFORMED),

@@ -4,8 +4,8 @@
 //!
 //! Every function here is a step-for-step copy of its GLSL namesake (glsl/common/grid_walk.glsl,
 //! accel.glsl, queries.glsl, csg.glsl, shapes.glsl and shapes/; the tree walks of bvh_walk.glsl,
-//! bvh4_walk.glsl, kdtree_walk.glsl and octree_walk.glsl are
-//! `crate::accel::bvh::BvhCandidates`, `crate::accel::bvh4::Bvh4Candidates`,
+//! bvh4_walk.glsl, bvh8_walk.glsl, kdtree_walk.glsl and octree_walk.glsl are
+//! `crate::accel::bvh::BvhCandidates`, `crate::accel::wide::WideCandidates`,
 //! `crate::accel::kdtree::KdTreeWalk` and `crate::accel::octree::OctreeWalk`): the same f32
 //! operations on the same operands in the same order,
 //! GLSL's `min`/`max`/`clamp`/`floor` and float-to-int conversion as Mesa's lavapipe runs them,
@@ -49,9 +49,9 @@ use glam::Vec3;
 
 use crate::accel::bvh::walk::{BvhCandidates, CandidateStream};
 use crate::accel::bvh::{Segment, WalkCost};
-use crate::accel::bvh4::{Bvh4Candidates, Bvh4Node};
 use crate::accel::kdtree::{KdTreeWalk, LeafWalk};
 use crate::accel::octree::OctreeWalk;
+use crate::accel::wide::{Bvh4Candidates, Bvh4Node, Bvh8Candidates, Bvh8Node};
 use crate::accel::AccelKind;
 use crate::gpu::{
     GpuGrid, GpuInstance, GpuMesh, OBJECT_BLOB, OBJECT_CSG, OBJECT_MESH, SHADOWS_OPAQUE, T_INFINITY,
@@ -326,6 +326,7 @@ enum Walk<'a> {
     Grid(GridCandidates<'a>),
     Bvh(BvhCandidates<'a>),
     Bvh4(Bvh4Candidates<'a>),
+    Bvh8(Bvh8Candidates<'a>),
     KdTree(TreeCandidates<'a, KdTreeWalk<'a>>),
     Octree(TreeCandidates<'a, OctreeWalk<'a>>),
 }
@@ -411,6 +412,22 @@ impl<'a> Candidates<'a> {
                     exit: T_INFINITY,
                 })
             }
+            AccelKind::Bvh8 => {
+                let walk = Bvh8Candidates::begin(
+                    geometry.tree_nodes::<Bvh8Node>(tree),
+                    geometry.tree_references(tree),
+                    (xyz(tree.min), xyz(tree.max)),
+                    o,
+                    d,
+                    tmin,
+                    tmax,
+                )?;
+                Some(Candidates {
+                    walk: Walk::Bvh8(walk),
+                    entry: -T_INFINITY,
+                    exit: T_INFINITY,
+                })
+            }
             AccelKind::KdTree | AccelKind::Octree => {
                 let segment = Segment {
                     origin: Vec3::from_array(o),
@@ -452,6 +469,7 @@ impl<'a> Candidates<'a> {
             }
             Walk::Bvh(c) => c.next(&mut cost.cells),
             Walk::Bvh4(c) => c.next(&mut cost.cells),
+            Walk::Bvh8(c) => c.next(&mut cost.cells),
             Walk::KdTree(c) => c.next(cost, &mut self.entry, &mut self.exit),
             Walk::Octree(c) => c.next(cost, &mut self.entry, &mut self.exit),
         }
@@ -463,6 +481,7 @@ impl<'a> Candidates<'a> {
             Walk::Grid(c) => c.w.t_end = min(c.w.t_end, t),
             Walk::Bvh(c) => c.set_limit(t),
             Walk::Bvh4(c) => c.set_limit(t),
+            Walk::Bvh8(c) => c.set_limit(t),
             Walk::KdTree(c) => c.walk.limit(t),
             Walk::Octree(c) => c.walk.limit(t),
         }

@@ -19,9 +19,9 @@
 
 use glam::{Affine3A, DMat3, DMat4, DVec4, Vec3};
 
-use crate::accel::bvh4::{Bvh4, Bvh4Node};
 use crate::accel::kdtree::KdTree;
 use crate::accel::octree::Octree;
+use crate::accel::wide::{Bvh4, Bvh4Node, Bvh8, Bvh8Node, WideBvh, WideNode};
 use crate::accel::{
     AccelChoice, AccelKind, Boxes, Bvh, BvhNode, Grid, GridStats, Primitives, Spheres, Triangles,
 };
@@ -217,17 +217,15 @@ impl SceneGeometry {
     /// node's child or first reference into 29 bits of a stack word
     /// ([`MAX_PACKED_INDEX`](crate::accel::bvh::MAX_PACKED_INDEX)).
     ///
-    /// The 4-wide BVH's walk also needs every coordinate of its boxes, and the eye's (`eye`,
-    /// for the top level), within ±[`MAX_COORDINATE`](crate::accel::bvh4::MAX_COORDINATE).
+    /// The wide BVHs' walks also need every coordinate of its boxes, and the eye's (`eye`,
+    /// for the top level), within ±[`MAX_COORDINATE`](crate::accel::wide::MAX_COORDINATE).
     pub fn tree_limit_error(&self, eye: Vec3) -> Option<String> {
         let limit = crate::accel::bvh::MAX_PACKED_INDEX;
-        let reach = crate::accel::bvh4::MAX_COORDINATE;
+        let reach = crate::accel::wide::MAX_COORDINATE;
         let far = |v: [f32; 4]| v[..3].iter().map(|c| c.abs()).fold(0.0f32, f32::max);
-        let top = (self.accels.top == AccelKind::Bvh4).then_some(&self.top_tree);
-        let meshes = self
-            .meshes
-            .iter()
-            .filter(|_| self.accels.mesh == AccelKind::Bvh4);
+        let wide = |kind| matches!(kind, AccelKind::Bvh4 | AccelKind::Bvh8);
+        let top = wide(self.accels.top).then_some(&self.top_tree);
+        let meshes = self.meshes.iter().filter(|_| wide(self.accels.mesh));
         for (i, tree) in top.into_iter().chain(meshes.map(|m| &m.tree)).enumerate() {
             let extent = far(tree.min).max(far(tree.max));
             let extent = if i == 0 && top.is_some() {
@@ -237,7 +235,7 @@ impl SceneGeometry {
             };
             if extent > reach {
                 return Some(format!(
-                    "the 4-wide BVH's walk needs coordinates within ±{reach:e}, and the scene \
+                    "the wide BVHs' walks need coordinates within ±{reach:e}, and the scene \
                      reaches {extent:e}; give --accel bvh"
                 ));
             }
@@ -261,12 +259,8 @@ impl SceneGeometry {
                     .filter(|n| n.is_leaf())
                     .map(|n| n.left_or_first as usize + n.count as usize)
                     .collect(),
-                AccelKind::Bvh4 => self
-                    .tree_nodes::<Bvh4Node>(tree)
-                    .iter()
-                    .flat_map(|n| n.leaves())
-                    .map(|(first, count)| first as usize + count as usize)
-                    .collect(),
+                AccelKind::Bvh4 => leaf_ends(self.tree_nodes::<Bvh4Node>(tree)),
+                AccelKind::Bvh8 => leaf_ends(self.tree_nodes::<Bvh8Node>(tree)),
                 AccelKind::Grid | AccelKind::KdTree | AccelKind::Octree => continue,
             };
             let nodes = tree.nodes[1] as usize;
@@ -296,7 +290,7 @@ impl SceneGeometry {
             .map_or(&[], bytemuck::cast_slice)
     }
 
-    /// The nodes of a kd-tree, octree or 4-wide BVH `tree` (16 bytes each, or a multiple), as
+    /// The nodes of a kd-tree, octree or wide BVH `tree` (16 bytes each, or a multiple), as
     /// its walk reads them.
     pub fn tree_nodes<T: bytemuck::Pod>(&self, tree: &GpuTree) -> &[T] {
         let first = tree.nodes[0] as usize;
@@ -405,9 +399,12 @@ fn build_level(
         }
         AccelKind::Bvh4 => {
             let (tree, stats) = Bvh4::build(prims);
-            tree_record = tree.record(g.nodes.len() as u32, g.references.len() as u32);
-            g.nodes.extend_from_slice(bytemuck::cast_slice(&tree.nodes));
-            g.references.extend_from_slice(&tree.references);
+            tree_record = append_wide(&tree, g);
+            (tree_stats!(kind, stats), None)
+        }
+        AccelKind::Bvh8 => {
+            let (tree, stats) = Bvh8::build(prims);
+            tree_record = append_wide(&tree, g);
             (tree_stats!(kind, stats), None)
         }
         AccelKind::KdTree => {
@@ -426,6 +423,23 @@ fn build_level(
         }
     };
     (grid_record, tree_record, stats, grid)
+}
+
+/// Appends a wide BVH's nodes and references to the shared arrays and describes it for the GPU.
+fn append_wide<N: WideNode>(tree: &WideBvh<N>, g: AccelArrays<'_>) -> GpuTree {
+    let record = tree.record(g.nodes.len() as u32, g.references.len() as u32);
+    g.nodes.extend_from_slice(bytemuck::cast_slice(&tree.nodes));
+    g.references.extend_from_slice(&tree.references);
+    record
+}
+
+/// One past the last reference of each leaf of a wide BVH's `nodes`.
+fn leaf_ends<N: WideNode>(nodes: &[N]) -> Vec<usize> {
+    nodes
+        .iter()
+        .flat_map(|n| n.leaves())
+        .map(|(first, count)| first as usize + count as usize)
+        .collect()
 }
 
 /// Appends a BVH's nodes and references to the shared arrays and describes it for the GPU.

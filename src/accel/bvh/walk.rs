@@ -96,7 +96,7 @@ impl Bvh {
 }
 
 /// A walk that yields candidate primitives one at a time and can be shortened to a hit found:
-/// [`BvhCandidates`] and `crate::accel::bvh4::Bvh4Candidates`.
+/// [`BvhCandidates`] and `crate::accel::wide::Bvh4Candidates`.
 pub trait CandidateStream {
     /// The next candidate, counting the nodes entered for it into `nodes`; `None` at the end.
     fn next(&mut self, nodes: &mut u32) -> Option<u32>;

@@ -3,10 +3,10 @@
 
 mod builder;
 mod bvh;
-mod bvh4;
 mod kdtree;
 mod octree;
 mod overlap;
 mod resolution;
 mod scenes;
 mod traversal;
+mod wide;

@@ -2177,11 +2177,11 @@ const BAD_LENS_AND_SAMPLING: &[(&str, &str)] = &[
     ),
     (
         "[render]\naccel = \"kd\"\n",
-        r#"render.accel: unknown accelerator "kd" (expected one of grid, bvh, bvh4, kdtree, octree)"#,
+        r#"render.accel: unknown accelerator "kd" (expected one of grid, bvh, bvh4, bvh8, kdtree, octree)"#,
     ),
     (
         "[render]\naccel = \"top:bvh,mesh:octopus\"\n",
-        r#"render.accel: unknown accelerator "octopus" (expected one of grid, bvh, bvh4, kdtree, octree)"#,
+        r#"render.accel: unknown accelerator "octopus" (expected one of grid, bvh, bvh4, bvh8, kdtree, octree)"#,
     ),
     (
         "[render]\naccel = 3\n",

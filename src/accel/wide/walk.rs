@@ -1,10 +1,11 @@
-//! The CPU walk of a [`Bvh4`], the twin, operation for operation, of the kernels' walk
-//! (glsl/common/bvh4_walk.glsl): at each node the four children's quantized boxes are tested
-//! in the segment's parameter space, each plane's distance one multiply and add from the
-//! node's origin and scale, moved out by a bound on its rounding
-//! ([`BVH4_PAD`](crate::gpu::BVH4_PAD)); the hits are sorted by entry distance with a
-//! five-exchange sorting network, the nearest entered next and the others pushed farthest
-//! first with their entry distances, so that pops come nearest first and a pop beyond the best
+//! The CPU walk of a [`WideBvh`], the twin, operation for operation, of the kernels' walks
+//! (glsl/common/bvh4_walk.glsl and bvh8_walk.glsl): at each node the children's quantized
+//! boxes are tested in the segment's parameter space, each plane's distance one multiply and
+//! add from the node's origin and scale, moved out by a bound on its rounding
+//! ([`BVH4_PAD`](crate::gpu::BVH4_PAD)); the hits are sorted by entry distance with the node's
+//! sorting network ([`WideNode::NETWORK`]: five exchanges for four children, nineteen for
+//! eight), the nearest entered next and the others pushed farthest first with their entry
+//! distances, so that pops come nearest first and a pop beyond the best
 //! hit so far is dropped without a fetch. The stack has [`STACK_SIZE`] entries, which the
 //! collapse keeps every tree within. The root's box is tested as the binary walk tests boxes
 //! ([`SlabRay::entry`]).
@@ -14,7 +15,7 @@ pub(crate) use crate::accel::bvh::walk::{COUNT_BITS, NONE};
 use crate::accel::bvh::{Query, Segment, WalkCost};
 use crate::gpu::{BVH4_MIN_DIRECTION, BVH4_PAD};
 
-use super::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
+use super::{Bvh4Node, Bvh8Node, WideBvh, WideNode, MAX_WIDTH, STACK_SIZE};
 
 /// The count bits of a packed child.
 pub(crate) const COUNT_MASK: u32 = (1 << COUNT_BITS) - 1;
@@ -23,7 +24,7 @@ pub(crate) const COUNT_MASK: u32 = (1 << COUNT_BITS) - 1;
 /// are at most `f32::MAX`.
 const MISSED: f32 = f32::INFINITY;
 
-impl Bvh4 {
+impl<N: WideNode> WideBvh<N> {
     /// [`crate::accel::Bvh::walk`] over this tree: the same contract, the same costs counted.
     pub fn walk(
         &self,
@@ -41,7 +42,7 @@ impl Bvh4 {
         if origin.is_nan() || dir.is_nan() || tmin.is_nan() || tmax.is_nan() {
             return (None, cost);
         }
-        let Some(mut walk) = Bvh4Candidates::begin(
+        let Some(mut walk) = WideCandidates::begin(
             &self.nodes,
             &self.references,
             (self.bounds.0.to_array(), self.bounds.1.to_array()),
@@ -56,12 +57,12 @@ impl Bvh4 {
     }
 }
 
-/// `Bvh4Candidates` of glsl/common/bvh4_walk.glsl: a walk through the tree `nodes` (whose
-/// leaves index `references`) yielding the primitives of the leaves whose boxes the segment
-/// meets, leaf by leaf, nearer boxes first.
+/// `Bvh4Candidates` of glsl/common/bvh4_walk.glsl (which the 8-wide walk shares): a walk
+/// through the tree `nodes` (whose leaves index `references`) yielding the primitives of the
+/// leaves whose boxes the segment meets, leaf by leaf, nearer boxes first.
 #[derive(Clone, Debug)]
-pub struct Bvh4Candidates<'a> {
-    nodes: &'a [Bvh4Node],
+pub struct WideCandidates<'a, N> {
+    nodes: &'a [N],
     references: &'a [u32],
     o: [f32; 3],
     /// The reciprocal direction, `±1 / BVH4_MIN_DIRECTION` where `|d|` is below it.
@@ -75,11 +76,17 @@ pub struct Bvh4Candidates<'a> {
     state: WalkState<STACK_SIZE>,
 }
 
-impl<'a> Bvh4Candidates<'a> {
+/// The walk of a 4-wide tree.
+pub type Bvh4Candidates<'a> = WideCandidates<'a, Bvh4Node>;
+
+/// The walk of an 8-wide tree.
+pub type Bvh8Candidates<'a> = WideCandidates<'a, Bvh8Node>;
+
+impl<'a, N: WideNode> WideCandidates<'a, N> {
     /// `bvh4_candidates_begin`: the walk over `[tmin, tmax]` of `o + t·d`, or `None` when the
     /// segment misses the root's box `bounds` (or the tree is empty).
     pub fn begin(
-        nodes: &'a [Bvh4Node],
+        nodes: &'a [N],
         references: &'a [u32],
         (lo, hi): ([f32; 3], [f32; 3]),
         o: [f32; 3],
@@ -103,7 +110,7 @@ impl<'a> Bvh4Candidates<'a> {
                 1.0 / d[a]
             }
         });
-        Some(Bvh4Candidates {
+        Some(WideCandidates {
             nodes,
             references,
             o,
@@ -119,7 +126,7 @@ impl<'a> Bvh4Candidates<'a> {
 
     /// The planes of `node` in the segment's parameter space, as `bvh4_next_leaf` makes them:
     /// `(step, base_near, base_far)`, a plane of byte `q` being at `q · step + base`.
-    fn planes(&self, node: &Bvh4Node) -> ([f32; 3], [f32; 3], [f32; 3]) {
+    fn planes(&self, node: &N) -> ([f32; 3], [f32; 3], [f32; 3]) {
         let (p, s) = (node.origin(), node.scales());
         let (mut step, mut near, mut far) = ([0.0; 3], [0.0; 3], [0.0; 3]);
         for a in 0..3 {
@@ -134,23 +141,15 @@ impl<'a> Bvh4Candidates<'a> {
     /// `bvh4_child`: the sort key of slot `i` of `node` — its conservative entry distance, at
     /// most `f32::MAX`, if the segment meets its box, else [`MISSED`] — and the child (`NONE`
     /// when missed).
-    fn child(
-        &self,
-        node: &Bvh4Node,
-        planes: &([f32; 3], [f32; 3], [f32; 3]),
-        i: usize,
-    ) -> (f32, u32) {
+    fn child(&self, node: &N, planes: &([f32; 3], [f32; 3], [f32; 3]), i: usize) -> (f32, u32) {
         let (step, base_near, base_far) = planes;
-        let byte = |words: &[u32; 4], a: usize| ((words[a] >> (8 * i)) & 255) as f32;
         let (mut near3, mut far3) = ([0.0f32; 3], [0.0f32; 3]);
         for a in 0..3 {
-            let (q_near, q_far) = if self.negative[a] {
-                (&node.hi, &node.lo)
-            } else {
-                (&node.lo, &node.hi)
-            };
-            near3[a] = byte(q_near, a) * step[a] + base_near[a];
-            far3[a] = byte(q_far, a) * step[a] + base_far[a];
+            // The near plane is the high bound along a negative axis.
+            let near = node.bound(self.negative[a], a, i) as f32;
+            let far = node.bound(!self.negative[a], a, i) as f32;
+            near3[a] = near * step[a] + base_near[a];
+            far3[a] = far * step[a] + base_far[a];
             // Along a slow axis a slab is left at +∞ unless the ray is past it.
             let far_open = if self.slow[a] { 0.0 } else { f32::INFINITY };
             if far3[a] >= far_open {
@@ -159,7 +158,7 @@ impl<'a> Bvh4Candidates<'a> {
         }
         let entry = glsl_max(glsl_max(near3[0], glsl_max(near3[1], near3[2])), self.tmin);
         let exit = glsl_min(glsl_min(far3[0], glsl_min(far3[1], far3[2])), self.limit);
-        let child = node.children[i];
+        let child = node.child(i);
         if child != NONE && entry <= exit {
             (glsl_min(entry, f32::MAX), child)
         } else {
@@ -167,7 +166,7 @@ impl<'a> Bvh4Candidates<'a> {
         }
     }
 
-    /// `bvh4_next_leaf`: walks on to the next leaf whose box the segment meets and makes its
+    /// `bvh4_next_leaf` (`bvh8_next_leaf`): walks on to the next leaf whose box the segment meets and makes its
     /// references current, counting every node entered (leaves included) into `nodes`; false
     /// at the end.
     fn next_leaf(&mut self, nodes: &mut u32) -> bool {
@@ -183,15 +182,22 @@ impl<'a> Bvh4Candidates<'a> {
                 continue;
             };
             let planes = self.planes(wide);
-            let mut kids: [(f32, u32); WIDTH] =
-                std::array::from_fn(|i| self.child(wide, &planes, i));
-            for (a, b) in [(0, 1), (2, 3), (0, 2), (1, 3), (1, 2)] {
+            let mut kids = [(MISSED, NONE); MAX_WIDTH];
+            for (i, kid) in kids.iter_mut().enumerate().take(N::WIDTH) {
+                *kid = self.child(wide, &planes, i);
+            }
+            for &(a, b) in N::NETWORK {
                 if kids[b].0 < kids[a].0 {
                     kids.swap(a, b);
                 }
             }
-            // A full stack ends the walk (the collapse keeps every tree within it).
-            if !(self.state.push(kids[3]) && self.state.push(kids[2]) && self.state.push(kids[1])) {
+            // Farthest first; a full stack ends the walk (the collapse keeps every tree within
+            // it).
+            if !kids[1..N::WIDTH]
+                .iter()
+                .rev()
+                .all(|&kid| self.state.push(kid))
+            {
                 return false;
             }
             self.state.node = kids[0].1;
@@ -200,7 +206,7 @@ impl<'a> Bvh4Candidates<'a> {
     }
 }
 
-impl CandidateStream for Bvh4Candidates<'_> {
+impl<N: WideNode> CandidateStream for WideCandidates<'_, N> {
     /// `bvh4_candidates_next`: the next candidate primitive, walking on through the leaves as
     /// they run out; a reference past the end of `references` ends the walk.
     fn next(&mut self, nodes: &mut u32) -> Option<u32> {

@@ -1,7 +1,9 @@
-//! The 4-wide BVH: every bounded primitive in exactly one leaf, quantized boxes that contain
+//! The wide BVHs, both widths: every bounded primitive in exactly one leaf, quantized boxes that contain
 //! their contents and are within one step of them, the walk's stack bound on every path,
 //! bit-identical builds across thread counts, and the walk's closest and any hit against brute
 //! force (the binary tree's checks, `super::bvh`).
+
+use std::mem::size_of;
 
 use glam::Vec3;
 
@@ -9,7 +11,7 @@ use super::bvh::{meshes, rays};
 use super::kdtree::{compare, degenerate_meshes, Walk};
 use super::scenes::{bunny, intersect_triangle, soup, Mesh, Ray};
 use crate::accel::bvh::{Query, Segment, Split, WalkCost, MAX_LEAF_PRIMITIVES};
-use crate::accel::bvh4::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
+use crate::accel::wide::{Bvh4Node, Bvh8Node, WideBvh, WideNode, STACK_SIZE};
 use crate::accel::{Boxes, Bvh, BvhNode, Primitives};
 
 const NONE: u32 = u32::MAX;
@@ -20,7 +22,7 @@ const NONE: u32 = u32::MAX;
 /// leaf ranges partition `references`, and every bounded primitive is in one of them; a node's
 /// origin is the low corner of the exact union of its contents, and each child's quantized box
 /// contains the child's exact contents and lies within one scale step of them on every side.
-fn check_tree(tree: &Bvh4, prims: &impl Primitives) -> usize {
+fn check_tree<N: WideNode>(tree: &WideBvh<N>, prims: &impl Primitives) -> usize {
     let bounded = (0..prims.len())
         .filter(|&i| prims.bounds(i).is_some())
         .count();
@@ -51,8 +53,8 @@ fn check_tree(tree: &Bvh4, prims: &impl Primitives) -> usize {
 
 /// The exact box of node `index`'s contents, checking it and its children (see [`check_tree`]),
 /// and the most pushes on a path below it, `pushes` being those above.
-fn exact(
-    tree: &Bvh4,
+fn exact<N: WideNode>(
+    tree: &WideBvh<N>,
     prims: &impl Primitives,
     index: usize,
     pushes: usize,
@@ -60,13 +62,14 @@ fn exact(
     parents: &mut [u32],
 ) -> (Vec3, Vec3, usize) {
     let node = tree.nodes[index];
-    let used = node.children.iter().filter(|&&c| c != NONE).count();
-    assert!((1..=WIDTH).contains(&used), "node {index}: {node:?}");
+    let children: Vec<u32> = (0..N::WIDTH).map(|i| node.child(i)).collect();
+    let used = children.iter().filter(|&&c| c != NONE).count();
+    assert!((1..=N::WIDTH).contains(&used), "node {index}: {node:?}");
     let below = pushes + used - 1;
     let mut deepest = below;
     let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
     let mut boxes = Vec::new();
-    for (slot, &child) in node.children.iter().enumerate() {
+    for (slot, &child) in children.iter().enumerate() {
         if child == NONE {
             continue;
         }
@@ -124,10 +127,10 @@ fn exact(
 }
 
 /// [`compare`] of `tree`'s walk over `count` rays of [`rays`].
-fn compare_walk(
+fn compare_walk<N: WideNode>(
     name: &str,
     mesh: &Mesh,
-    tree: &Bvh4,
+    tree: &WideBvh<N>,
     count: usize,
     seed: u64,
 ) -> (usize, WalkCost) {
@@ -137,13 +140,18 @@ fn compare_walk(
 
 #[test]
 fn every_primitive_is_in_one_leaf_of_containing_boxes() {
+    every_primitive_in_one_leaf::<Bvh4Node>();
+    every_primitive_in_one_leaf::<Bvh8Node>();
+}
+
+fn every_primitive_in_one_leaf<N: WideNode>() {
     let degenerate: Vec<_> = degenerate_meshes()
         .into_iter()
         .map(|(n, m)| (n, m, false))
         .collect();
     let ordinary = meshes().into_iter().map(|(n, m)| (n, m, true));
     for (name, mesh, ordinary) in ordinary.chain(degenerate) {
-        let (tree, stats) = Bvh4::build(&mesh.prims());
+        let (tree, stats) = WideBvh::<N>::build(&mesh.prims());
         let pushes = check_tree(&tree, &mesh.prims());
         assert!(pushes <= STACK_SIZE, "{name}: {pushes} pushes");
         // Nodes of ordinary meshes are mostly full: at most 0.6 of the binary tree's interior
@@ -151,19 +159,31 @@ fn every_primitive_is_in_one_leaf_of_containing_boxes() {
         let (binary, _) = Bvh::build(&mesh.prims());
         let interior = binary.nodes.iter().filter(|n| !n.is_leaf()).count();
         eprintln!(
-            "{name}: {} nodes for {interior} binary interior nodes, depth {}, {pushes} pushes at \
-             most, {:.1} B/triangle, SAH cost {:.2}",
-            stats.nodes, stats.max_depth, stats.bytes_per_primitive, stats.sah_cost
+            "{name}, width {}: {} nodes for {interior} binary interior nodes, depth {}, {pushes} \
+             pushes at most, {:.1} B/triangle, SAH cost {:.2}",
+            N::WIDTH,
+            stats.nodes,
+            stats.max_depth,
+            stats.bytes_per_primitive,
+            stats.sah_cost
         );
         if ordinary {
             assert!(5 * stats.nodes <= 3 * interior.max(1), "{name}: {stats:?}");
         }
-        assert_eq!(stats.bytes, 64 * stats.nodes + 4 * stats.references);
+        assert_eq!(
+            stats.bytes,
+            size_of::<N>() * stats.nodes + 4 * stats.references
+        );
     }
 }
 
 #[test]
 fn skipped_primitives_are_not_referenced() {
+    skipped_primitives::<Bvh4Node>();
+    skipped_primitives::<Bvh8Node>();
+}
+
+fn skipped_primitives<N: WideNode>() {
     let boxes = [
         (Vec3::ZERO, Vec3::ONE),
         (Vec3::splat(f32::NAN), Vec3::ONE),
@@ -171,7 +191,7 @@ fn skipped_primitives_are_not_referenced() {
         (Vec3::ONE, Vec3::splat(f32::INFINITY)),
     ];
     let prims = Boxes { boxes: &boxes };
-    let (tree, stats) = Bvh4::build(&prims);
+    let (tree, stats) = WideBvh::<N>::build(&prims);
     assert_eq!(stats.skipped, 2);
     let mut refs = tree.references.clone();
     refs.sort_unstable();
@@ -181,11 +201,16 @@ fn skipped_primitives_are_not_referenced() {
 
 #[test]
 fn builds_are_identical_across_thread_counts() {
+    identical_builds::<Bvh4Node>();
+    identical_builds::<Bvh8Node>();
+}
+
+fn identical_builds<N: WideNode>() {
     for (name, mesh) in meshes() {
-        let (one, _) = Bvh4::build_with(&mesh.prims(), Split::Sah, 1);
+        let (one, _) = WideBvh::<N>::build_with(&mesh.prims(), Split::Sah, 1);
         for threads in [2, 3] {
-            let (tree, _) = Bvh4::build_with(&mesh.prims(), Split::Sah, threads);
-            assert!(tree == one, "{name}: {threads} threads");
+            let (tree, _) = WideBvh::<N>::build_with(&mesh.prims(), Split::Sah, threads);
+            assert!(tree == one, "{name}: {threads} threads, width {}", N::WIDTH);
         }
     }
 }
@@ -230,6 +255,11 @@ fn flatten(
 
 #[test]
 fn the_stack_bound_holds_where_the_binary_tree_is_deepest() {
+    stack_bound::<Bvh4Node>();
+    stack_bound::<Bvh8Node>();
+}
+
+fn stack_bound<N: WideNode>() {
     // A spine as deep as binary trees go (bvh::MAX_DEPTH): each spine node's children are the
     // rest of the spine, small, and a large subtree of three triangles two levels deep. The
     // collapse opens the large side twice, so each wide node would hold the spine and three
@@ -269,17 +299,31 @@ fn the_stack_bound_holds_where_the_binary_tree_is_deepest() {
     flatten(&spine, &prims, 0, &mut nodes, &mut references);
     let binary = Bvh { nodes, references };
     assert_eq!(binary.depth(), crate::accel::bvh::MAX_DEPTH);
-    let tree = Bvh4::collapse(binary);
+    let tree = WideBvh::<N>::collapse(binary);
     let pushes = check_tree(&tree, &prims);
-    eprintln!("spine: {pushes} pushes, depth {}", tree.depth());
-    assert!(pushes <= STACK_SIZE && pushes > STACK_SIZE - 3, "{pushes}");
+    eprintln!(
+        "spine, width {}: {pushes} pushes, depth {}",
+        N::WIDTH,
+        tree.depth()
+    );
+    // Opening one more child would have pushed past the stack.
+    assert!(
+        pushes <= STACK_SIZE && pushes > STACK_SIZE - 3,
+        "width {}: {pushes}",
+        N::WIDTH
+    );
     compare_walk("spine", &mesh, &tree, 2000, 91);
 }
 
 #[test]
 fn empty_and_single_primitive() {
+    empty_and_single::<Bvh4Node>();
+    empty_and_single::<Bvh8Node>();
+}
+
+fn empty_and_single<N: WideNode>() {
     let empty = Mesh::default();
-    let (tree, stats) = Bvh4::build(&empty.prims());
+    let (tree, stats) = WideBvh::<N>::build(&empty.prims());
     assert!(tree.nodes.is_empty() && tree.references.is_empty());
     assert_eq!((stats.nodes, stats.sah_cost), (0, 0.0));
     let ray = Segment {
@@ -292,9 +336,11 @@ fn empty_and_single_primitive() {
     assert_eq!((hit, cost), (None, WalkCost::default()));
 
     let boxes = [(Vec3::splat(-1.0), Vec3::splat(1.0))];
-    let (tree, _) = Bvh4::build(&Boxes { boxes: &boxes });
+    let (tree, _) = WideBvh::<N>::build(&Boxes { boxes: &boxes });
     assert_eq!(tree.nodes.len(), 1);
-    assert_eq!(tree.nodes[0].children, [1, NONE, NONE, NONE]);
+    let children: Vec<u32> = (0..N::WIDTH).map(|i| tree.nodes[0].child(i)).collect();
+    assert_eq!(children[0], 1);
+    assert!(children[1..].iter().all(|&c| c == NONE), "{children:?}");
     check_tree(&tree, &Boxes { boxes: &boxes });
     // The root node and then its one leaf.
     let (hit, cost) = tree.walk(&ray, Query::Closest, |p, _| Some(p as f32 + 4.0));
@@ -310,8 +356,13 @@ fn empty_and_single_primitive() {
 
 #[test]
 fn degenerate_rays_end() {
+    degenerate_rays::<Bvh4Node>();
+    degenerate_rays::<Bvh8Node>();
+}
+
+fn degenerate_rays<N: WideNode>() {
     let mesh = soup(41, 2000, 0.05);
-    let (tree, _) = Bvh4::build(&mesh.prims());
+    let (tree, _) = WideBvh::<N>::build(&mesh.prims());
     super::bvh::degenerate_rays(
         &|s: &Segment| tree.walk(s, Query::Closest, |_, _| None).1.nodes,
         (tree.nodes.len() + tree.leaves()) as u32,
@@ -320,12 +371,17 @@ fn degenerate_rays_end() {
 
 #[test]
 fn walk_matches_brute_force() {
+    walk_against_brute_force::<Bvh4Node>();
+    walk_against_brute_force::<Bvh8Node>();
+}
+
+fn walk_against_brute_force<N: WideNode>() {
     for (name, mesh, count) in [
         ("bunny", bunny().expect("bunny"), 10_000),
         ("dragon_res3", super::bvh::dragon_res3(), 2_000),
         ("soup", soup(7, 20_000, 0.02), 2_000),
     ] {
-        let (tree, _) = Bvh4::build(&mesh.prims());
+        let (tree, _) = WideBvh::<N>::build(&mesh.prims());
         let (binary, _) = Bvh::build(&mesh.prims());
         let (hits, cost) = compare_walk(name, &mesh, &tree, count, 500);
         assert!(hits > count / 5, "{name}: only {hits} hits");
@@ -339,7 +395,7 @@ fn walk_matches_brute_force() {
             binary_cost.nodes += c.nodes;
             binary_cost.tests += c.tests;
         }
-        eprintln!("{name}: 4-wide {cost:?}, binary {binary_cost:?}");
+        eprintln!("{name}: {}-wide {cost:?}, binary {binary_cost:?}", N::WIDTH);
         assert!(cost.nodes < binary_cost.nodes, "{name}");
         assert!(cost.tests >= binary_cost.tests, "{name}");
         assert!(
@@ -353,6 +409,11 @@ fn walk_matches_brute_force() {
 /// bottom out at the smallest normal exponent, the walk still agrees with brute force.
 #[test]
 fn walks_far_out_and_at_tiny_scales() {
+    far_out_and_tiny::<Bvh4Node>();
+    far_out_and_tiny::<Bvh8Node>();
+}
+
+fn far_out_and_tiny<N: WideNode>() {
     for (name, scale, offset) in [
         ("far out", 1e15, Vec3::new(3e16, -2e16, 1e16)),
         ("tiny", 1e-30, Vec3::new(2e-30, 0.0, -1e-30)),
@@ -362,7 +423,7 @@ fn walks_far_out_and_at_tiny_scales() {
         for p in &mut mesh.positions {
             *p = *p * scale + offset;
         }
-        let (tree, _) = Bvh4::build(&mesh.prims());
+        let (tree, _) = WideBvh::<N>::build(&mesh.prims());
         check_tree(&tree, &mesh.prims());
         let (hits, _) = compare_walk(name, &mesh, &tree, 1000, 17);
         assert!(hits > 100, "{name}: {hits} hits");
@@ -372,9 +433,36 @@ fn walks_far_out_and_at_tiny_scales() {
 #[test]
 fn median_tree_walks_the_same() {
     let mesh = bunny().expect("bunny");
-    let (tree, _) = Bvh4::build_with(&mesh.prims(), Split::Median, 2);
+    let (tree, _) = WideBvh::<Bvh4Node>::build_with(&mesh.prims(), Split::Median, 2);
     check_tree(&tree, &mesh.prims());
     compare_walk("bunny (median)", &mesh, &tree, 5000, 501);
+    let (tree, _) = WideBvh::<Bvh8Node>::build_with(&mesh.prims(), Split::Median, 2);
+    check_tree(&tree, &mesh.prims());
+    compare_walk("bunny (median, 8-wide)", &mesh, &tree, 5000, 502);
+}
+
+/// By the 0–1 principle, a comparator network sorts every input iff it sorts every input of
+/// zeros and ones.
+#[test]
+fn the_sorting_networks_sort() {
+    fn sorts<N: WideNode>() {
+        for bits in 0u32..1 << N::WIDTH {
+            let mut keys: Vec<u32> = (0..N::WIDTH).map(|i| (bits >> i) & 1).collect();
+            for &(a, b) in N::NETWORK {
+                if keys[b] < keys[a] {
+                    keys.swap(a, b);
+                }
+            }
+            assert!(
+                keys.windows(2).all(|w| w[0] <= w[1]),
+                "width {}: {bits:b}",
+                N::WIDTH
+            );
+        }
+    }
+    sorts::<Bvh4Node>();
+    sorts::<Bvh8Node>();
+    assert_eq!((Bvh4Node::NETWORK.len(), Bvh8Node::NETWORK.len()), (5, 19));
 }
 
 #[test]
@@ -388,6 +476,36 @@ fn node_words_are_pinned() {
     };
     let words: &[u32] = bytemuck::cast_slice(std::slice::from_ref(&node));
     assert_eq!(words, [1, 2, 3, 4, 5, 6, 7, 0, 8, 9, 10, 0, 11, 12, 13, 14]);
+    // The 8-wide node's bound words as glsl/common/bvh8_walk.glsl reads them, and a byte of
+    // each: child 5's low y bound is byte 1 of lo[3] (the second word of axis y).
+    let node = Bvh8Node {
+        origin: [1, 2, 3],
+        exponents: 4,
+        lo: [5, 6, 7 << 8, 8 << 8, 9, 10],
+        hi: [11, 12, 13, 14, 15, 16],
+        children: [17, 18, 19, 20, 21, 22, 23, 24],
+    };
+    let words: &[u32] = bytemuck::cast_slice(std::slice::from_ref(&node));
+    assert_eq!(
+        words,
+        [
+            1, 2, 3, 4, 5, 6, 1792, 2048, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+            23, 24
+        ]
+    );
+    assert_eq!((node.bound(false, 1, 5), node.bound(false, 1, 1)), (8, 7));
+    assert_eq!((node.bound(true, 2, 4), node.child(7)), (16, 24));
+    let parts = Bvh8Node::from_parts(
+        [1, 2, 3],
+        4,
+        &[[[1, 2, 3], [4, 5, 6]]; 6],
+        &[17, 18, 19, 20, 21, 22, 23, 24],
+    );
+    for i in 0..8 {
+        let expected = if i < 6 { [1, 2, 3, 4, 5, 6] } else { [0; 6] };
+        let bounds = [false, true].map(|high| [0, 1, 2].map(|a| parts.bound(high, a, i)));
+        assert_eq!(bounds.concat(), expected, "child {i}");
+    }
 }
 
 fn segment(ray: &Ray) -> Segment {

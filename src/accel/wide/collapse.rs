@@ -1,6 +1,6 @@
-//! The collapse of a binary BVH into a 4-wide one, top down: a wide node starts from a binary
+//! The collapse of a binary BVH into a wide one, top down: a wide node starts from a binary
 //! node's two children and opens its interior child of largest surface area, in its place,
-//! until it holds [`WIDTH`] children or only leaves (the rule of the wide-BVH literature, which
+//! until it holds [`WideNode::WIDTH`] children or only leaves (the rule of the wide-BVH literature, which
 //! keeps the children a ray is likeliest to enter apart). Then each child's box is quantized,
 //! conservatively, within the node's.
 //!
@@ -14,24 +14,28 @@
 use std::cmp::Ordering;
 
 use super::walk::{COUNT_BITS, NONE};
-use super::{Bvh4, Bvh4Node, STACK_SIZE, WIDTH};
+use super::{WideBvh, WideNode, MAX_WIDTH, STACK_SIZE};
 use crate::accel::bvh::half_area;
 use crate::accel::{Bvh, BvhNode};
 
 /// The wide tree of `binary`, nodes in depth-first order from the root.
-pub(super) fn collapse(binary: Bvh) -> Bvh4 {
+pub(super) fn collapse<N: WideNode>(binary: Bvh) -> WideBvh<N> {
     let Bvh { nodes, references } = binary;
     let Some(root) = nodes.first() else {
-        return Bvh4::default();
+        return WideBvh {
+            nodes: Vec::new(),
+            references,
+            bounds: Default::default(),
+        };
     };
     let bounds = root.bounds();
     let heights = heights(&nodes);
-    let mut wide = vec![Bvh4Node::default()];
+    let mut wide = vec![N::default()];
     // (binary node, pushes on the path above it, its wide node)
     let mut pending = vec![(0usize, 0usize, 0usize)];
     while let Some((binary_node, pushes, index)) = pending.pop() {
-        let kids = open(&nodes, &heights, binary_node, pushes);
-        let mut children = [NONE; WIDTH];
+        let kids = open(&nodes, &heights, binary_node, pushes, N::WIDTH);
+        let mut children = [NONE; MAX_WIDTH];
         let below = pushes + kids.len() - 1;
         for (slot, &kid) in kids.iter().enumerate() {
             let node = &nodes[kid];
@@ -41,7 +45,7 @@ pub(super) fn collapse(binary: Bvh) -> Bvh4 {
                 // A tree of 2^29 nodes or more, whose indices would wrap here, is refused where
                 // trees are placed (`SceneGeometry::tree_limit_error`).
                 let wide_index = wide.len();
-                wide.push(Bvh4Node::default());
+                wide.push(N::default());
                 pending.push((kid, below, wide_index));
                 (wide_index as u32) << COUNT_BITS
             };
@@ -50,9 +54,9 @@ pub(super) fn collapse(binary: Bvh) -> Bvh4 {
         let start = pending.len() - kids.iter().filter(|&&k| !nodes[k].is_leaf()).count();
         pending[start..].reverse();
         let boxes: Vec<_> = kids.iter().map(|&k| (nodes[k].lo, nodes[k].hi)).collect();
-        wide[index] = quantize(&nodes[binary_node], &boxes, children);
+        wide[index] = quantize(&nodes[binary_node], &boxes, &children[..N::WIDTH]);
     }
-    Bvh4 {
+    WideBvh {
         nodes: wide,
         references,
         bounds,
@@ -75,15 +79,21 @@ fn heights(nodes: &[BvhNode]) -> Vec<usize> {
 /// The children of the wide node made from binary node `index`, `pushes` being the pushes on
 /// the path above it: a leaf is its own one child; an interior node's two children, then the
 /// interior child of largest area opened in its place (the first of equals) while there is
-/// room in the node and on the stack.
-fn open(nodes: &[BvhNode], heights: &[usize], index: usize, pushes: usize) -> Vec<usize> {
+/// room in the node (`width` children) and on the stack.
+fn open(
+    nodes: &[BvhNode],
+    heights: &[usize],
+    index: usize,
+    pushes: usize,
+    width: usize,
+) -> Vec<usize> {
     let node = &nodes[index];
     if node.is_leaf() {
         return vec![index];
     }
     let left = node.left_or_first as usize;
     let mut kids = vec![left, left + 1];
-    while kids.len() < WIDTH {
+    while kids.len() < width {
         let Some(pos) = kids
             .iter()
             .enumerate()
@@ -115,20 +125,14 @@ fn open(nodes: &[BvhNode], heights: &[usize], index: usize, pushes: usize) -> Ve
 /// quantized outwards, so that the real box `origin + q · scale` contains the child's. (At
 /// `q = 0` the plane is the origin, at most any low bound; at 255 it is at least the node's
 /// high corner, which the exponent's choice guarantees.)
-fn quantize(parent: &BvhNode, boxes: &[([f32; 3], [f32; 3])], children: [u32; WIDTH]) -> Bvh4Node {
+fn quantize<N: WideNode>(parent: &BvhNode, boxes: &[([f32; 3], [f32; 3])], children: &[u32]) -> N {
     let (origin, top) = (parent.lo, parent.hi);
     let exponents = [0, 1, 2].map(|a| exponent(origin[a], top[a]));
     let scales = exponents.map(|e| f32::from_bits(e << 23));
     // The plane of byte q along axis a, `origin + q · scale` in real arithmetic (the walk's
     // distances are to the real plane), against a bound.
     let plane = |a: usize, q: u32, bound: f32| real_sum_cmp(origin[a], q as f32 * scales[a], bound);
-    let mut node = Bvh4Node {
-        origin: origin.map(f32::to_bits),
-        exponents: exponents[0] | exponents[1] << 8 | exponents[2] << 16,
-        lo: [0; 4],
-        hi: [0; 4],
-        children,
-    };
+    let mut bounds = [[[0u32; 3]; 2]; MAX_WIDTH];
     for (i, (lo, hi)) in boxes.iter().enumerate() {
         for a in 0..3 {
             let steps =
@@ -141,11 +145,16 @@ fn quantize(parent: &BvhNode, boxes: &[([f32; 3], [f32; 3])], children: [u32; WI
             while q_hi < 255 && plane(a, q_hi, hi[a]) == Ordering::Less {
                 q_hi += 1;
             }
-            node.lo[a] |= q_lo << (8 * i);
-            node.hi[a] |= q_hi << (8 * i);
+            bounds[i][0][a] = q_lo;
+            bounds[i][1][a] = q_hi;
         }
     }
-    node
+    N::from_parts(
+        origin.map(f32::to_bits),
+        exponents[0] | exponents[1] << 8 | exponents[2] << 16,
+        &bounds[..boxes.len()],
+        children,
+    )
 }
 
 /// The smallest biased f32 exponent `e` in `1..=254` whose scale `2^(e − 127)` spans
