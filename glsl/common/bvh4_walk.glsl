@@ -104,52 +104,83 @@ bool bvh4_push(inout Bvh4Candidates c, float key, uint child) {
     return true;
 }
 
+// The node to enter next: the nearest child picked at the last node, else the stack's top, or
+// BVH_NONE for an entry beyond the best hit so far (dropped without a fetch); false at the
+// walk's end.
+bool bvh4_pop(inout Bvh4Candidates c, out uint node) {
+    node = c.node;
+    if (node != BVH_NONE) {
+        c.node = BVH_NONE;
+        return true;
+    }
+    if (c.depth == 0u) {
+        return false;
+    }
+    --c.depth;
+    // The entry distance is already moved out by the pad.
+    if (bvh4_stack_entry[c.base + c.depth] <= c.limit) {
+        node = bvh4_stack[c.base + c.depth];
+    }
+    return true;
+}
+
+// Makes a leaf's references current; false for a node.
+bool bvh4_enter_leaf(inout Bvh4Candidates c, uint node) {
+    uint count = node & ((1u << BVH_COUNT_BITS) - 1u);
+    c.next = c.references + (node >> BVH_COUNT_BITS);
+    c.end = c.next + count;
+    return count > 0u;
+}
+
+// The planes of a node with the given header (origin and exponents) in the ray's parameter
+// space: a plane p + q·s is at t = (p + q·s − o) / d = q · step + base, moved out by a pad that
+// bounds the rounding of the two (BVH4_PAD), base_near for near planes and base_far for far
+// ones. Along a slow axis, whose speed the walk overstates, a slab is entered no later than the
+// ray truly enters it, and left at +∞ unless the ray is past it (a far distance below 0:
+// far_open).
+void bvh4_planes(Bvh4Candidates c, uvec4 header, out vec3 step, out vec3 base_near, out vec3 base_far,
+                 out vec3 far_open) {
+    vec3 p = uintBitsToFloat(header.xyz);
+    vec3 s = uintBitsToFloat(((uvec3(header.w) >> uvec3(0u, 8u, 16u)) & 255u) << 23u);
+    vec3 base = (p - c.o) * c.inv;
+    step = s * c.inv;
+    vec3 pad = BVH4_PAD * (abs(base) + 255.0 * abs(step));
+    base_near = base - pad;
+    base_far = base + pad;
+    far_open = mix(vec3(BVH4_MISSED), vec3(0.0), c.slow);
+}
+
+// The bound words of each axis's near and far planes, as the ray's direction picks them from
+// the low and high bounds.
+void bvh4_near_far(Bvh4Candidates c, uvec3 q_lo, uvec3 q_hi, out uvec3 q_near, out uvec3 q_far) {
+    q_near = uvec3(c.negative.x ? q_hi.x : q_lo.x, c.negative.y ? q_hi.y : q_lo.y, c.negative.z ? q_hi.z : q_lo.z);
+    q_far = uvec3(c.negative.x ? q_lo.x : q_hi.x, c.negative.y ? q_lo.y : q_hi.y, c.negative.z ? q_lo.z : q_hi.z);
+}
+
 // Walks on to the next leaf whose box the ray meets and makes its references current; false
 // at the walk's end.
 bool bvh4_next_leaf(inout Bvh4Candidates c) {
     for (;;) {
         uint node;
-        if (c.node != BVH_NONE) {
-            node = c.node;
-            c.node = BVH_NONE;
-        } else {
-            if (c.depth == 0u) {
-                return false;
-            }
-            --c.depth;
-            // The entry distance is already moved out by the pad.
-            if (bvh4_stack_entry[c.base + c.depth] > c.limit) {
-                continue;
-            }
-            node = bvh4_stack[c.base + c.depth];
+        if (!bvh4_pop(c, node)) {
+            return false;
+        }
+        if (node == BVH_NONE) {
+            continue;
         }
         COUNT_CELL();
-        uint index = node >> BVH_COUNT_BITS;
-        uint count = node & ((1u << BVH_COUNT_BITS) - 1u);
-        if (count > 0u) {
-            c.next = c.references + index;
-            c.end = c.next + count;
+        if (bvh4_enter_leaf(c, node)) {
             return true;
         }
-        uint word = c.nodes + 4u * index;
+        uint word = c.nodes + 4u * (node >> BVH_COUNT_BITS);
         uvec4 header = accel_node(word);
         uvec3 q_lo = accel_node(word + 1u).xyz;
         uvec3 q_hi = accel_node(word + 2u).xyz;
         uvec4 kids = accel_node(word + 3u);
-        vec3 p = uintBitsToFloat(header.xyz);
-        vec3 s = uintBitsToFloat(((uvec3(header.w) >> uvec3(0u, 8u, 16u)) & 255u) << 23u);
-        // A plane p + q·s is at t = (p + q·s − o) / d = q · step + base, moved out by a pad that
-        // bounds the rounding of the two (BVH4_PAD). Along a slow axis, whose speed the walk
-        // overstates, a slab is entered no later than the ray truly enters it, and left at +∞
-        // unless the ray is past it (a far distance below 0: far_open).
-        vec3 base = (p - c.o) * c.inv;
-        vec3 step = s * c.inv;
-        vec3 pad = BVH4_PAD * (abs(base) + 255.0 * abs(step));
-        vec3 base_near = base - pad;
-        vec3 base_far = base + pad;
-        vec3 far_open = mix(vec3(BVH4_MISSED), vec3(0.0), c.slow);
-        uvec3 q_near = uvec3(c.negative.x ? q_hi.x : q_lo.x, c.negative.y ? q_hi.y : q_lo.y, c.negative.z ? q_hi.z : q_lo.z);
-        uvec3 q_far = uvec3(c.negative.x ? q_lo.x : q_hi.x, c.negative.y ? q_lo.y : q_hi.y, c.negative.z ? q_lo.z : q_hi.z);
+        vec3 step, base_near, base_far, far_open;
+        bvh4_planes(c, header, step, base_near, base_far, far_open);
+        uvec3 q_near, q_far;
+        bvh4_near_far(c, q_lo, q_hi, q_near, q_far);
         float k0 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 0u, kids.x);
         float k1 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 8u, kids.y);
         float k2 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 16u, kids.z);

@@ -19,52 +19,29 @@
 bool bvh8_next_leaf(inout Bvh4Candidates c) {
     for (;;) {
         uint node;
-        if (c.node != BVH_NONE) {
-            node = c.node;
-            c.node = BVH_NONE;
-        } else {
-            if (c.depth == 0u) {
-                return false;
-            }
-            --c.depth;
-            // The entry distance is already moved out by the pad.
-            if (bvh4_stack_entry[c.base + c.depth] > c.limit) {
-                continue;
-            }
-            node = bvh4_stack[c.base + c.depth];
+        if (!bvh4_pop(c, node)) {
+            return false;
+        }
+        if (node == BVH_NONE) {
+            continue;
         }
         COUNT_CELL();
-        uint index = node >> BVH_COUNT_BITS;
-        uint count = node & ((1u << BVH_COUNT_BITS) - 1u);
-        if (count > 0u) {
-            c.next = c.references + index;
-            c.end = c.next + count;
+        if (bvh4_enter_leaf(c, node)) {
             return true;
         }
-        uint word = c.nodes + 6u * index;
+        uint word = c.nodes + 6u * (node >> BVH_COUNT_BITS);
         uvec4 header = accel_node(word);
         uvec4 w1 = accel_node(word + 1u);
         uvec4 w2 = accel_node(word + 2u);
         uvec4 w3 = accel_node(word + 3u);
         uvec4 kids_a = accel_node(word + 4u);
         uvec4 kids_b = accel_node(word + 5u);
-        uvec3 lo_a = uvec3(w1.x, w1.z, w2.x);
-        uvec3 lo_b = uvec3(w1.y, w1.w, w2.y);
-        uvec3 hi_a = uvec3(w2.z, w3.x, w3.z);
-        uvec3 hi_b = uvec3(w2.w, w3.y, w3.w);
-        vec3 p = uintBitsToFloat(header.xyz);
-        vec3 s = uintBitsToFloat(((uvec3(header.w) >> uvec3(0u, 8u, 16u)) & 255u) << 23u);
-        // The planes as the 4-wide walk makes them (bvh4_next_leaf).
-        vec3 base = (p - c.o) * c.inv;
-        vec3 step = s * c.inv;
-        vec3 pad = BVH4_PAD * (abs(base) + 255.0 * abs(step));
-        vec3 base_near = base - pad;
-        vec3 base_far = base + pad;
-        vec3 far_open = mix(vec3(BVH4_MISSED), vec3(0.0), c.slow);
-        uvec3 near_a = uvec3(c.negative.x ? hi_a.x : lo_a.x, c.negative.y ? hi_a.y : lo_a.y, c.negative.z ? hi_a.z : lo_a.z);
-        uvec3 far_a = uvec3(c.negative.x ? lo_a.x : hi_a.x, c.negative.y ? lo_a.y : hi_a.y, c.negative.z ? lo_a.z : hi_a.z);
-        uvec3 near_b = uvec3(c.negative.x ? hi_b.x : lo_b.x, c.negative.y ? hi_b.y : lo_b.y, c.negative.z ? hi_b.z : lo_b.z);
-        uvec3 far_b = uvec3(c.negative.x ? lo_b.x : hi_b.x, c.negative.y ? lo_b.y : hi_b.y, c.negative.z ? lo_b.z : hi_b.z);
+        vec3 step, base_near, base_far, far_open;
+        bvh4_planes(c, header, step, base_near, base_far, far_open);
+        // Children 0–3 (a) and 4–7 (b).
+        uvec3 near_a, far_a, near_b, far_b;
+        bvh4_near_far(c, uvec3(w1.x, w1.z, w2.x), uvec3(w2.z, w3.x, w3.z), near_a, far_a);
+        bvh4_near_far(c, uvec3(w1.y, w1.w, w2.y), uvec3(w2.w, w3.y, w3.w), near_b, far_b);
         float k0 = bvh4_child(c, step, base_near, base_far, far_open, near_a, far_a, 0u, kids_a.x);
         float k1 = bvh4_child(c, step, base_near, base_far, far_open, near_a, far_a, 8u, kids_a.y);
         float k2 = bvh4_child(c, step, base_near, base_far, far_open, near_a, far_a, 16u, kids_a.z);

@@ -71,32 +71,37 @@ impl Bvh {
         query: Query,
         intersect: impl FnMut(u32, f32) -> Option<f32>,
     ) -> (Option<(u32, f32)>, WalkCost) {
-        let cost = WalkCost::default();
-        let Segment {
-            origin,
-            dir,
-            tmin,
-            tmax,
-        } = *segment;
-        if origin.is_nan() || dir.is_nan() || tmin.is_nan() || tmax.is_nan() {
-            return (None, cost);
-        }
-        let Some(mut walk) = BvhCandidates::begin(
-            &self.nodes,
-            &self.references,
-            origin.to_array(),
-            dir.to_array(),
-            tmin,
-            tmax,
-        ) else {
-            return (None, cost);
-        };
-        run_query(&mut walk, query, intersect)
+        walk_segment(segment, query, intersect, |o, d, tmin, tmax| {
+            BvhCandidates::begin(&self.nodes, &self.references, o, d, tmin, tmax)
+        })
+    }
+}
+
+/// Runs `query` over the walk that `begin` starts on the segment's origin, direction, tmin and
+/// tmax; a segment with a NaN yields nothing at no cost, as does a walk that does not start.
+pub(crate) fn walk_segment<S: CandidateStream>(
+    segment: &Segment,
+    query: Query,
+    intersect: impl FnMut(u32, f32) -> Option<f32>,
+    begin: impl FnOnce([f32; 3], [f32; 3], f32, f32) -> Option<S>,
+) -> (Option<(u32, f32)>, WalkCost) {
+    let Segment {
+        origin,
+        dir,
+        tmin,
+        tmax,
+    } = *segment;
+    if origin.is_nan() || dir.is_nan() || tmin.is_nan() || tmax.is_nan() {
+        return (None, WalkCost::default());
+    }
+    match begin(origin.to_array(), dir.to_array(), tmin, tmax) {
+        Some(mut walk) => run_query(&mut walk, query, intersect),
+        None => (None, WalkCost::default()),
     }
 }
 
 /// A walk that yields candidate primitives one at a time and can be shortened to a hit found:
-/// [`BvhCandidates`] and `crate::accel::wide::Bvh4Candidates`.
+/// [`BvhCandidates`] and `crate::accel::wide::WideCandidates`.
 pub trait CandidateStream {
     /// The next candidate, counting the nodes entered for it into `nodes`; `None` at the end.
     fn next(&mut self, nodes: &mut u32) -> Option<u32>;

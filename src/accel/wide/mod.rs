@@ -144,12 +144,7 @@ impl WideNode for Bvh4Node {
             children: std::array::from_fn(|i| children[i]),
             ..Default::default()
         };
-        for (i, [lo, hi]) in bounds.iter().enumerate() {
-            for a in 0..3 {
-                node.lo[a] |= lo[a] << (8 * i);
-                node.hi[a] |= hi[a] << (8 * i);
-            }
-        }
+        pack(bounds, &mut node.lo, &mut node.hi, |a, _| a);
         node
     }
 
@@ -158,8 +153,7 @@ impl WideNode for Bvh4Node {
     }
 
     fn bound(&self, high: bool, axis: usize, i: usize) -> u32 {
-        let words = if high { &self.hi } else { &self.lo };
-        (words[axis] >> (8 * i)) & 255
+        unpack(if high { &self.hi } else { &self.lo }, axis, i)
     }
 
     fn child(&self, i: usize) -> u32 {
@@ -228,12 +222,7 @@ impl WideNode for Bvh8Node {
             children: std::array::from_fn(|i| children[i]),
             ..Default::default()
         };
-        for (i, [lo, hi]) in bounds.iter().enumerate() {
-            for a in 0..3 {
-                node.lo[2 * a + i / 4] |= lo[a] << (8 * (i % 4));
-                node.hi[2 * a + i / 4] |= hi[a] << (8 * (i % 4));
-            }
-        }
+        pack(bounds, &mut node.lo, &mut node.hi, |a, i| 2 * a + i / 4);
         node
     }
 
@@ -242,8 +231,7 @@ impl WideNode for Bvh8Node {
     }
 
     fn bound(&self, high: bool, axis: usize, i: usize) -> u32 {
-        let words = if high { &self.hi } else { &self.lo };
-        (words[2 * axis + i / 4] >> (8 * (i % 4))) & 255
+        unpack(if high { &self.hi } else { &self.lo }, 2 * axis + i / 4, i)
     }
 
     fn child(&self, i: usize) -> u32 {
@@ -259,6 +247,27 @@ pub struct WideBvh<N> {
     pub references: Vec<u32>,
     /// The root's box, exact: the union of every primitive's bounds.
     pub bounds: (Vec3, Vec3),
+}
+
+/// Packs each child's quantized bounds a byte a child into the `lo` and `hi` words: child `i`'s
+/// along axis `a` into word `word(a, i)`, byte `i % 4`.
+fn pack(
+    bounds: &[[[u32; 3]; 2]],
+    lo: &mut [u32],
+    hi: &mut [u32],
+    word: impl Fn(usize, usize) -> usize,
+) {
+    for (i, [b_lo, b_hi]) in bounds.iter().enumerate() {
+        for a in 0..3 {
+            lo[word(a, i)] |= b_lo[a] << (8 * (i % 4));
+            hi[word(a, i)] |= b_hi[a] << (8 * (i % 4));
+        }
+    }
+}
+
+/// Child `i`'s byte of bound word `word` of `words`.
+fn unpack(words: &[u32], word: usize, i: usize) -> u32 {
+    (words[word] >> (8 * (i % 4))) & 255
 }
 
 /// The 4-wide BVH.

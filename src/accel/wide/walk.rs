@@ -10,7 +10,9 @@
 //! collapse keeps every tree within. The root's box is tested as the binary walk tests boxes
 //! ([`SlabRay::entry`]).
 
-use crate::accel::bvh::walk::{glsl_max, glsl_min, run_query, CandidateStream, SlabRay, WalkState};
+use crate::accel::bvh::walk::{
+    glsl_max, glsl_min, walk_segment, CandidateStream, SlabRay, WalkState,
+};
 pub(crate) use crate::accel::bvh::walk::{COUNT_BITS, NONE};
 use crate::accel::bvh::{Query, Segment, WalkCost};
 use crate::gpu::{BVH4_MIN_DIRECTION, BVH4_PAD};
@@ -32,28 +34,10 @@ impl<N: WideNode> WideBvh<N> {
         query: Query,
         intersect: impl FnMut(u32, f32) -> Option<f32>,
     ) -> (Option<(u32, f32)>, WalkCost) {
-        let cost = WalkCost::default();
-        let Segment {
-            origin,
-            dir,
-            tmin,
-            tmax,
-        } = *segment;
-        if origin.is_nan() || dir.is_nan() || tmin.is_nan() || tmax.is_nan() {
-            return (None, cost);
-        }
-        let Some(mut walk) = WideCandidates::begin(
-            &self.nodes,
-            &self.references,
-            (self.bounds.0.to_array(), self.bounds.1.to_array()),
-            origin.to_array(),
-            dir.to_array(),
-            tmin,
-            tmax,
-        ) else {
-            return (None, cost);
-        };
-        run_query(&mut walk, query, intersect)
+        let bounds = (self.bounds.0.to_array(), self.bounds.1.to_array());
+        walk_segment(segment, query, intersect, |o, d, tmin, tmax| {
+            WideCandidates::begin(&self.nodes, &self.references, bounds, o, d, tmin, tmax)
+        })
     }
 }
 
