@@ -124,7 +124,8 @@ bool bvh4_pop(inout Bvh4Candidates c, out uint node) {
     return true;
 }
 
-// Makes a leaf's references current; false for a node.
+// Makes a leaf's references current; false for a node, which leaves an empty range (no
+// current leaf).
 bool bvh4_enter_leaf(inout Bvh4Candidates c, uint node) {
     uint count = node & ((1u << BVH_COUNT_BITS) - 1u);
     c.next = c.references + (node >> BVH_COUNT_BITS);

@@ -12,6 +12,7 @@
 //! in order, so the grid is bit-identical for any thread count.
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::{DVec3, Vec3};
@@ -286,4 +287,44 @@ fn fill(mut grid: Grid, pairs: &[Vec<[u32; 2]>]) -> Grid {
         *slot += 1;
     }
     grid
+}
+
+/// The threads beyond the first that are free to build a subtree, for the BVH and kd-tree
+/// builders. A large node's second child
+/// goes to a free thread where there is one, and the thread is free again when that subtree is
+/// built, so a lopsided split leaves no thread idle while large nodes remain (a fixed halving
+/// of the threads at each split would).
+pub(super) struct Workers {
+    idle: AtomicUsize,
+}
+
+impl Workers {
+    /// The threads beyond the calling one, of `threads` in all (at least one), all free.
+    pub(super) fn new(threads: usize) -> Self {
+        Workers {
+            idle: AtomicUsize::new(threads.saturating_sub(1)),
+        }
+    }
+
+    /// Takes a free thread, if there is one.
+    pub(super) fn take(&self) -> bool {
+        self.idle
+            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |idle| {
+                idle.checked_sub(1)
+            })
+            .is_ok()
+    }
+
+    /// Takes up to `wanted` free threads; returns how many it took.
+    pub(super) fn take_up_to(&self, wanted: usize) -> usize {
+        self.idle
+            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |idle| {
+                (idle > 0 && wanted > 0).then(|| idle - idle.min(wanted))
+            })
+            .map_or(0, |idle| idle.min(wanted))
+    }
+
+    pub(super) fn give_back(&self, count: usize) {
+        self.idle.fetch_add(count, Ordering::AcqRel);
+    }
 }

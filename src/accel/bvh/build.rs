@@ -15,7 +15,6 @@
 //! leaves `h` of the children at most `h(n)`; so `d + h(n) <= MAX_DEPTH` holds at every node from
 //! the root down, and a node at `MAX_DEPTH` has `h = 0`: it fits in a leaf.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::Vec3A;
@@ -24,7 +23,7 @@ use super::{
     half_area, Bvh, BvhNode, BvhStats, Split, BINS, INTERSECTION_COST, MAX_DEPTH,
     MAX_LEAF_PRIMITIVES, TRAVERSAL_COST,
 };
-use crate::accel::builder::{in_chunks, valid_bounds};
+use crate::accel::builder::{in_chunks, valid_bounds, Workers};
 use crate::accel::Primitives;
 
 /// Below this many primitives a node's two subtrees build on the calling thread: a thread costs
@@ -101,9 +100,7 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
     let bvh = if entries.is_empty() {
         Bvh::default()
     } else {
-        let workers = Workers {
-            idle: AtomicUsize::new(threads - 1),
-        };
+        let workers = Workers::new(threads);
         let mut nodes = Vec::with_capacity(2 * bounded - 1);
         nodes.push(BvhNode::default());
         let context = Context {
@@ -176,38 +173,6 @@ impl NodeBounds {
             b.grow(e);
             b
         })
-    }
-}
-
-/// The threads beyond the first that are free to build a subtree. A large node's second child
-/// goes to a free thread where there is one, and the thread is free again when that subtree is
-/// built, so a lopsided split leaves no thread idle while large nodes remain (a fixed halving
-/// of the threads at each split would).
-struct Workers {
-    idle: AtomicUsize,
-}
-
-impl Workers {
-    /// Takes a free thread, if there is one.
-    fn take(&self) -> bool {
-        self.idle
-            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |idle| {
-                idle.checked_sub(1)
-            })
-            .is_ok()
-    }
-
-    /// Takes up to `wanted` free threads; returns how many it took.
-    fn take_up_to(&self, wanted: usize) -> usize {
-        self.idle
-            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |idle| {
-                (idle > 0 && wanted > 0).then(|| idle - idle.min(wanted))
-            })
-            .map_or(0, |idle| idle.min(wanted))
-    }
-
-    fn give_back(&self, count: usize) {
-        self.idle.fetch_add(count, Ordering::AcqRel);
     }
 }
 

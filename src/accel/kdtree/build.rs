@@ -12,8 +12,8 @@
 //! child's grown box, and the overlap test is left to the primitives near the plane.
 //!
 //! Determinism: a node's choices depend only on its primitives (in ascending index order) and
-//! their events, sorted by a total order; the two subtrees of a large node build on two threads.
-//! So the tree is bit-identical whatever the number of threads.
+//! their events, sorted by a total order; the second subtree of a large node builds on another
+//! thread while one is free. So the tree is bit-identical whatever the number of threads.
 
 use std::time::Instant;
 
@@ -23,7 +23,7 @@ use super::{
     enlarged, half_area, spatial_margin, KdNode, KdTree, KdTreeStats, Split, EMPTY_BONUS,
     INTERSECTION_COST, MAX_DEPTH, TRAVERSAL_COST,
 };
-use crate::accel::builder::{in_chunks, round_down, round_up, valid_bounds};
+use crate::accel::builder::{in_chunks, round_down, round_up, valid_bounds, Workers};
 use crate::accel::{Grid, Primitives};
 
 /// Below this many primitives a node's two subtrees build on the calling thread.
@@ -177,7 +177,8 @@ pub(super) fn build(
             prims: bounded.iter().map(|&(i, _, _)| i).collect(),
             events,
         };
-        let built = subtree(&ctx, root, 0, threads, &mut Scratch::default());
+        let workers = Workers::new(threads);
+        let built = subtree(&ctx, root, 0, &workers, &mut Scratch::default());
         tree = KdTree {
             min,
             max,
@@ -284,7 +285,7 @@ fn subtree<P: Primitives>(
     ctx: &Context<P>,
     node: Node,
     level: usize,
-    threads: usize,
+    workers: &Workers,
     scratch: &mut Scratch,
 ) -> Tree {
     let n = node.prims.len();
@@ -300,19 +301,15 @@ fn subtree<P: Primitives>(
         return Tree::Leaf(node.prims);
     };
     let [below, above] = split_node(ctx, node, plane, scratch);
-    let children = if threads > 1 && n >= PARALLEL_MIN_PRIMITIVES {
-        let above_threads = threads / 2;
+    let children = if n >= PARALLEL_MIN_PRIMITIVES && workers.take() {
         std::thread::scope(|scope| {
             let above = scope.spawn(move || {
-                subtree(
-                    ctx,
-                    above,
-                    level + 1,
-                    above_threads,
-                    &mut Scratch::default(),
-                )
+                let tree = subtree(ctx, above, level + 1, workers, &mut Scratch::default());
+                // Free for another large node as soon as this subtree is done.
+                workers.give_back(1);
+                tree
             });
-            let below = subtree(ctx, below, level + 1, threads - above_threads, scratch);
+            let below = subtree(ctx, below, level + 1, workers, scratch);
             let above = above
                 .join()
                 .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
@@ -320,8 +317,8 @@ fn subtree<P: Primitives>(
         })
     } else {
         [
-            subtree(ctx, below, level + 1, 1, scratch),
-            subtree(ctx, above, level + 1, 1, scratch),
+            subtree(ctx, below, level + 1, workers, scratch),
+            subtree(ctx, above, level + 1, workers, scratch),
         ]
     };
     Tree::Interior {

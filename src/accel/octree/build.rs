@@ -1,7 +1,7 @@
 //! The octree build: bounds of every primitive (parallel over contiguous chunks), the root cube,
 //! then a top-down subdivision in which each node hands its primitives to the octants whose
-//! grown boxes they overlap; the subtrees of a large node build on the available threads, eight
-//! octants split into contiguous runs. Last, the tree is flattened depth first, the eight
+//! grown boxes they overlap; a large node's upper four octants build on another thread while
+//! one is free. Last, the tree is flattened depth first, the eight
 //! children of a node contiguous.
 //!
 //! A primitive's bounds, clipped to the node's grown box, decide most octants without an overlap
@@ -17,7 +17,7 @@ use std::time::Instant;
 use glam::Vec3;
 
 use super::{octant, Octree, OctreeNode, OctreeStats, MAX_DEPTH, MAX_LEAF_PRIMITIVES};
-use crate::accel::builder::{in_chunks, valid_bounds};
+use crate::accel::builder::{in_chunks, valid_bounds, Workers};
 use crate::accel::kdtree::{enlarged, spatial_margin};
 use crate::accel::{Grid, Primitives};
 
@@ -92,7 +92,8 @@ pub(super) fn build(prims: &impl Primitives, threads: usize) -> (Octree, OctreeS
                 .collect(),
             margin,
         };
-        let built = subtree(&ctx, (min, max), bounded, 0, threads);
+        let workers = Workers::new(threads);
+        let built = subtree(&ctx, (min, max), bounded, 0, &workers);
         tree = Octree {
             min,
             max,
@@ -139,7 +140,7 @@ fn subtree<P: Primitives>(
     (lo, hi): (Vec3, Vec3),
     prims: Vec<u32>,
     level: usize,
-    threads: usize,
+    workers: &Workers,
 ) -> Tree {
     let n = prims.len();
     if n <= MAX_LEAF_PRIMITIVES || level >= MAX_DEPTH {
@@ -154,20 +155,21 @@ fn subtree<P: Primitives>(
     let boxes: [(Vec3, Vec3); 8] = std::array::from_fn(|c| octant(lo, hi, c));
     let boxes = &boxes;
     let mut lower: Vec<(usize, Vec<u32>)> = octants.into_iter().enumerate().collect();
-    let children: Vec<Tree> = if threads > 1 && n >= PARALLEL_MIN_PRIMITIVES {
-        // Octants 4–7 on a second thread.
+    let children: Vec<Tree> = if n >= PARALLEL_MIN_PRIMITIVES && workers.take() {
+        // Octants 4–7 on a free thread, which is free again once they are built.
         let upper = lower.split_off(4);
-        let upper_threads = threads / 2;
         std::thread::scope(|scope| {
             let upper = scope.spawn(move || {
-                upper
+                let trees = upper
                     .into_iter()
-                    .map(|(c, list)| subtree(ctx, boxes[c], list, level + 1, upper_threads))
-                    .collect::<Vec<_>>()
+                    .map(|(c, list)| subtree(ctx, boxes[c], list, level + 1, workers))
+                    .collect::<Vec<_>>();
+                workers.give_back(1);
+                trees
             });
             let mut children: Vec<Tree> = lower
                 .into_iter()
-                .map(|(c, list)| subtree(ctx, boxes[c], list, level + 1, threads - upper_threads))
+                .map(|(c, list)| subtree(ctx, boxes[c], list, level + 1, workers))
                 .collect();
             children.extend(
                 upper
@@ -179,7 +181,7 @@ fn subtree<P: Primitives>(
     } else {
         lower
             .into_iter()
-            .map(|(c, list)| subtree(ctx, boxes[c], list, level + 1, 1))
+            .map(|(c, list)| subtree(ctx, boxes[c], list, level + 1, workers))
             .collect()
     };
     match <[Tree; 8]>::try_from(children) {

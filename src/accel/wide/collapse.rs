@@ -1,8 +1,8 @@
 //! The collapse of a binary BVH into a wide one, top down: a wide node starts from a binary
 //! node's two children and opens its interior child of largest surface area, in its place,
-//! until it holds [`WideNode::WIDTH`] children or only leaves (the rule of the wide-BVH literature, which
-//! keeps the children a ray is likeliest to enter apart). Then each child's box is quantized,
-//! conservatively, within the node's.
+//! until it holds [`WideNode::WIDTH`] children or only leaves (the rule of the wide-BVH
+//! literature, which keeps the children a ray is likeliest to enter apart). Then each child's
+//! box is quantized, conservatively, within the node's.
 //!
 //! The stack bound: a walk pushes at most all but one of a node's children, so the pushes along
 //! a path add up to the sum of `children − 1` of its nodes. A node is opened only while that sum

@@ -5,9 +5,9 @@
 //! ([`BVH4_PAD`](crate::gpu::BVH4_PAD)); the hits are sorted by entry distance with the node's
 //! sorting network ([`WideNode::NETWORK`]: five exchanges for four children, nineteen for
 //! eight), the nearest entered next and the others pushed farthest first with their entry
-//! distances, so that pops come nearest first and a pop beyond the best
-//! hit so far is dropped without a fetch. The stack has [`STACK_SIZE`] entries, which the
-//! collapse keeps every tree within. The root's box is tested as the binary walk tests boxes
+//! distances, so that pops come nearest first and a pop beyond the best hit so far is dropped
+//! without a fetch. The stack has [`STACK_SIZE`] entries, which the collapse keeps every tree
+//! within. The root's box is tested as the binary walk tests boxes
 //! ([`SlabRay::entry`]).
 
 use crate::accel::bvh::walk::{
