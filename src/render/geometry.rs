@@ -751,27 +751,29 @@ mod tests {
     }
 
     #[test]
-    fn coordinates_beyond_the_4_wide_walks_reach_are_refused() {
-        let mut g = SceneGeometry {
-            accels: AccelChoice::both(AccelKind::Bvh4),
-            ..Default::default()
-        };
-        g.top_tree.nodes = [0, 1, 0, 0];
-        g.top_tree.max = [1.0, 2e18, 0.0, 0.0];
-        let msg = g.tree_limit_error(Vec3::ZERO).expect("a box too far out");
-        assert!(
-            msg.contains("within ±1e18, and the scene reaches 2e18"),
-            "{msg}"
-        );
-        g.top_tree.max = [1.0, 1e17, 0.0, 0.0];
-        assert_eq!(g.tree_limit_error(Vec3::ZERO), None);
-        // The eye, for the top level; a mesh's box in its own space.
-        assert!(g.tree_limit_error(Vec3::new(0.0, 0.0, -3e18)).is_some());
-        g.meshes.push(GpuMesh::default());
-        g.meshes[0].tree.min = [-5e18, 0.0, 0.0, 0.0];
-        assert!(g.tree_limit_error(Vec3::ZERO).is_some());
-        // The binary BVH takes any finite coordinate.
-        g.accels = AccelChoice::both(AccelKind::Bvh);
-        assert_eq!(g.tree_limit_error(Vec3::new(0.0, 0.0, -3e18)), None);
+    fn coordinates_beyond_the_wide_walks_reach_are_refused() {
+        for kind in [AccelKind::Bvh4, AccelKind::Bvh8] {
+            let mut g = SceneGeometry {
+                accels: AccelChoice::both(kind),
+                ..Default::default()
+            };
+            g.top_tree.nodes = [0, 1, 0, 0];
+            g.top_tree.max = [1.0, 2e18, 0.0, 0.0];
+            let msg = g.tree_limit_error(Vec3::ZERO).expect("a box too far out");
+            assert!(
+                msg.contains("within ±1e18, and the scene reaches 2e18"),
+                "{kind:?}: {msg}"
+            );
+            g.top_tree.max = [1.0, 1e17, 0.0, 0.0];
+            assert_eq!(g.tree_limit_error(Vec3::ZERO), None);
+            // The eye, for the top level; a mesh's box in its own space.
+            assert!(g.tree_limit_error(Vec3::new(0.0, 0.0, -3e18)).is_some());
+            g.meshes.push(GpuMesh::default());
+            g.meshes[0].tree.min = [-5e18, 0.0, 0.0, 0.0];
+            assert!(g.tree_limit_error(Vec3::ZERO).is_some());
+            // The binary BVH takes any finite coordinate.
+            g.accels = AccelChoice::both(AccelKind::Bvh);
+            assert_eq!(g.tree_limit_error(Vec3::new(0.0, 0.0, -3e18)), None);
+        }
     }
 }
