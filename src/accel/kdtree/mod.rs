@@ -39,9 +39,12 @@ pub const MAX_DEPTH: usize = crate::gpu::KDTREE_MAX_DEPTH as usize;
 /// SAH cost of visiting an interior node (one plane distance, a 16-byte fetch, maybe a push),
 /// relative to [`INTERSECTION_COST`]. Measured with the walk's counts over 20 000 rays of the
 /// bunny and the 48 k dragon, the per-ray work `nodes + 1.5 · tests` is least at 1 (22.2 and
-/// 27.2) against 2 (22.8, 27.8) and 3 (23.7, 28.9); 2 would halve the tree (bunny: 161 → 84
-/// bytes a triangle) for those 3 %.
-pub const TRAVERSAL_COST: f64 = 1.0;
+/// 27.2) against 2 (22.8, 27.8) and 3 (23.7, 28.9); but 2 halves the tree (bunny 161 → 84,
+/// 202 k dragon 157 → 81 bytes a triangle) and takes 0.64 of the build, for kernel walks
+/// 0.91–1.0 as fast on lavapipe (docs/BENCHMARKS.md), and a tree half the size stays within
+/// the device's storage-buffer range, and so off the slower address path, for meshes twice as
+/// large.
+pub const TRAVERSAL_COST: f64 = 2.0;
 
 /// SAH cost of testing one primitive.
 pub const INTERSECTION_COST: f64 = 1.5;

@@ -324,9 +324,13 @@ fn empty_and_single_primitive() {
     let (hit, cost) = tree.walk(&away, Query::Closest, |_, _| panic!("culled"));
     assert_eq!((hit, cost), (None, WalkCost::default()));
 
-    // One small triangle in a large root: the empty space around it is cut off.
+    // A cluster of small triangles in a corner of a large root, and one in the far corner:
+    // the empty space around the cluster is cut off.
     let mut mesh = Mesh::default();
-    mesh.push([Vec3::ZERO, Vec3::X, Vec3::Y]);
+    for k in 0..8 {
+        let o = Vec3::splat(0.1 * k as f32);
+        mesh.push([o, o + Vec3::X * 0.2, o + Vec3::Y * 0.2]);
+    }
     mesh.push([
         Vec3::splat(10.0),
         Vec3::splat(10.0) + Vec3::X,
