@@ -47,9 +47,36 @@ struct Entry {
     primitive: u32,
 }
 
-/// Builds the BVH; `threads >= 1`.
+/// Builds the BVH and measures it; `threads >= 1`.
 pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (Bvh, BvhStats) {
     let start = Instant::now();
+    let (bvh, skipped) = build_tree(prims, split, threads);
+    let build_seconds = start.elapsed().as_secs_f64();
+    let offered = prims.len();
+    let bytes = bvh.bytes();
+    let stats = BvhStats {
+        build_seconds,
+        primitives: offered,
+        skipped,
+        nodes: bvh.nodes.len(),
+        leaves: bvh.nodes.iter().filter(|n| n.is_leaf()).count(),
+        max_depth: bvh.depth(),
+        references: bvh.references.len(),
+        bytes,
+        bytes_per_primitive: if offered > 0 {
+            bytes as f64 / offered as f64
+        } else {
+            0.0
+        },
+        sah_cost: bvh.sah_cost(),
+    };
+    log::debug!("bvh ({split:?}) built: {stats:?}");
+    (bvh, stats)
+}
+
+/// Builds the BVH alone (what a wide tree is collapsed from); returns it and how many
+/// primitives it left out. `threads >= 1`.
+pub(super) fn build_tree(prims: &impl Primitives, split: Split, threads: usize) -> (Bvh, usize) {
     let offered = prims.len();
     // Primitive, reference and node indices are u32, and `N` primitives make up to `2N - 1`
     // nodes.
@@ -97,42 +124,22 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
     }
     let bounded = entries.len();
 
-    let bvh = if entries.is_empty() {
-        Bvh::default()
-    } else {
-        let workers = Workers::new(threads);
-        let mut nodes = Vec::with_capacity(2 * bounded - 1);
-        nodes.push(BvhNode::default());
-        let context = Context {
-            split,
-            workers: &workers,
-        };
-        subtree(&mut entries, bounds, 0, 0, context, &mut nodes, 0);
-        Bvh {
-            nodes,
-            references: entries.iter().map(|e| e.primitive).collect(),
-        }
+    if entries.is_empty() {
+        return (Bvh::default(), offered);
+    }
+    let workers = Workers::new(threads);
+    let mut nodes = Vec::with_capacity(2 * bounded - 1);
+    nodes.push(BvhNode::default());
+    let context = Context {
+        split,
+        workers: &workers,
     };
-
-    let bytes = bvh.bytes();
-    let stats = BvhStats {
-        build_seconds: start.elapsed().as_secs_f64(),
-        primitives: offered,
-        skipped: offered - bounded,
-        nodes: bvh.nodes.len(),
-        leaves: bvh.nodes.iter().filter(|n| n.is_leaf()).count(),
-        max_depth: bvh.depth(),
-        references: bvh.references.len(),
-        bytes,
-        bytes_per_primitive: if offered > 0 {
-            bytes as f64 / offered as f64
-        } else {
-            0.0
-        },
-        sah_cost: bvh.sah_cost(),
+    subtree(&mut entries, bounds, 0, 0, context, &mut nodes, 0);
+    let bvh = Bvh {
+        nodes,
+        references: entries.iter().map(|e| e.primitive).collect(),
     };
-    log::debug!("bvh ({split:?}) built: {stats:?}");
-    (bvh, stats)
+    (bvh, offered - bounded)
 }
 
 /// The bounds of a node's primitives and of their centroids.

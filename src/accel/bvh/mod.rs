@@ -152,6 +152,16 @@ impl Bvh {
         build::build(prims, split, threads.max(1))
     }
 
+    /// [`Bvh::build_with`] without measuring the tree (what a wide tree is collapsed from):
+    /// the tree and how many primitives it left out.
+    pub(crate) fn build_tree(
+        prims: &impl Primitives,
+        split: Split,
+        threads: usize,
+    ) -> (Bvh, usize) {
+        build::build_tree(prims, split, threads.max(1))
+    }
+
     /// Bytes of the two arrays the GPU reads: `nodes` (32 each) and `references` (4 each).
     pub fn bytes(&self) -> usize {
         std::mem::size_of_val(self.nodes.as_slice())

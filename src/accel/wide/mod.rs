@@ -288,20 +288,21 @@ impl<N: WideNode> WideBvh<N> {
     /// the build time covers both steps.
     pub fn build_with(prims: &impl Primitives, split: Split, threads: usize) -> (Self, BvhStats) {
         let start = Instant::now();
-        let (binary, binary_stats) = Bvh::build_with(prims, split, threads);
+        let (binary, skipped) = Bvh::build_tree(prims, split, threads);
+        let primitives = prims.len();
         let wide = Self::collapse(binary);
         let bytes = wide.bytes();
         let stats = BvhStats {
             build_seconds: start.elapsed().as_secs_f64(),
-            primitives: binary_stats.primitives,
-            skipped: binary_stats.skipped,
+            primitives,
+            skipped,
             nodes: wide.nodes.len(),
             leaves: wide.leaves(),
             max_depth: wide.depth(),
             references: wide.references.len(),
             bytes,
-            bytes_per_primitive: if binary_stats.primitives > 0 {
-                bytes as f64 / binary_stats.primitives as f64
+            bytes_per_primitive: if primitives > 0 {
+                bytes as f64 / primitives as f64
             } else {
                 0.0
             },
