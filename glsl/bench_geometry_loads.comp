@@ -15,7 +15,7 @@ void main() {
         return;
     }
     uint triangles = max(pc.pixel_count, 1u);
-    GpuMesh m = meshes[0];
+    GpuMesh m = mesh_at(0);
     vec3 sum = vec3(0.0);
     uint h = i;
     for (uint k = 0u; k < BENCH_TRIANGLES; ++k) {

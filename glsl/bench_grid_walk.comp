@@ -49,12 +49,12 @@ void main() {
             uvec2 range = grid_cell(grid_walk_cell(frame.top_grid, w));
             seen.x += 1u;
             for (uint k = 0u; k < range.y; ++k) {
-                GpuObject obj = objects[grid_reference(frame.top_grid.reference_base.x + range.x + k)];
+                GpuObject obj = object_at(grid_reference(frame.top_grid.reference_base.x + range.x + k));
                 if (obj.kind == OBJECT_MESH) {
-                    GpuInstance inst = instances[obj.instance];
+                    GpuInstance inst = instance_at(obj.instance);
                     vec3 lo, ld;
                     instance_ray(inst, ray.origin, ray.direction, lo, ld);
-                    seen += walk_mesh(meshes[inst.mesh], lo, ld, max(cell_entry, 0.0), cell_exit);
+                    seen += walk_mesh(mesh_at(inst.mesh), lo, ld, max(cell_entry, 0.0), cell_exit);
                 }
             }
         } while (grid_walk_next(frame.top_grid, w));

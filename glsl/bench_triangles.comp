@@ -44,9 +44,9 @@ void main() {
     RayItem ray = rays_in[i];
     HitItem closest = hits[i];
     uint triangles = max(pc.pixel_count, 1u);
-    GpuMesh m = meshes[0];
+    GpuMesh m = mesh_at(0);
     vec3 o, d;
-    instance_ray(instances[objects[0].instance], ray.origin, ray.direction, o, d);
+    instance_ray(instance_at(object_at(0).instance), ray.origin, ray.direction, o, d);
 #if TRIANGLE_LAYOUT != 2
     WatertightRay wr = watertight_ray(d);
 #endif

@@ -118,7 +118,7 @@ struct Shading {
 // makes of the two inlined copies.
 bool light_contribution(Shading sh, uint l, uint k, out vec3 contribution, out vec3 target) {
     contribution = vec3(0.0);
-    GpuLight light = lights[l];
+    GpuLight light = light_at(l);
     target = light_sample_point(light, l, k, sh.p, sh.pixel, sh.depth);
     vec3 to_light = target - sh.p;
     float dist = length(to_light);
@@ -251,7 +251,7 @@ void main() {
             ray_time = query_time(ray.pixel);
             Surface surface = surface_at(hit, sh.p);
             sh.material = surface.material;
-            GpuMaterial m = materials[surface.material];
+            GpuMaterial m = material_at(surface.material);
             sh.specular_diffuse = m.specular_color_diffuse;
             sh.ks = m.transmission_color_specular.w;
             sh.shininess = m.shininess_kr_kt_ior.x;
@@ -284,7 +284,7 @@ void main() {
             // The ray's shadow samples so far: frame.effects.y of them per hit.
             uint sample_index = 0u;
             for (uint l = 0u; LIGHT_LOOP != 0 && l < frame.light_count; ++l) {
-                uint samples = lights[l].samples;
+                uint samples = light_at(l).samples;
                 for (uint k = 0u; k < samples; ++k) {
                     vec3 c;
                     vec3 target;
@@ -396,7 +396,7 @@ void main() {
     // Shadow samples not yet visited, this one included.
     uint remaining = frame.effects.y;
     for (uint l = 0u; l < frame.light_count && written < shadow_count; ++l) {
-        uint samples = lights[l].samples;
+        uint samples = light_at(l).samples;
         for (uint k = 0u; k < samples && written < shadow_count; ++k) {
             vec3 c;
             vec3 target;

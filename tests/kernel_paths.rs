@@ -1,6 +1,7 @@
 //! The kernels' alternative paths render the same frame to the bit, with the same statistics:
-//! the two load paths for geometry and grids (descriptor-bound storage buffers and buffer device
-//! addresses, chosen per array), and per-ray against per-workgroup atomics.
+//! the three load paths for geometry, grids and the scene's arrays (descriptor-bound storage
+//! buffers, uniform buffers and buffer device addresses, chosen per array), and per-ray against
+//! per-workgroup atomics.
 
 mod common;
 
@@ -9,8 +10,19 @@ use std::path::{Path, PathBuf};
 use luch::gpu::{
     GEOMETRY_ARRAYS_ALL, GEOMETRY_ARRAY_CELLS, GEOMETRY_ARRAY_NODES, GEOMETRY_ARRAY_NORMALS,
     GEOMETRY_ARRAY_POSITIONS, GEOMETRY_ARRAY_REFERENCES, GEOMETRY_ARRAY_TRIANGLES,
+    SCENE_ARRAY_INSTANCES, SCENE_ARRAY_LIGHTS, SCENE_ARRAY_MATERIALS, SCENE_ARRAY_MESHES,
+    SCENE_ARRAY_OBJECTS, UNIFORM_ARRAY_BYTES,
 };
-use luch::render::{addressed_arrays, Atomics, Frame, GeometryAccess, RenderOptions, Renderer};
+use luch::render::{
+    array_paths, ArrayLimits, ArrayPaths, Atomics, Frame, GeometryAccess, RenderOptions, Renderer,
+};
+
+/// Every scene array's bit.
+const SCENE_ARRAYS_ALL: u32 = SCENE_ARRAY_OBJECTS
+    | SCENE_ARRAY_MATERIALS
+    | SCENE_ARRAY_LIGHTS
+    | SCENE_ARRAY_MESHES
+    | SCENE_ARRAY_INSTANCES;
 use luch::scene::Scene;
 
 /// An octahedron with per-vertex normals and two MTL materials (glass and a red plastic), so
@@ -129,11 +141,15 @@ fn render(
     context: &std::sync::Arc<luch::vk::Context>,
     scene: &Scene,
     options: RenderOptions,
-) -> (Frame, u32) {
+) -> (Frame, ArrayPaths) {
     let renderer = Renderer::new(context, scene, options).expect("renderer");
     let frame = renderer.render().expect("render");
     common::assert_no_validation_messages(context);
-    (frame, renderer.addressed_arrays())
+    let paths = ArrayPaths {
+        addressed: renderer.addressed_arrays(),
+        uniform: renderer.uniform_arrays(),
+    };
+    (frame, paths)
 }
 
 /// Frames must agree to the bit: film, pixels and every statistic of every wave.
@@ -155,7 +171,7 @@ fn assert_same(a: &Frame, b: &Frame, what: &str) {
 }
 
 #[test]
-fn descriptor_and_address_paths_render_the_same_bits() {
+fn descriptor_uniform_and_address_paths_render_the_same_bits() {
     let Some(context) = common::context() else {
         return;
     };
@@ -164,16 +180,35 @@ fn descriptor_and_address_paths_render_the_same_bits() {
         geometry_access,
         ..Default::default()
     };
-    let (bound, bound_bits) = render(&context, &scene, options(GeometryAccess::Descriptor));
-    let (addressed, addressed_bits) = render(&context, &scene, options(GeometryAccess::Address));
-    let (auto, auto_bits) = render(&context, &scene, options(GeometryAccess::Auto));
-    assert_eq!(bound_bits, 0);
-    assert_eq!(addressed_bits, GEOMETRY_ARRAYS_ALL);
-    assert_eq!(auto_bits, 0, "a small scene fits every binding");
+    let (bound, bound_paths) = render(&context, &scene, options(GeometryAccess::Descriptor));
+    let (addressed, addressed_paths) = render(&context, &scene, options(GeometryAccess::Address));
+    let (uniform, uniform_paths) = render(&context, &scene, options(GeometryAccess::Uniform));
+    let (auto, auto_paths) = render(&context, &scene, options(GeometryAccess::Auto));
+    assert_eq!(bound_paths, ArrayPaths::default());
+    assert_eq!(
+        addressed_paths,
+        ArrayPaths {
+            addressed: GEOMETRY_ARRAYS_ALL,
+            uniform: 0
+        }
+    );
+    assert_eq!(
+        uniform_paths,
+        ArrayPaths {
+            addressed: 0,
+            uniform: GEOMETRY_ARRAYS_ALL | SCENE_ARRAYS_ALL
+        },
+        "a small scene fits every uniform block"
+    );
+    // `auto` reads through uniform buffers on a CPU device (lavapipe) and nowhere else.
+    let cpu = context.info.device_type == ash::vk::PhysicalDeviceType::CPU;
+    let expected = if cpu { uniform_paths } else { bound_paths };
+    assert_eq!(auto_paths, expected, "auto on {}", context.info.name);
     // The scene is not trivial: its rays hit meshes, refract and cast filtered shadows.
     assert!(bound.stats.rays() > 96 * 64 + 1000 && bound.stats.shadow_rays() > 5000);
     assert!(bound.film.iter().any(|p| p[0] != p[2]));
     assert_same(&bound, &addressed, "address vs descriptor");
+    assert_same(&bound, &uniform, "uniform vs descriptor");
     assert_same(&bound, &auto, "auto vs descriptor");
 }
 
@@ -225,7 +260,8 @@ fn auto_addresses_exactly_the_arrays_above_the_binding_limit() {
             binding_limit: Some(limit),
             ..Default::default()
         };
-        let (frame, got) = render(&context, &scene, options);
+        let (frame, paths) = render(&context, &scene, options);
+        let got = paths.addressed;
         let expected = sizes
             .iter()
             .zip(bits)
@@ -258,35 +294,79 @@ fn auto_addresses_exactly_the_arrays_above_the_binding_limit() {
 }
 
 #[test]
-fn addressed_arrays_follow_access_and_limit() {
+fn array_paths_follow_access_device_and_limits() {
     let sizes = [100, 200, 300, 50, 400, 16];
-    assert_eq!(addressed_arrays(GeometryAccess::Auto, sizes, 1000), Ok(0));
+    let scene = [80, 96, 192, 144, 70_000];
+    let limits = |storage, uniform, prefer_uniform| ArrayLimits {
+        storage,
+        uniform,
+        prefer_uniform,
+    };
+    let paths = |addressed, uniform| Ok(ArrayPaths { addressed, uniform });
+    let gpu = limits(1000, Some(UNIFORM_ARRAY_BYTES as u64), false);
+    let cpu = limits(1000, Some(UNIFORM_ARRAY_BYTES as u64), true);
+    let get = |access, sizes, limits| array_paths(access, sizes, scene, limits);
+    assert_eq!(get(GeometryAccess::Auto, sizes, gpu), paths(0, 0));
+    // On a CPU device every array that fits its uniform block goes there; the mesh instances
+    // (70 000 bytes) do not fit.
+    let small_scene = SCENE_ARRAYS_ALL & !SCENE_ARRAY_INSTANCES;
+    let all_uniform = paths(0, GEOMETRY_ARRAYS_ALL | small_scene);
+    assert_eq!(get(GeometryAccess::Auto, sizes, cpu), all_uniform);
+    assert_eq!(get(GeometryAccess::Uniform, sizes, gpu), all_uniform);
+    // A device that cannot bind a whole uniform block reads none there.
+    let small_ubo = limits(1000, None, true);
+    assert_eq!(get(GeometryAccess::Uniform, sizes, small_ubo), paths(0, 0));
     assert_eq!(
-        addressed_arrays(GeometryAccess::Address, sizes, 1000),
-        Ok(GEOMETRY_ARRAYS_ALL)
+        get(GeometryAccess::Address, sizes, cpu),
+        paths(GEOMETRY_ARRAYS_ALL, 0)
+    );
+    assert_eq!(get(GeometryAccess::Descriptor, sizes, cpu), paths(0, 0));
+    assert_eq!(
+        get(GeometryAccess::Auto, sizes, limits(250, None, false)),
+        paths(GEOMETRY_ARRAY_TRIANGLES | GEOMETRY_ARRAY_REFERENCES, 0)
+    );
+    // Exactly the limit still fits, for either kind of binding.
+    assert_eq!(
+        get(GeometryAccess::Auto, sizes, limits(300, None, false)),
+        paths(GEOMETRY_ARRAY_REFERENCES, 0)
     );
     assert_eq!(
-        addressed_arrays(GeometryAccess::Descriptor, sizes, 1000),
-        Ok(0)
+        get(
+            GeometryAccess::Uniform,
+            sizes,
+            limits(1000, Some(300), false)
+        ),
+        paths(
+            0,
+            GEOMETRY_ARRAYS_ALL & !GEOMETRY_ARRAY_REFERENCES
+                | SCENE_ARRAY_OBJECTS
+                | SCENE_ARRAY_MATERIALS
+                | SCENE_ARRAY_LIGHTS
+                | SCENE_ARRAY_MESHES
+        )
+    );
+    // Arrays too large for a uniform block follow `auto`'s storage rule.
+    assert_eq!(
+        get(
+            GeometryAccess::Uniform,
+            sizes,
+            limits(250, Some(150), false)
+        ),
+        paths(
+            GEOMETRY_ARRAY_TRIANGLES | GEOMETRY_ARRAY_REFERENCES,
+            GEOMETRY_ARRAY_POSITIONS
+                | GEOMETRY_ARRAY_CELLS
+                | GEOMETRY_ARRAY_NODES
+                | SCENE_ARRAY_OBJECTS
+                | SCENE_ARRAY_MATERIALS
+                | SCENE_ARRAY_MESHES
+        )
     );
     assert_eq!(
-        addressed_arrays(GeometryAccess::Auto, sizes, 250),
-        Ok(GEOMETRY_ARRAY_TRIANGLES | GEOMETRY_ARRAY_REFERENCES)
-    );
-    // Exactly the limit still fits.
-    assert_eq!(
-        addressed_arrays(GeometryAccess::Auto, sizes, 300),
-        Ok(GEOMETRY_ARRAY_REFERENCES)
-    );
-    assert_eq!(
-        addressed_arrays(GeometryAccess::Descriptor, sizes, 250),
+        get(GeometryAccess::Descriptor, sizes, limits(250, None, false)),
         Err(("mesh triangles", 300))
     );
-    for access in [
-        GeometryAccess::Auto,
-        GeometryAccess::Descriptor,
-        GeometryAccess::Address,
-    ] {
+    for access in GeometryAccess::ALL {
         assert_eq!(GeometryAccess::parse(access.name()), Some(access));
     }
     assert_eq!(GeometryAccess::parse("bda"), None);

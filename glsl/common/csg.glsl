@@ -59,13 +59,13 @@ bool csg_leaf_inside_first(uint leaf, uint kind, vec3 o, vec3 d) {
     }
     vec3 lo, ld;
     object_line(leaf, o, d, lo, ld);
-    vec4 a = objects[leaf].a;
+    vec4 a = object_at(leaf).a;
     if (kind == OBJECT_PLANE) {
         // The inside is the side opposite the normal.
         float along = dot(a.xyz, ld);
         return along != 0.0 ? along > 0.0 : dot(a.xyz, lo) < a.w;
     }
-    return quadric_inside_first(a, objects[leaf].b, objects[leaf].c, lo, ld);
+    return quadric_inside_first(a, object_at(leaf).b, object_at(leaf).c, lo, ld);
 }
 
 // The CSG `index`'s boundary crossings along o + t·d with lo < t < hi, in increasing t. With
@@ -76,8 +76,8 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
                bool first_only, out float t_hit, out uint part_hit, inout vec3 transmit) {
     t_hit = -1.0;
     part_hit = 0u;
-    uint first = floatBitsToUint(objects[index].a.x);
-    uint count = min(floatBitsToUint(objects[index].a.y), CSG_LEAVES);
+    uint first = floatBitsToUint(object_at(index).a.x);
+    uint count = min(floatBitsToUint(object_at(index).a.y), CSG_LEAVES);
     // Each leaf's upcoming crossings, the next in .x (T_INFINITY when there is none): taking
     // one shifts the rest down, so no lane indexes a vector by a per-lane number. The loops over
     // the leaves run to the constant CSG_LEAVES, so the driver can unroll them and keep this
@@ -94,8 +94,8 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
             continue;
         }
         uint leaf = first + i;
-        uint kind = objects[leaf].kind;
-        programs[i] = objects[leaf].program;
+        uint kind = object_at(leaf).kind;
+        programs[i] = object_at(leaf).program;
         COUNT_TEST(kind);
         bool in_leaf;
         if (scene_has(OBJECT_BLOB) && kind == OBJECT_BLOB) {
@@ -152,7 +152,7 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
             }
         }
         uint leaf = first + next;
-        if (scene_has(OBJECT_BLOB) && objects[leaf].kind == OBJECT_BLOB) {
+        if (scene_has(OBJECT_BLOB) && object_at(leaf).kind == OBJECT_BLOB) {
             // A blob's crossings are found one at a time.
             vec3 bo, bd;
             object_line(leaf, o, d, bo, bd);
@@ -176,7 +176,7 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
             return true;
         }
         if (t >= entry && t < exit) {
-            transmit *= crossing_filter(objects[leaf].material);
+            transmit *= crossing_filter(object_at(leaf).material);
             if (blocked(transmit)) {
                 return true;
             }

@@ -6,7 +6,7 @@
 
 // Filter of one surface crossing: 0 for opaque surfaces (or opaque shadows), else kt·Ot.
 vec3 crossing_filter(uint material) {
-    GpuMaterial m = materials[material];
+    GpuMaterial m = material_at(material);
     float kt = m.shininess_kr_kt_ior.z;
     if (frame.shadow_mode == SHADOWS_OPAQUE || kt <= 0.0) {
         return vec3(0.0);

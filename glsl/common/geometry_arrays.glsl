@@ -7,6 +7,12 @@
 // into one vector gather and a device-address load into a loop over the lanes. The host picks the
 // path per array and per renderer (src/render/buffers.rs, `GeometryAccess`) and hands it over as
 // the bits of a specialization constant, so the driver compiles only the path in use.
+//
+// An array that fits UNIFORM_ARRAY_BYTES can also be read through a uniform buffer (bit set in
+// UNIFORM_ARRAYS). llvmpipe loads a storage buffer lane by lane, in a loop with a bounds check
+// and a branch per lane and component, but a uniform buffer in one unrolled gather: uniform
+// reads are several times cheaper there (docs/BENCHMARKS.md "Small arrays in uniform
+// buffers"). On a GPU divergent uniform reads may serialise, so the host chooses.
 #ifndef LUCH_GEOMETRY_ARRAYS_GLSL
 #define LUCH_GEOMETRY_ARRAYS_GLSL
 
@@ -25,6 +31,15 @@ layout(std430, set = 0, binding = BINDING_CELLS) readonly buffer CellBlock { uve
 layout(std430, set = 0, binding = BINDING_REFERENCES) readonly buffer ReferenceBlock { uint bound_references[]; };
 layout(std430, set = 0, binding = BINDING_NODES) readonly buffer NodeBlock { uvec4 bound_nodes[]; };
 
+// The uniform blocks hold 16-byte words (std140 pads every array element to 16 bytes): cells
+// are two to a word and references four.
+layout(std140, set = 0, binding = BINDING_UNIFORM_POSITIONS) uniform UniformPositionBlock { vec4 uniform_positions[UNIFORM_WORDS]; };
+layout(std140, set = 0, binding = BINDING_UNIFORM_NORMALS) uniform UniformNormalBlock { vec4 uniform_normals[UNIFORM_WORDS]; };
+layout(std140, set = 0, binding = BINDING_UNIFORM_TRIANGLES) uniform UniformTriangleBlock { uvec4 uniform_triangles[UNIFORM_WORDS]; };
+layout(std140, set = 0, binding = BINDING_UNIFORM_CELLS) uniform UniformCellBlock { uvec4 uniform_cells[UNIFORM_WORDS]; };
+layout(std140, set = 0, binding = BINDING_UNIFORM_REFERENCES) uniform UniformReferenceBlock { uvec4 uniform_references[UNIFORM_WORDS]; };
+layout(std140, set = 0, binding = BINDING_UNIFORM_NODES) uniform UniformNodeBlock { uvec4 uniform_nodes[UNIFORM_WORDS]; };
+
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Vec4Array { vec4 items[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UVec4Array { uvec4 items[]; };
 layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer UVec2Array { uvec2 items[]; };
@@ -35,6 +50,9 @@ layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer Uin
 
 // Vertex position (xyz, w = 1) by index into the shared vertex array.
 vec4 geometry_position(uint i) {
+    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_POSITIONS) != 0u) {
+        return uniform_positions[i];
+    }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_POSITIONS) != 0u
                ? Vec4Array(frame.positions_normals_address.xy).items[i]
                : bound_positions[i];
@@ -42,6 +60,9 @@ vec4 geometry_position(uint i) {
 
 // Vertex normal (xyz, w = 0; zero when the mesh has none), by the same index as its position.
 vec4 geometry_normal(uint i) {
+    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_NORMALS) != 0u) {
+        return uniform_normals[i];
+    }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_NORMALS) != 0u
                ? Vec4Array(frame.positions_normals_address.zw).items[i]
                : bound_normals[i];
@@ -49,6 +70,9 @@ vec4 geometry_normal(uint i) {
 
 // Triangle: three vertex indices relative to its mesh's first vertex, and its MTL slot in w.
 uvec4 geometry_triangle(uint i) {
+    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_TRIANGLES) != 0u) {
+        return uniform_triangles[i];
+    }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_TRIANGLES) != 0u
                ? UVec4Array(frame.triangles_cells_address.xy).items[i]
                : bound_triangles[i];
@@ -56,6 +80,10 @@ uvec4 geometry_triangle(uint i) {
 
 // Grid cell: (first reference, reference count), by index into the shared cell array.
 uvec2 grid_cell(uint i) {
+    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_CELLS) != 0u) {
+        uvec4 w = uniform_cells[i >> 1u];
+        return (i & 1u) != 0u ? w.zw : w.xy;
+    }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_CELLS) != 0u
                ? UVec2Array(frame.triangles_cells_address.zw).items[i]
                : bound_cells[i];
@@ -63,6 +91,9 @@ uvec2 grid_cell(uint i) {
 
 // Grid or tree reference: a primitive index, by index into the shared reference array.
 uint grid_reference(uint i) {
+    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_REFERENCES) != 0u) {
+        return uniform_references[i >> 2u][i & 3u];
+    }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_REFERENCES) != 0u
                ? UintArray(frame.references_nodes_address.xy).items[i]
                : bound_references[i];
@@ -70,6 +101,9 @@ uint grid_reference(uint i) {
 
 // One 16-byte word of the shared tree-node array (a BVH node is two: bvh_walk.glsl).
 uvec4 accel_node(uint i) {
+    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_NODES) != 0u) {
+        return uniform_nodes[i];
+    }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_NODES) != 0u
                ? UVec4Array(frame.references_nodes_address.zw).items[i]
                : bound_nodes[i];

@@ -34,9 +34,9 @@ vec3 rotate_about(vec3 axis, float angle, vec3 x) {
 // The world-space line o + t·d moved back to where a moving object was at time 0, by motion
 // record `motion` at ray_time; the direction stays unnormalised, so t is unchanged.
 void motion_unmove(uint motion, inout vec3 o, inout vec3 d) {
-    vec4 velocity_angle = instances[motion].world_to_object[0];
-    vec3 origin = instances[motion].world_to_object[1].xyz;
-    vec3 axis = instances[motion].world_to_object[2].xyz;
+    vec4 velocity_angle = instance_at(motion).world_to_object[0];
+    vec3 origin = instance_at(motion).world_to_object[1].xyz;
+    vec3 axis = instance_at(motion).world_to_object[2].xyz;
     float angle = -ray_time * velocity_angle.w;
     o = rotate_about(axis, angle, o - origin - ray_time * velocity_angle.xyz) + origin;
     d = rotate_about(axis, angle, d);
@@ -44,8 +44,8 @@ void motion_unmove(uint motion, inout vec3 o, inout vec3 d) {
 
 // A world-space direction of the object at time 0 turned to where it is at ray_time.
 vec3 motion_turn(uint motion, vec3 n) {
-    vec4 velocity_angle = instances[motion].world_to_object[0];
-    vec3 axis = instances[motion].world_to_object[2].xyz;
+    vec4 velocity_angle = instance_at(motion).world_to_object[0];
+    vec3 axis = instance_at(motion).world_to_object[2].xyz;
     return rotate_about(axis, ray_time * velocity_angle.w, n);
 }
 

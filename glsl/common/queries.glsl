@@ -71,7 +71,7 @@ vec3 object_transmittance(uint index, uint kind, vec3 o, vec3 d, WatertightRay w
     if (scene_has(OBJECT_BLOB) && kind == OBJECT_BLOB) {
         vec3 bo, bd;
         object_line(index, o, d, bo, bd);
-        vec3 f = crossing_filter(objects[index].material);
+        vec3 f = crossing_filter(object_at(index).material);
         bool inside = blob_inside(index, bo + lo * bd);
         float t = lo;
         while (blob_next(index, bo, bd, t, min(hi, exit), inside, t)) {
@@ -86,7 +86,7 @@ vec3 object_transmittance(uint index, uint kind, vec3 o, vec3 d, WatertightRay w
         return transmit;
     }
     uint n = crossings_count(object_crossings(index, kind, o, d, wr), lo, hi, entry, exit);
-    return n > 0u ? filter_power(crossing_filter(objects[index].material), n) : transmit;
+    return n > 0u ? filter_power(crossing_filter(object_at(index).material), n) : transmit;
 }
 
 
@@ -176,7 +176,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     SweptObject swept = swept_none();
     uint index;
     while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
-        uint kind = objects[index].kind;
+        uint kind = object_at(index).kind;
         if (is_swept(kind)) {
             if (swept.index != index) {
                 COUNT_TEST(kind);
@@ -193,7 +193,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 candidates_limit(top_accel(), c, t_best);
             }
         } else if (kind == OBJECT_MESH) {
-            GpuInstance inst = instances[objects[index].instance];
+            GpuInstance inst = instance_at(object_at(index).instance);
             vec3 lo, ld;
             instance_ray_at(inst, o, d, lo, ld);
             // Hits before this cell were searched in the earlier cells, which reference the
@@ -201,7 +201,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
             float t_local = min(t_best, c.exit);
             uint tri;
             vec2 uv;
-            if (mesh_closest(meshes[inst.mesh], lo, ld, max(c.entry, 0.0), false, t_local, tri, uv) && t_local > 0.0 &&
+            if (mesh_closest(mesh_at(inst.mesh), lo, ld, max(c.entry, 0.0), false, t_local, tri, uv) && t_local > 0.0 &&
                 hit_wins(t_local, int(index), tri, t_best, best, primitive)) {
                 t_best = t_local;
                 primitive = tri;
@@ -248,7 +248,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
     uint swept = 0xffffffffu;
     uint index;
     while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
-        uint kind = objects[index].kind;
+        uint kind = object_at(index).kind;
         if (is_swept(kind)) {
             if (swept != index) {
                 COUNT_TEST(kind);
@@ -261,13 +261,13 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
                 }
             }
         } else if (kind == OBJECT_MESH) {
-            GpuInstance inst = instances[objects[index].instance];
+            GpuInstance inst = instance_at(object_at(index).instance);
             vec3 lo, ld;
             instance_ray_at(inst, o, d, lo, ld);
             float t_local = min(tmax, c.exit);
             uint tri;
             vec2 uv;
-            if (mesh_closest(meshes[inst.mesh], lo, ld, max(c.entry, 0.0), true, t_local, tri, uv) && t_local > 0.0) {
+            if (mesh_closest(mesh_at(inst.mesh), lo, ld, max(c.entry, 0.0), true, t_local, tri, uv) && t_local > 0.0) {
                 return true;
             }
         } else {
@@ -329,7 +329,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
         COUNT_TEST(OBJECT_PLANE);
         uint n = crossings_count(object_crossings(index, OBJECT_PLANE, o, d, wr), 0.0, 1.0, -T_INFINITY, T_INFINITY);
         if (n > 0u) {
-            transmit *= filter_power(crossing_filter(objects[index].material), n);
+            transmit *= filter_power(crossing_filter(object_at(index).material), n);
         }
     }
     if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
@@ -341,12 +341,12 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     }
     uint index;
     while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
-        uint kind = objects[index].kind;
+        uint kind = object_at(index).kind;
         if (kind == OBJECT_MESH) {
-            GpuInstance inst = instances[objects[index].instance];
+            GpuInstance inst = instance_at(object_at(index).instance);
             vec3 lo, ld;
             instance_ray_at(inst, o, d, lo, ld);
-            transmit *= mesh_transmittance(inst, meshes[inst.mesh], objects[index].material, lo, ld, max(c.entry, 0.0),
+            transmit *= mesh_transmittance(inst, mesh_at(inst.mesh), object_at(index).material, lo, ld, max(c.entry, 0.0),
                                            min(c.exit, 1.0));
         } else {
             COUNT_TEST(kind);

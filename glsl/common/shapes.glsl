@@ -57,34 +57,34 @@ Crossings object_crossings_local(uint index, uint kind, vec3 o, vec3 d, Watertig
     Crossings c = crossings_none();
     switch (kind) {
     case OBJECT_SPHERE:
-        if (scene_has(OBJECT_SPHERE)) sphere_crossings(objects[index].a, o, d, c);
+        if (scene_has(OBJECT_SPHERE)) sphere_crossings(object_at(index).a, o, d, c);
         break;
     case OBJECT_PLANE:
-        if (scene_has(OBJECT_PLANE)) plane_crossings(objects[index].a, o, d, c);
+        if (scene_has(OBJECT_PLANE)) plane_crossings(object_at(index).a, o, d, c);
         break;
     case OBJECT_TRIANGLE:
-        if (scene_has(OBJECT_TRIANGLE)) triangle_crossings(objects[index].a.xyz, objects[index].b.xyz, objects[index].c.xyz, o, wr, c);
+        if (scene_has(OBJECT_TRIANGLE)) triangle_crossings(object_at(index).a.xyz, object_at(index).b.xyz, object_at(index).c.xyz, o, wr, c);
         break;
     case OBJECT_MESH:
         // Meshes are walked triangle by triangle (queries.glsl), never crossed as a whole.
         break;
     case OBJECT_BOX:
-        if (scene_has(OBJECT_BOX)) box_crossings(objects[index].a, objects[index].b, o, d, c);
+        if (scene_has(OBJECT_BOX)) box_crossings(object_at(index).a, object_at(index).b, o, d, c);
         break;
     case OBJECT_DISK:
-        if (scene_has(OBJECT_DISK)) disk_crossings(objects[index].a, o, d, c);
+        if (scene_has(OBJECT_DISK)) disk_crossings(object_at(index).a, o, d, c);
         break;
     case OBJECT_CYLINDER:
-        if (scene_has(OBJECT_CYLINDER)) cylinder_crossings(objects[index].a, o, d, c);
+        if (scene_has(OBJECT_CYLINDER)) cylinder_crossings(object_at(index).a, o, d, c);
         break;
     case OBJECT_CONE:
-        if (scene_has(OBJECT_CONE)) cone_crossings(objects[index].a, o, d, c);
+        if (scene_has(OBJECT_CONE)) cone_crossings(object_at(index).a, o, d, c);
         break;
     case OBJECT_TORUS:
-        if (scene_has(OBJECT_TORUS)) torus_crossings(objects[index].a, o, d, c);
+        if (scene_has(OBJECT_TORUS)) torus_crossings(object_at(index).a, o, d, c);
         break;
     case OBJECT_QUADRIC:
-        if (scene_has(OBJECT_QUADRIC)) quadric_crossings(objects[index].a, objects[index].b, objects[index].c, objects[index].d, o, d, c);
+        if (scene_has(OBJECT_QUADRIC)) quadric_crossings(object_at(index).a, object_at(index).b, object_at(index).c, object_at(index).d, o, d, c);
         break;
     case OBJECT_CSG:
     case OBJECT_BLOB:
@@ -99,9 +99,9 @@ Crossings object_crossings_local(uint index, uint kind, vec3 o, vec3 d, Watertig
 void object_line(uint index, vec3 o, vec3 d, out vec3 lo, out vec3 ld) {
     lo = o;
     ld = d;
-    uint instance = scene_transformed() ? objects[index].instance : NO_INSTANCE;
+    uint instance = scene_transformed() ? object_at(index).instance : NO_INSTANCE;
     if (instance != NO_INSTANCE) {
-        instance_ray_at(instances[instance], o, d, lo, ld);
+        instance_ray_at(instance_at(instance), o, d, lo, ld);
     }
 }
 
@@ -111,7 +111,7 @@ Crossings object_crossings(uint index, uint kind, vec3 o, vec3 d, WatertightRay 
     vec3 lo, ld;
     object_line(index, o, d, lo, ld);
     // A moving triangle is crossed in its time-0 frame (a static one is always in world space).
-    if (scene_moves() && scene_has(OBJECT_TRIANGLE) && kind == OBJECT_TRIANGLE && objects[index].instance != NO_INSTANCE) {
+    if (scene_moves() && scene_has(OBJECT_TRIANGLE) && kind == OBJECT_TRIANGLE && object_at(index).instance != NO_INSTANCE) {
         wr = watertight_ray(ld);
     }
     return object_crossings_local(index, kind, lo, ld, wr);
@@ -122,13 +122,13 @@ vec3 object_normal_local(uint index, uint kind, vec3 p, uint part) {
     vec3 n = vec3(0.0);
     switch (kind) {
     case OBJECT_SPHERE:
-        if (scene_has(OBJECT_SPHERE)) n = sphere_normal(objects[index].a, p);
+        if (scene_has(OBJECT_SPHERE)) n = sphere_normal(object_at(index).a, p);
         break;
     case OBJECT_PLANE:
-        if (scene_has(OBJECT_PLANE)) n = plane_normal(objects[index].a);
+        if (scene_has(OBJECT_PLANE)) n = plane_normal(object_at(index).a);
         break;
     case OBJECT_TRIANGLE:
-        if (scene_has(OBJECT_TRIANGLE)) n = triangle_normal(objects[index].a.xyz, objects[index].b.xyz, objects[index].c.xyz);
+        if (scene_has(OBJECT_TRIANGLE)) n = triangle_normal(object_at(index).a.xyz, object_at(index).b.xyz, object_at(index).c.xyz);
         break;
     case OBJECT_MESH:
         // Mesh normals come from their triangles (surface.glsl).
@@ -143,13 +143,13 @@ vec3 object_normal_local(uint index, uint kind, vec3 p, uint part) {
         if (scene_has(OBJECT_CYLINDER)) n = cylinder_normal(p, part);
         break;
     case OBJECT_CONE:
-        if (scene_has(OBJECT_CONE)) n = cone_normal(objects[index].a, p, part);
+        if (scene_has(OBJECT_CONE)) n = cone_normal(object_at(index).a, p, part);
         break;
     case OBJECT_TORUS:
-        if (scene_has(OBJECT_TORUS)) n = torus_normal(objects[index].a, p);
+        if (scene_has(OBJECT_TORUS)) n = torus_normal(object_at(index).a, p);
         break;
     case OBJECT_QUADRIC:
-        if (scene_has(OBJECT_QUADRIC)) n = quadric_normal(objects[index].a, objects[index].b, objects[index].c, p);
+        if (scene_has(OBJECT_QUADRIC)) n = quadric_normal(object_at(index).a, object_at(index).b, object_at(index).c, p);
         break;
     case OBJECT_CSG:
         // A CSG's normal is its leaf's (surface.glsl).
@@ -164,12 +164,12 @@ vec3 object_normal_local(uint index, uint kind, vec3 p, uint part) {
 // The outward unit normal, in world space, of part `part` of analytic object `index` at the
 // world-space point p.
 vec3 object_normal(uint index, vec3 p, uint part) {
-    uint kind = objects[index].kind;
-    uint instance = scene_transformed() ? objects[index].instance : NO_INSTANCE;
+    uint kind = object_at(index).kind;
+    uint instance = scene_transformed() ? object_at(index).instance : NO_INSTANCE;
     if (instance == NO_INSTANCE) {
         return object_normal_local(index, kind, p, part);
     }
-    GpuInstance inst = instances[instance];
+    GpuInstance inst = instance_at(instance);
     vec3 lp, unused;
     instance_ray_at(inst, p, vec3(0.0), lp, unused);
     return transform_normal_at(inst, object_normal_local(index, kind, lp, part));
@@ -179,7 +179,7 @@ vec3 object_normal(uint index, vec3 p, uint part) {
 // that transmitted rays pass straight through.
 bool object_is_solid(uint index) {
     bool solid = false;
-    switch (objects[index].kind) {
+    switch (object_at(index).kind) {
     case OBJECT_SPHERE:
     case OBJECT_BOX:
     case OBJECT_TORUS:
@@ -190,10 +190,10 @@ bool object_is_solid(uint index) {
         solid = true;
         break;
     case OBJECT_CYLINDER:
-        solid = objects[index].a.y == 0.0;
+        solid = object_at(index).a.y == 0.0;
         break;
     case OBJECT_CONE:
-        solid = objects[index].a.z == 0.0;
+        solid = object_at(index).a.z == 0.0;
         break;
     case OBJECT_PLANE:
     case OBJECT_TRIANGLE:

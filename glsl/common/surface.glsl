@@ -13,16 +13,16 @@ struct Surface {
 
 Surface surface_at(HitItem hit, vec3 p) {
     // Fields one by one: each storage-buffer load is a gather on SIMD implementations.
-    uint kind = objects[hit.object].kind;
+    uint kind = object_at(hit.object).kind;
     Surface s;
-    s.material = objects[hit.object].material;
+    s.material = object_at(hit.object).material;
     s.closed = object_is_solid(hit.object);
     if (scene_has(OBJECT_CSG) && kind == OBJECT_CSG) {
         // The leaf whose boundary was crossed: its material and its normal, flipped on a
         // subtracted child's surface.
-        uint leaf = floatBitsToUint(objects[hit.object].a.x) + (hit.primitive >> CSG_LEAF_SHIFT);
+        uint leaf = floatBitsToUint(object_at(hit.object).a.x) + (hit.primitive >> CSG_LEAF_SHIFT);
         vec3 n = object_normal(leaf, p, hit.primitive & CSG_PART_MASK);
-        s.material = objects[leaf].material;
+        s.material = object_at(leaf).material;
         s.geometric_normal = (hit.primitive & CSG_FLIP) != 0u ? -n : n;
         s.shading_normal = s.geometric_normal;
         return s;
@@ -33,8 +33,8 @@ Surface surface_at(HitItem hit, vec3 p) {
         return s;
     }
     // Mesh: normals come back to world space by the inverse transpose of the instance transform.
-    GpuInstance inst = instances[objects[hit.object].instance];
-    GpuMesh m = meshes[inst.mesh];
+    GpuInstance inst = instance_at(object_at(hit.object).instance);
+    GpuMesh m = mesh_at(inst.mesh);
     uvec4 idx = mesh_triangle(m, hit.primitive);
     vec3 v0 = mesh_vertex(m, idx.x);
     vec3 face = cross(mesh_vertex(m, idx.y) - v0, mesh_vertex(m, idx.z) - v0);

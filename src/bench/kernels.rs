@@ -48,7 +48,9 @@ use super::kernel_data::{
 use super::kernel_report::{Check, KernelReport, Rung};
 use super::{BenchOptions, MeshBench, Summary};
 use crate::gpu::{self, HitItem, RayItem, ShadowRay};
-use crate::render::{FilmAtomics, GeometryAccess, Probe, ProbeKernel, RenderOptions, Renderer};
+use crate::render::{
+    FilmAtomics, GeometryAccess, Probe, ProbeArrays, ProbeKernel, RenderOptions, Renderer,
+};
 use crate::scene::{Mesh, Scene};
 use crate::vk::{Context, ContextDesc};
 use crate::{Error, Result};
@@ -84,12 +86,12 @@ enum Reference {
     Rung { name: String, exact: bool },
 }
 
-/// One rung to add: its name, kernel, whether every geometry array goes by address, and what
-/// its records must equal.
+/// One rung to add: its name, kernel, the geometry arrays' path, and what its records must
+/// equal.
 struct Step {
     name: String,
     kernel: &'static str,
-    addressed: bool,
+    arrays: ProbeArrays,
     reads_hits: bool,
     reference: Option<Reference>,
 }
@@ -98,7 +100,7 @@ fn step(name: &str, kernel: &'static str) -> Step {
     Step {
         name: name.to_string(),
         kernel,
-        addressed: false,
+        arrays: ProbeArrays::Storage,
         reads_hits: false,
         reference: None,
     }
@@ -107,7 +109,14 @@ fn step(name: &str, kernel: &'static str) -> Step {
 impl Step {
     fn addressed(self) -> Step {
         Step {
-            addressed: true,
+            arrays: ProbeArrays::Address,
+            ..self
+        }
+    }
+
+    fn uniform(self) -> Step {
+        Step {
+            arrays: ProbeArrays::Uniform,
             ..self
         }
     }
@@ -246,9 +255,14 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
             .checked(Reference::Cpu(slabs(gpu::BENCH_BOXES, false))),
             step("geometry loads (descriptor)", "bench_geometry_loads"),
             step("geometry loads (address)", "bench_geometry_loads").addressed(),
+            step("geometry loads (uniform)", "bench_geometry_loads").uniform(),
             step(indexed, "bench_triangles").reading_hits(),
             step("triangle tests, indexed (address)", "bench_triangles")
                 .addressed()
+                .reading_hits()
+                .checked(same_as(indexed, true)),
+            step("triangle tests, indexed (uniform)", "bench_triangles")
+                .uniform()
                 .reading_hits()
                 .checked(same_as(indexed, true)),
             step(
@@ -266,13 +280,15 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
             step("grid walk (descriptor)", "bench_grid_walk"),
             step("grid walk, DDA only (descriptor)", "bench_grid_walk_dda"),
             step("grid walk (address)", "bench_grid_walk").addressed(),
+            step("grid walk (uniform)", "bench_grid_walk").uniform(),
             step("closest_hit (descriptor)", "closest_hit"),
             step("closest_hit (address)", "closest_hit").addressed(),
+            step("closest_hit (uniform)", "closest_hit").uniform(),
         ]);
         for s in steps {
             plans.push(Plan {
                 probe: Probe {
-                    force_addressed: s.addressed,
+                    arrays: s.arrays,
                     ..Default::default()
                 },
                 name: s.name,

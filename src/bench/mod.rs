@@ -576,7 +576,8 @@ impl MeshBench {
                 overhead_seconds: overhead,
                 overhead_rays,
                 hit_disagreements,
-                addressed_arrays: crate::render::geometry_array_names(renderer.addressed_arrays()),
+                addressed_arrays: crate::render::array_names(renderer.addressed_arrays()),
+                uniform_arrays: crate::render::array_names(renderer.uniform_arrays()),
             });
         }
         Ok(results)

@@ -346,11 +346,11 @@ const _: () = {
     assert!(std::mem::size_of::<FrameParams>() == 416);
     assert!(std::mem::size_of::<GpuGrid>() == 80);
     assert!(std::mem::size_of::<GpuTree>() == 48);
-    assert!(std::mem::size_of::<GpuMesh>() == 144);
-    assert!(std::mem::size_of::<GpuInstance>() == 112);
-    assert!(std::mem::size_of::<GpuObject>() == 80);
-    assert!(std::mem::size_of::<GpuMaterial>() == 96);
-    assert!(std::mem::size_of::<GpuLight>() == 96);
+    assert!(std::mem::size_of::<GpuMesh>() == super::GPU_MESH_BYTES as usize);
+    assert!(std::mem::size_of::<GpuInstance>() == super::GPU_INSTANCE_BYTES as usize);
+    assert!(std::mem::size_of::<GpuObject>() == super::GPU_OBJECT_BYTES as usize);
+    assert!(std::mem::size_of::<GpuMaterial>() == super::GPU_MATERIAL_BYTES as usize);
+    assert!(std::mem::size_of::<GpuLight>() == super::GPU_LIGHT_BYTES as usize);
     assert!(std::mem::size_of::<RayItem>() == 48);
     assert!(std::mem::size_of::<HitItem>() == 24);
     assert!(std::mem::size_of::<ShadowRay>() == 48);

@@ -187,7 +187,11 @@ impl Profile {
             aov: options.aov,
             geometry_access: options.geometry_access,
             atomics: options.atomics,
-            addressed_arrays: crate::render::geometry_array_names(renderer.addressed_arrays())
+            addressed_arrays: crate::render::array_names(renderer.addressed_arrays())
+                .into_iter()
+                .map(String::from)
+                .collect(),
+            uniform_arrays: crate::render::array_names(renderer.uniform_arrays())
                 .into_iter()
                 .map(String::from)
                 .collect(),

@@ -263,6 +263,9 @@ pub struct Settings {
     pub atomics: Atomics,
     /// The geometry arrays the kernels reached by device address, by buffer name.
     pub addressed_arrays: Vec<String>,
+    /// The geometry and scene arrays the kernels read through uniform buffers, by buffer name.
+    #[serde(default)]
+    pub uniform_arrays: Vec<String>,
 }
 
 /// One rendered frame.

@@ -89,21 +89,34 @@ impl QueueSizes {
 /// triangles, grid cells, references and tree nodes).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum GeometryAccess {
-    /// Each array through a descriptor binding when it fits `maxStorageBufferRange`, by device
-    /// address when it does not.
+    /// On a CPU device, each array that fits a uniform buffer through one (as `uniform`); on any
+    /// other device, and for the larger arrays, as `descriptor` where an array fits
+    /// `maxStorageBufferRange` and by device address where it does not.
     #[default]
     Auto,
-    /// Every array through its binding; an error when one does not fit.
+    /// Each array that fits [`gpu::UNIFORM_ARRAY_BYTES`] through a uniform buffer, on any
+    /// device; the others as `auto`.
+    Uniform,
+    /// Every array through its storage binding; an error when one does not fit.
     Descriptor,
     /// Every array by device address (the path of arrays beyond one binding, forced).
     Address,
 }
 
 impl GeometryAccess {
+    /// Every access, in the order the command line lists them.
+    pub const ALL: [GeometryAccess; 4] = [
+        GeometryAccess::Auto,
+        GeometryAccess::Uniform,
+        GeometryAccess::Descriptor,
+        GeometryAccess::Address,
+    ];
+
     /// The command-line and profile name.
     pub fn name(self) -> &'static str {
         match self {
             GeometryAccess::Auto => "auto",
+            GeometryAccess::Uniform => "uniform",
             GeometryAccess::Descriptor => "descriptor",
             GeometryAccess::Address => "address",
         }
@@ -111,20 +124,16 @@ impl GeometryAccess {
 
     /// Parses [`GeometryAccess::name`].
     pub fn parse(text: &str) -> Option<GeometryAccess> {
-        [
-            GeometryAccess::Auto,
-            GeometryAccess::Descriptor,
-            GeometryAccess::Address,
-        ]
-        .into_iter()
-        .find(|a| a.name() == text)
+        Self::ALL.into_iter().find(|a| a.name() == text)
     }
 }
 
-/// One geometry array: its bit in `SPEC_ADDRESSED_ARRAYS`, its binding and its debug name.
+/// One geometry array: its bit in `SPEC_ADDRESSED_ARRAYS` and `SPEC_UNIFORM_ARRAYS`, its
+/// storage and uniform bindings and its debug name.
 struct GeometryArray {
     bit: u32,
     binding: u32,
+    uniform_binding: u32,
     name: &'static str,
 }
 
@@ -133,65 +142,150 @@ const GEOMETRY_ARRAYS: [GeometryArray; 6] = [
     GeometryArray {
         bit: gpu::GEOMETRY_ARRAY_POSITIONS,
         binding: gpu::BINDING_POSITIONS,
+        uniform_binding: gpu::BINDING_UNIFORM_POSITIONS,
         name: "mesh positions",
     },
     GeometryArray {
         bit: gpu::GEOMETRY_ARRAY_NORMALS,
         binding: gpu::BINDING_NORMALS,
+        uniform_binding: gpu::BINDING_UNIFORM_NORMALS,
         name: "mesh normals",
     },
     GeometryArray {
         bit: gpu::GEOMETRY_ARRAY_TRIANGLES,
         binding: gpu::BINDING_TRIANGLES,
+        uniform_binding: gpu::BINDING_UNIFORM_TRIANGLES,
         name: "mesh triangles",
     },
     GeometryArray {
         bit: gpu::GEOMETRY_ARRAY_CELLS,
         binding: gpu::BINDING_CELLS,
+        uniform_binding: gpu::BINDING_UNIFORM_CELLS,
         name: "grid cells",
     },
     GeometryArray {
         bit: gpu::GEOMETRY_ARRAY_REFERENCES,
         binding: gpu::BINDING_REFERENCES,
+        uniform_binding: gpu::BINDING_UNIFORM_REFERENCES,
         name: "references",
     },
     GeometryArray {
         bit: gpu::GEOMETRY_ARRAY_NODES,
         binding: gpu::BINDING_NODES,
+        uniform_binding: gpu::BINDING_UNIFORM_NODES,
         name: "tree nodes",
     },
 ];
 
-/// Which geometry arrays of these byte sizes (in [`GEOMETRY_ARRAYS`] order) the kernels reach by
-/// device address, as `GEOMETRY_ARRAY_*` bits, when one binding holds at most `limit` bytes.
-/// `Err` names the first array that [`GeometryAccess::Descriptor`] cannot bind.
-pub fn addressed_arrays(
+/// How the kernels read the geometry arrays: the `GEOMETRY_ARRAY_*` bits of those reached by
+/// device address ([`gpu::SPEC_ADDRESSED_ARRAYS`]) and of those read through a uniform buffer
+/// ([`gpu::SPEC_UNIFORM_ARRAYS`]); every other array is read through its storage binding.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ArrayPaths {
+    pub addressed: u32,
+    pub uniform: u32,
+}
+
+/// What limits the paths of [`array_paths`].
+#[derive(Clone, Copy, Debug)]
+pub struct ArrayLimits {
+    /// The most bytes one storage binding holds.
+    pub storage: u64,
+    /// The most bytes one array may have to be read through a uniform buffer; `None` where the
+    /// device cannot bind the kernels' whole uniform block.
+    pub uniform: Option<u64>,
+    /// Whether `auto` reads the arrays that fit through uniform buffers (a CPU device).
+    pub prefer_uniform: bool,
+}
+
+/// A scene array that may also be read through a uniform buffer: its `SCENE_ARRAY_*` bit and
+/// uniform binding.
+struct SceneArray {
+    bit: u32,
+    uniform_binding: u32,
+    name: &'static str,
+}
+
+/// The scene arrays: objects, materials, lights, meshes and mesh instances, in this order.
+const SCENE_ARRAYS: [SceneArray; 5] = [
+    SceneArray {
+        bit: gpu::SCENE_ARRAY_OBJECTS,
+        uniform_binding: gpu::BINDING_UNIFORM_OBJECTS,
+        name: "objects",
+    },
+    SceneArray {
+        bit: gpu::SCENE_ARRAY_MATERIALS,
+        uniform_binding: gpu::BINDING_UNIFORM_MATERIALS,
+        name: "materials",
+    },
+    SceneArray {
+        bit: gpu::SCENE_ARRAY_LIGHTS,
+        uniform_binding: gpu::BINDING_UNIFORM_LIGHTS,
+        name: "lights",
+    },
+    SceneArray {
+        bit: gpu::SCENE_ARRAY_MESHES,
+        uniform_binding: gpu::BINDING_UNIFORM_MESHES,
+        name: "meshes",
+    },
+    SceneArray {
+        bit: gpu::SCENE_ARRAY_INSTANCES,
+        uniform_binding: gpu::BINDING_UNIFORM_INSTANCES,
+        name: "mesh instances",
+    },
+];
+
+/// The paths of geometry arrays of these byte sizes (in [`GEOMETRY_ARRAYS`] order) and of the
+/// scene arrays (objects, materials, lights, meshes, mesh instances), which are always bound
+/// and may be read through uniform buffers too. `Err` names the first geometry array that
+/// [`GeometryAccess::Descriptor`] cannot bind.
+pub fn array_paths(
     access: GeometryAccess,
     bytes: [u64; 6],
-    limit: u64,
-) -> std::result::Result<u32, (&'static str, u64)> {
-    let mut bits = 0;
+    scene_bytes: [u64; 5],
+    limits: ArrayLimits,
+) -> std::result::Result<ArrayPaths, (&'static str, u64)> {
+    let uniform_allowed = match access {
+        GeometryAccess::Auto => limits.prefer_uniform,
+        GeometryAccess::Uniform => true,
+        GeometryAccess::Descriptor | GeometryAccess::Address => false,
+    };
+    let fits_uniform = |bytes: u64| uniform_allowed && limits.uniform.is_some_and(|l| bytes <= l);
+    let mut paths = ArrayPaths::default();
+    for (array, bytes) in SCENE_ARRAYS.iter().zip(scene_bytes) {
+        if fits_uniform(bytes) {
+            paths.uniform |= array.bit;
+        }
+    }
     for (array, bytes) in GEOMETRY_ARRAYS.iter().zip(bytes) {
+        if fits_uniform(bytes) {
+            paths.uniform |= array.bit;
+            continue;
+        }
         let addressed = match access {
             GeometryAccess::Address => true,
-            GeometryAccess::Auto => bytes > limit,
-            GeometryAccess::Descriptor if bytes > limit => return Err((array.name, bytes)),
+            GeometryAccess::Auto | GeometryAccess::Uniform => bytes > limits.storage,
+            GeometryAccess::Descriptor if bytes > limits.storage => {
+                return Err((array.name, bytes))
+            }
             GeometryAccess::Descriptor => false,
         };
         if addressed {
-            bits |= array.bit;
+            paths.addressed |= array.bit;
         }
     }
-    Ok(bits)
+    Ok(paths)
 }
 
-/// The debug names of the geometry arrays whose `GEOMETRY_ARRAY_*` bits are set, in binding
-/// order.
-pub fn geometry_array_names(bits: u32) -> Vec<&'static str> {
-    GEOMETRY_ARRAYS
-        .iter()
-        .filter(|a| bits & a.bit != 0)
-        .map(|a| a.name)
+/// The debug names of the geometry and scene arrays whose `GEOMETRY_ARRAY_*` and
+/// `SCENE_ARRAY_*` bits are set: the geometry arrays in binding order, then the scene arrays.
+pub fn array_names(bits: u32) -> Vec<&'static str> {
+    let geometry = GEOMETRY_ARRAYS.iter().map(|a| (a.bit, a.name));
+    let scene = SCENE_ARRAYS.iter().map(|a| (a.bit, a.name));
+    geometry
+        .chain(scene)
+        .filter(|(bit, _)| bits & bit != 0)
+        .map(|(_, name)| name)
         .collect()
 }
 
@@ -221,11 +315,16 @@ pub struct FrameBuffers {
     /// The pass's AOVs per sample slot; one element when the frame records none.
     pub aov: Buffer,
     /// Mesh positions, normals, triangles, grid cells, references and tree nodes
-    /// ([`GEOMETRY_ARRAYS`]), each bound or reached by device address as
-    /// [`FrameBuffers::addressed_arrays`] says.
+    /// ([`GEOMETRY_ARRAYS`]), each read through its storage or uniform binding or by device
+    /// address as [`FrameBuffers::paths`] says.
     pub geometry: [Buffer; 6],
-    /// `GEOMETRY_ARRAY_*` bits of the arrays the kernels reach by device address.
-    pub addressed_arrays: u32,
+    /// Which geometry arrays the kernels reach by device address or through uniform buffers.
+    pub paths: ArrayPaths,
+    /// `GEOMETRY_ARRAY_*` bits of the arrays small enough for a uniform buffer on this device,
+    /// whether or not the kernels read them there.
+    pub uniform_capable: u32,
+    /// The most bytes a uniform binding may cover (maxUniformBufferRange).
+    uniform_range: u64,
 }
 
 fn storage() -> vk::BufferUsageFlags {
@@ -234,8 +333,15 @@ fn storage() -> vk::BufferUsageFlags {
         | vk::BufferUsageFlags::TRANSFER_SRC
 }
 
+/// A scene array's: a storage buffer that may be bound as a uniform buffer too.
+fn scene_usage() -> vk::BufferUsageFlags {
+    storage() | vk::BufferUsageFlags::UNIFORM_BUFFER
+}
+
 fn geometry_usage() -> vk::BufferUsageFlags {
-    vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS
+    vk::BufferUsageFlags::STORAGE_BUFFER
+        | vk::BufferUsageFlags::UNIFORM_BUFFER
+        | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS
 }
 
 fn bytes_of<T>(count: u32) -> u64 {
@@ -285,7 +391,7 @@ impl FrameBuffers {
         if let Some(msg) = geometry.tree_limit_error(scene.camera.position) {
             return Err(unsupported(msg));
         }
-        let storage_bindings = gpu::BINDING_COUNT - 1;
+        let storage_bindings = gpu::BINDING_COUNT - gpu::UNIFORM_BINDINGS;
         if context.info.max_storage_buffers_per_stage < storage_bindings {
             return Err(unsupported(format!(
                 "the kernels bind {storage_bindings} storage buffers, above \
@@ -293,22 +399,17 @@ impl FrameBuffers {
                 context.info.max_storage_buffers_per_stage
             )));
         }
-        for (what, bytes) in [
-            (
-                "objects",
-                std::mem::size_of_val(geometry.objects.as_slice()),
-            ),
-            (
-                "materials",
-                std::mem::size_of_val(geometry.materials.as_slice()),
-            ),
-            ("lights", std::mem::size_of_val(lights)),
-            (
-                "mesh instances",
-                std::mem::size_of_val(geometry.instances.as_slice()),
-            ),
-        ] {
-            if bytes as u64 > limit {
+        let scene_bytes = [
+            std::mem::size_of_val(geometry.objects.as_slice()),
+            std::mem::size_of_val(geometry.materials.as_slice()),
+            std::mem::size_of_val(lights),
+            std::mem::size_of_val(geometry.meshes.as_slice()),
+            std::mem::size_of_val(geometry.instances.as_slice()),
+        ]
+        .map(|b| b as u64);
+        for (array, bytes) in SCENE_ARRAYS.iter().zip(scene_bytes) {
+            let what = array.name;
+            if bytes > limit {
                 return Err(unsupported(format!(
                     "{bytes} bytes of {what} exceed maxStorageBufferRange ({limit})"
                 )));
@@ -323,15 +424,24 @@ impl FrameBuffers {
             bytemuck::cast_slice(&geometry.nodes),
         ];
         let array_limit = binding_limit.map_or(limit, |l| l.min(limit));
-        let addressed_arrays =
-            addressed_arrays(access, arrays.map(|a| a.len() as u64), array_limit).map_err(
-                |(name, bytes)| {
-                    unsupported(format!(
-                        "{bytes} bytes of {name} exceed the binding limit ({array_limit} \
-                         bytes); --geometry-access auto reaches them by device address"
-                    ))
-                },
-            )?;
+        let info = &context.info;
+        let limits = ArrayLimits {
+            storage: array_limit,
+            uniform: (info.max_uniform_buffer_range >= gpu::UNIFORM_ARRAY_BYTES)
+                .then_some(array_limit.min(gpu::UNIFORM_ARRAY_BYTES as u64)),
+            prefer_uniform: info.device_type == vk::PhysicalDeviceType::CPU,
+        };
+        let array_bytes = arrays.map(|a| a.len() as u64);
+        let uniform_capable =
+            array_paths(GeometryAccess::Uniform, array_bytes, scene_bytes, limits)
+                .map_or(0, |p| p.uniform);
+        let paths =
+            array_paths(access, array_bytes, scene_bytes, limits).map_err(|(name, bytes)| {
+                unsupported(format!(
+                    "{bytes} bytes of {name} exceed the binding limit ({array_limit} bytes); \
+                     --geometry-access auto reaches them by device address"
+                ))
+            })?;
         let [positions, normals, triangles, cells, references, nodes] =
             [0, 1, 2, 3, 4, 5].map(|i| {
                 Buffer::with_data(
@@ -369,16 +479,21 @@ impl FrameBuffers {
             objects: Buffer::with_data(
                 context,
                 bytemuck::cast_slice(&geometry.objects),
-                storage(),
+                scene_usage(),
                 "objects",
             )?,
             materials: Buffer::with_data(
                 context,
                 bytemuck::cast_slice(&geometry.materials),
-                storage(),
+                scene_usage(),
                 "materials",
             )?,
-            lights: Buffer::with_data(context, bytemuck::cast_slice(lights), storage(), "lights")?,
+            lights: Buffer::with_data(
+                context,
+                bytemuck::cast_slice(lights),
+                scene_usage(),
+                "lights",
+            )?,
             rays_a: queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue A")?,
             rays_b: queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue B")?,
             hits: queue(bytes_of::<HitItem>(sizes.ray_capacity), "hits")?,
@@ -405,18 +520,20 @@ impl FrameBuffers {
             meshes: Buffer::with_data(
                 context,
                 bytemuck::cast_slice(&geometry.meshes),
-                storage(),
+                scene_usage(),
                 "meshes",
             )?,
             instances: Buffer::with_data(
                 context,
                 bytemuck::cast_slice(&geometry.instances),
-                storage(),
+                scene_usage(),
                 "mesh instances",
             )?,
             aov: queue(aov_bytes, "aov")?,
             geometry: geometry_buffers,
-            addressed_arrays,
+            paths,
+            uniform_capable,
+            uniform_range: info.max_uniform_buffer_range as u64,
         };
         Ok((buffers, frame))
     }
@@ -454,7 +571,10 @@ impl FrameBuffers {
     }
 
     /// What every binding holds, in binding order. An addressed geometry array keeps its
-    /// binding with a range of one element, which the kernels never read (they use its address).
+    /// storage binding with a range of one element, which the kernels never read (they use its
+    /// address). Every array is bound at its uniform binding too, over at most
+    /// maxUniformBufferRange bytes, which the kernels read only where [`ArrayPaths::uniform`]
+    /// says the whole array fits.
     pub fn bindings(&self) -> [vk::DescriptorBufferInfo; gpu::BINDING_COUNT as usize] {
         let mut infos = [vk::DescriptorBufferInfo::default(); gpu::BINDING_COUNT as usize];
         for (info, buffer) in infos.iter_mut().zip(self.bound()) {
@@ -462,10 +582,25 @@ impl FrameBuffers {
         }
         for (array, buffer) in GEOMETRY_ARRAYS.iter().zip(&self.geometry) {
             let mut info = buffer.descriptor();
-            if self.addressed_arrays & array.bit != 0 {
+            if self.paths.addressed & array.bit != 0 {
                 info = info.range(buffer.size.min(16));
             }
             infos[array.binding as usize] = info;
+            infos[array.uniform_binding as usize] = buffer
+                .descriptor()
+                .range(buffer.size.min(self.uniform_range));
+        }
+        let scene = [
+            &self.objects,
+            &self.materials,
+            &self.lights,
+            &self.meshes,
+            &self.instances,
+        ];
+        for (array, buffer) in SCENE_ARRAYS.iter().zip(scene) {
+            infos[array.uniform_binding as usize] = buffer
+                .descriptor()
+                .range(buffer.size.min(self.uniform_range));
         }
         infos[gpu::BINDING_ACCUM as usize] = self.accum.descriptor();
         infos[gpu::BINDING_AOV_TOTAL as usize] = self.aov_total.descriptor();

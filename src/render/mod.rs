@@ -28,11 +28,11 @@ use std::sync::{Arc, Mutex};
 use ash::vk;
 
 pub use buffers::{
-    addressed_arrays, geometry_array_names, GeometryAccess, QueueSizes, TileSizes,
+    array_names, array_paths, ArrayLimits, ArrayPaths, GeometryAccess, QueueSizes, TileSizes,
     DEFAULT_WAVE_SIZE,
 };
 pub use pack::{CameraBasis, RAY_EPSILON_SCALE};
-pub use queries::{Probe, ProbeKernel};
+pub use queries::{Probe, ProbeArrays, ProbeKernel};
 pub use stages::{dispatches_per_wave, Stage};
 pub use stats::{stage_items, CostTotals, DispatchRecord, FrameStats, WaveRecord};
 pub use tiles::Tile;
@@ -619,7 +619,8 @@ impl Renderer {
             float_film: options.film == FilmAtomics::Float,
             aov: options.aov,
             workgroup_size,
-            addressed_arrays: buffers.addressed_arrays,
+            addressed_arrays: buffers.paths.addressed,
+            uniform_arrays: buffers.paths.uniform,
             workgroup_tallies: options.atomics == Atomics::PerWorkgroup,
             scene_kinds: geometry.scene_kinds() | effect_bits(scene),
             csg_leaves: geometry.csg_leaves,
@@ -688,7 +689,12 @@ impl Renderer {
     /// `GEOMETRY_ARRAY_*` bits of the geometry arrays its kernels reach by device address (the
     /// others are descriptor-bound).
     pub fn addressed_arrays(&self) -> u32 {
-        self.buffers.addressed_arrays
+        self.buffers.paths.addressed
+    }
+
+    /// `GEOMETRY_ARRAY_*` bits of the geometry arrays its kernels read through uniform buffers.
+    pub fn uniform_arrays(&self) -> u32 {
+        self.buffers.paths.uniform
     }
 
     /// Bytes of every buffer it created, by debug name.

@@ -12,12 +12,27 @@ use crate::vk::{
     ComputePipeline, Specialization, TimestampPool,
 };
 
+/// Which path a probe kernel reads the geometry arrays by. The renderer's buffers allow each:
+/// every array has its address, and is bound at its uniform binding; an array the renderer
+/// addresses has no storage binding to read.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ProbeArrays {
+    /// The renderer's own paths.
+    #[default]
+    Renderer,
+    /// Through the storage bindings (the arrays the renderer addresses stay addressed).
+    Storage,
+    /// Through uniform buffers where an array fits one; the others as `Storage`.
+    Uniform,
+    /// Every array by device address.
+    Address,
+}
+
 /// How [`Renderer::probe_kernel`] builds a kernel differently from the renderer's own.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Probe {
-    /// Every geometry array by device address (the renderer's buffers allow it; binding an
-    /// addressed array instead would not).
-    pub force_addressed: bool,
+    /// The geometry arrays' path.
+    pub arrays: ProbeArrays,
     /// Statistics and queue slots counted per workgroup.
     pub workgroup_tallies: bool,
 }
@@ -138,17 +153,23 @@ impl Renderer {
     /// changes them.
     pub fn probe_kernel(&self, name: &str, probe: Probe) -> Result<ProbeKernel> {
         let variant = self.kernels.variant;
+        let (addressed_arrays, uniform_arrays) = match probe.arrays {
+            ProbeArrays::Renderer => (variant.addressed_arrays, variant.uniform_arrays),
+            ProbeArrays::Storage => (self.buffers.paths.addressed, 0),
+            ProbeArrays::Uniform => {
+                let uniform = self.buffers.uniform_capable;
+                (self.buffers.paths.addressed & !uniform, uniform)
+            }
+            ProbeArrays::Address => (gpu::GEOMETRY_ARRAYS_ALL, 0),
+        };
         let pipeline = ComputePipeline::new(
             &self.context,
             &self.kernels.layout,
             name,
             Specialization {
                 workgroup_size: variant.workgroup_size,
-                addressed_arrays: if probe.force_addressed {
-                    gpu::GEOMETRY_ARRAYS_ALL
-                } else {
-                    variant.addressed_arrays
-                },
+                addressed_arrays,
+                uniform_arrays,
                 workgroup_tallies: variant.workgroup_tallies || probe.workgroup_tallies,
                 scene_kinds: variant.scene_kinds,
                 csg_leaves: variant.csg_leaves,

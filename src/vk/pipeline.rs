@@ -71,7 +71,7 @@ impl Drop for KernelLayout {
 }
 
 fn descriptor_type(binding: u32) -> vk::DescriptorType {
-    if binding == gpu::BINDING_FRAME {
+    if binding == gpu::BINDING_FRAME || binding >= gpu::BINDING_UNIFORM_POSITIONS {
         vk::DescriptorType::UNIFORM_BUFFER
     } else {
         vk::DescriptorType::STORAGE_BUFFER
@@ -107,10 +107,10 @@ impl DescriptorSets {
         let sizes = [
             vk::DescriptorPoolSize::default()
                 .ty(vk::DescriptorType::UNIFORM_BUFFER)
-                .descriptor_count(2),
+                .descriptor_count(2 * gpu::UNIFORM_BINDINGS),
             vk::DescriptorPoolSize::default()
                 .ty(vk::DescriptorType::STORAGE_BUFFER)
-                .descriptor_count(2 * (gpu::BINDING_COUNT - 1)),
+                .descriptor_count(2 * (gpu::BINDING_COUNT - gpu::UNIFORM_BINDINGS)),
         ];
         let info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(2)
@@ -183,6 +183,9 @@ pub struct Specialization {
     pub csg_leaves: u32,
     /// The acceleration structures of the two levels ([`gpu::SPEC_ACCELS`]).
     pub accels: u32,
+    /// `GEOMETRY_ARRAY_*` bits of the arrays read through uniform buffers
+    /// ([`gpu::SPEC_UNIFORM_ARRAYS`]).
+    pub uniform_arrays: u32,
 }
 
 /// A compute pipeline made from one embedded kernel.
@@ -243,6 +246,10 @@ impl ComputePipeline {
                 .constant_id(gpu::SPEC_ACCELS)
                 .offset(20)
                 .size(4),
+            vk::SpecializationMapEntry::default()
+                .constant_id(gpu::SPEC_UNIFORM_ARRAYS)
+                .offset(24)
+                .size(4),
         ];
         let values = [
             specialization.workgroup_size,
@@ -251,6 +258,7 @@ impl ComputePipeline {
             specialization.scene_kinds,
             specialization.csg_leaves.max(1),
             specialization.accels,
+            specialization.uniform_arrays,
         ];
         let data: &[u8] = bytemuck::cast_slice(&values);
         let specialization = vk::SpecializationInfo::default()

@@ -104,12 +104,12 @@ bool blob_poly_first_change(vec4 k, float k4, float len, bool positive, out floa
 }
 
 float blob_field(uint index, vec3 p) {
-    uint first = floatBitsToUint(objects[index].a.y);
-    uint count = floatBitsToUint(objects[index].a.z);
+    uint first = floatBitsToUint(object_at(index).a.y);
+    uint count = floatBitsToUint(object_at(index).a.z);
     float f = 0.0;
     for (uint j = 0u; j < count; ++j) {
-        vec4 c = objects[first + j].a;
-        vec2 s = objects[first + j].b.xy;
+        vec4 c = object_at(first + j).a;
+        vec2 s = object_at(first + j).b.xy;
         vec3 v = p - c.xyz;
         float q = 1.0 - dot(v, v) * s.y;
         if (q > 0.0) {
@@ -120,16 +120,16 @@ float blob_field(uint index, vec3 p) {
 }
 
 bool blob_inside(uint index, vec3 p) {
-    return blob_field(index, p) > objects[index].a.x;
+    return blob_field(index, p) > object_at(index).a.x;
 }
 
 // The first crossing with lo < t < hi of the line o + t·d, given whether the line is inside at
 // lo: the first piece's sign change away from that state.
 bool blob_next(uint index, vec3 o, vec3 d, float lo, float hi, bool inside, out float t) {
     t = -1.0;
-    float threshold = objects[index].a.x;
-    uint first = floatBitsToUint(objects[index].a.y);
-    uint count = floatBitsToUint(objects[index].a.z);
+    float threshold = object_at(index).a.x;
+    uint first = floatBitsToUint(object_at(index).a.y);
+    uint count = floatBitsToUint(object_at(index).a.z);
     float a = lo;
     // Each piece ends at the next component interval end; there are at most 2·count of them.
     for (uint piece = 0u; piece <= 2u * count && a < hi; ++piece) {
@@ -138,7 +138,7 @@ bool blob_next(uint index, vec3 o, vec3 d, float lo, float hi, bool inside, out 
         float k4 = 0.0;
         bool reached = false;
         for (uint j = 0u; j < count; ++j) {
-            vec4 c = objects[first + j].a;
+            vec4 c = object_at(first + j).a;
             float t0, t1;
             if (!sphere_roots(o, d, c, t0, t1) || t1 <= a) {
                 continue;
@@ -149,7 +149,7 @@ bool blob_next(uint index, vec3 o, vec3 d, float lo, float hi, bool inside, out 
             }
             b = min(b, t1);
             // Reaches over the piece from a: s·q(x)² with q(x) = 1 − |oc + x·d|²/r², x = t − a.
-            vec2 s = objects[first + j].b.xy;
+            vec2 s = object_at(first + j).b.xy;
             vec3 oc = o + a * d - c.xyz;
             float q0 = 1.0 - dot(oc, oc) * s.y;
             float q1 = -2.0 * dot(oc, d) * s.y;
@@ -170,12 +170,12 @@ bool blob_next(uint index, vec3 o, vec3 d, float lo, float hi, bool inside, out 
 
 // The outward normal −∇F (unnormalised) at p.
 vec3 blob_normal(uint index, vec3 p) {
-    uint first = floatBitsToUint(objects[index].a.y);
-    uint count = floatBitsToUint(objects[index].a.z);
+    uint first = floatBitsToUint(object_at(index).a.y);
+    uint count = floatBitsToUint(object_at(index).a.z);
     vec3 n = vec3(0.0);
     for (uint j = 0u; j < count; ++j) {
-        vec4 c = objects[first + j].a;
-        vec2 s = objects[first + j].b.xy;
+        vec4 c = object_at(first + j).a;
+        vec2 s = object_at(first + j).b.xy;
         vec3 v = p - c.xyz;
         float q = 1.0 - dot(v, v) * s.y;
         if (q > 0.0) {
