@@ -143,9 +143,9 @@ struct RenderArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     shadow_capacity: Option<u32>,
     /// How kernels read geometry, grids and the scene's arrays: auto (on a CPU device uniform
-    /// buffers for arrays of at most 64 KiB; descriptor bindings for arrays that fit
-    /// maxStorageBufferRange, device addresses for larger ones), uniform (uniform buffers
-    /// wherever an array fits, on any device), descriptor, or address.
+    /// texel buffers; elsewhere descriptor bindings for arrays that fit maxStorageBufferRange,
+    /// device addresses for larger ones), texel (texel buffers on any device), descriptor, or
+    /// address.
     #[arg(long, default_value = "auto", value_parser = parse_geometry_access)]
     geometry_access: GeometryAccess,
     /// How shade and shadow_test count statistics and reserve queue slots: one global atomic
@@ -255,7 +255,7 @@ fn parse_accel(text: &str) -> Result<AccelChoice, String> {
 
 fn parse_geometry_access(name: &str) -> Result<GeometryAccess, String> {
     GeometryAccess::parse(name).ok_or_else(|| {
-        format!("unknown geometry access {name:?}; one of auto, uniform, descriptor, address")
+        format!("unknown geometry access {name:?}; one of auto, texel, descriptor, address")
     })
 }
 
@@ -315,9 +315,9 @@ struct TraceArgs {
     #[arg(long, value_parser = parse_accel)]
     accel: Option<AccelChoice>,
     /// How kernels read geometry, grids and the scene's arrays: auto (on a CPU device uniform
-    /// buffers for arrays of at most 64 KiB; descriptor bindings for arrays that fit
-    /// maxStorageBufferRange, device addresses for larger ones), uniform (uniform buffers
-    /// wherever an array fits, on any device), descriptor, or address.
+    /// texel buffers; elsewhere descriptor bindings for arrays that fit maxStorageBufferRange,
+    /// device addresses for larger ones), texel (texel buffers on any device), descriptor, or
+    /// address.
     #[arg(long, default_value = "auto", value_parser = parse_geometry_access)]
     geometry_access: GeometryAccess,
 }

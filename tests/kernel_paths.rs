@@ -1,7 +1,7 @@
 //! The kernels' alternative paths render the same frame to the bit, with the same statistics:
 //! the three load paths for geometry, grids and the scene's arrays (descriptor-bound storage
-//! buffers, uniform buffers and buffer device addresses, chosen per array), and per-ray against
-//! per-workgroup atomics.
+//! buffers, uniform texel buffers and buffer device addresses, chosen per array), and per-ray
+//! against per-workgroup atomics.
 
 mod common;
 
@@ -11,7 +11,7 @@ use luch::gpu::{
     GEOMETRY_ARRAYS_ALL, GEOMETRY_ARRAY_CELLS, GEOMETRY_ARRAY_NODES, GEOMETRY_ARRAY_NORMALS,
     GEOMETRY_ARRAY_POSITIONS, GEOMETRY_ARRAY_REFERENCES, GEOMETRY_ARRAY_TRIANGLES,
     SCENE_ARRAY_INSTANCES, SCENE_ARRAY_LIGHTS, SCENE_ARRAY_MATERIALS, SCENE_ARRAY_MESHES,
-    SCENE_ARRAY_OBJECTS, UNIFORM_ARRAY_BYTES,
+    SCENE_ARRAY_OBJECTS,
 };
 use luch::render::{
     array_paths, ArrayLimits, ArrayPaths, Atomics, Frame, GeometryAccess, RenderOptions, Renderer,
@@ -147,7 +147,7 @@ fn render(
     common::assert_no_validation_messages(context);
     let paths = ArrayPaths {
         addressed: renderer.addressed_arrays(),
-        uniform: renderer.uniform_arrays(),
+        texel: renderer.texel_arrays(),
     };
     (frame, paths)
 }
@@ -171,7 +171,7 @@ fn assert_same(a: &Frame, b: &Frame, what: &str) {
 }
 
 #[test]
-fn descriptor_uniform_and_address_paths_render_the_same_bits() {
+fn descriptor_texel_and_address_paths_render_the_same_bits() {
     let Some(context) = common::context() else {
         return;
     };
@@ -182,33 +182,33 @@ fn descriptor_uniform_and_address_paths_render_the_same_bits() {
     };
     let (bound, bound_paths) = render(&context, &scene, options(GeometryAccess::Descriptor));
     let (addressed, addressed_paths) = render(&context, &scene, options(GeometryAccess::Address));
-    let (uniform, uniform_paths) = render(&context, &scene, options(GeometryAccess::Uniform));
+    let (texel, texel_paths) = render(&context, &scene, options(GeometryAccess::Texel));
     let (auto, auto_paths) = render(&context, &scene, options(GeometryAccess::Auto));
     assert_eq!(bound_paths, ArrayPaths::default());
     assert_eq!(
         addressed_paths,
         ArrayPaths {
             addressed: GEOMETRY_ARRAYS_ALL,
-            uniform: 0
+            texel: 0
         }
     );
     assert_eq!(
-        uniform_paths,
+        texel_paths,
         ArrayPaths {
             addressed: 0,
-            uniform: GEOMETRY_ARRAYS_ALL | SCENE_ARRAYS_ALL
+            texel: GEOMETRY_ARRAYS_ALL | SCENE_ARRAYS_ALL
         },
-        "a small scene fits every uniform block"
+        "every array fits a texel buffer"
     );
-    // `auto` reads through uniform buffers on a CPU device (lavapipe) and nowhere else.
+    // `auto` reads through texel buffers on a CPU device (lavapipe) and nowhere else.
     let cpu = context.info.device_type == ash::vk::PhysicalDeviceType::CPU;
-    let expected = if cpu { uniform_paths } else { bound_paths };
+    let expected = if cpu { texel_paths } else { bound_paths };
     assert_eq!(auto_paths, expected, "auto on {}", context.info.name);
     // The scene is not trivial: its rays hit meshes, refract and cast filtered shadows.
     assert!(bound.stats.rays() > 96 * 64 + 1000 && bound.stats.shadow_rays() > 5000);
     assert!(bound.film.iter().any(|p| p[0] != p[2]));
     assert_same(&bound, &addressed, "address vs descriptor");
-    assert_same(&bound, &uniform, "uniform vs descriptor");
+    assert_same(&bound, &texel, "texel vs descriptor");
     assert_same(&bound, &auto, "auto vs descriptor");
 }
 
@@ -295,76 +295,67 @@ fn auto_addresses_exactly_the_arrays_above_the_binding_limit() {
 
 #[test]
 fn array_paths_follow_access_device_and_limits() {
-    let sizes = [100, 200, 300, 50, 400, 16];
-    let scene = [80, 96, 192, 144, 70_000];
-    let limits = |storage, uniform, prefer_uniform| ArrayLimits {
+    // Positions, normals, triangles (16-byte texels), cells (8), references (4), nodes (16);
+    // objects, materials, lights, meshes, instances (16).
+    let sizes = [100 * 16, 200 * 16, 300 * 16, 50 * 8, 400 * 4, 16];
+    let scene = [80, 96, 192, 144, 7_000 * 16];
+    let limits = |storage, texels, texel_bytes, prefer_texel| ArrayLimits {
         storage,
-        uniform,
-        prefer_uniform,
+        texels,
+        texel_bytes,
+        prefer_texel,
     };
-    let paths = |addressed, uniform| Ok(ArrayPaths { addressed, uniform });
-    let gpu = limits(1000, Some(UNIFORM_ARRAY_BYTES as u64), false);
-    let cpu = limits(1000, Some(UNIFORM_ARRAY_BYTES as u64), true);
-    let get = |access, sizes, limits| array_paths(access, sizes, scene, limits);
-    assert_eq!(get(GeometryAccess::Auto, sizes, gpu), paths(0, 0));
-    // On a CPU device every array that fits its uniform block goes there; the mesh instances
-    // (70 000 bytes) do not fit.
-    let small_scene = SCENE_ARRAYS_ALL & !SCENE_ARRAY_INSTANCES;
-    let all_uniform = paths(0, GEOMETRY_ARRAYS_ALL | small_scene);
-    assert_eq!(get(GeometryAccess::Auto, sizes, cpu), all_uniform);
-    assert_eq!(get(GeometryAccess::Uniform, sizes, gpu), all_uniform);
-    // A device that cannot bind a whole uniform block reads none there.
-    let small_ubo = limits(1000, None, true);
-    assert_eq!(get(GeometryAccess::Uniform, sizes, small_ubo), paths(0, 0));
+    let paths = |addressed, texel| Ok(ArrayPaths { addressed, texel });
+    let get = |access, limits| array_paths(access, sizes, scene, limits);
+    let gpu = limits(10_000, 1 << 27, u64::MAX, false);
+    let cpu = limits(10_000, 1 << 27, u64::MAX, true);
+    let all_texel = paths(0, GEOMETRY_ARRAYS_ALL | SCENE_ARRAYS_ALL);
+    assert_eq!(get(GeometryAccess::Auto, gpu), paths(0, 0));
+    assert_eq!(get(GeometryAccess::Auto, cpu), all_texel);
+    assert_eq!(get(GeometryAccess::Texel, gpu), all_texel);
     assert_eq!(
-        get(GeometryAccess::Address, sizes, cpu),
+        get(GeometryAccess::Address, cpu),
         paths(GEOMETRY_ARRAYS_ALL, 0)
     );
-    assert_eq!(get(GeometryAccess::Descriptor, sizes, cpu), paths(0, 0));
+    assert_eq!(get(GeometryAccess::Descriptor, cpu), paths(0, 0));
+    // The texel limit counts texels, each array's own size: 300 texels hold the triangles
+    // (300 of 16 bytes) and the references (400 of 4 bytes do not fit: they are addressed,
+    // being larger than 1 000 bytes of storage binding), and not the mesh instances.
     assert_eq!(
-        get(GeometryAccess::Auto, sizes, limits(250, None, false)),
-        paths(GEOMETRY_ARRAY_TRIANGLES | GEOMETRY_ARRAY_REFERENCES, 0)
-    );
-    // Exactly the limit still fits, for either kind of binding.
-    assert_eq!(
-        get(GeometryAccess::Auto, sizes, limits(300, None, false)),
-        paths(GEOMETRY_ARRAY_REFERENCES, 0)
-    );
-    assert_eq!(
-        get(
-            GeometryAccess::Uniform,
-            sizes,
-            limits(1000, Some(300), false)
-        ),
+        get(GeometryAccess::Texel, limits(1000, 300, u64::MAX, false)),
         paths(
-            0,
+            GEOMETRY_ARRAY_REFERENCES,
             GEOMETRY_ARRAYS_ALL & !GEOMETRY_ARRAY_REFERENCES
-                | SCENE_ARRAY_OBJECTS
-                | SCENE_ARRAY_MATERIALS
-                | SCENE_ARRAY_LIGHTS
-                | SCENE_ARRAY_MESHES
+                | SCENE_ARRAYS_ALL & !SCENE_ARRAY_INSTANCES
         )
     );
-    // Arrays too large for a uniform block follow `auto`'s storage rule.
+    // A binding limit holds for texel buffers too: those above it are addressed.
     assert_eq!(
-        get(
-            GeometryAccess::Uniform,
-            sizes,
-            limits(250, Some(150), false)
-        ),
+        get(GeometryAccess::Auto, limits(1600, 1 << 27, 1600, true)),
         paths(
-            GEOMETRY_ARRAY_TRIANGLES | GEOMETRY_ARRAY_REFERENCES,
+            GEOMETRY_ARRAY_NORMALS | GEOMETRY_ARRAY_TRIANGLES,
             GEOMETRY_ARRAY_POSITIONS
                 | GEOMETRY_ARRAY_CELLS
+                | GEOMETRY_ARRAY_REFERENCES
                 | GEOMETRY_ARRAY_NODES
-                | SCENE_ARRAY_OBJECTS
-                | SCENE_ARRAY_MATERIALS
-                | SCENE_ARRAY_MESHES
+                | SCENE_ARRAYS_ALL & !SCENE_ARRAY_INSTANCES
         )
     );
+    // Without texels, the storage limit alone decides; exactly the limit still fits.
     assert_eq!(
-        get(GeometryAccess::Descriptor, sizes, limits(250, None, false)),
-        Err(("mesh triangles", 300))
+        get(GeometryAccess::Auto, limits(3200, 1 << 27, u64::MAX, false)),
+        paths(GEOMETRY_ARRAY_TRIANGLES, 0)
+    );
+    assert_eq!(
+        get(GeometryAccess::Auto, limits(4800, 1 << 27, u64::MAX, false)),
+        paths(0, 0)
+    );
+    assert_eq!(
+        get(
+            GeometryAccess::Descriptor,
+            limits(3200, 1 << 27, u64::MAX, true)
+        ),
+        Err(("mesh triangles", 4800))
     );
     for access in GeometryAccess::ALL {
         assert_eq!(GeometryAccess::parse(access.name()), Some(access));

@@ -41,52 +41,83 @@ layout(std430, set = 0, binding = BINDING_AOV_TOTAL) buffer AovTotalBlock { AovP
 
 layout(push_constant) uniform PushBlock { PushConstants pc; };
 
-// The arrays read through a uniform buffer instead of their storage binding: GEOMETRY_ARRAY_*
-// bits (geometry_arrays.glsl) and SCENE_ARRAY_* bits (below). The host sets a bit only where the
-// whole array fits its uniform block. llvmpipe loads a storage buffer lane by lane, in a loop
-// with a bounds check and a branch per lane and per component, and a uniform buffer in one
-// unrolled gather: uniform reads are several times cheaper there (docs/BENCHMARKS.md "Small
-// arrays in uniform buffers"). On a GPU divergent uniform reads may serialise, so the host
-// chooses per device.
-layout(constant_id = SPEC_UNIFORM_ARRAYS) const uint UNIFORM_ARRAYS = 0u;
-#define UNIFORM_WORDS (UNIFORM_ARRAY_BYTES / 16)
+// The arrays read through a uniform texel buffer instead of their storage binding:
+// GEOMETRY_ARRAY_* bits (geometry_arrays.glsl) and SCENE_ARRAY_* bits (below). llvmpipe loads a
+// storage buffer lane by lane, in a loop with a bounds check and a branch per lane and per
+// component, and fetches a texel for all lanes at once: texel reads are many times cheaper
+// there (docs/BENCHMARKS.md "Arrays through texel buffers"). The host chooses per device.
+layout(constant_id = SPEC_TEXEL_ARRAYS) const uint TEXEL_ARRAYS = 0u;
 
-// The scene arrays' uniform blocks (their structs are laid out alike in std140 and std430: every
-// member is a vec4, an array of vec4 or four 32-bit scalars).
-layout(std140, set = 0, binding = BINDING_UNIFORM_OBJECTS) uniform UniformObjectBlock { GpuObject uniform_objects[UNIFORM_ARRAY_BYTES / GPU_OBJECT_BYTES]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_MATERIALS) uniform UniformMaterialBlock { GpuMaterial uniform_materials[UNIFORM_ARRAY_BYTES / GPU_MATERIAL_BYTES]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_LIGHTS) uniform UniformLightBlock { GpuLight uniform_lights[UNIFORM_ARRAY_BYTES / GPU_LIGHT_BYTES]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_MESHES) uniform UniformMeshBlock { GpuMesh uniform_meshes[UNIFORM_ARRAY_BYTES / GPU_MESH_BYTES]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_INSTANCES) uniform UniformInstanceBlock { GpuInstance uniform_instances[UNIFORM_ARRAY_BYTES / GPU_INSTANCE_BYTES]; };
+// The scene arrays as 16-byte words (R32G32B32A32_UINT texels), GPU_*_BYTES / 16 per element.
+layout(set = 0, binding = BINDING_TEXEL_OBJECTS) uniform usamplerBuffer texel_objects;
+layout(set = 0, binding = BINDING_TEXEL_MATERIALS) uniform usamplerBuffer texel_materials;
+layout(set = 0, binding = BINDING_TEXEL_LIGHTS) uniform usamplerBuffer texel_lights;
+layout(set = 0, binding = BINDING_TEXEL_MESHES) uniform usamplerBuffer texel_meshes;
+layout(set = 0, binding = BINDING_TEXEL_INSTANCES) uniform usamplerBuffer texel_instances;
 
-// The scene arrays, each through the binding the host chose.
+// Word k of element i of a scene array of `bytes`-byte elements, as floats or as uints.
+#define TEXEL_WORD(array, bytes, i, k) texelFetch(array, int((i) * ((bytes) / 16u) + (k)))
+#define TEXEL_VEC4(array, bytes, i, k) uintBitsToFloat(TEXEL_WORD(array, bytes, i, k))
+
+// The scene arrays, each through the binding the host chose. A texel read decodes the struct
+// word by word, as laid out in types.glsl; the words a caller does not use are never fetched.
 GpuObject object_at(uint i) {
-    if ((UNIFORM_ARRAYS & SCENE_ARRAY_OBJECTS) != 0u) {
-        return uniform_objects[i];
+    if ((TEXEL_ARRAYS & SCENE_ARRAY_OBJECTS) != 0u) {
+        uvec4 w = TEXEL_WORD(texel_objects, GPU_OBJECT_BYTES, i, 4u);
+        return GpuObject(TEXEL_VEC4(texel_objects, GPU_OBJECT_BYTES, i, 0u),
+                         TEXEL_VEC4(texel_objects, GPU_OBJECT_BYTES, i, 1u),
+                         TEXEL_VEC4(texel_objects, GPU_OBJECT_BYTES, i, 2u),
+                         TEXEL_VEC4(texel_objects, GPU_OBJECT_BYTES, i, 3u), w.x, w.y, w.z, w.w);
     }
     return stored_objects[i];
 }
 GpuMaterial material_at(uint i) {
-    if ((UNIFORM_ARRAYS & SCENE_ARRAY_MATERIALS) != 0u) {
-        return uniform_materials[i];
+    if ((TEXEL_ARRAYS & SCENE_ARRAY_MATERIALS) != 0u) {
+        return GpuMaterial(TEXEL_VEC4(texel_materials, GPU_MATERIAL_BYTES, i, 0u),
+                           TEXEL_VEC4(texel_materials, GPU_MATERIAL_BYTES, i, 1u),
+                           TEXEL_VEC4(texel_materials, GPU_MATERIAL_BYTES, i, 2u),
+                           TEXEL_VEC4(texel_materials, GPU_MATERIAL_BYTES, i, 3u),
+                           TEXEL_VEC4(texel_materials, GPU_MATERIAL_BYTES, i, 4u),
+                           TEXEL_VEC4(texel_materials, GPU_MATERIAL_BYTES, i, 5u));
     }
     return stored_materials[i];
 }
 GpuLight light_at(uint i) {
-    if ((UNIFORM_ARRAYS & SCENE_ARRAY_LIGHTS) != 0u) {
-        return uniform_lights[i];
+    if ((TEXEL_ARRAYS & SCENE_ARRAY_LIGHTS) != 0u) {
+        uvec4 w = TEXEL_WORD(texel_lights, GPU_LIGHT_BYTES, i, 5u);
+        return GpuLight(TEXEL_VEC4(texel_lights, GPU_LIGHT_BYTES, i, 0u),
+                        TEXEL_VEC4(texel_lights, GPU_LIGHT_BYTES, i, 1u),
+                        TEXEL_VEC4(texel_lights, GPU_LIGHT_BYTES, i, 2u),
+                        TEXEL_VEC4(texel_lights, GPU_LIGHT_BYTES, i, 3u),
+                        TEXEL_VEC4(texel_lights, GPU_LIGHT_BYTES, i, 4u), w.x, w.y, w.z, w.w);
     }
     return stored_lights[i];
 }
 GpuMesh mesh_at(uint i) {
-    if ((UNIFORM_ARRAYS & SCENE_ARRAY_MESHES) != 0u) {
-        return uniform_meshes[i];
+    if ((TEXEL_ARRAYS & SCENE_ARRAY_MESHES) != 0u) {
+        GpuGrid grid = GpuGrid(TEXEL_VEC4(texel_meshes, GPU_MESH_BYTES, i, 0u),
+                               TEXEL_VEC4(texel_meshes, GPU_MESH_BYTES, i, 1u),
+                               TEXEL_VEC4(texel_meshes, GPU_MESH_BYTES, i, 2u),
+                               TEXEL_WORD(texel_meshes, GPU_MESH_BYTES, i, 3u),
+                               TEXEL_WORD(texel_meshes, GPU_MESH_BYTES, i, 4u));
+        GpuTree tree = GpuTree(TEXEL_VEC4(texel_meshes, GPU_MESH_BYTES, i, 5u),
+                               TEXEL_VEC4(texel_meshes, GPU_MESH_BYTES, i, 6u),
+                               TEXEL_WORD(texel_meshes, GPU_MESH_BYTES, i, 7u));
+        uvec4 w = TEXEL_WORD(texel_meshes, GPU_MESH_BYTES, i, 8u);
+        return GpuMesh(grid, tree, w.x, w.y, w.z, w.w);
     }
     return stored_meshes[i];
 }
 GpuInstance instance_at(uint i) {
-    if ((UNIFORM_ARRAYS & SCENE_ARRAY_INSTANCES) != 0u) {
-        return uniform_instances[i];
+    if ((TEXEL_ARRAYS & SCENE_ARRAY_INSTANCES) != 0u) {
+        vec4 world_to_object[3] = vec4[3](TEXEL_VEC4(texel_instances, GPU_INSTANCE_BYTES, i, 0u),
+                                          TEXEL_VEC4(texel_instances, GPU_INSTANCE_BYTES, i, 1u),
+                                          TEXEL_VEC4(texel_instances, GPU_INSTANCE_BYTES, i, 2u));
+        vec4 normal_to_world[3] = vec4[3](TEXEL_VEC4(texel_instances, GPU_INSTANCE_BYTES, i, 3u),
+                                          TEXEL_VEC4(texel_instances, GPU_INSTANCE_BYTES, i, 4u),
+                                          TEXEL_VEC4(texel_instances, GPU_INSTANCE_BYTES, i, 5u));
+        uvec4 w = TEXEL_WORD(texel_instances, GPU_INSTANCE_BYTES, i, 6u);
+        return GpuInstance(world_to_object, normal_to_world, w.x, w.y, w.z, w.w);
     }
     return stored_instances[i];
 }

@@ -8,11 +8,8 @@
 // path per array and per renderer (src/render/buffers.rs, `GeometryAccess`) and hands it over as
 // the bits of a specialization constant, so the driver compiles only the path in use.
 //
-// An array that fits UNIFORM_ARRAY_BYTES can also be read through a uniform buffer (bit set in
-// UNIFORM_ARRAYS). llvmpipe loads a storage buffer lane by lane, in a loop with a bounds check
-// and a branch per lane and component, but a uniform buffer in one unrolled gather: uniform
-// reads are several times cheaper there (docs/BENCHMARKS.md "Small arrays in uniform
-// buffers"). On a GPU divergent uniform reads may serialise, so the host chooses.
+// On a CPU device each array is read through a uniform texel buffer instead (its bit set in
+// TEXEL_ARRAYS, bindings.glsl): llvmpipe fetches texels for all lanes at once.
 #ifndef LUCH_GEOMETRY_ARRAYS_GLSL
 #define LUCH_GEOMETRY_ARRAYS_GLSL
 
@@ -31,14 +28,12 @@ layout(std430, set = 0, binding = BINDING_CELLS) readonly buffer CellBlock { uve
 layout(std430, set = 0, binding = BINDING_REFERENCES) readonly buffer ReferenceBlock { uint bound_references[]; };
 layout(std430, set = 0, binding = BINDING_NODES) readonly buffer NodeBlock { uvec4 bound_nodes[]; };
 
-// The uniform blocks hold 16-byte words (std140 pads every array element to 16 bytes): cells
-// are two to a word and references four.
-layout(std140, set = 0, binding = BINDING_UNIFORM_POSITIONS) uniform UniformPositionBlock { vec4 uniform_positions[UNIFORM_WORDS]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_NORMALS) uniform UniformNormalBlock { vec4 uniform_normals[UNIFORM_WORDS]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_TRIANGLES) uniform UniformTriangleBlock { uvec4 uniform_triangles[UNIFORM_WORDS]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_CELLS) uniform UniformCellBlock { uvec4 uniform_cells[UNIFORM_WORDS]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_REFERENCES) uniform UniformReferenceBlock { uvec4 uniform_references[UNIFORM_WORDS]; };
-layout(std140, set = 0, binding = BINDING_UNIFORM_NODES) uniform UniformNodeBlock { uvec4 uniform_nodes[UNIFORM_WORDS]; };
+layout(set = 0, binding = BINDING_TEXEL_POSITIONS) uniform samplerBuffer texel_positions;
+layout(set = 0, binding = BINDING_TEXEL_NORMALS) uniform samplerBuffer texel_normals;
+layout(set = 0, binding = BINDING_TEXEL_TRIANGLES) uniform usamplerBuffer texel_triangles;
+layout(set = 0, binding = BINDING_TEXEL_CELLS) uniform usamplerBuffer texel_cells;
+layout(set = 0, binding = BINDING_TEXEL_REFERENCES) uniform usamplerBuffer texel_references;
+layout(set = 0, binding = BINDING_TEXEL_NODES) uniform usamplerBuffer texel_nodes;
 
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Vec4Array { vec4 items[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UVec4Array { uvec4 items[]; };
@@ -50,8 +45,8 @@ layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer Uin
 
 // Vertex position (xyz, w = 1) by index into the shared vertex array.
 vec4 geometry_position(uint i) {
-    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_POSITIONS) != 0u) {
-        return uniform_positions[i];
+    if ((TEXEL_ARRAYS & GEOMETRY_ARRAY_POSITIONS) != 0u) {
+        return texelFetch(texel_positions, int(i));
     }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_POSITIONS) != 0u
                ? Vec4Array(frame.positions_normals_address.xy).items[i]
@@ -60,8 +55,8 @@ vec4 geometry_position(uint i) {
 
 // Vertex normal (xyz, w = 0; zero when the mesh has none), by the same index as its position.
 vec4 geometry_normal(uint i) {
-    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_NORMALS) != 0u) {
-        return uniform_normals[i];
+    if ((TEXEL_ARRAYS & GEOMETRY_ARRAY_NORMALS) != 0u) {
+        return texelFetch(texel_normals, int(i));
     }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_NORMALS) != 0u
                ? Vec4Array(frame.positions_normals_address.zw).items[i]
@@ -70,8 +65,8 @@ vec4 geometry_normal(uint i) {
 
 // Triangle: three vertex indices relative to its mesh's first vertex, and its MTL slot in w.
 uvec4 geometry_triangle(uint i) {
-    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_TRIANGLES) != 0u) {
-        return uniform_triangles[i];
+    if ((TEXEL_ARRAYS & GEOMETRY_ARRAY_TRIANGLES) != 0u) {
+        return texelFetch(texel_triangles, int(i));
     }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_TRIANGLES) != 0u
                ? UVec4Array(frame.triangles_cells_address.xy).items[i]
@@ -80,9 +75,8 @@ uvec4 geometry_triangle(uint i) {
 
 // Grid cell: (first reference, reference count), by index into the shared cell array.
 uvec2 grid_cell(uint i) {
-    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_CELLS) != 0u) {
-        uvec4 w = uniform_cells[i >> 1u];
-        return (i & 1u) != 0u ? w.zw : w.xy;
+    if ((TEXEL_ARRAYS & GEOMETRY_ARRAY_CELLS) != 0u) {
+        return texelFetch(texel_cells, int(i)).xy;
     }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_CELLS) != 0u
                ? UVec2Array(frame.triangles_cells_address.zw).items[i]
@@ -91,8 +85,8 @@ uvec2 grid_cell(uint i) {
 
 // Grid or tree reference: a primitive index, by index into the shared reference array.
 uint grid_reference(uint i) {
-    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_REFERENCES) != 0u) {
-        return uniform_references[i >> 2u][i & 3u];
+    if ((TEXEL_ARRAYS & GEOMETRY_ARRAY_REFERENCES) != 0u) {
+        return texelFetch(texel_references, int(i)).x;
     }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_REFERENCES) != 0u
                ? UintArray(frame.references_nodes_address.xy).items[i]
@@ -101,8 +95,8 @@ uint grid_reference(uint i) {
 
 // One 16-byte word of the shared tree-node array (a BVH node is two: bvh_walk.glsl).
 uvec4 accel_node(uint i) {
-    if ((UNIFORM_ARRAYS & GEOMETRY_ARRAY_NODES) != 0u) {
-        return uniform_nodes[i];
+    if ((TEXEL_ARRAYS & GEOMETRY_ARRAY_NODES) != 0u) {
+        return texelFetch(texel_nodes, int(i));
     }
     return (ADDRESSED_ARRAYS & GEOMETRY_ARRAY_NODES) != 0u
                ? UVec4Array(frame.references_nodes_address.zw).items[i]

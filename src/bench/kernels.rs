@@ -114,9 +114,9 @@ impl Step {
         }
     }
 
-    fn uniform(self) -> Step {
+    fn texel(self) -> Step {
         Step {
-            arrays: ProbeArrays::Uniform,
+            arrays: ProbeArrays::Texel,
             ..self
         }
     }
@@ -255,14 +255,14 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
             .checked(Reference::Cpu(slabs(gpu::BENCH_BOXES, false))),
             step("geometry loads (descriptor)", "bench_geometry_loads"),
             step("geometry loads (address)", "bench_geometry_loads").addressed(),
-            step("geometry loads (uniform)", "bench_geometry_loads").uniform(),
+            step("geometry loads (texel)", "bench_geometry_loads").texel(),
             step(indexed, "bench_triangles").reading_hits(),
             step("triangle tests, indexed (address)", "bench_triangles")
                 .addressed()
                 .reading_hits()
                 .checked(same_as(indexed, true)),
-            step("triangle tests, indexed (uniform)", "bench_triangles")
-                .uniform()
+            step("triangle tests, indexed (texel)", "bench_triangles")
+                .texel()
                 .reading_hits()
                 .checked(same_as(indexed, true)),
             step(
@@ -280,10 +280,10 @@ pub fn run(options: &BenchOptions) -> Result<KernelReport> {
             step("grid walk (descriptor)", "bench_grid_walk"),
             step("grid walk, DDA only (descriptor)", "bench_grid_walk_dda"),
             step("grid walk (address)", "bench_grid_walk").addressed(),
-            step("grid walk (uniform)", "bench_grid_walk").uniform(),
+            step("grid walk (texel)", "bench_grid_walk").texel(),
             step("closest_hit (descriptor)", "closest_hit"),
             step("closest_hit (address)", "closest_hit").addressed(),
-            step("closest_hit (uniform)", "closest_hit").uniform(),
+            step("closest_hit (texel)", "closest_hit").texel(),
         ]);
         for s in steps {
             plans.push(Plan {

@@ -577,7 +577,7 @@ impl MeshBench {
                 overhead_rays,
                 hit_disagreements,
                 addressed_arrays: crate::render::array_names(renderer.addressed_arrays()),
-                uniform_arrays: crate::render::array_names(renderer.uniform_arrays()),
+                texel_arrays: crate::render::array_names(renderer.texel_arrays()),
             });
         }
         Ok(results)

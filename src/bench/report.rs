@@ -121,8 +121,8 @@ pub struct MeshResult {
     /// The geometry arrays the kernels reached by device address because they exceed
     /// maxStorageBufferRange (empty: all descriptor-bound).
     pub addressed_arrays: Vec<&'static str>,
-    /// The geometry and scene arrays the kernels read through uniform buffers.
-    pub uniform_arrays: Vec<&'static str>,
+    /// The geometry and scene arrays the kernels read through texel buffers.
+    pub texel_arrays: Vec<&'static str>,
 }
 
 impl MeshResult {
@@ -368,7 +368,7 @@ impl MeshResult {
                 .iter()
                 .map(|a| a.to_string())
                 .collect(),
-            uniform_arrays: self.uniform_arrays.iter().map(|a| a.to_string()).collect(),
+            texel_arrays: self.texel_arrays.iter().map(|a| a.to_string()).collect(),
         }
     }
 }

@@ -155,9 +155,9 @@ pub struct GridMesh {
     pub hit_disagreements: usize,
     /// The geometry arrays reached by device address.
     pub addressed_arrays: Vec<String>,
-    /// The geometry and scene arrays read through uniform buffers.
+    /// The geometry and scene arrays read through texel buffers.
     #[serde(default)]
-    pub uniform_arrays: Vec<String>,
+    pub texel_arrays: Vec<String>,
 }
 
 /// One kernel over one batch of rays.

@@ -23,10 +23,10 @@ pub const SPEC_CSG_LEAVES: u32 = 4;
 /// level's `ACCEL_*` code in bits 0..4, the meshes' in bits [`ACCEL_MESH_SHIFT`]..+4. Only the
 /// walks in use are compiled (glsl/common/accel.glsl).
 pub const SPEC_ACCELS: u32 = 5;
-/// Specialization-constant id of the set of geometry arrays the kernels read through a uniform
-/// buffer (a `GEOMETRY_ARRAY_*` bit each; see [`UNIFORM_ARRAY_BYTES`]). A bit here wins over
+/// Specialization-constant id of the set of geometry and scene arrays the kernels read through
+/// uniform texel buffers (a `GEOMETRY_ARRAY_*` or `SCENE_ARRAY_*` bit each). A bit here wins over
 /// the same bit in [`SPEC_ADDRESSED_ARRAYS`].
-pub const SPEC_UNIFORM_ARRAYS: u32 = 6;
+pub const SPEC_TEXEL_ARRAYS: u32 = 6;
 /// Where the meshes' `ACCEL_*` code starts in [`SPEC_ACCELS`].
 pub const ACCEL_MESH_SHIFT: u32 = 4;
 /// The acceleration structures (`crate::accel::AccelKind`): the uniform grid, the BVH, the
@@ -144,15 +144,15 @@ pub const GEOMETRY_ARRAY_TRIANGLES: u32 = 4;
 pub const GEOMETRY_ARRAY_CELLS: u32 = 8;
 pub const GEOMETRY_ARRAY_REFERENCES: u32 = 16;
 pub const GEOMETRY_ARRAY_NODES: u32 = 32;
-/// The scene arrays that may be read through uniform buffers: their bits in
-/// [`SPEC_UNIFORM_ARRAYS`], beside the `GEOMETRY_ARRAY_*` bits.
+/// The scene arrays that may be read through texel buffers: their bits in
+/// [`SPEC_TEXEL_ARRAYS`], beside the `GEOMETRY_ARRAY_*` bits.
 pub const SCENE_ARRAY_OBJECTS: u32 = 64;
 pub const SCENE_ARRAY_MATERIALS: u32 = 128;
 pub const SCENE_ARRAY_LIGHTS: u32 = 256;
 pub const SCENE_ARRAY_MESHES: u32 = 512;
 pub const SCENE_ARRAY_INSTANCES: u32 = 1024;
 /// Bytes of one element of each scene array (`GpuObject`, `GpuMaterial`, `GpuLight`,
-/// `GpuMesh`, `GpuInstance`): the kernels size the arrays' uniform blocks by them.
+/// `GpuMesh`, `GpuInstance`): the kernels read them from texel buffers in 16-byte words.
 pub const GPU_OBJECT_BYTES: u32 = 80;
 pub const GPU_MATERIAL_BYTES: u32 = 96;
 pub const GPU_LIGHT_BYTES: u32 = 96;
@@ -245,31 +245,27 @@ pub const BINDING_ACCUM: u32 = 21;
 pub const BINDING_AOV_TOTAL: u32 = 22;
 /// The tree nodes of every BVH (16-byte words, two per node).
 pub const BINDING_NODES: u32 = 23;
-/// The geometry arrays again, in `GEOMETRY_ARRAY_*` order, as uniform buffers: each array that
-/// fits [`UNIFORM_ARRAY_BYTES`] is bound here too, and the kernels whose
-/// [`SPEC_UNIFORM_ARRAYS`] bit is set read it here.
-pub const BINDING_UNIFORM_POSITIONS: u32 = 24;
-pub const BINDING_UNIFORM_NORMALS: u32 = 25;
-pub const BINDING_UNIFORM_TRIANGLES: u32 = 26;
-pub const BINDING_UNIFORM_CELLS: u32 = 27;
-pub const BINDING_UNIFORM_REFERENCES: u32 = 28;
-pub const BINDING_UNIFORM_NODES: u32 = 29;
-/// The scene's objects, materials, lights, meshes and instances again, as uniform buffers, read
-/// there where their `SCENE_ARRAY_*` bit of [`SPEC_UNIFORM_ARRAYS`] is set.
-pub const BINDING_UNIFORM_OBJECTS: u32 = 30;
-pub const BINDING_UNIFORM_MATERIALS: u32 = 31;
-pub const BINDING_UNIFORM_LIGHTS: u32 = 32;
-pub const BINDING_UNIFORM_MESHES: u32 = 33;
-pub const BINDING_UNIFORM_INSTANCES: u32 = 34;
+/// The geometry arrays again, in `GEOMETRY_ARRAY_*` order, as uniform texel buffers: each is
+/// bound here too (up to maxTexelBufferElements texels), and read here where its
+/// [`SPEC_TEXEL_ARRAYS`] bit is set.
+pub const BINDING_TEXEL_POSITIONS: u32 = 24;
+pub const BINDING_TEXEL_NORMALS: u32 = 25;
+pub const BINDING_TEXEL_TRIANGLES: u32 = 26;
+pub const BINDING_TEXEL_CELLS: u32 = 27;
+pub const BINDING_TEXEL_REFERENCES: u32 = 28;
+pub const BINDING_TEXEL_NODES: u32 = 29;
+/// The scene's objects, materials, lights, meshes and instances again, as uniform texel
+/// buffers of 16-byte words, read there where their `SCENE_ARRAY_*` bit of
+/// [`SPEC_TEXEL_ARRAYS`] is set.
+pub const BINDING_TEXEL_OBJECTS: u32 = 30;
+pub const BINDING_TEXEL_MATERIALS: u32 = 31;
+pub const BINDING_TEXEL_LIGHTS: u32 = 32;
+pub const BINDING_TEXEL_MESHES: u32 = 33;
+pub const BINDING_TEXEL_INSTANCES: u32 = 34;
 /// Number of bindings in the one descriptor set layout all kernels share.
 pub const BINDING_COUNT: u32 = 35;
-/// The uniform buffers the layout holds: the frame constants, the six geometry arrays and the
-/// five scene arrays. Twelve is the least maxPerStageDescriptorUniformBuffers Vulkan allows.
-pub const UNIFORM_BINDINGS: u32 = 12;
-/// Bytes of each geometry array's uniform block as the kernels declare it (4096 16-byte words):
-/// an array reads through its uniform binding only when it fits, and only on a device whose
-/// maxUniformBufferRange holds the whole block.
-pub const UNIFORM_ARRAY_BYTES: u32 = 65536;
+/// The uniform texel buffers of the layout: the bindings from [`BINDING_TEXEL_POSITIONS`] on.
+pub const TEXEL_BINDINGS: u32 = BINDING_COUNT - BINDING_TEXEL_POSITIONS;
 
 /// Triangles each ray of the triangle rungs of `luch bench --suite kernels` tests (and whose
 /// loads the geometry-loads rung makes).
@@ -292,7 +288,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SPEC_SCENE_KINDS", SPEC_SCENE_KINDS),
     ("SPEC_CSG_LEAVES", SPEC_CSG_LEAVES),
     ("SPEC_ACCELS", SPEC_ACCELS),
-    ("SPEC_UNIFORM_ARRAYS", SPEC_UNIFORM_ARRAYS),
+    ("SPEC_TEXEL_ARRAYS", SPEC_TEXEL_ARRAYS),
     ("ACCEL_MESH_SHIFT", ACCEL_MESH_SHIFT),
     ("ACCEL_GRID", ACCEL_GRID),
     ("ACCEL_BVH", ACCEL_BVH),
@@ -393,18 +389,17 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_ACCUM", BINDING_ACCUM),
     ("BINDING_AOV_TOTAL", BINDING_AOV_TOTAL),
     ("BINDING_NODES", BINDING_NODES),
-    ("BINDING_UNIFORM_POSITIONS", BINDING_UNIFORM_POSITIONS),
-    ("BINDING_UNIFORM_NORMALS", BINDING_UNIFORM_NORMALS),
-    ("BINDING_UNIFORM_TRIANGLES", BINDING_UNIFORM_TRIANGLES),
-    ("BINDING_UNIFORM_CELLS", BINDING_UNIFORM_CELLS),
-    ("BINDING_UNIFORM_REFERENCES", BINDING_UNIFORM_REFERENCES),
-    ("BINDING_UNIFORM_NODES", BINDING_UNIFORM_NODES),
-    ("UNIFORM_ARRAY_BYTES", UNIFORM_ARRAY_BYTES),
-    ("BINDING_UNIFORM_OBJECTS", BINDING_UNIFORM_OBJECTS),
-    ("BINDING_UNIFORM_MATERIALS", BINDING_UNIFORM_MATERIALS),
-    ("BINDING_UNIFORM_LIGHTS", BINDING_UNIFORM_LIGHTS),
-    ("BINDING_UNIFORM_MESHES", BINDING_UNIFORM_MESHES),
-    ("BINDING_UNIFORM_INSTANCES", BINDING_UNIFORM_INSTANCES),
+    ("BINDING_TEXEL_POSITIONS", BINDING_TEXEL_POSITIONS),
+    ("BINDING_TEXEL_NORMALS", BINDING_TEXEL_NORMALS),
+    ("BINDING_TEXEL_TRIANGLES", BINDING_TEXEL_TRIANGLES),
+    ("BINDING_TEXEL_CELLS", BINDING_TEXEL_CELLS),
+    ("BINDING_TEXEL_REFERENCES", BINDING_TEXEL_REFERENCES),
+    ("BINDING_TEXEL_NODES", BINDING_TEXEL_NODES),
+    ("BINDING_TEXEL_OBJECTS", BINDING_TEXEL_OBJECTS),
+    ("BINDING_TEXEL_MATERIALS", BINDING_TEXEL_MATERIALS),
+    ("BINDING_TEXEL_LIGHTS", BINDING_TEXEL_LIGHTS),
+    ("BINDING_TEXEL_MESHES", BINDING_TEXEL_MESHES),
+    ("BINDING_TEXEL_INSTANCES", BINDING_TEXEL_INSTANCES),
     ("SCENE_ARRAY_OBJECTS", SCENE_ARRAY_OBJECTS),
     ("SCENE_ARRAY_MATERIALS", SCENE_ARRAY_MATERIALS),
     ("SCENE_ARRAY_LIGHTS", SCENE_ARRAY_LIGHTS),

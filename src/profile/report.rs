@@ -125,6 +125,7 @@ impl schema::Device {
             limits: schema::Limits {
                 max_storage_buffer_range: info.max_storage_buffer_range,
                 max_uniform_buffer_range: info.max_uniform_buffer_range,
+                max_texel_buffer_elements: info.max_texel_buffer_elements,
                 max_push_constants_size: info.max_push_constants_size,
                 max_compute_workgroup_count: info.max_compute_workgroup_count,
                 max_compute_workgroup_size: info.max_compute_workgroup_size,
@@ -191,7 +192,7 @@ impl Profile {
                 .into_iter()
                 .map(String::from)
                 .collect(),
-            uniform_arrays: crate::render::array_names(renderer.uniform_arrays())
+            texel_arrays: crate::render::array_names(renderer.texel_arrays())
                 .into_iter()
                 .map(String::from)
                 .collect(),

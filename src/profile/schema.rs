@@ -107,6 +107,8 @@ impl From<vk::PhysicalDeviceType> for DeviceType {
 pub struct Limits {
     pub max_storage_buffer_range: u32,
     pub max_uniform_buffer_range: u32,
+    #[serde(default)]
+    pub max_texel_buffer_elements: u32,
     pub max_push_constants_size: u32,
     pub max_compute_workgroup_count: [u32; 3],
     pub max_compute_workgroup_size: [u32; 3],
@@ -263,9 +265,9 @@ pub struct Settings {
     pub atomics: Atomics,
     /// The geometry arrays the kernels reached by device address, by buffer name.
     pub addressed_arrays: Vec<String>,
-    /// The geometry and scene arrays the kernels read through uniform buffers, by buffer name.
+    /// The geometry and scene arrays the kernels read through texel buffers, by buffer name.
     #[serde(default)]
-    pub uniform_arrays: Vec<String>,
+    pub texel_arrays: Vec<String>,
 }
 
 /// One rendered frame.

@@ -8,10 +8,11 @@ use ash::vk;
 use super::geometry::SceneGeometry;
 use super::pack::FrameSetup;
 use super::RenderOptions;
+use crate::error::VkContext;
 use crate::error::{Error, Result};
 use crate::gpu::{self, AovPixel, BounceStats, HitItem, QueueCounters, RayItem, ShadowRay};
 use crate::scene::Scene;
-use crate::vk::{Buffer, BufferDesc, Context};
+use crate::vk::{Buffer, BufferDesc, Context, BUFFER_BINDINGS};
 
 /// Bytes per pixel of a tile's accumulation (four floats).
 pub const ACCUM_BYTES_PER_PIXEL: u64 = 16;
@@ -86,20 +87,21 @@ impl QueueSizes {
 }
 
 /// How the kernels reach the geometry and acceleration arrays (mesh positions, normals and
-/// triangles, grid cells, references and tree nodes).
+/// triangles, grid cells, references and tree nodes) and the scene's arrays (objects,
+/// materials, lights, meshes and mesh instances).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum GeometryAccess {
-    /// On a CPU device, each array that fits a uniform buffer through one (as `uniform`); on any
-    /// other device, and for the larger arrays, as `descriptor` where an array fits
-    /// `maxStorageBufferRange` and by device address where it does not.
+    /// On a CPU device, every array through a uniform texel buffer (as `texel`); on any other
+    /// device as `descriptor` where an array fits `maxStorageBufferRange` and by device address
+    /// where it does not.
     #[default]
     Auto,
-    /// Each array that fits [`gpu::UNIFORM_ARRAY_BYTES`] through a uniform buffer, on any
-    /// device; the others as `auto`.
-    Uniform,
+    /// Every array that fits `maxTexelBufferElements` through a uniform texel buffer, on any
+    /// device; the others as `auto` without it.
+    Texel,
     /// Every array through its storage binding; an error when one does not fit.
     Descriptor,
-    /// Every array by device address (the path of arrays beyond one binding, forced).
+    /// Every geometry array by device address (the path of arrays beyond one binding, forced).
     Address,
 }
 
@@ -107,7 +109,7 @@ impl GeometryAccess {
     /// Every access, in the order the command line lists them.
     pub const ALL: [GeometryAccess; 4] = [
         GeometryAccess::Auto,
-        GeometryAccess::Uniform,
+        GeometryAccess::Texel,
         GeometryAccess::Descriptor,
         GeometryAccess::Address,
     ];
@@ -116,7 +118,7 @@ impl GeometryAccess {
     pub fn name(self) -> &'static str {
         match self {
             GeometryAccess::Auto => "auto",
-            GeometryAccess::Uniform => "uniform",
+            GeometryAccess::Texel => "texel",
             GeometryAccess::Descriptor => "descriptor",
             GeometryAccess::Address => "address",
         }
@@ -128,62 +130,137 @@ impl GeometryAccess {
     }
 }
 
-/// One geometry array: its bit in `SPEC_ADDRESSED_ARRAYS` and `SPEC_UNIFORM_ARRAYS`, its
-/// storage and uniform bindings and its debug name.
-struct GeometryArray {
+/// One geometry or scene array as the kernels may read it through a texel buffer: its bit in
+/// `SPEC_TEXEL_ARRAYS`, its texel binding, the format of its texels and its debug name.
+struct TexelArray {
     bit: u32,
-    binding: u32,
-    uniform_binding: u32,
+    texel_binding: u32,
+    format: vk::Format,
     name: &'static str,
 }
+
+impl TexelArray {
+    /// Bytes of one texel.
+    fn texel_bytes(&self) -> u64 {
+        match self.format {
+            vk::Format::R32_UINT => 4,
+            vk::Format::R32G32_UINT => 8,
+            _ => 16,
+        }
+    }
+}
+
+/// One geometry array: its storage binding (and bit in `SPEC_ADDRESSED_ARRAYS`) and its texel
+/// path.
+struct GeometryArray {
+    binding: u32,
+    texel: TexelArray,
+}
+
+const VEC4: vk::Format = vk::Format::R32G32B32A32_SFLOAT;
+const UVEC4: vk::Format = vk::Format::R32G32B32A32_UINT;
 
 /// The geometry arrays, in the order of [`FrameBuffers::geometry`].
 const GEOMETRY_ARRAYS: [GeometryArray; 6] = [
     GeometryArray {
-        bit: gpu::GEOMETRY_ARRAY_POSITIONS,
         binding: gpu::BINDING_POSITIONS,
-        uniform_binding: gpu::BINDING_UNIFORM_POSITIONS,
-        name: "mesh positions",
+        texel: TexelArray {
+            bit: gpu::GEOMETRY_ARRAY_POSITIONS,
+            texel_binding: gpu::BINDING_TEXEL_POSITIONS,
+            format: VEC4,
+            name: "mesh positions",
+        },
     },
     GeometryArray {
-        bit: gpu::GEOMETRY_ARRAY_NORMALS,
         binding: gpu::BINDING_NORMALS,
-        uniform_binding: gpu::BINDING_UNIFORM_NORMALS,
-        name: "mesh normals",
+        texel: TexelArray {
+            bit: gpu::GEOMETRY_ARRAY_NORMALS,
+            texel_binding: gpu::BINDING_TEXEL_NORMALS,
+            format: VEC4,
+            name: "mesh normals",
+        },
     },
     GeometryArray {
-        bit: gpu::GEOMETRY_ARRAY_TRIANGLES,
         binding: gpu::BINDING_TRIANGLES,
-        uniform_binding: gpu::BINDING_UNIFORM_TRIANGLES,
-        name: "mesh triangles",
+        texel: TexelArray {
+            bit: gpu::GEOMETRY_ARRAY_TRIANGLES,
+            texel_binding: gpu::BINDING_TEXEL_TRIANGLES,
+            format: UVEC4,
+            name: "mesh triangles",
+        },
     },
     GeometryArray {
-        bit: gpu::GEOMETRY_ARRAY_CELLS,
         binding: gpu::BINDING_CELLS,
-        uniform_binding: gpu::BINDING_UNIFORM_CELLS,
-        name: "grid cells",
+        texel: TexelArray {
+            bit: gpu::GEOMETRY_ARRAY_CELLS,
+            texel_binding: gpu::BINDING_TEXEL_CELLS,
+            format: vk::Format::R32G32_UINT,
+            name: "grid cells",
+        },
     },
     GeometryArray {
-        bit: gpu::GEOMETRY_ARRAY_REFERENCES,
         binding: gpu::BINDING_REFERENCES,
-        uniform_binding: gpu::BINDING_UNIFORM_REFERENCES,
-        name: "references",
+        texel: TexelArray {
+            bit: gpu::GEOMETRY_ARRAY_REFERENCES,
+            texel_binding: gpu::BINDING_TEXEL_REFERENCES,
+            format: vk::Format::R32_UINT,
+            name: "references",
+        },
     },
     GeometryArray {
-        bit: gpu::GEOMETRY_ARRAY_NODES,
         binding: gpu::BINDING_NODES,
-        uniform_binding: gpu::BINDING_UNIFORM_NODES,
-        name: "tree nodes",
+        texel: TexelArray {
+            bit: gpu::GEOMETRY_ARRAY_NODES,
+            texel_binding: gpu::BINDING_TEXEL_NODES,
+            format: UVEC4,
+            name: "tree nodes",
+        },
     },
 ];
 
-/// How the kernels read the geometry arrays: the `GEOMETRY_ARRAY_*` bits of those reached by
-/// device address ([`gpu::SPEC_ADDRESSED_ARRAYS`]) and of those read through a uniform buffer
-/// ([`gpu::SPEC_UNIFORM_ARRAYS`]); every other array is read through its storage binding.
+/// The scene arrays, whose structs the kernels read as 16-byte words from a texel buffer: in
+/// the order objects, materials, lights, meshes, mesh instances.
+const SCENE_ARRAYS: [TexelArray; 5] = [
+    TexelArray {
+        bit: gpu::SCENE_ARRAY_OBJECTS,
+        texel_binding: gpu::BINDING_TEXEL_OBJECTS,
+        format: UVEC4,
+        name: "objects",
+    },
+    TexelArray {
+        bit: gpu::SCENE_ARRAY_MATERIALS,
+        texel_binding: gpu::BINDING_TEXEL_MATERIALS,
+        format: UVEC4,
+        name: "materials",
+    },
+    TexelArray {
+        bit: gpu::SCENE_ARRAY_LIGHTS,
+        texel_binding: gpu::BINDING_TEXEL_LIGHTS,
+        format: UVEC4,
+        name: "lights",
+    },
+    TexelArray {
+        bit: gpu::SCENE_ARRAY_MESHES,
+        texel_binding: gpu::BINDING_TEXEL_MESHES,
+        format: UVEC4,
+        name: "meshes",
+    },
+    TexelArray {
+        bit: gpu::SCENE_ARRAY_INSTANCES,
+        texel_binding: gpu::BINDING_TEXEL_INSTANCES,
+        format: UVEC4,
+        name: "mesh instances",
+    },
+];
+
+/// How the kernels read the arrays: the `GEOMETRY_ARRAY_*` bits of the geometry arrays reached
+/// by device address ([`gpu::SPEC_ADDRESSED_ARRAYS`]), and the `GEOMETRY_ARRAY_*` and
+/// `SCENE_ARRAY_*` bits of the arrays read through texel buffers ([`gpu::SPEC_TEXEL_ARRAYS`]);
+/// every other array is read through its storage binding.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ArrayPaths {
     pub addressed: u32,
-    pub uniform: u32,
+    pub texel: u32,
 }
 
 /// What limits the paths of [`array_paths`].
@@ -191,87 +268,55 @@ pub struct ArrayPaths {
 pub struct ArrayLimits {
     /// The most bytes one storage binding holds.
     pub storage: u64,
-    /// The most bytes one array may have to be read through a uniform buffer; `None` where the
-    /// device cannot bind the kernels' whole uniform block.
-    pub uniform: Option<u64>,
-    /// Whether `auto` reads the arrays that fit through uniform buffers (a CPU device).
-    pub prefer_uniform: bool,
+    /// The most texels one texel buffer holds (maxTexelBufferElements).
+    pub texels: u64,
+    /// The most bytes one texel buffer may cover (no limit but the texels' unless a binding
+    /// limit is imposed for testing).
+    pub texel_bytes: u64,
+    /// Whether `auto` reads the arrays through texel buffers (a CPU device).
+    pub prefer_texel: bool,
 }
-
-/// A scene array that may also be read through a uniform buffer: its `SCENE_ARRAY_*` bit and
-/// uniform binding.
-struct SceneArray {
-    bit: u32,
-    uniform_binding: u32,
-    name: &'static str,
-}
-
-/// The scene arrays: objects, materials, lights, meshes and mesh instances, in this order.
-const SCENE_ARRAYS: [SceneArray; 5] = [
-    SceneArray {
-        bit: gpu::SCENE_ARRAY_OBJECTS,
-        uniform_binding: gpu::BINDING_UNIFORM_OBJECTS,
-        name: "objects",
-    },
-    SceneArray {
-        bit: gpu::SCENE_ARRAY_MATERIALS,
-        uniform_binding: gpu::BINDING_UNIFORM_MATERIALS,
-        name: "materials",
-    },
-    SceneArray {
-        bit: gpu::SCENE_ARRAY_LIGHTS,
-        uniform_binding: gpu::BINDING_UNIFORM_LIGHTS,
-        name: "lights",
-    },
-    SceneArray {
-        bit: gpu::SCENE_ARRAY_MESHES,
-        uniform_binding: gpu::BINDING_UNIFORM_MESHES,
-        name: "meshes",
-    },
-    SceneArray {
-        bit: gpu::SCENE_ARRAY_INSTANCES,
-        uniform_binding: gpu::BINDING_UNIFORM_INSTANCES,
-        name: "mesh instances",
-    },
-];
 
 /// The paths of geometry arrays of these byte sizes (in [`GEOMETRY_ARRAYS`] order) and of the
 /// scene arrays (objects, materials, lights, meshes, mesh instances), which are always bound
-/// and may be read through uniform buffers too. `Err` names the first geometry array that
-/// [`GeometryAccess::Descriptor`] cannot bind.
+/// as storage buffers and may be read through texel buffers instead. `Err` names the first
+/// geometry array that [`GeometryAccess::Descriptor`] cannot bind.
 pub fn array_paths(
     access: GeometryAccess,
     bytes: [u64; 6],
     scene_bytes: [u64; 5],
     limits: ArrayLimits,
 ) -> std::result::Result<ArrayPaths, (&'static str, u64)> {
-    let uniform_allowed = match access {
-        GeometryAccess::Auto => limits.prefer_uniform,
-        GeometryAccess::Uniform => true,
+    let texel_allowed = match access {
+        GeometryAccess::Auto => limits.prefer_texel,
+        GeometryAccess::Texel => true,
         GeometryAccess::Descriptor | GeometryAccess::Address => false,
     };
-    let fits_uniform = |bytes: u64| uniform_allowed && limits.uniform.is_some_and(|l| bytes <= l);
+    let fits_texels = |a: &TexelArray, bytes: u64| {
+        texel_allowed && bytes / a.texel_bytes() <= limits.texels && bytes <= limits.texel_bytes
+    };
     let mut paths = ArrayPaths::default();
     for (array, bytes) in SCENE_ARRAYS.iter().zip(scene_bytes) {
-        if fits_uniform(bytes) {
-            paths.uniform |= array.bit;
+        if fits_texels(array, bytes) {
+            paths.texel |= array.bit;
         }
     }
     for (array, bytes) in GEOMETRY_ARRAYS.iter().zip(bytes) {
-        if fits_uniform(bytes) {
-            paths.uniform |= array.bit;
+        let texel = &array.texel;
+        if fits_texels(texel, bytes) {
+            paths.texel |= texel.bit;
             continue;
         }
         let addressed = match access {
             GeometryAccess::Address => true,
-            GeometryAccess::Auto | GeometryAccess::Uniform => bytes > limits.storage,
+            GeometryAccess::Auto | GeometryAccess::Texel => bytes > limits.storage,
             GeometryAccess::Descriptor if bytes > limits.storage => {
-                return Err((array.name, bytes))
+                return Err((texel.name, bytes))
             }
             GeometryAccess::Descriptor => false,
         };
         if addressed {
-            paths.addressed |= array.bit;
+            paths.addressed |= texel.bit;
         }
     }
     Ok(paths)
@@ -280,17 +325,84 @@ pub fn array_paths(
 /// The debug names of the geometry and scene arrays whose `GEOMETRY_ARRAY_*` and
 /// `SCENE_ARRAY_*` bits are set: the geometry arrays in binding order, then the scene arrays.
 pub fn array_names(bits: u32) -> Vec<&'static str> {
-    let geometry = GEOMETRY_ARRAYS.iter().map(|a| (a.bit, a.name));
-    let scene = SCENE_ARRAYS.iter().map(|a| (a.bit, a.name));
+    let geometry = GEOMETRY_ARRAYS.iter().map(|a| &a.texel);
     geometry
-        .chain(scene)
-        .filter(|(bit, _)| bits & bit != 0)
-        .map(|(_, name)| name)
+        .chain(&SCENE_ARRAYS)
+        .filter(|a| bits & a.bit != 0)
+        .map(|a| a.name)
         .collect()
+}
+
+/// The uniform texel buffer views of the geometry and scene arrays, in texel-binding order.
+pub struct TexelViews {
+    pub views: [vk::BufferView; gpu::TEXEL_BINDINGS as usize],
+    context: Arc<Context>,
+}
+
+impl TexelViews {
+    /// One view of each buffer in texel-binding order ([`GEOMETRY_ARRAYS`], then
+    /// [`SCENE_ARRAYS`]), over as many whole texels as it holds, at most maxTexelBufferElements.
+    fn new(
+        context: &Arc<Context>,
+        buffers: [&Buffer; gpu::TEXEL_BINDINGS as usize],
+    ) -> Result<Self> {
+        let mut owned = TexelViews {
+            views: [vk::BufferView::null(); gpu::TEXEL_BINDINGS as usize],
+            context: context.clone(),
+        };
+        let arrays = GEOMETRY_ARRAYS
+            .iter()
+            .map(|a| &a.texel)
+            .chain(&SCENE_ARRAYS);
+        let max_texels = context.info.max_texel_buffer_elements as u64;
+        for (array, buffer) in arrays.zip(buffers) {
+            let view =
+                &mut owned.views[(array.texel_binding - gpu::BINDING_TEXEL_POSITIONS) as usize];
+            let texel = array.texel_bytes();
+            // Every texel-bound buffer holds at least one texel (`texel_data`).
+            let range = (buffer.size / texel).min(max_texels) * texel;
+            let info = vk::BufferViewCreateInfo::default()
+                .buffer(buffer.handle)
+                .format(array.format)
+                .offset(0)
+                .range(range);
+            // SAFETY: the buffer is alive, was made with UNIFORM_TEXEL_BUFFER usage, and the
+            // range lies within it.
+            *view = unsafe { context.device.create_buffer_view(&info, None) }
+                .call("vkCreateBufferView")?;
+            context.set_name(*view, &format!("{} texels", array.name));
+        }
+        Ok(owned)
+    }
+}
+
+impl Drop for TexelViews {
+    fn drop(&mut self) {
+        for &view in &self.views {
+            if view != vk::BufferView::null() {
+                // SAFETY: no submission using the views is pending (their frame is done).
+                unsafe { self.context.device.destroy_buffer_view(view, None) };
+            }
+        }
+    }
+}
+
+/// `data`, padded with zeros to one 16-byte texel where it is shorter, so that every array has
+/// a texel to view (an empty array is never read).
+fn texel_data(data: &[u8]) -> std::borrow::Cow<'_, [u8]> {
+    if data.len() >= 16 {
+        data.into()
+    } else {
+        let mut padded = data.to_vec();
+        padded.resize(16, 0);
+        padded.into()
+    }
 }
 
 /// Every buffer a frame binds or addresses.
 pub struct FrameBuffers {
+    /// The views of the geometry and scene arrays (dropped before the buffers they view).
+    pub texel_views: TexelViews,
     pub frame: Buffer,
     pub objects: Buffer,
     pub materials: Buffer,
@@ -318,13 +430,11 @@ pub struct FrameBuffers {
     /// ([`GEOMETRY_ARRAYS`]), each read through its storage or uniform binding or by device
     /// address as [`FrameBuffers::paths`] says.
     pub geometry: [Buffer; 6],
-    /// Which geometry arrays the kernels reach by device address or through uniform buffers.
+    /// Which arrays the kernels reach by device address or through texel buffers.
     pub paths: ArrayPaths,
-    /// `GEOMETRY_ARRAY_*` bits of the arrays small enough for a uniform buffer on this device,
-    /// whether or not the kernels read them there.
-    pub uniform_capable: u32,
-    /// The most bytes a uniform binding may cover (maxUniformBufferRange).
-    uniform_range: u64,
+    /// `GEOMETRY_ARRAY_*` and `SCENE_ARRAY_*` bits of the arrays whose texel views hold them
+    /// whole on this device, whether or not the kernels read them there.
+    pub texel_capable: u32,
 }
 
 fn storage() -> vk::BufferUsageFlags {
@@ -333,14 +443,14 @@ fn storage() -> vk::BufferUsageFlags {
         | vk::BufferUsageFlags::TRANSFER_SRC
 }
 
-/// A scene array's: a storage buffer that may be bound as a uniform buffer too.
+/// A scene array's: a storage buffer that is viewed as a texel buffer too.
 fn scene_usage() -> vk::BufferUsageFlags {
-    storage() | vk::BufferUsageFlags::UNIFORM_BUFFER
+    storage() | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER
 }
 
 fn geometry_usage() -> vk::BufferUsageFlags {
     vk::BufferUsageFlags::STORAGE_BUFFER
-        | vk::BufferUsageFlags::UNIFORM_BUFFER
+        | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER
         | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS
 }
 
@@ -391,7 +501,7 @@ impl FrameBuffers {
         if let Some(msg) = geometry.tree_limit_error(scene.camera.position) {
             return Err(unsupported(msg));
         }
-        let storage_bindings = gpu::BINDING_COUNT - gpu::UNIFORM_BINDINGS;
+        let storage_bindings = BUFFER_BINDINGS as u32 - 1;
         if context.info.max_storage_buffers_per_stage < storage_bindings {
             return Err(unsupported(format!(
                 "the kernels bind {storage_bindings} storage buffers, above \
@@ -427,14 +537,14 @@ impl FrameBuffers {
         let info = &context.info;
         let limits = ArrayLimits {
             storage: array_limit,
-            uniform: (info.max_uniform_buffer_range >= gpu::UNIFORM_ARRAY_BYTES)
-                .then_some(array_limit.min(gpu::UNIFORM_ARRAY_BYTES as u64)),
-            prefer_uniform: info.device_type == vk::PhysicalDeviceType::CPU,
+            texels: info.max_texel_buffer_elements as u64,
+            texel_bytes: binding_limit.unwrap_or(u64::MAX),
+            prefer_texel: info.device_type == vk::PhysicalDeviceType::CPU,
         };
-        let array_bytes = arrays.map(|a| a.len() as u64);
-        let uniform_capable =
-            array_paths(GeometryAccess::Uniform, array_bytes, scene_bytes, limits)
-                .map_or(0, |p| p.uniform);
+        // The arrays as their buffers hold them (at least one texel each).
+        let array_bytes = arrays.map(|a| texel_data(a).len() as u64);
+        let texel_capable = array_paths(GeometryAccess::Texel, array_bytes, scene_bytes, limits)
+            .map_or(0, |p| p.texel);
         let paths =
             array_paths(access, array_bytes, scene_bytes, limits).map_err(|(name, bytes)| {
                 unsupported(format!(
@@ -446,9 +556,9 @@ impl FrameBuffers {
             [0, 1, 2, 3, 4, 5].map(|i| {
                 Buffer::with_data(
                     context,
-                    arrays[i],
+                    &texel_data(arrays[i]),
                     geometry_usage(),
-                    GEOMETRY_ARRAYS[i].name,
+                    GEOMETRY_ARRAYS[i].texel.name,
                 )
             });
         let geometry_buffers = [
@@ -474,26 +584,58 @@ impl FrameBuffers {
         let queue = |bytes: u64, name: &str| {
             Buffer::new(context, BufferDesc::gpu_only(bytes, storage()), name)
         };
+        let objects = Buffer::with_data(
+            context,
+            &texel_data(bytemuck::cast_slice(&geometry.objects)),
+            scene_usage(),
+            "objects",
+        )?;
+        let materials = Buffer::with_data(
+            context,
+            &texel_data(bytemuck::cast_slice(&geometry.materials)),
+            scene_usage(),
+            "materials",
+        )?;
+        let lights = Buffer::with_data(
+            context,
+            &texel_data(bytemuck::cast_slice(lights)),
+            scene_usage(),
+            "lights",
+        )?;
+        let meshes = Buffer::with_data(
+            context,
+            &texel_data(bytemuck::cast_slice(&geometry.meshes)),
+            scene_usage(),
+            "meshes",
+        )?;
+        let instances = Buffer::with_data(
+            context,
+            &texel_data(bytemuck::cast_slice(&geometry.instances)),
+            scene_usage(),
+            "mesh instances",
+        )?;
+        let texel_views = TexelViews::new(
+            context,
+            [
+                &geometry_buffers[0],
+                &geometry_buffers[1],
+                &geometry_buffers[2],
+                &geometry_buffers[3],
+                &geometry_buffers[4],
+                &geometry_buffers[5],
+                &objects,
+                &materials,
+                &lights,
+                &meshes,
+                &instances,
+            ],
+        )?;
         let buffers = FrameBuffers {
+            texel_views,
             frame: Buffer::with_data(context, bytemuck::bytes_of(&frame), uniform, "frame params")?,
-            objects: Buffer::with_data(
-                context,
-                bytemuck::cast_slice(&geometry.objects),
-                scene_usage(),
-                "objects",
-            )?,
-            materials: Buffer::with_data(
-                context,
-                bytemuck::cast_slice(&geometry.materials),
-                scene_usage(),
-                "materials",
-            )?,
-            lights: Buffer::with_data(
-                context,
-                bytemuck::cast_slice(lights),
-                scene_usage(),
-                "lights",
-            )?,
+            objects,
+            materials,
+            lights,
             rays_a: queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue A")?,
             rays_b: queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue B")?,
             hits: queue(bytes_of::<HitItem>(sizes.ray_capacity), "hits")?,
@@ -517,23 +659,12 @@ impl FrameBuffers {
                 storage(),
                 "planes",
             )?,
-            meshes: Buffer::with_data(
-                context,
-                bytemuck::cast_slice(&geometry.meshes),
-                scene_usage(),
-                "meshes",
-            )?,
-            instances: Buffer::with_data(
-                context,
-                bytemuck::cast_slice(&geometry.instances),
-                scene_usage(),
-                "mesh instances",
-            )?,
+            meshes,
+            instances,
             aov: queue(aov_bytes, "aov")?,
             geometry: geometry_buffers,
             paths,
-            uniform_capable,
-            uniform_range: info.max_uniform_buffer_range as u64,
+            texel_capable,
         };
         Ok((buffers, frame))
     }
@@ -570,37 +701,20 @@ impl FrameBuffers {
         ]
     }
 
-    /// What every binding holds, in binding order. An addressed geometry array keeps its
-    /// storage binding with a range of one element, which the kernels never read (they use its
-    /// address). Every array is bound at its uniform binding too, over at most
-    /// maxUniformBufferRange bytes, which the kernels read only where [`ArrayPaths::uniform`]
-    /// says the whole array fits.
-    pub fn bindings(&self) -> [vk::DescriptorBufferInfo; gpu::BINDING_COUNT as usize] {
-        let mut infos = [vk::DescriptorBufferInfo::default(); gpu::BINDING_COUNT as usize];
+    /// What every buffer binding holds, in binding order (the texel bindings hold
+    /// [`FrameBuffers::texel_views`]). An addressed geometry array keeps its storage binding
+    /// with a range of one element, which the kernels never read (they use its address).
+    pub fn bindings(&self) -> [vk::DescriptorBufferInfo; BUFFER_BINDINGS] {
+        let mut infos = [vk::DescriptorBufferInfo::default(); BUFFER_BINDINGS];
         for (info, buffer) in infos.iter_mut().zip(self.bound()) {
             *info = buffer.descriptor();
         }
         for (array, buffer) in GEOMETRY_ARRAYS.iter().zip(&self.geometry) {
             let mut info = buffer.descriptor();
-            if self.paths.addressed & array.bit != 0 {
+            if self.paths.addressed & array.texel.bit != 0 {
                 info = info.range(buffer.size.min(16));
             }
             infos[array.binding as usize] = info;
-            infos[array.uniform_binding as usize] = buffer
-                .descriptor()
-                .range(buffer.size.min(self.uniform_range));
-        }
-        let scene = [
-            &self.objects,
-            &self.materials,
-            &self.lights,
-            &self.meshes,
-            &self.instances,
-        ];
-        for (array, buffer) in SCENE_ARRAYS.iter().zip(scene) {
-            infos[array.uniform_binding as usize] = buffer
-                .descriptor()
-                .range(buffer.size.min(self.uniform_range));
         }
         infos[gpu::BINDING_ACCUM as usize] = self.accum.descriptor();
         infos[gpu::BINDING_AOV_TOTAL as usize] = self.aov_total.descriptor();

@@ -620,7 +620,7 @@ impl Renderer {
             aov: options.aov,
             workgroup_size,
             addressed_arrays: buffers.paths.addressed,
-            uniform_arrays: buffers.paths.uniform,
+            texel_arrays: buffers.paths.texel,
             workgroup_tallies: options.atomics == Atomics::PerWorkgroup,
             scene_kinds: geometry.scene_kinds() | effect_bits(scene),
             csg_leaves: geometry.csg_leaves,
@@ -629,7 +629,12 @@ impl Renderer {
         let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {
             Kernels::new(context, variant)
         })?;
-        let sets = DescriptorSets::new(context, &kernels.layout, &buffers.bindings())?;
+        let sets = DescriptorSets::new(
+            context,
+            &kernels.layout,
+            &buffers.bindings(),
+            &buffers.texel_views.views,
+        )?;
         Ok(Renderer {
             sets,
             kernels,
@@ -692,9 +697,10 @@ impl Renderer {
         self.buffers.paths.addressed
     }
 
-    /// `GEOMETRY_ARRAY_*` bits of the geometry arrays its kernels read through uniform buffers.
-    pub fn uniform_arrays(&self) -> u32 {
-        self.buffers.paths.uniform
+    /// `GEOMETRY_ARRAY_*` and `SCENE_ARRAY_*` bits of the arrays its kernels read through texel
+    /// buffers.
+    pub fn texel_arrays(&self) -> u32 {
+        self.buffers.paths.texel
     }
 
     /// Bytes of every buffer it created, by debug name.

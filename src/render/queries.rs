@@ -12,8 +12,8 @@ use crate::vk::{
     ComputePipeline, Specialization, TimestampPool,
 };
 
-/// Which path a probe kernel reads the geometry arrays by. The renderer's buffers allow each:
-/// every array has its address, and is bound at its uniform binding; an array the renderer
+/// Which path a probe kernel reads the arrays by. The renderer's buffers allow each: every
+/// geometry array has its address, and every array its texel view; an array the renderer
 /// addresses has no storage binding to read.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ProbeArrays {
@@ -22,8 +22,8 @@ pub enum ProbeArrays {
     Renderer,
     /// Through the storage bindings (the arrays the renderer addresses stay addressed).
     Storage,
-    /// Through uniform buffers where an array fits one; the others as `Storage`.
-    Uniform,
+    /// Through texel buffers where a view holds the whole array; the others as `Storage`.
+    Texel,
     /// Every array by device address.
     Address,
 }
@@ -153,12 +153,12 @@ impl Renderer {
     /// changes them.
     pub fn probe_kernel(&self, name: &str, probe: Probe) -> Result<ProbeKernel> {
         let variant = self.kernels.variant;
-        let (addressed_arrays, uniform_arrays) = match probe.arrays {
-            ProbeArrays::Renderer => (variant.addressed_arrays, variant.uniform_arrays),
+        let (addressed_arrays, texel_arrays) = match probe.arrays {
+            ProbeArrays::Renderer => (variant.addressed_arrays, variant.texel_arrays),
             ProbeArrays::Storage => (self.buffers.paths.addressed, 0),
-            ProbeArrays::Uniform => {
-                let uniform = self.buffers.uniform_capable;
-                (self.buffers.paths.addressed & !uniform, uniform)
+            ProbeArrays::Texel => {
+                let texel = self.buffers.texel_capable;
+                (self.buffers.paths.addressed & !texel, texel)
             }
             ProbeArrays::Address => (gpu::GEOMETRY_ARRAYS_ALL, 0),
         };
@@ -169,7 +169,7 @@ impl Renderer {
             Specialization {
                 workgroup_size: variant.workgroup_size,
                 addressed_arrays,
-                uniform_arrays,
+                texel_arrays,
                 workgroup_tallies: variant.workgroup_tallies || probe.workgroup_tallies,
                 scene_kinds: variant.scene_kinds,
                 csg_leaves: variant.csg_leaves,

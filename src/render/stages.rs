@@ -123,8 +123,8 @@ pub struct KernelVariant {
     pub workgroup_size: u32,
     /// `GEOMETRY_ARRAY_*` bits of the geometry arrays reached by device address.
     pub addressed_arrays: u32,
-    /// `GEOMETRY_ARRAY_*` bits of the geometry arrays read through uniform buffers.
-    pub uniform_arrays: u32,
+    /// `GEOMETRY_ARRAY_*` and `SCENE_ARRAY_*` bits of the arrays read through texel buffers.
+    pub texel_arrays: u32,
     /// Statistics and queue slots counted per workgroup.
     pub workgroup_tallies: bool,
     /// The analytic kinds the scene holds (`SPEC_SCENE_KINDS` bits).
@@ -191,7 +191,7 @@ impl Kernels {
         let specialization = Specialization {
             workgroup_size: variant.workgroup_size,
             addressed_arrays: variant.addressed_arrays,
-            uniform_arrays: variant.uniform_arrays,
+            texel_arrays: variant.texel_arrays,
             workgroup_tallies: variant.workgroup_tallies,
             scene_kinds: variant.scene_kinds,
             csg_leaves: variant.csg_leaves,
@@ -463,7 +463,7 @@ mod tests {
                     aov,
                     workgroup_size: gpu::WORKGROUP_SIZE,
                     addressed_arrays: 0,
-                    uniform_arrays: 0,
+                    texel_arrays: 0,
                     workgroup_tallies: false,
                     scene_kinds: 0,
                     csg_leaves: 1,

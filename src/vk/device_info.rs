@@ -17,6 +17,7 @@ pub struct DeviceInfo {
     pub api_version: u32,
     pub max_storage_buffer_range: u32,
     pub max_uniform_buffer_range: u32,
+    pub max_texel_buffer_elements: u32,
     pub max_push_constants_size: u32,
     /// Storage-buffer descriptors one kernel may bind (maxPerStageDescriptorStorageBuffers).
     pub max_storage_buffers_per_stage: u32,
@@ -135,6 +136,7 @@ pub(crate) fn describe(
         api_version: props.api_version,
         max_storage_buffer_range: props.limits.max_storage_buffer_range,
         max_uniform_buffer_range: props.limits.max_uniform_buffer_range,
+        max_texel_buffer_elements: props.limits.max_texel_buffer_elements,
         max_push_constants_size: props.limits.max_push_constants_size,
         max_storage_buffers_per_stage: props.limits.max_per_stage_descriptor_storage_buffers,
         max_compute_workgroup_count: props.limits.max_compute_work_group_count,

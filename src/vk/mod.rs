@@ -12,5 +12,7 @@ pub use buffer::{Buffer, BufferDesc};
 pub use commands::{compute_barrier, host_read_barrier, CommandRecorder};
 pub use context::{choose_devices, Context, ContextDesc, DeviceSelector, Validation};
 pub use device_info::{enumerate_devices, version_string, DeviceInfo};
-pub use pipeline::{ComputePipeline, DescriptorSets, KernelLayout, Specialization};
+pub use pipeline::{
+    ComputePipeline, DescriptorSets, KernelLayout, Specialization, BUFFER_BINDINGS,
+};
 pub use timestamps::{read_spans, TimedSpans, TimestampPool};

@@ -71,12 +71,17 @@ impl Drop for KernelLayout {
 }
 
 fn descriptor_type(binding: u32) -> vk::DescriptorType {
-    if binding == gpu::BINDING_FRAME || binding >= gpu::BINDING_UNIFORM_POSITIONS {
+    if binding == gpu::BINDING_FRAME {
         vk::DescriptorType::UNIFORM_BUFFER
+    } else if binding >= gpu::BINDING_TEXEL_POSITIONS {
+        vk::DescriptorType::UNIFORM_TEXEL_BUFFER
     } else {
         vk::DescriptorType::STORAGE_BUFFER
     }
 }
+
+/// Buffer bindings of the layout: those before the texel buffers.
+pub const BUFFER_BINDINGS: usize = gpu::BINDING_TEXEL_POSITIONS as usize;
 
 /// A descriptor pool holding the two ping-pong sets: set `b & 1` serves bounce `b`, with
 /// RAYS_IN and RAYS_OUT swapped between them.
@@ -87,30 +92,25 @@ pub struct DescriptorSets {
 }
 
 impl DescriptorSets {
-    /// `buffers[b]` is bound at binding `b` of set 0; set 1 swaps RAYS_IN and RAYS_OUT.
+    /// `buffers[b]` is bound at binding `b` of set 0, and `views[k]` at texel binding
+    /// `BINDING_TEXEL_POSITIONS + k`; set 1 swaps RAYS_IN and RAYS_OUT.
     pub fn new(
         context: &Arc<Context>,
         layout: &KernelLayout,
-        buffers: &[vk::DescriptorBufferInfo],
+        buffers: &[vk::DescriptorBufferInfo; BUFFER_BINDINGS],
+        views: &[vk::BufferView; gpu::TEXEL_BINDINGS as usize],
     ) -> Result<DescriptorSets> {
-        if buffers.len() != gpu::BINDING_COUNT as usize {
-            return Err(Error::InvalidArgument {
-                what: "descriptor bindings",
-                msg: format!(
-                    "{} buffers for {} bindings",
-                    buffers.len(),
-                    gpu::BINDING_COUNT
-                ),
-            });
-        }
         let device = &context.device;
         let sizes = [
             vk::DescriptorPoolSize::default()
                 .ty(vk::DescriptorType::UNIFORM_BUFFER)
-                .descriptor_count(2 * gpu::UNIFORM_BINDINGS),
+                .descriptor_count(2),
             vk::DescriptorPoolSize::default()
                 .ty(vk::DescriptorType::STORAGE_BUFFER)
-                .descriptor_count(2 * (gpu::BINDING_COUNT - gpu::UNIFORM_BINDINGS)),
+                .descriptor_count(2 * (BUFFER_BINDINGS as u32 - 1)),
+            vk::DescriptorPoolSize::default()
+                .ty(vk::DescriptorType::UNIFORM_TEXEL_BUFFER)
+                .descriptor_count(2 * gpu::TEXEL_BINDINGS),
         ];
         let info = vk::DescriptorPoolCreateInfo::default()
             .max_sets(2)
@@ -134,7 +134,7 @@ impl DescriptorSets {
         owned.sets = [sets[0], sets[1]];
         for (s, &set) in owned.sets.iter().enumerate() {
             context.set_name(set, &format!("wavefront descriptor set {s}"));
-            let infos: Vec<[vk::DescriptorBufferInfo; 1]> = (0..gpu::BINDING_COUNT)
+            let infos: Vec<[vk::DescriptorBufferInfo; 1]> = (0..BUFFER_BINDINGS as u32)
                 .map(|b| {
                     let source = match (s, b) {
                         (1, gpu::BINDING_RAYS_IN) => gpu::BINDING_RAYS_OUT,
@@ -144,16 +144,20 @@ impl DescriptorSets {
                     [buffers[source as usize]]
                 })
                 .collect();
+            let texels: Vec<[vk::BufferView; 1]> = views.iter().map(|&v| [v]).collect();
             let writes: Vec<_> = (0..gpu::BINDING_COUNT)
                 .map(|b| {
-                    vk::WriteDescriptorSet::default()
+                    let write = vk::WriteDescriptorSet::default()
                         .dst_set(set)
                         .dst_binding(b)
-                        .descriptor_type(descriptor_type(b))
-                        .buffer_info(&infos[b as usize])
+                        .descriptor_type(descriptor_type(b));
+                    match (b as usize).checked_sub(BUFFER_BINDINGS) {
+                        None => write.buffer_info(&infos[b as usize]),
+                        Some(k) => write.texel_buffer_view(&texels[k]),
+                    }
                 })
                 .collect();
-            // SAFETY: all buffers are alive; infos outlive the call.
+            // SAFETY: all buffers and views are alive; infos outlive the call.
             unsafe { device.update_descriptor_sets(&writes, &[]) };
         }
         Ok(owned)
@@ -183,9 +187,9 @@ pub struct Specialization {
     pub csg_leaves: u32,
     /// The acceleration structures of the two levels ([`gpu::SPEC_ACCELS`]).
     pub accels: u32,
-    /// `GEOMETRY_ARRAY_*` bits of the arrays read through uniform buffers
-    /// ([`gpu::SPEC_UNIFORM_ARRAYS`]).
-    pub uniform_arrays: u32,
+    /// `GEOMETRY_ARRAY_*` and `SCENE_ARRAY_*` bits of the arrays read through texel buffers
+    /// ([`gpu::SPEC_TEXEL_ARRAYS`]).
+    pub texel_arrays: u32,
 }
 
 /// A compute pipeline made from one embedded kernel.
@@ -247,7 +251,7 @@ impl ComputePipeline {
                 .offset(20)
                 .size(4),
             vk::SpecializationMapEntry::default()
-                .constant_id(gpu::SPEC_UNIFORM_ARRAYS)
+                .constant_id(gpu::SPEC_TEXEL_ARRAYS)
                 .offset(24)
                 .size(4),
         ];
@@ -258,7 +262,7 @@ impl ComputePipeline {
             specialization.scene_kinds,
             specialization.csg_leaves.max(1),
             specialization.accels,
-            specialization.uniform_arrays,
+            specialization.texel_arrays,
         ];
         let data: &[u8] = bytemuck::cast_slice(&values);
         let specialization = vk::SpecializationInfo::default()
