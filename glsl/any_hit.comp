@@ -10,7 +10,7 @@ void main() {
     if (i >= counters.ray_count[pc.bounce & 1u]) {
         return;
     }
-    RayItem ray = rays_in[i];
+    RayItem ray = ray_in(i);
     ray_time = query_time(ray.pixel);
     HitItem hit;
     hit.t = scene_occluded(ray.origin, ray.direction, ray.tmax) ? 1.0 : -1.0;

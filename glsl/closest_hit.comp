@@ -10,7 +10,7 @@ void main() {
     if (i >= counters.ray_count[current]) {
         return;
     }
-    RayItem ray = rays_in[i];
+    RayItem ray = ray_in(i);
     ray_time = query_time(ray.pixel);
     float t;
     uint triangle;

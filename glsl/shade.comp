@@ -222,8 +222,8 @@ void main() {
     bool reflects = false;
     bool transmits = false;
     if (queued) {
-        ray = rays_in[i];
-        HitItem hit = hits[i];
+        ray = ray_in(i);
+        HitItem hit = hit_in(i);
         bool fog = frame_uses(SCENE_KINDS_FOG) && (frame.effects.x & EFFECT_FOG) != 0u;
         if (hit.t < 0.0) {
             count_event(TALLY_MISSES);

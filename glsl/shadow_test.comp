@@ -15,7 +15,7 @@ void main() {
     tally_begin();
     uint i = gl_GlobalInvocationID.x;
     if (i < counters.shadow_count) {
-        ShadowRay shadow = shadow_rays[i];
+        ShadowRay shadow = shadow_ray_in(i);
         ray_time = query_time(shadow.pixel);
         vec3 transmit = shadow_transmittance(shadow.origin, shadow.to_light);
 #if AOV

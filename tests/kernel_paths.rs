@@ -11,7 +11,7 @@ use luch::gpu::{
     GEOMETRY_ARRAYS_ALL, GEOMETRY_ARRAY_CELLS, GEOMETRY_ARRAY_NODES, GEOMETRY_ARRAY_NORMALS,
     GEOMETRY_ARRAY_POSITIONS, GEOMETRY_ARRAY_REFERENCES, GEOMETRY_ARRAY_TRIANGLES,
     SCENE_ARRAY_INSTANCES, SCENE_ARRAY_LIGHTS, SCENE_ARRAY_MATERIALS, SCENE_ARRAY_MESHES,
-    SCENE_ARRAY_OBJECTS,
+    SCENE_ARRAY_OBJECTS, TEXEL_QUEUES,
 };
 use luch::render::{
     array_paths, ArrayLimits, ArrayPaths, Atomics, Frame, GeometryAccess, RenderOptions, Renderer,
@@ -196,7 +196,7 @@ fn descriptor_texel_and_address_paths_render_the_same_bits() {
         texel_paths,
         ArrayPaths {
             addressed: 0,
-            texel: GEOMETRY_ARRAYS_ALL | SCENE_ARRAYS_ALL
+            texel: GEOMETRY_ARRAYS_ALL | SCENE_ARRAYS_ALL | TEXEL_QUEUES
         },
         "every array fits a texel buffer"
     );
@@ -306,10 +306,11 @@ fn array_paths_follow_access_device_and_limits() {
         prefer_texel,
     };
     let paths = |addressed, texel| Ok(ArrayPaths { addressed, texel });
-    let get = |access, limits| array_paths(access, sizes, scene, limits);
+    // Queues of 1 000 rays: 3 000 texels in the largest view.
+    let get = |access, limits| array_paths(access, sizes, scene, 3000, limits);
     let gpu = limits(10_000, 1 << 27, u64::MAX, false);
     let cpu = limits(10_000, 1 << 27, u64::MAX, true);
-    let all_texel = paths(0, GEOMETRY_ARRAYS_ALL | SCENE_ARRAYS_ALL);
+    let all_texel = paths(0, GEOMETRY_ARRAYS_ALL | SCENE_ARRAYS_ALL | TEXEL_QUEUES);
     assert_eq!(get(GeometryAccess::Auto, gpu), paths(0, 0));
     assert_eq!(get(GeometryAccess::Auto, cpu), all_texel);
     assert_eq!(get(GeometryAccess::Texel, gpu), all_texel);
@@ -319,8 +320,8 @@ fn array_paths_follow_access_device_and_limits() {
     );
     assert_eq!(get(GeometryAccess::Descriptor, cpu), paths(0, 0));
     // The texel limit counts texels, each array's own size: 300 texels hold the triangles
-    // (300 of 16 bytes) and the references (400 of 4 bytes do not fit: they are addressed,
-    // being larger than 1 000 bytes of storage binding), and not the mesh instances.
+    // (300 of 16 bytes) but not the references (400 of 4 bytes: they are addressed, being
+    // larger than 1 000 bytes of storage binding), the mesh instances or the queues.
     assert_eq!(
         get(GeometryAccess::Texel, limits(1000, 300, u64::MAX, false)),
         paths(
@@ -339,6 +340,7 @@ fn array_paths_follow_access_device_and_limits() {
                 | GEOMETRY_ARRAY_REFERENCES
                 | GEOMETRY_ARRAY_NODES
                 | SCENE_ARRAYS_ALL & !SCENE_ARRAY_INSTANCES
+                | TEXEL_QUEUES
         )
     );
     // Without texels, the storage limit alone decides; exactly the limit still fits.

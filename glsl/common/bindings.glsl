@@ -122,6 +122,44 @@ GpuInstance instance_at(uint i) {
     return stored_instances[i];
 }
 
+// The queues the ray kernels read, through texel views where TEXEL_QUEUES is set (they are
+// written through their storage bindings, in an earlier dispatch).
+layout(set = 0, binding = BINDING_TEXEL_RAYS_IN) uniform usamplerBuffer texel_rays_in;
+layout(set = 0, binding = BINDING_TEXEL_HITS) uniform usamplerBuffer texel_hits;
+layout(set = 0, binding = BINDING_TEXEL_SHADOW_RAYS) uniform usamplerBuffer texel_shadow_rays;
+
+RayItem ray_in(uint i) {
+    if ((TEXEL_ARRAYS & TEXEL_QUEUES) != 0u) {
+        uvec4 a = texelFetch(texel_rays_in, int(3u * i));
+        uvec4 b = texelFetch(texel_rays_in, int(3u * i + 1u));
+        uvec4 c = texelFetch(texel_rays_in, int(3u * i + 2u));
+        return RayItem(uintBitsToFloat(a.xyz), a.w, uintBitsToFloat(b.xyz), b.w, uintBitsToFloat(c.xyz),
+                       uintBitsToFloat(c.w));
+    }
+    return rays_in[i];
+}
+
+HitItem hit_in(uint i) {
+    if ((TEXEL_ARRAYS & TEXEL_QUEUES) != 0u) {
+        uvec2 a = texelFetch(texel_hits, int(3u * i)).xy;
+        uvec2 b = texelFetch(texel_hits, int(3u * i + 1u)).xy;
+        uvec2 c = texelFetch(texel_hits, int(3u * i + 2u)).xy;
+        return HitItem(uintBitsToFloat(a.x), a.y, b.x, uintBitsToFloat(b.y), uintBitsToFloat(c.x), c.y);
+    }
+    return hits[i];
+}
+
+ShadowRay shadow_ray_in(uint i) {
+    if ((TEXEL_ARRAYS & TEXEL_QUEUES) != 0u) {
+        uvec4 a = texelFetch(texel_shadow_rays, int(3u * i));
+        uvec4 b = texelFetch(texel_shadow_rays, int(3u * i + 1u));
+        uvec4 c = texelFetch(texel_shadow_rays, int(3u * i + 2u));
+        return ShadowRay(uintBitsToFloat(a.xyz), a.w, uintBitsToFloat(b.xyz), uintBitsToFloat(b.w),
+                         uintBitsToFloat(c.xyz), uintBitsToFloat(c.w));
+    }
+    return shadow_rays[i];
+}
+
 // Index of this wave's statistics for bounce `b`.
 uint stats_index(uint b) { return pc.wave_slot * MAX_BOUNCES + b; }
 

@@ -151,6 +151,9 @@ pub const SCENE_ARRAY_MATERIALS: u32 = 128;
 pub const SCENE_ARRAY_LIGHTS: u32 = 256;
 pub const SCENE_ARRAY_MESHES: u32 = 512;
 pub const SCENE_ARRAY_INSTANCES: u32 = 1024;
+/// The bit of [`SPEC_TEXEL_ARRAYS`] that reads the ray, hit and shadow queues through texel
+/// views (they are written through their storage bindings).
+pub const TEXEL_QUEUES: u32 = 2048;
 /// Bytes of one element of each scene array (`GpuObject`, `GpuMaterial`, `GpuLight`,
 /// `GpuMesh`, `GpuInstance`): the kernels read them from texel buffers in 16-byte words.
 pub const GPU_OBJECT_BYTES: u32 = 80;
@@ -262,8 +265,15 @@ pub const BINDING_TEXEL_MATERIALS: u32 = 31;
 pub const BINDING_TEXEL_LIGHTS: u32 = 32;
 pub const BINDING_TEXEL_MESHES: u32 = 33;
 pub const BINDING_TEXEL_INSTANCES: u32 = 34;
+/// The queues the ray kernels read, again as uniform texel buffers, read there where the
+/// [`TEXEL_QUEUES`] bit of [`SPEC_TEXEL_ARRAYS`] is set: the bounce's ray queue (16-byte
+/// texels, three per `RayItem`; swapped with the other queue like RAYS_IN), the hits (8-byte
+/// texels, three per `HitItem`) and the shadow queue (16-byte texels, three per `ShadowRay`).
+pub const BINDING_TEXEL_RAYS_IN: u32 = 35;
+pub const BINDING_TEXEL_HITS: u32 = 36;
+pub const BINDING_TEXEL_SHADOW_RAYS: u32 = 37;
 /// Number of bindings in the one descriptor set layout all kernels share.
-pub const BINDING_COUNT: u32 = 35;
+pub const BINDING_COUNT: u32 = 38;
 /// The uniform texel buffers of the layout: the bindings from [`BINDING_TEXEL_POSITIONS`] on.
 pub const TEXEL_BINDINGS: u32 = BINDING_COUNT - BINDING_TEXEL_POSITIONS;
 
@@ -400,6 +410,10 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_TEXEL_LIGHTS", BINDING_TEXEL_LIGHTS),
     ("BINDING_TEXEL_MESHES", BINDING_TEXEL_MESHES),
     ("BINDING_TEXEL_INSTANCES", BINDING_TEXEL_INSTANCES),
+    ("BINDING_TEXEL_RAYS_IN", BINDING_TEXEL_RAYS_IN),
+    ("BINDING_TEXEL_HITS", BINDING_TEXEL_HITS),
+    ("BINDING_TEXEL_SHADOW_RAYS", BINDING_TEXEL_SHADOW_RAYS),
+    ("TEXEL_QUEUES", TEXEL_QUEUES),
     ("SCENE_ARRAY_OBJECTS", SCENE_ARRAY_OBJECTS),
     ("SCENE_ARRAY_MATERIALS", SCENE_ARRAY_MATERIALS),
     ("SCENE_ARRAY_LIGHTS", SCENE_ARRAY_LIGHTS),

@@ -277,14 +277,16 @@ pub struct ArrayLimits {
     pub prefer_texel: bool,
 }
 
-/// The paths of geometry arrays of these byte sizes (in [`GEOMETRY_ARRAYS`] order) and of the
+/// The paths of geometry arrays of these byte sizes (in [`GEOMETRY_ARRAYS`] order), of the
 /// scene arrays (objects, materials, lights, meshes, mesh instances), which are always bound
-/// as storage buffers and may be read through texel buffers instead. `Err` names the first
+/// as storage buffers and may be read through texel buffers instead, and of the queues, whose
+/// largest view holds `queue_texels` texels ([`gpu::TEXEL_QUEUES`]). `Err` names the first
 /// geometry array that [`GeometryAccess::Descriptor`] cannot bind.
 pub fn array_paths(
     access: GeometryAccess,
     bytes: [u64; 6],
     scene_bytes: [u64; 5],
+    queue_texels: u64,
     limits: ArrayLimits,
 ) -> std::result::Result<ArrayPaths, (&'static str, u64)> {
     let texel_allowed = match access {
@@ -296,6 +298,9 @@ pub fn array_paths(
         texel_allowed && bytes / a.texel_bytes() <= limits.texels && bytes <= limits.texel_bytes
     };
     let mut paths = ArrayPaths::default();
+    if texel_allowed && queue_texels <= limits.texels {
+        paths.texel |= gpu::TEXEL_QUEUES;
+    }
     for (array, bytes) in SCENE_ARRAYS.iter().zip(scene_bytes) {
         if fits_texels(array, bytes) {
             paths.texel |= array.bit;
@@ -333,52 +338,100 @@ pub fn array_names(bits: u32) -> Vec<&'static str> {
         .collect()
 }
 
-/// The uniform texel buffer views of the geometry and scene arrays, in texel-binding order.
+/// The uniform texel buffer views of the geometry and scene arrays and of the queues.
 pub struct TexelViews {
+    /// Set 0's views, in texel-binding order (its ray queue in is queue A).
     pub views: [vk::BufferView; gpu::TEXEL_BINDINGS as usize],
+    /// Queue B's view, set 1's ray queue in.
+    pub rays_b: vk::BufferView,
     context: Arc<Context>,
 }
 
+/// The queues' texel views: the ray queues (either one is a bounce's queue in), the hits and
+/// the shadow queue.
+const RAYS_A: TexelArray = TexelArray {
+    bit: gpu::TEXEL_QUEUES,
+    texel_binding: gpu::BINDING_TEXEL_RAYS_IN,
+    format: UVEC4,
+    name: "ray queue A",
+};
+const RAYS_B: TexelArray = TexelArray {
+    name: "ray queue B",
+    ..RAYS_A
+};
+const HITS: TexelArray = TexelArray {
+    bit: gpu::TEXEL_QUEUES,
+    texel_binding: gpu::BINDING_TEXEL_HITS,
+    format: vk::Format::R32G32_UINT,
+    name: "hits",
+};
+const SHADOW_RAYS: TexelArray = TexelArray {
+    bit: gpu::TEXEL_QUEUES,
+    texel_binding: gpu::BINDING_TEXEL_SHADOW_RAYS,
+    format: UVEC4,
+    name: "shadow queue",
+};
+
 impl TexelViews {
-    /// One view of each buffer in texel-binding order ([`GEOMETRY_ARRAYS`], then
-    /// [`SCENE_ARRAYS`]), over as many whole texels as it holds, at most maxTexelBufferElements.
-    fn new(
-        context: &Arc<Context>,
-        buffers: [&Buffer; gpu::TEXEL_BINDINGS as usize],
-    ) -> Result<Self> {
+    /// One view of each array buffer in texel-binding order ([`GEOMETRY_ARRAYS`], then
+    /// [`SCENE_ARRAYS`]) and of each queue (ray queues A and B, hits, shadow rays), over as many
+    /// whole texels as it holds, at most maxTexelBufferElements.
+    fn new(context: &Arc<Context>, arrays: [&Buffer; 11], queues: [&Buffer; 4]) -> Result<Self> {
         let mut owned = TexelViews {
             views: [vk::BufferView::null(); gpu::TEXEL_BINDINGS as usize],
+            rays_b: vk::BufferView::null(),
             context: context.clone(),
         };
-        let arrays = GEOMETRY_ARRAYS
+        let kinds = GEOMETRY_ARRAYS
             .iter()
             .map(|a| &a.texel)
-            .chain(&SCENE_ARRAYS);
-        let max_texels = context.info.max_texel_buffer_elements as u64;
-        for (array, buffer) in arrays.zip(buffers) {
-            let view =
-                &mut owned.views[(array.texel_binding - gpu::BINDING_TEXEL_POSITIONS) as usize];
-            let texel = array.texel_bytes();
-            // Every texel-bound buffer holds at least one texel (`texel_data`).
-            let range = (buffer.size / texel).min(max_texels) * texel;
-            let info = vk::BufferViewCreateInfo::default()
-                .buffer(buffer.handle)
-                .format(array.format)
-                .offset(0)
-                .range(range);
-            // SAFETY: the buffer is alive, was made with UNIFORM_TEXEL_BUFFER usage, and the
-            // range lies within it.
-            *view = unsafe { context.device.create_buffer_view(&info, None) }
-                .call("vkCreateBufferView")?;
-            context.set_name(*view, &format!("{} texels", array.name));
+            .chain(&SCENE_ARRAYS)
+            .zip(arrays);
+        for (array, buffer) in kinds.chain(
+            [&RAYS_A, &HITS, &SHADOW_RAYS]
+                .into_iter()
+                .zip([queues[0], queues[2], queues[3]]),
+        ) {
+            let slot = (array.texel_binding - gpu::BINDING_TEXEL_POSITIONS) as usize;
+            owned.views[slot] = owned.view(array, buffer)?;
         }
+        owned.rays_b = owned.view(&RAYS_B, queues[1])?;
         Ok(owned)
+    }
+
+    fn view(&self, array: &TexelArray, buffer: &Buffer) -> Result<vk::BufferView> {
+        let context = &self.context;
+        let texel = array.texel_bytes();
+        let max_texels = context.info.max_texel_buffer_elements as u64;
+        // Every texel-bound buffer holds at least one texel (`texel_data`, the queues' sizes).
+        let range = (buffer.size / texel).min(max_texels) * texel;
+        let info = vk::BufferViewCreateInfo::default()
+            .buffer(buffer.handle)
+            .format(array.format)
+            .offset(0)
+            .range(range);
+        // SAFETY: the buffer is alive, was made with UNIFORM_TEXEL_BUFFER usage, and the range
+        // lies within it.
+        let view =
+            unsafe { context.device.create_buffer_view(&info, None) }.call("vkCreateBufferView")?;
+        context.set_name(view, &format!("{} texels", array.name));
+        Ok(view)
+    }
+
+    /// The views of descriptor set `set`: set 1 reads queue B where set 0 reads queue A.
+    pub fn for_set(&self, set: usize) -> [vk::BufferView; gpu::TEXEL_BINDINGS as usize] {
+        let mut views = self.views;
+        if set == 1 {
+            views[(gpu::BINDING_TEXEL_RAYS_IN - gpu::BINDING_TEXEL_POSITIONS) as usize] =
+                self.rays_b;
+        }
+        views
     }
 }
 
 impl Drop for TexelViews {
     fn drop(&mut self) {
-        for &view in &self.views {
+        for &view in self.views.iter().chain([&self.rays_b]) {
             if view != vk::BufferView::null() {
                 // SAFETY: no submission using the views is pending (their frame is done).
                 unsafe { self.context.device.destroy_buffer_view(view, None) };
@@ -543,15 +596,16 @@ impl FrameBuffers {
         };
         // The arrays as their buffers hold them (at least one texel each).
         let array_bytes = arrays.map(|a| texel_data(a).len() as u64);
-        let texel_capable = array_paths(GeometryAccess::Texel, array_bytes, scene_bytes, limits)
-            .map_or(0, |p| p.texel);
-        let paths =
-            array_paths(access, array_bytes, scene_bytes, limits).map_err(|(name, bytes)| {
-                unsupported(format!(
-                    "{bytes} bytes of {name} exceed the binding limit ({array_limit} bytes); \
-                     --geometry-access auto reaches them by device address"
-                ))
-            })?;
+        // Three texels per queued ray, hit or shadow ray.
+        let queue_texels = 3 * sizes.ray_capacity.max(sizes.shadow_capacity) as u64;
+        let paths_of = |access| array_paths(access, array_bytes, scene_bytes, queue_texels, limits);
+        let texel_capable = paths_of(GeometryAccess::Texel).map_or(0, |p| p.texel);
+        let paths = paths_of(access).map_err(|(name, bytes)| {
+            unsupported(format!(
+                "{bytes} bytes of {name} exceed the binding limit ({array_limit} bytes); \
+                 --geometry-access auto reaches them by device address"
+            ))
+        })?;
         let [positions, normals, triangles, cells, references, nodes] =
             [0, 1, 2, 3, 4, 5].map(|i| {
                 Buffer::with_data(
@@ -584,6 +638,15 @@ impl FrameBuffers {
         let queue = |bytes: u64, name: &str| {
             Buffer::new(context, BufferDesc::gpu_only(bytes, storage()), name)
         };
+        let texel_queue = |bytes: u64, name: &str| {
+            let usage = storage() | vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER;
+            Buffer::new(context, BufferDesc::gpu_only(bytes, usage), name)
+        };
+        let rays_a = texel_queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue A")?;
+        let rays_b = texel_queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue B")?;
+        let hits = texel_queue(bytes_of::<HitItem>(sizes.ray_capacity), "hits")?;
+        let shadow_rays =
+            texel_queue(bytes_of::<ShadowRay>(sizes.shadow_capacity), "shadow queue")?;
         let objects = Buffer::with_data(
             context,
             &texel_data(bytemuck::cast_slice(&geometry.objects)),
@@ -629,6 +692,7 @@ impl FrameBuffers {
                 &meshes,
                 &instances,
             ],
+            [&rays_a, &rays_b, &hits, &shadow_rays],
         )?;
         let buffers = FrameBuffers {
             texel_views,
@@ -636,10 +700,10 @@ impl FrameBuffers {
             objects,
             materials,
             lights,
-            rays_a: queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue A")?,
-            rays_b: queue(bytes_of::<RayItem>(sizes.ray_capacity), "ray queue B")?,
-            hits: queue(bytes_of::<HitItem>(sizes.ray_capacity), "hits")?,
-            shadow_rays: queue(bytes_of::<ShadowRay>(sizes.shadow_capacity), "shadow queue")?,
+            rays_a,
+            rays_b,
+            hits,
+            shadow_rays,
             counters: Buffer::new(
                 context,
                 BufferDesc::gpu_only(bytes_of::<QueueCounters>(1), storage() | indirect),

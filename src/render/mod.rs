@@ -633,7 +633,7 @@ impl Renderer {
             context,
             &kernels.layout,
             &buffers.bindings(),
-            &buffers.texel_views.views,
+            &[0, 1].map(|s| buffers.texel_views.for_set(s)),
         )?;
         Ok(Renderer {
             sets,

@@ -92,13 +92,13 @@ pub struct DescriptorSets {
 }
 
 impl DescriptorSets {
-    /// `buffers[b]` is bound at binding `b` of set 0, and `views[k]` at texel binding
-    /// `BINDING_TEXEL_POSITIONS + k`; set 1 swaps RAYS_IN and RAYS_OUT.
+    /// `buffers[b]` is bound at binding `b` of set 0, and `views[s][k]` at texel binding
+    /// `BINDING_TEXEL_POSITIONS + k` of set `s`; set 1 swaps RAYS_IN and RAYS_OUT.
     pub fn new(
         context: &Arc<Context>,
         layout: &KernelLayout,
         buffers: &[vk::DescriptorBufferInfo; BUFFER_BINDINGS],
-        views: &[vk::BufferView; gpu::TEXEL_BINDINGS as usize],
+        views: &[[vk::BufferView; gpu::TEXEL_BINDINGS as usize]; 2],
     ) -> Result<DescriptorSets> {
         let device = &context.device;
         let sizes = [
@@ -144,7 +144,7 @@ impl DescriptorSets {
                     [buffers[source as usize]]
                 })
                 .collect();
-            let texels: Vec<[vk::BufferView; 1]> = views.iter().map(|&v| [v]).collect();
+            let texels: Vec<[vk::BufferView; 1]> = views[s].iter().map(|&v| [v]).collect();
             let writes: Vec<_> = (0..gpu::BINDING_COUNT)
                 .map(|b| {
                     let write = vk::WriteDescriptorSet::default()
