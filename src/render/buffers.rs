@@ -480,7 +480,7 @@ pub struct FrameBuffers {
     /// The pass's AOVs per sample slot; one element when the frame records none.
     pub aov: Buffer,
     /// Mesh positions, normals, triangles, grid cells, references and tree nodes
-    /// ([`GEOMETRY_ARRAYS`]), each read through its storage or uniform binding or by device
+    /// ([`GEOMETRY_ARRAYS`]), each read through its storage binding, its texel view or by device
     /// address as [`FrameBuffers::paths`] says.
     pub geometry: [Buffer; 6],
     /// Which arrays the kernels reach by device address or through texel buffers.

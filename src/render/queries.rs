@@ -31,7 +31,7 @@ pub enum ProbeArrays {
 /// How [`Renderer::probe_kernel`] builds a kernel differently from the renderer's own.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Probe {
-    /// The geometry arrays' path.
+    /// The arrays' path.
     pub arrays: ProbeArrays,
     /// Statistics and queue slots counted per workgroup.
     pub workgroup_tallies: bool,
