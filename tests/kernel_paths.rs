@@ -14,7 +14,8 @@ use luch::gpu::{
     SCENE_ARRAY_OBJECTS, TEXEL_QUEUES,
 };
 use luch::render::{
-    array_paths, ArrayLimits, ArrayPaths, Atomics, Frame, GeometryAccess, RenderOptions, Renderer,
+    array_names, array_paths, ArrayLimits, ArrayPaths, Atomics, Frame, GeometryAccess,
+    RenderOptions, Renderer,
 };
 
 /// Every scene array's bit.
@@ -359,6 +360,13 @@ fn array_paths_follow_access_device_and_limits() {
         ),
         Err(("mesh triangles", 4800))
     );
+    // The profile names them by buffer, the queues last.
+    let names = array_names(all_texel.unwrap().texel);
+    assert_eq!(names.len(), 12, "{names:?}");
+    assert_eq!(names[0], "mesh positions");
+    assert_eq!(names[6], "objects");
+    assert_eq!(names[11], "queues");
+    assert_eq!(array_names(0), Vec::<&str>::new());
     for access in GeometryAccess::ALL {
         assert_eq!(GeometryAccess::parse(access.name()), Some(access));
     }

@@ -327,14 +327,17 @@ pub fn array_paths(
     Ok(paths)
 }
 
-/// The debug names of the geometry and scene arrays whose `GEOMETRY_ARRAY_*` and
-/// `SCENE_ARRAY_*` bits are set: the geometry arrays in binding order, then the scene arrays.
+/// The debug names of the arrays whose `GEOMETRY_ARRAY_*` and `SCENE_ARRAY_*` bits are set:
+/// the geometry arrays in binding order, then the scene arrays, then `queues` for
+/// [`gpu::TEXEL_QUEUES`].
 pub fn array_names(bits: u32) -> Vec<&'static str> {
-    let geometry = GEOMETRY_ARRAYS.iter().map(|a| &a.texel);
+    let geometry = GEOMETRY_ARRAYS.iter().map(|a| (a.texel.bit, a.texel.name));
+    let scene = SCENE_ARRAYS.iter().map(|a| (a.bit, a.name));
     geometry
-        .chain(&SCENE_ARRAYS)
-        .filter(|a| bits & a.bit != 0)
-        .map(|a| a.name)
+        .chain(scene)
+        .chain([(gpu::TEXEL_QUEUES, "queues")])
+        .filter(|(bit, _)| bits & bit != 0)
+        .map(|(_, name)| name)
         .collect()
 }
 
