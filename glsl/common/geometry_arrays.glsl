@@ -3,10 +3,10 @@
 //
 // Each array is read through a descriptor-bound storage buffer when it fits
 // maxStorageBufferRange, and by buffer device address (VK_KHR_buffer_device_address) when it
-// does not. Bound loads are the fast path on SIMD implementations: lavapipe turns a bound load
-// into one vector gather and a device-address load into a loop over the lanes. The host picks the
-// path per array and per renderer (src/render/buffers.rs, `GeometryAccess`) and hands it over as
-// the bits of a specialization constant, so the driver compiles only the path in use.
+// does not. Bound loads are the faster of the two on lavapipe (2–3×; both are loops over the
+// lanes there). The host picks the path per array and per renderer (src/render/buffers.rs,
+// `GeometryAccess`) and hands it over as the bits of a specialization constant, so the driver
+// compiles only the path in use.
 //
 // On a CPU device each array is read through a uniform texel buffer instead (its bit set in
 // TEXEL_ARRAYS, bindings.glsl): llvmpipe fetches texels for all lanes at once.
