@@ -6,6 +6,7 @@ mod context;
 mod device_info;
 mod instance;
 mod pipeline;
+mod specialize;
 mod timestamps;
 
 pub use buffer::{Buffer, BufferDesc};
@@ -15,4 +16,5 @@ pub use device_info::{enumerate_devices, version_string, DeviceInfo};
 pub use pipeline::{
     ComputePipeline, DescriptorSets, KernelLayout, Specialization, BUFFER_BINDINGS,
 };
+pub use specialize::{specialize, Specialized};
 pub use timestamps::{read_spans, TimedSpans, TimestampPool};

@@ -192,6 +192,22 @@ pub struct Specialization {
     pub texel_arrays: u32,
 }
 
+impl Specialization {
+    /// `(SpecId, value)` of every constant, each 32 bits (a bool one is a VkBool32): what the
+    /// pipeline is created with and what [`super::specialize`] prunes the module by.
+    pub fn constants(self) -> [(u32, u32); 7] {
+        [
+            (gpu::SPEC_WORKGROUP_SIZE, self.workgroup_size),
+            (gpu::SPEC_ADDRESSED_ARRAYS, self.addressed_arrays),
+            (gpu::SPEC_WORKGROUP_TALLIES, self.workgroup_tallies as u32),
+            (gpu::SPEC_SCENE_KINDS, self.scene_kinds),
+            (gpu::SPEC_CSG_LEAVES, self.csg_leaves.max(1)),
+            (gpu::SPEC_ACCELS, self.accels),
+            (gpu::SPEC_TEXEL_ARRAYS, self.texel_arrays),
+        ]
+    }
+}
+
 /// A compute pipeline made from one embedded kernel.
 pub struct ComputePipeline {
     pub pipeline: vk::Pipeline,
@@ -218,52 +234,28 @@ impl ComputePipeline {
                 msg: format!("{name}: {e}"),
             }
         })?;
+        let constants = specialization.constants();
+        let (code, _) =
+            super::specialize(&code, &constants).map_err(|msg| Error::InvalidArgument {
+                what: "kernel",
+                msg: format!("{name}: {msg}"),
+            })?;
         let device = &context.device;
         let module_info = vk::ShaderModuleCreateInfo::default().code(&code);
-        // SAFETY: the code is SPIR-V compiled by build.rs.
+        // SAFETY: the code is SPIR-V compiled by build.rs, specialized by `specialize`.
         let module = unsafe { device.create_shader_module(&module_info, None) }
             .call("vkCreateShaderModule")?;
         context.set_name(module, name);
-        let entries = [
-            vk::SpecializationMapEntry::default()
-                .constant_id(gpu::SPEC_WORKGROUP_SIZE)
-                .offset(0)
-                .size(4),
-            vk::SpecializationMapEntry::default()
-                .constant_id(gpu::SPEC_ADDRESSED_ARRAYS)
-                .offset(4)
-                .size(4),
-            // A bool specialization constant is a 32-bit VkBool32.
-            vk::SpecializationMapEntry::default()
-                .constant_id(gpu::SPEC_WORKGROUP_TALLIES)
-                .offset(8)
-                .size(4),
-            vk::SpecializationMapEntry::default()
-                .constant_id(gpu::SPEC_SCENE_KINDS)
-                .offset(12)
-                .size(4),
-            vk::SpecializationMapEntry::default()
-                .constant_id(gpu::SPEC_CSG_LEAVES)
-                .offset(16)
-                .size(4),
-            vk::SpecializationMapEntry::default()
-                .constant_id(gpu::SPEC_ACCELS)
-                .offset(20)
-                .size(4),
-            vk::SpecializationMapEntry::default()
-                .constant_id(gpu::SPEC_TEXEL_ARRAYS)
-                .offset(24)
-                .size(4),
-        ];
-        let values = [
-            specialization.workgroup_size,
-            specialization.addressed_arrays,
-            specialization.workgroup_tallies as u32,
-            specialization.scene_kinds,
-            specialization.csg_leaves.max(1),
-            specialization.accels,
-            specialization.texel_arrays,
-        ];
+        let entries: Vec<_> = (0u32..)
+            .zip(constants)
+            .map(|(i, (id, _))| {
+                vk::SpecializationMapEntry::default()
+                    .constant_id(id)
+                    .offset(4 * i)
+                    .size(4)
+            })
+            .collect();
+        let values = constants.map(|(_, value)| value);
         let data: &[u8] = bytemuck::cast_slice(&values);
         let specialization = vk::SpecializationInfo::default()
             .map_entries(&entries)
