@@ -346,6 +346,9 @@ impl Renderer {
         rays: &[RayItem],
         any_hit: bool,
     ) -> Result<(Vec<HitItem>, Option<f64>)> {
+        if any_hit {
+            self.kernels.prepare(&self.context, &[Stage::AnyHit])?;
+        }
         let mut out = Vec::with_capacity(rays.len());
         let mut kernel_ns: Option<f64> = None;
         for chunk in rays.chunks(self.sizes.ray_capacity as usize) {

@@ -2,7 +2,7 @@
 //! Every stage is one kernel (`glsl/<stage>.comp`), separated from the next by a compute barrier
 //! and bracketed by timestamp queries.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use ash::vk;
 
@@ -40,6 +40,20 @@ impl Stage {
         Stage::AccumulateFilm,
         Stage::ResolveFilm,
         Stage::AnyHit,
+    ];
+
+    /// The stages a frame records: all but any_hit, which only batch queries run. A
+    /// renderer's kernels are built for these; any_hit's on a query's first use.
+    pub const FRAME: [Stage; 9] = [
+        Stage::CameraRays,
+        Stage::AdaptiveRays,
+        Stage::PrepareBounce,
+        Stage::ClosestHit,
+        Stage::Shade,
+        Stage::PrepareShadows,
+        Stage::ShadowTest,
+        Stage::AccumulateFilm,
+        Stage::ResolveFilm,
     ];
 
     /// The stages of every bounce, in the order a wave records them (after its camera rays).
@@ -153,7 +167,9 @@ pub struct StageSpan {
 /// It holds the device, not the context, which drops its cache before its device.
 pub struct Kernels {
     // Field order is drop order: the pipelines (in `Drop`) before their layout.
-    pipelines: Vec<vk::Pipeline>,
+    /// By stage; each built once, when a renderer or a query first needs it
+    /// ([`Kernels::prepare`]).
+    pipelines: [OnceLock<vk::Pipeline>; Stage::ALL.len()],
     pub layout: KernelLayout,
     pub variant: KernelVariant,
     device: ash::Device,
@@ -164,8 +180,8 @@ impl Drop for Kernels {
         // SAFETY: no submission using the pipelines is pending (their renderers are gone), and
         // the device outlives them (see the type).
         unsafe {
-            for &pipeline in &self.pipelines {
-                self.device.destroy_pipeline(pipeline, None);
+            for pipeline in self.pipelines.iter().filter_map(OnceLock::get) {
+                self.device.destroy_pipeline(*pipeline, None);
             }
         }
     }
@@ -187,7 +203,27 @@ impl Kernels {
     }
 
     fn build(context: &Arc<Context>, variant: KernelVariant) -> Result<Kernels> {
-        let layout = KernelLayout::new(context)?;
+        let kernels = Kernels {
+            pipelines: Default::default(),
+            layout: KernelLayout::new(context)?,
+            variant,
+            device: context.device.clone(),
+        };
+        kernels.prepare(context, &Stage::FRAME)?;
+        Ok(kernels)
+    }
+
+    /// Builds the pipelines of `stages` that are not built yet.
+    pub fn prepare(&self, context: &Arc<Context>, stages: &[Stage]) -> Result<()> {
+        let missing: Vec<Stage> = stages
+            .iter()
+            .copied()
+            .filter(|&s| self.pipelines[s as usize].get().is_none())
+            .collect();
+        if missing.is_empty() {
+            return Ok(());
+        }
+        let variant = self.variant;
         let specialization = Specialization {
             workgroup_size: variant.workgroup_size,
             addressed_arrays: variant.addressed_arrays,
@@ -207,18 +243,18 @@ impl Kernels {
             let mut built = Vec::new();
             loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(stage) = Stage::ALL.get(i) else {
+                let Some(&stage) = missing.get(i) else {
                     return built;
                 };
                 let name = stage.kernel_name(variant);
                 built.push((
-                    i,
-                    ComputePipeline::new(context, &layout, &name, specialization),
+                    stage,
+                    ComputePipeline::new(context, &self.layout, &name, specialization),
                 ));
             }
         };
-        let mut built: Vec<_> = std::thread::scope(|scope| {
-            let workers: Vec<_> = (0..threads.min(Stage::ALL.len()))
+        let built: Vec<_> = std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads.min(missing.len()))
                 .map(|_| scope.spawn(build))
                 .collect();
             workers
@@ -226,20 +262,28 @@ impl Kernels {
                 .flat_map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
                 .collect()
         });
-        built.sort_by_key(|&(i, _)| i);
-        let pipelines = built
-            .into_iter()
-            .map(|(_, p)| p)
-            .collect::<Result<Vec<_>>>()?;
-        Ok(Kernels {
-            pipelines: pipelines
-                .into_iter()
-                .map(ComputePipeline::into_raw)
-                .collect(),
-            layout,
-            variant,
-            device: context.device.clone(),
-        })
+        let mut result = Ok(());
+        for (stage, pipeline) in built {
+            match pipeline {
+                // Another thread may have built the same stage meanwhile: the first one stays.
+                Ok(p) => {
+                    if let Err(p) = self.pipelines[stage as usize].set(p.into_raw()) {
+                        // SAFETY: never handed out, so nothing uses it.
+                        unsafe { self.device.destroy_pipeline(p, None) };
+                    }
+                }
+                Err(e) => result = result.and(Err(e)),
+            }
+        }
+        result
+    }
+
+    /// The pipeline of `stage`, which [`Kernels::prepare`] has built: [`Stage::FRAME`] with
+    /// the kernels, any_hit before a query records it.
+    fn pipeline(&self, stage: Stage) -> vk::Pipeline {
+        *self.pipelines[stage as usize]
+            .get()
+            .expect("a stage's pipeline is prepared before it is recorded")
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -259,7 +303,7 @@ impl Kernels {
             context,
             cmd,
             sets,
-            self.pipelines[stage as usize],
+            self.pipeline(stage),
             &format!("{} wave {wave} bounce {}", stage.name(), push.bounce),
             push,
             groups,
@@ -476,6 +520,12 @@ mod tests {
             }
         }
         assert_eq!(Stage::PER_BOUNCE.len() as u32 + 1, dispatches_per_wave(0));
+        let frame_and_queries: Vec<Stage> =
+            Stage::FRAME.into_iter().chain([Stage::AnyHit]).collect();
+        assert_eq!(frame_and_queries, Stage::ALL);
+        for (i, stage) in Stage::ALL.into_iter().enumerate() {
+            assert_eq!(stage as usize, i, "{stage:?} indexes the pipelines");
+        }
         assert!(Stage::Shade.touches_film() && Stage::Shade.records_aov());
         assert!(!Stage::CameraRays.touches_film() && !Stage::AnyHit.records_aov());
         assert!(Stage::AccumulateFilm.touches_film() && Stage::AccumulateFilm.records_aov());
