@@ -153,6 +153,18 @@ pub fn temporary_name(file_name: &str) -> String {
 pub fn abort_process(code: i32) -> ! {
     // Held until the process is gone, so no other write can start.
     let _writing = WRITING.lock().unwrap_or_else(|e| e.into_inner());
+    // Not `std::process::exit`: that runs the C library's exit handlers and static destructors,
+    // the Vulkan driver's among them, while other threads are still inside the driver (a
+    // render's submit, lavapipe's threads running a kernel), which crashed the process on
+    // lavapipe (SIGSEGV or SIGABRT instead of `code`) in about one run in four. `_exit` ends it
+    // at once; nothing is left to flush (stderr is unbuffered, and an aborted render prints
+    // nothing more on stdout).
+    #[cfg(unix)]
+    // SAFETY: _exit is async-signal-safe and takes no pointers.
+    unsafe {
+        libc::_exit(code)
+    }
+    #[cfg(not(unix))]
     std::process::exit(code)
 }
 
