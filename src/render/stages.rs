@@ -44,17 +44,7 @@ impl Stage {
 
     /// The stages a frame records: all but any_hit, which only batch queries run. A
     /// renderer's kernels are built for these; any_hit's on a query's first use.
-    pub const FRAME: [Stage; 9] = [
-        Stage::CameraRays,
-        Stage::AdaptiveRays,
-        Stage::PrepareBounce,
-        Stage::ClosestHit,
-        Stage::Shade,
-        Stage::PrepareShadows,
-        Stage::ShadowTest,
-        Stage::AccumulateFilm,
-        Stage::ResolveFilm,
-    ];
+    pub const FRAME: &'static [Stage] = Stage::ALL.split_at(Stage::ALL.len() - 1).0;
 
     /// The stages of every bounce, in the order a wave records them (after its camera rays).
     pub const PER_BOUNCE: [Stage; 5] = [
@@ -209,7 +199,7 @@ impl Kernels {
             variant,
             device: context.device.clone(),
         };
-        kernels.prepare(context, &Stage::FRAME)?;
+        kernels.prepare(context, Stage::FRAME)?;
         Ok(kernels)
     }
 
@@ -520,8 +510,11 @@ mod tests {
             }
         }
         assert_eq!(Stage::PER_BOUNCE.len() as u32 + 1, dispatches_per_wave(0));
-        let frame_and_queries: Vec<Stage> =
-            Stage::FRAME.into_iter().chain([Stage::AnyHit]).collect();
+        let frame_and_queries: Vec<Stage> = Stage::FRAME
+            .iter()
+            .copied()
+            .chain([Stage::AnyHit])
+            .collect();
         assert_eq!(frame_and_queries, Stage::ALL);
         for (i, stage) in Stage::ALL.into_iter().enumerate() {
             assert_eq!(stage as usize, i, "{stage:?} indexes the pipelines");
