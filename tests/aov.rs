@@ -542,6 +542,8 @@ struct SweepCost {
     sweeps: u32,
     /// Leaf crossings taken.
     intervals: u32,
+    /// Passes over the leaves, each of which tests every leaf.
+    passes: u32,
 }
 
 /// Relative distance in t below which f32 and f64 may order or find crossings differently.
@@ -572,6 +574,7 @@ fn csg_sweep_cost(
                 return Some(SweepCost {
                     sweeps: 0,
                     intervals: 0,
+                    passes: 0,
                 });
             }
         } else {
@@ -587,48 +590,77 @@ fn csg_sweep_cost(
         return Some(SweepCost {
             sweeps: 0,
             intervals: 0,
+            passes: 0,
         });
     }
-    let mut leaf_t: Vec<f64> = csg
+    // Each leaf crossing as (t, leaf).
+    let mut leaf_t: Vec<(f64, usize)> = csg
         .flatten()
         .into_iter()
-        .flat_map(|leaf| {
+        .enumerate()
+        .flat_map(|(leaf, flat)| {
             let placed = Object {
-                transform: object.transform * leaf.object.transform,
-                ..leaf.object
+                transform: object.transform * flat.object.transform,
+                ..flat.object
             };
             object_crossings(&placed, o, d)
+                .into_iter()
+                .map(move |c| (c.t, leaf))
         })
-        .map(|c| c.t)
-        .filter(|&t| t > 0.0 && t < tmax)
+        .filter(|&(t, _)| t > 0.0 && t < tmax)
         .collect();
-    leaf_t.sort_by(f64::total_cmp);
-    if leaf_t.windows(2).any(|w| near(w[0], w[1])) {
+    leaf_t.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if leaf_t.windows(2).any(|w| near(w[0].0, w[1].0)) {
         return None;
     }
-    let taken = match object_hit(object, o, d, 0.0, tmax) {
+    let hit = object_hit(object, o, d, 0.0, tmax);
+    let taken = match hit {
         Some((boundary, _)) => {
             // The boundary is one of the leaf crossings, which lie apart: no other is near it.
             assert_eq!(
-                leaf_t.iter().filter(|&&t| near(t, boundary)).count(),
+                leaf_t.iter().filter(|&&(t, _)| near(t, boundary)).count(),
                 1,
                 "the boundary at t = {boundary} is one of the leaf crossings {leaf_t:?}"
             );
             leaf_t
                 .iter()
-                .filter(|&&t| t < boundary || near(t, boundary))
+                .filter(|&&(t, _)| t < boundary || near(t, boundary))
                 .count()
         }
         None => leaf_t.len(),
     };
+    let leaves: Vec<usize> = leaf_t.iter().map(|&(_, leaf)| leaf).collect();
     Some(SweepCost {
         sweeps: 1,
         intervals: taken as u32,
+        passes: sweep_passes(&leaves, taken, hit.is_some()),
     })
 }
 
+/// The passes over the leaves a sweep makes (glsl/common/csg.glsl) to take the first `taken`
+/// of the crossings whose leaves are `leaves`, in t order, stopping at the last taken where it
+/// `stops` (the boundary): one to start, and one after each crossing taken because it came
+/// before the next crossing on the leaf taken before it.
+fn sweep_passes(leaves: &[usize], taken: usize, stops: bool) -> u32 {
+    let mut passes = 1;
+    let mut from_other_leaf = false;
+    for k in 0..taken {
+        if stops && k + 1 == taken {
+            break;
+        }
+        if from_other_leaf {
+            passes += 1;
+            from_other_leaf = false;
+        } else {
+            from_other_leaf = leaves.get(k + 1) != Some(&leaves[k]);
+        }
+    }
+    passes
+}
+
 /// Each camera ray's CSG sweep takes exactly the leaf crossings the f64 reference counts, and
-/// the profile's `costs.intervals` is the sum of the `intervals` AOV.
+/// tests the leaves in as many passes as the sweep's rule gives on them; the profile's
+/// `costs.intervals` is the sum of the `intervals` AOV.
 #[test]
 fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
     let Some(context) = common::context() else {
@@ -658,12 +690,12 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
     let Shape::Csg(csg) = &object.shape else {
         unreachable!("csg_scene holds one CSG")
     };
-    // The sweep's tests: the CSG's own, and one per flattened leaf.
-    let tests_per_sweep = 1 + csg.flatten().len() as u32;
+    // The sweep's tests: the CSG's own, and one per flattened leaf in each pass.
+    let leaves = csg.flatten().len() as u32;
 
     let mut mismatches = Vec::new();
     let (mut checked, mut skipped, mut swept, mut hits) = (0, 0, 0, 0usize);
-    let mut most = 0;
+    let (mut most, mut most_passes, mut without_pass) = (0, 0, 0usize);
     for (i, (ray, gpu)) in rays.iter().zip(&aov).enumerate() {
         assert_eq!(ray.pixel as usize, i, "camera rays come row-major");
         let o = Vec3::from(ray.origin).as_dvec3();
@@ -677,8 +709,10 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
         swept += cost.sweeps as usize;
         hits += (gpu.albedo[3] > 0.0) as usize;
         most = most.max(cost.intervals);
+        most_passes = most_passes.max(cost.passes);
+        without_pass += (cost.intervals > cost.passes) as usize;
         let ok = gpu.intervals == cost.intervals
-            && gpu.tests == cost.sweeps * tests_per_sweep
+            && gpu.tests == cost.sweeps + leaves * cost.passes
             && gpu.cells == cost.sweeps
             && gpu.rays == 1
             && gpu.shadow_rays == 0;
@@ -711,6 +745,10 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
         "{swept} swept, {hits} hits"
     );
     assert!(most >= 4, "at most {most} intervals on any ray");
+    // ... and sweeps that pass over the leaves again, and that take a leaf's next crossing
+    // without a pass.
+    assert!(most_passes >= 2, "at most {most_passes} passes on any ray");
+    assert!(without_pass > 0, "every crossing taken after a pass");
 
     // The frame's totals and the profile's costs are the AOV's sums.
     let intervals: u64 = aov.iter().map(|p| p.intervals as u64).sum();

@@ -296,7 +296,7 @@ fn spread() -> Vec<Specialization> {
         addressed_arrays: 0,
         workgroup_tallies: false,
         scene_kinds: u32::MAX,
-        csg_leaves: 1,
+        csg_blob_leaves: 1,
         accels: 0,
         texel_arrays: 0,
     };
@@ -331,7 +331,7 @@ fn spread() -> Vec<Specialization> {
             ][k],
             addressed_arrays: [0, 0, 0, gpu::GEOMETRY_ARRAYS_ALL, 0, 1][k],
             workgroup_tallies: k % 2 == 1,
-            csg_leaves: [1, 8, 2, 1, 32, 3][k],
+            csg_blob_leaves: [1, 8, 2, 1, 32, 3][k],
             workgroup_size: [64, 32, 128, 64, 8, 256][k],
         });
     }
@@ -370,7 +370,7 @@ fn a_scene_of_spheres_and_planes_drops_most_of_closest_hit() {
         addressed_arrays: 0,
         workgroup_tallies: false,
         scene_kinds: 1 << gpu::OBJECT_SPHERE | 1 << gpu::OBJECT_PLANE,
-        csg_leaves: 1,
+        csg_blob_leaves: 1,
         accels: gpu::ACCEL_BVH | gpu::ACCEL_BVH4 << gpu::ACCEL_MESH_SHIFT,
         texel_arrays: u32::MAX,
     };

@@ -16,9 +16,12 @@ pub const SPEC_WORKGROUP_TALLIES: u32 = 2;
 /// of each `OBJECT_*` present, and [`SCENE_KINDS_TRANSFORMED`]): the driver drops the code of
 /// the kinds a scene lacks, which SIMD implementations would otherwise run under a mask.
 pub const SPEC_SCENE_KINDS: u32 = 3;
-/// Specialization-constant id of the most leaves one CSG of the scene has (at least 1): the size
-/// of each ray's per-leaf state in the CSG sweep (glsl/common/csg.glsl).
-pub const SPEC_CSG_LEAVES: u32 = 4;
+/// Specialization-constant id of the most blob leaves one CSG of the scene has (at least 1): how
+/// many next crossings of blob leaves each ray keeps in the CSG sweep (glsl/common/csg.glsl).
+pub const SPEC_CSG_BLOB_LEAVES: u32 = 4;
+/// Leaves of one top-level CSG, after flattening (a bounded quadric is two: its quadric and its
+/// bounding box): the CSG sweep keeps one bit of inside state per leaf in a 32-bit word.
+pub const CSG_MAX_LEAVES: u32 = 32;
 /// Specialization-constant id of the acceleration structures of the two levels: the top
 /// level's `ACCEL_*` code in bits 0..4, the meshes' in bits [`ACCEL_MESH_SHIFT`]..+4. Only the
 /// walks in use are compiled (glsl/common/accel.glsl).
@@ -296,7 +299,8 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SPEC_ADDRESSED_ARRAYS", SPEC_ADDRESSED_ARRAYS),
     ("SPEC_WORKGROUP_TALLIES", SPEC_WORKGROUP_TALLIES),
     ("SPEC_SCENE_KINDS", SPEC_SCENE_KINDS),
-    ("SPEC_CSG_LEAVES", SPEC_CSG_LEAVES),
+    ("SPEC_CSG_BLOB_LEAVES", SPEC_CSG_BLOB_LEAVES),
+    ("CSG_MAX_LEAVES", CSG_MAX_LEAVES),
     ("SPEC_ACCELS", SPEC_ACCELS),
     ("SPEC_TEXEL_ARRAYS", SPEC_TEXEL_ARRAYS),
     ("ACCEL_MESH_SHIFT", ACCEL_MESH_SHIFT),

@@ -35,8 +35,8 @@ use crate::shape::{Kind, Motion};
 pub struct SceneGeometry {
     /// The scene's objects, then the CSG leaves and blob components they own.
     pub objects: Vec<GpuObject>,
-    /// The most leaves of one CSG (0 without CSGs).
-    pub csg_leaves: u32,
+    /// The most blob leaves of one CSG (0 without them).
+    pub csg_blob_leaves: u32,
     /// Indices of the plane objects.
     pub planes: Vec<u32>,
     pub meshes: Vec<GpuMesh>,
@@ -647,7 +647,11 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
         let o = match &object.shape {
             Shape::Csg(csg) => {
                 let leaves = csg.flatten();
-                g.csg_leaves = g.csg_leaves.max(leaves.len() as u32);
+                let blobs = leaves
+                    .iter()
+                    .filter(|leaf| matches!(leaf.object.shape, Shape::Blob(_)))
+                    .count();
+                g.csg_blob_leaves = g.csg_blob_leaves.max(blobs as u32);
                 // The leaves first, contiguous; a blob leaf's components follow them.
                 let first = owned.reserve(leaves.len());
                 for (k, leaf) in leaves.iter().enumerate() {

@@ -623,7 +623,7 @@ impl Renderer {
             texel_arrays: buffers.paths.texel,
             workgroup_tallies: options.atomics == Atomics::PerWorkgroup,
             scene_kinds: geometry.scene_kinds() | effect_bits(scene),
-            csg_leaves: geometry.csg_leaves,
+            csg_blob_leaves: geometry.csg_blob_leaves,
             accels: accels.spec_bits(),
         };
         let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {

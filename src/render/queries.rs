@@ -172,7 +172,7 @@ impl Renderer {
                 texel_arrays,
                 workgroup_tallies: variant.workgroup_tallies || probe.workgroup_tallies,
                 scene_kinds: variant.scene_kinds,
-                csg_leaves: variant.csg_leaves,
+                csg_blob_leaves: variant.csg_blob_leaves,
                 accels: variant.accels,
             },
         )?;

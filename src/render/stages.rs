@@ -133,8 +133,8 @@ pub struct KernelVariant {
     pub workgroup_tallies: bool,
     /// The analytic kinds the scene holds (`SPEC_SCENE_KINDS` bits).
     pub scene_kinds: u32,
-    /// The most leaves of one CSG in the scene (`SPEC_CSG_LEAVES`).
-    pub csg_leaves: u32,
+    /// The most blob leaves of one CSG in the scene (`SPEC_CSG_BLOB_LEAVES`).
+    pub csg_blob_leaves: u32,
     /// The acceleration structures of the two levels (`SPEC_ACCELS`).
     pub accels: u32,
 }
@@ -220,7 +220,7 @@ impl Kernels {
             texel_arrays: variant.texel_arrays,
             workgroup_tallies: variant.workgroup_tallies,
             scene_kinds: variant.scene_kinds,
-            csg_leaves: variant.csg_leaves,
+            csg_blob_leaves: variant.csg_blob_leaves,
             accels: variant.accels,
         };
         // A CPU driver compiles each kernel in vkCreateComputePipelines on the calling thread,
@@ -500,7 +500,7 @@ mod tests {
                     texel_arrays: 0,
                     workgroup_tallies: false,
                     scene_kinds: 0,
-                    csg_leaves: 1,
+                    csg_blob_leaves: 1,
                     accels: 0,
                 };
                 for stage in Stage::ALL {

@@ -17,9 +17,8 @@ use glam::{Affine3A, DMat4, DVec3, Mat4, Vec3};
 
 use super::{Crossing, Object, Shape};
 
-/// Leaves of one top-level CSG, after flattening (a bounded quadric is two: its quadric and its
-/// bounding box): each ray keeps one bit of inside state per leaf.
-pub const MAX_LEAVES: usize = 32;
+/// Leaves of one top-level CSG, after flattening ([`crate::gpu::CSG_MAX_LEAVES`]).
+pub const MAX_LEAVES: usize = crate::gpu::CSG_MAX_LEAVES as usize;
 /// Depth of the bit stack that evaluates the postfix program: enough for 15 levels of nesting.
 pub const MAX_STACK: usize = 32;
 /// Set operations applied after one leaf of the postfix program (4 bits of count, 2 per op).

@@ -183,8 +183,8 @@ pub struct Specialization {
     pub workgroup_tallies: bool,
     /// The analytic kinds a scene holds ([`gpu::SPEC_SCENE_KINDS`]).
     pub scene_kinds: u32,
-    /// The most leaves of one CSG in the scene, at least 1 ([`gpu::SPEC_CSG_LEAVES`]).
-    pub csg_leaves: u32,
+    /// The most blob leaves of one CSG in the scene, at least 1 ([`gpu::SPEC_CSG_BLOB_LEAVES`]).
+    pub csg_blob_leaves: u32,
     /// The acceleration structures of the two levels ([`gpu::SPEC_ACCELS`]).
     pub accels: u32,
     /// `GEOMETRY_ARRAY_*` and `SCENE_ARRAY_*` bits of the arrays read through texel buffers
@@ -201,7 +201,7 @@ impl Specialization {
             (gpu::SPEC_ADDRESSED_ARRAYS, self.addressed_arrays),
             (gpu::SPEC_WORKGROUP_TALLIES, self.workgroup_tallies as u32),
             (gpu::SPEC_SCENE_KINDS, self.scene_kinds),
-            (gpu::SPEC_CSG_LEAVES, self.csg_leaves.max(1)),
+            (gpu::SPEC_CSG_BLOB_LEAVES, self.csg_blob_leaves.max(1)),
             (gpu::SPEC_ACCELS, self.accels),
             (gpu::SPEC_TEXEL_ARRAYS, self.texel_arrays),
         ]

@@ -1,13 +1,16 @@
-//! glsl/common/csg.glsl: a CSG's boundary along a ray, swept in t order over its leaves'
-//! crossings, with the postfix program evaluated over the leaves' inside bits. The CSG's
-//! record: a = (first leaf record, leaf count) as bits; the leaves are consecutive records,
-//! each with its `program`.
+//! glsl/common/csg.glsl: a CSG's boundary along a ray, swept in (t, leaf, slot) order over its
+//! leaves' crossings, with the postfix program evaluated over the leaves' inside bits. Each step
+//! is a pass over the leaves that recomputes their crossings and takes the first after the
+//! cursor; a blob leaf keeps its next crossing instead. The CSG's record: a = (first leaf
+//! record, leaf count) as bits; the leaves are consecutive records, each with its `program`.
 
 use super::blob::{blob_inside, blob_next};
 use super::math::*;
 use super::shapes::{object_crossings, object_line, quadric_inside_first};
 use super::Cost;
-use crate::gpu::{GpuObject, OBJECT_BLOB, OBJECT_PLANE, OBJECT_QUADRIC};
+use crate::gpu::{
+    GpuObject, CSG_MAX_LEAVES, OBJECT_BLOB, OBJECT_PLANE, OBJECT_QUADRIC, T_INFINITY,
+};
 use crate::render::geometry::SceneGeometry;
 
 const CSG_UNION: u32 = 1;
@@ -74,7 +77,8 @@ pub(super) enum Sweep<'a> {
 /// `csg_sweep`: the CSG `index`'s boundary crossings along o + t·d with lo < t < hi, in
 /// increasing t. For [`Sweep::First`], returns the first as (t, primitive); for
 /// [`Sweep::Transmit`], stops where the light is blocked and returns `None`. Counts a test per
-/// leaf (and per blob refill) and an interval per leaf crossing taken, as the kernel does.
+/// leaf crossings computed (each pass computes every non-blob leaf's; a blob leaf's, once and
+/// at each refill) and an interval per leaf crossing taken, as the kernel does.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn csg_sweep(
     geometry: &SceneGeometry,
@@ -89,97 +93,179 @@ pub(super) fn csg_sweep(
 ) -> Option<(f32, u32)> {
     let record = &geometry.objects[index as usize];
     let first = record.a[0].to_bits();
-    let count = record.a[1].to_bits() as usize;
+    let count = (record.a[1].to_bits() as usize).min(CSG_MAX_LEAVES as usize);
     let leaves = &geometry.objects[first as usize..first as usize + count];
-    let mut next_t = vec![[0.0f32; 4]; count];
-    let mut next_part = vec![[0u32; 4]; count];
-    let mut next_count = vec![0u32; count];
-    let mut cursor = vec![0u32; count];
     let programs: Vec<u32> = leaves.iter().map(|l| l.program).collect();
+    // Each blob leaf's next crossing, by leaf.
+    let mut blob_t = vec![T_INFINITY; count];
     let mut inside = 0u32;
-    for (i, leaf) in leaves.iter().enumerate() {
-        cost.tests += 1;
-        let in_leaf;
-        if leaf.kind == OBJECT_BLOB {
-            let (bo, bd) = object_line(&geometry.instances, leaf, o, d);
-            let start = [bo[0] + lo * bd[0], bo[1] + lo * bd[1], bo[2] + lo * bd[2]];
-            in_leaf = blob_inside(&geometry.objects, leaf, start);
-            let t = blob_next(&geometry.objects, leaf, bo, bd, lo, hi, in_leaf);
-            next_count[i] = t.is_some() as u32;
-            next_t[i] = [t.unwrap_or(-1.0); 4];
-            next_part[i] = [0; 4];
-            cursor[i] = 0;
-        } else {
-            let c = object_crossings(&geometry.instances, leaf, o, d, wr);
-            let mut state = csg_leaf_inside_first(geometry, leaf, o, d);
-            let mut k = 0;
-            while k < c.count && c.t[k as usize] <= lo {
-                state = !state;
-                k += 1;
-            }
-            in_leaf = state;
-            next_t[i] = c.t;
-            next_part[i] = c.part;
-            next_count[i] = c.count;
-            cursor[i] = k;
-        }
-        if in_leaf {
-            inside |= 1 << i;
-        }
-    }
-    let mut result = csg_evaluate(&programs, inside);
+    let mut result = false;
+    // The cursor: the crossing taken last as (t, leaf, slot); `None` before the first, when
+    // "after the cursor" means t > lo.
+    let mut cursor: (f32, Option<usize>, u32) = (lo, None, 0);
+    // The crossing to take, the crossings after it on its leaf, and the first crossing of any
+    // other leaf after the cursor.
+    let mut take: Option<Next> = None;
+    let mut rest: Vec<(f32, u32)> = Vec::new();
+    let mut second: Option<Next> = None;
+    let mut first_pass = true;
+    let mut pass = true;
+    let mut took_second = false;
     loop {
-        // The leaf crossed next.
-        let mut t = hi;
-        let mut next = None;
-        for i in 0..count {
-            if cursor[i] < next_count[i] {
-                let ti = next_t[i][cursor[i] as usize];
-                if ti < t {
-                    t = ti;
-                    next = Some(i);
+        if pass {
+            take = None;
+            second = None;
+            for (i, leaf) in leaves.iter().enumerate() {
+                // The leaf's first crossing after the cursor, and those after it.
+                let (found, after): (Option<Next>, Vec<(f32, u32)>) = if leaf.kind == OBJECT_BLOB {
+                    if first_pass {
+                        cost.tests += 1;
+                        let (bo, bd) = object_line(&geometry.instances, leaf, o, d);
+                        let start = [bo[0] + lo * bd[0], bo[1] + lo * bd[1], bo[2] + lo * bd[2]];
+                        let in_leaf = blob_inside(&geometry.objects, leaf, start);
+                        if in_leaf {
+                            inside |= 1 << i;
+                        }
+                        blob_t[i] = blob_next(&geometry.objects, leaf, bo, bd, lo, hi, in_leaf)
+                            .unwrap_or(T_INFINITY);
+                    }
+                    let found = Next {
+                        t: blob_t[i],
+                        leaf: i,
+                        slot: 0,
+                        part: 0,
+                    };
+                    (Some(found), Vec::new())
+                } else {
+                    cost.tests += 1;
+                    let c = object_crossings(&geometry.instances, leaf, o, d, wr);
+                    let crossings = &c.t[..c.count as usize];
+                    if first_pass {
+                        // The crossings up to lo only set the leaf's state.
+                        let before = crossings.iter().filter(|&&tc| tc <= lo).count();
+                        let in_leaf =
+                            csg_leaf_inside_first(geometry, leaf, o, d) != (before % 2 == 1);
+                        if in_leaf {
+                            inside |= 1 << i;
+                        }
+                    }
+                    // After the cursor: later in t, or at its t and later in the order (a later
+                    // leaf, or a later slot of the cursor's leaf).
+                    let (cursor_t, cursor_leaf, cursor_slot) = cursor;
+                    let k = crossings.iter().enumerate().position(|(k, &tc)| {
+                        tc > cursor_t
+                            || (tc == cursor_t
+                                && match cursor_leaf {
+                                    Some(l) if l == i => k as u32 > cursor_slot,
+                                    Some(l) => i > l,
+                                    None => false,
+                                })
+                    });
+                    match k {
+                        Some(k) => (
+                            Some(Next {
+                                t: crossings[k],
+                                leaf: i,
+                                slot: k as u32,
+                                part: c.part[k],
+                            }),
+                            (k + 1..c.count as usize)
+                                .map(|j| (c.t[j], c.part[j]))
+                                .collect(),
+                        ),
+                        None => (None, Vec::new()),
+                    }
+                };
+                // Ties go to the lower leaf, which comes first.
+                let Some(found) = found else { continue };
+                if found.t < take.map_or(hi, |n| n.t) {
+                    second = take;
+                    take = Some(found);
+                    rest = after;
+                } else if found.t < second.map_or(hi, |n| n.t) {
+                    second = Some(found);
                 }
             }
+            if first_pass {
+                result = csg_evaluate(&programs, inside);
+                first_pass = false;
+            }
         }
-        let next = next?;
+        let Next {
+            t,
+            leaf: next,
+            slot,
+            part,
+        } = take?;
+        // Take it.
         cost.intervals += 1;
+        cursor = (t, Some(next), slot);
         let bit = 1u32 << next;
         let entering = inside & bit == 0;
         inside ^= bit;
-        let part = next_part[next][cursor[next] as usize];
         let leaf = &leaves[next];
         if leaf.kind == OBJECT_BLOB {
+            // A blob's crossings are found one at a time.
             let (bo, bd) = object_line(&geometry.instances, leaf, o, d);
             cost.tests += 1;
-            let tn = blob_next(&geometry.objects, leaf, bo, bd, t, hi, entering);
-            next_count[next] = tn.is_some() as u32;
-            next_t[next] = [tn.unwrap_or(-1.0); 4];
-        } else {
-            cursor[next] += 1;
+            blob_t[next] =
+                blob_next(&geometry.objects, leaf, bo, bd, t, hi, entering).unwrap_or(T_INFINITY);
+            rest = vec![(blob_t[next], 0)];
         }
         let now = csg_evaluate(&programs, inside);
-        if now == result {
-            continue;
-        }
-        result = now;
-        match &mut sweep {
-            Sweep::First => {
-                let flip = if entering != now { CSG_FLIP } else { 0 };
-                return Some((t, ((next as u32) << CSG_LEAF_SHIFT) | flip | part));
-            }
-            Sweep::Transmit {
-                entry,
-                exit,
-                filter,
-                transmit,
-            } => {
-                if t >= *entry && t < *exit {
-                    **transmit = mul3(**transmit, filter(leaf.material));
-                    if blocked(**transmit) {
-                        return None;
+        if now != result {
+            result = now;
+            match &mut sweep {
+                Sweep::First => {
+                    let flip = if entering != now { CSG_FLIP } else { 0 };
+                    return Some((t, ((next as u32) << CSG_LEAF_SHIFT) | flip | part));
+                }
+                Sweep::Transmit {
+                    entry,
+                    exit,
+                    filter,
+                    transmit,
+                } => {
+                    if t >= *entry && t < *exit {
+                        **transmit = mul3(**transmit, filter(leaf.material));
+                        if blocked(**transmit) {
+                            return None;
+                        }
                     }
                 }
             }
         }
+        // The crossing after it: the next on its leaf unless the other leaf's comes first. The
+        // crossings after that one are unknown, so a pass follows it.
+        if took_second {
+            took_second = false;
+            pass = true;
+            continue;
+        }
+        pass = false;
+        let own = rest.first().copied().filter(|&(tr, _)| {
+            tr < hi && second.is_none_or(|s| tr < s.t || (tr == s.t && next < s.leaf))
+        });
+        if let Some((tr, pr)) = own {
+            rest.remove(0);
+            take = Some(Next {
+                t: tr,
+                leaf: next,
+                slot: slot + 1,
+                part: pr,
+            });
+        } else {
+            take = second;
+            took_second = true;
+        }
     }
+}
+
+/// A leaf crossing of the sweep: its t, leaf, slot among the leaf's crossings and part.
+#[derive(Clone, Copy)]
+struct Next {
+    t: f32,
+    leaf: usize,
+    slot: u32,
+    part: u32,
 }
