@@ -3,7 +3,9 @@
 // primitive leaves, stored as consecutive object records, each leaf placed in world space by its
 // own transform, with `program` holding the set operations applied after pushing it.
 //
-// The CSG's record: a = (first leaf record, leaf count, 0, 0) as bits.
+// The CSG's record: a = (first leaf record, leaf count, 0, 0) as bits, and in b, c, d the leaves
+// of each kind as a mask (kind k: bit i where leaf i has kind k, in component k % 4 of b, c, d
+// for k / 4 = 0, 1, 2).
 //
 // The sweep starts from each leaf's state at the segment's start — its crossings before it
 // counted from the leaf's state at the line's far negative end — and then takes the leaves'
@@ -17,8 +19,11 @@
 // crossings and finds the first after the last taken (the cursor) and the first of any other
 // leaf after it. The crossings after the first on its own leaf are kept, so the sweep takes them
 // without a pass until the other leaf's comes first; it takes that one, and then passes again.
-// The state is a few scalars whatever the leaf count, every loop runs to the CSG's own leaf
-// count, and a small CSG costs what its leaves cost even in a scene holding a large one. A
+// The state is a few scalars whatever the leaf count, and a small CSG costs what its leaves
+// cost even in a scene holding a large one. A pass visits the leaves kind by kind, each kind's
+// through its mask, so that the loop over a kind's leaves holds that kind's code only: SIMD
+// implementations that run every branch under a mask would otherwise run every kind's code for
+// every leaf. A
 // blob's crossings are found one at a time, each from the one before, so each blob leaf keeps
 // its next crossing (CSG_BLOB_LEAVES of them, the most blob leaves any CSG of the scene has).
 #ifndef LUCH_CSG_GLSL
@@ -76,6 +81,118 @@ bool csg_leaf_inside_first(uint leaf, uint kind, vec3 o, vec3 d) {
     return quadric_inside_first(a, object_at(leaf).b, object_at(leaf).c, lo, ld);
 }
 
+// What a pass over the leaves finds: the crossing to take (t, next, slot among its leaf's
+// crossings, part), the crossings after it on its leaf (rest_t, rest_part), and the first
+// crossing of any other leaf (t2, leaf2, slot2, part2), each first in the order (t, leaf).
+struct CsgPass {
+    float t;
+    uint next;
+    uint slot;
+    uint part;
+    vec4 rest_t;
+    uvec4 rest_part;
+    float t2;
+    uint leaf2;
+    uint slot2;
+    uint part2;
+};
+
+// The leaves of kind `kind` of the CSG `index` (bit i: leaf i).
+uint csg_kind_leaves(uint index, uint kind) {
+    GpuObject csg = object_at(index);
+    vec4 masks = kind < 4u ? csg.b : (kind < 8u ? csg.c : csg.d);
+    uint k = kind & 3u;
+    return floatBitsToUint(k == 0u ? masks.x : (k == 1u ? masks.y : (k == 2u ? masks.z : masks.w)));
+}
+
+// The blob leaves before leaf i: the index of leaf i's next crossing in `blob_t`.
+uint csg_blob_slot(uint index, uint i) {
+    return bitCount(csg_kind_leaves(index, OBJECT_BLOB) & ((1u << i) - 1u));
+}
+
+// One pass's visit of the leaves of kind `kind` (called with a constant, so that each visit
+// holds one kind's code): each leaf's first crossing after the cursor (t, leaf, slot) goes into
+// `p`. The first pass also sets each leaf's bit of `inside` from its crossings up to lo (the
+// cursor is then (lo, CSG_NO_LEAF, 0): after it means t > lo).
+void csg_pass_kind(uint kind, uint index, uint first, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
+                   bool first_pass, float cursor_t, uint cursor_leaf, uint cursor_slot, inout uint inside,
+                   inout float blob_t[CSG_BLOB_LEAVES], inout CsgPass p) {
+    for (uint leaves = csg_kind_leaves(index, kind); leaves != 0u; leaves &= leaves - 1u) {
+        uint i = uint(findLSB(leaves));
+        uint leaf = first + i;
+        float tk;
+        uint sk = 0u;
+        uint pk = 0u;
+        vec4 rt = vec4(T_INFINITY);
+        uvec4 rp = uvec4(0u);
+        if (kind == OBJECT_BLOB) {
+            uint b = csg_blob_slot(index, i);
+            tk = T_INFINITY;
+            for (uint j = 0u; j < CSG_BLOB_LEAVES; ++j) {
+                tk = j == b ? blob_t[j] : tk;
+            }
+            if (first_pass) {
+                COUNT_TEST(kind);
+                vec3 bo, bd;
+                object_line(leaf, o, d, bo, bd);
+                bool in_leaf = blob_inside(leaf, bo + lo * bd);
+                inside |= in_leaf ? (1u << i) : 0u;
+                float tn;
+                tk = blob_next(leaf, bo, bd, lo, hi, in_leaf, tn) ? tn : T_INFINITY;
+                for (uint j = 0u; j < CSG_BLOB_LEAVES; ++j) {
+                    blob_t[j] = j == b ? tk : blob_t[j];
+                }
+            }
+        } else {
+            COUNT_TEST(kind);
+            Crossings c = object_crossings(leaf, kind, o, d, wr);
+            bvec4 used = lessThan(uvec4(0u, 1u, 2u, 3u), uvec4(c.count));
+            if (first_pass) {
+                // The crossings up to lo only set the leaf's state.
+                uvec4 before = uvec4(used) * uvec4(lessThanEqual(c.t, vec4(lo)));
+                bool in_leaf = csg_leaf_inside_first(leaf, kind, o, d);
+                in_leaf = in_leaf != (((before.x + before.y + before.z + before.w) & 1u) != 0u);
+                inside |= in_leaf ? (1u << i) : 0u;
+            }
+            // After the cursor: later in t, or at its t and later in the order (a later leaf, or
+            // a later slot of the cursor's leaf). The crossings are in increasing t, so the
+            // first after the cursor is the first set.
+            bool later_leaf = cursor_leaf != CSG_NO_LEAF && i > cursor_leaf;
+            bvec4 later_slot = i == cursor_leaf ? greaterThan(uvec4(0u, 1u, 2u, 3u), uvec4(cursor_slot))
+                                                : bvec4(later_leaf);
+            bvec4 after = bvec4(uvec4(used) * (uvec4(greaterThan(c.t, vec4(cursor_t))) |
+                                               uvec4(equal(c.t, vec4(cursor_t))) * uvec4(later_slot)));
+            vec4 ct = mix(vec4(T_INFINITY), c.t, used);
+            sk = after.x ? 0u : (after.y ? 1u : (after.z ? 2u : (after.w ? 3u : 4u)));
+            tk = sk == 0u ? ct.x : (sk == 1u ? ct.y : (sk == 2u ? ct.z : (sk == 3u ? ct.w : T_INFINITY)));
+            pk = sk == 0u ? c.part.x : (sk == 1u ? c.part.y : (sk == 2u ? c.part.z : c.part.w));
+            rt = sk == 0u ? vec4(ct.yzw, T_INFINITY)
+                          : (sk == 1u ? vec4(ct.zw, T_INFINITY, T_INFINITY)
+                                      : vec4(sk == 2u ? ct.w : T_INFINITY, T_INFINITY, T_INFINITY, T_INFINITY));
+            rp = sk == 0u ? uvec4(c.part.yzw, 0u)
+                          : (sk == 1u ? uvec4(c.part.zw, 0u, 0u) : uvec4(c.part.w, 0u, 0u, 0u));
+        }
+        // Ties go to the lower leaf.
+        if (tk < hi && (tk < p.t || (tk == p.t && i < p.next))) {
+            p.t2 = p.t;
+            p.leaf2 = p.next;
+            p.slot2 = p.slot;
+            p.part2 = p.part;
+            p.t = tk;
+            p.next = i;
+            p.slot = sk;
+            p.part = pk;
+            p.rest_t = rt;
+            p.rest_part = rp;
+        } else if (tk < hi && (tk < p.t2 || (tk == p.t2 && i < p.leaf2))) {
+            p.t2 = tk;
+            p.leaf2 = i;
+            p.slot2 = sk;
+            p.part2 = pk;
+        }
+    }
+}
+
 // The CSG `index`'s boundary crossings along o + t·d with lo < t < hi, in increasing t. With
 // `first_only`, returns at the first with its t and primitive. Otherwise multiplies `transmit`
 // by the filter of each crossing in [entry, exit) (the leaf's material), and returns whether
@@ -93,129 +210,61 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
     }
     uint inside = 0u;
     bool result = false;
-    // The cursor: the crossing taken last, as (t, leaf, slot among the leaf's crossings). The
-    // first pass takes none but sets each leaf's state from its crossings up to lo; a leaf
-    // index past every leaf makes "after the cursor" mean t > lo.
+    // The cursor: the crossing taken last, as (t, leaf, slot among the leaf's crossings).
     float cursor_t = lo;
     uint cursor_leaf = CSG_NO_LEAF;
     uint cursor_slot = 0u;
-    // The crossing to take (t, next, slot, part; next_blob counts the blob leaves before it),
-    // the crossings after it on its leaf (rest_t, rest_part), and the first crossing of any
-    // other leaf after the cursor (t2, leaf2, slot2, part2, blob2).
-    float t = hi;
-    uint next = CSG_NO_LEAF;
-    uint slot = 0u;
-    uint part = 0u;
-    uint next_blob = 0u;
-    vec4 rest_t = vec4(T_INFINITY);
-    uvec4 rest_part = uvec4(0u);
-    float t2 = hi;
-    uint leaf2 = CSG_NO_LEAF;
-    uint slot2 = 0u;
-    uint part2 = 0u;
-    uint blob2 = 0u;
+    CsgPass p;
+    p.t = hi;
+    p.next = CSG_NO_LEAF;
+    p.slot = 0u;
+    p.part = 0u;
+    p.rest_t = vec4(T_INFINITY);
+    p.rest_part = uvec4(0u);
+    p.t2 = hi;
+    p.leaf2 = CSG_NO_LEAF;
+    p.slot2 = 0u;
+    p.part2 = 0u;
     bool first_pass = true;
     bool pass = true;
     bool took_second = false;
     for (;;) {
         if (pass) {
-            t = hi;
-            next = CSG_NO_LEAF;
-            t2 = hi;
-            leaf2 = CSG_NO_LEAF;
-            uint blob = 0u;
-            for (uint i = 0u; i < count; ++i) {
-                uint leaf = first + i;
-                uint kind = object_at(leaf).kind;
-                // The leaf's first crossing after the cursor, and those after it.
-                float tk;
-                uint sk, pk;
-                vec4 rt = vec4(T_INFINITY);
-                uvec4 rp = uvec4(0u);
-                if (scene_has(OBJECT_BLOB) && kind == OBJECT_BLOB) {
-                    tk = T_INFINITY;
-                    for (uint b = 0u; b < CSG_BLOB_LEAVES; ++b) {
-                        tk = b == blob ? blob_t[b] : tk;
-                    }
-                    if (first_pass) {
-                        COUNT_TEST(kind);
-                        vec3 bo, bd;
-                        object_line(leaf, o, d, bo, bd);
-                        bool in_leaf = blob_inside(leaf, bo + lo * bd);
-                        inside |= in_leaf ? (1u << i) : 0u;
-                        float tn;
-                        tk = blob_next(leaf, bo, bd, lo, hi, in_leaf, tn) ? tn : T_INFINITY;
-                        for (uint b = 0u; b < CSG_BLOB_LEAVES; ++b) {
-                            blob_t[b] = b == blob ? tk : blob_t[b];
-                        }
-                    }
-                    sk = 0u;
-                    pk = 0u;
-                } else {
-                    COUNT_TEST(kind);
-                    Crossings c = object_crossings(leaf, kind, o, d, wr);
-                    bvec4 used = lessThan(uvec4(0u, 1u, 2u, 3u), uvec4(c.count));
-                    if (first_pass) {
-                        // The crossings up to lo only set the leaf's state.
-                        uvec4 before = uvec4(used) * uvec4(lessThanEqual(c.t, vec4(lo)));
-                        bool in_leaf = csg_leaf_inside_first(leaf, kind, o, d);
-                        in_leaf = in_leaf != (((before.x + before.y + before.z + before.w) & 1u) != 0u);
-                        inside |= in_leaf ? (1u << i) : 0u;
-                    }
-                    // After the cursor: later in t, or at its t and later in the order (a later
-                    // leaf, or a later slot of the cursor's leaf). The crossings are in
-                    // increasing t, so the first after the cursor is the first set.
-                    bool later_leaf = cursor_leaf != CSG_NO_LEAF && i > cursor_leaf;
-                    bvec4 later_slot = i == cursor_leaf ? greaterThan(uvec4(0u, 1u, 2u, 3u), uvec4(cursor_slot))
-                                                        : bvec4(later_leaf);
-                    bvec4 after = bvec4(uvec4(used) * (uvec4(greaterThan(c.t, vec4(cursor_t))) |
-                                                       uvec4(equal(c.t, vec4(cursor_t))) * uvec4(later_slot)));
-                    vec4 ct = mix(vec4(T_INFINITY), c.t, used);
-                    sk = after.x ? 0u : (after.y ? 1u : (after.z ? 2u : (after.w ? 3u : 4u)));
-                    tk = sk == 0u ? ct.x : (sk == 1u ? ct.y : (sk == 2u ? ct.z : (sk == 3u ? ct.w : T_INFINITY)));
-                    pk = sk == 0u ? c.part.x : (sk == 1u ? c.part.y : (sk == 2u ? c.part.z : c.part.w));
-                    rt = sk == 0u ? vec4(ct.yzw, T_INFINITY)
-                                  : (sk == 1u ? vec4(ct.zw, T_INFINITY, T_INFINITY)
-                                              : vec4(sk == 2u ? ct.w : T_INFINITY, T_INFINITY, T_INFINITY, T_INFINITY));
-                    rp = sk == 0u ? uvec4(c.part.yzw, 0u)
-                                  : (sk == 1u ? uvec4(c.part.zw, 0u, 0u) : uvec4(c.part.w, 0u, 0u, 0u));
-                }
-                // Ties go to the lower leaf, which comes first.
-                if (tk < t) {
-                    t2 = t;
-                    leaf2 = next;
-                    slot2 = slot;
-                    part2 = part;
-                    blob2 = next_blob;
-                    t = tk;
-                    next = i;
-                    slot = sk;
-                    part = pk;
-                    next_blob = blob;
-                    rest_t = rt;
-                    rest_part = rp;
-                } else if (tk < t2) {
-                    t2 = tk;
-                    leaf2 = i;
-                    slot2 = sk;
-                    part2 = pk;
-                    blob2 = blob;
-                }
-                blob += (scene_has(OBJECT_BLOB) && kind == OBJECT_BLOB) ? 1u : 0u;
-            }
+            p.t = hi;
+            p.next = CSG_NO_LEAF;
+            p.t2 = hi;
+            p.leaf2 = CSG_NO_LEAF;
+#define CSG_PASS_KIND(KIND)                                                                          \
+    if (scene_has(KIND)) {                                                                           \
+        csg_pass_kind(KIND, index, first, o, d, wr, lo, hi, first_pass, cursor_t, cursor_leaf, cursor_slot, \
+                      inside, blob_t, p);                                                            \
+    }
+            CSG_PASS_KIND(OBJECT_SPHERE)
+            CSG_PASS_KIND(OBJECT_PLANE)
+            CSG_PASS_KIND(OBJECT_TRIANGLE)
+            CSG_PASS_KIND(OBJECT_BOX)
+            CSG_PASS_KIND(OBJECT_DISK)
+            CSG_PASS_KIND(OBJECT_CYLINDER)
+            CSG_PASS_KIND(OBJECT_CONE)
+            CSG_PASS_KIND(OBJECT_TORUS)
+            CSG_PASS_KIND(OBJECT_QUADRIC)
+            CSG_PASS_KIND(OBJECT_BLOB)
+#undef CSG_PASS_KIND
             if (first_pass) {
                 result = csg_evaluate(first, count, inside);
                 first_pass = false;
             }
         }
-        if (next == CSG_NO_LEAF) {
+        if (p.next == CSG_NO_LEAF) {
             return false;
         }
         // Take it.
         COUNT_INTERVAL();
+        float t = p.t;
+        uint next = p.next;
         cursor_t = t;
         cursor_leaf = next;
-        cursor_slot = slot;
+        cursor_slot = p.slot;
         uint bit = 1u << next;
         bool entering = (inside & bit) == 0u;
         inside ^= bit;
@@ -227,18 +276,19 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
             float tn;
             COUNT_TEST(OBJECT_BLOB);
             float tb = blob_next(leaf, bo, bd, t, hi, entering, tn) ? tn : T_INFINITY;
-            for (uint b = 0u; b < CSG_BLOB_LEAVES; ++b) {
-                blob_t[b] = b == next_blob ? tb : blob_t[b];
+            uint b = csg_blob_slot(index, next);
+            for (uint j = 0u; j < CSG_BLOB_LEAVES; ++j) {
+                blob_t[j] = j == b ? tb : blob_t[j];
             }
-            rest_t = vec4(tb, T_INFINITY, T_INFINITY, T_INFINITY);
-            rest_part = uvec4(0u);
+            p.rest_t = vec4(tb, T_INFINITY, T_INFINITY, T_INFINITY);
+            p.rest_part = uvec4(0u);
         }
         bool now = csg_evaluate(first, count, inside);
         if (now != result) {
             result = now;
             if (first_only) {
                 t_hit = t;
-                part_hit = (next << CSG_LEAF_SHIFT) | (entering != now ? CSG_FLIP : 0u) | part;
+                part_hit = (next << CSG_LEAF_SHIFT) | (entering != now ? CSG_FLIP : 0u) | p.part;
                 return true;
             }
             if (t >= entry && t < exit) {
@@ -256,18 +306,17 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
             continue;
         }
         pass = false;
-        if (rest_t.x < hi && (rest_t.x < t2 || (rest_t.x == t2 && next < leaf2))) {
-            t = rest_t.x;
-            part = rest_part.x;
-            ++slot;
-            rest_t = vec4(rest_t.yzw, T_INFINITY);
-            rest_part = uvec4(rest_part.yzw, 0u);
+        if (p.rest_t.x < hi && (p.rest_t.x < p.t2 || (p.rest_t.x == p.t2 && next < p.leaf2))) {
+            p.t = p.rest_t.x;
+            p.part = p.rest_part.x;
+            ++p.slot;
+            p.rest_t = vec4(p.rest_t.yzw, T_INFINITY);
+            p.rest_part = uvec4(p.rest_part.yzw, 0u);
         } else {
-            t = t2;
-            next = leaf2;
-            slot = slot2;
-            part = part2;
-            next_blob = blob2;
+            p.t = p.t2;
+            p.next = p.leaf2;
+            p.slot = p.slot2;
+            p.part = p.part2;
             took_second = true;
         }
     }

@@ -137,6 +137,8 @@ pub const OBJECT_CSG: u32 = 10;
 pub const OBJECT_BLOB: u32 = 11;
 /// Number of `OBJECT_*` codes: 0 to `OBJECT_KIND_COUNT - 1`.
 pub const OBJECT_KIND_COUNT: u32 = 12;
+// A CSG's record holds the mask of its leaves of each kind in b, c and d, four kinds each.
+const _: () = assert!(OBJECT_KIND_COUNT <= 12);
 /// `GpuObject::instance` of an object whose parameters are in world space.
 pub const NO_INSTANCE: u32 = 0xffff_ffff;
 

@@ -654,6 +654,8 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
                 g.csg_blob_leaves = g.csg_blob_leaves.max(blobs as u32);
                 // The leaves first, contiguous; a blob leaf's components follow them.
                 let first = owned.reserve(leaves.len());
+                // The leaves of each kind, as masks (b, c, d of the CSG's record).
+                let mut kind_leaves = [0u32; crate::gpu::OBJECT_KIND_COUNT as usize];
                 for (k, leaf) in leaves.iter().enumerate() {
                     let placed = Object {
                         transform: object.transform * leaf.object.transform,
@@ -662,8 +664,11 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
                     let index = first + k as u32;
                     let mut record = record(&placed, moving, index, &mut g.instances, &mut owned);
                     record.program = leaf.program();
+                    kind_leaves[record.kind as usize] |= 1 << k;
                     owned.records[(index - owned.base) as usize] = record;
                 }
+                let masks =
+                    |k: usize| std::array::from_fn(|j| f32::from_bits(kind_leaves[4 * k + j]));
                 GpuObject {
                     a: [
                         f32::from_bits(first),
@@ -671,6 +676,9 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
                         0.0,
                         0.0,
                     ],
+                    b: masks(0),
+                    c: masks(1),
+                    d: masks(2),
                     kind: crate::gpu::OBJECT_CSG,
                     material: object.material,
                     instance: NO_INSTANCE,
