@@ -374,9 +374,31 @@ fn a_scene_of_spheres_and_planes_drops_most_of_closest_hit() {
         accels: gpu::ACCEL_BVH | gpu::ACCEL_BVH4 << gpu::ACCEL_MESH_SHIFT,
         texel_arrays: u32::MAX,
     };
-    let (_, stats) = specialize(&words, &spheres.constants()).unwrap();
+    let (pruned, stats) = specialize(&words, &spheres.constants()).unwrap();
     assert!(
         stats.words[1] * 4 < stats.words[0] && stats.blocks[1] * 4 < stats.blocks[0],
         "{stats:?}"
     );
+    // The ids left are renumbered 1, 2, ...: the bound, which drivers size their tables by, is
+    // one past them (the compiled kernel's is in the millions).
+    let ids = |words: &[u32]| {
+        let mut module = rspirv::dr::load_words(words).unwrap();
+        let bound = module.header.as_ref().unwrap().bound;
+        let mut ids = std::collections::BTreeSet::new();
+        for inst in module.all_inst_iter_mut() {
+            ids.extend(inst.result_type.into_iter().chain(inst.result_id));
+            ids.extend(inst.operands.iter().filter_map(|o| o.id_ref_any()));
+        }
+        (bound, ids)
+    };
+    let (bound, used) = ids(&pruned);
+    assert_eq!(used.first(), Some(&1));
+    assert_eq!(used.last(), Some(&(bound - 1)));
+    assert_eq!(
+        used.len(),
+        bound as usize - 1,
+        "every id below the bound is used"
+    );
+    let (whole_bound, _) = ids(&words);
+    assert!(bound * 10 < whole_bound, "bound {bound} of {whole_bound}");
 }

@@ -24,6 +24,9 @@
 //! - The merge block and continue target of a surviving loop or selection are kept even when no
 //!   longer reachable, as `OpUnreachable` or a branch back to the loop header (the forms the
 //!   SPIR-V specification gives for them), with undefined values in the header's `OpPhi`s.
+//!
+//! Last, the ids left are renumbered densely: a driver's work per module grows with the id bound
+//! as well as with the code.
 
 use std::collections::{HashMap, HashSet};
 
@@ -96,12 +99,36 @@ pub fn specialize(
             .types_global_values
             .push(Instruction::new(Op::Undef, Some(ty), Some(id), vec![]));
     }
+    let bound = compact_ids(&mut module);
     if let Some(header) = module.header.as_mut() {
-        header.bound = undefs.next;
+        header.bound = bound;
     }
     let words = module.assemble();
     stats.words[1] = words.len();
     Ok((words, stats))
+}
+
+/// Renumbers the module's ids densely, in the order they first appear, and returns the new
+/// bound. Drivers size their tables by the bound (Mesa's SPIR-V translator allocates and clears
+/// a record per id below it), and the compiler's inlining leaves the kernels' ids in the
+/// millions; after pruning, a few percent of them remain.
+fn compact_ids(module: &mut dr::Module) -> Word {
+    let mut renumbered: HashMap<Word, Word> = HashMap::new();
+    let mut next = 1;
+    for inst in module.all_inst_iter_mut() {
+        let ids = inst
+            .result_type
+            .iter_mut()
+            .chain(inst.result_id.iter_mut())
+            .chain(inst.operands.iter_mut().filter_map(Operand::id_ref_any_mut));
+        for id in ids {
+            *id = *renumbered.entry(*id).or_insert_with(|| {
+                next += 1;
+                next - 1
+            });
+        }
+    }
+    next
 }
 
 /// The values of the 32-bit integer and boolean results that are known: constants, the
