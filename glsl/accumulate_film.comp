@@ -42,7 +42,9 @@ void main() {
             continue;
         }
         ivec2 local = ivec2(int(i % width), int(i / width));
-        if (!frame_uses(SCENE_KINDS_FILTER) && apron == 0 && frame.lens_filter.z >= 0.5) {
+        // Decided by a specialization constant, so that only one of the two paths is compiled:
+        // the driver would run both under masks.
+        if (!frame_uses(SCENE_KINDS_GATHER)) {
             // The box filter within the pixel: each sample of the pixel weighs 1.
             accum[i] += vec4(film_read(uint(local.y) * pc.tile_stride + uint(local.x)), 1.0);
 #if AOV

@@ -170,6 +170,23 @@ fn every_filter_keeps_a_flat_image_flat_and_blurs_an_edge_as_its_weights_predict
     common::assert_no_validation_messages(&context);
 }
 
+/// A box wider than the pixel gathers its neighbours' samples: it may not take the path that
+/// adds each pixel's own samples.
+#[test]
+fn a_box_wider_than_the_pixel_blurs_an_edge_as_its_weights_predict() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    for radius in [1.0, 1.5] {
+        let (measured, predicted) = check(&context, Filter::Box, radius);
+        assert!(
+            (measured - predicted).abs() < 0.05 * predicted + 0.02,
+            "box radius {radius}: spread {measured} against {predicted}"
+        );
+    }
+    common::assert_no_validation_messages(&context);
+}
+
 #[test]
 fn an_edge_widens_in_proportion_to_the_filter_radius() {
     let Some(context) = common::context() else {

@@ -90,6 +90,9 @@ pub const SCENE_KINDS_JITTER: u32 = 1 << 25;
 pub const SCENE_KINDS_FILTER: u32 = 1 << 24;
 /// The adaptive sampler.
 pub const SCENE_KINDS_ADAPTIVE: u32 = 1 << 23;
+/// The film gathers each pixel's samples over a filter: any filter but the box of radius at
+/// least 0.5 that stays within the pixel (without it, each pixel adds its own samples).
+pub const SCENE_KINDS_GATHER: u32 = 1 << 22;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -323,6 +326,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SCENE_KINDS_JITTER", SCENE_KINDS_JITTER),
     ("SCENE_KINDS_FILTER", SCENE_KINDS_FILTER),
     ("SCENE_KINDS_ADAPTIVE", SCENE_KINDS_ADAPTIVE),
+    ("SCENE_KINDS_GATHER", SCENE_KINDS_GATHER),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),

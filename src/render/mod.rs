@@ -429,6 +429,13 @@ fn effect_bits(scene: &Scene) -> u32 {
             s.sampler == crate::sampling::Sampler::Adaptive,
             gpu::SCENE_KINDS_ADAPTIVE,
         ),
+        (
+            s.sampler != crate::sampling::Sampler::Adaptive
+                && (s.filter != crate::sampling::Filter::Box
+                    || tiles::apron(s) != 0
+                    || s.radius() < 0.5),
+            gpu::SCENE_KINDS_GATHER,
+        ),
     ]
     .into_iter()
     .filter(|(used, _)| *used)
