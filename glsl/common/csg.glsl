@@ -239,6 +239,7 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
         csg_pass_kind(KIND, index, first, o, d, wr, lo, hi, first_pass, cursor_t, cursor_leaf, cursor_slot, \
                       inside, blob_t, p);                                                            \
     }
+            // Every kind a leaf can have: flattening leaves no CSG, and meshes are no leaves.
             CSG_PASS_KIND(OBJECT_SPHERE)
             CSG_PASS_KIND(OBJECT_PLANE)
             CSG_PASS_KIND(OBJECT_TRIANGLE)
