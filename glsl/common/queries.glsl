@@ -156,7 +156,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     primitive = 0u;
     uv_best = vec2(0.0);
     WatertightRay wr = watertight_ray(d);
-    for (uint p = 0u; p < frame.plane_count; ++p) {
+    for (uint p = 0u; scene_has(OBJECT_PLANE) && p < frame.plane_count; ++p) {
         COUNT_TEST(OBJECT_PLANE);
         Crossings c = object_crossings(planes[p], OBJECT_PLANE, o, d, wr);
         float t;
@@ -192,7 +192,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 best = int(index);
                 candidates_limit(top_accel(), c, t_best);
             }
-        } else if (kind == OBJECT_MESH) {
+        } else if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
             GpuInstance inst = instance_at(object_at(index).instance);
             vec3 lo, ld;
             instance_ray_at(inst, o, d, lo, ld);
@@ -209,7 +209,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 best = int(index);
                 candidates_limit(top_accel(), c, t_best);
             }
-        } else {
+        } else if (scene_has_crossed()) {
             COUNT_TEST(kind);
             float t;
             uint part;
@@ -231,7 +231,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
 // Whether anything lies on the ray in (0, tmax); stops at the first surface found.
 bool scene_occluded(vec3 o, vec3 d, float tmax) {
     WatertightRay wr = watertight_ray(d);
-    for (uint p = 0u; p < frame.plane_count; ++p) {
+    for (uint p = 0u; scene_has(OBJECT_PLANE) && p < frame.plane_count; ++p) {
         COUNT_TEST(OBJECT_PLANE);
         Crossings c = object_crossings(planes[p], OBJECT_PLANE, o, d, wr);
         float t;
@@ -260,7 +260,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
                     return true;
                 }
             }
-        } else if (kind == OBJECT_MESH) {
+        } else if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
             GpuInstance inst = instance_at(object_at(index).instance);
             vec3 lo, ld;
             instance_ray_at(inst, o, d, lo, ld);
@@ -270,7 +270,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
             if (mesh_closest(mesh_at(inst.mesh), lo, ld, max(c.entry, 0.0), true, t_local, tri, uv) && t_local > 0.0) {
                 return true;
             }
-        } else {
+        } else if (scene_has_crossed()) {
             COUNT_TEST(kind);
             float t;
             uint part;
@@ -324,7 +324,7 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
 vec3 shadow_transmittance(vec3 o, vec3 d) {
     vec3 transmit = vec3(1.0);
     WatertightRay wr = watertight_ray(d);
-    for (uint p = 0u; p < frame.plane_count; ++p) {
+    for (uint p = 0u; scene_has(OBJECT_PLANE) && p < frame.plane_count; ++p) {
         uint index = planes[p];
         COUNT_TEST(OBJECT_PLANE);
         uint n = crossings_count(object_crossings(index, OBJECT_PLANE, o, d, wr), 0.0, 1.0, -T_INFINITY, T_INFINITY);
@@ -342,13 +342,13 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     uint index;
     while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
         uint kind = object_at(index).kind;
-        if (kind == OBJECT_MESH) {
+        if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
             GpuInstance inst = instance_at(object_at(index).instance);
             vec3 lo, ld;
             instance_ray_at(inst, o, d, lo, ld);
             transmit *= mesh_transmittance(inst, mesh_at(inst.mesh), object_at(index).material, lo, ld, max(c.entry, 0.0),
                                            min(c.exit, 1.0));
-        } else {
+        } else if (scene_has_crossed() || is_swept(kind)) {
             COUNT_TEST(kind);
             // Each crossing is counted once, in the cell whose [entry, exit) holds it.
             transmit *= object_transmittance(index, kind, o, d, wr, 0.0, 1.0, c.entry, c.exit);

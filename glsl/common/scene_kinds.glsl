@@ -1,15 +1,24 @@
 // What the scene holds (SPEC_SCENE_KINDS, src/render/geometry.rs's scene_kinds): the kinds of
-// analytic object, whether any carries a transform and whether any moves.
+// object (meshes included), whether an analytic one carries a transform and whether any
+// moves, and the effects the frame uses.
 #ifndef LUCH_SCENE_KINDS_GLSL
 #define LUCH_SCENE_KINDS_GLSL
 
-// The analytic kinds the scene holds: a case for a kind the scene lacks is compiled away. SIMD
+// The kinds the scene holds: a case for a kind the scene lacks is compiled away. SIMD
 // implementations such as lavapipe run every side of a divergent branch under a mask, so
 // without it every kind's test would cost every ray.
 layout(constant_id = SPEC_SCENE_KINDS) const uint SCENE_KINDS = 0xffffffffu;
 
 bool scene_has(uint kind) {
     return (SCENE_KINDS & (1u << kind)) != 0u;
+}
+
+// Whether the top level can yield an object whose crossings are computed whole
+// (shapes.glsl's object_crossings): an analytic kind other than the plane (tested apart from
+// the top level), the CSG and the blob (swept).
+bool scene_has_crossed() {
+    const uint swept_or_apart = (1u << OBJECT_PLANE) | (1u << OBJECT_MESH) | (1u << OBJECT_CSG) | (1u << OBJECT_BLOB);
+    return (SCENE_KINDS & ((1u << OBJECT_KIND_COUNT) - 1u) & ~swept_or_apart) != 0u;
 }
 
 // Whether some analytic object carries a transform (an instance record).

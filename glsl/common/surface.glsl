@@ -27,7 +27,7 @@ Surface surface_at(HitItem hit, vec3 p) {
         s.shading_normal = s.geometric_normal;
         return s;
     }
-    if (kind != OBJECT_MESH) {
+    if (!scene_has(OBJECT_MESH) || kind != OBJECT_MESH) {
         s.geometric_normal = object_normal(hit.object, p, hit.primitive);
         s.shading_normal = s.geometric_normal;
         return s;

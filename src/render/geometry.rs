@@ -139,7 +139,8 @@ pub struct GeometryStats {
 }
 
 impl SceneGeometry {
-    /// The `SPEC_SCENE_KINDS` bits of the scene's analytic objects.
+    /// The `SPEC_SCENE_KINDS` bits of the scene's objects: their kinds, meshes included, and
+    /// whether an analytic one is transformed or any moves.
     pub fn scene_kinds(&self) -> u32 {
         let moving = if self.instances.iter().any(|i| i.motion != 0) {
             crate::gpu::SCENE_KINDS_MOVING | crate::gpu::SCENE_KINDS_TRANSFORMED
@@ -147,18 +148,17 @@ impl SceneGeometry {
             0
         };
         moving
-            | self
-                .objects
-                .iter()
-                .filter(|o| o.kind != crate::gpu::OBJECT_MESH)
-                .fold(0, |bits, o| {
-                    let transformed = if o.instance != NO_INSTANCE {
-                        crate::gpu::SCENE_KINDS_TRANSFORMED
-                    } else {
-                        0
-                    };
-                    bits | (1 << o.kind) | transformed
-                })
+            | self.objects.iter().fold(0, |bits, o| {
+                // A mesh instance always has an instance record; TRANSFORMED is about
+                // the analytic objects'.
+                let transformed = if o.kind != crate::gpu::OBJECT_MESH && o.instance != NO_INSTANCE
+                {
+                    crate::gpu::SCENE_KINDS_TRANSFORMED
+                } else {
+                    0
+                };
+                bits | (1 << o.kind) | transformed
+            })
     }
 
     /// The geometry as it stands at time `t`: every moving instance replaced by its static
