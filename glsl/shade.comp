@@ -283,7 +283,7 @@ void main() {
 
             // The ray's shadow samples so far: frame.effects.y of them per hit.
             uint sample_index = 0u;
-            for (uint l = 0u; LIGHT_LOOP != 0 && l < frame.light_count; ++l) {
+            for (uint l = 0u; LIGHT_LOOP != 0 && frame_uses(SCENE_KINDS_LIGHTS) && l < frame.light_count; ++l) {
                 uint samples = light_at(l).samples;
                 for (uint k = 0u; k < samples; ++k) {
                     vec3 c;
@@ -304,7 +304,7 @@ void main() {
             bool rough = frame_uses(SCENE_KINDS_ROUGH) && (frame.effects.x & EFFECT_ROUGH) != 0u;
             float reflection_roughness = rough ? m.roughness.x : 0.0;
             float transmission_roughness = rough ? m.roughness.y : 0.0;
-            if (SPAWNS != 0 && kr > 0.0) {
+            if (SPAWNS != 0 && frame_uses(SCENE_KINDS_REFLECTIONS) && kr > 0.0) {
                 vec3 weight = sh.weight * kr;
                 if (keep_spawn(ray.depth, weight)) {
                     vec3 r = reflect(d, sh.n);
@@ -316,7 +316,7 @@ void main() {
                     reflects = true;
                 }
             }
-            if (SPAWNS != 0 && kt > 0.0) {
+            if (SPAWNS != 0 && frame_uses(SCENE_KINDS_TRANSMISSIONS) && kt > 0.0) {
                 vec3 weight = sh.weight * kt * m.transmission_color_specular.rgb;
                 // Planes and lone triangles are thin sheets: transmitted light passes straight
                 // through.
@@ -395,7 +395,7 @@ void main() {
     uint written = 0u;
     // Shadow samples not yet visited, this one included.
     uint remaining = frame.effects.y;
-    for (uint l = 0u; l < frame.light_count && written < shadow_count; ++l) {
+    for (uint l = 0u; frame_uses(SCENE_KINDS_LIGHTS) && l < frame.light_count && written < shadow_count; ++l) {
         uint samples = light_at(l).samples;
         for (uint k = 0u; k < samples && written < shadow_count; ++k) {
             vec3 c;

@@ -1,8 +1,9 @@
 //! Host-side specialization of the kernels' SPIR-V (`luch::vk::specialize`): on small modules
 //! built here, what each rewrite keeps and deletes; on every compiled kernel under a spread of
 //! specialization constants, that the result is valid SPIR-V (spirv-val, which `scripts/setup`
-//! installs; under CI a missing spirv-val fails) and that a scene of spheres and planes drops
-//! most of `closest_hit`. That the specialized kernels compute what the whole ones did is shown
+//! installs; under CI a missing spirv-val fails), that a scene of spheres and planes drops
+//! most of `closest_hit`, and that the mesh walk, the plane loop, `shade`'s light loop and its
+//! secondary rays go where a scene lacks them. That the specialized kernels compute what the whole ones did is shown
 //! by every image test, golden images included, since all kernels run specialized.
 
 mod common;
@@ -401,4 +402,77 @@ fn a_scene_of_spheres_and_planes_drops_most_of_closest_hit() {
     );
     let (whole_bound, _) = ids(&words);
     assert!(bound * 10 < whole_bound, "bound {bound} of {whole_bound}");
+}
+
+/// The loops and words of kernel `name` specialized for `scene_kinds`, at whitted's settings
+/// otherwise (a BVH over objects, the meshes' 4-wide BVH, every array through texel buffers).
+fn specialized_size(name: &str, scene_kinds: u32) -> (usize, usize) {
+    let words = ash::util::read_spv(&mut std::io::Cursor::new(
+        gpu::kernels::spirv(name).unwrap(),
+    ))
+    .unwrap();
+    let specialization = Specialization {
+        workgroup_size: 64,
+        addressed_arrays: 0,
+        workgroup_tallies: false,
+        scene_kinds,
+        csg_blob_leaves: 1,
+        accels: gpu::ACCEL_BVH | gpu::ACCEL_BVH4 << gpu::ACCEL_MESH_SHIFT,
+        texel_arrays: u32::MAX,
+    };
+    let (pruned, _) = specialize(&words, &specialization.constants()).unwrap();
+    (count(&pruned, Op::LoopMerge), pruned.len())
+}
+
+/// lavapipe runs a loop's body at least once under a mask even where no lane enters it, and
+/// both sides of every branch: the walk of meshes in a scene without any, the planes' loop in
+/// one without planes, would cost every ray. They must be compiled away.
+#[test]
+fn the_queries_drop_the_mesh_walk_and_the_plane_loop_a_scene_lacks() {
+    let sphere = 1 << gpu::OBJECT_SPHERE;
+    let mesh = 1 << gpu::OBJECT_MESH;
+    let plane = 1 << gpu::OBJECT_PLANE;
+    for kernel in ["closest_hit", "any_hit", "shadow_test"] {
+        let (loops, words) = specialized_size(kernel, sphere);
+        let (mesh_loops, mesh_words) = specialized_size(kernel, sphere | mesh);
+        let (_, plane_words) = specialized_size(kernel, sphere | plane);
+        // The mesh level's walk: its loops over nodes and over a leaf's triangles, and the
+        // triangle test (about 5 000 words on the 4-wide BVH).
+        assert!(
+            mesh_loops >= loops + 2 && mesh_words > words + 3000,
+            "{kernel}: {loops} loops, {words} words; with meshes {mesh_loops}, {mesh_words}"
+        );
+        // The plane loop's body (about 700 words).
+        assert!(
+            plane_words > words + 400,
+            "{kernel}: {words} words, with planes {plane_words}"
+        );
+    }
+    // A scene of meshes alone has no crossings of whole analytic objects to compute.
+    let (_, meshes) = specialized_size("closest_hit", mesh);
+    let (_, with_sphere) = specialized_size("closest_hit", mesh | sphere);
+    assert!(
+        meshes + 1000 < with_sphere,
+        "{meshes} words, {with_sphere} with a sphere"
+    );
+}
+
+/// `shade` without lights has no light loop; without reflecting or transmitting materials,
+/// no code for those rays.
+#[test]
+fn shade_drops_the_light_loop_and_the_secondary_rays_a_scene_lacks() {
+    let kinds = 1 << gpu::OBJECT_SPHERE;
+    let (loops, words) = specialized_size("shade", kinds);
+    let (lit_loops, lit_words) = specialized_size("shade", kinds | gpu::SCENE_KINDS_LIGHTS);
+    assert!(
+        lit_loops > loops && lit_words > words + 500,
+        "{loops} loops, {words} words; with lights {lit_loops}, {lit_words}"
+    );
+    for effect in [gpu::SCENE_KINDS_REFLECTIONS, gpu::SCENE_KINDS_TRANSMISSIONS] {
+        let (_, with) = specialized_size("shade", kinds | effect);
+        assert!(
+            with > words + 800,
+            "{effect:#x}: {with} words, {words} without"
+        );
+    }
 }

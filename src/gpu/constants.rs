@@ -93,6 +93,13 @@ pub const SCENE_KINDS_ADAPTIVE: u32 = 1 << 23;
 /// The film gathers each pixel's samples over a filter: any filter but the box of radius at
 /// least 0.5 that stays within the pixel (without it, each pixel adds its own samples).
 pub const SCENE_KINDS_GATHER: u32 = 1 << 22;
+/// The scene has lights: without them `shade` has no light loop and makes no shadow rays.
+pub const SCENE_KINDS_LIGHTS: u32 = 1 << 21;
+/// Some material reflects (kr > 0): without it `shade` has no reflected-ray code. (At
+/// max_depth 0 the code stays: it counts the rays cut by depth.)
+pub const SCENE_KINDS_REFLECTIONS: u32 = 1 << 20;
+/// Some material transmits (kt > 0): without it `shade` has no refraction code.
+pub const SCENE_KINDS_TRANSMISSIONS: u32 = 1 << 19;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -327,6 +334,9 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SCENE_KINDS_FILTER", SCENE_KINDS_FILTER),
     ("SCENE_KINDS_ADAPTIVE", SCENE_KINDS_ADAPTIVE),
     ("SCENE_KINDS_GATHER", SCENE_KINDS_GATHER),
+    ("SCENE_KINDS_LIGHTS", SCENE_KINDS_LIGHTS),
+    ("SCENE_KINDS_REFLECTIONS", SCENE_KINDS_REFLECTIONS),
+    ("SCENE_KINDS_TRANSMISSIONS", SCENE_KINDS_TRANSMISSIONS),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),

@@ -396,11 +396,21 @@ fn take_in_turn(
     results.into_iter().collect()
 }
 
-/// The `SCENE_KINDS_*` bits of the effects `scene` uses (see src/gpu/constants.rs).
-fn effect_bits(scene: &Scene) -> u32 {
+/// The `SCENE_KINDS_*` bits of the effects `scene` uses (see src/gpu/constants.rs);
+/// `materials` are the packed ones, the meshes' MTL materials included.
+fn effect_bits(scene: &Scene, materials: &[gpu::GpuMaterial]) -> u32 {
     let s = &scene.render.sampling;
     let c = &scene.camera;
     [
+        (!scene.lights.is_empty(), gpu::SCENE_KINDS_LIGHTS),
+        (
+            materials.iter().any(|m| m.shininess_kr_kt_ior[1] > 0.0),
+            gpu::SCENE_KINDS_REFLECTIONS,
+        ),
+        (
+            materials.iter().any(|m| m.shininess_kr_kt_ior[2] > 0.0),
+            gpu::SCENE_KINDS_TRANSMISSIONS,
+        ),
         (
             scene
                 .lights
@@ -629,7 +639,7 @@ impl Renderer {
             addressed_arrays: buffers.paths.addressed,
             texel_arrays: buffers.paths.texel,
             workgroup_tallies: options.atomics == Atomics::PerWorkgroup,
-            scene_kinds: geometry.scene_kinds() | effect_bits(scene),
+            scene_kinds: geometry.scene_kinds() | effect_bits(scene, &geometry.materials),
             csg_blob_leaves: geometry.csg_blob_leaves,
             accels: accels.spec_bits(),
         };
