@@ -370,7 +370,7 @@ fn a_scene_of_spheres_and_planes_drops_most_of_closest_hit() {
         workgroup_size: 64,
         addressed_arrays: 0,
         workgroup_tallies: false,
-        scene_kinds: 1 << gpu::OBJECT_SPHERE | 1 << gpu::OBJECT_PLANE,
+        scene_kinds: 1 << gpu::OBJECT_SPHERE | 1 << gpu::OBJECT_PLANE | gpu::SCENE_KINDS_CROSSED,
         csg_blob_leaves: 1,
         accels: gpu::ACCEL_BVH | gpu::ACCEL_BVH4 << gpu::ACCEL_MESH_SHIFT,
         texel_arrays: u32::MAX,
@@ -429,7 +429,8 @@ fn specialized_size(name: &str, scene_kinds: u32) -> (usize, usize) {
 /// one without planes, would cost every ray. They must be compiled away.
 #[test]
 fn the_queries_drop_the_mesh_walk_and_the_plane_loop_a_scene_lacks() {
-    let sphere = 1 << gpu::OBJECT_SPHERE;
+    // Spheres in the top level, crossed whole.
+    let sphere = 1 << gpu::OBJECT_SPHERE | gpu::SCENE_KINDS_CROSSED;
     let mesh = 1 << gpu::OBJECT_MESH;
     let plane = 1 << gpu::OBJECT_PLANE;
     for kernel in ["closest_hit", "any_hit", "shadow_test"] {
@@ -448,12 +449,21 @@ fn the_queries_drop_the_mesh_walk_and_the_plane_loop_a_scene_lacks() {
             "{kernel}: {words} words, with planes {plane_words}"
         );
     }
-    // A scene of meshes alone has no crossings of whole analytic objects to compute.
+    // A scene of meshes alone has no crossings of whole analytic objects to compute, nor one
+    // whose spheres are all CSG leaves, which its sweep crosses.
     let (_, meshes) = specialized_size("closest_hit", mesh);
     let (_, with_sphere) = specialized_size("closest_hit", mesh | sphere);
+    let leaf = 1 << gpu::OBJECT_SPHERE | 1 << gpu::OBJECT_CSG;
+    let (_, leaves) = specialized_size("closest_hit", mesh | leaf);
+    let (_, leaves_and_sphere) =
+        specialized_size("closest_hit", mesh | leaf | gpu::SCENE_KINDS_CROSSED);
     assert!(
         meshes + 1000 < with_sphere,
         "{meshes} words, {with_sphere} with a sphere"
+    );
+    assert!(
+        leaves + 1000 < leaves_and_sphere,
+        "{leaves} words with spheres as CSG leaves, {leaves_and_sphere} with one more whole"
     );
 }
 

@@ -15,10 +15,10 @@ bool scene_has(uint kind) {
 
 // Whether the top level can yield an object whose crossings are computed whole
 // (shapes.glsl's object_crossings): an analytic kind other than the plane (tested apart from
-// the top level), the CSG and the blob (swept).
+// the top level), the CSG and the blob (swept). A CSG's leaves do not count: its sweep
+// crosses them.
 bool scene_has_crossed() {
-    const uint swept_or_apart = (1u << OBJECT_PLANE) | (1u << OBJECT_MESH) | (1u << OBJECT_CSG) | (1u << OBJECT_BLOB);
-    return (SCENE_KINDS & ((1u << OBJECT_KIND_COUNT) - 1u) & ~swept_or_apart) != 0u;
+    return (SCENE_KINDS & SCENE_KINDS_CROSSED) != 0u;
 }
 
 // Whether some analytic object carries a transform (an instance record).

@@ -100,6 +100,10 @@ pub const SCENE_KINDS_LIGHTS: u32 = 1 << 21;
 pub const SCENE_KINDS_REFLECTIONS: u32 = 1 << 20;
 /// Some material transmits (kt > 0): without it `shade` has no refraction code.
 pub const SCENE_KINDS_TRANSMISSIONS: u32 = 1 << 19;
+/// Some object of the top level is crossed whole (shapes.glsl's `object_crossings`): an
+/// analytic kind other than the plane (tested apart), the CSG and the blob (swept). Without it
+/// the queries have no such test; a CSG's leaves of those kinds are crossed by its sweep.
+pub const SCENE_KINDS_CROSSED: u32 = 1 << 18;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -337,6 +341,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SCENE_KINDS_LIGHTS", SCENE_KINDS_LIGHTS),
     ("SCENE_KINDS_REFLECTIONS", SCENE_KINDS_REFLECTIONS),
     ("SCENE_KINDS_TRANSMISSIONS", SCENE_KINDS_TRANSMISSIONS),
+    ("SCENE_KINDS_CROSSED", SCENE_KINDS_CROSSED),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),

@@ -35,6 +35,8 @@ use crate::shape::{Kind, Motion};
 pub struct SceneGeometry {
     /// The scene's objects, then the CSG leaves and blob components they own.
     pub objects: Vec<GpuObject>,
+    /// How many of `objects` are the scene's own (the top level's and the planes).
+    pub scene_objects: usize,
     /// The most blob leaves of one CSG (0 without them).
     pub csg_blob_leaves: u32,
     /// Indices of the plane objects.
@@ -139,15 +141,28 @@ pub struct GeometryStats {
 }
 
 impl SceneGeometry {
-    /// The `SPEC_SCENE_KINDS` bits of the scene's objects: their kinds, meshes included, and
-    /// whether an analytic one is transformed or any moves.
+    /// The `SPEC_SCENE_KINDS` bits of the scene's objects: their kinds, meshes included,
+    /// whether an analytic one is transformed or any moves, and whether the top level holds
+    /// an object crossed whole.
     pub fn scene_kinds(&self) -> u32 {
+        use crate::gpu::{OBJECT_BLOB, OBJECT_CSG, OBJECT_MESH, OBJECT_PLANE};
         let moving = if self.instances.iter().any(|i| i.motion != 0) {
             crate::gpu::SCENE_KINDS_MOVING | crate::gpu::SCENE_KINDS_TRANSFORMED
         } else {
             0
         };
+        // CSG leaves and blob components are crossed by their owner's sweep, planes apart
+        // from the top level, meshes triangle by triangle.
+        let crossed = if self.objects[..self.scene_objects]
+            .iter()
+            .any(|o| ![OBJECT_PLANE, OBJECT_MESH, OBJECT_CSG, OBJECT_BLOB].contains(&o.kind))
+        {
+            crate::gpu::SCENE_KINDS_CROSSED
+        } else {
+            0
+        };
         moving
+            | crossed
             | self.objects.iter().fold(0, |bits, o| {
                 // A mesh instance always has an instance record; TRANSFORMED is about
                 // the analytic objects'.
@@ -689,6 +704,7 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
         };
         g.objects.push(o);
     }
+    g.scene_objects = g.objects.len();
     g.objects.extend(owned.records);
     // Each moving instance is followed by its motion record, which is no instance itself.
     g.stats.instances = g.instances.len() - g.instances.iter().filter(|i| i.motion != 0).count();
