@@ -34,6 +34,17 @@ void crossings_push(inout Crossings c, float t, uint part) {
     c.count = min(c.count + 1u, 4u);
 }
 
+// Component i of v, and v with component i set to x (i < 4): lists of up to four values kept
+// per invocation live in vectors, not arrays, since a per-invocation index into a private
+// array is scratch memory that SIMD implementations read and write lane by lane.
+float lane_at(vec4 v, uint i) {
+    return i == 0u ? v.x : (i == 1u ? v.y : (i == 2u ? v.z : v.w));
+}
+
+vec4 lane_with(vec4 v, uint i, float x) {
+    return mix(v, vec4(x), equal(uvec4(i), uvec4(0u, 1u, 2u, 3u)));
+}
+
 // n / |n|, or `fallback` where n is 0 (a cone's apex, a quadric's singular point), so that
 // shading never sees a NaN normal.
 vec3 unit_or(vec3 n, vec3 fallback) {

@@ -58,10 +58,10 @@ float blob_monotonic_root(vec4 k, float k4, bool slope, float lo, float hi, bool
 // 0, which is taken over evaluating p(0): 0 may be a crossing just found).
 bool blob_poly_first_change(vec4 k, float k4, float len, bool positive, out float x) {
     x = 0.0;
-    // Critical points of p': the roots of p'' = 12 k4 x² + 6 k.w x + 2 k.z.
-    float ends1[4];
-    uint n1 = 0u;
-    ends1[n1++] = 0.0;
+    // Critical points of p': the roots of p'' = 12 k4 x² + 6 k.w x + 2 k.z. Both lists of ends
+    // are vectors (crossings.glsl's lane_at).
+    vec4 ends1 = vec4(0.0);
+    uint n1 = 1u;
     float qa = 12.0 * k4, qb = 6.0 * k.w, qc = 2.0 * k.z;
     if (qa != 0.0) {
         float disc = qb * qb - 4.0 * qa * qc;
@@ -70,37 +70,48 @@ bool blob_poly_first_change(vec4 k, float k4, float len, bool positive, out floa
             float r0 = q / qa;
             float r1 = q == 0.0 ? r0 : qc / q;
             float a = min(r0, r1), b = max(r0, r1);
-            if (a > 0.0 && a < len) ends1[n1++] = a;
-            if (b > 0.0 && b < len) ends1[n1++] = b;
+            if (a > 0.0 && a < len) ends1 = lane_with(ends1, n1++, a);
+            if (b > 0.0 && b < len) ends1 = lane_with(ends1, n1++, b);
         }
     } else if (qb != 0.0) {
         float r = -qc / qb;
-        if (r > 0.0 && r < len) ends1[n1++] = r;
+        if (r > 0.0 && r < len) ends1 = lane_with(ends1, n1++, r);
     }
-    ends1[n1++] = len;
-    // Critical points of p: the roots of p' between consecutive ends.
-    float ends2[5];
-    uint n2 = 0u;
-    ends2[n2++] = 0.0;
+    ends1 = lane_with(ends1, n1++, len);
+    // Critical points of p: the roots of p' between consecutive ends. The list starts at 0;
+    // `ends2` holds the rest (at most three roots and len).
+    vec4 ends2 = vec4(len);
+    uint n2 = 1u;
     for (uint i = 0u; i + 1u < n1; ++i) {
-        float fa = blob_poly_slope(k, k4, ends1[i]);
-        float fb = blob_poly_slope(k, k4, ends1[i + 1u]);
+        float fa = blob_poly_slope(k, k4, lane_at(ends1, i));
+        float fb = blob_poly_slope(k, k4, lane_at(ends1, i + 1u));
         if ((fa > 0.0) != (fb > 0.0)) {
-            ends2[n2++] = blob_monotonic_root(k, k4, true, ends1[i], ends1[i + 1u], fa > 0.0);
+            ends2 = lane_with(ends2, n2++ - 1u,
+                              blob_monotonic_root(k, k4, true, lane_at(ends1, i), lane_at(ends1, i + 1u), fa > 0.0));
         }
     }
-    ends2[n2++] = len;
+    ends2 = lane_with(ends2, n2++ - 1u, len);
+    // The first piece whose ends differ in sign holds the crossing; its root is found once,
+    // after the scan, so that the root's loop is not run under a mask at every piece.
     bool sign_a = positive;
+    bool found = false;
+    float a = 0.0;
+    float b = 0.0;
     for (uint i = 0u; i + 1u < n2; ++i) {
-        float b = ends2[i + 1u];
+        b = lane_at(ends2, i);
         bool sign_b = blob_poly(k, k4, b) > 0.0;
         if (sign_b != sign_a) {
-            x = blob_monotonic_root(k, k4, false, ends2[i], b, sign_a);
-            return x > 0.0;
+            found = true;
+            break;
         }
         sign_a = sign_b;
+        a = b;
     }
-    return false;
+    if (!found) {
+        return false;
+    }
+    x = blob_monotonic_root(k, k4, false, a, b, sign_a);
+    return x > 0.0;
 }
 
 float blob_field(uint index, vec3 p) {

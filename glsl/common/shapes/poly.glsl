@@ -55,10 +55,10 @@ float monotonic_root(vec4 c, bool slope, float lo, float hi) {
 // The roots of p in [lo, hi], in increasing order, into c (count at most 4). A root where p
 // only touches zero (a tangent ray) is found only when p is exactly 0 at a critical point.
 void quartic_roots(vec4 k, float lo, float hi, inout Crossings c) {
-    // Critical points of p': the roots of p'' = 12x² + 6 k.w x + 2 k.z.
-    float ends1[4];
-    uint n1 = 0u;
-    ends1[n1++] = lo;
+    // Critical points of p': the roots of p'' = 12x² + 6 k.w x + 2 k.z. Both lists of ends are
+    // vectors (crossings.glsl's lane_at).
+    vec4 ends1 = vec4(lo);
+    uint n1 = 1u;
     float disc = 36.0 * k.w * k.w - 96.0 * k.z;
     if (disc > 0.0) {
         float s = sqrt(disc);
@@ -68,30 +68,30 @@ void quartic_roots(vec4 k, float lo, float hi, inout Crossings c) {
         float a = min(x0, x1);
         float b = max(x0, x1);
         if (a > lo && a < hi) {
-            ends1[n1++] = a;
+            ends1 = lane_with(ends1, n1++, a);
         }
         if (b > lo && b < hi) {
-            ends1[n1++] = b;
+            ends1 = lane_with(ends1, n1++, b);
         }
     }
-    ends1[n1++] = hi;
-    // Critical points of p: the roots of p' between consecutive ends.
-    float ends2[5];
-    uint n2 = 0u;
-    ends2[n2++] = lo;
+    ends1 = lane_with(ends1, n1++, hi);
+    // Critical points of p: the roots of p' between consecutive ends. The list starts at lo;
+    // `ends2` holds the rest (at most three roots and hi).
+    vec4 ends2 = vec4(hi);
+    uint n2 = 1u;
     for (uint i = 0u; i + 1u < n1; ++i) {
-        float a = ends1[i];
-        float b = ends1[i + 1u];
+        float a = lane_at(ends1, i);
+        float b = lane_at(ends1, i + 1u);
         float fa = quartic_slope(k, a);
         float fb = quartic_slope(k, b);
         if ((fa < 0.0) != (fb < 0.0)) {
-            ends2[n2++] = monotonic_root(k, true, a, b);
+            ends2 = lane_with(ends2, n2++ - 1u, monotonic_root(k, true, a, b));
         }
     }
-    ends2[n2++] = hi;
+    ends2 = lane_with(ends2, n2++ - 1u, hi);
     for (uint i = 0u; i + 1u < n2; ++i) {
-        float a = ends2[i];
-        float b = ends2[i + 1u];
+        float a = i == 0u ? lo : lane_at(ends2, i - 1u);
+        float b = lane_at(ends2, i);
         float fa = quartic(k, a);
         float fb = quartic(k, b);
         if (fa == 0.0) {
