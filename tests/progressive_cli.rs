@@ -234,7 +234,10 @@ fn a_second_sigint_aborts_without_output() {
     let scene = tmp.write("scene.toml", SCENE);
     let out = tmp.out_dir();
     let image = out.join("image.png");
-    // A larger image, so that the first pass outlasts the gap between the two signals.
+    // A large image, so that the first pass outlasts the gap between the two signals by far:
+    // the second must come while the pass the first one let finish is still being traced. A
+    // pass of this scene takes about 60 ms at 640×360 on lavapipe (2 cores), 1.5 s at this
+    // size, against a gap of 20 ms.
     let child = spawn(&[
         "render",
         scene.to_str().unwrap(),
@@ -243,13 +246,13 @@ fn a_second_sigint_aborts_without_output() {
         "--samples",
         "32",
         "--width",
-        "640",
+        "3840",
         "--height",
-        "360",
+        "2160",
     ]);
     std::thread::sleep(Duration::from_millis(500));
     interrupt(&child);
-    std::thread::sleep(Duration::from_millis(100));
+    std::thread::sleep(Duration::from_millis(20));
     interrupt(&child);
     let run = finish(child);
     let ctx = run.describe();
