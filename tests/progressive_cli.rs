@@ -181,7 +181,8 @@ fn sigint_writes_the_passes_done_and_exits_130() {
     let scene = tmp.write("scene.toml", SCENE);
     let out = tmp.out_dir();
     let image = out.join("image.png");
-    // 1024 passes: tens of seconds on lavapipe, so the signal lands long before the end.
+    // 1024 passes at 320×180: about 20 s on lavapipe (2 cores), so the signal lands
+    // long before the end.
     let child = spawn(&[
         "render",
         scene.to_str().unwrap(),
@@ -189,6 +190,10 @@ fn sigint_writes_the_passes_done_and_exits_130() {
         image.to_str().unwrap(),
         "--samples",
         "32",
+        "--width",
+        "320",
+        "--height",
+        "180",
     ]);
     // The handler is installed before any setup, and a Ctrl-C before the first pass still
     // ends with one pass, so the exact moment does not matter.
@@ -223,7 +228,7 @@ fn sigint_writes_the_passes_done_and_exits_130() {
             .contains(&format!("{done} of 1024 passes: {spp}, interrupted")),
         "{ctx}"
     );
-    assert_valid_png(&image, 64, 36, &run);
+    assert_valid_png(&image, 320, 180, &run);
     assert_eq!(entries(&out), ["image.png"], "no temporary file:\n{ctx}");
 }
 
