@@ -46,7 +46,7 @@ void main() {
         // the driver would run both under masks.
         if (!frame_uses(SCENE_KINDS_GATHER)) {
             // The box filter within the pixel: each sample of the pixel weighs 1.
-            accum[i] += vec4(film_read(uint(local.y) * pc.tile_stride + uint(local.x)), 1.0);
+            accum[i] = accum_in(i) + vec4(film_read(uint(local.y) * pc.tile_stride + uint(local.x)), 1.0);
 #if AOV
             accumulate_aov(i, uint(local.y) * pc.tile_stride + uint(local.x));
 #endif
@@ -66,7 +66,7 @@ void main() {
                 }
             }
         }
-        accum[i] += sum;
+        accum[i] = accum_in(i) + sum;
 #if AOV
         accumulate_aov(i, uint(local.y + apron) * pc.tile_stride + uint(local.x + apron));
 #endif

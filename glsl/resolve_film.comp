@@ -16,7 +16,7 @@ void main() {
     // Grid-stride loop: a tile may have more pixels than one dispatch has workgroups.
     uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
     for (uint pixel = gl_GlobalInvocationID.x; pixel < pc.pixel_count; pixel += stride) {
-        vec4 a = accum[pixel];
+        vec4 a = accum_in(pixel);
         vec3 c = a.w > 0.0 ? clamp(a.rgb / a.w, 0.0, 1.0) : vec3(0.0);
         if (frame.output_encoding == OUTPUT_SRGB) {
             c = srgb_encode(c);

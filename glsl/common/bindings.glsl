@@ -127,6 +127,9 @@ GpuInstance instance_at(uint i) {
 layout(set = 0, binding = BINDING_TEXEL_RAYS_IN) uniform usamplerBuffer texel_rays_in;
 layout(set = 0, binding = BINDING_TEXEL_HITS) uniform usamplerBuffer texel_hits;
 layout(set = 0, binding = BINDING_TEXEL_SHADOW_RAYS) uniform usamplerBuffer texel_shadow_rays;
+// The film stages' reads of the sample film and the accumulation, likewise.
+layout(set = 0, binding = BINDING_TEXEL_FILM) uniform usamplerBuffer texel_film;
+layout(set = 0, binding = BINDING_TEXEL_ACCUM) uniform samplerBuffer texel_accum;
 
 RayItem ray_in(uint i) {
     if ((TEXEL_ARRAYS & TEXEL_QUEUES) != 0u) {
@@ -158,6 +161,26 @@ ShadowRay shadow_ray_in(uint i) {
                          uintBitsToFloat(c.xyz), uintBitsToFloat(c.w));
     }
     return shadow_rays[i];
+}
+
+// Word k of the film's slot `slot` (its bits, for either film).
+uint film_word(uint slot, uint k) {
+    if ((TEXEL_ARRAYS & TEXEL_QUEUES) != 0u) {
+        return texelFetch(texel_film, int(FILM_CHANNELS * slot + k)).x;
+    }
+#if FILM_FLOAT_ATOMICS
+    return floatBitsToUint(film[FILM_CHANNELS * slot + k]);
+#else
+    return film[FILM_CHANNELS * slot + k];
+#endif
+}
+
+// Tile pixel i's accumulation (Σ w·L, Σ w), before this dispatch's write.
+vec4 accum_in(uint i) {
+    if ((TEXEL_ARRAYS & TEXEL_QUEUES) != 0u) {
+        return texelFetch(texel_accum, int(i));
+    }
+    return accum[i];
 }
 
 // Index of this wave's statistics for bounce `b`.

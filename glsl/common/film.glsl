@@ -31,10 +31,11 @@ void film_add(uint pixel, vec3 radiance) {
 }
 
 vec3 film_read(uint pixel) {
+    uvec3 w = uvec3(film_word(pixel, 0u), film_word(pixel, 1u), film_word(pixel, 2u));
 #if FILM_FLOAT_ATOMICS
-    return vec3(film[FILM_CHANNELS * pixel + 0], film[FILM_CHANNELS * pixel + 1], film[FILM_CHANNELS * pixel + 2]);
+    return uintBitsToFloat(w);
 #else
-    return vec3(film[FILM_CHANNELS * pixel + 0], film[FILM_CHANNELS * pixel + 1], film[FILM_CHANNELS * pixel + 2]) / float(FILM_FIXED_SCALE);
+    return vec3(w) / float(FILM_FIXED_SCALE);
 #endif
 }
 

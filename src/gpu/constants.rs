@@ -170,8 +170,9 @@ pub const SCENE_ARRAY_MATERIALS: u32 = 128;
 pub const SCENE_ARRAY_LIGHTS: u32 = 256;
 pub const SCENE_ARRAY_MESHES: u32 = 512;
 pub const SCENE_ARRAY_INSTANCES: u32 = 1024;
-/// The bit of [`SPEC_TEXEL_ARRAYS`] that reads the ray, hit and shadow queues through texel
-/// views (they are written through their storage bindings).
+/// The bit of [`SPEC_TEXEL_ARRAYS`] that reads the ray, hit and shadow queues, the sample film
+/// and the accumulation through texel views (they are written through their storage
+/// bindings).
 pub const TEXEL_QUEUES: u32 = 2048;
 /// Bytes of one element of each scene array (`GpuObject`, `GpuMaterial`, `GpuLight`,
 /// `GpuMesh`, `GpuInstance`): the kernels read them from texel buffers in 16-byte words.
@@ -291,8 +292,13 @@ pub const BINDING_TEXEL_INSTANCES: u32 = 34;
 pub const BINDING_TEXEL_RAYS_IN: u32 = 35;
 pub const BINDING_TEXEL_HITS: u32 = 36;
 pub const BINDING_TEXEL_SHADOW_RAYS: u32 = 37;
+/// The sample film (4-byte texels, [`FILM_CHANNELS`] per slot) and the tile's accumulation
+/// (16-byte texels, one per pixel) as uniform texel buffers, read there by the film stages
+/// where the [`TEXEL_QUEUES`] bit is set (written through their storage bindings).
+pub const BINDING_TEXEL_FILM: u32 = 38;
+pub const BINDING_TEXEL_ACCUM: u32 = 39;
 /// Number of bindings in the one descriptor set layout all kernels share.
-pub const BINDING_COUNT: u32 = 38;
+pub const BINDING_COUNT: u32 = 40;
 /// The uniform texel buffers of the layout: the bindings from [`BINDING_TEXEL_POSITIONS`] on.
 pub const TEXEL_BINDINGS: u32 = BINDING_COUNT - BINDING_TEXEL_POSITIONS;
 
@@ -438,6 +444,8 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("BINDING_TEXEL_RAYS_IN", BINDING_TEXEL_RAYS_IN),
     ("BINDING_TEXEL_HITS", BINDING_TEXEL_HITS),
     ("BINDING_TEXEL_SHADOW_RAYS", BINDING_TEXEL_SHADOW_RAYS),
+    ("BINDING_TEXEL_FILM", BINDING_TEXEL_FILM),
+    ("BINDING_TEXEL_ACCUM", BINDING_TEXEL_ACCUM),
     ("TEXEL_QUEUES", TEXEL_QUEUES),
     ("SCENE_ARRAY_OBJECTS", SCENE_ARRAY_OBJECTS),
     ("SCENE_ARRAY_MATERIALS", SCENE_ARRAY_MATERIALS),

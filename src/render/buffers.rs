@@ -279,8 +279,8 @@ pub struct ArrayLimits {
 
 /// The paths of geometry arrays of these byte sizes (in [`GEOMETRY_ARRAYS`] order), of the
 /// scene arrays (objects, materials, lights, meshes, mesh instances), which are always bound
-/// as storage buffers and may be read through texel buffers instead, and of the queues, whose
-/// largest view holds `queue_texels` texels ([`gpu::TEXEL_QUEUES`]). `Err` names the first
+/// as storage buffers and may be read through texel buffers instead, and of the queues and
+/// the film's buffers, whose largest view holds `queue_texels` texels ([`gpu::TEXEL_QUEUES`]). `Err` names the first
 /// geometry array that [`GeometryAccess::Descriptor`] cannot bind.
 pub fn array_paths(
     access: GeometryAccess,
@@ -374,12 +374,32 @@ const SHADOW_RAYS: TexelArray = TexelArray {
     format: UVEC4,
     name: "shadow queue",
 };
+/// The film stages' views: the sample film (one word per texel, of either film) and the
+/// accumulation.
+const FILM: TexelArray = TexelArray {
+    bit: gpu::TEXEL_QUEUES,
+    texel_binding: gpu::BINDING_TEXEL_FILM,
+    format: vk::Format::R32_UINT,
+    name: "sample film",
+};
+const ACCUM: TexelArray = TexelArray {
+    bit: gpu::TEXEL_QUEUES,
+    texel_binding: gpu::BINDING_TEXEL_ACCUM,
+    format: VEC4,
+    name: "accumulation",
+};
 
 impl TexelViews {
     /// One view of each array buffer in texel-binding order ([`GEOMETRY_ARRAYS`], then
-    /// [`SCENE_ARRAYS`]) and of each queue (ray queues A and B, hits, shadow rays), over as many
-    /// whole texels as it holds, at most maxTexelBufferElements.
-    fn new(context: &Arc<Context>, arrays: [&Buffer; 11], queues: [&Buffer; 4]) -> Result<Self> {
+    /// [`SCENE_ARRAYS`]), of each queue (ray queues A and B, hits, shadow rays) and of the film
+    /// and the accumulation, over as many whole texels as it holds, at most
+    /// maxTexelBufferElements.
+    fn new(
+        context: &Arc<Context>,
+        arrays: [&Buffer; 11],
+        queues: [&Buffer; 4],
+        film: [&Buffer; 2],
+    ) -> Result<Self> {
         let mut owned = TexelViews {
             views: [vk::BufferView::null(); gpu::TEXEL_BINDINGS as usize],
             rays_b: vk::BufferView::null(),
@@ -391,9 +411,9 @@ impl TexelViews {
             .chain(&SCENE_ARRAYS)
             .zip(arrays);
         for (array, buffer) in kinds.chain(
-            [&RAYS_A, &HITS, &SHADOW_RAYS]
+            [&RAYS_A, &HITS, &SHADOW_RAYS, &FILM, &ACCUM]
                 .into_iter()
-                .zip([queues[0], queues[2], queues[3]]),
+                .zip([queues[0], queues[2], queues[3], film[0], film[1]]),
         ) {
             let slot = (array.texel_binding - gpu::BINDING_TEXEL_POSITIONS) as usize;
             owned.views[slot] = owned.view(array, buffer)?;
@@ -599,8 +619,11 @@ impl FrameBuffers {
         };
         // The arrays as their buffers hold them (at least one texel each).
         let array_bytes = arrays.map(|a| texel_data(a).len() as u64);
-        // Three texels per queued ray, hit or shadow ray.
-        let queue_texels = 3 * sizes.ray_capacity.max(sizes.shadow_capacity) as u64;
+        // Three texels per queued ray, hit or shadow ray; one per film word and per pixel of
+        // the accumulation.
+        let queue_texels = (3 * sizes.ray_capacity.max(sizes.shadow_capacity) as u64)
+            .max(slots * gpu::FILM_CHANNELS as u64)
+            .max(pixels);
         let paths_of = |access| array_paths(access, array_bytes, scene_bytes, queue_texels, limits);
         let texel_capable = paths_of(GeometryAccess::Texel).map_or(0, |p| p.texel);
         let paths = paths_of(access).map_err(|(name, bytes)| {
@@ -680,6 +703,8 @@ impl FrameBuffers {
             scene_usage(),
             "mesh instances",
         )?;
+        let film = texel_queue(slots * gpu::FILM_BYTES_PER_PIXEL, "sample film")?;
+        let accum = texel_queue(pixels * ACCUM_BYTES_PER_PIXEL, "accumulation")?;
         let texel_views = TexelViews::new(
             context,
             [
@@ -696,6 +721,7 @@ impl FrameBuffers {
                 &instances,
             ],
             [&rays_a, &rays_b, &hits, &shadow_rays],
+            [&film, &accum],
         )?;
         let buffers = FrameBuffers {
             texel_views,
@@ -716,9 +742,9 @@ impl FrameBuffers {
                 bytes_of::<BounceStats>(gpu::MAX_WAVES_PER_SUBMIT * gpu::MAX_BOUNCES),
                 "bounce stats",
             )?,
-            film: queue(slots * gpu::FILM_BYTES_PER_PIXEL, "sample film")?,
+            film,
             pixels: queue(pixels * 4, "pixels")?,
-            accum: queue(pixels * ACCUM_BYTES_PER_PIXEL, "accumulation")?,
+            accum,
             aov_total: queue(aov_total_bytes, "aov totals")?,
             planes: Buffer::with_data(
                 context,
