@@ -280,8 +280,9 @@ pub struct ArrayLimits {
 /// The paths of geometry arrays of these byte sizes (in [`GEOMETRY_ARRAYS`] order), of the
 /// scene arrays (objects, materials, lights, meshes, mesh instances), which are always bound
 /// as storage buffers and may be read through texel buffers instead, and of the queues and
-/// the film's buffers, whose largest view holds `queue_texels` texels ([`gpu::TEXEL_QUEUES`]). `Err` names the first
-/// geometry array that [`GeometryAccess::Descriptor`] cannot bind.
+/// the film's buffers, whose largest view holds `queue_texels` texels
+/// ([`gpu::TEXEL_QUEUES`]). `Err` names the first geometry array that
+/// [`GeometryAccess::Descriptor`] cannot bind.
 pub fn array_paths(
     access: GeometryAccess,
     bytes: [u64; 6],
