@@ -542,8 +542,11 @@ struct SweepCost {
     sweeps: u32,
     /// Leaf crossings taken.
     intervals: u32,
-    /// Passes over the leaves, each of which tests every leaf.
+    /// Passes over the leaves.
     passes: u32,
+    /// Leaves tested over all passes: every leaf in the first, and in each later one the
+    /// leaves that had a crossing after the cursor in the pass before (the live leaves).
+    leaf_tests: u32,
 }
 
 /// Relative distance in t below which f32 and f64 may order or find crossings differently.
@@ -575,6 +578,7 @@ fn csg_sweep_cost(
                     sweeps: 0,
                     intervals: 0,
                     passes: 0,
+                    leaf_tests: 0,
                 });
             }
         } else {
@@ -591,6 +595,7 @@ fn csg_sweep_cost(
             sweeps: 0,
             intervals: 0,
             passes: 0,
+            leaf_tests: 0,
         });
     }
     // Each leaf crossing as (t, leaf).
@@ -630,32 +635,44 @@ fn csg_sweep_cost(
         None => leaf_t.len(),
     };
     let leaves: Vec<usize> = leaf_t.iter().map(|&(_, leaf)| leaf).collect();
+    let cursors = sweep_passes(&leaves, taken, hit.is_some());
+    // A pass tests the leaves with a crossing after the previous pass's cursor.
+    let live_after = |cursor: usize| {
+        let mut live: Vec<usize> = leaves[cursor..].to_vec();
+        live.sort_unstable();
+        live.dedup();
+        live.len() as u32
+    };
+    let leaf_tests =
+        csg.flatten().len() as u32 + cursors.windows(2).map(|w| live_after(w[0])).sum::<u32>();
     Some(SweepCost {
         sweeps: 1,
         intervals: taken as u32,
-        passes: sweep_passes(&leaves, taken, hit.is_some()),
+        passes: cursors.len() as u32,
+        leaf_tests,
     })
 }
 
 /// The passes over the leaves a sweep makes (glsl/common/csg.glsl) to take the first `taken`
 /// of the crossings whose leaves are `leaves`, in t order, stopping at the last taken where it
 /// `stops` (the boundary): one to start, and one after each crossing taken because it came
-/// before the next crossing on the leaf taken before it.
-fn sweep_passes(leaves: &[usize], taken: usize, stops: bool) -> u32 {
-    let mut passes = 1;
+/// before the next crossing on the leaf taken before it. Each pass as its cursor: the number
+/// of crossings taken before it.
+fn sweep_passes(leaves: &[usize], taken: usize, stops: bool) -> Vec<usize> {
+    let mut cursors = vec![0];
     let mut from_other_leaf = false;
     for k in 0..taken {
         if stops && k + 1 == taken {
             break;
         }
         if from_other_leaf {
-            passes += 1;
+            cursors.push(k + 1);
             from_other_leaf = false;
         } else {
             from_other_leaf = leaves.get(k + 1) != Some(&leaves[k]);
         }
     }
-    passes
+    cursors
 }
 
 /// Each camera ray's CSG sweep takes exactly the leaf crossings the f64 reference counts, and
@@ -690,12 +707,12 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
     let Shape::Csg(csg) = &object.shape else {
         unreachable!("csg_scene holds one CSG")
     };
-    // The sweep's tests: the CSG's own, and one per flattened leaf in each pass.
+    // The sweep's tests: the CSG's own, and one per flattened leaf live in each pass.
     let leaves = csg.flatten().len() as u32;
 
     let mut mismatches = Vec::new();
     let (mut checked, mut skipped, mut swept, mut hits) = (0, 0, 0, 0usize);
-    let (mut most, mut most_passes, mut without_pass) = (0, 0, 0usize);
+    let (mut most, mut most_passes, mut without_pass, mut dropped) = (0, 0, 0usize, 0usize);
     for (i, (ray, gpu)) in rays.iter().zip(&aov).enumerate() {
         assert_eq!(ray.pixel as usize, i, "camera rays come row-major");
         let o = Vec3::from(ray.origin).as_dvec3();
@@ -711,8 +728,9 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
         most = most.max(cost.intervals);
         most_passes = most_passes.max(cost.passes);
         without_pass += (cost.intervals > cost.passes) as usize;
+        dropped += (cost.leaf_tests < leaves * cost.passes) as usize;
         let ok = gpu.intervals == cost.intervals
-            && gpu.tests == cost.sweeps + leaves * cost.passes
+            && gpu.tests == cost.sweeps + cost.leaf_tests
             && gpu.cells == cost.sweeps
             && gpu.rays == 1
             && gpu.shadow_rays == 0;
@@ -749,6 +767,8 @@ fn csg_intervals_are_the_leaf_crossings_of_the_f64_reference() {
     // without a pass.
     assert!(most_passes >= 2, "at most {most_passes} passes on any ray");
     assert!(without_pass > 0, "every crossing taken after a pass");
+    // ... and later passes that skip a leaf with no crossing left.
+    assert!(dropped > 0, "no later pass skipped a leaf");
 
     // The frame's totals and the profile's costs are the AOV's sums.
     let intervals: u64 = aov.iter().map(|p| p.intervals as u64).sum();

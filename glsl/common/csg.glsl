@@ -17,7 +17,8 @@
 //
 // A ray keeps no per-leaf crossings: a pass over the CSG's own leaves recomputes their
 // crossings and finds the first after the last taken (the cursor) and the first of any other
-// leaf after it. The crossings after the first on its own leaf are kept, so the sweep takes them
+// leaf after it. A leaf left with no crossing after the cursor is dropped from the later passes
+// (the `live` leaves), so that a ray pays once for the leaves it misses. The crossings after the first on its own leaf are kept, so the sweep takes them
 // without a pass until the other leaf's comes first; it takes that one, and then passes again.
 // The state is a few scalars whatever the leaf count, and a small CSG costs what its leaves
 // cost even in a scene holding a large one. A pass visits the leaves kind by kind, each kind's
@@ -110,14 +111,16 @@ uint csg_blob_slot(uint index, uint i) {
     return bitCount(csg_kind_leaves(index, OBJECT_BLOB) & ((1u << i) - 1u));
 }
 
-// One pass's visit of the leaves of kind `kind` (called with a constant, so that each visit
-// holds one kind's code): each leaf's first crossing after the cursor (t, leaf, slot) goes into
-// `p`. The first pass also sets each leaf's bit of `inside` from its crossings up to lo (the
-// cursor is then (lo, CSG_NO_LEAF, 0): after it means t > lo).
+// One pass's visit of the live leaves of kind `kind` (called with a constant, so that each
+// visit holds one kind's code): each leaf's first crossing after the cursor (t, leaf, slot) goes
+// into `p`. The first pass also sets each leaf's bit of `inside` from its crossings up to lo
+// (the cursor is then (lo, CSG_NO_LEAF, 0): after it means t > lo). A leaf with no crossing
+// after the cursor below hi has none after any later cursor either: it leaves `live`, and the
+// later passes skip it.
 void csg_pass_kind(uint kind, uint index, uint first, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
                    bool first_pass, float cursor_t, uint cursor_leaf, uint cursor_slot, inout uint inside,
-                   inout float blob_t[CSG_BLOB_LEAVES], inout CsgPass p) {
-    for (uint leaves = csg_kind_leaves(index, kind); leaves != 0u; leaves &= leaves - 1u) {
+                   inout uint live, inout float blob_t[CSG_BLOB_LEAVES], inout CsgPass p) {
+    for (uint leaves = csg_kind_leaves(index, kind) & live; leaves != 0u; leaves &= leaves - 1u) {
         uint i = uint(findLSB(leaves));
         uint leaf = first + i;
         float tk;
@@ -172,6 +175,9 @@ void csg_pass_kind(uint kind, uint index, uint first, vec3 o, vec3 d, Watertight
             rp = sk == 0u ? uvec4(c.part.yzw, 0u)
                           : (sk == 1u ? uvec4(c.part.zw, 0u, 0u) : uvec4(c.part.w, 0u, 0u, 0u));
         }
+        if (!(tk < hi)) {
+            live &= ~(1u << i);
+        }
         // Ties go to the lower leaf.
         if (tk < hi && (tk < p.t || (tk == p.t && i < p.next))) {
             p.t2 = p.t;
@@ -209,6 +215,8 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
         blob_t[b] = T_INFINITY;
     }
     uint inside = 0u;
+    // The leaves that may still cross the ray after the cursor (csg_pass_kind).
+    uint live = 0xffffffffu;
     bool result = false;
     // The cursor: the crossing taken last, as (t, leaf, slot among the leaf's crossings).
     float cursor_t = lo;
@@ -237,7 +245,7 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
 #define CSG_PASS_KIND(KIND)                                                                          \
     if (scene_has(KIND)) {                                                                           \
         csg_pass_kind(KIND, index, first, o, d, wr, lo, hi, first_pass, cursor_t, cursor_leaf, cursor_slot, \
-                      inside, blob_t, p);                                                            \
+                      inside, live, blob_t, p);                                                      \
     }
             // Every kind a leaf can have: flattening leaves no CSG, and meshes are no leaves.
             CSG_PASS_KIND(OBJECT_SPHERE)

@@ -77,8 +77,8 @@ pub(super) enum Sweep<'a> {
 /// `csg_sweep`: the CSG `index`'s boundary crossings along o + t·d with lo < t < hi, in
 /// increasing t. For [`Sweep::First`], returns the first as (t, primitive); for
 /// [`Sweep::Transmit`], stops where the light is blocked and returns `None`. Counts a test per
-/// leaf crossings computed (each pass computes every non-blob leaf's; a blob leaf's, once and
-/// at each refill) and an interval per leaf crossing taken, as the kernel does.
+/// leaf crossings computed (each pass computes every live non-blob leaf's; a blob leaf's, once
+/// and at each refill) and an interval per leaf crossing taken, as the kernel does.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn csg_sweep(
     geometry: &SceneGeometry,
@@ -99,6 +99,9 @@ pub(super) fn csg_sweep(
     // Each blob leaf's next crossing, by leaf.
     let mut blob_t = vec![T_INFINITY; count];
     let mut inside = 0u32;
+    // The leaves that may still cross the ray after the cursor: one with no crossing after it
+    // below hi has none after any later cursor, and the later passes skip it.
+    let mut live = u32::MAX;
     let mut result = false;
     // The cursor: the crossing taken last as (t, leaf, slot); `None` before the first, when
     // "after the cursor" means t > lo.
@@ -116,6 +119,9 @@ pub(super) fn csg_sweep(
             take = None;
             second = None;
             for (i, leaf) in leaves.iter().enumerate() {
+                if live & (1 << i) == 0 {
+                    continue;
+                }
                 // The leaf's first crossing after the cursor, and those after it.
                 let (found, after): (Option<Next>, Vec<(f32, u32)>) = if leaf.kind == OBJECT_BLOB {
                     if first_pass {
@@ -176,6 +182,9 @@ pub(super) fn csg_sweep(
                         None => (None, Vec::new()),
                     }
                 };
+                if found.is_none_or(|f| !(f.t < hi)) {
+                    live &= !(1 << i);
+                }
                 // Ties go to the lower leaf, which comes first.
                 let Some(found) = found else { continue };
                 if found.t < take.map_or(hi, |n| n.t) {
