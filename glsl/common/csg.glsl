@@ -18,15 +18,15 @@
 // A ray keeps no per-leaf crossings: a pass over the CSG's own leaves recomputes their
 // crossings and finds the first after the last taken (the cursor) and the first of any other
 // leaf after it. A leaf left with no crossing after the cursor is dropped from the later passes
-// (the `live` leaves), so that a ray pays once for the leaves it misses. The crossings after the first on its own leaf are kept, so the sweep takes them
-// without a pass until the other leaf's comes first; it takes that one, and then passes again.
-// The state is a few scalars whatever the leaf count, and a small CSG costs what its leaves
-// cost even in a scene holding a large one. A pass visits the leaves kind by kind, each kind's
-// through its mask, so that the loop over a kind's leaves holds that kind's code only: SIMD
-// implementations that run every branch under a mask would otherwise run every kind's code for
-// every leaf. A
-// blob's crossings are found one at a time, each from the one before, so each blob leaf keeps
-// its next crossing (CSG_BLOB_LEAVES of them, the most blob leaves any CSG of the scene has).
+// (the `live` leaves), so that a ray pays once for the leaves it misses. The crossings after
+// the first on its own leaf are kept, so the sweep takes them without a pass until the other
+// leaf's comes first; it takes that one, and then passes again. The state is a few scalars
+// whatever the leaf count, and a small CSG costs what its leaves cost even in a scene holding a
+// large one. A pass visits the leaves kind by kind, each kind's through its mask, so that the
+// loop over a kind's leaves holds that kind's code only: SIMD implementations that run every
+// branch under a mask would otherwise run every kind's code for every leaf. A blob's crossings
+// are found one at a time, each from the one before, so each blob leaf keeps its next crossing
+// (CSG_BLOB_LEAVES of them, the most blob leaves any CSG of the scene has).
 #ifndef LUCH_CSG_GLSL
 #define LUCH_CSG_GLSL
 
@@ -234,99 +234,99 @@ bool csg_sweep(uint index, vec3 o, vec3 d, WatertightRay wr, float lo, float hi,
     p.slot2 = 0u;
     p.part2 = 0u;
     bool first_pass = true;
-    bool pass = true;
     bool took_second = false;
+    // One iteration a pass, and within it one a crossing taken: the takes without a pass loop
+    // on their own, so that SIMD implementations that run a loop body under a mask pay for a
+    // pass over the leaves only when a ray needs one, not at every crossing taken.
     for (;;) {
-        if (pass) {
-            p.t = hi;
-            p.next = CSG_NO_LEAF;
-            p.t2 = hi;
-            p.leaf2 = CSG_NO_LEAF;
+        p.t = hi;
+        p.next = CSG_NO_LEAF;
+        p.t2 = hi;
+        p.leaf2 = CSG_NO_LEAF;
 #define CSG_PASS_KIND(KIND)                                                                          \
     if (scene_has(KIND)) {                                                                           \
         csg_pass_kind(KIND, index, first, o, d, wr, lo, hi, first_pass, cursor_t, cursor_leaf, cursor_slot, \
                       inside, live, blob_t, p);                                                      \
     }
-            // Every kind a leaf can have: flattening leaves no CSG, and meshes are no leaves.
-            CSG_PASS_KIND(OBJECT_SPHERE)
-            CSG_PASS_KIND(OBJECT_PLANE)
-            CSG_PASS_KIND(OBJECT_TRIANGLE)
-            CSG_PASS_KIND(OBJECT_BOX)
-            CSG_PASS_KIND(OBJECT_DISK)
-            CSG_PASS_KIND(OBJECT_CYLINDER)
-            CSG_PASS_KIND(OBJECT_CONE)
-            CSG_PASS_KIND(OBJECT_TORUS)
-            CSG_PASS_KIND(OBJECT_QUADRIC)
-            CSG_PASS_KIND(OBJECT_BLOB)
+        // Every kind a leaf can have: flattening leaves no CSG, and meshes are no leaves.
+        CSG_PASS_KIND(OBJECT_SPHERE)
+        CSG_PASS_KIND(OBJECT_PLANE)
+        CSG_PASS_KIND(OBJECT_TRIANGLE)
+        CSG_PASS_KIND(OBJECT_BOX)
+        CSG_PASS_KIND(OBJECT_DISK)
+        CSG_PASS_KIND(OBJECT_CYLINDER)
+        CSG_PASS_KIND(OBJECT_CONE)
+        CSG_PASS_KIND(OBJECT_TORUS)
+        CSG_PASS_KIND(OBJECT_QUADRIC)
+        CSG_PASS_KIND(OBJECT_BLOB)
 #undef CSG_PASS_KIND
-            if (first_pass) {
-                result = csg_evaluate(first, count, inside);
-                first_pass = false;
-            }
+        if (first_pass) {
+            result = csg_evaluate(first, count, inside);
+            first_pass = false;
         }
-        if (p.next == CSG_NO_LEAF) {
-            return false;
-        }
-        // Take it.
-        COUNT_INTERVAL();
-        float t = p.t;
-        uint next = p.next;
-        cursor_t = t;
-        cursor_leaf = next;
-        cursor_slot = p.slot;
-        uint bit = 1u << next;
-        bool entering = (inside & bit) == 0u;
-        inside ^= bit;
-        uint leaf = first + next;
-        if (scene_has(OBJECT_BLOB) && object_at(leaf).kind == OBJECT_BLOB) {
-            // A blob's crossings are found one at a time.
-            vec3 bo, bd;
-            object_line(leaf, o, d, bo, bd);
-            float tn;
-            COUNT_TEST(OBJECT_BLOB);
-            float tb = blob_next(leaf, bo, bd, t, hi, entering, tn) ? tn : T_INFINITY;
-            uint b = csg_blob_slot(index, next);
-            for (uint j = 0u; j < CSG_BLOB_LEAVES; ++j) {
-                blob_t[j] = j == b ? tb : blob_t[j];
+        for (;;) {
+            if (p.next == CSG_NO_LEAF) {
+                return false;
             }
-            p.rest_t = vec4(tb, T_INFINITY, T_INFINITY, T_INFINITY);
-            p.rest_part = uvec4(0u);
-        }
-        bool now = csg_evaluate(first, count, inside);
-        if (now != result) {
-            result = now;
-            if (first_only) {
-                t_hit = t;
-                part_hit = (next << CSG_LEAF_SHIFT) | (entering != now ? CSG_FLIP : 0u) | p.part;
-                return true;
+            // Take it.
+            COUNT_INTERVAL();
+            float t = p.t;
+            uint next = p.next;
+            cursor_t = t;
+            cursor_leaf = next;
+            cursor_slot = p.slot;
+            uint bit = 1u << next;
+            bool entering = (inside & bit) == 0u;
+            inside ^= bit;
+            uint leaf = first + next;
+            if (scene_has(OBJECT_BLOB) && object_at(leaf).kind == OBJECT_BLOB) {
+                // A blob's crossings are found one at a time.
+                vec3 bo, bd;
+                object_line(leaf, o, d, bo, bd);
+                float tn;
+                COUNT_TEST(OBJECT_BLOB);
+                float tb = blob_next(leaf, bo, bd, t, hi, entering, tn) ? tn : T_INFINITY;
+                uint b = csg_blob_slot(index, next);
+                for (uint j = 0u; j < CSG_BLOB_LEAVES; ++j) {
+                    blob_t[j] = j == b ? tb : blob_t[j];
+                }
+                p.rest_t = vec4(tb, T_INFINITY, T_INFINITY, T_INFINITY);
+                p.rest_part = uvec4(0u);
             }
-            if (t >= entry && t < exit) {
-                transmit *= crossing_filter(object_at(leaf).material);
-                if (blocked(transmit)) {
+            bool now = csg_evaluate(first, count, inside);
+            if (now != result) {
+                result = now;
+                if (first_only) {
+                    t_hit = t;
+                    part_hit = (next << CSG_LEAF_SHIFT) | (entering != now ? CSG_FLIP : 0u) | p.part;
                     return true;
                 }
+                if (t >= entry && t < exit) {
+                    transmit *= crossing_filter(object_at(leaf).material);
+                    if (blocked(transmit)) {
+                        return true;
+                    }
+                }
             }
-        }
-        // The crossing after it: the next on its leaf unless the other leaf's comes first. The
-        // crossings after that one are unknown, so a pass follows it.
-        if (took_second) {
-            took_second = false;
-            pass = true;
-            continue;
-        }
-        pass = false;
-        if (p.rest_t.x < hi && (p.rest_t.x < p.t2 || (p.rest_t.x == p.t2 && next < p.leaf2))) {
-            p.t = p.rest_t.x;
-            p.part = p.rest_part.x;
-            ++p.slot;
-            p.rest_t = vec4(p.rest_t.yzw, T_INFINITY);
-            p.rest_part = uvec4(p.rest_part.yzw, 0u);
-        } else {
-            p.t = p.t2;
-            p.next = p.leaf2;
-            p.slot = p.slot2;
-            p.part = p.part2;
-            took_second = true;
+            // The crossing after it: the next on its leaf unless the other leaf's comes first.
+            // The crossings after that one are unknown, so a pass follows it.
+            if (took_second) {
+                took_second = false;
+                break;
+            }
+            if (p.rest_t.x < hi && (p.rest_t.x < p.t2 || (p.rest_t.x == p.t2 && next < p.leaf2))) {
+                p.t = p.rest_t.x;
+                p.part = p.rest_part.x;
+                ++p.slot;
+                p.rest_t = vec4(p.rest_t.yzw, T_INFINITY);
+                p.rest_part = uvec4(p.rest_part.yzw, 0u);
+            } else {
+                p.t = p.t2;
+                p.next = p.leaf2;
+                p.slot = p.slot2;
+                p.part = p.part2;
+                took_second = true;
+            }
         }
     }
     return false;
