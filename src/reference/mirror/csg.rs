@@ -4,6 +4,8 @@
 //! cursor; a blob leaf keeps its next crossing instead. The CSG's record: a = (first leaf
 //! record, leaf count) as bits; the leaves are consecutive records, each with its `program`.
 
+use std::cmp::Ordering;
+
 use super::blob::{blob_inside, blob_next};
 use super::math::*;
 use super::shapes::{object_crossings, object_line, quadric_inside_first};
@@ -182,7 +184,7 @@ pub(super) fn csg_sweep(
                         None => (None, Vec::new()),
                     }
                 };
-                if found.is_none_or(|f| !(f.t < hi)) {
+                if found.is_none_or(|f| f.t.partial_cmp(&hi) != Some(Ordering::Less)) {
                     live &= !(1 << i);
                 }
                 // Ties go to the lower leaf, which comes first.
