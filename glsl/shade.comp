@@ -283,20 +283,29 @@ void main() {
 
             // The ray's shadow samples so far: frame.effects.y of them per hit.
             uint sample_index = 0u;
-            for (uint l = 0u; LIGHT_LOOP != 0 && frame_uses(SCENE_KINDS_LIGHTS) && l < frame.light_count; ++l) {
-                uint samples = light_at(l).samples;
-                for (uint k = 0u; k < samples; ++k) {
-                    vec3 c;
-                    vec3 target;
-                    if (light_contribution(sh, l, k, c, target)) {
-                        if (WORKGROUP_TALLIES) {
-                            ++shadow_count;
-                        } else {
-                            push_shadow_ray(sh, ray.pixel, target, c, i * frame.effects.y + sample_index);
-                        }
+            // Both light loops test at their end (do-whiles): llvmpipe leaves a loop at the end
+            // of a pass once no lane is left in it, so a test at the top costs one more pass,
+            // a light's whole contribution, with every lane masked off, for each loop.
+            if (LIGHT_LOOP != 0 && frame_uses(SCENE_KINDS_LIGHTS) && frame.light_count > 0u) {
+                uint l = 0u;
+                do {
+                    uint samples = light_at(l).samples;
+                    if (samples > 0u) {
+                        uint k = 0u;
+                        do {
+                            vec3 c;
+                            vec3 target;
+                            if (light_contribution(sh, l, k, c, target)) {
+                                if (WORKGROUP_TALLIES) {
+                                    ++shadow_count;
+                                } else {
+                                    push_shadow_ray(sh, ray.pixel, target, c, i * frame.effects.y + sample_index);
+                                }
+                            }
+                            ++sample_index;
+                        } while (++k < samples);
                     }
-                    ++sample_index;
-                }
+                } while (++l < frame.light_count);
             }
 
             // Rough surfaces draw their secondary rays from a lobe around the perfect direction,
@@ -395,21 +404,28 @@ void main() {
     uint written = 0u;
     // Shadow samples not yet visited, this one included.
     uint remaining = frame.effects.y;
-    for (uint l = 0u; frame_uses(SCENE_KINDS_LIGHTS) && l < frame.light_count && written < shadow_count; ++l) {
-        uint samples = light_at(l).samples;
-        for (uint k = 0u; k < samples && written < shadow_count; ++k) {
-            vec3 c;
-            vec3 target;
-            bool lit = light_contribution(sh, l, k, c, target);
-            // Should the two passes ever disagree, the last reserved slots get rays that carry
-            // nothing, so the queue never holds a slot nobody wrote.
-            if (lit || remaining <= shadow_count - written) {
-                uint slot = shadow_base + written++;
-                if (slot < frame.shadow_capacity) {
-                    write_shadow_ray(slot, sh, ray.pixel, target, lit ? c : vec3(0.0));
-                }
+    // The light loops test at their end, as in the first pass.
+    if (frame_uses(SCENE_KINDS_LIGHTS) && frame.light_count > 0u && written < shadow_count) {
+        uint l = 0u;
+        do {
+            uint samples = light_at(l).samples;
+            if (samples > 0u) {
+                uint k = 0u;
+                do {
+                    vec3 c;
+                    vec3 target;
+                    bool lit = light_contribution(sh, l, k, c, target);
+                    // Should the two passes ever disagree, the last reserved slots get rays that
+                    // carry nothing, so the queue never holds a slot nobody wrote.
+                    if (lit || remaining <= shadow_count - written) {
+                        uint slot = shadow_base + written++;
+                        if (slot < frame.shadow_capacity) {
+                            write_shadow_ray(slot, sh, ray.pixel, target, lit ? c : vec3(0.0));
+                        }
+                    }
+                    --remaining;
+                } while (++k < samples && written < shadow_count);
             }
-            --remaining;
-        }
+        } while (++l < frame.light_count && written < shadow_count);
     }
 }

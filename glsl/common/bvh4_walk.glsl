@@ -124,6 +124,16 @@ bool bvh4_pop(inout Bvh4Candidates c, out uint node) {
     return true;
 }
 
+// The next node to enter, passing over the dropped entries; false at the walk's end.
+bool bvh4_pop_live(inout Bvh4Candidates c, out uint node) {
+    do {
+        if (!bvh4_pop(c, node)) {
+            return false;
+        }
+    } while (node == BVH_NONE);
+    return true;
+}
+
 // Makes a leaf's references current; false for a node, which leaves an empty range (no
 // current leaf).
 bool bvh4_enter_leaf(inout Bvh4Candidates c, uint node) {
@@ -161,56 +171,58 @@ void bvh4_near_far(Bvh4Candidates c, uvec3 q_lo, uvec3 q_hi, out uvec3 q_near, o
 // Walks on to the next leaf whose box the ray meets and makes its references current; false
 // at the walk's end.
 bool bvh4_next_leaf(inout Bvh4Candidates c) {
-    for (;;) {
-        uint node;
-        if (!bvh4_pop(c, node)) {
-            return false;
-        }
-        if (node == BVH_NONE) {
-            continue;
-        }
-        COUNT_CELL();
-        if (bvh4_enter_leaf(c, node)) {
-            return true;
-        }
-        uint word = c.nodes + 4u * (node >> BVH_COUNT_BITS);
-        uvec4 header = accel_node(word);
-        uvec3 q_lo = accel_node(word + 1u).xyz;
-        uvec3 q_hi = accel_node(word + 2u).xyz;
-        uvec4 kids = accel_node(word + 3u);
-        vec3 step, base_near, base_far, far_open;
-        bvh4_planes(c, header, step, base_near, base_far, far_open);
-        uvec3 q_near, q_far;
-        bvh4_near_far(c, q_lo, q_hi, q_near, q_far);
-        float k0 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 0u, kids.x);
-        float k1 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 8u, kids.y);
-        float k2 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 16u, kids.z);
-        float k3 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 24u, kids.w);
-        uint c0 = k0 < BVH4_MISSED ? kids.x : BVH_NONE;
-        uint c1 = k1 < BVH4_MISSED ? kids.y : BVH_NONE;
-        uint c2 = k2 < BVH4_MISSED ? kids.z : BVH_NONE;
-        uint c3 = k3 < BVH4_MISSED ? kids.w : BVH_NONE;
-        bvh4_order(k0, c0, k1, c1);
-        bvh4_order(k2, c2, k3, c3);
-        bvh4_order(k0, c0, k2, c2);
-        bvh4_order(k1, c1, k3, c3);
-        bvh4_order(k1, c1, k2, c2);
-        // A full stack ends the walk (the collapse keeps every tree within it).
-        if (!(bvh4_push(c, k3, c3) && bvh4_push(c, k2, c2) && bvh4_push(c, k1, c1))) {
-            return false;
-        }
-        c.node = c0;
+    uint node;
+    if (!bvh4_pop_live(c, node)) {
+        return false;
     }
-    return false;
+    COUNT_CELL();
+    // The test for a leaf ends each pass over a node (a do-while), so that the last pass, which
+    // reaches a leaf, is not followed by one more over a node's code with every lane masked off
+    // (llvmpipe leaves a loop at the end of a pass, once no lane is left in it).
+    if (!bvh4_enter_leaf(c, node)) {
+        do {
+            uint word = c.nodes + 4u * (node >> BVH_COUNT_BITS);
+            uvec4 header = accel_node(word);
+            uvec3 q_lo = accel_node(word + 1u).xyz;
+            uvec3 q_hi = accel_node(word + 2u).xyz;
+            uvec4 kids = accel_node(word + 3u);
+            vec3 step, base_near, base_far, far_open;
+            bvh4_planes(c, header, step, base_near, base_far, far_open);
+            uvec3 q_near, q_far;
+            bvh4_near_far(c, q_lo, q_hi, q_near, q_far);
+            float k0 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 0u, kids.x);
+            float k1 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 8u, kids.y);
+            float k2 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 16u, kids.z);
+            float k3 = bvh4_child(c, step, base_near, base_far, far_open, q_near, q_far, 24u, kids.w);
+            uint c0 = k0 < BVH4_MISSED ? kids.x : BVH_NONE;
+            uint c1 = k1 < BVH4_MISSED ? kids.y : BVH_NONE;
+            uint c2 = k2 < BVH4_MISSED ? kids.z : BVH_NONE;
+            uint c3 = k3 < BVH4_MISSED ? kids.w : BVH_NONE;
+            bvh4_order(k0, c0, k1, c1);
+            bvh4_order(k2, c2, k3, c3);
+            bvh4_order(k0, c0, k2, c2);
+            bvh4_order(k1, c1, k3, c3);
+            bvh4_order(k1, c1, k2, c2);
+            // A full stack ends the walk (the collapse keeps every tree within it).
+            if (!(bvh4_push(c, k3, c3) && bvh4_push(c, k2, c2) && bvh4_push(c, k1, c1))) {
+                return false;
+            }
+            c.node = c0;
+            if (!bvh4_pop_live(c, node)) {
+                return false;
+            }
+            COUNT_CELL();
+        } while (!bvh4_enter_leaf(c, node));
+    }
+    return true;
 }
 
 // The next candidate, walking on through the leaves as they run out; false at the walk's end.
 bool bvh4_candidates_next(inout Bvh4Candidates c, out uint candidate) {
     candidate = 0u;
-    while (c.next == c.end) {
-        if (!bvh4_next_leaf(c)) {
-            return false;
-        }
+    // A leaf that bvh4_next_leaf makes current has references: no loop.
+    if (c.next == c.end && !bvh4_next_leaf(c)) {
+        return false;
     }
     candidate = grid_reference(c.next++);
     return true;

@@ -92,63 +92,74 @@ bool bvh_candidates_begin(GpuTree t, vec3 o, vec3 d, float tmin, float tmax, out
     return true;
 }
 
+// The node to enter next: the nearest child picked at the last node, else the nearest entry on
+// the stack that is not beyond the best hit so far; false at the walk's end.
+bool bvh_pop(inout BvhCandidates c, out uint node) {
+    node = c.node;
+    if (node != BVH_NONE) {
+        c.node = BVH_NONE;
+        return true;
+    }
+    do {
+        if (c.depth == 0u) {
+            return false;
+        }
+        --c.depth;
+        // The entry distance is already shrunk by the slack.
+    } while (bvh_stack_entry[c.base + c.depth] > c.limit);
+    node = bvh_stack[c.base + c.depth];
+    return true;
+}
+
 // Walks on to the next leaf whose box the ray meets and makes its references current; false
 // at the walk's end.
 bool bvh_next_leaf(inout BvhCandidates c) {
-    for (;;) {
-        uint node;
-        if (c.node != BVH_NONE) {
-            node = c.node;
-            c.node = BVH_NONE;
-        } else {
-            if (c.depth == 0u) {
-                return false;
-            }
-            --c.depth;
-            // The entry distance is already shrunk by the slack.
-            if (bvh_stack_entry[c.base + c.depth] > c.limit) {
-                continue;
-            }
-            node = bvh_stack[c.base + c.depth];
-        }
-        COUNT_CELL();
-        uint first = node >> BVH_COUNT_BITS;
-        uint count = node & ((1u << BVH_COUNT_BITS) - 1u);
-        if (count > 0u) {
-            c.next = c.references + first;
-            c.end = c.next + count;
-            return true;
-        }
-        float ta, tb;
-        uint a, b;
-        bool hit_a = bvh_box(c, first, ta, a);
-        bool hit_b = bvh_box(c, first + 1u, tb, b);
-        if (hit_a && hit_b) {
-            // A full stack ends the walk (the builder keeps every tree within it).
-            if (c.depth == BVH_STACK_SIZE) {
-                return false;
-            }
-            bool swap = tb < ta;
-            bvh_stack[c.base + c.depth] = swap ? a : b;
-            bvh_stack_entry[c.base + c.depth] = swap ? ta : tb;
-            ++c.depth;
-            c.node = swap ? b : a;
-        } else if (hit_a) {
-            c.node = a;
-        } else if (hit_b) {
-            c.node = b;
-        }
+    uint node;
+    if (!bvh_pop(c, node)) {
+        return false;
     }
-    return false;
+    COUNT_CELL();
+    // The leaf test at the end of each pass over a node, as in bvh4_next_leaf: no pass over a
+    // node's code after the last lane has reached its leaf.
+    if ((node & ((1u << BVH_COUNT_BITS) - 1u)) == 0u) {
+        do {
+            uint first = node >> BVH_COUNT_BITS;
+            float ta, tb;
+            uint a, b;
+            bool hit_a = bvh_box(c, first, ta, a);
+            bool hit_b = bvh_box(c, first + 1u, tb, b);
+            if (hit_a && hit_b) {
+                // A full stack ends the walk (the builder keeps every tree within it).
+                if (c.depth == BVH_STACK_SIZE) {
+                    return false;
+                }
+                bool swap = tb < ta;
+                bvh_stack[c.base + c.depth] = swap ? a : b;
+                bvh_stack_entry[c.base + c.depth] = swap ? ta : tb;
+                ++c.depth;
+                c.node = swap ? b : a;
+            } else if (hit_a) {
+                c.node = a;
+            } else if (hit_b) {
+                c.node = b;
+            }
+            if (!bvh_pop(c, node)) {
+                return false;
+            }
+            COUNT_CELL();
+        } while ((node & ((1u << BVH_COUNT_BITS) - 1u)) == 0u);
+    }
+    c.next = c.references + (node >> BVH_COUNT_BITS);
+    c.end = c.next + (node & ((1u << BVH_COUNT_BITS) - 1u));
+    return true;
 }
 
 // The next candidate, walking on through the leaves as they run out; false at the walk's end.
 bool bvh_candidates_next(inout BvhCandidates c, out uint candidate) {
     candidate = 0u;
-    while (c.next == c.end) {
-        if (!bvh_next_leaf(c)) {
-            return false;
-        }
+    // A leaf that bvh_next_leaf makes current has references: no loop.
+    if (c.next == c.end && !bvh_next_leaf(c)) {
+        return false;
     }
     candidate = grid_reference(c.next++);
     return true;

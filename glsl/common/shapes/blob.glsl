@@ -82,14 +82,18 @@ bool blob_poly_first_change(vec4 k, float k4, float len, bool positive, out floa
     // `ends2` holds the rest (at most three roots and len).
     vec4 ends2 = vec4(len);
     uint n2 = 1u;
-    for (uint i = 0u; i + 1u < n1; ++i) {
+    // Both lists hold two ends at least, so these loops test at their end (do-whiles: llvmpipe
+    // leaves a loop at the end of a pass once no lane is left in it, so a test at the top costs
+    // one more pass with every lane masked off).
+    uint i = 0u;
+    do {
         float fa = blob_poly_slope(k, k4, lane_at(ends1, i));
         float fb = blob_poly_slope(k, k4, lane_at(ends1, i + 1u));
         if ((fa > 0.0) != (fb > 0.0)) {
             ends2 = lane_with(ends2, n2++ - 1u,
                               blob_monotonic_root(k, k4, true, lane_at(ends1, i), lane_at(ends1, i + 1u), fa > 0.0));
         }
-    }
+    } while (++i + 1u < n1);
     ends2 = lane_with(ends2, n2++ - 1u, len);
     // The first piece whose ends differ in sign holds the crossing; its root is found once,
     // after the scan, so that the root's loop is not run under a mask at every piece.
@@ -97,7 +101,8 @@ bool blob_poly_first_change(vec4 k, float k4, float len, bool positive, out floa
     bool found = false;
     float a = 0.0;
     float b = 0.0;
-    for (uint i = 0u; i + 1u < n2; ++i) {
+    i = 0u;
+    do {
         b = lane_at(ends2, i);
         bool sign_b = blob_poly(k, k4, b) > 0.0;
         if (sign_b != sign_a) {
@@ -106,7 +111,7 @@ bool blob_poly_first_change(vec4 k, float k4, float len, bool positive, out floa
         }
         sign_a = sign_b;
         a = b;
-    }
+    } while (++i + 1u < n2);
     if (!found) {
         return false;
     }
@@ -118,7 +123,9 @@ float blob_field(uint index, vec3 p) {
     uint first = floatBitsToUint(object_at(index).a.y);
     uint count = floatBitsToUint(object_at(index).a.z);
     float f = 0.0;
-    for (uint j = 0u; j < count; ++j) {
+    // A blob has a component at least (the scene's rule): the loops over them test at their end.
+    uint j = 0u;
+    do {
         vec4 c = object_at(first + j).a;
         vec2 s = object_at(first + j).b.xy;
         vec3 v = p - c.xyz;
@@ -126,7 +133,7 @@ float blob_field(uint index, vec3 p) {
         if (q > 0.0) {
             f += s.x * q * q;
         }
-    }
+    } while (++j < count);
     return f;
 }
 
@@ -134,8 +141,31 @@ bool blob_inside(uint index, vec3 p) {
     return blob_field(index, p) > object_at(index).a.x;
 }
 
+// Whether p may take the sign other than `positive` somewhere in [0, len]: false only where
+// every Bernstein coefficient of p on [0, len] (whose convex hull bounds p there) has the sign
+// `positive` with a margin, 1e-4 of the coefficients' sum of magnitudes, far above what f32
+// Horner steps can get wrong, so that blob_poly_first_change finds no change where this is
+// false. NaN coefficients may cross.
+bool blob_piece_may_change(vec4 k, float k4, float len, bool positive) {
+    float l2 = len * len;
+    vec4 c = k * vec4(1.0, len, l2, l2 * len);
+    float c4 = k4 * l2 * l2;
+    float b0 = c.x;
+    float b1 = c.x + 0.25 * c.y;
+    float b2 = c.x + 0.5 * c.y + c.z * (1.0 / 6.0);
+    float b3 = c.x + 0.75 * c.y + 0.5 * c.z + 0.25 * c.w;
+    float b4 = c.x + c.y + c.z + c.w + c4;
+    float margin = 1e-4 * (abs(c.x) + abs(c.y) + abs(c.z) + abs(c.w) + abs(c4));
+    if (positive) {
+        return !(min(min(min(b0, b1), min(b2, b3)), b4) > margin);
+    }
+    return !(max(max(max(b0, b1), max(b2, b3)), b4) < -margin);
+}
+
 // The first crossing with lo < t < hi of the line o + t·d, given whether the line is inside at
-// lo: the first piece's sign change away from that state.
+// lo: the first piece's sign change away from that state. The pieces that cannot hold one
+// (blob_piece_may_change) are passed over in an inner loop, so that the root search runs once
+// per piece that may hold a crossing, not under a mask at every piece a lane passes.
 bool blob_next(uint index, vec3 o, vec3 d, float lo, float hi, bool inside, out float t) {
     t = -1.0;
     float threshold = object_at(index).a.x;
@@ -143,39 +173,60 @@ bool blob_next(uint index, vec3 o, vec3 d, float lo, float hi, bool inside, out 
     uint count = floatBitsToUint(object_at(index).a.z);
     float a = lo;
     // Each piece ends at the next component interval end; there are at most 2·count of them.
-    for (uint piece = 0u; piece <= 2u * count && a < hi; ++piece) {
+    // Every loop here tests at its end (see blob_poly_first_change).
+    uint piece = 0u;
+    if (!(a < hi)) {
+        return false;
+    }
+    do {
         float b = hi;
-        vec4 k = vec4(-threshold, 0.0, 0.0, 0.0);
+        vec4 k = vec4(0.0);
         float k4 = 0.0;
-        bool reached = false;
-        for (uint j = 0u; j < count; ++j) {
-            vec4 c = object_at(first + j).a;
-            float t0, t1;
-            if (!sphere_roots(o, d, c, t0, t1) || t1 <= a) {
-                continue;
+        bool suspect = false;
+        do {
+            ++piece;
+            b = hi;
+            k = vec4(-threshold, 0.0, 0.0, 0.0);
+            k4 = 0.0;
+            bool reached = false;
+            uint j = 0u;
+            do {
+                vec4 c = object_at(first + j).a;
+                float t0, t1;
+                if (!sphere_roots(o, d, c, t0, t1) || t1 <= a) {
+                    continue;
+                }
+                if (t0 > a) {
+                    b = min(b, t0);
+                    continue;
+                }
+                b = min(b, t1);
+                // Reaches over the piece from a: s·q(x)² with q(x) = 1 − |oc + x·d|²/r², x = t − a.
+                vec2 s = object_at(first + j).b.xy;
+                vec3 oc = o + a * d - c.xyz;
+                float q0 = 1.0 - dot(oc, oc) * s.y;
+                float q1 = -2.0 * dot(oc, d) * s.y;
+                float q2 = -dot(d, d) * s.y;
+                k += s.x * vec4(q0 * q0, 2.0 * q0 * q1, q1 * q1 + 2.0 * q0 * q2, 2.0 * q1 * q2);
+                k4 += s.x * q2 * q2;
+                reached = true;
+            } while (++j < count);
+            if (reached && blob_piece_may_change(k, k4, b - a, inside)) {
+                suspect = true;
+                break;
             }
-            if (t0 > a) {
-                b = min(b, t0);
-                continue;
-            }
-            b = min(b, t1);
-            // Reaches over the piece from a: s·q(x)² with q(x) = 1 − |oc + x·d|²/r², x = t − a.
-            vec2 s = object_at(first + j).b.xy;
-            vec3 oc = o + a * d - c.xyz;
-            float q0 = 1.0 - dot(oc, oc) * s.y;
-            float q1 = -2.0 * dot(oc, d) * s.y;
-            float q2 = -dot(d, d) * s.y;
-            k += s.x * vec4(q0 * q0, 2.0 * q0 * q1, q1 * q1 + 2.0 * q0 * q2, 2.0 * q1 * q2);
-            k4 += s.x * q2 * q2;
-            reached = true;
+            a = b;
+        } while (piece <= 2u * count && a < hi);
+        if (!suspect) {
+            return false;
         }
         float x;
-        if (reached && blob_poly_first_change(k, k4, b - a, inside, x)) {
+        if (blob_poly_first_change(k, k4, b - a, inside, x)) {
             t = a + x;
             return t > lo && t < hi;
         }
         a = b;
-    }
+    } while (piece <= 2u * count && a < hi);
     return false;
 }
 
@@ -184,7 +235,8 @@ vec3 blob_normal(uint index, vec3 p) {
     uint first = floatBitsToUint(object_at(index).a.y);
     uint count = floatBitsToUint(object_at(index).a.z);
     vec3 n = vec3(0.0);
-    for (uint j = 0u; j < count; ++j) {
+    uint j = 0u;
+    do {
         vec4 c = object_at(first + j).a;
         vec2 s = object_at(first + j).b.xy;
         vec3 v = p - c.xyz;
@@ -192,7 +244,7 @@ vec3 blob_normal(uint index, vec3 p) {
         if (q > 0.0) {
             n += (4.0 * s.x * q * s.y) * v;
         }
-    }
+    } while (++j < count);
     return n;
 }
 

@@ -79,7 +79,11 @@ void quartic_roots(vec4 k, float lo, float hi, inout Crossings c) {
     // `ends2` holds the rest (at most three roots and hi).
     vec4 ends2 = vec4(hi);
     uint n2 = 1u;
-    for (uint i = 0u; i + 1u < n1; ++i) {
+    // Both lists hold two ends at least, so these loops test at their end (do-whiles: llvmpipe
+    // leaves a loop at the end of a pass once no lane is left in it, so a test at the top costs
+    // one more pass, a root search included, with every lane masked off).
+    uint i = 0u;
+    do {
         float a = lane_at(ends1, i);
         float b = lane_at(ends1, i + 1u);
         float fa = quartic_slope(k, a);
@@ -87,9 +91,10 @@ void quartic_roots(vec4 k, float lo, float hi, inout Crossings c) {
         if ((fa < 0.0) != (fb < 0.0)) {
             ends2 = lane_with(ends2, n2++ - 1u, monotonic_root(k, true, a, b));
         }
-    }
+    } while (++i + 1u < n1);
     ends2 = lane_with(ends2, n2++ - 1u, hi);
-    for (uint i = 0u; i + 1u < n2; ++i) {
+    i = 0u;
+    do {
         float a = i == 0u ? lo : lane_at(ends2, i - 1u);
         float b = lane_at(ends2, i);
         float fa = quartic(k, a);
@@ -99,7 +104,7 @@ void quartic_roots(vec4 k, float lo, float hi, inout Crossings c) {
         } else if ((fa < 0.0) != (fb < 0.0) && fb != 0.0) {
             crossings_push(c, monotonic_root(k, false, a, b), 0u);
         }
-    }
+    } while (++i + 1u < n2);
 }
 
 #endif

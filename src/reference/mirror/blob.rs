@@ -130,8 +130,32 @@ pub(super) fn blob_inside(objects: &[GpuObject], blob: &GpuObject, p: V3) -> boo
     blob_field(objects, blob, p) > blob.a[0]
 }
 
+/// `blob_piece_may_change`: whether p may take the sign other than `positive` in [0, len]
+/// (false only where every Bernstein coefficient of p there has the sign `positive` with a
+/// margin).
+fn blob_piece_may_change(k: [f32; 4], k4: f32, len: f32, positive: bool) -> bool {
+    let l2 = len * len;
+    let c = [k[0], k[1] * len, k[2] * l2, k[3] * (l2 * len)];
+    let c4 = k4 * l2 * l2;
+    let b = [
+        c[0],
+        c[0] + 0.25 * c[1],
+        c[0] + 0.5 * c[1] + c[2] * (1.0 / 6.0),
+        c[0] + 0.75 * c[1] + 0.5 * c[2] + 0.25 * c[3],
+        c[0] + c[1] + c[2] + c[3] + c4,
+    ];
+    let margin = 1e-4 * (c[0].abs() + c[1].abs() + c[2].abs() + c[3].abs() + c4.abs());
+    // NaN may change, as in GLSL.
+    if positive {
+        !(b.iter().all(|&bj| bj > margin))
+    } else {
+        !(b.iter().all(|&bj| bj < -margin))
+    }
+}
+
 /// `blob_next`: the first crossing with lo < t < hi of the line o + t·d (in the blob's frame),
-/// given whether the line is inside at lo.
+/// given whether the line is inside at lo. The root search runs on the pieces that may hold a
+/// crossing (`blob_piece_may_change`) only.
 pub(super) fn blob_next(
     objects: &[GpuObject],
     blob: &GpuObject,
@@ -184,7 +208,7 @@ pub(super) fn blob_next(
             k4 += strength * q2 * q2;
             reached = true;
         }
-        if reached {
+        if reached && blob_piece_may_change(k, k4, b - a, inside) {
             if let Some(x) = blob_poly_first_change(k, k4, b - a, inside) {
                 let t = a + x;
                 return (t > lo && t < hi).then_some(t);
@@ -210,4 +234,42 @@ pub(super) fn blob_normal(objects: &[GpuObject], blob: &GpuObject, p: V3) -> V3 
         }
     }
     n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// No piece passed over holds a sign change that the root search would find, and the
+    /// pieces whose quartic stays clear of zero are passed over.
+    #[test]
+    fn pieces_passed_over_hold_no_crossing() {
+        let mut rng = Rng::seeded(11);
+        let mut passed = 0;
+        let trials = 200_000;
+        for _ in 0..trials {
+            let k = [
+                rng.range(-1.0, 1.0),
+                rng.range(-2.0, 2.0),
+                rng.range(-2.0, 2.0),
+                rng.range(-2.0, 2.0),
+            ];
+            let k4 = rng.range(-1.0, 1.0);
+            let len = rng.range(0.01, 1.5);
+            let positive = rng.below(2) == 0;
+            if !blob_piece_may_change(k, k4, len, positive) {
+                passed += 1;
+                assert_eq!(
+                    blob_poly_first_change(k, k4, len, positive),
+                    None,
+                    "passed over: k {k:?}, k4 {k4}, len {len}, positive {positive}"
+                );
+            }
+        }
+        assert!(
+            passed > trials / 10,
+            "{passed} of {trials} pieces passed over"
+        );
+    }
 }
