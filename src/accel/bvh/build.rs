@@ -68,7 +68,7 @@ pub(super) fn build(prims: &impl Primitives, split: Split, threads: usize) -> (B
         } else {
             0.0
         },
-        sah_cost: bvh.sah_cost(),
+        sah_cost: bvh.sah_cost(prims.test_cost().max(0.0)),
     };
     log::debug!("bvh ({split:?}) built: {stats:?}");
     (bvh, stats)

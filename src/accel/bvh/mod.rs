@@ -184,10 +184,11 @@ impl Bvh {
 
     /// The tree's expected cost of a ray that hits the root box (MacDonald & Booth 1990): the sum
     /// over interior nodes of `TRAVERSAL_COST · area(node) / area(root)` and over leaves of
-    /// `INTERSECTION_COST · count · area(leaf) / area(root)`, areas being surface areas. 0 for
-    /// an empty tree; a root of zero area (all primitives flat in one axis-aligned line) counts
-    /// every node as if it had the root's area.
-    pub fn sah_cost(&self) -> f64 {
+    /// `INTERSECTION_COST · test_cost · count · area(leaf) / area(root)`, areas being surface
+    /// areas and `test_cost` a primitive's ([`Primitives::test_cost`], as the builder weighs
+    /// it). 0 for an empty tree; a root of zero area (all primitives flat in one axis-aligned
+    /// line) counts every node as if it had the root's area.
+    pub fn sah_cost(&self, test_cost: f32) -> f64 {
         let Some(root) = self.nodes.first() else {
             return 0.0;
         };
@@ -201,7 +202,7 @@ impl Bvh {
                     1.0
                 };
                 let cost = if n.is_leaf() {
-                    f64::from(INTERSECTION_COST) * f64::from(n.count)
+                    f64::from(INTERSECTION_COST) * f64::from(test_cost) * f64::from(n.count)
                 } else {
                     f64::from(TRAVERSAL_COST)
                 };

@@ -83,6 +83,8 @@ struct Context<'a, P> {
     /// How far events reach beyond the clipped bounds: twice the margin.
     event_slack: f64,
     depth_limit: usize,
+    /// `INTERSECTION_COST` times the primitives' `test_cost`: a leaf's cost per primitive.
+    intersection_cost: f64,
 }
 
 /// A node on its way into the tree: its box, its primitives and their events.
@@ -160,6 +162,7 @@ pub(super) fn build(
             margin,
             event_slack: 2.0 * f64::from(margin),
             depth_limit,
+            intersection_cost: INTERSECTION_COST * f64::from(prims.test_cost().max(0.0)),
         };
         // Every primitive lies inside the root box, so its bounds are its clipped bounds.
         let mut events: [Vec<Event>; 3] = Default::default();
@@ -211,7 +214,7 @@ pub(super) fn build(
         } else {
             0.0
         },
-        sah_cost: tree.sah_cost(),
+        sah_cost: tree.sah_cost(prims.test_cost().max(0.0)),
     };
     log::debug!("kd-tree ({split:?}) built: {stats:?}");
     (tree, stats)
@@ -293,11 +296,11 @@ fn subtree<P: Primitives>(
         return Tree::Leaf(node.prims);
     }
     let plane = match ctx.split {
-        Split::Sah => best_plane(&node),
-        Split::Median => median_plane(&node, scratch),
+        Split::Sah => best_plane(&node, ctx.intersection_cost),
+        Split::Median => median_plane(&node, ctx.intersection_cost, scratch),
     };
     // Wald & Havran's termination: a leaf where no split is cheaper than one.
-    let Some(plane) = plane.filter(|p| p.cost < INTERSECTION_COST * n as f64) else {
+    let Some(plane) = plane.filter(|p| p.cost < ctx.intersection_cost * n as f64) else {
         return Tree::Leaf(node.prims);
     };
     let [below, above] = split_node(ctx, node, plane, scratch);
@@ -339,10 +342,12 @@ struct AxisCost {
     product: f64,
     /// `1 / half_area(node)`, or 0 for a node of zero area (then every child is hit).
     inv_area: f64,
+    /// A primitive's cost in a leaf (`Context::intersection_cost`).
+    intersection_cost: f64,
 }
 
 impl AxisCost {
-    fn new(lo: Vec3, hi: Vec3, axis: usize) -> Self {
+    fn new(lo: Vec3, hi: Vec3, axis: usize, intersection_cost: f64) -> Self {
         let d = (hi - lo).as_dvec3();
         let (u, v) = (d[(axis + 1) % 3], d[(axis + 2) % 3]);
         let area = half_area(lo, hi);
@@ -352,6 +357,7 @@ impl AxisCost {
             sum: u + v,
             product: u * v,
             inv_area: if area > 0.0 { 1.0 / area } else { 0.0 },
+            intersection_cost,
         }
     }
 
@@ -373,7 +379,7 @@ impl AxisCost {
         };
         bonus
             * (TRAVERSAL_COST
-                + INTERSECTION_COST * (p_below * below as f64 + p_above * above as f64))
+                + self.intersection_cost * (p_below * below as f64 + p_above * above as f64))
     }
 }
 
@@ -384,11 +390,11 @@ impl AxisCost {
 /// whose events end at `p` or are planar there leave the count above; the plane at `p` has
 /// below it those that started before `p` and the planar ones at `p`; the starts at `p` then
 /// join the count below.
-fn best_plane(node: &Node) -> Option<Plane> {
+fn best_plane(node: &Node, intersection_cost: f64) -> Option<Plane> {
     let n = node.prims.len();
     let mut best: Option<Plane> = None;
     for (axis, events) in node.events.iter().enumerate() {
-        let costs = AxisCost::new(node.lo, node.hi, axis);
+        let costs = AxisCost::new(node.lo, node.hi, axis, intersection_cost);
         let (mut below, mut above) = (0usize, n);
         let mut i = 0;
         while i < events.len() {
@@ -418,7 +424,7 @@ fn best_plane(node: &Node) -> Option<Plane> {
 
 /// The spatial middle of the node's longest axis (ties to the lower axis), with its SAH cost;
 /// `None` when the middle rounds onto a face of the node.
-fn median_plane(node: &Node, scratch: &mut Scratch) -> Option<Plane> {
+fn median_plane(node: &Node, intersection_cost: f64, scratch: &mut Scratch) -> Option<Plane> {
     let extent = node.hi - node.lo;
     let axis = (0..3).fold(0, |best, a| if extent[a] > extent[best] { a } else { best });
     let position = (node.lo[axis] + node.hi[axis]) * 0.5;
@@ -438,7 +444,7 @@ fn median_plane(node: &Node, scratch: &mut Scratch) -> Option<Plane> {
     Some(Plane {
         axis,
         position,
-        cost: AxisCost::new(node.lo, node.hi, axis).cost(position, below, above),
+        cost: AxisCost::new(node.lo, node.hi, axis, intersection_cost).cost(position, below, above),
     })
 }
 

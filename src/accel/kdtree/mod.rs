@@ -46,7 +46,8 @@ pub const MAX_DEPTH: usize = crate::gpu::KDTREE_MAX_DEPTH as usize;
 /// large.
 pub const TRAVERSAL_COST: f64 = 2.0;
 
-/// SAH cost of testing one primitive.
+/// SAH cost of testing one primitive of `test_cost` 1 (a triangle); the builder weighs each
+/// primitive by its set's [`Primitives::test_cost`], as the BVH builder does.
 pub const INTERSECTION_COST: f64 = 1.5;
 
 /// Factor on the SAH cost of a split that leaves one side empty, which favours cutting off
@@ -297,9 +298,10 @@ impl KdTree {
 
     /// The tree's expected cost of a ray that meets the root box (MacDonald & Booth 1990):
     /// the sum over interior nodes of `TRAVERSAL_COST · area(node) / area(root)` and over
-    /// leaves of `INTERSECTION_COST · count · area(leaf) / area(root)`, areas being surface
-    /// areas (no empty-space bonus: this is the tree's cost, not the builder's heuristic).
-    pub fn sah_cost(&self) -> f64 {
+    /// leaves of `INTERSECTION_COST · test_cost · count · area(leaf) / area(root)`, areas being
+    /// surface areas and `test_cost` a primitive's ([`Primitives::test_cost`], as the builder
+    /// weighs it; no empty-space bonus: this is the tree's cost, not the builder's heuristic).
+    pub fn sah_cost(&self, test_cost: f32) -> f64 {
         let root_area = half_area(self.min, self.max);
         self.node_boxes()
             .iter()
@@ -311,7 +313,7 @@ impl KdTree {
                     1.0
                 };
                 let cost = if n.is_leaf() {
-                    INTERSECTION_COST * f64::from(n.count)
+                    INTERSECTION_COST * f64::from(test_cost) * f64::from(n.count)
                 } else {
                     TRAVERSAL_COST
                 };

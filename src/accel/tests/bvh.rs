@@ -140,9 +140,9 @@ fn skipped_primitives_are_not_referenced() {
 }
 
 /// Primitives whose test costs `cost` triangle tests.
-struct Costed<'a, P> {
-    prims: &'a P,
-    cost: f32,
+pub(super) struct Costed<'a, P> {
+    pub prims: &'a P,
+    pub cost: f32,
 }
 
 impl<P: Primitives> Primitives for Costed<'_, P> {

@@ -10,7 +10,7 @@
 
 use glam::Vec3;
 
-use super::bvh::{brute_force, dragon_res3, load, meshes, rays};
+use super::bvh::{brute_force, dragon_res3, load, meshes, rays, Costed};
 use super::scenes::{bunny, intersect_triangle, soup, Mesh, Ray, Rng};
 use crate::accel::bvh::{Query, Segment, WalkCost};
 use crate::accel::kdtree::{
@@ -723,4 +723,53 @@ pub(super) fn walk_cost(mesh: &Mesh, walk: &Walk, count: usize) -> (f64, f64) {
     }
     let n = count as f64;
     (f64::from(total.nodes) / n, f64::from(total.tests) / n)
+}
+
+/// A primitive's test cost weighs the SAH, as in the BVH's build: over 64 scattered boxes whose
+/// test costs 8 triangle tests (the top level's objects in a scene of CSGs), the tree has more
+/// leaves, each holding fewer boxes, than at cost 1; both trees are sound, and the stats' SAH
+/// cost weighs the leaves' boxes by the same cost.
+#[test]
+fn costly_primitives_get_smaller_leaves() {
+    let mut rng = Rng::seeded(0x7e57);
+    let boxes: Vec<(Vec3, Vec3)> = (0..64)
+        .map(|_| {
+            let c = rng.vec3(0.0, 20.0);
+            (c - Vec3::splat(0.5), c + Vec3::splat(0.5))
+        })
+        .collect();
+    let boxes = Boxes { boxes: &boxes };
+    let shape = |cost: f32| {
+        let prims = Costed {
+            prims: &boxes,
+            cost,
+        };
+        let (tree, stats) = KdTree::build(&prims);
+        check_tree(&tree, &stats, &prims);
+        let counts: Vec<u32> = tree
+            .nodes
+            .iter()
+            .filter(|n| n.is_leaf() && n.count > 0)
+            .map(|n| n.count)
+            .collect();
+        assert!(stats.sah_cost > 0.0);
+        (counts, stats.sah_cost, tree.sah_cost(1.0))
+    };
+    let (cheap, cheap_sah, _) = shape(1.0);
+    let (costly, costly_sah, costly_unweighted) = shape(8.0);
+    let max = |c: &[u32]| c.iter().copied().max().unwrap_or(0);
+    assert!(
+        costly.len() > cheap.len() && max(&costly) < max(&cheap),
+        "leaves {costly:?} at cost 8, {cheap:?} at cost 1"
+    );
+    // The weighted figure is the tree's leaves at 8 times their cost, so it exceeds the same
+    // tree's at cost 1, and the build at cost 1 is no better than this tree at cost 1.
+    assert!(
+        costly_sah > costly_unweighted,
+        "{costly_sah} {costly_unweighted}"
+    );
+    assert!(
+        cheap_sah <= costly_unweighted * 1.001,
+        "{cheap_sah} {costly_unweighted}"
+    );
 }

@@ -306,7 +306,7 @@ impl<N: WideNode> WideBvh<N> {
             } else {
                 0.0
             },
-            sah_cost: wide.sah_cost(),
+            sah_cost: wide.sah_cost(prims.test_cost().max(0.0)),
         };
         log::debug!("bvh{} ({split:?}) built: {stats:?}", N::WIDTH);
         (wide, stats)
@@ -379,8 +379,8 @@ impl<N: WideNode> WideBvh<N> {
 
     /// The tree's expected cost of a ray that hits the root box, as [`Bvh::sah_cost`] with the
     /// quantized boxes: each node costs `TRAVERSAL_COST` times the probability of entering it,
-    /// each leaf `INTERSECTION_COST` per primitive.
-    pub fn sah_cost(&self) -> f64 {
+    /// each leaf `INTERSECTION_COST · test_cost` per primitive.
+    pub fn sah_cost(&self, test_cost: f32) -> f64 {
         use super::bvh::{INTERSECTION_COST, TRAVERSAL_COST};
         if self.nodes.is_empty() {
             return 0.0;
@@ -398,7 +398,7 @@ impl<N: WideNode> WideBvh<N> {
                 let cost = if count == 0 {
                     f64::from(TRAVERSAL_COST)
                 } else {
-                    f64::from(INTERSECTION_COST) * f64::from(count)
+                    f64::from(INTERSECTION_COST) * f64::from(test_cost) * f64::from(count)
                 };
                 ratio(area(self.nodes[n].child_box(i))) * cost
             })
