@@ -160,18 +160,24 @@ impl<P: Primitives> Primitives for Costed<'_, P> {
     }
 }
 
+/// 64 unit boxes scattered over a 20-unit cube (fixed seed): far apart, so that a tree can give
+/// each a leaf of its own.
+pub(super) fn scattered_boxes() -> Vec<(Vec3, Vec3)> {
+    let mut rng = Rng::seeded(0x7e57);
+    (0..64)
+        .map(|_| {
+            let c = rng.vec3(0.0, 20.0);
+            (c - Vec3::splat(0.5), c + Vec3::splat(0.5))
+        })
+        .collect()
+}
+
 /// A primitive's test cost weighs the leaves: where a test costs 8 triangle tests, as the top
 /// level's objects do in a scene of CSGs, the tree over 64 scattered boxes has leaves of one
 /// box, while at cost 1 it packs them up to four to a leaf; both trees are sound.
 #[test]
 fn costly_primitives_get_leaves_of_their_own() {
-    let mut rng = Rng::seeded(0x7e57);
-    let boxes: Vec<(Vec3, Vec3)> = (0..64)
-        .map(|_| {
-            let c = rng.vec3(0.0, 20.0);
-            (c - Vec3::splat(0.5), c + Vec3::splat(0.5))
-        })
-        .collect();
+    let boxes = scattered_boxes();
     let boxes = Boxes { boxes: &boxes };
     let leaves = |cost: f32| {
         let prims = Costed {

@@ -10,7 +10,7 @@
 
 use glam::Vec3;
 
-use super::bvh::{brute_force, dragon_res3, load, meshes, rays, Costed};
+use super::bvh::{brute_force, dragon_res3, load, meshes, rays, scattered_boxes, Costed};
 use super::scenes::{bunny, intersect_triangle, soup, Mesh, Ray, Rng};
 use crate::accel::bvh::{Query, Segment, WalkCost};
 use crate::accel::kdtree::{
@@ -731,13 +731,7 @@ pub(super) fn walk_cost(mesh: &Mesh, walk: &Walk, count: usize) -> (f64, f64) {
 /// cost weighs the leaves' boxes by the same cost.
 #[test]
 fn costly_primitives_get_smaller_leaves() {
-    let mut rng = Rng::seeded(0x7e57);
-    let boxes: Vec<(Vec3, Vec3)> = (0..64)
-        .map(|_| {
-            let c = rng.vec3(0.0, 20.0);
-            (c - Vec3::splat(0.5), c + Vec3::splat(0.5))
-        })
-        .collect();
+    let boxes = scattered_boxes();
     let boxes = Boxes { boxes: &boxes };
     let shape = |cost: f32| {
         let prims = Costed {
