@@ -98,6 +98,12 @@ impl Stage {
     }
 
     /// The SPIR-V name of the stage's kernel variant (see `gpu::KERNEL_BUILDS`).
+    /// Whether the stage's kernel holds a scene query (closest hit, occlusion or
+    /// transmittance), the kernels with the most code.
+    fn runs_queries(self) -> bool {
+        matches!(self, Stage::ClosestHit | Stage::ShadowTest | Stage::AnyHit)
+    }
+
     fn kernel_name(self, variant: KernelVariant) -> String {
         let mut name = self.name().to_string();
         if variant.float_film && self.touches_film() {
@@ -207,11 +213,14 @@ impl Kernels {
 
     /// Builds the pipelines of `stages` that are not built yet.
     pub fn prepare(&self, context: &Arc<Context>, stages: &[Stage]) -> Result<()> {
-        let missing: Vec<Stage> = stages
+        let mut missing: Vec<Stage> = stages
             .iter()
             .copied()
             .filter(|&s| self.pipelines[s as usize].get().is_none())
             .collect();
+        // The kernels that hold the scene's queries take the driver longest to compile: first,
+        // so that the small ones fill the threads' ends instead of starting one last long one.
+        missing.sort_by_key(|&s| !s.runs_queries());
         if missing.is_empty() {
             return Ok(());
         }
