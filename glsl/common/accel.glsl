@@ -92,6 +92,24 @@ bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out ui
     return more;
 }
 
+// The current leaf's next candidate without walking on, where the kind's leaves are ranges of
+// references yielded over the whole segment (the BVHs); false when the leaf has none left, and
+// always for the other kinds. A query that tests it in the same pass as the candidate before
+// tests the same candidates in the same order, each with the best hit so far, and the walk
+// enters the same nodes: only the passes are fewer.
+bool candidates_next_in_leaf(uint kind, inout Candidates c, out uint candidate) {
+    candidate = 0u;
+    if (kind == ACCEL_BVH && c.bvh.next != c.bvh.end) {
+        candidate = grid_reference(c.bvh.next++);
+        return true;
+    }
+    if ((kind == ACCEL_BVH4 || kind == ACCEL_BVH8) && c.bvh4.next != c.bvh4.end) {
+        candidate = grid_reference(c.bvh4.next++);
+        return true;
+    }
+    return false;
+}
+
 // Ends the walk at t: nothing beyond t is yielded but the current grid cell's candidates.
 void candidates_limit(uint kind, inout Candidates c, float t) {
     if (kind == ACCEL_BVH) {

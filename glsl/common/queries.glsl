@@ -110,9 +110,35 @@ vec3 mesh_vertex(GpuMesh m, uint index) {
     return geometry_position(m.vertex_base + index).xyz;
 }
 
+// Tests candidate triangle `tri` of mesh m against [tmin, min(t_best, c.exit)] for
+// mesh_closest: a hit that beats the best so far becomes it (found) and shortens the walk.
+// True for a hit that ends an any-hit query.
+bool mesh_test(GpuMesh m, WatertightRay wr, vec3 o, float tmin, bool any_hit, uint tri, inout Candidates c,
+               inout bool found, inout float t_best, inout uint triangle, inout vec2 uv_best) {
+    uvec4 idx = mesh_triangle(m, tri);
+    vec2 uv;
+    COUNT_TEST(OBJECT_MESH);
+    // The test's range ends at the candidate's exit: a hit beyond it is found again in the
+    // grid cell that holds it.
+    float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z), tmin,
+                                   min(t_best, c.exit), uv);
+    if (t >= 0.0 && (!found || t < t_best || tri < triangle)) {
+        t_best = t;
+        triangle = tri;
+        uv_best = uv;
+        found = true;
+        if (any_hit) {
+            return true;
+        }
+        candidates_limit(mesh_accel(), c, t);
+    }
+    return false;
+}
+
 // Closest triangle of a mesh hit in [tmin, t_best] (object-space ray); updates t_best, a tie
 // going to the lower triangle index whatever order the walk meets them in. With `any_hit`,
-// returns at the first triangle hit in the range instead.
+// returns at the first triangle hit in the range instead. Where a BVH leaf holds more than one
+// candidate, each pass tests two (candidates_next_in_leaf), in the walk's order.
 bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout float t_best, inout uint triangle, inout vec2 uv_best) {
     Candidates c;
     if (!candidates_begin(mesh_accel(), m.grid, m.tree, o, d, tmin, t_best, c)) {
@@ -122,22 +148,12 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
     bool found = false;
     uint tri;
     while (candidates_next(mesh_accel(), m.grid, m.tree, c, tri)) {
-        uvec4 idx = mesh_triangle(m, tri);
-        vec2 uv;
-        COUNT_TEST(OBJECT_MESH);
-        // The test's range ends at the candidate's exit: a hit beyond it is found again in the
-        // grid cell that holds it.
-        float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z), tmin,
-                                       min(t_best, c.exit), uv);
-        if (t >= 0.0 && (!found || t < t_best || tri < triangle)) {
-            t_best = t;
-            triangle = tri;
-            uv_best = uv;
-            found = true;
-            if (any_hit) {
-                return true;
-            }
-            candidates_limit(mesh_accel(), c, t);
+        if (mesh_test(m, wr, o, tmin, any_hit, tri, c, found, t_best, triangle, uv_best)) {
+            return true;
+        }
+        if (candidates_next_in_leaf(mesh_accel(), c, tri) &&
+            mesh_test(m, wr, o, tmin, any_hit, tri, c, found, t_best, triangle, uv_best)) {
+            return true;
         }
     }
     return found;
@@ -300,8 +316,25 @@ uint mesh_material(GpuInstance inst, GpuMesh m, uint triangle, uint object_mater
     return object_material;
 }
 
+// Filters `transmit` by candidate triangle `tri` of mesh m where the ray crosses it in the
+// candidate's [entry, exit) and before t1, for mesh_transmittance; true once no light is left.
+bool mesh_cross(GpuInstance inst, GpuMesh m, uint object_material, WatertightRay wr, vec3 o, float t0, float t1,
+                uint tri, Candidates c, inout vec3 transmit) {
+    uvec4 idx = mesh_triangle(m, tri);
+    vec2 uv;
+    COUNT_TEST(OBJECT_MESH);
+    float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
+                                   max(c.entry, t0), c.exit, uv);
+    if (t >= 0.0 && t < c.exit && t < t1) {
+        transmit *= crossing_filter(mesh_material(inst, m, tri, object_material));
+        return max(transmit.r, max(transmit.g, transmit.b)) <= 0.0;
+    }
+    return false;
+}
+
 // Light passing through a mesh between t in [t0, t1) (object-space ray); every triangle crossing
-// is counted once, in the cell whose [entry, exit) holds it.
+// is counted once, in the cell whose [entry, exit) holds it. Two candidates a pass where a BVH
+// leaf holds them, as in mesh_closest.
 vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 o, vec3 d, float t0, float t1) {
     vec3 transmit = vec3(1.0);
     Candidates c;
@@ -311,16 +344,12 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
     WatertightRay wr = watertight_ray(d);
     uint tri;
     while (candidates_next(mesh_accel(), m.grid, m.tree, c, tri)) {
-        uvec4 idx = mesh_triangle(m, tri);
-        vec2 uv;
-        COUNT_TEST(OBJECT_MESH);
-        float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
-                                       max(c.entry, t0), c.exit, uv);
-        if (t >= 0.0 && t < c.exit && t < t1) {
-            transmit *= crossing_filter(mesh_material(inst, m, tri, object_material));
-            if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
-                return vec3(0.0);
-            }
+        if (mesh_cross(inst, m, object_material, wr, o, t0, t1, tri, c, transmit)) {
+            return vec3(0.0);
+        }
+        if (candidates_next_in_leaf(mesh_accel(), c, tri) &&
+            mesh_cross(inst, m, object_material, wr, o, t0, t1, tri, c, transmit)) {
+            return vec3(0.0);
         }
     }
     return transmit;
