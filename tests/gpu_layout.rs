@@ -177,7 +177,11 @@ fn gpu_structs_match_compiled_kernels() {
             vertex_base,
             triangle_base,
             material_base,
-            has_normals
+            has_normals,
+            triplet_base,
+            pad0,
+            pad1,
+            pad2
         }
     );
     check_struct!(

@@ -1,7 +1,10 @@
 // The one accelerator interface the scene queries are written over (queries.glsl): a walk
 // through one level's structure — the top level over the scene's objects, or a mesh's over its
 // triangles — as a stream of candidate primitives in t order, each with the [entry, exit)
-// range of t in which its hits count. A hit beyond `exit` is found again later in the walk
+// range of t in which its hits count. A candidate is yielded as its reference's position in the
+// reference array: the query fetches the primitive it names (grid_reference), or, for a kind
+// that references each primitive once (accel_references_once), finds the primitive's data
+// from the position alone. A hit beyond `exit` is found again later in the walk
 // (a grid, kd-tree or octree references a primitive from every cell or leaf it overlaps); a BVH
 // yields each primitive once, over the whole segment. `candidates_limit` ends the walk at a closest hit found.
 //
@@ -63,30 +66,37 @@ bool candidates_begin(uint kind, GpuGrid g, GpuTree t, vec3 o, vec3 d, float tmi
     return any;
 }
 
-// The next candidate and its range; false at the walk's end.
-bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out uint candidate) {
+// Whether a kind references every primitive from one leaf only (the BVHs), so that its
+// references are a permutation of the level's primitives (Rust: AccelKind::references_once).
+bool accel_references_once(uint kind) {
+    return kind == ACCEL_BVH || kind == ACCEL_BVH4 || kind == ACCEL_BVH8;
+}
+
+// The next candidate (its reference's position in the reference array) and its range; false at
+// the walk's end.
+bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out uint reference) {
     if (kind == ACCEL_BVH) {
-        return bvh_candidates_next(c.bvh, candidate);
+        return bvh_candidates_next(c.bvh, reference);
     }
     if (kind == ACCEL_BVH4) {
-        return bvh4_candidates_next(c.bvh4, candidate);
+        return bvh4_candidates_next(c.bvh4, reference);
     }
     if (kind == ACCEL_BVH8) {
-        return bvh8_candidates_next(c.bvh4, candidate);
+        return bvh8_candidates_next(c.bvh4, reference);
     }
     if (kind == ACCEL_KDTREE) {
-        bool more = kdtree_candidates_next(t, c.kdtree, candidate);
+        bool more = kdtree_candidates_next(t, c.kdtree, reference);
         c.entry = c.kdtree.entry;
         c.exit = c.kdtree.exit;
         return more;
     }
     if (kind == ACCEL_OCTREE) {
-        bool more = octree_candidates_next(t, c.octree, candidate);
+        bool more = octree_candidates_next(t, c.octree, reference);
         c.entry = c.octree.entry;
         c.exit = c.octree.exit;
         return more;
     }
-    bool more = grid_candidates_next(g, c.grid, candidate);
+    bool more = grid_candidates_next(g, c.grid, reference);
     c.entry = c.grid.entry;
     c.exit = c.grid.exit;
     return more;
@@ -97,14 +107,14 @@ bool candidates_next(uint kind, GpuGrid g, GpuTree t, inout Candidates c, out ui
 // always for the other kinds. A query that tests it in the same pass as the candidate before
 // tests the same candidates in the same order, each with the best hit so far, and the walk
 // enters the same nodes: only the passes are fewer.
-bool candidates_next_in_leaf(uint kind, inout Candidates c, out uint candidate) {
-    candidate = 0u;
+bool candidates_next_in_leaf(uint kind, inout Candidates c, out uint reference) {
+    reference = 0u;
     if (kind == ACCEL_BVH && c.bvh.next != c.bvh.end) {
-        candidate = grid_reference(c.bvh.next++);
+        reference = c.bvh.next++;
         return true;
     }
     if ((kind == ACCEL_BVH4 || kind == ACCEL_BVH8) && c.bvh4.next != c.bvh4.end) {
-        candidate = grid_reference(c.bvh4.next++);
+        reference = c.bvh4.next++;
         return true;
     }
     return false;

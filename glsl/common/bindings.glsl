@@ -104,7 +104,8 @@ GpuMesh mesh_at(uint i) {
                                TEXEL_VEC4(texel_meshes, GPU_MESH_BYTES, i, 6u),
                                TEXEL_WORD(texel_meshes, GPU_MESH_BYTES, i, 7u));
         uvec4 w = TEXEL_WORD(texel_meshes, GPU_MESH_BYTES, i, 8u);
-        return GpuMesh(grid, tree, w.x, w.y, w.z, w.w);
+        uvec4 x = TEXEL_WORD(texel_meshes, GPU_MESH_BYTES, i, 9u);
+        return GpuMesh(grid, tree, w.x, w.y, w.z, w.w, x.x, x.y, x.z, x.w);
     }
     return stored_meshes[i];
 }

@@ -217,14 +217,15 @@ bool bvh4_next_leaf(inout Bvh4Candidates c) {
     return true;
 }
 
-// The next candidate, walking on through the leaves as they run out; false at the walk's end.
-bool bvh4_candidates_next(inout Bvh4Candidates c, out uint candidate) {
-    candidate = 0u;
+// The position in the reference array of the next candidate, walking on through the leaves as
+// they run out; false at the walk's end.
+bool bvh4_candidates_next(inout Bvh4Candidates c, out uint reference) {
+    reference = 0u;
     // A leaf that bvh4_next_leaf makes current has references: no loop.
     if (c.next == c.end && !bvh4_next_leaf(c)) {
         return false;
     }
-    candidate = grid_reference(c.next++);
+    reference = c.next++;
     return true;
 }
 

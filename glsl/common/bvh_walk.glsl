@@ -154,14 +154,15 @@ bool bvh_next_leaf(inout BvhCandidates c) {
     return true;
 }
 
-// The next candidate, walking on through the leaves as they run out; false at the walk's end.
-bool bvh_candidates_next(inout BvhCandidates c, out uint candidate) {
-    candidate = 0u;
+// The position in the reference array of the next candidate, walking on through the leaves as
+// they run out; false at the walk's end.
+bool bvh_candidates_next(inout BvhCandidates c, out uint reference) {
+    reference = 0u;
     // A leaf that bvh_next_leaf makes current has references: no loop.
     if (c.next == c.end && !bvh_next_leaf(c)) {
         return false;
     }
-    candidate = grid_reference(c.next++);
+    reference = c.next++;
     return true;
 }
 

@@ -125,16 +125,17 @@ bool grid_candidates_begin(GpuGrid g, vec3 o, vec3 d, float tmin, float tmax, ou
     return true;
 }
 
-// The next candidate, stepping on through the cells as they run out; false at the walk's end.
-bool grid_candidates_next(GpuGrid g, inout GridCandidates c, out uint candidate) {
-    candidate = 0u;
+// The position in the reference array of the next candidate, stepping on through the cells as
+// they run out; false at the walk's end.
+bool grid_candidates_next(GpuGrid g, inout GridCandidates c, out uint reference) {
+    reference = 0u;
     while (c.next == c.end) {
         if (!grid_walk_next(g, c.w)) {
             return false;
         }
         grid_candidates_enter_cell(g, c);
     }
-    candidate = grid_reference(c.next++);
+    reference = c.next++;
     return true;
 }
 

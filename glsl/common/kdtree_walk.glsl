@@ -216,16 +216,16 @@ bool kdtree_candidates_next_leaf(GpuTree t, inout KdTreeCandidates c) {
     return false;
 }
 
-// The next candidate, descending on through the leaves as they run out; false at the walk's
-// end. A query accepts a candidate's hit only up to c.exit.
-bool kdtree_candidates_next(GpuTree t, inout KdTreeCandidates c, out uint candidate) {
-    candidate = 0u;
+// The position in the reference array of the next candidate, descending on through the leaves
+// as they run out; false at the walk's end. A query accepts a candidate's hit only up to c.exit.
+bool kdtree_candidates_next(GpuTree t, inout KdTreeCandidates c, out uint reference) {
+    reference = 0u;
     while (c.next == c.end) {
         if (!kdtree_candidates_next_leaf(t, c)) {
             return false;
         }
     }
-    candidate = grid_reference(c.next++);
+    reference = c.next++;
     return true;
 }
 

@@ -192,16 +192,16 @@ bool octree_candidates_next_leaf(GpuTree t, inout OctreeCandidates c) {
     return false;
 }
 
-// The next candidate, walking on through the leaves as they run out; false at the walk's end.
-// A query accepts a candidate's hit only up to c.exit.
-bool octree_candidates_next(GpuTree t, inout OctreeCandidates c, out uint candidate) {
-    candidate = 0u;
+// The position in the reference array of the next candidate, walking on through the leaves as
+// they run out; false at the walk's end. A query accepts a candidate's hit only up to c.exit.
+bool octree_candidates_next(GpuTree t, inout OctreeCandidates c, out uint reference) {
+    reference = 0u;
     while (c.next == c.end) {
         if (!octree_candidates_next_leaf(t, c)) {
             return false;
         }
     }
-    candidate = grid_reference(c.next++);
+    reference = c.next++;
     return true;
 }
 

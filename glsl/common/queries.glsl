@@ -110,18 +110,35 @@ vec3 mesh_vertex(GpuMesh m, uint index) {
     return geometry_position(m.vertex_base + index).xyz;
 }
 
-// Tests candidate triangle `tri` of mesh m against [tmin, min(t_best, c.exit)] for
+// Where the vertex triplet of the mesh candidate at `reference` (a position in the reference
+// array) starts in the position array (render::geometry's append_triplets). Where the mesh's
+// kind references each triangle once, the triplets are in reference order and the position
+// alone finds it; else they are in triangle order, by the triangle the reference names.
+uint mesh_triplet(GpuMesh m, uint reference) {
+    uint slot = accel_references_once(mesh_accel()) ? reference - m.tree.nodes.z : grid_reference(reference);
+    return m.triplet_base + 3u * slot;
+}
+
+// The triangle index a triplet holds, from the w of its first two positions.
+uint mesh_triplet_triangle(vec4 v0, vec4 v1) {
+    return uint(v0.w) * 4096u + uint(v1.w);
+}
+
+// Tests the mesh candidate at `reference` against [tmin, min(t_best, c.exit)] for
 // mesh_closest: a hit that beats the best so far becomes it (found) and shortens the walk.
 // True for a hit that ends an any-hit query.
-bool mesh_test(GpuMesh m, WatertightRay wr, vec3 o, float tmin, bool any_hit, uint tri, inout Candidates c,
+bool mesh_test(GpuMesh m, WatertightRay wr, vec3 o, float tmin, bool any_hit, uint reference, inout Candidates c,
                inout bool found, inout float t_best, inout uint triangle, inout vec2 uv_best) {
-    uvec4 idx = mesh_triangle(m, tri);
+    uint at = mesh_triplet(m, reference);
+    vec4 v0 = geometry_position(at);
+    vec4 v1 = geometry_position(at + 1u);
+    vec4 v2 = geometry_position(at + 2u);
     vec2 uv;
     COUNT_TEST(OBJECT_MESH);
     // The test's range ends at the candidate's exit: a hit beyond it is found again in the
     // grid cell that holds it.
-    float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z), tmin,
-                                   min(t_best, c.exit), uv);
+    float t = intersect_watertight(wr, o, v0.xyz, v1.xyz, v2.xyz, tmin, min(t_best, c.exit), uv);
+    uint tri = mesh_triplet_triangle(v0, v1);
     if (t >= 0.0 && (!found || t < t_best || tri < triangle)) {
         t_best = t;
         triangle = tri;
@@ -146,13 +163,13 @@ bool mesh_closest(GpuMesh m, vec3 o, vec3 d, float tmin, bool any_hit, inout flo
     }
     WatertightRay wr = watertight_ray(d);
     bool found = false;
-    uint tri;
-    while (candidates_next(mesh_accel(), m.grid, m.tree, c, tri)) {
-        if (mesh_test(m, wr, o, tmin, any_hit, tri, c, found, t_best, triangle, uv_best)) {
+    uint reference;
+    while (candidates_next(mesh_accel(), m.grid, m.tree, c, reference)) {
+        if (mesh_test(m, wr, o, tmin, any_hit, reference, c, found, t_best, triangle, uv_best)) {
             return true;
         }
-        if (candidates_next_in_leaf(mesh_accel(), c, tri) &&
-            mesh_test(m, wr, o, tmin, any_hit, tri, c, found, t_best, triangle, uv_best)) {
+        if (candidates_next_in_leaf(mesh_accel(), c, reference) &&
+            mesh_test(m, wr, o, tmin, any_hit, reference, c, found, t_best, triangle, uv_best)) {
             return true;
         }
     }
@@ -201,8 +218,9 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
     // bounds overlap, and its sweep is too dear to repeat. The crossing found below an earlier,
     // larger t_best is still the first below the current one.
     SweptObject swept = swept_none();
-    uint index;
-    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
+    uint reference;
+    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, reference)) {
+        uint index = grid_reference(reference);
         uint kind = object_at(index).kind;
         if (is_swept(kind)) {
             if (swept.index != index) {
@@ -272,8 +290,9 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
     }
     // The last CSG or blob tested (all of which miss: a hit returns).
     uint swept = 0xffffffffu;
-    uint index;
-    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
+    uint reference;
+    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, reference)) {
+        uint index = grid_reference(reference);
         uint kind = object_at(index).kind;
         if (is_swept(kind)) {
             if (swept != index) {
@@ -308,25 +327,31 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
     return false;
 }
 
-// Material of a mesh triangle of an instance whose object material is `object_material`.
-uint mesh_material(GpuInstance inst, GpuMesh m, uint triangle, uint object_material) {
-    if (inst.use_mesh_materials != 0u && m.material_base != 0xffffffffu) {
-        return m.material_base + mesh_triangle(m, triangle).w;
-    }
-    return object_material;
+// Material of a mesh triangle with MTL slot `slot` of an instance whose object material is
+// `object_material`.
+uint mesh_slot_material(GpuInstance inst, GpuMesh m, uint slot, uint object_material) {
+    return inst.use_mesh_materials != 0u && m.material_base != 0xffffffffu ? m.material_base + slot : object_material;
 }
 
-// Filters `transmit` by candidate triangle `tri` of mesh m where the ray crosses it in the
+// Material of a mesh triangle (by index) of an instance whose object material is `object_material`.
+uint mesh_material(GpuInstance inst, GpuMesh m, uint triangle, uint object_material) {
+    return mesh_slot_material(inst, m, mesh_triangle(m, triangle).w, object_material);
+}
+
+// Filters `transmit` by the mesh candidate at `reference` where the ray crosses it in the
 // candidate's [entry, exit) and before t1, for mesh_transmittance; true once no light is left.
 bool mesh_cross(GpuInstance inst, GpuMesh m, uint object_material, WatertightRay wr, vec3 o, float t0, float t1,
-                uint tri, Candidates c, inout vec3 transmit) {
-    uvec4 idx = mesh_triangle(m, tri);
+                uint reference, Candidates c, inout vec3 transmit) {
+    uint at = mesh_triplet(m, reference);
+    vec4 v0 = geometry_position(at);
+    vec4 v1 = geometry_position(at + 1u);
+    vec4 v2 = geometry_position(at + 2u);
     vec2 uv;
     COUNT_TEST(OBJECT_MESH);
-    float t = intersect_watertight(wr, o, mesh_vertex(m, idx.x), mesh_vertex(m, idx.y), mesh_vertex(m, idx.z),
-                                   max(c.entry, t0), c.exit, uv);
+    float t = intersect_watertight(wr, o, v0.xyz, v1.xyz, v2.xyz, max(c.entry, t0), c.exit, uv);
     if (t >= 0.0 && t < c.exit && t < t1) {
-        transmit *= crossing_filter(mesh_material(inst, m, tri, object_material));
+        // The MTL slot is the third position's w.
+        transmit *= crossing_filter(mesh_slot_material(inst, m, uint(v2.w), object_material));
         return max(transmit.r, max(transmit.g, transmit.b)) <= 0.0;
     }
     return false;
@@ -342,13 +367,13 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
         return transmit;
     }
     WatertightRay wr = watertight_ray(d);
-    uint tri;
-    while (candidates_next(mesh_accel(), m.grid, m.tree, c, tri)) {
-        if (mesh_cross(inst, m, object_material, wr, o, t0, t1, tri, c, transmit)) {
+    uint reference;
+    while (candidates_next(mesh_accel(), m.grid, m.tree, c, reference)) {
+        if (mesh_cross(inst, m, object_material, wr, o, t0, t1, reference, c, transmit)) {
             return vec3(0.0);
         }
-        if (candidates_next_in_leaf(mesh_accel(), c, tri) &&
-            mesh_cross(inst, m, object_material, wr, o, t0, t1, tri, c, transmit)) {
+        if (candidates_next_in_leaf(mesh_accel(), c, reference) &&
+            mesh_cross(inst, m, object_material, wr, o, t0, t1, reference, c, transmit)) {
             return vec3(0.0);
         }
     }
@@ -377,8 +402,9 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, 1.0, c)) {
         return transmit;
     }
-    uint index;
-    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, index)) {
+    uint reference;
+    while (candidates_next(top_accel(), frame.top_grid, frame.top_tree, c, reference)) {
+        uint index = grid_reference(reference);
         uint kind = object_at(index).kind;
         if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
             GpuInstance inst = instance_at(object_at(index).instance);

@@ -29,6 +29,10 @@ struct GpuMesh {
     uint triangle_base;
     uint material_base;    // first MTL material, or 0xffffffff
     uint has_normals;
+    uint triplet_base;     // first vertex triplet in the position array
+    uint pad0;
+    uint pad1;
+    uint pad2;
 };
 
 // Rust: gpu::GpuInstance — the transform of a mesh instance or of an analytic object.

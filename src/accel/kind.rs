@@ -62,6 +62,14 @@ impl AccelKind {
         }
     }
 
+    /// Whether the kind references every primitive from one leaf only (the BVHs), so that its
+    /// references are a permutation of the primitives. A mesh's vertex triplets are then stored
+    /// in reference order and its walk needs no reference fetch (`mesh_triplet` in
+    /// glsl/common/queries.glsl, which tests the same kinds).
+    pub fn references_once(self) -> bool {
+        matches!(self, AccelKind::Bvh | AccelKind::Bvh4 | AccelKind::Bvh8)
+    }
+
     /// Parses [`AccelKind::name`].
     pub fn parse(text: &str) -> Option<AccelKind> {
         Self::ALL.into_iter().find(|k| k.name() == text)

@@ -187,7 +187,7 @@ pub const TEXEL_QUEUES: u32 = 2048;
 pub const GPU_OBJECT_BYTES: u32 = 80;
 pub const GPU_MATERIAL_BYTES: u32 = 96;
 pub const GPU_LIGHT_BYTES: u32 = 96;
-pub const GPU_MESH_BYTES: u32 = 144;
+pub const GPU_MESH_BYTES: u32 = 160;
 pub const GPU_INSTANCE_BYTES: u32 = 112;
 /// Every `GEOMETRY_ARRAY_*` bit.
 pub const GEOMETRY_ARRAYS_ALL: u32 = GEOMETRY_ARRAY_POSITIONS

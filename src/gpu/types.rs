@@ -89,8 +89,8 @@ pub struct GpuTree {
     pub nodes: [u32; 4],
 }
 
-/// A triangle mesh stored once: where its vertices and triangles start, and its acceleration
-/// structure (the grid or the tree, as `SPEC_ACCELS` says).
+/// A triangle mesh stored once: where its vertices, triangles and triangle vertex triplets
+/// start, and its acceleration structure (the grid or the tree, as `SPEC_ACCELS` says).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuMesh {
@@ -101,6 +101,13 @@ pub struct GpuMesh {
     /// Index of the mesh's first MTL material in the material array; `u32::MAX` for none.
     pub material_base: u32,
     pub has_normals: u32,
+    /// Index in the position array of the first of the mesh's vertex triplets, three
+    /// positions per triangle, which the ray queries test
+    /// (`render::geometry::append_triplets`).
+    pub triplet_base: u32,
+    pub pad0: u32,
+    pub pad1: u32,
+    pub pad2: u32,
 }
 
 /// The transform of an object (rows of 3×4 matrices): a mesh instance, or an analytic object

@@ -45,7 +45,10 @@ pub struct SceneGeometry {
     pub instances: Vec<GpuInstance>,
     /// The scene's materials followed by every mesh's MTL materials.
     pub materials: Vec<GpuMaterial>,
+    /// Every mesh's vertex positions (w = 1), then every mesh's vertex triplets
+    /// ([`GpuMesh::triplet_base`], `append_triplets`).
     pub positions: Vec<[f32; 4]>,
+    /// Each mesh's vertex normals, by the same index as its vertex positions.
     pub normals: Vec<[f32; 4]>,
     /// Vertex indices (relative to the mesh's first vertex) and MTL material slot.
     pub triangles: Vec<[u32; 4]>,
@@ -636,6 +639,44 @@ fn record(
     o
 }
 
+/// Appends the vertex triplets that the ray queries test a mesh's triangles from: for each
+/// triangle, its three object-space positions, one load each. The triangle's index is split
+/// over the first two positions' w, as its index ÷ 4096 and its index mod 4096: whole floats,
+/// exact for any u32 (`mesh_triplet_triangle` in glsl/common/queries.glsl). Its MTL slot is
+/// in the third's w, exact below [`MAX_MATERIALS`](crate::scene::mesh::MAX_MATERIALS).
+///
+/// `order` is the mesh structure's references where each triangle is referenced once
+/// ([`AccelKind::references_once`]): the triplets follow them, so that a walk finds a
+/// candidate's triplet from its reference's position, with no fetch. Without it they follow the
+/// triangles, and a walk fetches the reference first.
+fn append_triplets(
+    mesh: &crate::scene::Mesh,
+    order: Option<&[u32]>,
+    positions: &mut Vec<[f32; 4]>,
+) {
+    let all: Vec<u32>;
+    let order = match order {
+        Some(order) => order,
+        None => {
+            all = (0..mesh.triangles.len() as u32).collect();
+            &all
+        }
+    };
+    positions.reserve(3 * order.len());
+    for &tri in order {
+        let t = mesh.triangles[tri as usize];
+        let slot = mesh
+            .triangle_materials
+            .get(tri as usize)
+            .copied()
+            .unwrap_or(0);
+        let w = [(tri >> 12) as f32, (tri & 4095) as f32, slot as f32];
+        for k in 0..3 {
+            positions.push(mesh.positions[t[k] as usize].extend(w[k]).to_array());
+        }
+    }
+}
+
 /// Builds every acceleration structure, of the kinds `accels` says, and flattens the scene for
 /// upload; `density` is the grids' λ.
 pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry {
@@ -645,11 +686,13 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
         ..Default::default()
     };
     g.stats.accels = accels;
+    let mut triplets = Vec::new();
     for mesh in &scene.meshes {
         let triangles = Triangles {
             positions: &mesh.positions,
             triangles: &mesh.triangles,
         };
+        let first_reference = g.references.len();
         let arrays = AccelArrays {
             cells: &mut g.cells,
             references: &mut g.references,
@@ -666,6 +709,13 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
             g.materials.extend(super::pack::materials(&mesh.materials));
             base
         };
+        // Counted from the first triplet until they follow the vertices below.
+        let triplet_base = triplets.len() as u32;
+        let order = accels
+            .mesh
+            .references_once()
+            .then(|| &g.references[first_reference..]);
+        append_triplets(mesh, order, &mut triplets);
         g.meshes.push(GpuMesh {
             grid: gpu_grid,
             tree: gpu_tree,
@@ -673,6 +723,8 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
             triangle_base: g.triangles.len() as u32,
             material_base,
             has_normals: (!mesh.normals.is_empty()) as u32,
+            triplet_base,
+            ..Default::default()
         });
         g.positions
             .extend(mesh.positions.iter().map(|p| p.extend(1.0).to_array()));
@@ -692,6 +744,12 @@ pub fn build(scene: &Scene, density: f32, accels: AccelChoice) -> SceneGeometry 
         g.stats.mesh_grids.push(stats);
         g.stats.mesh_resolutions.push(resolution);
     }
+    // Every mesh's triplets follow every mesh's vertices, whose normals share their indices.
+    let vertices = g.positions.len() as u32;
+    for m in &mut g.meshes {
+        m.triplet_base += vertices;
+    }
+    g.positions.append(&mut triplets);
 
     let mut owned = Owned {
         base: scene.objects.len() as u32,
@@ -815,6 +873,63 @@ mod tests {
             object_test_cost(1 << OBJECT_SPHERE | crate::gpu::SCENE_KINDS_TRANSFORMED),
             5.0
         );
+    }
+
+    /// Every mesh's triplets follow every mesh's vertices and hold each triangle's three
+    /// positions, its index and its MTL slot: in reference order, each triangle once, where
+    /// the kind references a triangle once; else in triangle order.
+    #[test]
+    fn triplets_hold_each_triangle_in_the_walks_order() {
+        let bunny = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/meshes/bunny.obj");
+        let text = format!(
+            "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n[[objects]]\ntype = \"mesh\"\npath = \"{bunny}\"\n"
+        );
+        let mut scene = Scene::from_toml(&text, std::path::Path::new("unit.toml")).unwrap();
+        // A second mesh, its triangles reversed, with three MTL slots.
+        let mut other = (*scene.meshes[0]).clone();
+        other.triangles.reverse();
+        other.triangle_materials = (0..other.triangles.len() as u32).map(|i| i % 3).collect();
+        other.materials = vec![Default::default(); 3];
+        scene.meshes.push(std::sync::Arc::new(other));
+        let vertices: usize = scene.meshes.iter().map(|m| m.positions.len()).sum();
+        for kind in AccelKind::ALL {
+            let g = build(
+                &scene,
+                crate::accel::DEFAULT_DENSITY,
+                AccelChoice::both(kind),
+            );
+            let mut next = vertices;
+            for (mesh, m) in scene.meshes.iter().zip(&g.meshes) {
+                assert_eq!(m.triplet_base as usize, next, "{kind:?}");
+                let n = mesh.triangles.len();
+                let order: Vec<u32> = if kind.references_once() {
+                    let first = m.tree.nodes[2] as usize;
+                    let refs = &g.references[first..first + n];
+                    let mut sorted = refs.to_vec();
+                    sorted.sort_unstable();
+                    assert!(sorted.iter().copied().eq(0..n as u32), "{kind:?}");
+                    refs.to_vec()
+                } else {
+                    (0..n as u32).collect()
+                };
+                for (k, &tri) in order.iter().enumerate() {
+                    let at = m.triplet_base as usize + 3 * k;
+                    let v = &g.positions[at..at + 3];
+                    for (c, &i) in mesh.triangles[tri as usize].iter().enumerate() {
+                        assert_eq!(v[c][..3], mesh.positions[i as usize].to_array());
+                    }
+                    assert_eq!(v[0][3] as u32 * 4096 + v[1][3] as u32, tri, "{kind:?}");
+                    let slot = mesh
+                        .triangle_materials
+                        .get(tri as usize)
+                        .copied()
+                        .unwrap_or(0);
+                    assert_eq!(v[2][3], slot as f32);
+                }
+                next += 3 * n;
+            }
+            assert_eq!(g.positions.len(), next, "{kind:?}");
+        }
     }
 
     #[test]

@@ -222,6 +222,9 @@ fn load(path: &Path, warnings: &mut Vec<String>) -> Result<Mesh> {
     })
 }
 
+/// The most MTL materials one mesh may use (2²⁴: every slot is exact as an f32).
+pub const MAX_MATERIALS: usize = 1 << 24;
+
 /// Per triangle, its index into the libraries' materials (a `default` one is added if needed);
 /// empty if there are no materials. Warns about `usemtl` names that tobj could not resolve.
 fn triangle_materials(
@@ -233,6 +236,14 @@ fn triangle_materials(
 ) -> Result<Vec<u32>> {
     if libraries.materials.is_empty() {
         return Ok(Vec::new());
+    }
+    // The ray queries read a triangle's slot as a whole float (render::geometry's triplets).
+    if libraries.materials.len() > MAX_MATERIALS {
+        let msg = format!(
+            "{} materials, more than the {MAX_MATERIALS} a mesh may have",
+            libraries.materials.len()
+        );
+        return Err(at(path, 1, 1, msg));
     }
     let mut warned = HashSet::new();
     for u in usemtl {
