@@ -490,7 +490,9 @@ impl<'a> Candidates<'a> {
 
 // ---- queries.glsl: meshes ----
 
-/// Object-space vertices of triangle `tri` of mesh `m`, and its MTL slot.
+/// Object-space vertices of triangle `tri` of mesh `m`, and its MTL slot: from the indexed
+/// triangle, where the kernels read the same floats from the mesh's vertex triplets
+/// (`render::geometry`'s `append_triplets`), so that a triplet built wrong shows as a mismatch.
 fn mesh_triangle(geometry: &SceneGeometry, m: &GpuMesh, tri: u32) -> ([V3; 3], u32) {
     let idx = geometry.triangles[(m.triangle_base + tri) as usize];
     let vertex = |i: u32| xyz(geometry.positions[(m.vertex_base + i) as usize]);
