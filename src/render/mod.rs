@@ -645,7 +645,7 @@ impl Renderer {
             accels: accels.spec_bits(),
         };
         let kernels = HostSpan::time(&mut setup_spans, "pipelines", || {
-            Kernels::new(context, variant)
+            Kernels::new(context, variant, &Stage::frame(adaptive))
         })?;
         let sets = DescriptorSets::new(
             context,

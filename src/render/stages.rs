@@ -43,8 +43,19 @@ impl Stage {
     ];
 
     /// The stages a frame records: all but any_hit, which only batch queries run. A
-    /// renderer's kernels are built for these; any_hit's on a query's first use.
+    /// renderer's kernels are built for these ([`Stage::frame`]); any_hit's on a query's first
+    /// use.
     pub const FRAME: &'static [Stage] = Stage::ALL.split_at(Stage::ALL.len() - 1).0;
+
+    /// The stages a renderer's frames record: [`Stage::FRAME`], less adaptive_rays where the
+    /// sampler is not adaptive, so that its kernel is not compiled for nothing.
+    pub fn frame(adaptive: bool) -> Vec<Stage> {
+        Stage::FRAME
+            .iter()
+            .copied()
+            .filter(|&s| adaptive || s != Stage::AdaptiveRays)
+            .collect()
+    }
 
     /// The stages of every bounce, in the order a wave records them (after its camera rays).
     pub const PER_BOUNCE: [Stage; 5] = [
@@ -193,21 +204,22 @@ pub(super) enum Groups {
 }
 
 impl Kernels {
-    /// The kernels of `variant` on `context`: those its cache holds, or new ones.
-    pub fn new(context: &Arc<Context>, variant: KernelVariant) -> Result<Arc<Kernels>> {
-        context.cached(&format!("kernels {variant:?}"), || {
-            Self::build(context, variant).map(Arc::new)
-        })
-    }
-
-    fn build(context: &Arc<Context>, variant: KernelVariant) -> Result<Kernels> {
-        let kernels = Kernels {
-            pipelines: Default::default(),
-            layout: KernelLayout::new(context)?,
-            variant,
-            device: context.device.clone(),
-        };
-        kernels.prepare(context, Stage::FRAME)?;
+    /// The kernels of `variant` on `context` (those its cache holds, or new ones), with the
+    /// pipelines of `stages` built.
+    pub fn new(
+        context: &Arc<Context>,
+        variant: KernelVariant,
+        stages: &[Stage],
+    ) -> Result<Arc<Kernels>> {
+        let kernels = context.cached(&format!("kernels {variant:?}"), || {
+            Ok(Arc::new(Kernels {
+                pipelines: Default::default(),
+                layout: KernelLayout::new(context)?,
+                variant,
+                device: context.device.clone(),
+            }))
+        })?;
+        kernels.prepare(context, stages)?;
         Ok(kernels)
     }
 
@@ -280,8 +292,8 @@ impl Kernels {
         result
     }
 
-    /// The pipeline of `stage`, which [`Kernels::prepare`] has built: [`Stage::FRAME`] with
-    /// the kernels, any_hit before a query records it.
+    /// The pipeline of `stage`, which [`Kernels::prepare`] has built: a renderer's
+    /// [`Stage::frame`] with its kernels, any_hit before a query records it.
     fn pipeline(&self, stage: Stage) -> vk::Pipeline {
         *self.pipelines[stage as usize]
             .get()
@@ -529,6 +541,9 @@ mod tests {
             .chain([Stage::AnyHit])
             .collect();
         assert_eq!(frame_and_queries, Stage::ALL);
+        assert_eq!(Stage::frame(true), Stage::FRAME);
+        assert!(!Stage::frame(false).contains(&Stage::AdaptiveRays));
+        assert_eq!(Stage::frame(false).len() + 1, Stage::FRAME.len());
         for (i, stage) in Stage::ALL.into_iter().enumerate() {
             assert_eq!(stage as usize, i, "{stage:?} indexes the pipelines");
         }
