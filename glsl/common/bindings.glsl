@@ -4,6 +4,10 @@
 #ifndef LUCH_BINDINGS_GLSL
 #define LUCH_BINDINGS_GLSL
 
+// texelFetch on a texture buffer without a sampler: a uniform texel buffer is declared as an
+// image, not as a sampled image (which SPIR-V 1.6 forbids for buffers).
+#extension GL_EXT_samplerless_texture_functions : require
+
 #include "types.glsl"
 
 #ifndef FILM_FLOAT_ATOMICS
@@ -49,11 +53,11 @@ layout(push_constant) uniform PushBlock { PushConstants pc; };
 layout(constant_id = SPEC_TEXEL_ARRAYS) const uint TEXEL_ARRAYS = 0u;
 
 // The scene arrays as 16-byte words (R32G32B32A32_UINT texels), GPU_*_BYTES / 16 per element.
-layout(set = 0, binding = BINDING_TEXEL_OBJECTS) uniform usamplerBuffer texel_objects;
-layout(set = 0, binding = BINDING_TEXEL_MATERIALS) uniform usamplerBuffer texel_materials;
-layout(set = 0, binding = BINDING_TEXEL_LIGHTS) uniform usamplerBuffer texel_lights;
-layout(set = 0, binding = BINDING_TEXEL_MESHES) uniform usamplerBuffer texel_meshes;
-layout(set = 0, binding = BINDING_TEXEL_INSTANCES) uniform usamplerBuffer texel_instances;
+layout(set = 0, binding = BINDING_TEXEL_OBJECTS) uniform utextureBuffer texel_objects;
+layout(set = 0, binding = BINDING_TEXEL_MATERIALS) uniform utextureBuffer texel_materials;
+layout(set = 0, binding = BINDING_TEXEL_LIGHTS) uniform utextureBuffer texel_lights;
+layout(set = 0, binding = BINDING_TEXEL_MESHES) uniform utextureBuffer texel_meshes;
+layout(set = 0, binding = BINDING_TEXEL_INSTANCES) uniform utextureBuffer texel_instances;
 
 // Word k of element i of a scene array of `bytes`-byte elements, as floats or as uints.
 #define TEXEL_WORD(array, bytes, i, k) texelFetch(array, int((i) * ((bytes) / 16u) + (k)))
@@ -125,12 +129,12 @@ GpuInstance instance_at(uint i) {
 
 // The queues the ray kernels read, through texel views where TEXEL_QUEUES is set (they are
 // written through their storage bindings, in an earlier dispatch).
-layout(set = 0, binding = BINDING_TEXEL_RAYS_IN) uniform usamplerBuffer texel_rays_in;
-layout(set = 0, binding = BINDING_TEXEL_HITS) uniform usamplerBuffer texel_hits;
-layout(set = 0, binding = BINDING_TEXEL_SHADOW_RAYS) uniform usamplerBuffer texel_shadow_rays;
+layout(set = 0, binding = BINDING_TEXEL_RAYS_IN) uniform utextureBuffer texel_rays_in;
+layout(set = 0, binding = BINDING_TEXEL_HITS) uniform utextureBuffer texel_hits;
+layout(set = 0, binding = BINDING_TEXEL_SHADOW_RAYS) uniform utextureBuffer texel_shadow_rays;
 // The film stages' reads of the sample film and the accumulation, likewise.
-layout(set = 0, binding = BINDING_TEXEL_FILM) uniform usamplerBuffer texel_film;
-layout(set = 0, binding = BINDING_TEXEL_ACCUM) uniform samplerBuffer texel_accum;
+layout(set = 0, binding = BINDING_TEXEL_FILM) uniform utextureBuffer texel_film;
+layout(set = 0, binding = BINDING_TEXEL_ACCUM) uniform textureBuffer texel_accum;
 
 RayItem ray_in(uint i) {
     if ((TEXEL_ARRAYS & TEXEL_QUEUES) != 0u) {

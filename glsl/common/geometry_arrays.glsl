@@ -28,12 +28,12 @@ layout(std430, set = 0, binding = BINDING_CELLS) readonly buffer CellBlock { uve
 layout(std430, set = 0, binding = BINDING_REFERENCES) readonly buffer ReferenceBlock { uint bound_references[]; };
 layout(std430, set = 0, binding = BINDING_NODES) readonly buffer NodeBlock { uvec4 bound_nodes[]; };
 
-layout(set = 0, binding = BINDING_TEXEL_POSITIONS) uniform samplerBuffer texel_positions;
-layout(set = 0, binding = BINDING_TEXEL_NORMALS) uniform samplerBuffer texel_normals;
-layout(set = 0, binding = BINDING_TEXEL_TRIANGLES) uniform usamplerBuffer texel_triangles;
-layout(set = 0, binding = BINDING_TEXEL_CELLS) uniform usamplerBuffer texel_cells;
-layout(set = 0, binding = BINDING_TEXEL_REFERENCES) uniform usamplerBuffer texel_references;
-layout(set = 0, binding = BINDING_TEXEL_NODES) uniform usamplerBuffer texel_nodes;
+layout(set = 0, binding = BINDING_TEXEL_POSITIONS) uniform textureBuffer texel_positions;
+layout(set = 0, binding = BINDING_TEXEL_NORMALS) uniform textureBuffer texel_normals;
+layout(set = 0, binding = BINDING_TEXEL_TRIANGLES) uniform utextureBuffer texel_triangles;
+layout(set = 0, binding = BINDING_TEXEL_CELLS) uniform utextureBuffer texel_cells;
+layout(set = 0, binding = BINDING_TEXEL_REFERENCES) uniform utextureBuffer texel_references;
+layout(set = 0, binding = BINDING_TEXEL_NODES) uniform utextureBuffer texel_nodes;
 
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer Vec4Array { vec4 items[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer UVec4Array { uvec4 items[]; };
