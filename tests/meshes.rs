@@ -495,6 +495,67 @@ fn instanced_meshes_with_analytic_objects_match_brute_force() {
     check_accels(&scene, &rays, "instances", true);
 }
 
+/// A top level of one mesh instance is not walked (SCENE_KINDS_ONE_MESH): the queries walk the
+/// mesh alone. Its hits must be those the top level's walk finds, to the bit: the same
+/// instance beside a small sphere that no ray meets, which keeps the walk, through every kind
+/// at both levels.
+#[test]
+fn a_lone_mesh_instance_hits_as_the_top_levels_walk_does() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    let bunny = load("scenes/meshes/bunny.obj");
+    let placed = Affine3A::from_scale_rotation_translation(
+        Vec3::new(1.0, 0.6, 1.3),
+        Quat::from_axis_angle(Vec3::new(1.0, 1.0, 0.0).normalize(), 0.7),
+        Vec3::new(-0.5, 0.2, 0.0),
+    );
+    let alone = scene_of(vec![bunny.clone()], vec![mesh_object(0, placed)]);
+    let mut objects = vec![mesh_object(0, placed)];
+    objects.push(Object::new(
+        Shape::Sphere(Sphere {
+            center: Vec3::new(0.0, -400.0, 0.0),
+            radius: 0.01,
+        }),
+        0,
+    ));
+    let walked = scene_of(vec![bunny], objects);
+    let (lo, hi) = alone.object_bounds(0).unwrap();
+    let rays = rays_for(&alone, &mut Rng(0x1e0e_0005), lo, hi, RAYS / 4);
+    for kind in AccelKind::ALL {
+        let options = || RenderOptions {
+            accel: Some(AccelChoice::both(kind)),
+            ..Default::default()
+        };
+        let one = Renderer::new(&context, &alone, options()).expect("renderer");
+        let two = Renderer::new(&context, &walked, options()).expect("renderer");
+        for any_hit in [false, true] {
+            let a: Vec<HitItem> = one.intersect(&rays, any_hit).expect("hits");
+            let b: Vec<HitItem> = two.intersect(&rays, any_hit).expect("hits");
+            let hits = a.iter().filter(|h| h.t >= 0.0).count();
+            assert!(hits > rays.len() / 10, "{kind:?}: only {hits} hits");
+            for (k, (a, b)) in a.iter().zip(&b).enumerate() {
+                let key = |h: &HitItem| {
+                    (
+                        h.t.to_bits(),
+                        h.object,
+                        h.primitive,
+                        h.u.to_bits(),
+                        h.v.to_bits(),
+                    )
+                };
+                assert_eq!(
+                    key(a),
+                    key(b),
+                    "{kind:?} any_hit {any_hit} ray {k}: {:?}",
+                    rays[k]
+                );
+            }
+        }
+        common::assert_no_validation_messages(&context);
+    }
+}
+
 #[test]
 fn bunny_silhouette_matches_reference_mask() {
     let Some(context) = common::context() else {

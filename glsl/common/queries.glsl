@@ -191,6 +191,46 @@ float tie_end(float t_best, int best) {
     return best >= 0 ? uintBitsToFloat(floatBitsToUint(t_best) + 1u) : t_best;
 }
 
+// The closest hit on mesh instance `index` (an object of the top level) over [tmin, tmax] of
+// the ray o + t·d, where it beats the best so far (hit_wins): it becomes the best, and true.
+bool instance_closest(uint index, vec3 o, vec3 d, float tmin, float tmax, inout float t_best, inout int best,
+                      inout uint primitive, inout vec2 uv_best) {
+    GpuInstance inst = instance_at(object_at(index).instance);
+    vec3 lo, ld;
+    instance_ray_at(inst, o, d, lo, ld);
+    float t_local = tmax;
+    uint tri;
+    vec2 uv;
+    if (mesh_closest(mesh_at(inst.mesh), lo, ld, tmin, false, t_local, tri, uv) && t_local > 0.0 &&
+        hit_wins(t_local, int(index), tri, t_best, best, primitive)) {
+        t_best = t_local;
+        primitive = tri;
+        uv_best = uv;
+        best = int(index);
+        return true;
+    }
+    return false;
+}
+
+// Whether mesh instance `index` lies on the ray o + t·d for t in [tmin, tmax].
+bool instance_occluded(uint index, vec3 o, vec3 d, float tmin, float tmax) {
+    GpuInstance inst = instance_at(object_at(index).instance);
+    vec3 lo, ld;
+    instance_ray_at(inst, o, d, lo, ld);
+    float t_local = tmax;
+    uint tri;
+    vec2 uv;
+    return mesh_closest(mesh_at(inst.mesh), lo, ld, tmin, true, t_local, tri, uv) && t_local > 0.0;
+}
+
+// Whether the top level is one mesh instance (SCENE_KINDS_ONE_MESH): the queries then walk its
+// mesh alone, over the whole segment, with no walk of the top level (the mesh's tree bounds
+// it). On SIMD implementations such as lavapipe the mesh's walk so runs outside the top
+// level's loop, with none of that walk's state or code around it.
+bool top_is_one_mesh() {
+    return scene_has(OBJECT_MESH) && frame_uses(SCENE_KINDS_ONE_MESH);
+}
+
 // Nearest hit over the scene in (0, tmax): object index or -1, with t, the primitive (a mesh's
 // triangle, or the part of an analytic object's surface) and a triangle's barycentrics. A tie
 // goes to the lower object index, then the lower primitive (hit_wins).
@@ -209,6 +249,10 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
             t_best = t;
             best = int(planes[p]);
         }
+    }
+    if (top_is_one_mesh()) {
+        instance_closest(frame.top_object.x, o, d, 0.0, t_best, t_best, best, primitive, uv_best);
+        return best;
     }
     Candidates c;
     if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, t_best, c)) {
@@ -237,20 +281,10 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
                 candidates_limit(top_accel(), c, t_best);
             }
         } else if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
-            GpuInstance inst = instance_at(object_at(index).instance);
-            vec3 lo, ld;
-            instance_ray_at(inst, o, d, lo, ld);
             // Hits before this cell were searched in the earlier cells, which reference the
             // instance too (it is referenced by every cell its bounds overlap).
-            float t_local = min(t_best, c.exit);
-            uint tri;
-            vec2 uv;
-            if (mesh_closest(mesh_at(inst.mesh), lo, ld, max(c.entry, 0.0), false, t_local, tri, uv) && t_local > 0.0 &&
-                hit_wins(t_local, int(index), tri, t_best, best, primitive)) {
-                t_best = t_local;
-                primitive = tri;
-                uv_best = uv;
-                best = int(index);
+            if (instance_closest(index, o, d, max(c.entry, 0.0), min(t_best, c.exit), t_best, best, primitive,
+                                 uv_best)) {
                 candidates_limit(top_accel(), c, t_best);
             }
         } else if (scene_has_crossed()) {
@@ -284,6 +318,9 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
             return true;
         }
     }
+    if (top_is_one_mesh()) {
+        return instance_occluded(frame.top_object.x, o, d, 0.0, tmax);
+    }
     Candidates c;
     if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, tmax, c)) {
         return false;
@@ -305,13 +342,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
                 }
             }
         } else if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
-            GpuInstance inst = instance_at(object_at(index).instance);
-            vec3 lo, ld;
-            instance_ray_at(inst, o, d, lo, ld);
-            float t_local = min(tmax, c.exit);
-            uint tri;
-            vec2 uv;
-            if (mesh_closest(mesh_at(inst.mesh), lo, ld, max(c.entry, 0.0), true, t_local, tri, uv) && t_local > 0.0) {
+            if (instance_occluded(index, o, d, max(c.entry, 0.0), min(tmax, c.exit))) {
                 return true;
             }
         } else if (scene_has_crossed()) {
@@ -380,6 +411,15 @@ vec3 mesh_transmittance(GpuInstance inst, GpuMesh m, uint object_material, vec3 
     return transmit;
 }
 
+// Light passing through mesh instance `index` (an object of the top level) between t in
+// [t0, t1) of the ray o + t·d.
+vec3 instance_transmittance(uint index, vec3 o, vec3 d, float t0, float t1) {
+    GpuInstance inst = instance_at(object_at(index).instance);
+    vec3 lo, ld;
+    instance_ray_at(inst, o, d, lo, ld);
+    return mesh_transmittance(inst, mesh_at(inst.mesh), object_at(index).material, lo, ld, t0, t1);
+}
+
 // Light that passes from o to o + d (t in (0, 1)). Opaque shadows: any surface blocks, and the
 // walk stops at the first. Filtered shadows: every surface crossing multiplies the light by its
 // material's kt·Ot (as POV-Ray's filter does), so a closed glass solid, crossed twice, casts a
@@ -398,6 +438,9 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
         return vec3(0.0);
     }
+    if (top_is_one_mesh()) {
+        return transmit * instance_transmittance(frame.top_object.x, o, d, 0.0, 1.0);
+    }
     Candidates c;
     if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, 1.0, c)) {
         return transmit;
@@ -407,11 +450,7 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
         uint index = grid_reference(reference);
         uint kind = object_at(index).kind;
         if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
-            GpuInstance inst = instance_at(object_at(index).instance);
-            vec3 lo, ld;
-            instance_ray_at(inst, o, d, lo, ld);
-            transmit *= mesh_transmittance(inst, mesh_at(inst.mesh), object_at(index).material, lo, ld, max(c.entry, 0.0),
-                                           min(c.exit, 1.0));
+            transmit *= instance_transmittance(index, o, d, max(c.entry, 0.0), min(c.exit, 1.0));
         } else if (scene_has_crossed() || is_swept(kind)) {
             COUNT_TEST(kind);
             // Each crossing is counted once, in the cell whose [entry, exit) holds it.

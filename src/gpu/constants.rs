@@ -112,6 +112,11 @@ pub const SCENE_KINDS_TRANSMISSIONS: u32 = 1 << 19;
 /// analytic kind other than the plane (tested apart), the CSG and the blob (swept). Without it
 /// the queries have no such test; a CSG's leaves of those kinds are crossed by its sweep.
 pub const SCENE_KINDS_CROSSED: u32 = 1 << 18;
+/// The top level is one object, a mesh instance (`SceneGeometry::top_mesh`, whose index is
+/// `FrameParams::top_object`): the queries walk its mesh alone, with no top-level walk (the
+/// mesh's tree bounds it), so that on SIMD implementations the mesh walk runs outside the top
+/// level's loop.
+pub const SCENE_KINDS_ONE_MESH: u32 = 1 << 17;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;
 /// Waves whose statistics one submission keeps apart (for per-wave overflow handling).
@@ -358,6 +363,7 @@ pub const SHADER_DEFINES: &[(&str, u32)] = &[
     ("SCENE_KINDS_REFLECTIONS", SCENE_KINDS_REFLECTIONS),
     ("SCENE_KINDS_TRANSMISSIONS", SCENE_KINDS_TRANSMISSIONS),
     ("SCENE_KINDS_CROSSED", SCENE_KINDS_CROSSED),
+    ("SCENE_KINDS_ONE_MESH", SCENE_KINDS_ONE_MESH),
     ("GEOMETRY_ARRAY_POSITIONS", GEOMETRY_ARRAY_POSITIONS),
     ("GEOMETRY_ARRAY_NORMALS", GEOMETRY_ARRAY_NORMALS),
     ("GEOMETRY_ARRAY_TRIANGLES", GEOMETRY_ARRAY_TRIANGLES),

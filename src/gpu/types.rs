@@ -55,6 +55,9 @@ pub struct FrameParams {
     pub fog: [f32; 4],
     /// x fog height falloff h (0: uniform fog); yzw unused.
     pub fog_height: [f32; 4],
+    /// x the top level's one object where it is a mesh instance (`SCENE_KINDS_ONE_MESH`),
+    /// else 0; yzw unused.
+    pub top_object: [u32; 4],
 }
 
 /// A uniform grid: bounds, resolution and where its cells and references start in the shared
@@ -350,7 +353,7 @@ pub struct PushConstants {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<FrameParams>() == 416);
+    assert!(std::mem::size_of::<FrameParams>() == 432);
     assert!(std::mem::size_of::<GpuGrid>() == 80);
     assert!(std::mem::size_of::<GpuTree>() == 48);
     assert!(std::mem::size_of::<GpuMesh>() == super::GPU_MESH_BYTES as usize);

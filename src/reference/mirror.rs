@@ -536,6 +536,49 @@ fn mesh_closest(
     found
 }
 
+/// `instance_closest`: the closest hit on mesh instance `index` (an object of the top level)
+/// over [tmin, tmax] of the ray `o + t·d`, where it beats the best so far (`hit_wins`): it
+/// becomes the best, and true.
+#[allow(clippy::too_many_arguments)]
+fn instance_closest(
+    geometry: &SceneGeometry,
+    index: u32,
+    o: V3,
+    d: V3,
+    (tmin, tmax): (f32, f32),
+    best: &mut (f32, i64, u32, [f32; 2]),
+    cost: &mut Cost,
+) -> bool {
+    let inst = &geometry.instances[geometry.objects[index as usize].instance as usize];
+    let (lo, ld) = instance_ray(inst, o, d);
+    let mesh = &geometry.meshes[inst.mesh as usize];
+    let mut local = (tmax, 0, [0.0; 2]);
+    if mesh_closest(geometry, mesh, lo, ld, tmin, false, &mut local, cost)
+        && local.0 > 0.0
+        && hit_wins(local.0, index, local.1, best.0, best.1, best.2)
+    {
+        *best = (local.0, index as i64, local.1, local.2);
+        return true;
+    }
+    false
+}
+
+/// `instance_occluded`: whether mesh instance `index` lies on `o + t·d` for t in [tmin, tmax].
+fn instance_occluded(
+    geometry: &SceneGeometry,
+    index: u32,
+    o: V3,
+    d: V3,
+    (tmin, tmax): (f32, f32),
+    cost: &mut Cost,
+) -> bool {
+    let inst = &geometry.instances[geometry.objects[index as usize].instance as usize];
+    let (lo, ld) = instance_ray(inst, o, d);
+    let mesh = &geometry.meshes[inst.mesh as usize];
+    let mut local = (tmax, 0, [0.0; 2]);
+    mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, cost) && local.0 > 0.0
+}
+
 // ---- queries.glsl: analytic objects ----
 
 /// An object's first crossing: t, the part crossed and a triangle's barycentrics.
@@ -684,6 +727,13 @@ pub fn scene_closest(
             v: uv[1],
         })
     };
+    // `top_is_one_mesh`: the mesh's walk alone, over the whole segment.
+    if let Some(index) = geometry.top_mesh() {
+        let mut found = (t_best, best, triangle, uv_best);
+        instance_closest(geometry, index, o, d, (0.0, t_best), &mut found, &mut cost);
+        let (t, best, triangle, uv) = found;
+        return (hit(best, t, triangle, uv), cost);
+    }
     let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, t_best, &mut cost) else {
         return (hit(best, t_best, triangle, uv_best), cost);
     };
@@ -712,19 +762,12 @@ pub fn scene_closest(
                 c.limit(t_best);
             }
         } else if obj.kind == OBJECT_MESH {
-            let inst = &geometry.instances[obj.instance as usize];
-            let (lo, ld) = instance_ray(inst, o, d);
-            let mesh = &geometry.meshes[inst.mesh as usize];
             // Hits before this cell were searched in the earlier cells, which reference the
             // instance too.
-            let mut local = (min(t_best, c.exit), 0, [0.0; 2]);
-            let tmin = max(c.entry, 0.0);
-            if mesh_closest(geometry, mesh, lo, ld, tmin, false, &mut local, &mut cost)
-                && local.0 > 0.0
-                && hit_wins(local.0, index, local.1, t_best, best, triangle)
-            {
-                (t_best, triangle, uv_best) = local;
-                best = index as i64;
+            let range = (max(c.entry, 0.0), min(t_best, c.exit));
+            let mut found = (t_best, best, triangle, uv_best);
+            if instance_closest(geometry, index, o, d, range, &mut found, &mut cost) {
+                (t_best, best, triangle, uv_best) = found;
                 c.limit(t_best);
             }
         } else {
@@ -769,6 +812,10 @@ pub fn scene_occluded(
             return (true, cost);
         }
     }
+    if let Some(index) = geometry.top_mesh() {
+        let occluded = instance_occluded(geometry, index, o, d, (0.0, tmax), &mut cost);
+        return (occluded, cost);
+    }
     let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, tmax, &mut cost) else {
         return (false, cost);
     };
@@ -785,12 +832,8 @@ pub fn scene_occluded(
                 object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()
             }
         } else if obj.kind == OBJECT_MESH {
-            let inst = &geometry.instances[obj.instance as usize];
-            let (lo, ld) = instance_ray(inst, o, d);
-            let mesh = &geometry.meshes[inst.mesh as usize];
-            let mut local = (min(tmax, c.exit), 0, [0.0; 2]);
-            let tmin = max(c.entry, 0.0);
-            mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, &mut cost) && local.0 > 0.0
+            let range = (max(c.entry, 0.0), min(tmax, c.exit));
+            instance_occluded(geometry, index, o, d, range, &mut cost)
         } else {
             cost.tests += 1;
             object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()
@@ -889,26 +932,34 @@ pub fn shadow_transmittance(
     if blocked(transmit) {
         return ([0.0; 3], cost);
     }
+    // `instance_transmittance`
+    let through_instance = |index: u32, (t0, t1): (f32, f32), cost: &mut Cost| {
+        let obj = &geometry.objects[index as usize];
+        let inst = &geometry.instances[obj.instance as usize];
+        let (lo, ld) = instance_ray(inst, o, d);
+        mesh_transmittance(
+            geometry,
+            shadow_mode,
+            inst,
+            obj.material,
+            lo,
+            ld,
+            t0,
+            t1,
+            cost,
+        )
+    };
+    if let Some(index) = geometry.top_mesh() {
+        let f = through_instance(index, (0.0, 1.0), &mut cost);
+        return (mul3(transmit, f), cost);
+    }
     let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, 1.0, &mut cost) else {
         return (transmit, cost);
     };
     while let Some(index) = c.next(&mut cost) {
         let obj = &geometry.objects[index as usize];
         if obj.kind == OBJECT_MESH {
-            let inst = &geometry.instances[obj.instance as usize];
-            let (lo, ld) = instance_ray(inst, o, d);
-            let (t0, t1) = (max(c.entry, 0.0), min(c.exit, 1.0));
-            let f = mesh_transmittance(
-                geometry,
-                shadow_mode,
-                inst,
-                obj.material,
-                lo,
-                ld,
-                t0,
-                t1,
-                &mut cost,
-            );
+            let f = through_instance(index, (max(c.entry, 0.0), min(c.exit, 1.0)), &mut cost);
             transmit = mul3(transmit, f);
         } else {
             cost.tests += 1;

@@ -164,8 +164,14 @@ impl SceneGeometry {
         } else {
             0
         };
+        let one_mesh = if self.top_mesh().is_some() {
+            crate::gpu::SCENE_KINDS_ONE_MESH
+        } else {
+            0
+        };
         moving
             | crossed
+            | one_mesh
             | self.objects.iter().fold(0, |bits, o| {
                 // A mesh instance always has an instance record; TRANSFORMED is about
                 // the analytic objects'.
@@ -177,6 +183,18 @@ impl SceneGeometry {
                 };
                 bits | (1 << o.kind) | transformed
             })
+    }
+
+    /// The top level's one object where the top level holds one object only and it is a mesh
+    /// instance (planes are tested apart from the top level): the queries then walk its mesh
+    /// alone ([`SCENE_KINDS_ONE_MESH`](crate::gpu::SCENE_KINDS_ONE_MESH)).
+    pub fn top_mesh(&self) -> Option<u32> {
+        let mut top = (0..self.scene_objects as u32)
+            .filter(|&i| self.objects[i as usize].kind != crate::gpu::OBJECT_PLANE);
+        match (top.next(), top.next()) {
+            (Some(i), None) if self.objects[i as usize].kind == crate::gpu::OBJECT_MESH => Some(i),
+            _ => None,
+        }
     }
 
     /// The `SPEC_TRANSFORMED_KINDS` bits: the analytic kinds of the records (CSG leaves
@@ -878,6 +896,43 @@ mod tests {
     /// Every mesh's triplets follow every mesh's vertices and hold each triangle's three
     /// positions, its index and its MTL slot: in reference order, each triangle once, where
     /// the kind references a triangle once; else in triangle order.
+    /// The top level is walked unless it holds one object only and that is a mesh instance:
+    /// planes are tested apart and do not count; a second instance, an analytic object or a
+    /// lone analytic object keep the walk.
+    #[test]
+    fn the_top_level_is_one_mesh_only_for_a_lone_mesh_instance() {
+        use crate::gpu::SCENE_KINDS_ONE_MESH;
+        let bunny = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/meshes/bunny.obj");
+        let mesh = format!("[[objects]]\ntype = \"mesh\"\npath = \"{bunny}\"\n");
+        let plane = "[[objects]]\ntype = \"plane\"\npoint = [0, -1, 0]\nnormal = [0, 1, 0]\n";
+        let sphere = "[[objects]]\ntype = \"sphere\"\ncenter = [3, 0, 0]\nradius = 1\n";
+        let camera = "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n";
+        let cases = [
+            (mesh.clone(), Some(0)),
+            (format!("{plane}{mesh}"), Some(1)),
+            (format!("{plane}{mesh}{plane}"), Some(1)),
+            (format!("{mesh}{mesh}"), None),
+            (format!("{mesh}{sphere}"), None),
+            (sphere.to_string(), None),
+            (format!("{plane}{sphere}"), None),
+            (plane.to_string(), None),
+        ];
+        for (objects, top_mesh) in cases {
+            let text = format!("{camera}{objects}");
+            let scene = Scene::from_toml(&text, std::path::Path::new("unit.toml")).unwrap();
+            for kind in AccelKind::ALL {
+                let g = build(
+                    &scene,
+                    crate::accel::DEFAULT_DENSITY,
+                    AccelChoice::both(kind),
+                );
+                assert_eq!(g.top_mesh(), top_mesh, "{kind:?}: {objects}");
+                let bit = g.scene_kinds() & SCENE_KINDS_ONE_MESH != 0;
+                assert_eq!(bit, top_mesh.is_some(), "{kind:?}: {objects}");
+            }
+        }
+    }
+
     #[test]
     fn triplets_hold_each_triangle_in_the_walks_order() {
         let bunny = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/meshes/bunny.obj");
