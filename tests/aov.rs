@@ -368,8 +368,88 @@ fn csg_and_blob_costs_with_shadows_through_trees_equal_the_cpu_mirror() {
     }
 }
 
+/// A floor and one glass bunny instance, turned and scaled: the top level is that instance
+/// alone and is not walked (`SCENE_KINDS_ONE_MESH`). Camera and filtered shadow rays' cells and
+/// tests still equal the CPU mirror's, through every kind, and the mesh's walk is all the
+/// cells there are.
+#[test]
+fn lone_mesh_costs_with_shadows_equal_the_cpu_mirror() {
+    let Some(context) = common::context() else {
+        return;
+    };
+    for kind in AccelKind::ALL {
+        eprintln!("accel {}", kind.name());
+        let mut scene = common::scene(&format!(
+            r#"
+            [camera]
+            position = [0, 3, 7]
+            look_at = [0, 0.8, 0]
+            fov = 40
+            width = 80
+            height = 60
+            [render]
+            max_depth = 0
+            shadows = "filtered"
+            [materials.glass]
+            diffuse = 0.2
+            transmissivity = 0.7
+            ior = 1.5
+            {LIGHTS}
+            [[objects]]
+            type = "plane"
+            point = [0, -0.5, 0]
+            normal = [0, 1, 0]
+            [[objects]]
+            type = "mesh"
+            path = "scenes/meshes/bunny.obj"
+            rotate = {{ axis = [0, 1, 0], degrees = 25 }}
+            scale = [14, 12, 14]
+            translate = [0, -0.9, 0]
+            material = "glass"
+            "#
+        ));
+        scene.render.accel = Some(AccelChoice::both(kind));
+        let geometry = geometry::build(
+            &scene,
+            luch::accel::DEFAULT_DENSITY,
+            AccelChoice::both(kind),
+        );
+        assert_eq!(geometry.top_mesh(), Some(1));
+        let (totals, shadows, pixels, _) = check_costs_with_shadows(&context, &scene);
+        assert!(shadows > pixels / 2, "{shadows} shadow rays");
+        let mesh_tests = totals.kind_tests[luch::gpu::OBJECT_MESH as usize];
+        assert!(mesh_tests > pixels as u64, "{mesh_tests} triangle tests");
+        assert!(totals.cells > pixels as u64, "{} cells", totals.cells);
+    }
+}
+
 fn check_csg_and_blob_costs(context: &Arc<Context>, scene: Scene) {
-    let renderer = Renderer::new(context, &scene, aov_options()).expect("renderer");
+    let (totals, shadows, pixels, shadow_intervals) = check_costs_with_shadows(context, &scene);
+    // The CSGs and blobs were tested, and sweeps ran for camera and shadow rays alike.
+    for kind in [
+        luch::gpu::OBJECT_CSG,
+        luch::gpu::OBJECT_BLOB,
+        luch::gpu::OBJECT_QUADRIC,
+    ] {
+        assert!(totals.kind_tests[kind as usize] > 0, "kind {kind} untested");
+    }
+    assert!(shadows > pixels / 2, "{shadows} shadow rays");
+    assert!(
+        totals.intervals > shadow_intervals && shadow_intervals > 0,
+        "{} intervals, {shadow_intervals} on shadow rays",
+        totals.intervals
+    );
+}
+
+/// Renders `scene` with AOVs in one wave and checks every pixel's cells, tests and intervals
+/// (its camera ray's and its shadow rays') against the CPU mirror's on the GPU's own rays, and
+/// the frame's totals against their sum. Returns the totals, the shadow rays, the pixels and
+/// the intervals on shadow rays.
+fn check_costs_with_shadows(
+    context: &Arc<Context>,
+    scene: &Scene,
+) -> (luch::render::CostTotals, usize, usize, u64) {
+    let renderer = Renderer::new(context, scene, aov_options()).expect("renderer");
     let frame = renderer.render().expect("render");
     let rays = renderer.camera_rays().expect("camera rays");
     let shadows = renderer.shadow_queue().expect("shadow queue");
@@ -386,7 +466,7 @@ fn check_csg_and_blob_costs(context: &Arc<Context>, scene: Scene) {
         ShadowMode::Opaque => SHADOWS_OPAQUE,
     };
     let geometry = geometry::build(
-        &scene,
+        scene,
         luch::accel::DEFAULT_DENSITY,
         scene.render.accel.unwrap_or_default(),
     );
@@ -442,28 +522,12 @@ fn check_csg_and_blob_costs(context: &Arc<Context>, scene: Scene) {
         mismatches.len(),
         aov.len()
     );
-    // The CSGs and blobs were tested, and sweeps ran for camera and shadow rays alike.
     let totals = frame.stats.costs.expect("an AOV frame has cost totals");
     assert_eq!(
         (totals.cells, totals.tests, totals.intervals),
         (cells, tests, intervals)
     );
-    for kind in [
-        luch::gpu::OBJECT_CSG,
-        luch::gpu::OBJECT_BLOB,
-        luch::gpu::OBJECT_QUADRIC,
-    ] {
-        assert!(totals.kind_tests[kind as usize] > 0, "kind {kind} untested");
-    }
-    assert!(
-        shadows.len() > aov.len() / 2,
-        "{} shadow rays",
-        shadows.len()
-    );
-    assert!(
-        intervals > shadow_intervals && shadow_intervals > 0,
-        "{intervals} intervals, {shadow_intervals} on shadow rays"
-    );
+    (totals, shadows.len(), aov.len(), shadow_intervals)
 }
 
 /// A box minus two spheres, one squashed by its transform and one cutting a corner, the whole
