@@ -368,58 +368,71 @@ fn csg_and_blob_costs_with_shadows_through_trees_equal_the_cpu_mirror() {
     }
 }
 
-/// A floor and one glass bunny instance, turned and scaled: the top level is that instance
-/// alone and is not walked (`SCENE_KINDS_ONE_MESH`). Camera and filtered shadow rays' cells and
-/// tests still equal the CPU mirror's, through every kind, and the mesh's walk is all the
-/// cells there are.
+/// A floor and one glass bunny instance, turned and scaled, alone and beside a glass sphere
+/// that shades part of it: the scene's one mesh instance is walked before the top level, and
+/// the top level of it alone not at all (`SCENE_KINDS_ONE_MESH`). Camera and filtered shadow
+/// rays' cells and tests still equal the CPU mirror's, through every kind.
 #[test]
-fn lone_mesh_costs_with_shadows_equal_the_cpu_mirror() {
+fn one_mesh_costs_with_shadows_equal_the_cpu_mirror() {
     let Some(context) = common::context() else {
         return;
     };
-    for kind in AccelKind::ALL {
-        eprintln!("accel {}", kind.name());
-        let mut scene = common::scene(&format!(
-            r#"
-            [camera]
-            position = [0, 3, 7]
-            look_at = [0, 0.8, 0]
-            fov = 40
-            width = 80
-            height = 60
-            [render]
-            max_depth = 0
-            shadows = "filtered"
-            [materials.glass]
-            diffuse = 0.2
-            transmissivity = 0.7
-            ior = 1.5
-            {LIGHTS}
+    let sphere = r#"
             [[objects]]
-            type = "plane"
-            point = [0, -0.5, 0]
-            normal = [0, 1, 0]
-            [[objects]]
-            type = "mesh"
-            path = "scenes/meshes/bunny.obj"
-            rotate = {{ axis = [0, 1, 0], degrees = 25 }}
-            scale = [14, 12, 14]
-            translate = [0, -0.9, 0]
+            type = "sphere"
+            center = [1.6, 2.2, 1.0]
+            radius = 0.6
             material = "glass"
-            "#
-        ));
-        scene.render.accel = Some(AccelChoice::both(kind));
-        let geometry = geometry::build(
-            &scene,
-            luch::accel::DEFAULT_DENSITY,
-            AccelChoice::both(kind),
-        );
-        assert_eq!(geometry.top_mesh(), Some(1));
-        let (totals, shadows, pixels, _) = check_costs_with_shadows(&context, &scene);
-        assert!(shadows > pixels / 2, "{shadows} shadow rays");
-        let mesh_tests = totals.kind_tests[luch::gpu::OBJECT_MESH as usize];
-        assert!(mesh_tests > pixels as u64, "{mesh_tests} triangle tests");
-        assert!(totals.cells > pixels as u64, "{} cells", totals.cells);
+    "#;
+    for (extra, alone) in [("", true), (sphere, false)] {
+        for kind in AccelKind::ALL {
+            eprintln!("accel {}, alone {alone}", kind.name());
+            let mut scene = common::scene(&format!(
+                r#"
+                [camera]
+                position = [0, 3, 7]
+                look_at = [0, 0.8, 0]
+                fov = 40
+                width = 80
+                height = 60
+                [render]
+                max_depth = 0
+                shadows = "filtered"
+                [materials.glass]
+                diffuse = 0.2
+                transmissivity = 0.7
+                ior = 1.5
+                {LIGHTS}
+                [[objects]]
+                type = "plane"
+                point = [0, -0.5, 0]
+                normal = [0, 1, 0]
+                [[objects]]
+                type = "mesh"
+                path = "scenes/meshes/bunny.obj"
+                rotate = {{ axis = [0, 1, 0], degrees = 25 }}
+                scale = [14, 12, 14]
+                translate = [0, -0.9, 0]
+                material = "glass"
+                {extra}
+                "#
+            ));
+            scene.render.accel = Some(AccelChoice::both(kind));
+            let geometry = geometry::build(
+                &scene,
+                luch::accel::DEFAULT_DENSITY,
+                AccelChoice::both(kind),
+            );
+            assert_eq!(geometry.one_mesh(), Some(1));
+            assert_eq!(geometry.top_is_one_mesh(), alone);
+            let (totals, shadows, pixels, _) = check_costs_with_shadows(&context, &scene);
+            assert!(shadows > pixels / 2, "{shadows} shadow rays");
+            let mesh_tests = totals.kind_tests[luch::gpu::OBJECT_MESH as usize];
+            assert!(mesh_tests > pixels as u64, "{mesh_tests} triangle tests");
+            assert!(totals.cells > pixels as u64, "{} cells", totals.cells);
+            let sphere_tests = totals.kind_tests[luch::gpu::OBJECT_SPHERE as usize];
+            assert_eq!(sphere_tests > 0, !alone, "{sphere_tests} sphere tests");
+        }
     }
 }
 

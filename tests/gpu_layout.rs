@@ -149,7 +149,7 @@ fn gpu_structs_match_compiled_kernels() {
             effects,
             fog,
             fog_height,
-            top_object,
+            one_mesh,
         }
     );
     // FrameParams is a uniform block member, never an array: its size is its last member's

@@ -495,12 +495,13 @@ fn instanced_meshes_with_analytic_objects_match_brute_force() {
     check_accels(&scene, &rays, "instances", true);
 }
 
-/// A top level of one mesh instance is not walked (SCENE_KINDS_ONE_MESH): the queries walk the
-/// mesh alone. Its hits must be those the top level's walk finds, to the bit: the same
-/// instance beside a small sphere that no ray meets, which keeps the walk, through every kind
-/// at both levels.
+/// A scene's one mesh instance is walked before the top level, and a top level of it alone is
+/// not walked (SCENE_KINDS_ONE_MESH). Its hits must be those the top level's walk finds, to the
+/// bit. Three scenes, through every kind at both levels: the instance alone; beside a small
+/// sphere that no ray meets, so that the mesh goes first and the top level is still walked; and
+/// beside a second, distant instance of the mesh, so that the top level's walk tests both.
 #[test]
-fn a_lone_mesh_instance_hits_as_the_top_levels_walk_does() {
+fn the_one_mesh_instance_hits_as_the_top_levels_walk_does() {
     let Some(context) = common::context() else {
         return;
     };
@@ -510,46 +511,50 @@ fn a_lone_mesh_instance_hits_as_the_top_levels_walk_does() {
         Quat::from_axis_angle(Vec3::new(1.0, 1.0, 0.0).normalize(), 0.7),
         Vec3::new(-0.5, 0.2, 0.0),
     );
+    let far = Vec3::new(300.0, -350.0, 250.0);
     let alone = scene_of(vec![bunny.clone()], vec![mesh_object(0, placed)]);
-    let mut objects = vec![mesh_object(0, placed)];
-    objects.push(Object::new(
+    let sphere = Object::new(
         Shape::Sphere(Sphere {
-            center: Vec3::new(0.0, -400.0, 0.0),
+            center: far,
             radius: 0.01,
         }),
         0,
-    ));
-    let walked = scene_of(vec![bunny], objects);
+    );
+    let beside_sphere = scene_of(vec![bunny.clone()], vec![mesh_object(0, placed), sphere]);
+    let second = mesh_object(0, Affine3A::from_translation(far));
+    let walked = scene_of(vec![bunny], vec![mesh_object(0, placed), second]);
     let (lo, hi) = alone.object_bounds(0).unwrap();
     let rays = rays_for(&alone, &mut Rng(0x1e0e_0005), lo, hi, RAYS / 4);
+    let key = |h: &HitItem| {
+        (
+            h.t.to_bits(),
+            h.object,
+            h.primitive,
+            h.u.to_bits(),
+            h.v.to_bits(),
+        )
+    };
     for kind in AccelKind::ALL {
         let options = || RenderOptions {
             accel: Some(AccelChoice::both(kind)),
             ..Default::default()
         };
-        let one = Renderer::new(&context, &alone, options()).expect("renderer");
-        let two = Renderer::new(&context, &walked, options()).expect("renderer");
+        let reference = Renderer::new(&context, &walked, options()).expect("renderer");
         for any_hit in [false, true] {
-            let a: Vec<HitItem> = one.intersect(&rays, any_hit).expect("hits");
-            let b: Vec<HitItem> = two.intersect(&rays, any_hit).expect("hits");
-            let hits = a.iter().filter(|h| h.t >= 0.0).count();
+            let expected: Vec<HitItem> = reference.intersect(&rays, any_hit).expect("hits");
+            let hits = expected.iter().filter(|h| h.t >= 0.0).count();
             assert!(hits > rays.len() / 10, "{kind:?}: only {hits} hits");
-            for (k, (a, b)) in a.iter().zip(&b).enumerate() {
-                let key = |h: &HitItem| {
-                    (
-                        h.t.to_bits(),
-                        h.object,
-                        h.primitive,
-                        h.u.to_bits(),
-                        h.v.to_bits(),
-                    )
-                };
-                assert_eq!(
-                    key(a),
-                    key(b),
-                    "{kind:?} any_hit {any_hit} ray {k}: {:?}",
-                    rays[k]
-                );
+            for (what, scene) in [("alone", &alone), ("beside a sphere", &beside_sphere)] {
+                let renderer = Renderer::new(&context, scene, options()).expect("renderer");
+                let found: Vec<HitItem> = renderer.intersect(&rays, any_hit).expect("hits");
+                for (k, (a, b)) in found.iter().zip(&expected).enumerate() {
+                    assert_eq!(
+                        key(a),
+                        key(b),
+                        "{kind:?} {what} any_hit {any_hit} ray {k}: {:?}",
+                        rays[k]
+                    );
+                }
             }
         }
         common::assert_no_validation_messages(&context);

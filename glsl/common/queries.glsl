@@ -223,12 +223,23 @@ bool instance_occluded(uint index, vec3 o, vec3 d, float tmin, float tmax) {
     return mesh_closest(mesh_at(inst.mesh), lo, ld, tmin, true, t_local, tri, uv) && t_local > 0.0;
 }
 
-// Whether the top level is one mesh instance (SCENE_KINDS_ONE_MESH): the queries then walk its
-// mesh alone, over the whole segment, with no walk of the top level (the mesh's tree bounds
-// it). On SIMD implementations such as lavapipe the mesh's walk so runs outside the top
-// level's loop, with none of that walk's state or code around it.
-bool top_is_one_mesh() {
+// Whether the scene holds one mesh instance (SCENE_KINDS_ONE_MESH, FrameParams::one_mesh): the
+// queries then walk its mesh first, over the whole segment, before the top level and outside
+// its loop (the mesh's tree bounds it), and the top level's walk passes over it. On SIMD
+// implementations such as lavapipe a mesh walk inside the top level's loop costs much more
+// than on its own.
+bool scene_has_one_mesh() {
     return scene_has(OBJECT_MESH) && frame_uses(SCENE_KINDS_ONE_MESH);
+}
+
+// Whether the top level holds that mesh instance and nothing else: its walk is then skipped.
+bool top_is_one_mesh() {
+    return scene_has_one_mesh() && !scene_has_crossed() && !scene_has(OBJECT_CSG) && !scene_has(OBJECT_BLOB);
+}
+
+// Whether the loops over the top level's candidates test mesh instances.
+bool top_walks_meshes() {
+    return scene_has(OBJECT_MESH) && !scene_has_one_mesh();
 }
 
 // Nearest hit over the scene in (0, tmax): object index or -1, with t, the primitive (a mesh's
@@ -250,9 +261,11 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
             best = int(planes[p]);
         }
     }
-    if (top_is_one_mesh()) {
-        instance_closest(frame.top_object.x, o, d, 0.0, t_best, t_best, best, primitive, uv_best);
-        return best;
+    if (scene_has_one_mesh()) {
+        instance_closest(frame.one_mesh.x, o, d, 0.0, t_best, t_best, best, primitive, uv_best);
+        if (top_is_one_mesh()) {
+            return best;
+        }
     }
     Candidates c;
     if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, t_best, c)) {
@@ -283,7 +296,7 @@ int scene_closest(vec3 o, vec3 d, float tmax, out float t_best, out uint primiti
         } else if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
             // Hits before this cell were searched in the earlier cells, which reference the
             // instance too (it is referenced by every cell its bounds overlap).
-            if (instance_closest(index, o, d, max(c.entry, 0.0), min(t_best, c.exit), t_best, best, primitive,
+            if (top_walks_meshes() && instance_closest(index, o, d, max(c.entry, 0.0), min(t_best, c.exit), t_best, best, primitive,
                                  uv_best)) {
                 candidates_limit(top_accel(), c, t_best);
             }
@@ -318,8 +331,11 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
             return true;
         }
     }
-    if (top_is_one_mesh()) {
-        return instance_occluded(frame.top_object.x, o, d, 0.0, tmax);
+    if (scene_has_one_mesh()) {
+        bool hit = instance_occluded(frame.one_mesh.x, o, d, 0.0, tmax);
+        if (hit || top_is_one_mesh()) {
+            return hit;
+        }
     }
     Candidates c;
     if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, tmax, c)) {
@@ -342,7 +358,7 @@ bool scene_occluded(vec3 o, vec3 d, float tmax) {
                 }
             }
         } else if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
-            if (instance_occluded(index, o, d, max(c.entry, 0.0), min(tmax, c.exit))) {
+            if (top_walks_meshes() && instance_occluded(index, o, d, max(c.entry, 0.0), min(tmax, c.exit))) {
                 return true;
             }
         } else if (scene_has_crossed()) {
@@ -438,8 +454,14 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
     if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
         return vec3(0.0);
     }
-    if (top_is_one_mesh()) {
-        return transmit * instance_transmittance(frame.top_object.x, o, d, 0.0, 1.0);
+    if (scene_has_one_mesh()) {
+        transmit *= instance_transmittance(frame.one_mesh.x, o, d, 0.0, 1.0);
+        if (top_is_one_mesh()) {
+            return transmit;
+        }
+        if (max(transmit.r, max(transmit.g, transmit.b)) <= 0.0) {
+            return vec3(0.0);
+        }
     }
     Candidates c;
     if (!candidates_begin(top_accel(), frame.top_grid, frame.top_tree, o, d, 0.0, 1.0, c)) {
@@ -450,7 +472,9 @@ vec3 shadow_transmittance(vec3 o, vec3 d) {
         uint index = grid_reference(reference);
         uint kind = object_at(index).kind;
         if (scene_has(OBJECT_MESH) && kind == OBJECT_MESH) {
-            transmit *= instance_transmittance(index, o, d, max(c.entry, 0.0), min(c.exit, 1.0));
+            if (top_walks_meshes()) {
+                transmit *= instance_transmittance(index, o, d, max(c.entry, 0.0), min(c.exit, 1.0));
+            }
         } else if (scene_has_crossed() || is_swept(kind)) {
             COUNT_TEST(kind);
             // Each crossing is counted once, in the cell whose [entry, exit) holds it.

@@ -76,7 +76,7 @@ struct FrameParams {
     uvec4 effects;        // EFFECT_* bits, shadow rays per hit at most; zw unused
     vec4 fog;             // rgb colour; w 1 / distance (0: no fog)
     vec4 fog_height;      // x height falloff h (0: uniform fog); yzw unused
-    uvec4 top_object;     // x the top level's one object where it is a mesh (SCENE_KINDS_ONE_MESH); yzw unused
+    uvec4 one_mesh;       // x the scene's one mesh instance (SCENE_KINDS_ONE_MESH); yzw unused
 };
 
 // Rust: gpu::GpuObject

@@ -112,10 +112,11 @@ pub const SCENE_KINDS_TRANSMISSIONS: u32 = 1 << 19;
 /// analytic kind other than the plane (tested apart), the CSG and the blob (swept). Without it
 /// the queries have no such test; a CSG's leaves of those kinds are crossed by its sweep.
 pub const SCENE_KINDS_CROSSED: u32 = 1 << 18;
-/// The top level is one object, a mesh instance (`SceneGeometry::top_mesh`, whose index is
-/// `FrameParams::top_object`): the queries walk its mesh alone, with no top-level walk (the
-/// mesh's tree bounds it), so that on SIMD implementations the mesh walk runs outside the top
-/// level's loop.
+/// The scene holds one mesh instance (`SceneGeometry::one_mesh`, whose index is
+/// `FrameParams::one_mesh`): the queries walk its mesh first, outside the top level's loop (the
+/// mesh's tree bounds it), and the top level's walk passes over it; where the top level holds
+/// nothing else, it is not walked. On SIMD implementations a mesh walk inside the top level's
+/// loop costs much more than on its own.
 pub const SCENE_KINDS_ONE_MESH: u32 = 1 << 17;
 /// Ray-tree levels a frame can hold: bounce 0 (camera rays) to `MAX_BOUNCES - 1`.
 pub const MAX_BOUNCES: u32 = 17;

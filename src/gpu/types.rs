@@ -55,9 +55,9 @@ pub struct FrameParams {
     pub fog: [f32; 4],
     /// x fog height falloff h (0: uniform fog); yzw unused.
     pub fog_height: [f32; 4],
-    /// x the top level's one object where it is a mesh instance (`SCENE_KINDS_ONE_MESH`),
-    /// else 0; yzw unused.
-    pub top_object: [u32; 4],
+    /// x the object that is the scene's one mesh instance (`SCENE_KINDS_ONE_MESH`), else 0;
+    /// yzw unused.
+    pub one_mesh: [u32; 4],
 }
 
 /// A uniform grid: bounds, resolution and where its cells and references start in the shared

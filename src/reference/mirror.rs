@@ -727,12 +727,16 @@ pub fn scene_closest(
             v: uv[1],
         })
     };
-    // `top_is_one_mesh`: the mesh's walk alone, over the whole segment.
-    if let Some(index) = geometry.top_mesh() {
+    // `scene_has_one_mesh`: its mesh first, over the whole segment, and no walk of a top level
+    // that holds nothing else.
+    let one_mesh = geometry.one_mesh();
+    if let Some(index) = one_mesh {
         let mut found = (t_best, best, triangle, uv_best);
         instance_closest(geometry, index, o, d, (0.0, t_best), &mut found, &mut cost);
-        let (t, best, triangle, uv) = found;
-        return (hit(best, t, triangle, uv), cost);
+        (t_best, best, triangle, uv_best) = found;
+        if geometry.top_is_one_mesh() {
+            return (hit(best, t_best, triangle, uv_best), cost);
+        }
     }
     let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, t_best, &mut cost) else {
         return (hit(best, t_best, triangle, uv_best), cost);
@@ -766,7 +770,9 @@ pub fn scene_closest(
             // instance too.
             let range = (max(c.entry, 0.0), min(t_best, c.exit));
             let mut found = (t_best, best, triangle, uv_best);
-            if instance_closest(geometry, index, o, d, range, &mut found, &mut cost) {
+            if one_mesh.is_none()
+                && instance_closest(geometry, index, o, d, range, &mut found, &mut cost)
+            {
                 (t_best, best, triangle, uv_best) = found;
                 c.limit(t_best);
             }
@@ -812,9 +818,12 @@ pub fn scene_occluded(
             return (true, cost);
         }
     }
-    if let Some(index) = geometry.top_mesh() {
+    let one_mesh = geometry.one_mesh();
+    if let Some(index) = one_mesh {
         let occluded = instance_occluded(geometry, index, o, d, (0.0, tmax), &mut cost);
-        return (occluded, cost);
+        if occluded || geometry.top_is_one_mesh() {
+            return (occluded, cost);
+        }
     }
     let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, tmax, &mut cost) else {
         return (false, cost);
@@ -833,7 +842,7 @@ pub fn scene_occluded(
             }
         } else if obj.kind == OBJECT_MESH {
             let range = (max(c.entry, 0.0), min(tmax, c.exit));
-            instance_occluded(geometry, index, o, d, range, &mut cost)
+            one_mesh.is_none() && instance_occluded(geometry, index, o, d, range, &mut cost)
         } else {
             cost.tests += 1;
             object_first(geometry, index, o, d, &wr, 0.0, tmax, &mut cost).is_some()
@@ -949,9 +958,15 @@ pub fn shadow_transmittance(
             cost,
         )
     };
-    if let Some(index) = geometry.top_mesh() {
-        let f = through_instance(index, (0.0, 1.0), &mut cost);
-        return (mul3(transmit, f), cost);
+    let one_mesh = geometry.one_mesh();
+    if let Some(index) = one_mesh {
+        transmit = mul3(transmit, through_instance(index, (0.0, 1.0), &mut cost));
+        if geometry.top_is_one_mesh() {
+            return (transmit, cost);
+        }
+        if blocked(transmit) {
+            return ([0.0; 3], cost);
+        }
     }
     let Some(mut c) = Candidates::begin(geometry, Level::Top, o, d, 0.0, 1.0, &mut cost) else {
         return (transmit, cost);
@@ -959,8 +974,10 @@ pub fn shadow_transmittance(
     while let Some(index) = c.next(&mut cost) {
         let obj = &geometry.objects[index as usize];
         if obj.kind == OBJECT_MESH {
-            let f = through_instance(index, (max(c.entry, 0.0), min(c.exit, 1.0)), &mut cost);
-            transmit = mul3(transmit, f);
+            if one_mesh.is_none() {
+                let f = through_instance(index, (max(c.entry, 0.0), min(c.exit, 1.0)), &mut cost);
+                transmit = mul3(transmit, f);
+            }
         } else {
             cost.tests += 1;
             // Each crossing is counted once, in the cell whose [entry, exit) holds it.

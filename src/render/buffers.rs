@@ -657,7 +657,7 @@ impl FrameBuffers {
                 encoding: options.encoding,
                 top_grid: geometry.top_grid,
                 top_tree: geometry.top_tree,
-                top_mesh: geometry.top_mesh(),
+                one_mesh: geometry.one_mesh(),
                 addresses: geometry_buffers.each_ref().map(|b| b.device_address()),
             },
         );

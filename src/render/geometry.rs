@@ -164,7 +164,7 @@ impl SceneGeometry {
         } else {
             0
         };
-        let one_mesh = if self.top_mesh().is_some() {
+        let one_mesh = if self.one_mesh().is_some() {
             crate::gpu::SCENE_KINDS_ONE_MESH
         } else {
             0
@@ -185,16 +185,25 @@ impl SceneGeometry {
             })
     }
 
-    /// The top level's one object where the top level holds one object only and it is a mesh
-    /// instance (planes are tested apart from the top level): the queries then walk its mesh
-    /// alone ([`SCENE_KINDS_ONE_MESH`](crate::gpu::SCENE_KINDS_ONE_MESH)).
-    pub fn top_mesh(&self) -> Option<u32> {
-        let mut top = (0..self.scene_objects as u32)
-            .filter(|&i| self.objects[i as usize].kind != crate::gpu::OBJECT_PLANE);
-        match (top.next(), top.next()) {
-            (Some(i), None) if self.objects[i as usize].kind == crate::gpu::OBJECT_MESH => Some(i),
+    /// The object that is the scene's one mesh instance, where it has exactly one: the queries
+    /// then walk its mesh before the top level, and the top level's walk passes over it
+    /// ([`SCENE_KINDS_ONE_MESH`](crate::gpu::SCENE_KINDS_ONE_MESH)).
+    pub fn one_mesh(&self) -> Option<u32> {
+        let mut meshes = (0..self.scene_objects as u32)
+            .filter(|&i| self.objects[i as usize].kind == crate::gpu::OBJECT_MESH);
+        match (meshes.next(), meshes.next()) {
+            (Some(i), None) => Some(i),
             _ => None,
         }
+    }
+
+    /// Whether the top level holds the scene's one mesh instance and nothing else (planes are
+    /// tested apart from it): its walk is then skipped.
+    pub fn top_is_one_mesh(&self) -> bool {
+        self.one_mesh().is_some()
+            && self.objects[..self.scene_objects]
+                .iter()
+                .all(|o| [crate::gpu::OBJECT_MESH, crate::gpu::OBJECT_PLANE].contains(&o.kind))
     }
 
     /// The `SPEC_TRANSFORMED_KINDS` bits: the analytic kinds of the records (CSG leaves
@@ -896,11 +905,11 @@ mod tests {
     /// Every mesh's triplets follow every mesh's vertices and hold each triangle's three
     /// positions, its index and its MTL slot: in reference order, each triangle once, where
     /// the kind references a triangle once; else in triangle order.
-    /// The top level is walked unless it holds one object only and that is a mesh instance:
-    /// planes are tested apart and do not count; a second instance, an analytic object or a
-    /// lone analytic object keep the walk.
+    /// A scene's one mesh instance is walked before the top level, whatever else the scene
+    /// holds, and the top level is not walked where it holds nothing else: planes are tested
+    /// apart and do not count; a second instance makes none the one.
     #[test]
-    fn the_top_level_is_one_mesh_only_for_a_lone_mesh_instance() {
+    fn one_mesh_instance_and_a_top_level_of_it_alone() {
         use crate::gpu::SCENE_KINDS_ONE_MESH;
         let bunny = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/meshes/bunny.obj");
         let mesh = format!("[[objects]]\ntype = \"mesh\"\npath = \"{bunny}\"\n");
@@ -908,16 +917,18 @@ mod tests {
         let sphere = "[[objects]]\ntype = \"sphere\"\ncenter = [3, 0, 0]\nradius = 1\n";
         let camera = "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n";
         let cases = [
-            (mesh.clone(), Some(0)),
-            (format!("{plane}{mesh}"), Some(1)),
-            (format!("{plane}{mesh}{plane}"), Some(1)),
-            (format!("{mesh}{mesh}"), None),
-            (format!("{mesh}{sphere}"), None),
-            (sphere.to_string(), None),
-            (format!("{plane}{sphere}"), None),
-            (plane.to_string(), None),
+            (mesh.clone(), Some(0), true),
+            (format!("{plane}{mesh}"), Some(1), true),
+            (format!("{plane}{mesh}{plane}"), Some(1), true),
+            (format!("{mesh}{mesh}"), None, false),
+            (format!("{mesh}{sphere}"), Some(0), false),
+            (format!("{sphere}{plane}{mesh}"), Some(2), false),
+            (format!("{sphere}{mesh}{mesh}"), None, false),
+            (sphere.to_string(), None, false),
+            (format!("{plane}{sphere}"), None, false),
+            (plane.to_string(), None, false),
         ];
-        for (objects, top_mesh) in cases {
+        for (objects, one_mesh, alone) in cases {
             let text = format!("{camera}{objects}");
             let scene = Scene::from_toml(&text, std::path::Path::new("unit.toml")).unwrap();
             for kind in AccelKind::ALL {
@@ -926,9 +937,10 @@ mod tests {
                     crate::accel::DEFAULT_DENSITY,
                     AccelChoice::both(kind),
                 );
-                assert_eq!(g.top_mesh(), top_mesh, "{kind:?}: {objects}");
+                assert_eq!(g.one_mesh(), one_mesh, "{kind:?}: {objects}");
+                assert_eq!(g.top_is_one_mesh(), alone, "{kind:?}: {objects}");
                 let bit = g.scene_kinds() & SCENE_KINDS_ONE_MESH != 0;
-                assert_eq!(bit, top_mesh.is_some(), "{kind:?}: {objects}");
+                assert_eq!(bit, one_mesh.is_some(), "{kind:?}: {objects}");
             }
         }
     }

@@ -14,8 +14,8 @@ pub struct FrameSetup {
     /// The top-level grid or tree over the scene's bounded objects.
     pub top_grid: GpuGrid,
     pub top_tree: GpuTree,
-    /// The top level's one object where it is a mesh instance (`SceneGeometry::top_mesh`).
-    pub top_mesh: Option<u32>,
+    /// The scene's one mesh instance, where it has one (`SceneGeometry::one_mesh`).
+    pub one_mesh: Option<u32>,
     /// Device addresses (lo, hi) of the mesh positions, normals and triangles, the grid
     /// cells, the references and the tree nodes.
     pub addresses: [[u32; 2]; 6],
@@ -224,6 +224,6 @@ pub fn frame_params(scene: &Scene, setup: &FrameSetup) -> FrameParams {
             .fog
             .map_or([0.0; 4], |f| v4(f.color, 1.0 / f.distance)),
         fog_height: [scene.fog.map_or(0.0, |f| f.height_falloff), 0.0, 0.0, 0.0],
-        top_object: [setup.top_mesh.unwrap_or(0), 0, 0, 0],
+        one_mesh: [setup.one_mesh.unwrap_or(0), 0, 0, 0],
     }
 }
