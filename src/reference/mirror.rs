@@ -536,31 +536,45 @@ fn mesh_closest(
     found
 }
 
-/// `instance_closest`: the closest hit on mesh instance `index` (an object of the top level)
-/// over [tmin, tmax] of the ray `o + t·d`, where it beats the best so far (`hit_wins`): it
-/// becomes the best, and true.
+/// `instance_hit`: the hit on mesh instance `index` (an object of the top level) over
+/// [tmin, tmax] of `o + t·d` as (t, triangle, uv): the closest, or with `any_hit` the first
+/// found.
 #[allow(clippy::too_many_arguments)]
-fn instance_closest(
+fn instance_hit(
     geometry: &SceneGeometry,
     index: u32,
     o: V3,
     d: V3,
     (tmin, tmax): (f32, f32),
-    best: &mut (f32, i64, u32, [f32; 2]),
+    any_hit: bool,
     cost: &mut Cost,
-) -> bool {
+) -> Option<(f32, u32, [f32; 2])> {
     let inst = &geometry.instances[geometry.objects[index as usize].instance as usize];
     let (lo, ld) = instance_ray(inst, o, d);
     let mesh = &geometry.meshes[inst.mesh as usize];
     let mut local = (tmax, 0, [0.0; 2]);
-    if mesh_closest(geometry, mesh, lo, ld, tmin, false, &mut local, cost)
-        && local.0 > 0.0
-        && hit_wins(local.0, index, local.1, best.0, best.1, best.2)
-    {
-        *best = (local.0, index as i64, local.1, local.2);
-        return true;
+    (mesh_closest(geometry, mesh, lo, ld, tmin, any_hit, &mut local, cost) && local.0 > 0.0)
+        .then_some(local)
+}
+
+/// `instance_closest`: the closest hit on mesh instance `index` over [tmin, tmax], where it
+/// beats the best so far (`hit_wins`): it becomes the best, and true.
+fn instance_closest(
+    geometry: &SceneGeometry,
+    index: u32,
+    o: V3,
+    d: V3,
+    range: (f32, f32),
+    best: &mut (f32, i64, u32, [f32; 2]),
+    cost: &mut Cost,
+) -> bool {
+    match instance_hit(geometry, index, o, d, range, false, cost) {
+        Some((t, tri, uv)) if hit_wins(t, index, tri, best.0, best.1, best.2) => {
+            *best = (t, index as i64, tri, uv);
+            true
+        }
+        _ => false,
     }
-    false
 }
 
 /// `instance_occluded`: whether mesh instance `index` lies on `o + t·d` for t in [tmin, tmax].
@@ -569,14 +583,10 @@ fn instance_occluded(
     index: u32,
     o: V3,
     d: V3,
-    (tmin, tmax): (f32, f32),
+    range: (f32, f32),
     cost: &mut Cost,
 ) -> bool {
-    let inst = &geometry.instances[geometry.objects[index as usize].instance as usize];
-    let (lo, ld) = instance_ray(inst, o, d);
-    let mesh = &geometry.meshes[inst.mesh as usize];
-    let mut local = (tmax, 0, [0.0; 2]);
-    mesh_closest(geometry, mesh, lo, ld, tmin, true, &mut local, cost) && local.0 > 0.0
+    instance_hit(geometry, index, o, d, range, true, cost).is_some()
 }
 
 // ---- queries.glsl: analytic objects ----
