@@ -90,18 +90,15 @@ void bvh4_order(inout float key_a, inout uint child_a, inout float key_b, inout 
     child_b = swap ? child : child_b;
 }
 
-// Pushes a hit child with its entry distance; false when the stack is full.
-bool bvh4_push(inout Bvh4Candidates c, float key, uint child) {
-    if (child == BVH_NONE) {
-        return true;
-    }
-    if (c.depth == BVH4_STACK_SIZE) {
-        return false;
-    }
-    bvh4_stack[c.base + c.depth] = child;
-    bvh4_stack_entry[c.base + c.depth] = key;
-    ++c.depth;
-    return true;
+// Pushes a child with its entry distance. A missed child or an unused slot (BVH_NONE) is
+// written above the top and not counted, for the next push to overwrite: the stores need no
+// branch. The collapse keeps every tree within the stack (src/accel/wide/collapse.rs); the
+// depth is clamped all the same, so that no tree could write outside it.
+void bvh4_push(inout Bvh4Candidates c, float key, uint child) {
+    uint slot = c.base + min(c.depth, BVH4_STACK_SIZE - 1u);
+    bvh4_stack[slot] = child;
+    bvh4_stack_entry[slot] = key;
+    c.depth = min(c.depth + uint(child != BVH_NONE), BVH4_STACK_SIZE);
 }
 
 // The node to enter next: the nearest child picked at the last node, else the stack's top, or
@@ -203,10 +200,9 @@ bool bvh4_next_leaf(inout Bvh4Candidates c) {
             bvh4_order(k0, c0, k2, c2);
             bvh4_order(k1, c1, k3, c3);
             bvh4_order(k1, c1, k2, c2);
-            // A full stack ends the walk (the collapse keeps every tree within it).
-            if (!(bvh4_push(c, k3, c3) && bvh4_push(c, k2, c2) && bvh4_push(c, k1, c1))) {
-                return false;
-            }
+            bvh4_push(c, k3, c3);
+            bvh4_push(c, k2, c2);
+            bvh4_push(c, k1, c1);
             c.node = c0;
             if (!bvh4_pop_live(c, node)) {
                 return false;

@@ -74,11 +74,13 @@ bool bvh8_next_leaf(inout Bvh4Candidates c) {
             bvh4_order(k1, c1, k2, c2);
             bvh4_order(k3, c3, k4, c4);
             bvh4_order(k5, c5, k6, c6);
-            // A full stack ends the walk (the collapse keeps every tree within it).
-            if (!(bvh4_push(c, k7, c7) && bvh4_push(c, k6, c6) && bvh4_push(c, k5, c5) && bvh4_push(c, k4, c4) &&
-                  bvh4_push(c, k3, c3) && bvh4_push(c, k2, c2) && bvh4_push(c, k1, c1))) {
-                return false;
-            }
+            bvh4_push(c, k7, c7);
+            bvh4_push(c, k6, c6);
+            bvh4_push(c, k5, c5);
+            bvh4_push(c, k4, c4);
+            bvh4_push(c, k3, c3);
+            bvh4_push(c, k2, c2);
+            bvh4_push(c, k1, c1);
             c.node = c0;
             if (!bvh4_pop_live(c, node)) {
                 return false;

@@ -129,14 +129,13 @@ bool bvh_next_leaf(inout BvhCandidates c) {
             bool hit_a = bvh_box(c, first, ta, a);
             bool hit_b = bvh_box(c, first + 1u, tb, b);
             if (hit_a && hit_b) {
-                // A full stack ends the walk (the builder keeps every tree within it).
-                if (c.depth == BVH_STACK_SIZE) {
-                    return false;
-                }
+                // The builder keeps every tree within the stack; the depth is clamped all the
+                // same, so that no tree could write outside it.
                 bool swap = tb < ta;
-                bvh_stack[c.base + c.depth] = swap ? a : b;
-                bvh_stack_entry[c.base + c.depth] = swap ? ta : tb;
-                ++c.depth;
+                uint slot = c.base + min(c.depth, BVH_STACK_SIZE - 1u);
+                bvh_stack[slot] = swap ? a : b;
+                bvh_stack_entry[slot] = swap ? ta : tb;
+                c.depth = min(c.depth + 1u, BVH_STACK_SIZE);
                 c.node = swap ? b : a;
             } else if (hit_a) {
                 c.node = a;

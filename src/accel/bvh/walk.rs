@@ -63,8 +63,8 @@ impl Bvh {
     /// distance replaces an earlier one. Returns the best `(primitive, t)` (for
     /// [`Query::Any`], the first) and the walk's cost.
     ///
-    /// On a tree deeper than [`MAX_DEPTH`], which the builder never makes, the walk ends when
-    /// its stack is full rather than grow it, as the GPU's must.
+    /// On a tree deeper than [`MAX_DEPTH`], which the builder never makes, a push onto the full
+    /// stack overwrites its top entry rather than grow it, as the GPU's must not write past it.
     pub fn walk(
         &self,
         segment: &Segment,
@@ -259,10 +259,8 @@ impl<'a> BvhCandidates<'a> {
             match (self.boxed(first), self.boxed(first + 1)) {
                 (Some((ta, a)), Some((tb, b))) => {
                     let swap = tb < ta;
-                    // A full stack ends the walk (the builder keeps every tree within it).
-                    if !self.state.push(if swap { (ta, a) } else { (tb, b) }) {
-                        return false;
-                    }
+                    // The builder keeps every tree within the stack; the kernels clamp it.
+                    self.state.push(if swap { (ta, a) } else { (tb, b) });
                     self.state.node = if swap { b } else { a };
                 }
                 (Some((_, a)), None) => self.state.node = a,
@@ -340,18 +338,15 @@ impl<const N: usize> WalkState<N> {
         None
     }
 
-    /// Pushes `child` with its entry distance, unless it is `NONE`; false when the stack is full.
-    pub fn push(&mut self, (entry, child): (f32, u32)) -> bool {
-        if child == NONE {
-            return true;
-        }
-        if self.depth == N {
-            return false;
-        }
-        self.stack[self.depth] = child;
-        self.stack_entry[self.depth] = entry;
-        self.depth += 1;
-        true
+    /// Writes `child` with its entry distance at the top (over the last entry when the stack is
+    /// full) and counts it unless it is `NONE`, which the next push overwrites, as the kernels
+    /// do (`bvh_next_leaf`, `bvh4_push`). The builders keep every walk within the stack, so the
+    /// clamp never acts on their trees.
+    pub fn push(&mut self, (entry, child): (f32, u32)) {
+        let slot = self.depth.min(N - 1);
+        self.stack[slot] = child;
+        self.stack_entry[slot] = entry;
+        self.depth = (self.depth + usize::from(child != NONE)).min(N);
     }
 
     /// Makes the leaf of `count` references from `first` current.

@@ -405,6 +405,69 @@ fn walk_against_brute_force<N: WideNode>() {
     }
 }
 
+/// A ray with zero direction components, which the walk moves along those axes at
+/// `BVH4_MIN_DIRECTION` and leaves their slabs only once past them, culls each child's box
+/// along them as tightly as the same rays tilted off the axis by 10⁻⁴: it enters about as many
+/// nodes and tests about as many triangles. (Leaving those slabs at +∞ only where the ray is past
+/// the node's whole extent, a cheaper test per node, entered 3.8× the nodes and tested 4.1× the
+/// triangles.)
+#[test]
+fn axis_parallel_rays_cull_nearly_as_tilted_ones() {
+    axis_parallel_culling::<Bvh4Node>();
+    axis_parallel_culling::<Bvh8Node>();
+}
+
+fn axis_parallel_culling<N: WideNode>() {
+    let mesh = bunny().expect("bunny");
+    let (tree, _) = WideBvh::<N>::build(&mesh.prims());
+    let (lo, hi) = tree.bounds;
+    let extent = hi - lo;
+    let mut costs = [WalkCost::default(); 2];
+    let mut hits = [0usize; 2];
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for sign in [1.0f32, -1.0] {
+            for i in 0..24 {
+                for j in 0..24 {
+                    let mut origin = lo + extent * 0.5;
+                    origin[u] = lo[u] + extent[u] * (i as f32 + 0.5) / 24.0;
+                    origin[v] = lo[v] + extent[v] * (j as f32 + 0.5) / 24.0;
+                    origin[axis] =
+                        if sign > 0.0 { lo[axis] } else { hi[axis] } - sign * extent[axis];
+                    let mut parallel = Vec3::ZERO;
+                    parallel[axis] = sign;
+                    let mut tilted = parallel;
+                    tilted[u] = 1e-4;
+                    tilted[v] = -1e-4;
+                    for (k, dir) in [parallel, tilted].into_iter().enumerate() {
+                        let ray = Ray {
+                            origin,
+                            dir,
+                            tmin: 0.0,
+                            tmax: f32::INFINITY,
+                        };
+                        let (hit, cost) = tree.walk(&segment(&ray), Query::Closest, |p, tmax| {
+                            intersect_triangle(mesh.vertices(p as usize), &Ray { tmax, ..ray })
+                        });
+                        hits[k] += usize::from(hit.is_some());
+                        costs[k].nodes += cost.nodes;
+                        costs[k].tests += cost.tests;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{}-wide: axis-parallel {:?}, tilted {:?}, hits {hits:?}",
+        N::WIDTH,
+        costs[0],
+        costs[1]
+    );
+    assert!(hits[0] > 1000 && hits[0].abs_diff(hits[1]) < 20, "{hits:?}");
+    assert!(costs[0].nodes < costs[1].nodes * 5 / 4, "{costs:?}");
+    assert!(costs[0].tests < costs[1].tests * 5 / 4, "{costs:?}");
+}
+
 /// Far from the origin, near the walk's coordinate limit, and at scales where the node scales
 /// bottom out at the smallest normal exponent, the walk still agrees with brute force.
 #[test]

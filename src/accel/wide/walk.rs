@@ -175,14 +175,9 @@ impl<'a, N: WideNode> WideCandidates<'a, N> {
                     kids.swap(a, b);
                 }
             }
-            // Farthest first; a full stack ends the walk (the collapse keeps every tree within
-            // it).
-            if !kids[1..N::WIDTH]
-                .iter()
-                .rev()
-                .all(|&kid| self.state.push(kid))
-            {
-                return false;
+            // Farthest first, each child written as the kernels write it (`bvh4_push`).
+            for &kid in kids[1..N::WIDTH].iter().rev() {
+                self.state.push(kid);
             }
             self.state.node = kids[0].1;
         }
