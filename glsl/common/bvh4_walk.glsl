@@ -90,15 +90,17 @@ void bvh4_order(inout float key_a, inout uint child_a, inout float key_b, inout 
     child_b = swap ? child : child_b;
 }
 
-// Pushes a child with its entry distance. A missed child or an unused slot (BVH_NONE) is
-// written above the top and not counted, for the next push to overwrite: the stores need no
-// branch. The collapse keeps every tree within the stack (src/accel/wide/collapse.rs); the
-// depth is clamped all the same, so that no tree could write outside it.
+// Pushes a hit child with its entry distance (not an unused slot or a missed child,
+// BVH_NONE). The collapse keeps every tree within the stack (src/accel/wide/collapse.rs); the
+// depth is clamped all the same, so that no tree could write outside it, where ending the walk
+// on a full stack cost a branch a push.
 void bvh4_push(inout Bvh4Candidates c, float key, uint child) {
-    uint slot = c.base + min(c.depth, BVH4_STACK_SIZE - 1u);
-    bvh4_stack[slot] = child;
-    bvh4_stack_entry[slot] = key;
-    c.depth = min(c.depth + uint(child != BVH_NONE), BVH4_STACK_SIZE);
+    if (child != BVH_NONE) {
+        uint slot = c.base + min(c.depth, BVH4_STACK_SIZE - 1u);
+        bvh4_stack[slot] = child;
+        bvh4_stack_entry[slot] = key;
+        c.depth = min(c.depth + 1u, BVH4_STACK_SIZE);
+    }
 }
 
 // The node to enter next: the nearest child picked at the last node, else the stack's top, or

@@ -338,15 +338,17 @@ impl<const N: usize> WalkState<N> {
         None
     }
 
-    /// Writes `child` with its entry distance at the top (over the last entry when the stack is
-    /// full) and counts it unless it is `NONE`, which the next push overwrites, as the kernels
-    /// do (`bvh_next_leaf`, `bvh4_push`). The builders keep every walk within the stack, so the
-    /// clamp never acts on their trees.
+    /// Pushes `child` with its entry distance unless it is `NONE`, over the top entry when the
+    /// stack is full, as the kernels do (`bvh_next_leaf`, `bvh4_push`). The builders keep every
+    /// walk within the stack, so the clamp never acts on their trees.
     pub fn push(&mut self, (entry, child): (f32, u32)) {
+        if child == NONE {
+            return;
+        }
         let slot = self.depth.min(N - 1);
         self.stack[slot] = child;
         self.stack_entry[slot] = entry;
-        self.depth = (self.depth + usize::from(child != NONE)).min(N);
+        self.depth = (self.depth + 1).min(N);
     }
 
     /// Makes the leaf of `count` references from `first` current.

@@ -338,6 +338,26 @@ fn empty_and_single_primitive() {
     assert_eq!((hit, cost), (None, WalkCost::default()));
 }
 
+/// The walks' stack as the kernels keep it: a `NONE` push is passed over, and a push onto a
+/// full stack overwrites the top instead of writing past it.
+#[test]
+fn pushes_skip_none_and_clamp_at_a_full_stack() {
+    use crate::accel::bvh::walk::{WalkState, NONE};
+    let mut state = WalkState::<2>::new(NONE);
+    state.push((1.0, 10));
+    state.push((2.0, NONE));
+    state.push((2.0, 20));
+    state.push((3.0, 30));
+    // 30 took the place of 20 at the top; a pop beyond the limit is dropped.
+    assert_eq!(state.take(f32::INFINITY), Some(30));
+    assert_eq!(state.take(f32::INFINITY), Some(10));
+    assert_eq!(state.take(f32::INFINITY), None);
+    state.push((5.0, 40));
+    state.push((1.0, 50));
+    assert_eq!(state.take(2.0), Some(50));
+    assert_eq!(state.take(2.0), None);
+}
+
 #[test]
 fn degenerate_rays_end() {
     let mesh = soup(41, 2000, 0.05);
