@@ -74,9 +74,9 @@ float bvh4_child(Bvh4Candidates c, vec3 step, vec3 base_near, vec3 base_far, vec
     vec3 near3 = vec3((q_near >> shift) & 255u) * step + base_near;
     vec3 far3 = vec3((q_far >> shift) & 255u) * step + base_far;
     far3 = mix(far3, vec3(BVH4_MISSED), greaterThanEqual(far3, far_open));
-    float entry = max(max(near3.x, max(near3.y, near3.z)), c.tmin);
-    float exit = min(min(far3.x, min(far3.y, far3.z)), c.limit);
-    return child != BVH_NONE && entry <= exit ? min(entry, BVH4_KEY_MAX) : BVH4_MISSED;
+    float entry = bvh_max(bvh_max(near3.x, bvh_max(near3.y, near3.z)), c.tmin);
+    float exit = bvh_min(bvh_min(far3.x, bvh_min(far3.y, far3.z)), c.limit);
+    return child != BVH_NONE && entry <= exit ? bvh_min(entry, BVH4_KEY_MAX) : BVH4_MISSED;
 }
 
 // Puts the smaller key (and its child) first.

@@ -39,6 +39,26 @@ struct BvhCandidates {
     uint end;       // one past its last reference
 };
 
+// The smaller and the larger of two distances that are never NaN, as one compare and select.
+// GLSL's min and max return the other operand where one is NaN, which llvmpipe pays for with a
+// test for NaN and a second select each; the walks' plane distances are products and sums of
+// finite values (or ±∞ where a bound is open), never NaN, so both give the same values.
+float bvh_min(float a, float b) {
+    return b < a ? b : a;
+}
+
+float bvh_max(float a, float b) {
+    return b > a ? b : a;
+}
+
+vec3 bvh_min(vec3 a, vec3 b) {
+    return mix(a, b, lessThan(b, a));
+}
+
+vec3 bvh_max(vec3 a, vec3 b) {
+    return mix(a, b, greaterThan(b, a));
+}
+
 // The conservative entry distance into the box [box_lo, box_hi], if [tmin, limit] of the ray
 // o + t·d meets it (inv: the reciprocal direction, 1 on still axes).
 bool bvh_slab(vec3 o, vec3 inv, bvec3 still, vec3 box_lo, vec3 box_hi, float tmin, float limit, out float entry) {
@@ -50,14 +70,14 @@ bool bvh_slab(vec3 o, vec3 inv, bvec3 still, vec3 box_lo, vec3 box_hi, float tmi
     }
     vec3 t0 = (box_lo - o) * inv;
     vec3 t1 = (box_hi - o) * inv;
-    vec3 near3 = mix(min(t0, t1), vec3(-T_INFINITY), still);
-    vec3 far3 = mix(max(t0, t1), vec3(T_INFINITY), still);
-    float near = max(near3.x, max(near3.y, near3.z));
-    float far = min(far3.x, min(far3.y, far3.z));
+    vec3 near3 = mix(bvh_min(t0, t1), vec3(-T_INFINITY), still);
+    vec3 far3 = mix(bvh_max(t0, t1), vec3(T_INFINITY), still);
+    float near = bvh_max(near3.x, bvh_max(near3.y, near3.z));
+    float far = bvh_min(far3.x, bvh_min(far3.y, far3.z));
     near *= near > 0.0 ? BVH_SLACK_LOW : BVH_SLACK_HIGH;
     far *= far > 0.0 ? BVH_SLACK_HIGH : BVH_SLACK_LOW;
-    entry = max(near, tmin);
-    return entry <= min(far, limit);
+    entry = bvh_max(near, tmin);
+    return entry <= bvh_min(far, limit);
 }
 
 // The conservative entry distance into node `index`'s box, if [tmin, limit] meets it, and the
