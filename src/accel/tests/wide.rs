@@ -579,3 +579,87 @@ fn segment(ray: &Ray) -> Segment {
         tmax: ray.tmax,
     }
 }
+
+/// How much of a batch of 8 lanes does useful work, for rays like the grid suite's through the
+/// bunny's 4-wide tree: on a SIMD device (lavapipe's 8 lanes) a batch walks until its costliest
+/// ray is done, so its cost is at least its costliest lane's. Prints, per ray set, the mean cost
+/// of a ray over that of its batch's costliest (cost: nodes entered plus half the triangles
+/// tested, two a pass), for the rays in order and for those alone that enter the root box, as
+/// a prepass that compacted them would leave them. Run with `cargo test --release --lib
+/// batch_divergence -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn batch_divergence() {
+    let mesh = bunny().expect("bunny");
+    let (tree, _) = WideBvh::<Bvh4Node>::build(&mesh.prims());
+    let (lo, hi) = tree.bounds;
+    let center = (lo + hi) * 0.5;
+    let half = (hi - lo) * 0.5;
+    let size = 512usize;
+    // As the grid suite frames the mesh: from +z, the bounds' front face filling a 45° image.
+    let tan = (0.5 * 45.0f32.to_radians()).tan();
+    let eye = center + Vec3::new(0.0, 0.0, half.x.max(half.y) / tan + half.z);
+    let primary = (0..size * size)
+        .map(|p| {
+            let x = ((p % size) as f32 + 0.5) / size as f32 * 2.0 - 1.0;
+            let y = 1.0 - ((p / size) as f32 + 0.5) / size as f32 * 2.0;
+            ray_from(eye, Vec3::new(x * tan, y * tan, -1.0).normalize())
+        })
+        .collect::<Vec<_>>();
+    // Origins uniform in the bounds enlarged 1.5×, directions uniform on the sphere.
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut unit = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let random = (0..size * size)
+        .map(|_| {
+            let origin = center + (Vec3::new(unit(), unit(), unit()) * 2.0 - 1.0) * half * 1.5;
+            let (z, phi) = (unit() * 2.0 - 1.0, unit() * std::f32::consts::TAU);
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            ray_from(origin, Vec3::new(r * phi.cos(), r * phi.sin(), z))
+        })
+        .collect::<Vec<_>>();
+    for (name, rays) in [("camera", primary), ("random", random)] {
+        let costs: Vec<WalkCost> = rays
+            .iter()
+            .map(|ray| {
+                tree.walk(&segment(ray), Query::Closest, |p, tmax| {
+                    intersect_triangle(mesh.vertices(p as usize), &Ray { tmax, ..*ray })
+                })
+                .1
+            })
+            .collect();
+        let entered: Vec<WalkCost> = costs.iter().copied().filter(|c| c.nodes > 0).collect();
+        for (order, list) in [("in order", &costs), ("entering the root box", &entered)] {
+            let cost = |c: &WalkCost| c.nodes as f64 + 0.5 * c.tests as f64;
+            let batches: f64 = list
+                .chunks(8)
+                .map(|b| b.iter().map(cost).fold(0.0, f64::max))
+                .sum();
+            let mean: f64 = list
+                .chunks(8)
+                .map(|b| b.iter().map(cost).sum::<f64>() / b.len() as f64)
+                .sum();
+            eprintln!(
+                "{name} rays, {order}: {} rays, {:.2} nodes and {:.2} tests a ray; a ray's cost \
+                 over its batch's costliest: {:.3}",
+                list.len(),
+                list.iter().map(|c| c.nodes as f64).sum::<f64>() / list.len() as f64,
+                list.iter().map(|c| c.tests as f64).sum::<f64>() / list.len() as f64,
+                mean / batches
+            );
+        }
+    }
+}
+
+fn ray_from(origin: Vec3, dir: Vec3) -> Ray {
+    Ray {
+        origin,
+        dir,
+        tmin: 0.0,
+        tmax: f32::INFINITY,
+    }
+}
