@@ -585,7 +585,8 @@ fn segment(ray: &Ray) -> Segment {
 /// ray is done, so its cost is at least its costliest lane's. Prints, per ray set, the mean cost
 /// of a ray over that of its batch's costliest (cost: nodes entered plus half the triangles
 /// tested, two a pass), for the rays in order and for those alone that enter the root box, as
-/// a prepass that compacted them would leave them. Run with `cargo test --release --lib
+/// a prepass that compacted them would leave them; checks that each is a share, and that
+/// compacting raises the random rays' by more than 0.1. Run with `cargo test --release --lib
 /// batch_divergence -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -633,6 +634,7 @@ fn batch_divergence() {
             })
             .collect();
         let entered: Vec<WalkCost> = costs.iter().copied().filter(|c| c.nodes > 0).collect();
+        let mut shares = Vec::new();
         for (order, list) in [("in order", &costs), ("entering the root box", &entered)] {
             let cost = |c: &WalkCost| c.nodes as f64 + 0.5 * c.tests as f64;
             let batches: f64 = list
@@ -651,7 +653,18 @@ fn batch_divergence() {
                 list.iter().map(|c| c.tests as f64).sum::<f64>() / list.len() as f64,
                 mean / batches
             );
+            shares.push(mean / batches);
         }
+        // Each is a share of a batch's cost; compacting the random rays raises theirs well
+        // (docs/BENCHMARKS.md, "What a batch's divergence costs").
+        assert!(
+            shares.iter().all(|&s| s > 0.0 && s <= 1.0),
+            "{name}: {shares:?}"
+        );
+        assert!(
+            name != "random" || shares[1] > shares[0] + 0.1,
+            "{name}: {shares:?}"
+        );
     }
 }
 
