@@ -13,6 +13,7 @@ use super::scenes::{bunny, intersect_triangle, soup, Mesh, Ray};
 use crate::accel::bvh::{Query, Segment, Split, WalkCost, MAX_LEAF_PRIMITIVES};
 use crate::accel::wide::{Bvh4Node, Bvh8Node, WideBvh, WideNode, STACK_SIZE};
 use crate::accel::{Boxes, Bvh, BvhNode, Primitives};
+use crate::rng::Rng;
 
 const NONE: u32 = u32::MAX;
 
@@ -607,20 +608,15 @@ fn batch_divergence() {
             ray_from(eye, Vec3::new(x * tan, y * tan, -1.0).normalize())
         })
         .collect::<Vec<_>>();
-    // Origins uniform in the bounds enlarged 1.5×, directions uniform on the sphere.
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut unit = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 40) as f32 / (1u64 << 24) as f32
-    };
+    // As the grid suite draws them: origins uniform in the bounds enlarged 1.5×, directions
+    // uniform on the sphere.
+    let mut rng = Rng::seeded(1);
     let random = (0..size * size)
         .map(|_| {
-            let origin = center + (Vec3::new(unit(), unit(), unit()) * 2.0 - 1.0) * half * 1.5;
-            let (z, phi) = (unit() * 2.0 - 1.0, unit() * std::f32::consts::TAU);
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            ray_from(origin, Vec3::new(r * phi.cos(), r * phi.sin(), z))
+            ray_from(
+                rng.in_box(center - half * 1.5, center + half * 1.5),
+                rng.direction(),
+            )
         })
         .collect::<Vec<_>>();
     for (name, rays) in [("camera", primary), ("random", random)] {
